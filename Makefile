@@ -1,0 +1,37 @@
+# fvvgraph — the two set-up commands are `make demo` and `make test`; each builds its own
+# virtual environment (.venv) on first use and installs what it needs.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+OUT    ?= out/demo
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test test-window bench lint venv clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/fvvgraph demo --out $(OUT)
+
+# Headless tests; the windowed smoke test runs under Xvfb when xvfb-run is present.
+test: $(STAMP)
+	$(BIN)/python -m pytest -m "not window"
+	@if command -v xvfb-run >/dev/null 2>&1; then \
+	  xvfb-run -a -s "-screen 0 1280x720x24" $(BIN)/python -m pytest -m window; \
+	else echo "xvfb-run not found: windowed smoke test skipped"; fi
+
+bench: $(STAMP)
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+lint: $(STAMP)
+	$(BIN)/ruff check fvvgraph tests benchmarks examples
+	$(BIN)/mypy
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,47 @@
+"""fvvgraph: motion graphs for free-viewpoint video characters, built from skeletons.
+
+The public API is imported lazily, so ``import fvvgraph`` is fast and needs no GL driver,
+onnxruntime or USD. Stages (each a subpackage): :mod:`fvvgraph.detector` (keypoints, cameras,
+triangulation, distances, match points), :mod:`fvvgraph.studio` (virtual capture studio),
+:mod:`fvvgraph.graph` (motion graph), :mod:`fvvgraph.player` (moderngl player),
+:mod:`fvvgraph.export` (USD, glTF, Godot).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+# name -> module that defines it
+_LAZY = {
+    "Clip": "fvvgraph.clip",
+    "load_clip": "fvvgraph.clip",
+    "save_clip": "fvvgraph.clip",
+    "SkeletonLayout": "fvvgraph.skeleton",
+    "BODY_25": "fvvgraph.skeleton",
+    "BODY_25B": "fvvgraph.skeleton",
+    "COCO_17": "fvvgraph.skeleton",
+    "HALPE_26": "fvvgraph.skeleton",
+    "get_layout": "fvvgraph.skeleton",
+    "FvvGraphError": "fvvgraph.errors",
+    "InputError": "fvvgraph.errors",
+    "GraphError": "fvvgraph.errors",
+    "NoPathError": "fvvgraph.errors",
+}
+_SUBPACKAGES = ("detector", "studio", "graph", "player", "export", "conventions", "errors")
+
+__all__ = ["__version__", *sorted(_LAZY), *_SUBPACKAGES]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"fvvgraph.{name}")
+    raise AttributeError(f"module 'fvvgraph' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,0 +1,5 @@
+import sys
+
+from fvvgraph.cli import main
+
+sys.exit(main())

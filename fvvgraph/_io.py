@@ -1,0 +1,161 @@
+"""Atomic, versioned file I/O shared by every stage (JSON and ``.npz``; never pickle)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from fvvgraph.conventions import FORMAT_PREFIX
+from fvvgraph.errors import FormatVersionError, InputError, input_error
+
+__all__ = [
+    "atomic_path",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_format",
+    "load_npz",
+    "read_json",
+    "read_versioned_json",
+    "save_npz",
+    "write_json",
+]
+
+PathLike = str | os.PathLike[str]
+
+
+@contextlib.contextmanager
+def atomic_path(path: PathLike, *, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success it is renamed onto ``path``.
+
+    On any exception the temporary file is removed and ``path`` is left as it was, so a reader
+    never sees a half-written file. The parent folder is created if needed; an unwritable
+    location raises :class:`InputError` naming it.
+    """
+    target = Path(path)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=f".{target.name}.", suffix=suffix or target.suffix or ".tmp", dir=target.parent
+        )
+    except OSError as exc:
+        raise input_error(target, f"cannot write here ({exc.strerror or exc})") from exc
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+
+
+def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically and return the path."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def atomic_write_text(path: PathLike, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically and return the path."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return value.as_posix()
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")
+
+
+def write_json(path: PathLike, document: Mapping[str, Any], *, indent: int | None = 1) -> Path:
+    """Write a JSON document atomically (NaN is refused: JSON has no NaN; use ``null``)."""
+    text = json.dumps(document, indent=indent, default=_json_default, allow_nan=False)
+    return atomic_write_text(path, text + "\n")
+
+
+def read_json(path: PathLike) -> Any:
+    """Read a JSON file; a missing, unreadable or malformed file raises :class:`InputError`."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise input_error(p, "file not found") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise input_error(p, f"cannot read as UTF-8 text ({exc})") from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise input_error(
+            p, f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+        ) from exc
+
+
+def check_format(
+    document: Any, source: PathLike, kind: str, versions: tuple[int, ...] = (1,)
+) -> None:
+    """Check that ``document`` is ``{"format": "fvvgraph.<kind>", "version": v}`` with v known."""
+    expected = FORMAT_PREFIX + kind
+    if not isinstance(document, Mapping):
+        raise input_error(source, f"expected a JSON object of format '{expected}'")
+    fmt = document.get("format")
+    if fmt != expected:
+        raise FormatVersionError(f"{source}: 'format': expected '{expected}', got {fmt!r}")
+    version = document.get("version")
+    if version not in versions:
+        known = ", ".join(str(v) for v in versions)
+        raise FormatVersionError(
+            f"{source}: 'version': this fvvgraph reads version {known} of '{expected}', "
+            f"got {version!r}"
+        )
+
+
+def read_versioned_json(path: PathLike, kind: str, versions: tuple[int, ...] = (1,)) -> Any:
+    """Read a JSON file written by fvvgraph and check its format and version."""
+    document = read_json(path)
+    check_format(document, path, kind, versions)
+    return document
+
+
+def save_npz(path: PathLike, arrays: Mapping[str, np.ndarray]) -> Path:
+    """Write arrays to a compressed ``.npz`` atomically (object arrays are refused)."""
+    for key, value in arrays.items():
+        if np.asarray(value).dtype == object:
+            raise TypeError(f"{key}: object arrays would need pickle")
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+    return Path(path)
+
+
+def load_npz(path: PathLike) -> dict[str, np.ndarray]:
+    """Read every array of an ``.npz`` file, refusing pickled content."""
+    p = Path(path)
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except FileNotFoundError as exc:
+        raise input_error(p, "file not found") from exc
+    except (OSError, ValueError, EOFError) as exc:
+        raise input_error(p, f"not a readable .npz file ({exc})") from exc
+
+
+def open_text(path: PathLike, opener: Callable[..., IO[str]] = open) -> IO[str]:
+    """Open a text file for reading, turning a missing file into :class:`InputError`."""
+    try:
+        return opener(path, encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise input_error(path, "file not found") from exc
+    except OSError as exc:
+        raise InputError(f"{path}: cannot open ({exc.strerror or exc})") from exc

@@ -1,0 +1,74 @@
+"""The ``fvvgraph`` command: argument parsing and error reporting, no logic of its own.
+
+Each subcommand lives in ``fvvgraph/cli/<name>.py`` and provides ``register(subparsers)``, which adds
+its parser and sets ``run=<function(args) -> int>``. Exit status: 0 success, 2 bad input or usage
+(one line naming the file, the field and what was expected), 1 internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+import traceback
+from collections.abc import Sequence
+
+from fvvgraph.errors import FvvGraphError, GLUnavailableError, InputError
+
+__all__ = ["main"]
+
+#: Subcommands in the order ``--help`` lists them (the data flow's order).
+COMMANDS = (
+    "demo", "pose2d", "triangulate", "detect", "build", "walk", "play", "quality", "budget",
+    "export", "evaluate",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fvvgraph import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="fvvgraph",
+        description="Motion graphs for free-viewpoint video, from skeletons, before reconstruction.",
+    )
+    parser.add_argument("--version", action="version", version=f"fvvgraph {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="log more (-v: info, -vv: debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"fvvgraph.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"fvvgraph.cli.{name}":
+                continue  # that command has not landed in this build
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.run(args) or 0)
+    except GLUnavailableError as exc:
+        print(f"fvvgraph {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except (InputError, FvvGraphError) as exc:
+        print(f"fvvgraph {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"fvvgraph {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception:  # an internal error: say so and keep the traceback for the bug report
+        traceback.print_exc()
+        print(f"fvvgraph {args.command}: internal error (please report it with the traceback above)",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,207 @@
+"""``Clip``: a take (or part of one) as 3D joint positions over time, and its ``.npz`` file."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from fvvgraph._io import load_npz, save_npz
+from fvvgraph.errors import FormatVersionError, InputError, input_error
+from fvvgraph.skeleton import SkeletonLayout
+
+__all__ = ["CLIP_FORMAT", "CLIP_VERSION", "Clip", "load_clip", "save_clip"]
+
+CLIP_FORMAT = "fvvgraph.clip"
+CLIP_VERSION = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """3D joint positions of one performer over time.
+
+    Parameters
+    ----------
+    positions : (F, J, 3) float64, metres
+        Joint positions, Y up. Missing joints are NaN.
+    confidence : (F, J) float64 in [0, 1]
+        Per-joint confidence; forced to 0 wherever a position is NaN.
+    fps : float
+        Frames per second.
+    name : str
+        Unique name of the clip within a project (``walk_03``).
+    layout : SkeletonLayout
+        What each of the J joints is.
+    labels : tuple of str
+        Designer-facing labels (``"walk"``, ``"stop"``); used by goal-directed walks.
+    extras : mapping of str to array with leading axis F
+        Per-frame diagnostics carried along (e.g. triangulation's ``n_cameras (F, J)`` and
+        ``reprojection_px (F, J)``); saved with the clip.
+    source : str
+        Where the clip came from (a file path, ``"test.bvh[120:300]"``), for messages.
+    """
+
+    positions: np.ndarray
+    confidence: np.ndarray
+    fps: float
+    name: str
+    layout: SkeletonLayout
+    labels: tuple[str, ...] = ()
+    extras: Mapping[str, np.ndarray] = field(default_factory=dict)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        where = f"clip '{self.name}'" + (f" ({self.source})" if self.source else "")
+        pos = np.array(self.positions, dtype=np.float64)
+        if pos.ndim != 3 or pos.shape[2] != 3:
+            raise input_error(where, f"must be (F, J, 3), got {pos.shape}", field="'positions'")
+        if pos.shape[0] == 0:
+            raise input_error(where, "has 0 frames; a clip needs at least one", field="'positions'")
+        if pos.shape[1] != self.layout.n_joints:
+            raise input_error(
+                where,
+                f"has {pos.shape[1]} joints but layout '{self.layout.name}' has "
+                f"{self.layout.n_joints}",
+                field="'positions'",
+            )
+        conf = np.array(self.confidence, dtype=np.float64)
+        if conf.shape != pos.shape[:2]:
+            raise input_error(
+                where, f"must be (F, J) = {pos.shape[:2]}, got {conf.shape}", field="'confidence'"
+            )
+        if not np.isfinite(self.fps) or self.fps <= 0:
+            raise input_error(where, f"must be a positive number, got {self.fps!r}", field="'fps'")
+        missing = np.isnan(pos).any(axis=2)
+        pos[missing] = np.nan
+        conf = np.where(missing | ~np.isfinite(conf), 0.0, np.clip(conf, 0.0, 1.0))
+        extras = {}
+        for key, value in dict(self.extras).items():
+            arr = np.asarray(value)
+            if arr.ndim == 0 or arr.shape[0] != pos.shape[0]:
+                raise input_error(
+                    where, f"must have {pos.shape[0]} frames first, got {arr.shape}",
+                    field=f"extras '{key}'",
+                )
+            arr = arr.copy()
+            arr.flags.writeable = False
+            extras[str(key)] = arr
+        pos.flags.writeable = False
+        conf.flags.writeable = False
+        object.__setattr__(self, "positions", pos)
+        object.__setattr__(self, "confidence", conf)
+        object.__setattr__(self, "fps", float(self.fps))
+        object.__setattr__(self, "name", str(self.name))
+        object.__setattr__(self, "labels", tuple(str(label) for label in self.labels))
+        object.__setattr__(self, "extras", MappingProxyType(extras))
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames F."""
+        return int(self.positions.shape[0])
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints J."""
+        return int(self.positions.shape[1])
+
+    @property
+    def duration(self) -> float:
+        """Length in seconds (``F / fps``)."""
+        return self.n_frames / self.fps
+
+    def __len__(self) -> int:
+        return self.n_frames
+
+    def __repr__(self) -> str:
+        return (
+            f"Clip({self.name!r}, {self.n_frames} frames at {self.fps:g} fps, "
+            f"layout={self.layout.name}, labels={list(self.labels)})"
+        )
+
+    def slice(self, start: int, stop: int, name: str | None = None,
+              labels: tuple[str, ...] | None = None) -> Clip:
+        """Frames ``[start, stop)`` as a new clip (extras sliced too)."""
+        if not (0 <= start < stop <= self.n_frames):
+            raise InputError(
+                f"clip '{self.name}': frame range [{start}, {stop}) is outside [0, {self.n_frames})"
+            )
+        return replace(
+            self,
+            positions=self.positions[start:stop],
+            confidence=self.confidence[start:stop],
+            extras={k: v[start:stop] for k, v in self.extras.items()},
+            name=name if name is not None else f"{self.name}[{start}:{stop}]",
+            labels=self.labels if labels is None else labels,
+            source=f"{self.source or self.name}[{start}:{stop}]",
+        )
+
+    def with_(self, **changes: Any) -> Clip:
+        """A copy with some fields replaced (validated again)."""
+        return replace(self, **changes)
+
+    def valid_mask(self) -> np.ndarray:
+        """``(F, J) bool``: joints with a position."""
+        return ~np.isnan(self.positions[..., 0])
+
+
+def save_clip(clip: Clip, path: str | os.PathLike[str]) -> Path:
+    """Write ``clip`` to a versioned ``.npz`` atomically (no pickle) and return the path."""
+    meta = {
+        "format": CLIP_FORMAT,
+        "version": CLIP_VERSION,
+        "name": clip.name,
+        "fps": clip.fps,
+        "labels": list(clip.labels),
+        "source": clip.source,
+        "layout": clip.layout.to_dict(),
+        "units": "metres, Y up",
+    }
+    arrays: dict[str, np.ndarray] = {
+        "meta": np.array(json.dumps(meta)),
+        "positions": clip.positions,
+        "confidence": clip.confidence,
+    }
+    for key, value in clip.extras.items():
+        arrays[f"extra__{key}"] = value
+    return save_npz(path, arrays)
+
+
+def load_clip(path: str | os.PathLike[str]) -> Clip:
+    """Read a clip written by :func:`save_clip`; a foreign or newer file raises a clear error."""
+    data = load_npz(path)
+    if "meta" not in data:
+        raise input_error(path, "missing; not an fvvgraph clip file", field="'meta'")
+    try:
+        meta = json.loads(str(data["meta"]))
+    except json.JSONDecodeError as exc:
+        raise input_error(path, "is not valid JSON", field="'meta'") from exc
+    if meta.get("format") != CLIP_FORMAT:
+        raise FormatVersionError(
+            f"{path}: 'format': expected '{CLIP_FORMAT}', got {meta.get('format')!r}"
+        )
+    if meta.get("version") != CLIP_VERSION:
+        raise FormatVersionError(
+            f"{path}: 'version': this fvvgraph reads version {CLIP_VERSION}, "
+            f"got {meta.get('version')!r}"
+        )
+    for key in ("positions", "confidence"):
+        if key not in data:
+            raise input_error(path, "missing", field=f"'{key}'")
+    layout = SkeletonLayout.from_dict(meta["layout"], source=f"{path}: 'layout'")
+    extras = {k[len("extra__"):]: v for k, v in data.items() if k.startswith("extra__")}
+    return Clip(
+        positions=data["positions"],
+        confidence=data["confidence"],
+        fps=float(meta["fps"]),
+        name=str(meta["name"]),
+        layout=layout,
+        labels=tuple(meta.get("labels", ())),
+        extras=extras,
+        source=str(path),
+    )
