@@ -1,0 +1,99 @@
+"""Segmenting takes into stand / start / walk / stop / turn clips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fvvgraph.clip import Clip
+from fvvgraph.detector.segment import SEGMENT_LABELS, segment_frames, segment_take
+from fvvgraph.errors import InputError
+from fvvgraph.skeleton import SkeletonLayout
+
+FPS = 30.0
+LAYOUT = SkeletonLayout("stick", ("Hips", "LHip", "RHip", "Head"), (-1, 0, 0, 0))
+
+
+def _clip_from_path(speed: np.ndarray, yaw_rate_deg: np.ndarray, name: str = "take") -> Clip:
+    """A stick figure whose root moves at ``speed`` (m/s) facing its heading (turning at a rate)."""
+    heading = np.cumsum(np.radians(yaw_rate_deg)) / FPS
+    facing = np.stack([np.sin(heading), np.zeros_like(heading), np.cos(heading)], axis=1)
+    root = np.cumsum(facing * speed[:, None] / FPS, axis=0) + [0.0, 0.9, 0.0]
+    left = np.cross([0.0, 1.0, 0.0], facing)  # the performer's left when facing `facing`
+    pos = np.stack([root, root + 0.1 * left, root - 0.1 * left, root + [0.0, 0.8, 0.0]], axis=1)
+    return Clip(pos, np.ones(pos.shape[:2]), FPS, name, LAYOUT)
+
+
+def _scripted_take() -> tuple[Clip, list[tuple[str, float, float]]]:
+    """stand 2 s, start (0 → 1 m/s in 1 s), walk 3 s, turn 90° walking, walk 3 s, stop, stand 2 s."""
+    script = [("stand", 2.0, 0.0), ("start", 1.0, None), ("walk", 3.0, 1.0), ("turn", 1.0, 1.0),
+              ("walk", 3.0, 1.0), ("stop", 1.0, None), ("stand", 2.0, 0.0)]
+    speed, rate = [], []
+    for label, seconds, v in script:
+        n = round(seconds * FPS)
+        if label == "start":
+            speed.append(np.linspace(0.0, 1.0, n))
+        elif label == "stop":
+            speed.append(np.linspace(1.0, 0.0, n))
+        else:
+            speed.append(np.full(n, v))
+        rate.append(np.full(n, 90.0 / seconds if label == "turn" else 0.0))
+    expected = [(label, seconds, 0.0) for label, seconds, _ in script]
+    return _clip_from_path(np.concatenate(speed), np.concatenate(rate)), expected
+
+
+def test_scripted_take_gives_the_scripted_labels_in_order() -> None:
+    clip, script = _scripted_take()
+    segments = segment_frames(clip)
+    labels = [s.label for s in segments]
+    assert labels == [label for label, _, _ in script]
+    # boundaries land within 0.35 s of the scripted ones (speed thresholds and smoothing move them)
+    scripted_bounds = np.cumsum([round(seconds * FPS) for _, seconds, _ in script])[:-1]
+    found_bounds = [s.stop for s in segments[:-1]]
+    np.testing.assert_allclose(found_bounds, scripted_bounds, atol=0.35 * FPS)
+
+
+def test_segments_cover_the_take_contiguously() -> None:
+    clip, _ = _scripted_take()
+    segments = segment_frames(clip)
+    assert segments[0].start == 0 and segments[-1].stop == clip.n_frames
+    assert all(a.stop == b.start for a, b in zip(segments, segments[1:], strict=False))
+
+
+def test_turn_in_place_is_a_turn_and_slow_sway_is_not() -> None:
+    n = round(6 * FPS)
+    rate = np.zeros(n)
+    rate[60:120] = 90.0  # 180 degrees in 2 s while standing
+    clip = _clip_from_path(np.zeros(n), rate)
+    assert [s.label for s in segment_frames(clip)] == ["stand", "turn", "stand"]
+    sway = _clip_from_path(np.zeros(n), 20.0 * np.sin(np.linspace(0, 12 * np.pi, n)))
+    assert [s.label for s in segment_frames(sway)] == ["stand"]
+
+
+def test_clips_are_named_and_labelled_per_kind() -> None:
+    clip, _ = _scripted_take()
+    clips = segment_take(clip, take="t1")
+    assert [c.name for c in clips] == ["t1_stand_01", "t1_start_01", "t1_walk_01", "t1_turn_01",
+                                       "t1_walk_02", "t1_stop_01", "t1_stand_02"]
+    assert all(c.labels == (c.name.split("_")[1],) for c in clips)
+    assert sum(c.n_frames for c in clips) == clip.n_frames
+
+
+def test_a_joint_missing_everywhere_is_refused() -> None:
+    clip, _ = _scripted_take()
+    pos = clip.positions.copy()
+    pos[:, 1] = np.nan
+    with pytest.raises(InputError, match="missing in every frame"):
+        segment_frames(clip.with_(positions=pos))
+
+
+@pytest.mark.network
+def test_real_takes_hold_every_kind(mocap_takes) -> None:
+    from fvvgraph.detector.mocap import read_bvh
+
+    for path in mocap_takes:
+        take = read_bvh(path)
+        clips = segment_take(take)
+        kinds = {c.labels[0] for c in clips}
+        assert kinds == set(SEGMENT_LABELS), (path.name, kinds)
+        assert sum(c.n_frames for c in clips) == take.n_frames
