@@ -1,0 +1,62 @@
+"""``fvvgraph budget graph.json``: frames to reconstruct, seconds, and the cost against all."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+_DESCRIPTION = """\
+The frames the graph (or the given walks) plays, per take, widened by handles for blending and
+merged; their seconds; and the paper's cost model: reconstruction per minute of content used,
+plus 2D pose estimation over every captured frame on the render farm, against reconstructing
+everything captured.
+"""
+
+
+def register(subparsers: Any) -> None:
+    from fvvgraph.graph.budget import CostRates
+
+    d = CostRates()
+    parser = subparsers.add_parser(
+        "budget", help="frames to reconstruct and what they cost",
+        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("graph", type=Path, metavar="GRAPH_JSON", help="graph.json")
+    parser.add_argument("--walk", action="append", type=Path, metavar="WALK_JSON",
+                        help="budget only what these walks play (repeatable)")
+    parser.add_argument("--handles", type=int, metavar="FRAMES",
+                        help="frames added each side of each range (default: longest blend)")
+    parser.add_argument("--per-minute", type=float, default=d.per_minute_reconstruction,
+                        help="reconstruction price per minute of content (default: %(default)s)")
+    parser.add_argument("--farm-per-minute", type=float, default=d.render_farm_per_minute,
+                        help="render farm price per minute (default: %(default)s)")
+    parser.add_argument("--pose-fps", type=float, default=d.pose_fps_per_gpu,
+                        help="2D pose estimation frames per second per node "
+                             "(default: %(default)s)")
+    parser.add_argument("--render-nodes", type=int, default=d.render_nodes,
+                        help="render farm nodes (default: %(default)s)")
+    parser.add_argument("--cameras", type=int, default=d.cameras,
+                        help="camera streams (default: %(default)s)")
+    parser.add_argument("--currency", default=d.currency, help="(default: %(default)s)")
+    parser.add_argument("--json", type=Path, metavar="PATH",
+                        help="also write the budget as JSON (format fvvgraph.budget v1)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fvvgraph._io import write_json
+    from fvvgraph.graph.budget import CostRates, frame_budget
+    from fvvgraph.graph.io import read_graph, read_walk
+
+    graph = read_graph(args.graph)
+    walks = [read_walk(p, graph) for p in args.walk] if args.walk else None
+    rates = CostRates(args.per_minute, args.farm_per_minute, args.pose_fps, args.render_nodes,
+                      args.cameras, args.currency)
+    budget = frame_budget(graph, walks, handles=args.handles, rates=rates)
+    print(budget.format())
+    if args.json is not None:
+        write_json(args.json, {"format": "fvvgraph.budget", "version": 1,
+                               "graph": str(args.graph), **budget.to_dict()})
+    return 0

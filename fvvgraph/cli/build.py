@@ -1,0 +1,68 @@
+"""``fvvgraph build matches.json --out graph.json``: the pruned motion graph."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+_DESCRIPTION = """\
+Split every clip at its match points, join the pieces with continuations and transitions (both
+directions of every match; a cut plays the source's matched frame i, then the target's frame j+1),
+and prune to one strongly connected component so no walk ever gets stuck. Writes graph.json
+(format fvvgraph.graph v1, JSON Schema in the package) and prints what pruning cut.
+"""
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "build", help="match points -> pruned motion graph (graph.json)",
+        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("matches", type=Path, metavar="MATCHES_JSON", help="matches.json")
+    parser.add_argument("--out", required=True, type=Path, metavar="GRAPH_JSON",
+                        help="the graph.json to write")
+    parser.add_argument("--labels", type=Path, metavar="LABELS_TOML",
+                        help="labels.toml overriding the labels the matches file gives")
+    parser.add_argument("--prune", choices=("largest", "labels", "none"), default="largest",
+                        help="largest: the strongly connected component with most frames; labels: "
+                             "the one keeping most labels (default: %(default)s)")
+    parser.add_argument("--keep-label", action="append", metavar="LABEL", dest="keep_labels",
+                        help="with --prune labels: a label that must be kept (repeatable; "
+                             "default: all)")
+    parser.add_argument("--max-cost", type=float, metavar="METRES",
+                        help="drop match points scoring above this (metres summed over joints)")
+    parser.add_argument("--blend", type=float, default=0.2, metavar="SECONDS",
+                        help="cross-fade after each cut (default: %(default)s s)")
+    parser.add_argument("--picture", type=Path, metavar="PNG",
+                        help="also draw the graph (clip timelines and transitions)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fvvgraph.cli._progress import progress_callback
+    from fvvgraph.errors import InputError
+    from fvvgraph.graph.build import build_graph
+    from fvvgraph.graph.io import write_graph
+
+    if args.keep_labels and args.prune != "labels":
+        raise InputError("--keep-label needs --prune labels")
+    with progress_callback("build", total=3) as advance:
+        graph = build_graph(args.matches, labels=args.labels,
+                            prune=None if args.prune == "none" else args.prune,
+                            required_labels=args.keep_labels, max_cost=args.max_cost,
+                            blend_seconds=args.blend, progress=advance)
+    write_graph(graph, args.out)
+    print(f"{graph.nx.number_of_nodes()} nodes, {graph.n_transitions} transitions, "
+          f"{graph.n_frames} of {graph.captured_frames} captured frames, labels: "
+          f"{', '.join(graph.labels) or '(none)'}")
+    if graph.prune_report is not None:
+        print(graph.prune_report.format())
+    if args.picture is not None:
+        from fvvgraph.graph.picture import draw_graph
+
+        draw_graph(graph, args.picture)
+        print(f"wrote {args.picture}")
+    print(f"wrote {args.out}")
+    return 0

@@ -1,0 +1,145 @@
+"""``fvvgraph detect CLIPS... --out matches.json``: match points between 3D clips."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import textwrap
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from fvvgraph.detector.presets import PRESETS
+
+__all__ = ["register", "run"]
+
+_DESCRIPTION = """\
+Compare every pair of clips (each clip with itself too) frame by frame: summed joint distance
+after the best rotation about the up axis, averaged over a temporal window, and keep the frame
+pairs below a threshold as match points. Writes matches.json (format fvvgraph.matches v1).
+"""
+
+
+def _epilog() -> str:
+    from fvvgraph.detector.matchpoints import THRESHOLD_SYNTAX
+
+    lines = ["presets:"]
+    for preset in PRESETS.values():
+        settings = (
+            f"(window {preset.window}, threshold {preset.threshold}, alignment "
+            f"{preset.alignment}, local minima {'on' if preset.local_minima else 'off'}, "
+            f"self exclusion {preset.self_exclusion} frames)"
+        )
+        lines.append(textwrap.fill(f"{preset.name}: {preset.description} {settings}", 88,
+                                   initial_indent="  ", subsequent_indent="    "))
+    lines += ["", "threshold syntax:",
+              textwrap.fill(THRESHOLD_SYNTAX, 88, initial_indent="  ", subsequent_indent="  ")]
+    return "\n".join(lines)
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "detect",
+        help="match points between clips (.npz, .bvh, .trc) -> matches.json",
+        description=_DESCRIPTION,
+        epilog=_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("clips", nargs="+", metavar="CLIP", type=Path,
+                        help="clip files: fvvgraph .npz, .bvh or .trc")
+    parser.add_argument("--out", required=True, type=Path, metavar="MATCHES_JSON",
+                        help="the matches.json to write")
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
+                        help="detector parameters (default: %(default)s; see below)")
+    parser.add_argument("--window", type=int, metavar="T",
+                        help="temporal window half-width in frames (overrides the preset)")
+    parser.add_argument("--threshold", metavar="SPEC",
+                        help="match threshold (overrides the preset; syntax below)")
+    parser.add_argument("--heatmaps", type=Path, metavar="DIR",
+                        help="also write a PNG heatmap of each pair's filtered scores here")
+    parser.add_argument("--labels", type=Path, metavar="LABELS_TOML",
+                        help="labels.toml giving each clip its labels")
+    parser.set_defaults(run=run)
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "clip"
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from fvvgraph.cli._progress import progress_callback
+    from fvvgraph.detector.distance import per_joint_mm
+    from fvvgraph.detector.matchpoints import (
+        Threshold,
+        filtered_matrices,
+        match_points_from_matrices,
+        n_frame_pairs,
+        write_matches,
+    )
+    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.detector.presets import get_preset
+    from fvvgraph.errors import InputError
+    from fvvgraph.labels import default_label, read_labels
+
+    preset = get_preset(args.preset)
+    threshold = Threshold.parse(args.threshold if args.threshold is not None
+                                else preset.threshold)
+    if args.window is not None and args.window < 0:
+        raise InputError(f"--window: expected an integer >= 0 (frames), got {args.window}")
+    table = read_labels(args.labels) if args.labels is not None else None
+    clips = []
+    for path in args.clips:
+        clip = read_clip_file(path)
+        explicit = table.explicit_labels(clip.name) if table is not None else ()
+        labels = explicit or clip.labels or (default_label(clip.name),)
+        clips.append(clip.with_(labels=tuple(labels)))
+    counts = Counter(c.name for c in clips)
+    dupes = {n: [str(p) for p, c in zip(args.clips, clips, strict=True) if c.name == n]
+             for n, k in counts.items() if k > 1}
+    if dupes:
+        listed = "; ".join(f"'{n}' from {', '.join(paths)}" for n, paths in dupes.items())
+        raise InputError(f"clip names must be unique, repeated: {listed}")
+
+    with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
+        matrices = list(filtered_matrices(clips, preset, window=args.window, progress=advance))
+    matchset = match_points_from_matrices(clips, matrices, preset, window=args.window,
+                                          threshold=threshold)
+    if args.heatmaps is not None:
+        _heatmaps(args.heatmaps, clips, matrices, matchset)
+    write_matches(args.out, matchset, list(args.clips))
+
+    n_joints = clips[0].n_joints
+    cut = float(matchset.parameters["threshold"]["metres"])
+    resolved = (f"{cut:.3f} m = {float(per_joint_mm(cut, n_joints)):.1f} mm/joint"
+                if np.isfinite(cut) else "unresolved: no comparable frame pairs")
+    print(f"{len(matchset.pairs)} pairs of {len(clips)} clips, {matchset.n_matches} match points "
+          f"(preset {preset.name}, window {matchset.parameters['window']}, threshold "
+          f"{threshold.spec} = {resolved})")
+    for pair in matchset.pairs:
+        name = f"{clips[pair.a].name} x {clips[pair.b].name}"
+        if pair.best is None:
+            print(f"  {name}: no comparable frames")
+        else:
+            print(f"  {name}: {pair.count} match points, best {pair.best.score_per_joint_mm:.1f} "
+                  f"mm/joint at frames ({pair.best.i}, {pair.best.j})")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _heatmaps(folder: Path, clips: list[Any], matrices: list[Any], matchset: Any) -> None:
+    import numpy as np
+
+    from fvvgraph.plots import plot_score_heatmap
+
+    cols = matchset.matches
+    for a, b, scores in matrices:
+        sel = (cols["a"] == a) & (cols["b"] == b)
+        marks = np.stack([cols["i"][sel], cols["j"][sel]], axis=1)
+        name_a, name_b = clips[a].name, clips[b].name
+        plot_score_heatmap(
+            scores, folder / f"{_safe(name_a)}__{_safe(name_b)}.png",
+            title=f"{name_a} vs {name_b} (window {matchset.parameters['window']})",
+            xlabel=f"frame of {name_b}", ylabel=f"frame of {name_a}", matches=marks,
+        )

@@ -1,0 +1,91 @@
+"""``fvvgraph play graph.json``: walk the motion graph in a window, or render a preview offscreen."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from typing import Any
+
+from fvvgraph.errors import InputError
+
+__all__ = ["register"]
+
+_MODES = ("skeleton", "proxy")
+_TRANSITIONS = ("cut", "blend")
+_CAMERAS = ("follow", "orbit")
+
+
+def _size(text: str) -> tuple[int, int]:
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not match:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}")
+    return int(match.group(1)), int(match.group(2))
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "play", help="play the motion graph interactively, or render a preview offscreen",
+        description="Walk a motion graph over skeletons or proxy meshes. In the window, keys "
+                    "1-9 request labels (the HUD lists them), R toggles the random walk, Space "
+                    "pauses, . steps, +/- change speed, C cut/blend, P proxy, O orbit, Esc quits.")
+    p.add_argument("graph", help="graph.json written by `fvvgraph build`")
+    p.add_argument("--offscreen", action="store_true",
+                   help="render headless (EGL) to --out instead of opening a window")
+    p.add_argument("--frames", type=int, default=300, help="frames to render offscreen (300)")
+    p.add_argument("--out", help="offscreen output: preview.mp4 (every frame) or preview.png "
+                                 "(the last frame); implies --offscreen")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random walk (0)")
+    p.add_argument("--to", nargs="+", metavar="LABEL", default=[],
+                   help="labels to request in turn (a goal-directed walk)")
+    p.add_argument("--no-random", action="store_true",
+                   help="while nothing is requested, continue clips instead of walking at random")
+    p.add_argument("--start", metavar="NODE", help="node to start at (default: the first)")
+    p.add_argument("--mode", choices=_MODES, default="skeleton", help="what to draw (skeleton)")
+    p.add_argument("--transition", choices=_TRANSITIONS, default="cut",
+                   help="at a transition: cut (as FVV meshes are sequenced) or blend (cut)")
+    p.add_argument("--camera", choices=_CAMERAS, default="follow", help="camera (follow)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed (1.0)")
+    p.add_argument("--size", type=_size, default=(1280, 720), help="image size WxH (1280x720)")
+    p.add_argument("--no-hud", action="store_true", help="leave the text overlay out")
+    p.add_argument("--seconds", type=float, help="close the window after this many seconds")
+    p.set_defaults(run=run)
+
+
+def _load(path: str) -> tuple[Any, Any]:
+    from fvvgraph.graph import read_graph  # type: ignore[attr-defined]
+    from fvvgraph.graph.frames import load_clips
+
+    graph = read_graph(path)
+    return graph, load_clips(graph)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fvvgraph.player.session import make_player
+
+    offscreen = args.offscreen or args.out is not None
+    if offscreen and args.out is None:
+        raise InputError("--offscreen needs --out preview.mp4 or --out preview.png")
+    if args.frames < 1:
+        raise InputError(f"--frames must be a positive integer, got {args.frames}")
+    graph, clips = _load(args.graph)
+    player = make_player(
+        graph, clips, rng=args.seed, start=args.start, random=not args.no_random,
+        transition=args.transition, goals=args.to, mode=args.mode, camera=args.camera,
+        speed=args.speed, hud=not args.no_hud, source=args.graph)
+    if offscreen:
+        from fvvgraph.cli._progress import progress_callback
+        from fvvgraph.player.offscreen import write_preview
+
+        with progress_callback("rendering", total=args.frames) as advance:
+            path = write_preview(player, args.out, frames=args.frames, size=args.size,
+                                 progress=advance)
+        width, height = args.size
+        print(f"wrote {path} ({args.frames} frames at {player.fps:g} fps, {width}x{height}, "
+              f"{args.mode}, {args.transition})")
+        return 0
+    from fvvgraph.player.window import run_window
+
+    result = run_window(player, size=args.size, max_seconds=args.seconds)
+    print(f"played {result.frames} frames in {result.seconds:.1f} s", file=sys.stderr)
+    return 0

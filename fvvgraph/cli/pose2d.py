@@ -1,0 +1,74 @@
+"""``fvvgraph pose2d VIDEOS_OR_IMAGES --out CAPTURE``: camera videos/images → OpenPose JSON."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register"]
+
+
+def register(subparsers: Any) -> None:
+    from fvvgraph.detector.pose2d.adapters import ADAPTERS
+    from fvvgraph.detector.pose2d.run import BOOTSTRAPS, BUNDLED_MODELS, DEFAULT_MODEL
+
+    p = subparsers.add_parser(
+        "pose2d",
+        help="camera videos or image folders -> OpenPose BODY_25 JSON capture (onnxruntime)",
+        description=(
+            "Estimate the performer's 2D keypoints in every frame of every camera with an ONNX "
+            "pose model and write the capture folder `fvvgraph triangulate` reads: "
+            "CAPTURE/keypoints/<camera>/<camera>_<frame>_keypoints.json (BODY_25)."
+        ),
+    )
+    p.add_argument("inputs", nargs="+", metavar="VIDEOS_OR_IMAGES",
+                   help="per camera a video or an image folder, or a folder holding them "
+                        "(or a capture folder with videos/ or images/); cameras are named after "
+                        "the file or folder")
+    p.add_argument("--out", required=True, type=Path, metavar="CAPTURE",
+                   help="capture folder to write")
+    p.add_argument("--model", default=None, metavar="MODEL",
+                   help=f"ONNX model file, or a bundled one: {', '.join(sorted(BUNDLED_MODELS))} "
+                        f"(default {DEFAULT_MODEL})")
+    p.add_argument("--adapter", default="auto", choices=["auto", *ADAPTERS],
+                   help="how to read the model (default: detected from its inputs and outputs)")
+    p.add_argument("--bootstrap", default="auto", choices=list(BOOTSTRAPS),
+                   help="how a top-down model finds the performer with no track: the bundled "
+                        "bottom-up model (paf, the default) or the whole image")
+    p.add_argument("--calibration", type=Path, default=None, metavar="FILE",
+                   help="calibration copied unchanged into the capture (ready to triangulate)")
+    p.add_argument("--threads", type=int, default=2,
+                   help="intra-op CPU threads of onnxruntime (default 2; 0: onnxruntime chooses)")
+    p.add_argument("--provider", action="append", default=None, metavar="NAME",
+                   help="onnxruntime execution provider (repeatable, e.g. cuda); "
+                        "default: the best available")
+    p.add_argument("--max-frames", type=int, default=None, metavar="N",
+                   help="stop after N frames per camera")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fvvgraph.cli._progress import progress_callback
+    from fvvgraph.detector.pose2d.capture import estimate_capture
+    from fvvgraph.detector.pose2d.sources import discover_sources
+
+    if args.threads < 0:
+        from fvvgraph.errors import InputError
+
+        raise InputError(f"--threads must be 0 or more, got {args.threads}")
+    sources = discover_sources(args.inputs)
+    frames = [s.n_frames for s in sources]
+    total = None if any(n is None for n in frames) else sum(
+        min(n, args.max_frames) if args.max_frames else n for n in frames  # type: ignore[type-var]
+    )
+    with progress_callback("pose2d", total) as advance:
+        out = estimate_capture(
+            sources, args.out, calibration=args.calibration, model=args.model,
+            adapter=args.adapter, bootstrap=args.bootstrap, providers=args.provider,
+            threads=args.threads or None, max_frames=args.max_frames, progress=advance,
+        )
+    names = ", ".join(s.name for s in sources)
+    print(f"wrote {out / 'keypoints'} ({len(sources)} cameras: {names})", file=sys.stdout)
+    return 0

@@ -1,0 +1,60 @@
+"""``fvvgraph quality graph.json --require ...``: graph-quality checks for content CI."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+
+def _epilog() -> str:
+    from fvvgraph.graph.quality import METRICS
+
+    lines = ["requirements: METRIC[LABEL] OP VALUE, OP one of >= <= > < == =, e.g.",
+             "  --require kept>=0.5 --require response[walk]<=90 --require reachable=walk,stop",
+             "metrics:"]
+    lines += [f"  {name:<14} {desc}" for name, (desc, _) in METRICS.items()]
+    lines += ["exit status: 0 all hold, 1 a requirement failed, 2 bad input or requirement"]
+    return "\n".join(lines)
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "quality", help="measure a graph; exit 1 if a --require fails",
+        description="Frames kept, components, label reachability and response times, "
+                    "transition costs, branching and the longest stretch without a choice.",
+        epilog=_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("graph", type=Path, metavar="GRAPH_JSON", help="graph.json")
+    parser.add_argument("--require", action="append", default=[], metavar="REQ",
+                        help="a requirement (repeatable; syntax below)")
+    parser.add_argument("--json", type=Path, metavar="PATH",
+                        help="also write the figures as JSON (format fvvgraph.quality v1)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from fvvgraph._io import write_json
+    from fvvgraph.graph.io import read_graph
+    from fvvgraph.graph.quality import check_requirements, graph_quality, parse_requirement
+
+    requirements = [parse_requirement(r) for r in args.require]  # malformed: exit 2 first
+    graph = read_graph(args.graph)
+    report = graph_quality(graph)
+    failures = check_requirements(report, requirements)
+    print(report.format())
+    if args.json is not None:
+        write_json(args.json, {"format": "fvvgraph.quality", "version": 1,
+                               "graph": str(args.graph), "requirements": args.require,
+                               "failures": failures, "figures": report.to_dict()})
+    if failures:
+        print(f"{len(failures)} of {len(requirements)} requirement(s) failed:", file=sys.stderr)
+        for line in failures:
+            print(f"  {line}", file=sys.stderr)
+        return 1
+    if requirements:
+        print(f"all {len(requirements)} requirement(s) hold")
+    return 0

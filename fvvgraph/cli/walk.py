@@ -1,0 +1,64 @@
+"""``fvvgraph walk graph.json (--random N | --to LABEL ...) --out walk.json``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+_DESCRIPTION = """\
+A random walk of N frames (seeded), or the cheapest walk through nodes carrying the given labels
+in order (--to stand walk stop), minimising cost-weight x transition cost (metres) +
+length-weight x seconds played. Writes walk.json (format fvvgraph.walk v1).
+"""
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "walk", help="random or goal-directed walk on a graph -> walk.json",
+        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("graph", type=Path, metavar="GRAPH_JSON", help="graph.json")
+    what = parser.add_mutually_exclusive_group(required=True)
+    what.add_argument("--random", type=int, metavar="N", help="random walk of N frames")
+    what.add_argument("--to", nargs="+", metavar="LABEL",
+                      help="cheapest walk through these labels, in order")
+    parser.add_argument("--out", required=True, type=Path, metavar="WALK_JSON",
+                        help="the walk.json to write")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    parser.add_argument("--start", metavar="NODE",
+                        help="first node (default: random for --random, cheapest for --to)")
+    parser.add_argument("--p-transition", type=float, metavar="P",
+                        help="--random: chance of cutting where a clip could continue "
+                             "(default: uniform over edges)")
+    parser.add_argument("--cost-weight", type=float, default=1.0,
+                        help="--to: weight per metre of transition cost (default: %(default)s)")
+    parser.add_argument("--length-weight", type=float, default=1.0,
+                        help="--to: weight per second played (default: %(default)s)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fvvgraph.graph.io import read_graph, write_walk
+    from fvvgraph.graph.walk import plan_walk, random_walk, walk_segments
+
+    graph = read_graph(args.graph)
+    if args.random is not None:
+        walk = random_walk(graph, args.random, rng=args.seed, start=args.start,
+                           p_transition=args.p_transition)
+    else:
+        walk = plan_walk(graph, args.to, start=args.start, cost_weight=args.cost_weight,
+                         length_weight=args.length_weight)
+    write_walk(walk, args.out, graph, graph_path=args.graph)
+    segments = walk_segments(graph, walk)
+    frames = sum(b - a for _, a, b in segments)
+    seconds = sum((b - a) / graph.clip(c).fps for c, a, b in segments)
+    cuts = sum(1 for u, v in zip(walk.nodes[:-1], walk.nodes[1:], strict=True)
+               if graph.edge(u, v).is_transition)
+    print(f"{walk.kind} walk: {len(segments)} steps, {frames} frames ({seconds:.1f} s), "
+          f"{cuts} transitions")
+    for clip, a, b in segments:
+        print(f"  {clip} [{a}, {b}) {', '.join(graph.clip(clip).labels)}")
+    print(f"wrote {args.out}")
+    return 0

@@ -1,0 +1,339 @@
+"""BVH motion capture files → :class:`~fvvgraph.clip.Clip` of joint positions (forward kinematics).
+
+Conventions followed (those of the exporters and readers in common use):
+
+* A joint's transform is ``T(offset) · R1 · R2 · R3`` where ``R1..R3`` are its rotation channels
+  in the order the ``CHANNELS`` line declares them (any order, any subset; degrees). So
+  ``Zrotation Yrotation Xrotation`` gives ``Rz @ Ry @ Rx``.
+* Position channels, on any joint, *replace* the matching component of the joint's ``OFFSET``
+  (the root of a typical file repeats its first frame's position as its offset).
+* Positions keep the file's axes (BVH files are Y up by convention); only units are converted.
+* ``Frame Time`` gives the fps; it snaps to the nearest common rate (an integer, or
+  24000/1001, 30000/1001, 60000/1001) whose frame time, printed to the file's decimals, is the
+  file's text (``0.033333`` → 30 fps exactly, not 30.0003).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+from dataclasses import dataclass
+from itertools import chain
+from pathlib import Path
+
+import numpy as np
+
+from fvvgraph.clip import Clip
+from fvvgraph.errors import input_error
+from fvvgraph.skeleton import SkeletonLayout
+
+__all__ = ["BVH_UNITS", "read_bvh", "read_bvh_layout"]
+
+log = logging.getLogger(__name__)
+
+#: Metres per file unit for each ``units`` value of :func:`read_bvh`.
+BVH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
+_AXES = {"X": 0, "Y": 1, "Z": 2}
+_CHANNELS = {f"{a}{kind}" for a in "XYZ" for kind in ("position", "rotation")}
+_COMMON_RATES = [float(r) for r in range(1, 241)] + [24000 / 1001, 30000 / 1001, 60000 / 1001]
+
+PathLike = str | os.PathLike[str]
+
+
+@dataclass
+class _Joint:
+    name: str
+    parent: int
+    offset: np.ndarray
+    channels: tuple[str, ...]
+    column: int  # index of the first channel in a MOTION line
+    end_site: bool = False
+
+
+@dataclass
+class _Hierarchy:
+    joints: list[_Joint]
+    n_channels: int
+    motion_line: int  # 0-based index of the MOTION line
+
+
+def _parse_hierarchy(path: Path, lines: list[str]) -> _Hierarchy:
+    motion = next((n for n, line in enumerate(lines) if line.strip() == "MOTION"), len(lines))
+    tokens = [(tok, n) for n, line in enumerate(lines[: motion + 1]) for tok in line.split()]
+    joints: list[_Joint] = []
+    stack: list[int] = []  # open joints, innermost last
+    column = 0
+    i = 0
+
+    def fail(message: str, at: int) -> Exception:
+        line = tokens[at][1] + 1 if at < len(tokens) else len(lines)
+        return input_error(path, f"line {line}: {message}")
+
+    def numbers(at: int, count: int, what: str) -> np.ndarray:
+        try:
+            return np.array([float(tokens[at + k][0]) for k in range(count)])
+        except (ValueError, IndexError):
+            raise fail(f"{what} needs {count} numbers", at) from None
+
+    if not tokens or tokens[0][0] != "HIERARCHY":
+        raise input_error(path, "line 1: expected 'HIERARCHY' (not a BVH file?)")
+    i = 1
+    while i < len(tokens):
+        tok = tokens[i][0]
+        if tok == "MOTION":
+            if stack:
+                raise fail(f"joint '{joints[stack[-1]].name}' is not closed before MOTION", i)
+            if not joints:
+                raise fail("no ROOT joint before MOTION", i)
+            return _Hierarchy(joints, column, tokens[i][1])
+        if tok in ("ROOT", "JOINT") or (tok == "End" and i + 1 < len(tokens)
+                                          and tokens[i + 1][0] == "Site"):
+            end = tok == "End"
+            if tok == "ROOT" and stack:
+                raise fail("ROOT inside another joint", i)
+            if tok == "JOINT" and not stack:
+                raise fail("JOINT outside any ROOT", i)
+            if end and not stack:
+                raise fail("End Site outside any joint", i)
+            name = "" if end else (tokens[i + 1][0] if i + 1 < len(tokens) else "")
+            if not end and not name:
+                raise fail(f"{tok} needs a name", i)
+            if i + 2 >= len(tokens) or tokens[i + 2][0] != "{":
+                raise fail(f"expected '{{' after {tok} {name}".rstrip(), i)
+            if i + 3 >= len(tokens) or tokens[i + 3][0] != "OFFSET":
+                raise fail(f"expected OFFSET in {tok} {name}".rstrip(), i + 3)
+            offset = numbers(i + 4, 3, "OFFSET")
+            i += 7
+            channels: tuple[str, ...] = ()
+            if not end and i < len(tokens) and tokens[i][0] == "CHANNELS":
+                try:
+                    count = int(tokens[i + 1][0])
+                except (ValueError, IndexError):
+                    raise fail("CHANNELS needs a count", i) from None
+                channels = tuple(t for t, _ in tokens[i + 2 : i + 2 + count])
+                bad = [c for c in channels if c not in _CHANNELS]
+                if len(channels) != count or bad:
+                    raise fail(f"CHANNELS of '{name}': expected {count} of "
+                               f"{sorted(_CHANNELS)}, got {list(channels)}", i)
+                i += 2 + count
+            parent = stack[-1] if stack else -1
+            if end:
+                name = f"{joints[parent].name}_End"
+            joints.append(_Joint(name, parent, offset, channels, column, end))
+            column += len(channels)
+            stack.append(len(joints) - 1)
+            continue
+        if tok == "}":
+            if not stack:
+                raise fail("unbalanced '}'", i)
+            stack.pop()
+            i += 1
+            continue
+        raise fail(f"unexpected {tok!r} in HIERARCHY", i)
+    raise input_error(path, "no MOTION section")
+
+
+def _read_lines(path: Path) -> list[str]:
+    try:
+        return Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
+    except FileNotFoundError as exc:
+        raise input_error(path, "file not found") from exc
+    except OSError as exc:
+        raise input_error(path, f"cannot read ({exc.strerror or exc})") from exc
+
+
+def _layout(hierarchy: _Hierarchy, name: str, include_end_sites: bool) -> tuple[SkeletonLayout,
+                                                                                  list[int]]:
+    """The layout and, for each of its joints, the index into ``hierarchy.joints``."""
+    keep = [j for j, jt in enumerate(hierarchy.joints) if include_end_sites or not jt.end_site]
+    new = {old: k for k, old in enumerate(keep)}
+    names = [hierarchy.joints[j].name for j in keep]
+    # an End Site named like a real joint (rare) gets a numbered name
+    for k, n in enumerate(names):
+        if names.count(n) > 1 and hierarchy.joints[keep[k]].end_site:
+            names[k] = f"{n}{k}"
+    parents = [new.get(hierarchy.joints[j].parent, -1) for j in keep]
+    return SkeletonLayout(name, tuple(names), tuple(parents)), keep
+
+
+def read_bvh_layout(path: PathLike, *, include_end_sites: bool = False) -> SkeletonLayout:
+    """The skeleton of a BVH file (joints in file order, parents from the hierarchy).
+
+    The layout is named after the file stem; End Sites, if included, are ``<parent>_End``.
+    """
+    p = Path(path)
+    lines = _read_lines(p)
+    return _layout(_parse_hierarchy(p, lines), p.stem, include_end_sites)[0]
+
+
+def _motion(path: Path, lines: list[str], hierarchy: _Hierarchy) -> tuple[np.ndarray, float, str]:
+    """``(F, n_channels)`` channel values, the frame time (s) and its text."""
+    at = hierarchy.motion_line + 1
+    header: dict[str, str] = {}
+    for key in ("Frames", "Frame Time"):
+        while at < len(lines) and not lines[at].strip():
+            at += 1
+        m = re.match(rf"\s*{key}\s*:\s*(\S+)\s*$", lines[at] if at < len(lines) else "")
+        if m is None:
+            raise input_error(path, f"line {at + 1}: expected '{key}: <number>' after MOTION")
+        header[key] = m.group(1)
+        at += 1
+    try:
+        n_frames = int(header["Frames"])
+        frame_time = float(header["Frame Time"])
+    except ValueError:
+        raise input_error(path, f"line {at - 1}: 'Frames' must be an integer and 'Frame Time' "
+                          f"a number, got {header}") from None
+    if n_frames <= 0:
+        raise input_error(path, f"'Frames' is {n_frames}: the clip has no frames; a clip needs "
+                          "at least one")
+    if not (np.isfinite(frame_time) and frame_time > 0):
+        raise input_error(path, f"'Frame Time' must be a positive number, got {frame_time}")
+    C = hierarchy.n_channels
+    rows = [(n, line.split()) for n, line in enumerate(lines[at:], start=at) if line.strip()]
+    for n, row in rows:
+        if len(row) != C:
+            raise input_error(
+                path, f"line {n + 1} (MOTION frame {n - at + 1}): expected {C} channel values as "
+                f"the hierarchy declares, got {len(row)}"
+            )
+    if len(rows) != n_frames:
+        raise input_error(path, f"'Frames' says {n_frames} but the MOTION section has "
+                          f"{len(rows)} frame lines")
+    try:
+        values = np.array(list(chain.from_iterable(r for _, r in rows)), dtype=np.float64)
+    except ValueError:
+        for n, row in rows:
+            try:
+                np.array(row, dtype=np.float64)
+            except ValueError:
+                raise input_error(path, f"line {n + 1}: channel values must be numbers") from None
+        raise
+    return values.reshape(n_frames, C), frame_time, header["Frame Time"]
+
+
+def _fps(frame_time: float, text: str) -> float:
+    decimals = len(text.split(".")[1]) if "." in text and "e" not in text.lower() else None
+    exact = 1.0 / frame_time
+    if decimals is not None:
+        printed = f"{frame_time:.{decimals}f}"
+        fits = [r for r in _COMMON_RATES if f"{1.0 / r:.{decimals}f}" == printed]
+        if fits:  # with few decimals several fit ("0.04": 23..27): take the nearest
+            return min(fits, key=lambda r: abs(r - exact))
+    return exact
+
+
+def _axis_rotation(axis: str, angles: np.ndarray) -> np.ndarray:
+    """``(F, 3, 3)`` rotations by ``angles (F,)`` radians about the X, Y or Z axis."""
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.zeros((angles.size, 3, 3))
+    a = _AXES[axis]
+    b, d = (a + 1) % 3, (a + 2) % 3
+    out[:, a, a] = 1.0
+    out[:, b, b] = c
+    out[:, d, d] = c
+    out[:, b, d] = -s
+    out[:, d, b] = s
+    return out
+
+
+def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray:
+    """``(F, n_joints, 3)`` world positions (file units) of every joint and End Site."""
+    F = values.shape[0]
+    n = len(hierarchy.joints)
+    positions = np.empty((F, n, 3))
+    rotations = np.empty((F, n, 3, 3))
+    for j, joint in enumerate(hierarchy.joints):
+        local_t = np.broadcast_to(joint.offset, (F, 3)).copy()
+        axes, angle_cols = "", []
+        for k, channel in enumerate(joint.channels):
+            axis, kind = channel[0], channel[1:]
+            if kind == "position":
+                local_t[:, _AXES[axis]] = values[:, joint.column + k]
+            else:
+                axes += axis
+                angle_cols.append(joint.column + k)
+        # rotations compose in declared order: R = R_first @ R_second @ ... (intrinsic)
+        local_r = np.broadcast_to(np.eye(3), (F, 3, 3))
+        for axis, col in zip(axes, angle_cols, strict=True):
+            local_r = local_r @ _axis_rotation(axis, np.radians(values[:, col]))
+        if joint.parent < 0:
+            positions[:, j] = local_t
+            rotations[:, j] = local_r
+        else:
+            parent_r = rotations[:, joint.parent]
+            offset = np.einsum("fik,fk->fi", parent_r, local_t)
+            positions[:, j] = positions[:, joint.parent] + offset
+            rotations[:, j] = parent_r @ local_r
+    return positions
+
+
+def _guess_units(path: Path, positions: np.ndarray) -> str:
+    """``'m'``, ``'cm'`` or ``'mm'`` from the first frame's skeleton extent (inches never).
+
+    The extent is the largest side of the bounding box of the first frame's joints: a person is
+    about 1-2 m, so an extent up to 10 units means metres, up to 1000 centimetres, else
+    millimetres.
+    """
+    first = positions[0]
+    extent = float(np.max(first.max(axis=0) - first.min(axis=0)))
+    units = "m" if extent <= 10 else "cm" if extent <= 1000 else "mm"
+    log.info("%s: units guessed as %s (skeleton extent %.4g file units; rule: <=10 m, "
+             "<=1000 cm, else mm)", path, units, extent)
+    return units
+
+
+def read_bvh(
+    path: PathLike,
+    *,
+    units: str = "auto",
+    include_end_sites: bool = False,
+    name: str | None = None,
+) -> Clip:
+    """Read a BVH file as joint positions.
+
+    Parameters
+    ----------
+    path : path
+        The ``.bvh`` file.
+    units : {'auto', 'm', 'cm', 'mm', 'inch'}
+        The file's length unit. ``'auto'`` guesses m, cm or mm from the skeleton's size in the
+        first frame (see :func:`_guess_units`; the decision is logged at INFO).
+    include_end_sites : bool
+        Also output End Sites as joints (``<parent>_End``).
+    name : str, optional
+        Clip name; the file stem by default.
+
+    Returns
+    -------
+    Clip
+        ``positions (F, J, 3)`` metres (the file's axes), confidence 1, fps from ``Frame Time``,
+        layout named after the file stem, no labels, ``source`` the path.
+
+    Raises
+    ------
+    InputError
+        A malformed hierarchy, a MOTION line whose value count does not match the channels
+        the hierarchy declares (naming the line and both counts), 0 frames, unknown ``units``.
+    """
+    if units not in ("auto", *BVH_UNITS):
+        raise input_error(path, f"'units' must be one of {['auto', *BVH_UNITS]}, got {units!r}")
+    p = Path(path)
+    lines = _read_lines(p)
+    hierarchy = _parse_hierarchy(p, lines)
+    layout, keep = _layout(hierarchy, p.stem, include_end_sites)
+    values, frame_time, frame_text = _motion(p, lines, hierarchy)
+    positions = _forward_kinematics(hierarchy, values)
+    if units == "auto":
+        body = [j for j, joint in enumerate(hierarchy.joints) if not joint.end_site]
+        units = _guess_units(p, positions[:, body])
+    positions = positions[:, keep] * BVH_UNITS[units]
+    return Clip(
+        positions=positions,
+        confidence=np.ones(positions.shape[:2]),
+        fps=_fps(frame_time, frame_text),
+        name=name if name is not None else p.stem,
+        layout=layout,
+        source=str(p),
+    )

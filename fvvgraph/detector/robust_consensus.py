@@ -1,0 +1,389 @@
+"""Camera-pair consensus for robust triangulation: candidates, gating and left/right swaps.
+
+The robust triangulation (:mod:`fvvgraph.detector.robust`) works on *observations*: one per camera
+and point (a point is one joint in one frame), each an undistorted viewing ray with a confidence.
+This module holds the rig as flat arrays and the consensus steps that decide which observations
+agree:
+
+1. For every point, the ``K`` most confident cameras give ``K (K - 1) / 2`` ray pairs; each pair
+   with enough parallax proposes the midpoint of its rays' closest approach (O(K²) per point
+   whatever the number of cameras, never a subset enumeration).
+2. Each proposal is scored by a truncated-quadratic robust count over those ``K`` cameras
+   (``conf * max(0, 1 - (e / gate)²)``, ``e`` the angular error in pixels), and the best proposal
+   decides the inliers among *all* cameras: observations within ``gate`` pixels.
+3. For each left/right joint pair, each camera's two observations are tried swapped: if both
+   swapped observations agree with the consensus of the cameras and the pair's capped cost falls
+   below half the unswapped cost, the camera is taken to have confused the sides.
+
+Errors are measured along the ray: ``f * tan(angle)`` between the observed ray and the ray to the
+point, which equals the undistorted pixel error at the image centre and stays within a few per cent
+of it over a normal field of view — close enough to gate and score with, at a fraction of the cost
+of a projection.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from fvvgraph.detector.cameras import Camera
+
+__all__ = [
+    "Rig",
+    "angular_error_sq",
+    "best_pair_candidates",
+    "detect_swaps",
+    "rays_from_pixels",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Rig:
+    """A camera set as stacked arrays (the cameras-first order of the observations).
+
+    Parameters
+    ----------
+    R : (C, 3, 3) float
+        World→camera rotations.
+    t : (C, 3) float, metres
+        World→camera translations.
+    K : (C, 3, 3) float
+        Intrinsics, pixels.
+    dist : (C, 5) float
+        OpenCV distortion ``(k1, k2, p1, p2, k3)``.
+    centers : (C, 3) float, metres
+        Camera centres in the world.
+    focal : (C,) float, pixels
+        Geometric mean of ``fx`` and ``fy``: converts angles to pixels.
+    image_size : (C,) float, pixels
+        The larger image side (from ``Camera.size``, else twice the principal point).
+    """
+
+    R: np.ndarray
+    t: np.ndarray
+    K: np.ndarray
+    dist: np.ndarray
+    centers: np.ndarray
+    focal: np.ndarray
+    image_size: np.ndarray
+
+    @classmethod
+    def from_cameras(cls, cameras: Sequence[Camera]) -> Rig:
+        """Stack ``cameras`` (in observation order)."""
+        R = np.stack([cam.R for cam in cameras])
+        K = np.stack([cam.K for cam in cameras])
+        sizes = []
+        for cam in cameras:
+            side = max(cam.size) if max(cam.size) > 0 else 2.0 * max(cam.K[0, 2], cam.K[1, 2])
+            sizes.append(float(side))
+        return cls(
+            R=R,
+            t=np.stack([cam.t for cam in cameras]),
+            K=K,
+            dist=np.stack([cam.dist for cam in cameras]),
+            centers=np.stack([cam.center for cam in cameras]),
+            focal=np.sqrt(K[:, 0, 0] * K[:, 1, 1]),
+            image_size=np.asarray(sizes),
+        )
+
+    @property
+    def n_cameras(self) -> int:
+        """Number of cameras C."""
+        return int(self.R.shape[0])
+
+    def project(self, points: np.ndarray, *, distort: bool = True) -> np.ndarray:
+        """Project points into every camera with the full OpenCV model.
+
+        Parameters
+        ----------
+        points : (N, 3) float, metres
+        distort : bool
+            Apply lens distortion.
+
+        Returns
+        -------
+        (C, N, 2) float, pixels; NaN behind a camera.
+        """
+        cam = np.matmul(points, self.R.transpose(0, 2, 1)) + self.t[:, None, :]
+        z = cam[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = cam[..., 0] / z
+            y = cam[..., 1] / z
+        if distort and np.any(self.dist != 0):
+            k1, k2, p1, p2, k3 = (self.dist[:, i, None] for i in range(5))
+            r2 = x * x + y * y
+            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+            yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+            x, y = xd, yd
+        K = self.K
+        u = K[:, 0, 0, None] * x + K[:, 0, 1, None] * y + K[:, 0, 2, None]
+        v = K[:, 1, 1, None] * y + K[:, 1, 2, None]
+        uv = np.stack([u, v], axis=-1)
+        uv[~(z > 0)] = np.nan
+        return uv
+
+
+def rays_from_pixels(rig: Rig, cameras: Sequence[Camera], pixels: np.ndarray,
+                     *, undistort: bool) -> np.ndarray:
+    """Unit world ray directions of observed pixels.
+
+    Parameters
+    ----------
+    rig : Rig
+    cameras : sequence of Camera, length C
+        The same cameras as ``rig`` (their iterative undistortion is used).
+    pixels : (C, N, 2) float, pixels
+        Observations; NaN where missing.
+    undistort : bool
+        Remove lens distortion first.
+
+    Returns
+    -------
+    (C, N, 3) float: unit directions (NaN where the pixel is NaN).
+    """
+    if undistort:
+        pixels = np.stack([
+            cam.undistort_pixels(pixels[c]) if cam.has_distortion else pixels[c]
+            for c, cam in enumerate(cameras)
+        ])
+    Kinv = np.linalg.inv(rig.K)
+    x = Kinv[:, None, 0, 0] * pixels[..., 0] + Kinv[:, None, 0, 1] * pixels[..., 1] + Kinv[:, None, 0, 2]
+    y = Kinv[:, None, 1, 1] * pixels[..., 1] + Kinv[:, None, 1, 2]
+    d_cam = np.stack([x, y, np.ones_like(x)], axis=-1)
+    d_world = np.matmul(d_cam, rig.R)  # R.T @ d per ray
+    d_world /= np.linalg.norm(d_world, axis=-1, keepdims=True)
+    return d_world
+
+
+def angular_error_sq(points: np.ndarray, origins: np.ndarray, directions: np.ndarray,
+                     focal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Squared ray error in pixels, ``(f * tan(angle))²``, and the distance to the camera.
+
+    Parameters
+    ----------
+    points : (..., N, 3) float, metres
+        Broadcast against the observations.
+    origins : (C, 1 or N, 3) float, metres
+        Camera centres.
+    directions : (C, N, 3) float
+        Unit observed rays.
+    focal : (C, 1) float, pixels
+
+    Returns
+    -------
+    err2 : (..., C, N) float, pixels²; ``inf`` for points behind the camera.
+    distance : (..., C, N) float, metres.
+    """
+    v = points[..., None, :, :] - origins
+    along = np.einsum("...cnx,cnx->...cn", v, directions)
+    dist2 = np.einsum("...x,...x->...", v, v)
+    perp2 = np.maximum(dist2 - along * along, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        err2 = focal * focal * perp2 / (along * along)
+    err2 = np.where(along > 0, err2, np.inf)
+    return err2, np.sqrt(dist2)
+
+
+def _basis_table(directions: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per observation an orthonormal frame ``(e1, e2, d)`` as a matmul-ready table.
+
+    Returns ``table (N, 3, 3C)`` and ``offset (N, 3C)`` such that ``X @ table - offset`` gives, for
+    each camera, the point's coordinates ``(e1·v, e2·v, d·v)`` with ``v = X - o``: two
+    perpendicular components and the distance along the ray, for all cameras in one batched
+    matrix product (far faster than broadcasting ``v``).
+    """
+    d = directions
+    helper = np.zeros_like(d)
+    use_x = np.abs(d[..., 0]) < 0.9
+    helper[..., 0] = use_x
+    helper[..., 1] = ~use_x
+    e1 = np.cross(helper, d)
+    e1 /= np.maximum(np.linalg.norm(e1, axis=-1, keepdims=True), np.finfo(e1.dtype).tiny)
+    e2 = np.cross(d, e1)
+    basis = np.stack([e1, e2, d], axis=2)  # (C, N, 3 rows, 3)
+    C, N = d.shape[:2]
+    table = basis.transpose(1, 3, 0, 2).reshape(N, 3, 3 * C)
+    offset = np.einsum("cnix,cnx->nci", basis, origins).reshape(N, 3 * C)
+    return table, offset
+
+
+def _errors_sq(points: np.ndarray, table: np.ndarray, offset: np.ndarray,
+               focal2: np.ndarray) -> np.ndarray:
+    """``(N, M, C)`` squared ray errors in pixels of ``points (N, M, 3)`` (inf behind a camera)."""
+    N, M = points.shape[:2]
+    r = (np.matmul(points, table) - offset[:, None, :]).reshape(N, M, -1, 3)
+    along = r[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        err2 = focal2[:, None, :] * (r[..., 0] ** 2 + r[..., 1] ** 2) / (along * along)
+    return np.where(along > 0, err2, np.inf)
+
+
+def best_pair_candidates(
+    directions: np.ndarray,
+    confidence: np.ndarray,
+    valid: np.ndarray,
+    rig: Rig,
+    *,
+    gate_px: np.ndarray,
+    seeds: int,
+    min_parallax_deg: float,
+    finalists: int = 3,
+    exclude: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The best two-ray proposal per point among the ``seeds`` most confident cameras' pairs.
+
+    Parameters
+    ----------
+    directions : (C, N, 3) float
+        Unit observed rays (zeros where not valid).
+    confidence : (C, N) float in [0, 1]
+    valid : (C, N) bool
+        Observations taking part.
+    rig : Rig
+    gate_px : (C,) float, pixels
+        Inlier gate per camera.
+    seeds : int
+        Number K of cameras whose pairs propose points.
+    min_parallax_deg : float
+        Pairs whose rays meet at a smaller angle propose nothing.
+    finalists : int
+        The proposals with the best seed scores are scored again over all C cameras, and the
+        best of those wins (guards against seeds dominated by outliers).
+    exclude : (C, N) bool, optional
+        Cameras not to use as seeds (a second try with other seeds).
+
+    Returns
+    -------
+    points : (N, 3) float, metres; NaN where no pair had enough parallax.
+    has_pair : (N,) bool: some pair had enough parallax (else the rays are collinear).
+    support : (N,) float: the winner's robust count over all cameras (-1 without a pair); the
+        largest possible is the summed confidence of the valid observations.
+    seeded : (C, N) bool: the cameras used as seeds.
+    """
+    C, N = valid.shape
+    score_conf = np.where(valid, confidence, -1.0)
+    if exclude is not None:
+        score_conf = np.where(exclude, -1.0, score_conf)
+    k = min(seeds, C)
+    if k < C:
+        top = np.argpartition(-score_conf, k - 1, axis=0)[:k]  # (k, N)
+    else:
+        top = np.broadcast_to(np.arange(C)[:, None], (C, N))
+    d_k = np.take_along_axis(directions, top[..., None], axis=0)  # (k, N, 3)
+    o_k = rig.centers[top]  # (k, N, 3)
+    v_k = np.take_along_axis(valid, top, axis=0)
+    if exclude is not None:
+        v_k &= ~np.take_along_axis(exclude, top, axis=0)
+    seeded = np.zeros((C, N), dtype=bool)
+    np.put_along_axis(seeded, top, True, axis=0)
+    c_k = np.where(v_k, np.take_along_axis(confidence, top, axis=0), 0.0)
+
+    pairs = np.array(list(combinations(range(k), 2)), dtype=np.intp).reshape(-1, 2)
+    ia, ib = pairs[:, 0], pairs[:, 1]
+    da, db, oa, ob = d_k[ia], d_k[ib], o_k[ia], o_k[ib]  # (P, N, 3)
+    cos = np.einsum("pnx,pnx->pn", da, db)
+    w0 = oa - ob
+    dw_a = np.einsum("pnx,pnx->pn", da, w0)
+    dw_b = np.einsum("pnx,pnx->pn", db, w0)
+    den = 1.0 - cos * cos
+    ok = v_k[ia] & v_k[ib] & (den > np.sin(np.radians(min_parallax_deg)) ** 2)
+    den = np.where(ok, den, 1.0)
+    s = (cos * dw_b - dw_a) / den
+    u = (dw_b - cos * dw_a) / den
+    ok &= (s > 0) & (u > 0)
+    cand = (0.5 * (oa + s[..., None] * da + ob + u[..., None] * db)).transpose(1, 0, 2)  # (N, P, 3)
+    ok = ok.T  # (N, P)
+    has_pair = ok.any(axis=1)
+    if cand.shape[1] == 0:
+        return np.full((N, 3), np.nan), has_pair, np.full(N, -1.0), seeded
+    cand = np.where(ok[..., None], cand, 0.0)
+
+    # Robust count: the truncated quadratic makes near inliers worth more than barely-inliers, so
+    # the proposal nearest the consensus wins among equal counts.
+    # Scoring only ranks proposals, so single precision is plenty (and twice as fast).
+    table, offset = _basis_table(d_k.astype(np.float32), o_k.astype(np.float32))
+    err2 = _errors_sq(cand.astype(np.float32), table, offset,
+                      (rig.focal[top] ** 2).T.astype(np.float32))  # (N, P, k)
+    g2_k = (gate_px[top] ** 2).T[:, None, :].astype(np.float32)
+    support = (c_k.T[:, None, :].astype(np.float32)
+               * np.maximum(0.0, 1.0 - err2 / g2_k)).sum(axis=2, dtype=np.float64)
+    score = np.where(ok, support, -1.0)  # (N, P)
+
+    m = min(finalists, score.shape[1])
+    best_seed = np.argpartition(-score, m - 1, axis=1)[:, :m] if m < score.shape[1] else (
+        np.broadcast_to(np.arange(m), (N, m)))
+    finals = np.take_along_axis(cand, best_seed[..., None], axis=1)  # (N, m, 3)
+    final_ok = np.take_along_axis(ok, best_seed, axis=1)
+    err2, _ = angular_error_sq(finals.transpose(1, 0, 2), rig.centers[:, None, :], directions,
+                               rig.focal[:, None])  # (m, C, N)
+    w = np.where(valid, confidence, 0.0)
+    full = (w * np.maximum(0.0, 1.0 - err2 / (gate_px ** 2)[:, None])).sum(axis=1).T  # (N, m)
+    full = np.where(final_ok, full, -1.0)
+    pick = np.argmax(full, axis=1)
+    points = np.take_along_axis(finals, pick[:, None, None], axis=1)[:, 0]
+    points[~has_pair] = np.nan
+    support = np.take_along_axis(full, pick[:, None], axis=1)[:, 0]
+    return points, has_pair, np.where(has_pair, support, -1.0), seeded
+
+
+def detect_swaps(
+    points: np.ndarray,
+    directions: np.ndarray,
+    valid: np.ndarray,
+    rig: Rig,
+    mirror: Sequence[int],
+    *,
+    gate_px: np.ndarray,
+) -> np.ndarray:
+    """Which cameras saw a left/right pair of joints the wrong way round.
+
+    Parameters
+    ----------
+    points : (F, J, 3) float, metres
+        Consensus points (NaN where none).
+    directions : (C, F, J, 3) float
+        Unit observed rays.
+    valid : (C, F, J) bool
+    rig : Rig
+    mirror : sequence of int, length J
+        Each joint's left/right twin (itself for centre joints): ``SkeletonLayout.mirror``.
+    gate_px : (C,) float, pixels
+
+    Returns
+    -------
+    (C, F, J) bool: True for both joints of each pair a camera saw swapped.
+    """
+    C, F, J = valid.shape
+    swapped = np.zeros((C, F, J), dtype=bool)
+    pairs = [(j, m) for j, m in enumerate(mirror) if m > j]
+    if not pairs:
+        return swapped
+    a = np.array([p[0] for p in pairs])
+    b = np.array([p[1] for p in pairs])
+    g2 = (gate_px ** 2)[:, None, None]
+    o = rig.centers[:, None, None, :]
+    f2 = (rig.focal ** 2)[:, None, None]
+
+    def err2(pts: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        v = pts[None] - o
+        along = np.einsum("cfpx,cfpx->cfp", v, dirs)
+        perp2 = np.maximum(np.einsum("cfpx,cfpx->cfp", v, v) - along * along, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            e = f2 * perp2 / (along * along)
+        return np.where(along > 0, e, np.inf)
+
+    pa, pb = points[:, a], points[:, b]
+    da, db = directions[:, :, a], directions[:, :, b]
+    e_aa, e_bb = err2(pa, da), err2(pb, db)
+    e_ab, e_ba = err2(pa, db), err2(pb, da)
+    straight = np.minimum(e_aa, g2) + np.minimum(e_bb, g2)
+    crossed = np.minimum(e_ab, g2) + np.minimum(e_ba, g2)
+    both = valid[:, :, a] & valid[:, :, b] & np.isfinite(pa[None, ..., 0]) & np.isfinite(pb[None, ..., 0])
+    swap = both & (e_ab < g2) & (e_ba < g2) & (crossed < 0.5 * straight)
+    swapped[:, :, a] = swap
+    swapped[:, :, b] = swap
+    return swapped

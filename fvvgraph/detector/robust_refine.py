@@ -1,0 +1,248 @@
+"""Refinement steps of the robust triangulation: weighted ray least squares, IRLS, LM, uncertainty.
+
+Every function works on a batch of N points at once (batched 3x3 solves in closed form, no
+per-point Python loop).
+
+Weights
+    A camera's ray-distance residual is turned into pixels by ``f / rho`` (focal length over the
+    distance from the camera to the point), so the weighted ray least squares
+    ``sum_c w_c |(I - d_c d_cᵀ)(X - o_c)|²`` with ``w_c = conf_c (f_c / rho_c)²`` minimises the
+    confidence-weighted squared reprojection error to first order — a far camera no longer counts
+    as much as a near one, as it does in the paper's unweighted ray intersection.
+
+Robust loss
+    Iteratively reweighted least squares with the Cauchy weight ``1 / (1 + (e / s)²)`` over the
+    observations inside the pixel gate; ``e`` is the ray error in pixels.
+
+Uncertainty
+    ``sqrt(trace(cov))`` metres with ``cov = s² H⁻¹``, ``H = sum_c (f_c / rho_c)² (I - d_c d_cᵀ)``
+    over the inlier cameras (the Gauss–Newton normal matrix of the pixel residuals) and
+    ``s² = sum_c e_c² / max(2 n - 3, 1)`` the residual variance in pixels² (``n`` inliers, 3
+    unknowns). It is the standard deviation of the 3D point implied by the observed scatter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fvvgraph.detector.robust_consensus import Rig, angular_error_sq
+
+__all__ = ["irls", "lm_refine", "solve_sym3", "uncertainty", "weighted_ray_ls"]
+
+#: Relative determinant below which a normal matrix counts as singular (rays nearly collinear).
+_SINGULAR = 1e-9
+
+
+def _adjugate_sym3(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
+    d, e, f = A[:, 1, 1], A[:, 1, 2], A[:, 2, 2]
+    adj = np.empty_like(A)
+    adj[:, 0, 0] = d * f - e * e
+    adj[:, 0, 1] = adj[:, 1, 0] = c * e - b * f
+    adj[:, 0, 2] = adj[:, 2, 0] = b * e - c * d
+    adj[:, 1, 1] = a * f - c * c
+    adj[:, 1, 2] = adj[:, 2, 1] = b * c - a * e
+    adj[:, 2, 2] = a * d - b * b
+    det = a * adj[:, 0, 0] + b * adj[:, 0, 1] + c * adj[:, 0, 2]
+    return adj, det
+
+
+def solve_sym3(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve symmetric 3x3 systems ``A x = b`` in closed form, flagging singular ones.
+
+    Parameters
+    ----------
+    A : (N, 3, 3) float, symmetric positive semi-definite
+    b : (N, 3) float
+
+    Returns
+    -------
+    x : (N, 3) float; NaN where ``A`` is singular.
+    ok : (N,) bool: ``det(A) > 1e-9 (trace(A) / 3)³`` (scale-free conditioning test).
+    """
+    adj, det = _adjugate_sym3(A)
+    scale = (np.trace(A, axis1=1, axis2=2) / 3.0) ** 3
+    ok = np.isfinite(det) & (det > _SINGULAR * scale) & (scale > 0)
+    safe = np.where(ok, det, 1.0)
+    x = np.einsum("nij,nj->ni", adj, b) / safe[:, None]
+    x[~ok] = np.nan
+    return x, ok
+
+
+def weighted_ray_ls(directions: np.ndarray, centers: np.ndarray,
+                    weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The point nearest to weighted rays: ``argmin_X sum_c w_c |(I - d dᵀ)(X - o_c)|²``.
+
+    Parameters
+    ----------
+    directions : (C, N, 3) float
+        Unit rays; must be finite where ``weights > 0`` (zeros elsewhere).
+    centers : (C, 3) float, metres
+        Ray origins (camera centres).
+    weights : (C, N) float, >= 0
+
+    Returns
+    -------
+    points : (N, 3) float, metres (NaN where singular); ok : (N,) bool.
+    """
+    wd = weights[..., None] * directions
+    wsum = weights.sum(axis=0)
+    # Batched (3, C) @ (C, 3) products: BLAS-backed, several times faster than einsum here.
+    A = -np.matmul(wd.transpose(1, 2, 0), directions.transpose(1, 0, 2))
+    A[:, 0, 0] += wsum
+    A[:, 1, 1] += wsum
+    A[:, 2, 2] += wsum
+    do = np.einsum("cnx,cx->cn", directions, centers)
+    b = np.einsum("cn,cx->nx", weights, centers) - np.einsum("cnx,cn->nx", wd, do)
+    return solve_sym3(A, b)
+
+
+def irls(
+    points: np.ndarray,
+    directions: np.ndarray,
+    confidence: np.ndarray,
+    valid: np.ndarray,
+    rig: Rig,
+    *,
+    gate_px: np.ndarray,
+    scale_px: np.ndarray,
+    iterations: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Confidence- and distance-weighted least squares over gated inliers, reweighted (Cauchy).
+
+    Parameters
+    ----------
+    points : (N, 3) float, metres
+        Starting points (the consensus); NaN where none.
+    directions : (C, N, 3) float
+        Unit observed rays, zeros where ``valid`` is False.
+    confidence : (C, N) float in [0, 1]
+    valid : (C, N) bool
+    rig : Rig
+    gate_px : (C,) float, pixels
+        Observations farther than this from the current point are left out.
+    scale_px : (C,) float, pixels
+        Cauchy scale per camera.
+    iterations : int
+        Number of reweighted solves (>= 1).
+
+    Returns
+    -------
+    points : (N, 3) float, metres
+    inliers : (C, N) bool: observations within the gate of the returned points.
+    solvable : (N,) bool: the last solve was well conditioned with two inliers or more.
+    """
+    g2 = (gate_px ** 2)[:, None]
+    s2 = (np.asarray(scale_px, dtype=np.float64) ** 2)[:, None]
+    f = rig.focal[:, None]
+    origins = rig.centers[:, None, :]
+    X = points
+    solvable = np.isfinite(points[:, 0])
+    for _ in range(max(1, iterations)):
+        err2, rho = angular_error_sq(X, origins, directions, f)
+        inl = valid & (err2 < g2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(inl, confidence * (f / rho) ** 2 / (1.0 + err2 / s2), 0.0)
+        new, ok = weighted_ray_ls(directions, rig.centers, w)
+        ok &= inl.sum(axis=0) >= 2
+        X = np.where(ok[:, None], new, X)
+        solvable = ok
+    err2, _ = angular_error_sq(X, origins, directions, f)
+    inliers = valid & (err2 < g2) & solvable[None, :]
+    X = np.where(solvable[:, None], X, np.nan)
+    return X, inliers, solvable
+
+
+def lm_refine(
+    points: np.ndarray,
+    pixels: np.ndarray,
+    weights: np.ndarray,
+    rig: Rig,
+    *,
+    iterations: int = 5,
+) -> np.ndarray:
+    """Levenberg–Marquardt on the weighted reprojection error with the full (distorted) camera model.
+
+    Parameters
+    ----------
+    points : (N, 3) float, metres
+        Starting points; NaN ones are left as they are.
+    pixels : (C, N, 2) float, pixels
+        Raw (distorted) observations.
+    weights : (C, N) float, >= 0
+        Per-observation weights (0 leaves an observation out).
+    rig : Rig
+    iterations : int
+
+    Returns
+    -------
+    (N, 3) float, metres: a point moves only when its weighted cost decreases.
+    """
+    X = points.copy()
+    live = np.isfinite(X[:, 0]) & ((weights > 0).sum(axis=0) >= 2)
+    if not live.any():
+        return X
+    Xl, obs, w = X[live], pixels[:, live], weights[:, live]
+    obs = np.where(w[..., None] > 0, obs, 0.0)
+
+    def cost_and_residual(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r = rig.project(P) - obs
+        r = np.where(w[..., None] > 0, r, 0.0)
+        r = np.nan_to_num(r, nan=1e6)  # a point moved behind a camera costs a lot, never NaN
+        return np.einsum("cn,cnk,cnk->n", w, r, r), r
+
+    lam = np.full(Xl.shape[0], 1e-3)
+    cost, r = cost_and_residual(Xl)
+    h = 1e-5  # metres: far below any joint's scale, far above round-off
+    for _ in range(iterations):
+        jac = np.stack(
+            [(cost_and_residual(Xl + h * np.eye(3)[k])[1] - r) / h for k in range(3)], axis=-1
+        )  # (C, n, 2, 3)
+        JTJ = np.einsum("cn,cnki,cnkj->nij", w, jac, jac)
+        g = np.einsum("cn,cnki,cnk->ni", w, jac, r)
+        damped = JTJ + lam[:, None, None] * np.einsum("nii->ni", JTJ)[:, :, None] * np.eye(3)
+        step, ok = solve_sym3(damped, -g)
+        trial = np.where(ok[:, None], Xl + np.nan_to_num(step), Xl)
+        new_cost, new_r = cost_and_residual(trial)
+        better = ok & (new_cost < cost)
+        Xl = np.where(better[:, None], trial, Xl)
+        cost = np.where(better, new_cost, cost)
+        r = np.where(better[None, :, None], new_r, r)
+        lam = np.where(better, lam * 0.1, lam * 10.0)
+    X[live] = Xl
+    return X
+
+
+def uncertainty(points: np.ndarray, directions: np.ndarray, inliers: np.ndarray,
+                residual_px: np.ndarray, rig: Rig) -> np.ndarray:
+    """Standard deviation of each point, ``sqrt(trace(s² H⁻¹))`` metres (see the module notes).
+
+    Parameters
+    ----------
+    points : (N, 3) float, metres
+    directions : (C, N, 3) float
+        Unit observed rays (zeros where not inliers).
+    inliers : (C, N) bool
+    residual_px : (C, N) float, pixels
+        Reprojection errors of the inliers.
+    rig : Rig
+
+    Returns
+    -------
+    (N,) float, metres; NaN where fewer than two inliers.
+    """
+    rho = np.linalg.norm(points[None] - rig.centers[:, None, :], axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(inliers, (rig.focal[:, None] / rho) ** 2, 0.0)
+    wd = w[..., None] * directions
+    H = -np.matmul(wd.transpose(1, 2, 0), directions.transpose(1, 0, 2))
+    wsum = w.sum(axis=0)
+    for i in range(3):
+        H[:, i, i] += wsum
+    adj, det = _adjugate_sym3(H)
+    n = inliers.sum(axis=0)
+    s2 = np.where(inliers, residual_px ** 2, 0.0).sum(axis=0) / np.maximum(2 * n - 3, 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        trace_inv = np.trace(adj, axis1=1, axis2=2) / det
+        sigma = np.sqrt(s2 * trace_inv)
+    return np.where((n >= 2) & (det > 0) & np.isfinite(sigma), sigma, np.nan)

@@ -1,0 +1,273 @@
+"""Build a motion graph from match points (Kovar, Gleicher & Pighin 2002, adapted to skeletons).
+
+A match ``(a, i, b, j)`` says clip ``a``'s frame ``i`` looks like clip ``b``'s frame ``j`` once
+``b`` is moved by the floor transform ``T`` (``T(b[j]) ≈ a[i]``, see ``docs/formats.md``). It gives
+two transitions, played as cuts to the frame *after* the matched pose:
+
+* ``a → b``: play ``a`` up to frame ``i``, continue with ``b[j + 1]``, carried by ``T``;
+* ``b → a``: play ``b`` up to frame ``j``, continue with ``a[i + 1]``, carried by ``T⁻¹``.
+
+Both directions cut clip ``a`` at ``i + 1`` and clip ``b`` at ``j + 1``, so each clip is split at
+those frames into nodes ``[start, stop)``; consecutive nodes of a clip are joined by continuation
+edges, and so are clips cut back to back from one take (``ClipInfo.take``/``take_start``). A direction whose target frame would be past the clip's end is dropped. A clip matched
+with itself gives a forward jump and a backward loop. When several matches join the same two nodes
+the cheapest is kept.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from fvvgraph.errors import InputError
+from fvvgraph.graph.model import CONTINUATION, TRANSITION, ClipInfo, MotionGraph, node_id
+
+__all__ = ["DEFAULT_BLEND_SECONDS", "build_graph", "build_graph_arrays", "take_neighbours"]
+
+log = logging.getLogger(__name__)
+
+#: Cross-fade after a cut, seconds (Kovar et al. blend over about a third of a second; FVV meshes
+#: of the paper were cut without blending, so players may ignore it).
+DEFAULT_BLEND_SECONDS = 0.2
+
+
+def _column(values: Any, name: str, n: int | None, source: str, *, integer: bool) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.ndim != 1:
+        raise InputError(f"{source}: 'matches.{name}' must be a flat list, got shape {arr.shape}")
+    if n is not None and arr.shape[0] != n:
+        raise InputError(f"{source}: 'matches.{name}' has {arr.shape[0]} entries, expected {n} "
+                         "(one per match point, like 'matches.a')")
+    if integer:
+        integral = arr.dtype.kind == "f" and bool(np.all(np.isfinite(arr) & (arr == np.round(arr))))
+        if arr.size and arr.dtype.kind not in "iu" and not integral:
+            raise InputError(f"{source}: 'matches.{name}' must hold integers, got {arr.dtype}")
+        return arr.astype(np.int64)
+    out = arr.astype(np.float64)
+    bad = np.flatnonzero(~np.isfinite(out))
+    if bad.size:
+        raise InputError(f"{source}: 'matches.{name}'[{bad[0]}] must be a finite number, "
+                         f"got {out[bad[0]]}")
+    return out
+
+
+def _check_frames(clip_idx: np.ndarray, frame: np.ndarray, frames: np.ndarray,
+                  clips: Sequence[ClipInfo], cname: str, fname: str, source: str) -> None:
+    bad = np.flatnonzero((clip_idx < 0) | (clip_idx >= len(clips)))
+    if bad.size:
+        raise InputError(f"{source}: 'matches.{cname}'[{bad[0]}] refers to clip "
+                         f"{clip_idx[bad[0]]}, but there are {len(clips)} clips "
+                         f"(0..{len(clips) - 1})")
+    bad = np.flatnonzero((frame < 0) | (frame >= frames[clip_idx]))
+    if bad.size:
+        k = bad[0]
+        clip = clips[clip_idx[k]]
+        raise InputError(f"{source}: 'matches.{fname}'[{k}]: frame {frame[k]} is outside clip "
+                         f"'{clip.name}' (frames 0..{clip.frames - 1})")
+
+
+def take_neighbours(clips: Sequence[ClipInfo]) -> list[tuple[int, int]]:
+    """Clip index pairs ``(p, q)`` where ``q`` starts in the same take right where ``p`` ends."""
+    starts = {(c.take, c.take_start): k for k, c in enumerate(clips) if c.take}
+    return [(k, starts[(c.take, c.take_start + c.frames)]) for k, c in enumerate(clips)
+            if c.take and (c.take, c.take_start + c.frames) in starts]
+
+
+def build_graph_arrays(
+    clips: Sequence[ClipInfo], a: Any, i: Any, b: Any, j: Any, score: Any, yaw: Any,
+    offset_x: Any, offset_z: Any, *, max_cost: float | None = None,
+    blend_seconds: float = DEFAULT_BLEND_SECONDS, source: str = "matches",
+    detector_parameters: Mapping[str, Any] | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> MotionGraph:
+    """Build the (unpruned) motion graph from match columns.
+
+    Parameters
+    ----------
+    clips : sequence of ClipInfo, length C
+        The clip table; match clip indices refer to it.
+    a, b : (M,) int
+        Clip indices of each match point.
+    i, j : (M,) int, frames
+        Frame of clip ``a`` and of clip ``b``; for a clip with itself ``i != j``.
+    score : (M,) float, metres summed over joints
+        Filtered match score (lower is better); becomes the transition's ``cost``.
+    yaw : (M,) float, radians; offset_x, offset_z : (M,) float, metres
+        Floor transform carrying ``b[j]`` onto ``a[i]``.
+    max_cost : float or None, metres
+        Drop matches scoring above this (None keeps every match given).
+    blend_seconds : float, seconds
+        Cross-fade after each cut, capped by the source frames left after the cut.
+    source : str
+        Name used in error messages (the matches file).
+    detector_parameters : mapping, optional
+        The detector's parameters, stored with the graph for provenance.
+    progress : callable, optional
+        Called with 1 after each of the 3 build stages.
+
+    Returns
+    -------
+    MotionGraph
+        Not pruned: run :func:`fvvgraph.graph.prune.prune_graph` next.
+    """
+    clips = tuple(clips)
+    if not clips:
+        raise InputError(f"{source}: 'clips' is empty; a graph needs at least one clip")
+    if not np.isfinite(blend_seconds) or blend_seconds < 0:
+        raise InputError(f"blend_seconds must be a non-negative number, got {blend_seconds!r}")
+    if max_cost is not None and not (np.isfinite(max_cost) and max_cost >= 0):
+        raise InputError(f"max_cost must be a non-negative number of metres, got {max_cost!r}")
+    a = _column(a, "a", None, source, integer=True)
+    m = a.shape[0]
+    i = _column(i, "i", m, source, integer=True)
+    b = _column(b, "b", m, source, integer=True)
+    j = _column(j, "j", m, source, integer=True)
+    score = _column(score, "score", m, source, integer=False)
+    yaw = _column(yaw, "yaw", m, source, integer=False)
+    ox = _column(offset_x, "offset_x", m, source, integer=False)
+    oz = _column(offset_z, "offset_z", m, source, integer=False)
+    frames = np.array([c.frames for c in clips], dtype=np.int64)
+    fps = np.array([c.fps for c in clips])
+    _check_frames(a, i, frames, clips, "a", "i", source)
+    _check_frames(b, j, frames, clips, "b", "j", source)
+    same = np.flatnonzero((a == b) & (i == j))
+    if same.size:
+        k = same[0]
+        raise InputError(f"{source}: 'matches'[{k}]: clip '{clips[a[k]].name}' matched with itself "
+                         f"at the same frame {i[k]}")
+    bad = np.flatnonzero(score < 0)
+    if bad.size:
+        raise InputError(f"{source}: 'matches.score'[{bad[0]}] must be >= 0, got {score[bad[0]]}")
+
+    keep = np.ones(m, dtype=bool) if max_cost is None else score <= max_cost
+    a, i, b, j, score, yaw, ox, oz = (x[keep] for x in (a, i, b, j, score, yaw, ox, oz))
+    # Both directions of every match: forward carries b onto a with T, reverse with T⁻¹.
+    c, s = np.cos(yaw), np.sin(yaw)
+    src_clip = np.concatenate([a, b])
+    src_end = np.concatenate([i + 1, j + 1])
+    dst_clip = np.concatenate([b, a])
+    dst_start = np.concatenate([j + 1, i + 1])
+    e_cost = np.concatenate([score, score])
+    e_yaw = np.concatenate([yaw, -yaw])
+    e_ox = np.concatenate([ox, -(c * ox - s * oz)])
+    e_oz = np.concatenate([oz, -(s * ox + c * oz)])
+    valid = dst_start < frames[dst_clip]
+    src_clip, src_end, dst_clip, dst_start, e_cost, e_yaw, e_ox, e_oz = (
+        x[valid] for x in (src_clip, src_end, dst_clip, dst_start, e_cost, e_yaw, e_ox, e_oz))
+    if progress:
+        progress(1)
+
+    # Cut points as keys clip_offset + frame, so one sorted array holds every clip's boundaries.
+    base = np.concatenate([[0], np.cumsum(frames + 1)[:-1]])
+    ends = base + frames
+    keys = np.unique(np.concatenate([base, ends, base[src_clip] + src_end,
+                                     base[dst_clip] + dst_start]))
+    is_end = np.isin(keys, ends)
+    starts_k = keys[:-1][~is_end[:-1]]
+    stops_k = keys[1:][~is_end[:-1]]
+    node_clip = np.searchsorted(base, starts_k, side="right") - 1
+    node_start = starts_k - base[node_clip]
+    node_stop = stops_k - base[node_clip]
+    u = np.searchsorted(stops_k, base[src_clip] + src_end)
+    v = np.searchsorted(starts_k, base[dst_clip] + dst_start)
+    # One edge per node pair: the cheapest match wins (ties: the first in match order).
+    order = np.lexsort((np.arange(len(u)), e_cost, v, u))
+    u, v = u[order], v[order]
+    first = np.ones(len(u), dtype=bool)
+    first[1:] = (u[1:] != u[:-1]) | (v[1:] != v[:-1])
+    sel = order[first]
+    u, v = u[first], v[first]
+    e_cost, e_yaw, e_ox, e_oz = e_cost[sel], e_yaw[sel], e_ox[sel], e_oz[sel]
+    src_c, src_e = src_clip[sel], src_end[sel]
+    blend = np.minimum(np.round(blend_seconds * fps[src_c]).astype(np.int64), frames[src_c] - src_e)
+    joints = np.array([cl.joints for cl in clips], dtype=np.float64)
+    per_joint = np.where(joints[src_c] > 0, e_cost / np.maximum(joints[src_c], 1) * 1000.0, np.nan)
+    if progress:
+        progress(1)
+
+    g = nx.DiGraph()
+    names = [cl.name for cl in clips]
+    ids = [node_id(names[cl], st, sp) for cl, st, sp in
+           zip(node_clip.tolist(), node_start.tolist(), node_stop.tolist(), strict=True)]
+    g.add_nodes_from(
+        (nid, {"clip": names[cl], "start": st, "stop": sp, "labels": clips[cl].labels})
+        for nid, cl, st, sp in zip(ids, node_clip.tolist(), node_start.tolist(),
+                                   node_stop.tolist(), strict=True))
+    cont = np.flatnonzero(node_stop[:-1] < frames[node_clip[:-1]])
+    # Clips cut from one take back to back also continue into each other (same coordinates).
+    take_u, take_v = [], []
+    for p, q in take_neighbours(clips):
+        take_u.append(np.searchsorted(stops_k, ends[p]))
+        take_v.append(np.searchsorted(starts_k, base[q]))
+    all_u = np.concatenate([cont, np.array(take_u, dtype=np.int64), u])
+    all_v = np.concatenate([cont + 1, np.array(take_v, dtype=np.int64), v])
+    n_cont = len(cont) + len(take_u)
+    for k in np.lexsort((all_v, all_u)).tolist():
+        if k < n_cont:
+            g.add_edge(ids[all_u[k]], ids[all_v[k]], kind=CONTINUATION, cost=0.0,
+                       cost_per_joint_mm=0.0, yaw=0.0, offset=(0.0, 0.0), blend=0)
+        else:
+            t = k - n_cont
+            pj = float(per_joint[t])
+            g.add_edge(ids[all_u[k]], ids[all_v[k]], kind=TRANSITION, cost=float(e_cost[t]),
+                       cost_per_joint_mm=None if np.isnan(pj) else pj, yaw=float(e_yaw[t]),
+                       offset=(float(e_ox[t]), float(e_oz[t])), blend=int(blend[t]))
+    if progress:
+        progress(1)
+    parameters: dict[str, Any] = {
+        "build": {"source": os.path.basename(source), "max_cost": max_cost,
+                  "blend_seconds": float(blend_seconds), "matches": int(m),
+                  "matches_used": int(keep.sum()), "cut": "plays source frame i, then target j+1"},
+    }
+    if detector_parameters:
+        parameters["detector"] = dict(detector_parameters)
+    log.debug("built %d nodes, %d edges from %d matches", g.number_of_nodes(),
+              g.number_of_edges(), m)
+    return MotionGraph(g, clips, parameters)
+
+
+def build_graph(
+    matches: str | os.PathLike[str] | Any, *, labels: Any = None, prune: str | None = "largest",
+    required_labels: Sequence[str] | None = None, max_cost: float | None = None,
+    blend_seconds: float = DEFAULT_BLEND_SECONDS, progress: Callable[[int], None] | None = None,
+) -> MotionGraph:
+    """Read match points and build (and by default prune) the motion graph.
+
+    Parameters
+    ----------
+    matches : path, MatchSet or MatchTable
+        ``matches.json`` (format ``fvvgraph.matches`` v1), the detector's ``MatchSet``, or a
+        :class:`~fvvgraph.graph._matches.MatchTable`.
+    labels : path, LabelTable, mapping or None
+        A ``labels.toml`` (see ``docs/formats.md``) or ``{clip name: [labels]}`` overriding the
+        labels the matches file gives; clips left without labels take their name's label.
+    prune : {'largest', 'labels', None}
+        Pruning mode of :func:`~fvvgraph.graph.prune.prune_graph` (None: keep everything).
+    required_labels : sequence of str, optional
+        Labels the ``'labels'`` mode must keep (default: all).
+    max_cost, blend_seconds, progress
+        As for :func:`build_graph_arrays`.
+    """
+    from fvvgraph.graph._labels import apply_labels
+    from fvvgraph.graph._matches import MatchTable, matchset_table, read_matches_table
+    from fvvgraph.graph.prune import prune_graph
+
+    if isinstance(matches, MatchTable):
+        table = matches
+    elif isinstance(matches, str | os.PathLike):
+        table = read_matches_table(matches)
+    else:
+        table = matchset_table(matches)
+    clips = apply_labels(table.clips, labels)
+    graph = build_graph_arrays(
+        clips, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
+        table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds, source=table.source,
+        detector_parameters=table.parameters, progress=progress)
+    if prune is None:
+        return graph
+    return prune_graph(graph, prune, labels=required_labels)

@@ -1,0 +1,184 @@
+"""Turn a walk into frames: clip, frame, world positions, accumulated root transform, blend.
+
+Across a transition the walk's root transform is composed with the edge's (see
+:mod:`fvvgraph.graph.roots`), so the character continues where the previous clip left off.
+For ``blend`` frames after a cut, the frames the *source* clip would have played next are given
+too (in the source's world placement) with a weight falling linearly from ``B/(B+1)`` to
+``1/(B+1)``: a player may cross-fade (:meth:`WalkFrames.blended`) or simply cut.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fvvgraph.clip import Clip
+from fvvgraph.errors import InputError
+from fvvgraph.graph.model import MotionGraph
+from fvvgraph.graph.roots import IDENTITY, RootTransform
+from fvvgraph.graph.walk import Walk, check_walk, walk_segments
+
+__all__ = ["WalkFrames", "blend_weights", "check_clips", "load_clips", "walk_frames"]
+
+
+@dataclass(frozen=True, eq=False)
+class WalkFrames:
+    """Per output frame of a walk (N frames, J joints).
+
+    Attributes
+    ----------
+    clip : (N,) int
+        Index into ``graph.clips``.
+    frame : (N,) int
+        Frame of that clip.
+    step : (N,) int
+        Index into ``walk.nodes``.
+    positions : (N, J, 3) float, metres
+        World positions (the clip's frame moved by ``transform``).
+    transform : (N, 3) float
+        Accumulated root transform ``(yaw radians, x metres, z metres)``.
+    blend_weight : (N,) float in [0, 1)
+        Weight of the outgoing clip inside a blend window after a cut; 0 elsewhere.
+    blend_positions : (N, J, 3) float, metres
+        World positions the outgoing clip would have shown; NaN where ``blend_weight`` is 0.
+    fps : float
+        Frame rate of the walk (its first clip's).
+    """
+
+    clip: np.ndarray
+    frame: np.ndarray
+    step: np.ndarray
+    positions: np.ndarray
+    transform: np.ndarray
+    blend_weight: np.ndarray
+    blend_positions: np.ndarray
+    fps: float
+
+    def __len__(self) -> int:
+        return int(self.frame.shape[0])
+
+    def blended(self) -> np.ndarray:
+        """``(N, J, 3)`` positions cross-faded inside blend windows (joint by joint; a joint
+        missing in either clip keeps the walk's own position)."""
+        w = self.blend_weight[:, None, None]
+        mixed = (1.0 - w) * self.positions + w * self.blend_positions
+        return np.where(np.isnan(self.blend_positions), self.positions, mixed)
+
+
+def blend_weights(blend: int) -> np.ndarray:
+    """``(blend,) float``: outgoing clip's weight for each frame after a cut (``1 - m/(B+1)``)."""
+    return 1.0 - np.arange(1, blend + 1) / (blend + 1)
+
+
+def check_clips(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
+                names: Iterable[str]) -> dict[str, Clip]:
+    """Clips by name for ``names``, checked against the graph's clip table (frames, joints)."""
+    table = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
+    out: dict[str, Clip] = {}
+    joints = None
+    for name in dict.fromkeys(names):
+        info = graph.clip(name)
+        if name not in table:
+            raise InputError(f"clips: clip {name!r} is used by the graph but was not given")
+        clip = table[name]
+        if clip.n_frames != info.frames:
+            raise InputError(f"clip '{name}': has {clip.n_frames} frames but the graph says "
+                             f"{info.frames}")
+        if joints is not None and clip.n_joints != joints:
+            raise InputError(
+                f"clip '{name}': has {clip.n_joints} joints, other clips have {joints}")
+        joints = clip.n_joints
+        out[name] = clip
+    return out
+
+
+def load_clips(graph: MotionGraph, names: Iterable[str] | None = None) -> dict[str, Clip]:
+    """Read the clips the graph uses (``.npz``; ``.bvh``/``.trc`` through the detector's reader).
+
+    ``names`` defaults to every clip with a node in the graph.
+    """
+    if names is None:
+        names = dict.fromkeys(d for _, d in graph.nx.nodes(data="clip"))
+    out = {}
+    for name in names:
+        info = graph.clip(name)
+        if not info.path:
+            raise InputError(f"clip '{name}': the graph does not say where its file is")
+        path = Path(info.path)
+        if path.suffix.lower() == ".npz":
+            from fvvgraph.clip import load_clip
+
+            clip = load_clip(path)
+        else:
+            try:
+                from fvvgraph.detector.mocap import read_clip_file
+            except ImportError as exc:  # the mocap reader is a separate module
+                raise InputError(f"{path}: cannot read {path.suffix} clips in this build") from exc
+            clip = read_clip_file(os.fspath(path))
+        if clip.name != name:
+            clip = clip.with_(name=name)
+        out[name] = clip
+    return out
+
+
+def walk_frames(graph: MotionGraph, walk: Walk, clips: Mapping[str, Clip] | Sequence[Clip], *,
+                start: RootTransform = IDENTITY) -> WalkFrames:
+    """Play ``walk`` into per-frame world positions (see the module docstring).
+
+    Parameters
+    ----------
+    graph : MotionGraph
+    walk : Walk
+        Checked against the graph (:class:`GraphError` names a missing node or edge).
+    clips : mapping of name to Clip, or sequence of Clip
+        The clips' positions (e.g. :func:`load_clips`); frames and joints must match the graph.
+    start : RootTransform
+        Where the first clip is put (identity: where it was captured).
+    """
+    check_walk(graph, walk)
+    segments = walk_segments(graph, walk)
+    table = check_clips(graph, clips, (s[0] for s in segments))
+    n = sum(stop - st for _, st, stop in segments)
+    first = table[segments[0][0]]
+    n_joints = first.n_joints
+    clip_idx = np.empty(n, dtype=np.int64)
+    frame = np.empty(n, dtype=np.int64)
+    step = np.empty(n, dtype=np.int64)
+    positions = np.empty((n, n_joints, 3))
+    transform = np.empty((n, 3))
+    weight = np.zeros(n)
+    blend_pos = np.full((n, n_joints, 3), np.nan)
+    world = start
+    # Active blend: (source clip, next source frame, source placement, weights left)
+    blend: tuple[Clip, int, RootTransform, np.ndarray] | None = None
+    t = 0
+    for k, (name, st, sp) in enumerate(segments):
+        clip = table[name]
+        if k > 0:
+            edge = graph.edge(walk.nodes[k - 1], walk.nodes[k])
+            if edge.is_transition:
+                prev_name = segments[k - 1][0]
+                blend = (table[prev_name], graph.nx.nodes[walk.nodes[k - 1]]["stop"], world,
+                         blend_weights(edge.blend)) if edge.blend > 0 else None
+                world = world.compose(RootTransform(edge.yaw, *edge.offset))
+        m = sp - st
+        sl = slice(t, t + m)
+        clip_idx[sl] = graph.clip_index(name)
+        frame[sl] = np.arange(st, sp)
+        step[sl] = k
+        positions[sl] = world.apply(clip.positions[st:sp])
+        transform[sl] = world.as_tuple()
+        if blend is not None:
+            src, src_next, src_world, w = blend
+            b = min(len(w), m)
+            # Hold the source's last frame should a hand-edited blend run past its end.
+            src_frames = np.minimum(np.arange(src_next, src_next + b), src.n_frames - 1)
+            blend_pos[t:t + b] = src_world.apply(src.positions[src_frames])
+            weight[t:t + b] = w[:b]
+            blend = (src, src_next + b, src_world, w[b:]) if b < len(w) else None
+        t += m
+    return WalkFrames(clip_idx, frame, step, positions, transform, weight, blend_pos, first.fps)

@@ -1,0 +1,200 @@
+"""graph.json and walk.json: versioned node-link JSON, validated against the shipped JSON Schemas.
+
+``write_graph`` → ``read_graph`` → ``write_graph`` gives the same bytes: nodes are written in clip
+then frame order, edges in node order, floats as Python's shortest round-tripping repr, and clip
+paths relative to the graph file. Schemas: ``fvvgraph/graph/schema/{graph,walk}.schema.json``
+(:func:`load_schema`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+
+from fvvgraph._io import check_format, read_json, write_json
+from fvvgraph.errors import InputError
+from fvvgraph.graph.model import CONTINUATION, ClipInfo, MotionGraph
+from fvvgraph.graph.prune import PruneReport
+from fvvgraph.graph.walk import Walk, check_walk, walk_segments
+
+__all__ = ["GRAPH_FORMAT", "WALK_FORMAT", "graph_document", "load_schema", "read_graph",
+           "read_walk", "write_graph", "write_walk"]
+
+GRAPH_FORMAT = "fvvgraph.graph"
+WALK_FORMAT = "fvvgraph.walk"
+_UNITS = {
+    "frames": "half-open [start, stop) at the clip's fps",
+    "cost": "metres, summed over joints (the match score)",
+    "cost_per_joint_mm": "millimetres per joint",
+    "yaw": "radians about +Y (counter-clockwise seen from above)",
+    "offset": "metres (x, z) on the floor; Y up",
+    "blend": "frames of cross-fade after a cut",
+}
+
+
+@cache
+def load_schema(kind: str) -> dict[str, Any]:
+    """The JSON Schema of ``'graph'`` or ``'walk'`` files."""
+    if kind not in ("graph", "walk"):
+        raise InputError(f"schema kind must be 'graph' or 'walk', got {kind!r}")
+    text = resources.files("fvvgraph.graph").joinpath(f"schema/{kind}.schema.json").read_text(
+        encoding="utf-8")
+    schema: dict[str, Any] = json.loads(text)
+    return schema
+
+
+def _validate(document: Any, kind: str, source: str | os.PathLike[str]) -> None:
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(load_schema(kind))
+    error = jsonschema.exceptions.best_match(validator.iter_errors(document))
+    if error is not None:
+        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path)
+        raise InputError(f"{source}: '{where.lstrip('.') or '(top level)'}': {error.message}")
+
+
+def _generator() -> str:
+    from fvvgraph import __version__
+
+    return f"fvvgraph {__version__}"
+
+
+def _relative(path: str, folder: Path) -> str:
+    if not path:
+        return ""
+    try:
+        return Path(os.path.relpath(path, folder)).as_posix()
+    except ValueError:  # another drive on Windows
+        return Path(path).as_posix()
+
+
+def graph_document(graph: MotionGraph, folder: str | os.PathLike[str] = ".") -> dict[str, Any]:
+    """The JSON document of ``graph`` with clip paths relative to ``folder``."""
+    base = Path(folder).resolve()
+    clip_order = {c.name: k for k, c in enumerate(graph.clips)}
+    nodes = sorted(graph.nx.nodes(data=True),
+                   key=lambda nd: (clip_order[nd[1]["clip"]], nd[1]["start"], nd[1]["stop"], nd[0]))
+    order = {n: k for k, (n, _) in enumerate(nodes)}
+    edges = sorted(graph.nx.edges(data=True), key=lambda e: (order[e[0]], order[e[1]]))
+    report = graph.prune_report
+    return {
+        "format": GRAPH_FORMAT, "version": 1, "generator": _generator(), "units": dict(_UNITS),
+        "clips": [{"name": c.name, "path": _relative(c.path, base), "frames": c.frames,
+                   "fps": c.fps, "labels": list(c.labels), "joints": c.joints, "layout": c.layout,
+                   "take": c.take, "take_start": c.take_start} for c in graph.clips],
+        "parameters": graph.parameters,
+        "prune_report": report.to_dict() if report is not None else None,
+        "nodes": [{"id": n, "clip": d["clip"], "start": int(d["start"]), "stop": int(d["stop"]),
+                   "labels": list(d["labels"])} for n, d in nodes],
+        "edges": [{"source": u, "target": v, "kind": d["kind"], "cost": float(d["cost"]),
+                   "cost_per_joint_mm": d["cost_per_joint_mm"], "yaw": float(d["yaw"]),
+                   "offset": [float(d["offset"][0]), float(d["offset"][1])],
+                   "blend": int(d["blend"])} for u, v, d in edges],
+    }
+
+
+def write_graph(graph: MotionGraph, path: str | os.PathLike[str]) -> Path:
+    """Write ``graph`` to ``path`` (graph.json) atomically and return the path."""
+    p = Path(path)
+    return write_json(p, graph_document(graph, p.parent))
+
+
+def _check_graph(doc: dict[str, Any], source: str) -> None:
+    clips = {c["name"]: c for c in doc["clips"]}
+    if len(clips) != len(doc["clips"]):
+        raise InputError(f"{source}: 'clips': names must be unique")
+    seen: dict[str, dict[str, Any]] = {}
+    for k, node in enumerate(doc["nodes"]):
+        where = f"{source}: 'nodes[{k}]' ({node['id']!r})"
+        if node["id"] in seen:
+            raise InputError(f"{where}: id is repeated")
+        clip = clips.get(node["clip"])
+        if clip is None:
+            raise InputError(f"{where}: refers to clip {node['clip']!r}, which 'clips' lacks")
+        if not 0 <= node["start"] < node["stop"] <= clip["frames"]:
+            raise InputError(f"{where}: frames [{node['start']}, {node['stop']}) are outside clip "
+                             f"'{clip['name']}' (0..{clip['frames']})")
+        seen[node["id"]] = node
+    for k, edge in enumerate(doc["edges"]):
+        where = f"{source}: 'edges[{k}]'"
+        for end in ("source", "target"):
+            if edge[end] not in seen:
+                raise InputError(f"{where}: '{end}' refers to node {edge[end]!r}, which 'nodes' "
+                                 "lacks")
+        u, v = seen[edge["source"]], seen[edge["target"]]
+        cu, cv = clips[u["clip"]], clips[v["clip"]]
+        same_clip = u["clip"] == v["clip"] and u["stop"] == v["start"]
+        same_take = (cu["take"] and cu["take"] == cv["take"] and u["stop"] == cu["frames"]
+                     and v["start"] == 0 and cu["take_start"] + cu["frames"] == cv["take_start"])
+        if edge["kind"] == CONTINUATION and not (same_clip or same_take):
+            raise InputError(f"{where}: a continuation must join consecutive frames of one clip "
+                             f"or take, got {edge['source']!r} -> {edge['target']!r}")
+
+
+def read_graph(path: str | os.PathLike[str]) -> MotionGraph:
+    """Read graph.json (schema-validated; an unknown format or version raises
+    :class:`~fvvgraph.errors.FormatVersionError`)."""
+    p = Path(path)
+    doc = read_json(p)
+    check_format(doc, p, "graph")
+    _validate(doc, "graph", p)
+    _check_graph(doc, str(p))
+    clips = [ClipInfo(c["name"], c["frames"], c["fps"], tuple(c["labels"]),
+                      str((p.parent / c["path"]).resolve()) if c["path"] else "", c["joints"],
+                      c["layout"], c["take"], c["take_start"]) for c in doc["clips"]]
+    g = nx.DiGraph()
+    g.add_nodes_from((n["id"], {"clip": n["clip"], "start": n["start"], "stop": n["stop"],
+                                "labels": tuple(n["labels"])}) for n in doc["nodes"])
+    g.add_edges_from((e["source"], e["target"], {
+        "kind": e["kind"], "cost": float(e["cost"]), "cost_per_joint_mm": (
+            None if e["cost_per_joint_mm"] is None else float(e["cost_per_joint_mm"])),
+        "yaw": float(e["yaw"]), "offset": (float(e["offset"][0]), float(e["offset"][1])),
+        "blend": e["blend"]}) for e in doc["edges"])
+    report = doc["prune_report"]
+    try:
+        prune_report = PruneReport.from_dict(report) if report is not None else None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{p}: 'prune_report': malformed ({exc!r})") from exc
+    return MotionGraph(g, clips, doc["parameters"], prune_report)
+
+
+def write_walk(walk: Walk, path: str | os.PathLike[str], graph: MotionGraph, *,
+               graph_path: str | os.PathLike[str] | None = None) -> Path:
+    """Write ``walk`` (checked against ``graph``) to walk.json atomically."""
+    check_walk(graph, walk)
+    p = Path(path)
+    steps = []
+    for k, (clip, start, stop) in enumerate(walk_segments(graph, walk)):
+        node = walk.nodes[k]
+        entry = None
+        if k > 0:
+            e = graph.edge(walk.nodes[k - 1], node)
+            entry = {"kind": e.kind, "cost": e.cost, "yaw": e.yaw, "offset": list(e.offset),
+                     "blend": e.blend}
+        steps.append({"node": node, "clip": clip, "start": start, "stop": stop, "edge": entry})
+    frames = sum(stop - start for _, start, stop in walk_segments(graph, walk))
+    doc = {"format": WALK_FORMAT, "version": 1, "generator": _generator(),
+           "graph": _relative(str(Path(graph_path).resolve()), p.parent.resolve())
+           if graph_path is not None else None,
+           "kind": walk.kind, "parameters": dict(walk.parameters), "frames": frames,
+           "steps": steps}
+    return write_json(p, doc)
+
+
+def read_walk(path: str | os.PathLike[str], graph: MotionGraph | None = None) -> Walk:
+    """Read walk.json (schema-validated); with ``graph``, check every step is an edge of it."""
+    p = Path(path)
+    doc = read_json(p)
+    check_format(doc, p, "walk")
+    _validate(doc, "walk", p)
+    nodes = tuple(s["node"] for s in doc["steps"])
+    walk = Walk(nodes, doc["kind"], doc["parameters"], doc["frames"])
+    if graph is not None:
+        check_walk(graph, walk)
+    return walk

@@ -1,0 +1,278 @@
+"""Walks on a motion graph: random (seeded) and goal-directed (cheapest way through labels).
+
+A :class:`Walk` is a sequence of node ids, each played whole (``[start, stop)``), consecutive nodes
+joined by an edge. Goal-directed walks minimise
+
+    ``cost_weight × transition cost (metres) + length_weight × seconds played``
+
+summed over the nodes entered: with the defaults, one metre of summed joint error costs as much as
+one second of extra motion, so a clean transition is worth a short detour. The path is found with
+Dijkstra over *(node, labels reached so far)*, so a sequence (``stand → walk → stop``) is optimal
+as a whole, not leg by leg.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fvvgraph.errors import GraphError, InputError, NoPathError
+from fvvgraph.graph.model import MotionGraph, graph_arrays
+
+__all__ = ["Planner", "Walk", "check_walk", "plan_walk", "random_walk", "walk_segments"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Walk:
+    """A walk: ``nodes`` played in order, optionally cut to its first ``frames`` frames.
+
+    ``kind`` is ``'random'``, ``'goal'`` or ``'custom'``; ``parameters`` says how it was made
+    (seed, labels, weights) and is written to walk.json.
+    """
+
+    nodes: tuple[str, ...]
+    kind: str = "custom"
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    frames: int | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "nodes", tuple(str(n) for n in self.nodes))
+        if not self.nodes:
+            raise InputError("walk: 'nodes' is empty; a walk has at least one node")
+        if self.frames is not None and (int(self.frames) != self.frames or self.frames < 1):
+            raise InputError(f"walk: 'frames' must be a positive integer, got {self.frames!r}")
+
+    def __len__(self) -> int:
+        return len(self.nodes)
+
+
+def check_walk(graph: MotionGraph, walk: Walk) -> None:
+    """Raise :class:`GraphError` naming the first node or step of ``walk`` the graph lacks."""
+    for node in walk.nodes:
+        graph.check_node(node)
+    for k, (u, v) in enumerate(zip(walk.nodes[:-1], walk.nodes[1:], strict=True)):
+        if not graph.nx.has_edge(u, v):
+            raise GraphError(f"walk step {k}: no edge from node {u!r} to node {v!r}")
+    total = sum(graph.node_frames(n) for n in walk.nodes)
+    if walk.frames is not None and walk.frames > total:
+        raise GraphError(f"walk: 'frames' is {walk.frames} but its nodes hold {total} frames")
+
+
+def walk_segments(graph: MotionGraph, walk: Walk) -> list[tuple[str, int, int]]:
+    """``(clip, start, stop)`` of each step, the last one cut short if ``walk.frames`` says so."""
+    out = []
+    left = walk.frames
+    for node in walk.nodes:
+        d = graph.nx.nodes[node]
+        start, stop = int(d["start"]), int(d["stop"])
+        if left is not None:
+            stop = min(stop, start + left)
+            left -= stop - start
+        out.append((str(d["clip"]), start, stop))
+        if left is not None and left <= 0:
+            break
+    return out
+
+
+def _rng(rng: np.random.Generator | int | None) -> np.random.Generator:
+    return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+
+
+def random_walk(graph: MotionGraph, frames: int, *, rng: np.random.Generator | int | None = None,
+                start: str | None = None, p_transition: float | None = None) -> Walk:
+    """A random walk of ``frames`` frames (whole nodes, the last one cut to length).
+
+    Parameters
+    ----------
+    graph : MotionGraph
+        Pruned, so no node is a dead end (one raises :class:`GraphError` naming it).
+    frames : int
+        Frames to play.
+    rng : Generator, int or None
+        Same graph and seed ⇒ same walk.
+    start : str, optional
+        First node (default: one drawn with ``rng``).
+    p_transition : float in [0, 1], optional
+        Where a node offers both, the chance of taking a transition rather than continuing the
+        clip; None draws uniformly among all outgoing edges.
+    """
+    if int(frames) != frames or frames < 1:
+        raise InputError(f"random walk: 'frames' must be a positive integer, got {frames!r}")
+    if p_transition is not None and not 0.0 <= p_transition <= 1.0:
+        raise InputError(f"random walk: 'p_transition' must be in [0, 1], got {p_transition!r}")
+    gen = _rng(rng)
+    nodes = list(graph.nx.nodes)
+    if not nodes:
+        raise GraphError("cannot walk an empty graph")
+    order = {n: k for k, n in enumerate(nodes)}
+    node = graph.check_node(start) if start is not None else nodes[int(gen.integers(len(nodes)))]
+    walk = [node]
+    played = graph.node_frames(node)
+    while played < frames:
+        succ = sorted(graph.nx.successors(node), key=order.__getitem__)
+        if not succ:
+            raise GraphError(f"random walk: node {node!r} has no way out (prune the graph first)")
+        if p_transition is not None:
+            cont = [s for s in succ if graph.nx.edges[node, s]["kind"] == "continuation"]
+            trans = [s for s in succ if s not in cont]
+            if cont and trans:
+                succ = trans if gen.random() < p_transition else cont
+        node = succ[int(gen.integers(len(succ)))]
+        walk.append(node)
+        played += graph.node_frames(node)
+    seed = rng if isinstance(rng, int) else None
+    return Walk(tuple(walk), "random", {"seed": seed, "frames": int(frames),
+                                        "p_transition": p_transition}, int(frames))
+
+
+class Planner:
+    """Goal-directed search over a graph, set up once and reused (the controller keeps one).
+
+    Parameters
+    ----------
+    graph : MotionGraph
+    cost_weight : float, per metre of transition cost
+    length_weight : float, per second played
+    """
+
+    def __init__(self, graph: MotionGraph, *, cost_weight: float = 1.0,
+                 length_weight: float = 1.0) -> None:
+        for name, w in (("cost_weight", cost_weight), ("length_weight", length_weight)):
+            if not np.isfinite(w) or w < 0:
+                raise InputError(f"{name} must be a non-negative number, got {w!r}")
+        if cost_weight == 0 and length_weight == 0:
+            raise InputError("cost_weight and length_weight cannot both be 0")
+        self.graph = graph
+        self.cost_weight = float(cost_weight)
+        self.length_weight = float(length_weight)
+        arrays = graph_arrays(graph)
+        self.nodes = arrays.nodes
+        self.index = arrays.index
+        fps = np.array([c.fps for c in graph.clips])
+        self.seconds = arrays.length / fps[arrays.clip]
+        order = np.argsort(arrays.src, kind="stable")
+        self.indptr = np.searchsorted(arrays.src[order], np.arange(len(self.nodes) + 1))
+        self.succ = arrays.dst[order]
+        self.edge_w = cost_weight * arrays.cost[order] + length_weight * self.seconds[self.succ]
+        self.frames = arrays.length
+        self._labels = [graph.nx.nodes[n]["labels"] for n in self.nodes]
+
+    def has_label(self, label: str) -> np.ndarray:
+        """``(N,) bool``: nodes carrying ``label``."""
+        return np.array([label in labs for labs in self._labels], dtype=bool)
+
+    def plan(self, labels: Sequence[str], start: str | None = None, *, hold: int = 1,
+             include_start: bool = True) -> list[str]:
+        """Cheapest node sequence from ``start`` through nodes carrying ``labels`` in order.
+
+        Each label but the last must be shown for ``hold`` consecutive frames (nodes carrying it)
+        before the next one counts; a walk leaving a label too early must reach it again. The
+        walk ends with the node that reaches the last label. ``start=None``
+        lets the walk begin wherever it is cheapest. With ``include_start=False`` the start
+        node's own labels do not count (to leave a label and come back to it). Returns node
+        ids from the start to the node completing the last label.
+        """
+        seq = [self.graph.check_label(x) for x in labels]
+        if not seq:
+            raise InputError("plan: give at least one label")
+        if int(hold) != hold or hold < 1:
+            raise InputError(f"plan: 'hold' must be a positive number of frames, got {hold!r}")
+        has = [self.has_label(x) for x in seq]
+        k_goal = len(seq)
+        frames = self.frames
+
+        # State (v, k, h): labels seq[:k] entered, the last of them shown for h frames (capped
+        # at hold); seq[k - 1] is done once h == hold.
+        def enter(k: int, h: int, v: int) -> tuple[int, int]:
+            n = int(frames[v])
+            if k and h < hold:
+                if has[k - 1][v]:
+                    return k, min(h + n, hold)
+                k, h = k - 1, hold  # left seq[k - 1] too early: it must be entered again
+            while k < k_goal and (k == 0 or h >= hold) and has[k][v]:
+                k, h = k + 1, min(n, hold)
+            return k, h
+
+        State = tuple[int, int, int]
+        heap: list[tuple[float, int, int, int, int]] = []
+        dist: dict[State, float] = {}
+        prev: dict[State, State | None] = {}
+        if start is None:
+            starts = [(self.length_weight * float(self.seconds[v]), v)
+                      for v in range(len(self.nodes))]
+        else:
+            starts = [(0.0, self.index[self.graph.check_node(start)])]
+        counter = 0
+        for d0, v in starts:
+            k, h = enter(0, hold, v) if include_start else (0, hold)
+            dist[(v, k, h)] = d0
+            prev[(v, k, h)] = None
+            heapq.heappush(heap, (d0, counter, v, k, h))
+            counter += 1
+        goal: State | None = None
+        while heap:
+            d, _, u, k, h = heapq.heappop(heap)
+            if d > dist[(u, k, h)]:
+                continue
+            if k == k_goal:
+                goal = (u, k, h)
+                break
+            for e in range(self.indptr[u], self.indptr[u + 1]):
+                v = int(self.succ[e])
+                nxt = (v, *enter(k, h, v))
+                nd = d + float(self.edge_w[e])
+                if nd < dist.get(nxt, np.inf):
+                    dist[nxt] = nd
+                    prev[nxt] = (u, k, h)
+                    heapq.heappush(heap, (nd, counter, *nxt))
+                    counter += 1
+        if goal is None:
+            best_k = max(k for _, k, _ in dist)
+            best_k = min(best_k, k_goal - 1)
+            where = f"from node {start!r}" if start is not None else "from any node"
+            stuck = f" (after reaching {' → '.join(seq[:best_k])})" if best_k else ""
+            held = f" (each label before it held {hold} frames)" if hold > 1 and best_k else ""
+            raise NoPathError(f"no path {where} to label {seq[best_k]!r}{held}{stuck}")
+        path = []
+        state: State | None = goal
+        while state is not None:
+            path.append(self.nodes[state[0]])
+            state = prev[state]
+        return path[::-1]
+
+
+def plan_walk(graph: MotionGraph, labels: str | Sequence[str], *, start: str | None = None,
+              hold: int = 1, cost_weight: float = 1.0, length_weight: float = 1.0) -> Walk:
+    """The cheapest walk from ``start`` through nodes carrying ``labels`` in order.
+
+    Parameters
+    ----------
+    graph : MotionGraph
+    labels : str or sequence of str
+        One label or a sequence (``["stand", "walk", "stop"]``). An unknown label raises
+        :class:`InputError` listing the graph's labels.
+    start : str, optional
+        Node to start at; default: wherever the walk is cheapest.
+    hold : int, frames
+        Frames each label but the last must be shown in a row before the next counts (1: just
+        reach it).
+    cost_weight : float, per metre of transition cost
+    length_weight : float, per second played
+
+    Raises
+    ------
+    NoPathError
+        When no walk exists, naming the start node and the label that cannot be reached.
+    """
+    seq = [labels] if isinstance(labels, str) else list(labels)
+    planner = Planner(graph, cost_weight=cost_weight, length_weight=length_weight)
+    nodes = planner.plan(seq, start, hold=hold)
+    return Walk(tuple(nodes), "goal", {"labels": seq, "start": start, "hold": int(hold),
+                                       "cost_weight": cost_weight, "length_weight": length_weight})

@@ -1,0 +1,247 @@
+"""Pure scene state for the player: what to draw and from where, with no OpenGL in sight.
+
+A :class:`Scene` holds one pose (world joint positions), the layout's bones and colours, a
+:class:`Camera` and the HUD's lines; the renderer turns it into an image. The camera's matrices
+and :meth:`Camera.project` are the ones the renderer uses, so tests can check where a joint
+lands on screen.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fvvgraph.errors import InputError
+from fvvgraph.skeleton import SkeletonLayout
+
+__all__ = [
+    "MODES",
+    "SIDE_COLOURS",
+    "Camera",
+    "Scene",
+    "bone_colours",
+    "joint_colours",
+    "make_scene",
+    "orbit_camera",
+]
+
+#: Drawing modes: joints and bones, or a capsule per bone.
+MODES = ("skeleton", "proxy")
+
+#: RGB in [0, 1] by side of the performer: left blue, right orange, centre light grey.
+SIDE_COLOURS: dict[str, tuple[float, float, float]] = {
+    "L": (0.25, 0.55, 1.0),
+    "R": (1.0, 0.45, 0.2),
+    "C": (0.85, 0.85, 0.82),
+}
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A perspective camera looking at a point (OpenGL convention: it looks down its own -Z).
+
+    Parameters
+    ----------
+    eye : (3,) float, metres
+        Camera position in the world.
+    target : (3,) float, metres
+        Point it looks at.
+    fov_y : float, degrees
+        Vertical field of view.
+    near, far : float, metres
+        Clipping distances.
+    """
+
+    eye: tuple[float, float, float]
+    target: tuple[float, float, float]
+    fov_y: float = 45.0
+    near: float = 0.05
+    far: float = 200.0
+
+    def __post_init__(self) -> None:
+        eye = tuple(float(v) for v in self.eye)
+        target = tuple(float(v) for v in self.target)
+        if len(eye) != 3 or len(target) != 3:
+            raise InputError(f"camera: 'eye' and 'target' must have 3 values, got {eye}, {target}")
+        if not (np.isfinite(eye).all() and np.isfinite(target).all()):
+            raise InputError(f"camera: 'eye' and 'target' must be finite, got {eye}, {target}")
+        if np.allclose(eye, target):
+            raise InputError(f"camera: 'eye' and 'target' must differ, both are {eye}")
+        if not 1.0 <= self.fov_y <= 170.0:
+            raise InputError(f"camera: 'fov_y' must be in [1, 170] degrees, got {self.fov_y}")
+        if not 0 < self.near < self.far:
+            raise InputError(f"camera: need 0 < near < far, got near={self.near}, far={self.far}")
+        object.__setattr__(self, "eye", eye)
+        object.__setattr__(self, "target", target)
+
+    def view_matrix(self) -> np.ndarray:
+        """``(4, 4) float64`` world → camera (row-major; ``x_cam = V @ [x, 1]``)."""
+        eye = np.asarray(self.eye)
+        forward = np.asarray(self.target) - eye
+        forward /= np.linalg.norm(forward)
+        up = np.array([0.0, 1.0, 0.0])
+        if abs(forward @ up) > 0.999:  # looking straight down or up: any horizontal up will do
+            up = np.array([0.0, 0.0, -1.0])
+        right = np.cross(forward, up)
+        right /= np.linalg.norm(right)
+        true_up = np.cross(right, forward)
+        view = np.eye(4)
+        view[0, :3], view[1, :3], view[2, :3] = right, true_up, -forward
+        view[:3, 3] = -view[:3, :3] @ eye
+        return view
+
+    def projection_matrix(self, aspect: float) -> np.ndarray:
+        """``(4, 4) float64`` camera → clip space for ``aspect = width / height``."""
+        f = 1.0 / math.tan(math.radians(self.fov_y) / 2.0)
+        n, fa = self.near, self.far
+        proj = np.zeros((4, 4))
+        proj[0, 0] = f / aspect
+        proj[1, 1] = f
+        proj[2, 2] = (fa + n) / (n - fa)
+        proj[2, 3] = 2.0 * fa * n / (n - fa)
+        proj[3, 2] = -1.0
+        return proj
+
+    def view_projection(self, size: tuple[int, int]) -> np.ndarray:
+        """``(4, 4) float64`` world → clip space for a ``(width, height)`` pixel image."""
+        width, height = size
+        return self.projection_matrix(width / height) @ self.view_matrix()
+
+    def project(self, points: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+        """World points to pixel coordinates in an image of ``size = (width, height)``.
+
+        Parameters
+        ----------
+        points : (..., 3) float, metres
+
+        Returns
+        -------
+        (..., 2) float, pixels: x right, y down, ``(0, 0)`` the centre of the top-left pixel
+        (as :mod:`fvvgraph.conventions` states). Points behind the camera come out NaN.
+        """
+        pts = np.asarray(points, dtype=np.float64)
+        homog = np.concatenate([pts, np.ones(pts.shape[:-1] + (1,))], axis=-1)
+        clip = homog @ self.view_projection(size).T
+        w = clip[..., 3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ndc = clip[..., :2] / w[..., None]
+        width, height = size
+        uv = np.stack([(ndc[..., 0] + 1.0) * 0.5 * width - 0.5,
+                       (1.0 - ndc[..., 1]) * 0.5 * height - 0.5], axis=-1)
+        uv[w <= 0] = np.nan
+        return uv
+
+
+def orbit_camera(target: Sequence[float], azimuth: float, *, distance: float = 4.0,
+                 elevation: float = 0.25, fov_y: float = 45.0) -> Camera:
+    """A camera on a circle around ``target``.
+
+    Parameters
+    ----------
+    target : (3,) float, metres
+        Point looked at (e.g. the performer's root at chest height).
+    azimuth : float, radians
+        Where on the circle, about +Y; 0 puts the camera on the target's +Z side.
+    distance : float, metres
+        Horizontal distance to the target.
+    elevation : float, radians
+        Angle above the horizontal.
+    """
+    tx, ty, tz = (float(v) for v in target)
+    horizontal = distance * math.cos(elevation)
+    eye = (tx + horizontal * math.sin(azimuth), ty + distance * math.sin(elevation),
+           tz + horizontal * math.cos(azimuth))
+    return Camera(eye=eye, target=(tx, ty, tz), fov_y=fov_y)
+
+
+def joint_colours(layout: SkeletonLayout) -> np.ndarray:
+    """``(J, 3) float32`` RGB in [0, 1] per joint, by side (:data:`SIDE_COLOURS`)."""
+    return np.array([SIDE_COLOURS[layout.side(j)] for j in range(layout.n_joints)],
+                    dtype=np.float32).reshape(-1, 3)
+
+
+def bone_colours(layout: SkeletonLayout) -> np.ndarray:
+    """``(B, 3) float32`` RGB per bone: the side of its end joint (limbs take their side)."""
+    return np.array([SIDE_COLOURS[layout.side(end)] for _, end in layout.bones],
+                    dtype=np.float32).reshape(-1, 3)
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """One frame to draw.
+
+    Parameters
+    ----------
+    joints : (J, 3) float64, metres
+        World joint positions (Y up); NaN joints and the bones touching them are not drawn.
+    layout : SkeletonLayout
+        What the joints are and which bones join them.
+    camera : Camera
+    mode : {'skeleton', 'proxy'}
+        Joint spheres and bone sticks, or one lit capsule per bone.
+    hud : tuple of str
+        Text lines drawn top-left; empty for none.
+    grid_origin : (2,) float, metres
+        Floor point ``(x, z)`` the ground grid is centred on (snapped to the grid spacing by the
+        renderer so the grid does not slide with it).
+    joint_radius, bone_radius : float, metres
+        Sizes in skeleton mode.
+    """
+
+    joints: np.ndarray
+    layout: SkeletonLayout
+    camera: Camera
+    mode: str = "skeleton"
+    hud: tuple[str, ...] = ()
+    grid_origin: tuple[float, float] = (0.0, 0.0)
+    joint_radius: float = 0.035
+    bone_radius: float = 0.015
+    colours: np.ndarray = field(default_factory=lambda: np.empty((0, 3), dtype=np.float32))
+
+    def __post_init__(self) -> None:
+        joints = np.array(self.joints, dtype=np.float64)
+        if joints.shape != (self.layout.n_joints, 3):
+            raise InputError(
+                f"scene: 'joints' must be ({self.layout.n_joints}, 3) for layout "
+                f"'{self.layout.name}', got {joints.shape}"
+            )
+        if self.mode not in MODES:
+            raise InputError(f"scene: 'mode' must be one of {list(MODES)}, got {self.mode!r}")
+        if not (self.joint_radius > 0 and self.bone_radius > 0):
+            raise InputError("scene: 'joint_radius' and 'bone_radius' must be positive")
+        joints.flags.writeable = False
+        colours = np.asarray(self.colours, dtype=np.float32).reshape(-1, 3)
+        if colours.size == 0:
+            colours = joint_colours(self.layout)
+        elif colours.shape != (self.layout.n_joints, 3):
+            raise InputError(
+                f"scene: 'colours' must be ({self.layout.n_joints}, 3), got {colours.shape}"
+            )
+        object.__setattr__(self, "joints", joints)
+        object.__setattr__(self, "colours", colours)
+        object.__setattr__(self, "hud", tuple(str(line) for line in self.hud))
+        object.__setattr__(self, "grid_origin",
+                           (float(self.grid_origin[0]), float(self.grid_origin[1])))
+
+
+def make_scene(joints: np.ndarray, layout: SkeletonLayout, camera: Camera | None = None, *,
+               mode: str = "skeleton", hud: Sequence[str] = ()) -> Scene:
+    """A scene of one pose; without ``camera``, one at 4 m in front of the pose's centre.
+
+    Parameters
+    ----------
+    joints : (J, 3) float, metres
+    layout : SkeletonLayout
+    camera : Camera, optional
+    mode : {'skeleton', 'proxy'}
+    hud : sequence of str
+    """
+    pts = np.asarray(joints, dtype=np.float64)
+    centre = np.nanmean(pts, axis=0) if np.isfinite(pts).any() else np.array([0.0, 1.0, 0.0])
+    if camera is None:
+        camera = orbit_camera((centre[0], max(centre[1], 0.5), centre[2]), 0.0)
+    return Scene(joints=pts, layout=layout, camera=camera, mode=mode, hud=tuple(hud),
+                 grid_origin=(float(centre[0]), float(centre[2])))

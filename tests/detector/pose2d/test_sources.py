@@ -1,0 +1,82 @@
+"""Camera frames from videos and image folders; corrupt input is named."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fvvgraph.detector.pose2d import discover_sources, open_source
+from fvvgraph.errors import InputError
+
+av = pytest.importorskip("av")
+
+
+def _write_png(path: Path, image: np.ndarray) -> None:
+    with av.open(str(path), "w", format="image2") as out:
+        stream = out.add_stream("png")
+        stream.width, stream.height = image.shape[1], image.shape[0]
+        stream.pix_fmt = "rgb24"
+        for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
+            out.mux(packet)
+        for packet in stream.encode():
+            out.mux(packet)
+
+
+def test_image_folder_in_frame_order(tmp_path: Path) -> None:
+    folder = tmp_path / "cam07"
+    folder.mkdir()
+    for n in (10, 2, 1):  # written out of order; "img_10" sorts before "img_2" by name
+        _write_png(folder / f"img_{n}.png", np.full((6, 8, 3), n, dtype=np.uint8))
+    (folder / "notes.txt").write_text("not an image")
+    src = open_source(folder)
+    assert (src.name, src.kind, src.size, src.n_frames) == ("cam07", "images", (8, 6), 3)
+    assert [int(f[0, 0, 0]) for f in src.frames()] == [1, 2, 10]
+    assert len(list(src.frames(max_frames=2))) == 2
+
+
+def test_image_of_another_size_is_named(tmp_path: Path) -> None:
+    folder = tmp_path / "cam1"
+    folder.mkdir()
+    _write_png(folder / "f0.png", np.zeros((6, 8, 3), dtype=np.uint8))
+    _write_png(folder / "f1.png", np.zeros((7, 8, 3), dtype=np.uint8))
+    with pytest.raises(InputError, match=r"f1\.png: image is 8x7, but the camera's first"):
+        list(open_source(folder).frames())
+
+
+def test_video_header(pose2sim_videos: Path) -> None:
+    src = open_source(pose2sim_videos / "cam01.mp4")
+    assert (src.name, src.kind, src.size, src.n_frames, src.fps) == (
+        "cam01", "video", (1080, 1920), 100, 60.0)
+    first = next(src.frames(1))
+    assert first.shape == (1920, 1080, 3) and first.dtype == np.uint8
+
+
+def test_corrupt_videos_are_named(tmp_path: Path, pose2sim_videos: Path) -> None:
+    junk = tmp_path / "cam05.mp4"
+    junk.write_bytes(b"\x00" * 4096)
+    with pytest.raises(InputError, match=r"cam05\.mp4: not a readable video"):
+        open_source(junk)
+    # The first half of a real video: its header promises 100 frames that never come.
+    data = (pose2sim_videos / "cam03.mp4").read_bytes()
+    cut = tmp_path / "cam06.mp4"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match=r"cam06\.mp4: "):
+        list(open_source(cut).frames())
+
+
+def test_discover_capture_folders(tmp_path: Path, pose2sim_videos: Path) -> None:
+    (tmp_path / "videos").mkdir()
+    for name in ("cam01.mp4", "cam02.mp4"):
+        shutil.copy(pose2sim_videos / name, tmp_path / "videos" / name)
+    assert [s.name for s in discover_sources([tmp_path])] == ["cam01", "cam02"]
+    (tmp_path / "videos" / "cam_1.mp4").write_bytes((tmp_path / "videos" / "cam01.mp4")
+                                                     .read_bytes())
+    with pytest.raises(InputError, match="'cam_1' is the same as .*cam01.mp4's once normalised"):
+        discover_sources([tmp_path])
+    with pytest.raises(InputError, match="no such video file or image folder"):
+        discover_sources([tmp_path / "missing.mp4"])
+    with pytest.raises(InputError, match="expected a video"):
+        discover_sources([tmp_path / "videos" / "cam01.mp4", Path(__file__)])
