@@ -133,9 +133,9 @@ def save_npz(path: PathLike, arrays: Mapping[str, np.ndarray]) -> Path:
     for key, value in arrays.items():
         if np.asarray(value).dtype == object:
             raise TypeError(f"{key}: object arrays would need pickle")
-    with atomic_path(path, suffix=".npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+    with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
+        named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
+        np.savez_compressed(fh, **named)
     return Path(path)
 
 

@@ -13,7 +13,8 @@ Time
 
 Arrays
     ``positions`` are ``(F, J, 3) float64`` metres; missing joints are NaN with confidence 0.
-    Multi-view arrays are cameras-first: 2D points ``(C, F, J, 2)`` pixels, confidences ``(C, F, J)``.
+    Multi-view arrays are cameras-first: 2D points ``(C, F, J, 2)`` pixels, confidences
+    ``(C, F, J)``.
     Pixel coordinates follow OpenCV and OpenPose: x right, y down, ``(0, 0)`` the centre of the
     top-left pixel.
 

@@ -14,8 +14,8 @@ from collections.abc import Iterable
 from os import PathLike
 
 __all__ = [
-    "FvvGraphError",
     "FormatVersionError",
+    "FvvGraphError",
     "GLUnavailableError",
     "GraphError",
     "InputError",

@@ -33,7 +33,8 @@ __all__ = ["LabelTable", "default_label", "read_labels"]
 _SECTIONS = ("clips", "patterns")
 # a slice suffix "[40:62]" (Clip.slice names), then trailing separators and digits
 _SLICE = re.compile(r"\[\d*:\d*\]$")
-_TRAILING_NUMBER = re.compile(r"[\s_.\-]*\d+(?:[\s_.\-]+\d+)*$")  # unambiguous: no backtracking blow-up
+# (each digit run is bounded by separators, so the match cannot backtrack exponentially)
+_TRAILING_NUMBER = re.compile(r"[\s_.\-]*\d+(?:[\s_.\-]+\d+)*$")
 
 
 def default_label(name: str) -> str:

@@ -88,7 +88,8 @@ def plot_score_heatmap(
         extent=(-0.5, cols - 0.5, rows - 0.5, -0.5),
     )
     if marks.size:
-        ax.scatter(marks[:, 1], marks[:, 0], s=12, marker="o", facecolors="none",
+        size = 12 if len(marks) <= 300 else 3  # many marks would hide the matrix
+        ax.scatter(marks[:, 1], marks[:, 0], s=size, marker="o", facecolors="none",
                    edgecolors="#ff3b30", linewidths=0.8, label=f"match points ({len(marks)})")
         ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
     ax.set_xlim(-0.5, cols - 0.5)

@@ -151,10 +151,12 @@ class SkeletonLayout:
                 name=str(data["name"]),
                 joints=tuple(data["joints"]),
                 parents=tuple(data["parents"]),
-                bones=tuple(tuple(b) for b in data.get("bones", ())),  # type: ignore[misc]
+                bones=tuple((int(b[0]), int(b[1])) for b in data.get("bones", ())),
             )
         except (KeyError, TypeError) as exc:
-            raise InputError(f"{source}: expected a layout with 'name', 'joints', 'parents'") from exc
+            raise InputError(
+                f"{source}: expected a layout with 'name', 'joints', 'parents'"
+            ) from exc
 
     def subset(self, joints: Sequence[str], name: str | None = None) -> SkeletonLayout:
         """A layout of only ``joints`` (parents re-linked to the nearest kept ancestor)."""
@@ -172,8 +174,12 @@ class SkeletonLayout:
         return SkeletonLayout(name or f"{self.name}_subset", tuple(joints), tuple(parents), bones)
 
 
-def _layout(name: str, spec: Sequence[tuple[str, str | None]], extra_bones: Sequence[tuple[str, str]] = (),
-            skip_bones: Sequence[tuple[str, str]] = ()) -> SkeletonLayout:
+def _layout(
+    name: str,
+    spec: Sequence[tuple[str, str | None]],
+    extra_bones: Sequence[tuple[str, str]] = (),
+    skip_bones: Sequence[tuple[str, str]] = (),
+) -> SkeletonLayout:
     joints = tuple(j for j, _ in spec)
     index = {j: i for i, j in enumerate(joints)}
     parents = tuple(-1 if p is None else index[p] for _, p in spec)
@@ -187,13 +193,31 @@ def _layout(name: str, spec: Sequence[tuple[str, str | None]], extra_bones: Sequ
 BODY_25 = _layout(
     "BODY_25",
     [
-        ("Nose", "Neck"), ("Neck", "MidHip"), ("RShoulder", "Neck"), ("RElbow", "RShoulder"),
-        ("RWrist", "RElbow"), ("LShoulder", "Neck"), ("LElbow", "LShoulder"), ("LWrist", "LElbow"),
-        ("MidHip", None), ("RHip", "MidHip"), ("RKnee", "RHip"), ("RAnkle", "RKnee"),
-        ("LHip", "MidHip"), ("LKnee", "LHip"), ("LAnkle", "LKnee"), ("REye", "Nose"),
-        ("LEye", "Nose"), ("REar", "REye"), ("LEar", "LEye"), ("LBigToe", "LAnkle"),
-        ("LSmallToe", "LBigToe"), ("LHeel", "LAnkle"), ("RBigToe", "RAnkle"),
-        ("RSmallToe", "RBigToe"), ("RHeel", "RAnkle"),
+        ("Nose", "Neck"),
+        ("Neck", "MidHip"),
+        ("RShoulder", "Neck"),
+        ("RElbow", "RShoulder"),
+        ("RWrist", "RElbow"),
+        ("LShoulder", "Neck"),
+        ("LElbow", "LShoulder"),
+        ("LWrist", "LElbow"),
+        ("MidHip", None),
+        ("RHip", "MidHip"),
+        ("RKnee", "RHip"),
+        ("RAnkle", "RKnee"),
+        ("LHip", "MidHip"),
+        ("LKnee", "LHip"),
+        ("LAnkle", "LKnee"),
+        ("REye", "Nose"),
+        ("LEye", "Nose"),
+        ("REar", "REye"),
+        ("LEar", "LEye"),
+        ("LBigToe", "LAnkle"),
+        ("LSmallToe", "LBigToe"),
+        ("LHeel", "LAnkle"),
+        ("RBigToe", "RAnkle"),
+        ("RSmallToe", "RBigToe"),
+        ("RHeel", "RAnkle"),
     ],
 )
 
@@ -202,13 +226,31 @@ BODY_25 = _layout(
 BODY_25B = _layout(
     "BODY_25B",
     [
-        ("Nose", "UpperNeck"), ("LEye", "Nose"), ("REye", "Nose"), ("LEar", "LEye"),
-        ("REar", "REye"), ("LShoulder", "UpperNeck"), ("RShoulder", "UpperNeck"),
-        ("LElbow", "LShoulder"), ("RElbow", "RShoulder"), ("LWrist", "LElbow"),
-        ("RWrist", "RElbow"), ("LHip", "UpperNeck"), ("RHip", "UpperNeck"), ("LKnee", "LHip"),
-        ("RKnee", "RHip"), ("LAnkle", "LKnee"), ("RAnkle", "RKnee"), ("UpperNeck", None),
-        ("HeadTop", "UpperNeck"), ("LBigToe", "LAnkle"), ("LSmallToe", "LBigToe"),
-        ("LHeel", "LAnkle"), ("RBigToe", "RAnkle"), ("RSmallToe", "RBigToe"), ("RHeel", "RAnkle"),
+        ("Nose", "UpperNeck"),
+        ("LEye", "Nose"),
+        ("REye", "Nose"),
+        ("LEar", "LEye"),
+        ("REar", "REye"),
+        ("LShoulder", "UpperNeck"),
+        ("RShoulder", "UpperNeck"),
+        ("LElbow", "LShoulder"),
+        ("RElbow", "RShoulder"),
+        ("LWrist", "LElbow"),
+        ("RWrist", "RElbow"),
+        ("LHip", "UpperNeck"),
+        ("RHip", "UpperNeck"),
+        ("LKnee", "LHip"),
+        ("RKnee", "RHip"),
+        ("LAnkle", "LKnee"),
+        ("RAnkle", "RKnee"),
+        ("UpperNeck", None),
+        ("HeadTop", "UpperNeck"),
+        ("LBigToe", "LAnkle"),
+        ("LSmallToe", "LBigToe"),
+        ("LHeel", "LAnkle"),
+        ("RBigToe", "RAnkle"),
+        ("RSmallToe", "RBigToe"),
+        ("RHeel", "RAnkle"),
     ],
     extra_bones=[("LShoulder", "LHip"), ("RShoulder", "RHip"), ("LHip", "RHip")],
     skip_bones=[("UpperNeck", "LHip"), ("UpperNeck", "RHip")],
@@ -218,11 +260,23 @@ BODY_25B = _layout(
 COCO_17 = _layout(
     "COCO_17",
     [
-        ("Nose", None), ("LEye", "Nose"), ("REye", "Nose"), ("LEar", "LEye"), ("REar", "REye"),
-        ("LShoulder", "Nose"), ("RShoulder", "Nose"), ("LElbow", "LShoulder"),
-        ("RElbow", "RShoulder"), ("LWrist", "LElbow"), ("RWrist", "RElbow"),
-        ("LHip", "LShoulder"), ("RHip", "RShoulder"), ("LKnee", "LHip"), ("RKnee", "RHip"),
-        ("LAnkle", "LKnee"), ("RAnkle", "RKnee"),
+        ("Nose", None),
+        ("LEye", "Nose"),
+        ("REye", "Nose"),
+        ("LEar", "LEye"),
+        ("REar", "REye"),
+        ("LShoulder", "Nose"),
+        ("RShoulder", "Nose"),
+        ("LElbow", "LShoulder"),
+        ("RElbow", "RShoulder"),
+        ("LWrist", "LElbow"),
+        ("RWrist", "RElbow"),
+        ("LHip", "LShoulder"),
+        ("RHip", "RShoulder"),
+        ("LKnee", "LHip"),
+        ("RKnee", "RHip"),
+        ("LAnkle", "LKnee"),
+        ("RAnkle", "RKnee"),
     ],
     extra_bones=[("LShoulder", "RShoulder"), ("LHip", "RHip")],
     skip_bones=[("Nose", "LShoulder"), ("Nose", "RShoulder")],
@@ -232,13 +286,32 @@ COCO_17 = _layout(
 HALPE_26 = _layout(
     "HALPE_26",
     [
-        ("Nose", "Neck"), ("LEye", "Nose"), ("REye", "Nose"), ("LEar", "LEye"), ("REar", "REye"),
-        ("LShoulder", "Neck"), ("RShoulder", "Neck"), ("LElbow", "LShoulder"),
-        ("RElbow", "RShoulder"), ("LWrist", "LElbow"), ("RWrist", "RElbow"), ("LHip", "MidHip"),
-        ("RHip", "MidHip"), ("LKnee", "LHip"), ("RKnee", "RHip"), ("LAnkle", "LKnee"),
-        ("RAnkle", "RKnee"), ("HeadTop", "Neck"), ("Neck", "MidHip"), ("MidHip", None),
-        ("LBigToe", "LAnkle"), ("RBigToe", "RAnkle"), ("LSmallToe", "LBigToe"),
-        ("RSmallToe", "RBigToe"), ("LHeel", "LAnkle"), ("RHeel", "RAnkle"),
+        ("Nose", "Neck"),
+        ("LEye", "Nose"),
+        ("REye", "Nose"),
+        ("LEar", "LEye"),
+        ("REar", "REye"),
+        ("LShoulder", "Neck"),
+        ("RShoulder", "Neck"),
+        ("LElbow", "LShoulder"),
+        ("RElbow", "RShoulder"),
+        ("LWrist", "LElbow"),
+        ("RWrist", "RElbow"),
+        ("LHip", "MidHip"),
+        ("RHip", "MidHip"),
+        ("LKnee", "LHip"),
+        ("RKnee", "RHip"),
+        ("LAnkle", "LKnee"),
+        ("RAnkle", "RKnee"),
+        ("HeadTop", "Neck"),
+        ("Neck", "MidHip"),
+        ("MidHip", None),
+        ("LBigToe", "LAnkle"),
+        ("RBigToe", "RAnkle"),
+        ("LSmallToe", "LBigToe"),
+        ("RSmallToe", "RBigToe"),
+        ("LHeel", "LAnkle"),
+        ("RHeel", "RAnkle"),
     ],
 )
 

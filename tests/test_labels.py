@@ -72,5 +72,5 @@ def test_bad_labels_name_file_and_key(tmp_path: Path, text: str, expected: str) 
 
 
 def test_missing_file(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="labels.toml: file not found"):
+    with pytest.raises(InputError, match=r"labels\.toml: file not found"):
         read_labels(tmp_path / "labels.toml")

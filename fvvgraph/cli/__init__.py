@@ -1,8 +1,8 @@
 """The ``fvvgraph`` command: argument parsing and error reporting, no logic of its own.
 
-Each subcommand lives in ``fvvgraph/cli/<name>.py`` and provides ``register(subparsers)``, which adds
-its parser and sets ``run=<function(args) -> int>``. Exit status: 0 success, 2 bad input or usage
-(one line naming the file, the field and what was expected), 1 internal error.
+Each subcommand lives in ``fvvgraph/cli/<name>.py`` and provides ``register(subparsers)``,
+which adds its parser and sets ``run=<function(args) -> int>``. Exit status: 0 success, 2 bad
+input or usage (one line naming the file, the field and what was expected), 1 internal error.
 """
 
 from __future__ import annotations
@@ -20,8 +20,17 @@ __all__ = ["main"]
 
 #: Subcommands in the order ``--help`` lists them (the data flow's order).
 COMMANDS = (
-    "demo", "pose2d", "triangulate", "detect", "build", "walk", "play", "quality", "budget",
-    "export", "evaluate",
+    "demo",
+    "pose2d",
+    "triangulate",
+    "detect",
+    "build",
+    "walk",
+    "play",
+    "quality",
+    "budget",
+    "export",
+    "evaluate",
 )
 
 
@@ -30,11 +39,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog="fvvgraph",
-        description="Motion graphs for free-viewpoint video, from skeletons, before reconstruction.",
+        description="Motion graphs for free-viewpoint video, from skeletons, before "
+        "reconstruction.",
     )
     parser.add_argument("--version", action="version", version=f"fvvgraph {__version__}")
-    parser.add_argument("-v", "--verbose", action="count", default=0,
-                        help="log more (-v: info, -vv: debug)")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0, help="log more (-v: info, -vv: debug)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
         try:
@@ -65,8 +76,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except Exception:  # an internal error: say so and keep the traceback for the bug report
         traceback.print_exc()
-        print(f"fvvgraph {args.command}: internal error (please report it with the traceback above)",
-              file=sys.stderr)
+        print(
+            f"fvvgraph {args.command}: internal error (please report it with the traceback above)",
+            file=sys.stderr,
+        )
         return 1
 
 

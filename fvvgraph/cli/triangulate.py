@@ -103,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
     fps = float(args.fps or capture.fps)
     if args.lowpass is not None and not (0 < args.lowpass < fps / 2):
         raise InputError(
-            f"--lowpass: expected a cutoff in (0, {fps / 2:g}) Hz at {fps:g} fps, got {args.lowpass}"
+            f"--lowpass: expected a cutoff in (0, {fps / 2:g}) Hz at {fps:g} fps, "
+            f"got {args.lowpass}"
         )
     takes = list(args.take or capture.take_names)
     unknown = [t for t in takes if t not in capture.takes]

@@ -15,6 +15,7 @@ Conventions followed (those of the exporters and readers in common use):
 
 from __future__ import annotations
 
+import io
 import logging
 import os
 import re
@@ -191,6 +192,13 @@ def _motion(path: Path, lines: list[str], hierarchy: _Hierarchy) -> tuple[np.nda
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise input_error(path, f"'Frame Time' must be a positive number, got {frame_time}")
     C = hierarchy.n_channels
+    try:  # fast path: numpy's C parser; any irregularity falls through to the line checks
+        values = np.loadtxt(io.StringIO("\n".join(lines[at:])), dtype=np.float64, ndmin=2,
+                            comments=None)
+    except ValueError:
+        values = np.zeros((0, 0))
+    if values.shape == (n_frames, C):
+        return values, frame_time, header["Frame Time"]
     rows = [(n, line.split()) for n, line in enumerate(lines[at:], start=at) if line.strip()]
     for n, row in rows:
         if len(row) != C:
@@ -255,17 +263,17 @@ def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray
                 axes += axis
                 angle_cols.append(joint.column + k)
         # rotations compose in declared order: R = R_first @ R_second @ ... (intrinsic)
-        local_r = np.broadcast_to(np.eye(3), (F, 3, 3))
+        local_r: np.ndarray | None = None
         for axis, col in zip(axes, angle_cols, strict=True):
-            local_r = local_r @ _axis_rotation(axis, np.radians(values[:, col]))
+            turn = _axis_rotation(axis, np.radians(values[:, col]))
+            local_r = turn if local_r is None else local_r @ turn
         if joint.parent < 0:
             positions[:, j] = local_t
-            rotations[:, j] = local_r
+            rotations[:, j] = np.eye(3) if local_r is None else local_r
         else:
             parent_r = rotations[:, joint.parent]
-            offset = np.einsum("fik,fk->fi", parent_r, local_t)
-            positions[:, j] = positions[:, joint.parent] + offset
-            rotations[:, j] = parent_r @ local_r
+            positions[:, j] = positions[:, joint.parent] + (parent_r @ local_t[..., None])[..., 0]
+            rotations[:, j] = parent_r if local_r is None else parent_r @ local_r
     return positions
 
 

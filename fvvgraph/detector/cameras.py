@@ -13,7 +13,7 @@ import numpy as np
 from fvvgraph.conventions import normalise_camera_name
 from fvvgraph.errors import InputError, input_error
 
-__all__ = ["Camera", "CameraSet", "rodrigues_to_matrix", "matrix_to_rodrigues"]
+__all__ = ["Camera", "CameraSet", "matrix_to_rodrigues", "rodrigues_to_matrix"]
 
 
 def rodrigues_to_matrix(rvec: np.ndarray) -> np.ndarray:
@@ -65,17 +65,27 @@ class Camera:
         t = np.asarray(self.t, dtype=np.float64).reshape(-1)
         dist = np.asarray(self.dist, dtype=np.float64).reshape(-1)
         if K.shape != (3, 3):
-            raise input_error(where, f"must be 3x3, got {'x'.join(map(str, K.shape))}", field="'matrix'")
+            raise input_error(
+                where, f"must be 3x3, got {'x'.join(map(str, K.shape))}", field="'matrix'"
+            )
         if R.shape != (3, 3):
-            raise input_error(where, f"must be 3x3, got {'x'.join(map(str, R.shape))}", field="'rotation'")
+            raise input_error(
+                where, f"must be 3x3, got {'x'.join(map(str, R.shape))}", field="'rotation'"
+            )
         if t.shape != (3,):
             raise input_error(where, f"must have 3 values, got {t.size}", field="'translation'")
         if dist.size not in (0, 4, 5, 8, 12, 14):
-            raise input_error(where, f"must have 4 or 5 values, got {dist.size}", field="'distortions'")
+            raise input_error(
+                where, f"must have 4 or 5 values, got {dist.size}", field="'distortions'"
+            )
         if not (np.isfinite(K).all() and np.isfinite(R).all() and np.isfinite(t).all()):
-            raise input_error(where, "contains non-finite values", field="'matrix/rotation/translation'")
+            raise input_error(
+                where, "contains non-finite values", field="'matrix/rotation/translation'"
+            )
         if abs(np.linalg.det(R) - 1.0) > 1e-3:
-            raise input_error(where, f"is not a rotation (det = {np.linalg.det(R):.4f})", field="'rotation'")
+            raise input_error(
+                where, f"is not a rotation (det = {np.linalg.det(R):.4f})", field="'rotation'"
+            )
         d5 = np.zeros(5)
         d5[: min(5, dist.size)] = dist[:5]
         for name, value in (("K", K), ("R", R), ("t", t), ("dist", d5)):
@@ -171,7 +181,7 @@ class Camera:
         """
         uv = self.undistort_pixels(pixels) if undistort else np.asarray(pixels, dtype=np.float64)
         Kinv = np.linalg.inv(self.K)
-        homog = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], axis=-1)
+        homog = np.concatenate([uv, np.ones((*uv.shape[:-1], 1))], axis=-1)
         d_cam = homog @ Kinv.T
         d_world = d_cam @ self.R  # R.T @ d for each row
         d_world /= np.linalg.norm(d_world, axis=-1, keepdims=True)

@@ -11,8 +11,9 @@
 4. per preset: triangulation (the preset's method and confidence cutoff), static scores
    (:func:`fvvgraph.detector.distance.frame_distances`) and the temporal filter (the preset's
    window);
-5. the temporal ground truth of every clip pair (:mod:`fvvgraph.detector.groundtruth`), normalised
-   by its maximum over all pairs, similar below 0.3;
+5. the temporal ground truth of every clip pair (:mod:`fvvgraph.detector.groundtruth`), each pair's
+   matrix normalised by its own maximum (``normalisation="pair"``; the AUCs under the global
+   normalisation are computed beside), similar below 0.3;
 6. AUC per clip pair (:mod:`fvvgraph.detector.roc`), its mean over the self pairs and over all
    pairs (self pairs included, as the paper's 0.972 is), the window sweep t = 0..4 and the
    AUC against 2D noise (detections simulated in memory for the sweep: same readers' arrays).
@@ -70,6 +71,10 @@ class EvaluationConfig:
         Capsule resolution of the avatar.
     takes : tuple of str or None
         BVH files of the mocap (default: the fetched sample takes).
+    normalisation : {'pair', 'global'}
+        Ground-truth normalisation (:func:`fvvgraph.detector.groundtruth.normalise`).
+    detection : dict
+        Other :class:`fvvgraph.studio.detections.DetectionNoise` fields (rates).
     """
 
     presets: tuple[str, ...] = ("paper", "default")
@@ -85,6 +90,7 @@ class EvaluationConfig:
     sweep_clip: str = "walk_forward"
     avatar_resolution: int = 14
     takes: tuple[str, ...] | None = None
+    normalisation: str = "pair"
     detection: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -98,6 +104,11 @@ class EvaluationConfig:
             raise InputError(f"evaluate: 'noise' must be >= 0 pixels, got {self.noise_px!r}")
         if not (0 < self.length_scale <= 4):
             raise InputError(f"evaluate: 'length_scale' must be in (0, 4], got {self.length_scale!r}")
+        from fvvgraph.detector.groundtruth import NORMALISATIONS
+
+        if self.normalisation not in NORMALISATIONS:
+            raise InputError(f"evaluate: 'normalisation' must be one of {list(NORMALISATIONS)}, "
+                             f"got {self.normalisation!r}")
         if any(int(w) != w or w < 0 for w in self.windows):
             raise InputError(f"evaluate: 'windows' must be integers >= 0, got {self.windows!r}")
 
@@ -126,10 +137,11 @@ class Evaluation:
     motions: list[dict[str, Any]]
     pairs: list[Pair]
     ground_truth: dict[Pair, np.ndarray]  # normalised, (Fa, Fb)
-    gt_scale: float
+    gt_scale: dict[Pair, float]
     static: dict[str, dict[Pair, np.ndarray]]  # preset -> pair -> S_s
     scores: dict[str, dict[Pair, np.ndarray]]  # preset -> pair -> S_w (the preset's window)
     auc: dict[str, dict[Pair, float | None]]
+    auc_other_normalisation: dict[str, dict[Pair, float | None]]
     window_sweep: dict[str, list[dict[str, Any]]]
     noise_sweep: dict[str, list[dict[str, Any]]]
     triangulation: dict[str, dict[str, Any]]
@@ -241,7 +253,9 @@ def evaluate(
     for a, b in pairs:
         raw[(a, b)] = ground_truth_distances(staged[a].meshes, staged[b].meshes)
         tick("ground truth", 1)
-    gt, gt_scale = normalise(raw)
+    gt, gt_scale = normalise(raw, cfg.normalisation)
+    # the other normalisation, reported beside (never used to choose anything)
+    gt_other, _ = normalise(raw, "global" if cfg.normalisation == "pair" else "pair")
 
     noise = DetectionNoise(sigma_px=cfg.noise_px, **cfg.detection)
     detections = detect(staged, cameras, noise, cfg.seed)
@@ -256,6 +270,7 @@ def evaluate(
     static: dict[str, dict[Pair, np.ndarray]] = {}
     scores: dict[str, dict[Pair, np.ndarray]] = {}
     aucs: dict[str, dict[Pair, float | None]] = {}
+    other: dict[str, dict[Pair, float | None]] = {}
     windows: dict[str, list[dict[str, Any]]] = {}
     tri_stats: dict[str, dict[str, Any]] = {}
     sweep_index = names.index(cfg.sweep_clip) if cfg.sweep_clip in names else 0
@@ -266,6 +281,7 @@ def evaluate(
         static[name] = _scores(tri, pairs, preset)
         scores[name] = {p: temporal_filter(m, preset.window) for p, m in static[name].items()}
         aucs[name] = pair_aucs(gt, scores[name])
+        other[name] = pair_aucs(gt_other, scores[name])
         windows[name] = []
         for t in cfg.windows:
             filtered = {p: temporal_filter(m, t) for p, m in static[name].items()}
@@ -306,26 +322,27 @@ def evaluate(
         "detection": noise.to_dict(),
         "visible_fraction": round(float(np.mean(np.concatenate(
             [s.visible.ravel() for s in staged]))), 6),
-        "ground_truth_scale": round(gt_scale, 9),
+        "ground_truth_max": {f"{names[a]}|{names[b]}": round(v, 9)
+                             for (a, b), v in gt_scale.items()},
     }
     return Evaluation(
         config=cfg, clips=names, frames=[s.clip.n_frames for s in staged],
         motions=[m.to_dict() for m in motions], pairs=pairs, ground_truth=gt, gt_scale=gt_scale,
-        static=static, scores=scores, auc=aucs, window_sweep=windows, noise_sweep=noise_rows,
+        static=static, scores=scores, auc=aucs, auc_other_normalisation=other, window_sweep=windows, noise_sweep=noise_rows,
         triangulation=tri_stats, studio=studio,
     )
 
 
-def _false_matches(scores: np.ndarray, gt: np.ndarray, threshold: float = 0.4) -> dict[str, Any]:
-    """Cells of a self-similarity under ``threshold`` of its normalised scores (the paper's
-    Figure 5 binarisation at 0.4), split into similar and dissimilar by the ground truth."""
+def _false_matches(scores: np.ndarray, gt: np.ndarray) -> dict[str, Any]:
+    """Opposite-phase matches of a self-similarity (the paper's Figure 5): among the ``n`` cells
+    the detector scores lowest, ``n`` being the number of similar cells, how many the ground
+    truth calls dissimilar."""
     from fvvgraph.detector.groundtruth import binary_classification
     from fvvgraph.detector.roc import pair_cells
 
     cells = pair_cells(gt.shape[0], gt.shape[1], gt.shape[0] == gt.shape[1])
-    finite = scores[np.isfinite(scores)]
-    top = float(finite.max()) if finite.size else 1.0
-    low = (scores / top < threshold) & cells if top > 0 else cells & False
-    similar = binary_classification(gt) & cells
-    return {"below_0.4": int(low.sum()), "below_0.4_true": int((low & similar).sum()),
-            "below_0.4_false": int((low & ~similar).sum())}
+    similar = binary_classification(gt)[cells]
+    s = np.where(np.isnan(scores[cells]), np.inf, scores[cells])
+    n = int(similar.sum())
+    lowest = np.argsort(s, kind="mergesort")[:n]
+    return {"similar_cells": n, "false_matches_at_n": int((~similar[lowest]).sum())}

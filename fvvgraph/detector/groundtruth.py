@@ -13,9 +13,9 @@ For frames ``i`` of mesh sequence A and ``j`` of B (Section 5.1, after Huang et 
 4. ``D(i, j) = 0.5 D_pos + 0.5 D_vel`` (the paper's weights; units mixed as the paper mixes them:
    metres and metres per frame at the clip's fps).
 
-:func:`normalise` divides every matrix of an evaluation by the largest ``D`` over all the pairs
-compared, so ``GT`` lies in ``[0, 1]`` with 0 for identical frames, and one threshold means the
-same everywhere; :func:`binary_classification` marks cells with ``GT < 0.3`` as similar (the
+:func:`normalise` divides each clip pair's matrix by its largest ``D`` (the maximum over the frame
+pairs compared; or, with ``scope="global"``, by the largest over every pair of the evaluation), so
+``GT`` lies in ``[0, 1]`` with 0 for identical frames; :func:`binary_classification` marks cells with ``GT < 0.3`` as similar (the
 paper's and Huang et al.'s threshold). Nothing here is tuned to the detector.
 
 All pairs are computed with matrix products for the yaw and tiled loops for the distances, so
@@ -32,6 +32,7 @@ import numpy as np
 from fvvgraph.errors import InputError
 
 __all__ = [
+    "NORMALISATIONS",
     "POSITION_WEIGHT",
     "SIMILAR_BELOW",
     "VELOCITY_WEIGHT",
@@ -47,6 +48,9 @@ POSITION_WEIGHT = 0.5
 VELOCITY_WEIGHT = 0.5
 #: Normalised ground truth below this is "similar" (the paper's 0.3, after Huang et al. 2010).
 SIMILAR_BELOW = 0.3
+
+#: Valid ``scope`` values of :func:`normalise`.
+NORMALISATIONS = ("pair", "global")
 
 _TILE_BYTES = 32 * 2**20
 
@@ -160,26 +164,40 @@ def _mean_rotated_distance(q: np.ndarray, p: np.ndarray, c: np.ndarray, s: np.nd
     return np.sqrt(dx * dx + dy * dy + dz * dz).mean(axis=2)
 
 
-def normalise(matrices: Mapping[K, np.ndarray]) -> tuple[dict[K, np.ndarray], float]:
-    """Divide every matrix by the largest value over all of them.
+def normalise(matrices: Mapping[K, np.ndarray], scope: str = "pair"
+              ) -> tuple[dict[K, np.ndarray], dict[K, float]]:
+    """Normalise ground-truth matrices into ``[0, 1]`` by a maximum.
 
     Parameters
     ----------
     matrices : mapping of key to (Fa, Fb) float
-        Unnormalised ground truth of every pair compared.
+        Unnormalised ground truth of every clip pair compared.
+    scope : {'pair', 'global'}
+        ``"pair"`` (default): each pair's matrix by the maximum over the frame pairs it compares
+        — a pair then lacks similar cells only when none of its frames come within 30 % of its
+        own range, which is the pattern of blanks in the paper's Table 1 (two of 21);
+        ``"global"``: every matrix by the maximum over all pairs of the evaluation, so 0.3 is one
+        distance everywhere (then pairs of different actions mostly have no similar cell).
 
     Returns
     -------
     normalised : dict of key to (Fa, Fb) float64 in [0, 1]
-    scale : float
-        The divisor (the maximum), in the unit of the inputs.
+    scale : dict of key to float
+        The divisor of each matrix, in the unit of the inputs.
     """
+    if scope not in NORMALISATIONS:
+        raise InputError(f"ground truth: 'scope' must be one of {list(NORMALISATIONS)}, got {scope!r}")
     if not matrices:
         raise InputError("ground truth: nothing to normalise (no pairs compared)")
-    scale = max(float(np.nanmax(m)) for m in matrices.values())
-    if not scale > 0:
-        raise InputError("ground truth: every pair compared is identical; cannot normalise")
-    return {k: np.asarray(m, dtype=np.float64) / scale for k, m in matrices.items()}, scale
+    peaks = {k: float(np.nanmax(m)) for k, m in matrices.items()}
+    if scope == "global":
+        top = max(peaks.values())
+        peaks = dict.fromkeys(peaks, top)
+    for k, peak in peaks.items():
+        if not peak > 0:
+            raise InputError(f"ground truth: pair {k!r} compares identical frames only; "
+                             "cannot normalise")
+    return {k: np.asarray(m, dtype=np.float64) / peaks[k] for k, m in matrices.items()}, peaks
 
 
 def binary_classification(gt: np.ndarray | Sequence[Sequence[float]],

@@ -285,7 +285,9 @@ def read_openpose_views(
     Choosing the performer among several people:
 
     1. per camera, people are tracked frame to frame (Hungarian assignment on the mean keypoint
-       distance over the body size; a jump above half a body size starts a new track);
+       distance over the body size; a jump above half a body size starts a new track; a
+       leftover partial skeleton fitting the same track on joints the match lacks, i.e. one
+       body OpenPose split in two, is merged into it);
     2. each track scores median body size (px) x frames present x mean confidence; without
        ``cameras`` each camera's best-scoring track is the performer;
     3. with ``cameras``, each camera in turn swaps to the track lying closest (median symmetric

@@ -107,7 +107,7 @@ class RobustTriangulation(Triangulation):
             object.__setattr__(self, name, arr)
 
     def failures(self) -> dict[str, int]:
-        """Count of joints without a position by reason (every key of :data:`REASONS` but ``ok``)."""
+        """Joints without a position, counted by reason (each of :data:`REASONS` but ``ok``)."""
         counts = np.bincount(self.reasons.reshape(-1), minlength=len(REASONS))
         return {name: int(counts[i]) for i, name in enumerate(REASONS) if i != _OK}
 
@@ -134,7 +134,9 @@ def _check(points: np.ndarray, confidence: np.ndarray, cams: list[Camera],
             f"triangulate_robust: {points.shape[0]} views of points but {len(cams)} cameras"
         )
     if not 0.0 <= options["cutoff"] <= 1.0:
-        raise InputError(f"triangulate_robust: 'cutoff' must be in [0, 1], got {options['cutoff']!r}")
+        raise InputError(
+            f"triangulate_robust: 'cutoff' must be in [0, 1], got {options['cutoff']!r}"
+        )
     for key in ("gate_fraction", "min_parallax_deg"):
         if not (np.isfinite(options[key]) and options[key] > 0):
             raise InputError(
@@ -223,7 +225,9 @@ def triangulate_robust(
     rig = Rig.from_cameras(cams)
     if gate_px is not None:
         if not (np.isfinite(gate_px) and gate_px > 0):
-            raise InputError(f"triangulate_robust: 'gate_px' must be a positive number, got {gate_px!r}")
+            raise InputError(
+                f"triangulate_robust: 'gate_px' must be a positive number, got {gate_px!r}"
+            )
         gate = np.full(C, float(gate_px))
     else:
         gate = gate_fraction * rig.image_size
@@ -308,11 +312,12 @@ def _block(pts: np.ndarray, conf: np.ndarray, observed: np.ndarray, cams: list[C
             source[swapped] = np.asarray(mirror)[source[swapped]]
 
             def exchange(a: np.ndarray) -> np.ndarray:
-                shaped = a.reshape((C, Fb, J) + a.shape[2:])
+                shaped = a.reshape((C, Fb, J, *a.shape[2:]))
                 idx = source.reshape(source.shape + (1,) * (shaped.ndim - 3))
                 return np.take_along_axis(shaped, idx, axis=2).reshape(a.shape)
 
-            pix, dirs, valid, w_conf = exchange(pix), exchange(dirs), exchange(valid), exchange(w_conf)
+            pix, dirs = exchange(pix), exchange(dirs)
+            valid, w_conf = exchange(valid), exchange(w_conf)
 
     X, _, solvable = irls(X0, dirs, w_conf, valid, rig, gate_px=gate, scale_px=scale,
                           iterations=iterations)

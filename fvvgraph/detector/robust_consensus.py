@@ -151,8 +151,9 @@ def rays_from_pixels(rig: Rig, cameras: Sequence[Camera], pixels: np.ndarray,
             for c, cam in enumerate(cameras)
         ])
     Kinv = np.linalg.inv(rig.K)
-    x = Kinv[:, None, 0, 0] * pixels[..., 0] + Kinv[:, None, 0, 1] * pixels[..., 1] + Kinv[:, None, 0, 2]
-    y = Kinv[:, None, 1, 1] * pixels[..., 1] + Kinv[:, None, 1, 2]
+    u, v = pixels[..., 0], pixels[..., 1]
+    x = Kinv[:, None, 0, 0] * u + Kinv[:, None, 0, 1] * v + Kinv[:, None, 0, 2]
+    y = Kinv[:, None, 1, 1] * v + Kinv[:, None, 1, 2]
     d_cam = np.stack([x, y, np.ones_like(x)], axis=-1)
     d_world = np.matmul(d_cam, rig.R)  # R.T @ d per ray
     d_world /= np.linalg.norm(d_world, axis=-1, keepdims=True)
@@ -382,7 +383,8 @@ def detect_swaps(
     e_ab, e_ba = err2(pa, db), err2(pb, da)
     straight = np.minimum(e_aa, g2) + np.minimum(e_bb, g2)
     crossed = np.minimum(e_ab, g2) + np.minimum(e_ba, g2)
-    both = valid[:, :, a] & valid[:, :, b] & np.isfinite(pa[None, ..., 0]) & np.isfinite(pb[None, ..., 0])
+    both = (valid[:, :, a] & valid[:, :, b]
+            & np.isfinite(pa[None, ..., 0]) & np.isfinite(pb[None, ..., 0]))
     swap = both & (e_ab < g2) & (e_ba < g2) & (crossed < 0.5 * straight)
     swapped[:, :, a] = swap
     swapped[:, :, b] = swap

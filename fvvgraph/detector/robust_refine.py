@@ -161,7 +161,7 @@ def lm_refine(
     *,
     iterations: int = 5,
 ) -> np.ndarray:
-    """Levenberg–Marquardt on the weighted reprojection error with the full (distorted) camera model.
+    """Levenberg–Marquardt on the weighted reprojection error, full (distorted) camera model.
 
     Parameters
     ----------

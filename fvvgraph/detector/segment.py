@@ -1,22 +1,24 @@
 """Cut long mocap takes into labelled clips — stand, start, walk, stop, turn — by root motion.
 
-The paper filmed short takes of single actions ("start walking", "walking", "stop walking", "walk arc");
-real mocap sessions are long takes that mix them. This module recovers such clips from the root's
-floor-plane speed and the body's heading, with rules a designer can read:
+The paper filmed short takes of single actions ("start walking", "walking", "stop walking",
+"walk arc"); real mocap sessions are long takes that mix them. This module recovers such clips
+from the root's floor-plane speed and the body's heading, with rules a designer can read:
 
-1. The root's floor trajectory is smoothed (Gaussian, ``smooth_s`` seconds) and differentiated: speed
-   in m/s. The heading is the body's facing direction, ``cross(left_hip - right_hip, up)``
+1. The root's floor trajectory is smoothed (Gaussian, ``smooth_s`` seconds) and differentiated:
+   speed in m/s. The heading is the body's facing direction, ``cross(left_hip - right_hip, up)``
    (shoulders if the layout has no hips, the direction of travel as a last resort), unwrapped,
    smoothed over ``heading_smooth_s`` seconds and differentiated: turn rate in degrees/s.
-2. A frame is *still* below ``stand_speed`` and *moving* above ``walk_speed``; runs of either shorter than
-   ``min_run_s`` are ignored. Frames between a still run and the next moving run are **start**, between
-   a moving run and the next still run **stop**; still runs are **stand**, moving runs **walk** (frames
-   between two runs of the same kind join them). A start lasts until the speed reaches
-   ``steady_fraction`` of the following walk's median speed, a stop begins where it falls below that
-   fraction of the preceding walk's: acceleration belongs to the start, deceleration to the stop.
+2. A frame is *still* below ``stand_speed`` and *moving* above ``walk_speed``; runs of either
+   shorter than ``min_run_s`` are ignored. Frames between a still run and the next moving run are
+   **start**, between a moving run and the next still run **stop**; still runs are **stand**,
+   moving runs **walk** (frames between two runs of the same kind join them). A start lasts until
+   the speed reaches ``steady_fraction`` of the following walk's median speed, a stop begins where
+   it falls below that fraction of the preceding walk's: acceleration belongs to the start,
+   deceleration to the stop.
 3. A **turn** is a run of frames whose turn rate exceeds ``turn_rate`` (grown while it exceeds
-   ``turn_rate / 2``) lasting ``min_turn_s`` or more and turning at least ``min_turn_deg`` in total; it
-   cuts the stand or walk segment it falls in (a turn inside a start or stop stays part of it).
+   ``turn_rate / 2``) lasting ``min_turn_s`` or more and turning at least ``min_turn_deg`` in
+   total; it cuts the stand or walk segment it falls in (a turn inside a start or stop stays part
+   of it).
 4. Segments shorter than ``min_clip_s`` join their longer neighbour; segments longer than
    ``max_clip_s`` are split into equal parts.
 
@@ -25,6 +27,7 @@ Clips are named ``<take>_<label>_<nn>`` (numbered per label in time order) and c
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,8 +36,14 @@ from fvvgraph.clip import Clip
 from fvvgraph.conventions import UP_INDEX
 from fvvgraph.errors import InputError
 
-__all__ = ["SEGMENT_LABELS", "Segment", "SegmentParameters", "root_motion", "segment_frames",
-           "segment_take"]
+__all__ = [
+    "SEGMENT_LABELS",
+    "Segment",
+    "SegmentParameters",
+    "root_motion",
+    "segment_frames",
+    "segment_take",
+]
 
 #: Labels :func:`segment_take` gives, in the order of a typical take.
 SEGMENT_LABELS = ("stand", "start", "walk", "stop", "turn")
@@ -47,7 +56,7 @@ _RIGHT_SHOULDER = ("RightArm", "RShoulder", "RightShoulder", "r_shoulder")
 
 @dataclass(frozen=True)
 class SegmentParameters:
-    """Thresholds of :func:`segment_frames` (speeds in m/s, rates in degrees/s, times in seconds)."""
+    """Thresholds of :func:`segment_frames` (m/s, degrees/s and seconds)."""
 
     stand_speed: float = 0.15
     walk_speed: float = 0.5
@@ -94,7 +103,9 @@ def _interpolate_nan(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def root_motion(clip: Clip, params: SegmentParameters | None = None) -> tuple[np.ndarray, np.ndarray]:
+def root_motion(
+    clip: Clip, params: SegmentParameters | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Root floor speed ``(F,)`` in m/s and turn rate ``(F,)`` in degrees/s (signed, + = left).
 
     The root is the layout's first root joint; hips (or shoulders) give the facing direction.
@@ -108,8 +119,9 @@ def root_motion(clip: Clip, params: SegmentParameters | None = None) -> tuple[np
     if not np.isfinite(pos).all():
         raise InputError(f"clip '{clip.name}': a joint is missing in every frame; cannot segment")
     floor = [0, 2] if UP_INDEX == 1 else [0, 1]
-    trajectory = gaussian_filter1d(pos[:, root][:, floor], p.smooth_s * clip.fps, axis=0,
-                                   mode="nearest")
+    trajectory = gaussian_filter1d(
+        pos[:, root][:, floor], p.smooth_s * clip.fps, axis=0, mode="nearest"
+    )
     speed = np.linalg.norm(np.gradient(trajectory, axis=0), axis=1) * clip.fps
 
     left, right = _find(joints, _LEFT_HIP), _find(joints, _RIGHT_HIP)
@@ -154,8 +166,8 @@ def segment_frames(clip: Clip, params: SegmentParameters | None = None) -> list[
         for a, b, kind in runs:
             labels[a:b] = kind
         labels[: runs[0][0]] = runs[0][2]
-        labels[runs[-1][1]:] = runs[-1][2]
-        for k, ((a0, b0, k0), (a1, b1, k1)) in enumerate(zip(runs[:-1], runs[1:], strict=True)):
+        labels[runs[-1][1] :] = runs[-1][2]
+        for _k, ((a0, b0, k0), (a1, b1, k1)) in enumerate(itertools.pairwise(runs)):
             if k0 == k1:
                 labels[b0:a1] = k0
             elif k0 == "stand":  # start: on until the walk reaches its steady speed
@@ -190,7 +202,7 @@ def segment_frames(clip: Clip, params: SegmentParameters | None = None) -> list[
 def _label_runs(labels: np.ndarray) -> list[tuple[int, int]]:
     change = np.flatnonzero(labels[1:] != labels[:-1]) + 1
     bounds = np.concatenate([[0], change, [labels.size]])
-    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
 
 
 def _merge_short(segments: list[Segment], min_frames: int) -> list[Segment]:
@@ -225,12 +237,13 @@ def _split_long(segments: list[Segment], max_frames: int) -> list[Segment]:
     for s in segments:
         parts = -(-s.n_frames // max_frames)
         bounds = np.linspace(s.start, s.stop, parts + 1).round().astype(int)
-        out += [Segment(int(a), int(b), s.label) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        out += [Segment(int(a), int(b), s.label) for a, b in itertools.pairwise(bounds)]
     return out
 
 
-def segment_take(clip: Clip, params: SegmentParameters | None = None, *,
-                 take: str | None = None) -> list[Clip]:
+def segment_take(
+    clip: Clip, params: SegmentParameters | None = None, *, take: str | None = None
+) -> list[Clip]:
     """Cut ``clip`` into labelled clips (see the module docstring for the rules).
 
     Returns clips named ``<take>_<label>_<nn>`` with ``labels=(label,)``, in time order.

@@ -122,7 +122,9 @@ def lowpass(positions: np.ndarray, fps: float, cutoff_hz: float, *, order: int =
     if int(order) != order or order < 1:
         raise InputError(f"lowpass: 'order' must be an integer >= 1, got {order!r}")
     sos = butter(int(order), float(cutoff_hz), btype="low", fs=float(fps), output="sos")
-    default_pad = 3 * (2 * len(sos) + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum())))
+    # scipy's own default padding (sosfiltfilt's padlen), shortened for short stretches below
+    zeros = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    default_pad = 3 * (2 * len(sos) + 1 - zeros)
     out = pos.copy()
     missing = np.isnan(pos).any(axis=2)
     F, J = missing.shape
@@ -133,7 +135,8 @@ def lowpass(positions: np.ndarray, fps: float, cutoff_hz: float, *, order: int =
     for j in range(J):
         for a, b in nan_runs(~missing[:, j]):
             if b - a >= 2:
-                out[a:b, j] = sosfiltfilt(sos, pos[a:b, j], axis=0, padlen=min(default_pad, b - a - 1))
+                out[a:b, j] = sosfiltfilt(sos, pos[a:b, j], axis=0,
+                                          padlen=min(default_pad, b - a - 1))
     return out
 
 

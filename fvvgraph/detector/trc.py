@@ -136,9 +136,8 @@ def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None) -> C
         fields = _fields(line)
         # trailing tabs are harmless; a short row leaves its last markers missing (empty)
         if any(fields[width:]) or len(fields) < 3:
-            count = len([f for f in fields if f])
             raise input_error(p, f"line {n}: expected {width} values (Frame#, Time and 3 x "
-                              f"{n_markers} markers), got {count}")
+                              f"{n_markers} markers), got {len(fields)}")
         fields = (fields + [""] * width)[:width]
         try:
             rows.append([float(f) if f else np.nan for f in fields[2:width]])

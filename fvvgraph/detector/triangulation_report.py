@@ -1,9 +1,9 @@
 """Quality summary of a take's triangulation: per camera, reprojection, failures, bone lengths.
 
 :func:`summarize_triangulation` turns a :class:`~fvvgraph.detector.triangulate.Triangulation`
-(paper or robust) into a :class:`TriangulationSummary`, printed with :meth:`~TriangulationSummary.format`
-and written as JSON (``"format": "fvvgraph.triangulation_summary", "version": 1``) with
-:func:`write_summary`.
+(paper or robust) into a :class:`TriangulationSummary`, printed with
+:meth:`~TriangulationSummary.format` and written by :func:`write_summary` as JSON
+(``"format": "fvvgraph.triangulation_summary", "version": 1``).
 
 Flagging a camera (the rule, stated in every summary)
     Among cameras with at least :data:`MIN_OBSERVATIONS` observations, and only when there are at
@@ -254,7 +254,8 @@ def _flag(cameras: list[CameraQuality]) -> list[CameraQuality]:
                 why.append(f"rejected {100 * (c.rejection_rate or 0.0):.0f}% vs rig median "
                            f"{100 * med:.0f}%")
             if c.median_px is not None and np.isfinite(limit_err) and c.median_px > limit_err:
-                why.append(f"median reprojection {c.median_px:.1f} px vs rig median {med_err:.1f} px")
+                why.append(f"median reprojection {c.median_px:.1f} px vs rig median "
+                           f"{med_err:.1f} px")
         out.append(CameraQuality(c.name, c.observed, c.used, c.swapped, c.median_px,
                                  c.median_used_px, bool(why), "; ".join(why)))
     return out

@@ -1,4 +1,4 @@
-"""The motion graph as plain data, shared by every exporter (glTF extras, Godot metadata, USD prims).
+"""The motion graph as plain data for every exporter (glTF extras, Godot metadata, USD prims).
 
 ``graph_document(graph)`` returns::
 

@@ -16,8 +16,14 @@ import numpy as np
 from fvvgraph.conventions import METRES_PER_UNIT, UP_AXIS
 from fvvgraph.errors import FvvGraphError, input_error
 
-__all__ = ["USD_FORMAT", "USD_VERSION", "gf_quats", "staged_output", "stage_metadata",
-           "validate_stage"]
+__all__ = [
+    "USD_FORMAT",
+    "USD_VERSION",
+    "gf_quats",
+    "stage_metadata",
+    "staged_output",
+    "validate_stage",
+]
 
 #: ``format`` stated in every fvvgraph USD layer's ``customLayerData``.
 USD_FORMAT = "fvvgraph.usd"

@@ -192,7 +192,7 @@ def write_glb(path: str | os.PathLike[str], clips: Sequence[Clip], *,
     graph : MotionGraph, optional
         Stored in the root node's ``extras``.
     walks : mapping of str to Clip, optional
-        Sequences (e.g. :func:`fvvgraph.export.walks.walk_clip` output) added as animations
+        Sequences (e.g. :func:`fvvgraph.export.files.walk_clip` output) added as animations
         ``walk_<name>``.
     rig : Rig, optional
         Defaults to :func:`~fvvgraph.export.rig.make_rig` of the clips.

@@ -1,4 +1,4 @@
-"""A joint hierarchy for exporters: parent-before-child order, a rest pose, per-frame local transforms.
+"""A joint hierarchy for exporters: parent-before-child order, rest pose, local transforms.
 
 USD (UsdSkel) and glTF both describe a skeleton as joints whose parents come first, each posed by a
 *local* rotation and translation relative to its parent. fvvgraph's clips are joint *positions*
@@ -11,10 +11,11 @@ Joint order
 
 Rest pose
     Every rest (bind) transform is a pure translation: joint frames are aligned with the world
-    axes at rest, so a joint's posed world rotation *is* its rotation away from rest. The rest
-    positions come from the clip frame with the most joints present (its floor position moved to
-    the origin); a bone missing there takes its median length over the clips, continuing its
-    parent bone's direction (``+Y`` under a root), and a bone never seen is 5 cm long.
+    axes at rest, so a joint's posed world rotation *is* its rotation away from rest. Each bone's
+    rest offset is its offset in the first clip's frame with the most joints present among the
+    frames where that bone is (the roots' floor position is then moved to the origin); a bone
+    never present in the first clip takes its median length over all clips (5 cm if never seen),
+    continuing its parent bone's direction (``+Y`` under a root).
 
 Rotations from bone directions
     Joints are solved top-down. A joint with one child (or one usable child that frame) turns by
@@ -48,7 +49,8 @@ from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["Pose", "Rig", "forward_kinematics", "make_rig", "quaternions_from_matrices", "solve_pose"]
+__all__ = ["Pose", "Rig", "forward_kinematics", "make_rig", "quaternions_from_matrices",
+           "solve_pose"]
 
 _EPS = 1e-9
 #: Length given to a bone never seen in any frame, metres.
@@ -213,17 +215,21 @@ def make_rig(clips: Clip | Sequence[Clip], layout: SkeletonLayout | None = None)
         paths.append(names[k] if p < 0 else f"{paths[int(p)]}/{names[k]}")
 
     first = all_pos[0][:, order]
-    ref = int(np.argmax((~np.isnan(first[..., 0])).sum(axis=1)))
+    # frames by how many joints they have (most first, earliest on ties): each bone's rest offset
+    # comes from the best frame where both its joints are present
+    ranked = np.argsort(-(~np.isnan(first[..., 0])).sum(axis=1), kind="stable")
     stacked = np.concatenate([p[:, order] for p in all_pos], axis=0)
     rest = np.zeros((order.shape[0], 3))
     for k, p in enumerate(parents):
-        here = first[ref, k]
         if p < 0:
-            rest[k] = here if np.isfinite(here).all() else 0.0
+            track = first[ranked, k]
+            seen = np.isfinite(track).all(axis=1)
+            rest[k] = track[np.argmax(seen)] if seen.any() else 0.0
             continue
-        offset = here - first[ref, p]
-        if np.isfinite(offset).all() and np.linalg.norm(offset) > _EPS:
-            rest[k] = rest[p] + offset
+        offsets = first[ranked, k] - first[ranked, p]
+        good = np.isfinite(offsets).all(axis=1) & (np.linalg.norm(offsets, axis=1) > _EPS)
+        if good.any():
+            rest[k] = rest[p] + offsets[np.argmax(good)]
             continue
         lengths = np.linalg.norm(stacked[:, k] - stacked[:, p], axis=1)
         lengths = lengths[np.isfinite(lengths)]
@@ -332,7 +338,7 @@ def solve_pose(rig: Rig, positions: np.ndarray) -> Pose:
             f"got {pos.shape}")
     pos = pos[:, rig.order]
     n_frames, n_joints = pos.shape[:2]
-    valid = np.isfinite(pos).all(axis=2)
+    valid = np.asarray(np.isfinite(pos).all(axis=2))
     rest_off = rig.rest_offsets
     q = np.zeros_like(pos)
     R = np.zeros((n_frames, n_joints, 3, 3))

@@ -118,7 +118,8 @@ def _rig_layer(path: Path, rig: Rig, *, proxy: bool, display: bool, meshes: bool
 
 
 def _sample_layer(path: Path, rig: Rig, positions: np.ndarray, fps: float, kind: str, *,
-                  source_clip: str | list[str], source_frames: np.ndarray, blend_weight: np.ndarray | None,
+                  source_clip: str | list[str], source_frames: np.ndarray,
+                  blend_weight: np.ndarray | None,
                   display: bool, extra: Mapping[str, Any]) -> None:
     stage = _new_stage(path, reference="../rig.usda")
     author_clip_samples(stage, rig, positions, source_clip=source_clip,

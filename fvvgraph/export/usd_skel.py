@@ -126,7 +126,10 @@ def author_animation(stage: Any, pose: Pose, *, time_offset: int = 0, anim: str 
 
 def author_display(stage: Any, rig: Rig, positions: np.ndarray, *, root: str = ROOT,
                    time_offset: int = 0) -> None:
-    """Display-only Points (joints) and BasisCurves (bones) at ``positions`` (F, J, 3) export order."""
+    """Display-only Points (joints) and BasisCurves (bones) at ``positions``.
+
+    ``positions : (F, J, 3) float, metres``, export order; an empty F defines the prims only.
+    """
     from pxr import UsdGeom, Vt
 
     points = UsdGeom.Points.Define(stage, f"{root}/Display/Joints")

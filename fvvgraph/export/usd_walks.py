@@ -86,7 +86,7 @@ def walk_sources(graph: MotionGraph, walk: Walk, frames: WalkFrames,
             out.append((clip_layers[name], int(frames.frame[t])))
             continue
         i = t - first_of_step[k]
-        key = (walk.nodes[k - 1], walk.nodes[k]) if k > 0 else None
+        key = (walk.nodes[k - 1], walk.nodes[k]) if k > 0 else ("", "")
         if key in edge_layers and i < min(graph.edge(*key).blend, graph.node_frames(key[1])):
             out.append((edge_layers[key], i))
         else:
@@ -141,7 +141,8 @@ def author_walk_root(stage: Any, frames: WalkFrames) -> None:
 
 
 def author_clip_samples(stage: Any, rig: Rig, positions: np.ndarray, *,
-                        source_clip: str | Sequence[str], source_frames: np.ndarray, blend_weight: np.ndarray | None = None,
+                        source_clip: str | Sequence[str], source_frames: np.ndarray,
+                        blend_weight: np.ndarray | None = None,
                         display: bool = False) -> None:
     """Animation (and display) samples of ``positions`` (F, J, 3) layout order at times 0…F-1.
 

@@ -25,6 +25,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import networkx as nx
 import numpy as np
 
 from fvvgraph.errors import GraphError, InputError
@@ -216,7 +217,13 @@ def prune_graph(graph: MotionGraph, mode: str = "largest", *,
                 ranges.append(CutRange(st, sp, why))
         clip_cuts.append(ClipCut(info.name, info.frames, covered, tuple(ranges)))
 
-    sub = graph.nx.subgraph([arrays.nodes[k] for k in kept_idx.tolist()]).copy()
+    # Rebuilt in the original order: networkx's subgraph views iterate a set, whose order would
+    # change with Python's string hashing and break stable files.
+    keep = {arrays.nodes[k] for k in kept_idx.tolist()}
+    sub = nx.DiGraph()
+    sub.add_nodes_from((n, dict(d)) for n, d in graph.nx.nodes(data=True) if n in keep)
+    sub.add_edges_from((u, v, dict(d)) for u, v, d in graph.nx.edges(data=True)
+                       if u in keep and v in keep)
     report = PruneReport(
         mode=mode, labels=required if mode == "labels" else (), labels_lost=lost_labels,
         components=int(n_comp),

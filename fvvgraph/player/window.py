@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -72,7 +73,12 @@ def _open(size: tuple[int, int], title: str, vsync: bool) -> Any:
         raise GLUnavailableError(f"no display to open a window on (DISPLAY is not set); "
                                  f"{NO_DISPLAY_HINT}")
     try:
-        from moderngl_window.context.pyglet import Window
+        with warnings.catch_warnings():
+            # moderngl-window imports PyGLM as `glm`, which PyGLM flags as pending deprecation:
+            # a dependency's own business, not something to show fvvgraph's users.
+            warnings.filterwarnings("ignore", category=PendingDeprecationWarning,
+                                    message=".*PyGLM.*")
+            from moderngl_window.context.pyglet import Window
     except ImportError as exc:
         raise GLUnavailableError(
             f"the window needs moderngl-window and pyglet ({exc}); install fvvgraph's 'player' "
@@ -89,7 +95,8 @@ def _open(size: tuple[int, int], title: str, vsync: bool) -> Any:
 def run_window(player: Player, *, size: tuple[int, int] = (1280, 720),
                title: str = "fvvgraph player", vsync: bool = True,
                max_seconds: float | None = None,
-               until: Callable[[Player], bool] | None = None) -> WindowResult:
+               until: Callable[[Player], bool] | None = None,
+               on_open: Callable[[Any], None] | None = None) -> WindowResult:
     """Open a window and play until it is closed (Esc), ``until(player)`` holds or time runs out.
 
     Parameters
@@ -103,6 +110,8 @@ def run_window(player: Player, *, size: tuple[int, int] = (1280, 720),
         Close after this much wall-clock time.
     until : callable, optional
         Checked after each redraw; True closes the window.
+    on_open : callable, optional
+        Called with the moderngl-window window once it is open (tests, embedding).
 
     Raises
     ------
@@ -126,6 +135,8 @@ def run_window(player: Player, *, size: tuple[int, int] = (1280, 720),
             player.notice = f"! {exc}"
 
     wnd.key_event_func = on_key
+    if on_open is not None:
+        on_open(wnd)
     renderer = Renderer(wnd.ctx, (width, height))
     start = last = time.perf_counter()
     frames, fps, reason = 0, None, "closed"

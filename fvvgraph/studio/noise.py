@@ -76,9 +76,10 @@ def measure_capture_noise(path: str | os.PathLike[str], *, layout: str = "BODY_2
     sigma = float(np.median(residual[ok] / dof) / np.sqrt(2.0 * np.log(2.0)))
     confident = kp.confidence >= cutoff
     ys = np.where(confident, kp.points[..., 1], np.nan)
-    with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
-        sup.filter(RuntimeWarning)
-        extent = np.nanmax(ys, axis=2) - np.nanmin(ys, axis=2)
+    seen = np.isfinite(ys).any(axis=2)  # frames where a camera has a confident keypoint
+    top = np.where(np.isfinite(ys), ys, -np.inf).max(axis=2)
+    bottom = np.where(np.isfinite(ys), ys, np.inf).min(axis=2)
+    extent = np.where(seen, top - bottom, np.nan)
     height = float(np.nanmedian(extent)) / KEYPOINT_EXTENT_FRACTION
     return {
         "source": str(path),

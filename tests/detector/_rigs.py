@@ -31,6 +31,10 @@ _TEMPLATE = {
 }
 
 
+# Y-up rig coordinates -> a world whose up is "y" or "z" (for z: (x, y, z) -> (z, x, y)).
+_TO_WORLD = {"y": np.eye(3), "z": np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])}
+
+
 def look_at_camera(name: str, position: np.ndarray, target: np.ndarray, up: np.ndarray, *,
                    focal: float, size: tuple[int, int],
                    dist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)) -> Camera:
@@ -54,7 +58,7 @@ def ring_rig(n_cameras: int = 50, *, radius: float = 4.0, size: tuple[int, int] 
     the rig is built Y-up and its world rotated so that up becomes that axis.
     """
     gen = np.random.default_rng(rng)
-    to_world = {"y": np.eye(3), "z": np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])}[up]
+    to_world = _TO_WORLD[up]
     cams = []
     for c in range(n_cameras):
         angle = 2 * np.pi * c / n_cameras + gen.uniform(-0.02, 0.02)
@@ -70,7 +74,7 @@ def ring_rig(n_cameras: int = 50, *, radius: float = 4.0, size: tuple[int, int] 
 
 def performer(n_frames: int, *, fps: float = 30.0, rng: np.random.Generator | int | None = 0,
               layout: SkeletonLayout = BODY_25) -> np.ndarray:
-    """``(F, J, 3)`` metres, Y up: a BODY_25 performer swaying, swinging limbs and drifting slowly."""
+    """``(F, J, 3)`` metres, Y up: a BODY_25 performer swaying, moving limbs, drifting slowly."""
     gen = np.random.default_rng(rng)
     template = np.array([_TEMPLATE[name] for name in layout.joints])
     t = np.arange(n_frames)[:, None] / fps
@@ -96,9 +100,9 @@ def observe(cameras: list[Camera], positions: np.ndarray, *, noise_px: float = 2
             outlier_rate: float = 0.0, swap_rate: float = 0.0,
             rng: np.random.Generator | int | None = 0, layout: SkeletonLayout = BODY_25,
             up: str = "y") -> Detections:
-    """Project ``positions (F, J, 3)`` (metres, Y up; rotated to the rig's ``up``) and corrupt them."""
+    """Project ``positions (F, J, 3)`` (metres, Y up; turned to the rig's ``up``), corrupt them."""
     gen = np.random.default_rng(rng)
-    to_world = {"y": np.eye(3), "z": np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])}[up]
+    to_world = _TO_WORLD[up]
     world = positions @ to_world.T
     pts = np.stack([cam.project(world) for cam in cameras])
     C, F, J = pts.shape[:3]

@@ -125,7 +125,8 @@ def _random_bvh(rng: np.random.Generator, n_joints: int, n_frames: int) -> tuple
         parent, offset, channels = joints[j]
         pad = "  " * depth
         head = "ROOT" if parent < 0 else "JOINT"
-        out = [f"{pad}{head} j{j}", f"{pad}{{", f"{pad}  OFFSET {' '.join(repr(float(v)) for v in offset)}"]
+        numbers = " ".join(repr(float(v)) for v in offset)
+        out = [f"{pad}{head} j{j}", f"{pad}{{", f"{pad}  OFFSET {numbers}"]
         if channels:
             out.append(f"{pad}  CHANNELS {len(channels)} {' '.join(channels)}")
         for c in children.get(j, []):
@@ -253,7 +254,7 @@ def test_unknown_units_lists_valid_ones(tiny: Path) -> None:
 
 
 def test_missing_file(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="nope.bvh: file not found"):
+    with pytest.raises(InputError, match=r"nope\.bvh: file not found"):
         read_bvh(tmp_path / "nope.bvh")
 
 

@@ -253,7 +253,7 @@ def test_performer_is_the_big_person_whatever_the_order(tmp_path_factory, seed: 
 
 def test_split_body_is_merged_back() -> None:
     # frame 37 of camera 1: OpenPose found the performer as two partial skeletons
-    points, conf, numbers = read_openpose_camera(DATA / "cam1_json", "BODY_25B")
+    _, conf, numbers = read_openpose_camera(DATA / "cam1_json", "BODY_25B")
     f = int(np.flatnonzero(numbers == 37)[0])
     doc = json.loads((DATA / "cam1_json" / "cam01.0037.json").read_text())
     upper, lower = (np.array(p["pose_keypoints_2d"]).reshape(25, 3) for p in doc["people"][:2])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -18,16 +20,24 @@ def _clip_from_path(speed: np.ndarray, yaw_rate_deg: np.ndarray, name: str = "ta
     """A stick figure whose root moves at ``speed`` (m/s) facing its heading (turning at a rate)."""
     heading = np.cumsum(np.radians(yaw_rate_deg)) / FPS
     facing = np.stack([np.sin(heading), np.zeros_like(heading), np.cos(heading)], axis=1)
-    root = np.cumsum(facing * speed[:, None] / FPS, axis=0) + [0.0, 0.9, 0.0]
+    root = np.cumsum(facing * speed[:, None] / FPS, axis=0) + np.array([0.0, 0.9, 0.0])
     left = np.cross([0.0, 1.0, 0.0], facing)  # the performer's left when facing `facing`
-    pos = np.stack([root, root + 0.1 * left, root - 0.1 * left, root + [0.0, 0.8, 0.0]], axis=1)
+    head = root + np.array([0.0, 0.8, 0.0])
+    pos = np.stack([root, root + 0.1 * left, root - 0.1 * left, head], axis=1)
     return Clip(pos, np.ones(pos.shape[:2]), FPS, name, LAYOUT)
 
 
 def _scripted_take() -> tuple[Clip, list[tuple[str, float, float]]]:
-    """stand 2 s, start (0 → 1 m/s in 1 s), walk 3 s, turn 90° walking, walk 3 s, stop, stand 2 s."""
-    script = [("stand", 2.0, 0.0), ("start", 1.0, None), ("walk", 3.0, 1.0), ("turn", 1.0, 1.0),
-              ("walk", 3.0, 1.0), ("stop", 1.0, None), ("stand", 2.0, 0.0)]
+    """Stand 2 s, start (0 → 1 m/s in 1 s), walk 3 s, turn 90°, walk 3 s, stop, stand 2 s."""
+    script = [
+        ("stand", 2.0, 0.0),
+        ("start", 1.0, None),
+        ("walk", 3.0, 1.0),
+        ("turn", 1.0, 1.0),
+        ("walk", 3.0, 1.0),
+        ("stop", 1.0, None),
+        ("stand", 2.0, 0.0),
+    ]
     speed, rate = [], []
     for label, seconds, v in script:
         n = round(seconds * FPS)
@@ -57,7 +67,7 @@ def test_segments_cover_the_take_contiguously() -> None:
     clip, _ = _scripted_take()
     segments = segment_frames(clip)
     assert segments[0].start == 0 and segments[-1].stop == clip.n_frames
-    assert all(a.stop == b.start for a, b in zip(segments, segments[1:], strict=False))
+    assert all(a.stop == b.start for a, b in itertools.pairwise(segments))
 
 
 def test_turn_in_place_is_a_turn_and_slow_sway_is_not() -> None:
@@ -73,8 +83,15 @@ def test_turn_in_place_is_a_turn_and_slow_sway_is_not() -> None:
 def test_clips_are_named_and_labelled_per_kind() -> None:
     clip, _ = _scripted_take()
     clips = segment_take(clip, take="t1")
-    assert [c.name for c in clips] == ["t1_stand_01", "t1_start_01", "t1_walk_01", "t1_turn_01",
-                                       "t1_walk_02", "t1_stop_01", "t1_stand_02"]
+    assert [c.name for c in clips] == [
+        "t1_stand_01",
+        "t1_start_01",
+        "t1_walk_01",
+        "t1_turn_01",
+        "t1_walk_02",
+        "t1_stop_01",
+        "t1_stand_02",
+    ]
     assert all(c.labels == (c.name.split("_")[1],) for c in clips)
     assert sum(c.n_frames for c in clips) == clip.n_frames
 

@@ -42,7 +42,7 @@ def _names(cams):
 
 
 def test_robust_summary_flags_the_miscalibrated_camera(scene):
-    cams, wrong, _, det = scene
+    _, wrong, _, det = scene
     tri = triangulate_robust(det.points, det.confidence, wrong, layout=BODY_25)
     summary = summarize_triangulation(tri, _names(wrong), BODY_25, take="t", method="robust",
                                       fps=30.0)
@@ -72,8 +72,8 @@ def test_clean_rig_flags_nothing(scene):
 
 
 def test_paper_summary_flags_by_reprojection(scene):
-    _, wrong, _, det = scene
-    clean = observe(scene[0], scene[2], noise_px=2.0, rng=3)  # true cameras, no outliers
+    cams, wrong, truth, _ = scene
+    clean = observe(cams, truth, noise_px=2.0, rng=3)  # true cameras, no outliers
     tri = triangulate_points(clean.points, clean.confidence, wrong)
     residual = reprojection_residuals(tri.positions, clean.points, wrong, tri.used, distort=False)
     summary = summarize_triangulation(tri, _names(wrong), BODY_25, take="t", method="paper",

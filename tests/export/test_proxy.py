@@ -27,20 +27,27 @@ def test_one_closed_capsule_per_bone_around_its_bone(take: Clip) -> None:
     parts = whole.split(only_watertight=False)
     assert len(parts) == len(bones)
     assert all(part.is_watertight and part.volume > 0 for part in parts)
-    # every vertex lies one capsule radius from a bone of the joint it is bound to
+    # each capsule is bound to one joint, and all its vertices lie one radius from one of that
+    # joint's bones (its axis), the radius 15 % of the bone within [1.2, 6] cm
+    labels = trimesh.graph.connected_component_labels(whole.face_adjacency, len(mesh.faces))
     rest = rig.rest_positions
-    for parent in np.unique(mesh.joints):
-        verts = mesh.vertices[mesh.joints == parent]
-        d = np.min([_segment_distance(verts, rest[p], rest[c]) for p, c in bones if p == parent],
-                   axis=0)
-        lengths = [np.linalg.norm(rest[c] - rest[p]) for p, c in bones if p == parent]
-        assert d.max() <= 0.06 + 1e-9
-        assert d.min() >= min(0.012, 0.15 * min(lengths)) * 0.9
+    for label in np.unique(labels):
+        vertices = np.unique(mesh.faces[labels == label])
+        owner = np.unique(mesh.joints[vertices])
+        assert owner.shape == (1,)
+        fits = []
+        for p, c in bones:
+            if p == owner[0]:
+                d = _segment_distance(mesh.vertices[vertices], rest[p], rest[c])
+                expected = np.clip(0.15 * np.linalg.norm(rest[c] - rest[p]), 0.012, 0.06)
+                fits.append(np.abs(d - expected).max())
+        assert min(fits) < 1e-9
     assert np.allclose(np.linalg.norm(mesh.normals, axis=1), 1.0)
 
 
 @pytest.mark.parametrize(("radius", "sections", "message"),
-                         [(0.0, 8, "'radius'"), (float("nan"), 8, "'radius'"), (None, 2, "'sections'")],
+                         [(0.0, 8, "'radius'"), (float("nan"), 8, "'radius'"),
+                          (None, 2, "'sections'")],
                          ids=["zero-radius", "nan-radius", "two-sections"])
 def test_bad_parameters_are_named(take: Clip, radius: float | None, sections: int,
                                   message: str) -> None:

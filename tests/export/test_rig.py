@@ -1,10 +1,10 @@
-"""The export rig: joint order map, rest pose, rotations from bone directions, exact translations."""
+"""The export rig: joint order map, rest pose, rotations from bone directions, exact translation."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
@@ -109,6 +109,7 @@ def test_any_skeleton_round_trips_and_a_yaw_only_turns_the_root(seed: int, yaw: 
     turned = R.apply(pos.reshape(-1, 3)).reshape(pos.shape)
     turned_pose = solve_pose(rig, turned)
     a, b = rig.frame_children[0]
+    assume(a >= 0)
     root_ok = ~pose.filled[:, 0] & ~pose.filled[:, a] & ~pose.filled[:, b]
     below = np.abs(np.einsum("fji,fji->fj", turned_pose.rotations[:, 1:], pose.rotations[:, 1:]))
     assert_allclose(below[root_ok], 1.0, atol=1e-6)

@@ -56,8 +56,9 @@ def walking_clip(name: str, frames: int, *, yaw: float = 0.0, offset: tuple[floa
     t = (np.arange(frames) + phase) / FPS
     root = np.stack([np.zeros_like(t), np.full_like(t, 0.9), speed * t], axis=1)
     sway = 0.05 * np.sin(2 * np.pi * t)
-    pos = np.stack([root, root + [0.1, 0, 0], root - [0.1, 0, 0],
-                    root + np.stack([sway, np.full_like(t, 0.8), np.zeros_like(t)], axis=1)], axis=1)
+    side = np.array([0.1, 0.0, 0.0])
+    head = np.stack([sway, np.full_like(t, 0.8), np.zeros_like(t)], axis=1)
+    pos = np.stack([root, root + side, root - side, root + head], axis=1)
     c, s = np.cos(yaw), np.sin(yaw)
     rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
     pos = pos @ rot.T + [offset[0], 0.0, offset[1]]

@@ -32,8 +32,8 @@ def _two_islands() -> MotionGraph:
     """A long walk loop and, apart from it, a short stand <-> stop loop."""
     clips = [ClipInfo("walk_01", 100, 30.0, ("walk",)), ClipInfo("stand_01", 20, 30.0, ("stand",)),
              ClipInfo("stop_01", 20, 30.0, ("stop",))]
-    return build_graph_arrays(clips, [0, 1], [80, 15], [0, 2], [10, 5], [0.2, 0.3], [0, 0],
-                              [0, 0], [0, 0])
+    return build_graph_arrays(clips, [0, 1, 1], [80, 15, 5], [0, 2, 2], [10, 5, 15],
+                              [0.2, 0.3, 0.3], [0, 0, 0], [0, 0, 0], [0, 0, 0])
 
 
 def test_label_mode_keeps_the_component_with_the_labels() -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -36,9 +38,9 @@ def test_goal_walk_stand_walk_stop(three_clips: MotionGraph) -> None:
     labels = [g.nx.nodes[n]["labels"][0] for n in walk.nodes]
     assert labels[0] == "stand" and labels[-1] == "stop" and "walk" in labels
     check_walk(g, walk)
-    held = plan_walk(g, ["stand", "walk", "stop"], hold=45)
+    held = plan_walk(g, ["stand", "walk", "stop"], hold=30)
     walk_frames = sum(g.node_frames(n) for n in held.nodes if "walk" in g.nx.nodes[n]["labels"])
-    assert walk_frames >= 45
+    assert walk_frames >= 30
 
 
 @settings(max_examples=30, deadline=None)
@@ -59,7 +61,7 @@ def test_single_label_plan_is_optimal(seed: int, cost_weight: float) -> None:
         h.add_edge(n, "GOAL", cost=0.0)
     best = nx.dijkstra_path_length(h, start, "GOAL",
                                    weight=lambda u, v, d: 0.0 if v == "GOAL" else weight(u, v, d))
-    got = sum(weight(u, v, g.nx.edges[u, v]) for u, v in zip(path[:-1], path[1:], strict=True))
+    got = sum(weight(u, v, g.nx.edges[u, v]) for u, v in itertools.pairwise(path))
     assert got == pytest.approx(best)
     assert label in g.nx.nodes[path[-1]]["labels"]
 

@@ -266,9 +266,9 @@ def estimate_keypoints(
     InputError
         A missing or unreadable video, image or model, or a model no adapter fits.
     """
-    cameras = discover_sources(inputs)
     if max_frames is not None and max_frames < 1:
         raise InputError(f"max_frames must be at least 1, got {max_frames}")
+    cameras = discover_sources(inputs)
     est = estimator or PoseEstimator(model, adapter=adapter, bootstrap=bootstrap,
                                      providers=providers, threads=threads)
     streams = [cam.frames(max_frames) for cam in cameras]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,24 @@ from fvvgraph.detector.pose2d import CameraKeypoints, PoseEstimator, estimate_ke
 #: Frames per camera the real-data tests run on (the models are slow on this CPU).
 FRAMES = 3
 MODELS = ("tfpose_mobilenet_thin", "pose_landmark_lite")
+
+
+@pytest.fixture(scope="session")
+def write_png() -> Callable[[Path, np.ndarray], None]:
+    """A function writing an ``(H, W, 3) uint8`` RGB image as PNG (with PyAV)."""
+    av = pytest.importorskip("av")
+
+    def write(path: Path, image: np.ndarray) -> None:
+        with av.open(str(path), "w", format="image2") as out:
+            stream = out.add_stream("png")
+            stream.width, stream.height = image.shape[1], image.shape[0]
+            stream.pix_fmt = "rgb24"
+            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
+                out.mux(packet)
+            for packet in stream.encode():
+                out.mux(packet)
+
+    return write
 
 
 @pytest.fixture(scope="session")

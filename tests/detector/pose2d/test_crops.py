@@ -47,7 +47,7 @@ def test_full_image_crop_holds_the_image(size: tuple[int, int]) -> None:
 def test_crop_around_points_needs_two_points() -> None:
     pts = np.array([[10.0, 10.0], [np.nan, np.nan], [30.0, 50.0]])
     assert crop_around_points(pts, np.array([1.0, 1.0, 0.0]), 1.0) is None
-    crop = crop_around_points(pts, np.array([1.0, 1.0, 1.0]), 0.5, margin=0.0)
+    crop = crop_around_points(pts, np.array([1.0, 1.0, 1.0]), 0.5, margin=0.0, min_size=1.0)
     assert crop is not None
     assert crop.center == (20.0, 30.0)
     assert (crop.width, crop.height) == pytest.approx((20.0, 40.0))
@@ -89,3 +89,9 @@ def test_warp_outside_is_black_and_uint8_works() -> None:
     assert_allclose(out[:, :20], 0.0)
     assert_allclose(out[:, 30:], 200.0)
     assert_allclose(warp_crop(image, Crop((500.0, 500.0), 10.0, 10.0), (8, 8)), 0.0)
+
+
+def test_small_people_get_a_minimum_crop() -> None:
+    pts = np.array([[10.0, 10.0], [12.0, 14.0]])
+    crop = crop_around_points(pts, np.ones(2), 2.0)
+    assert crop is not None and (crop.width, crop.height) == (128.0, 64.0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -14,22 +15,11 @@ from fvvgraph.errors import InputError
 av = pytest.importorskip("av")
 
 
-def _write_png(path: Path, image: np.ndarray) -> None:
-    with av.open(str(path), "w", format="image2") as out:
-        stream = out.add_stream("png")
-        stream.width, stream.height = image.shape[1], image.shape[0]
-        stream.pix_fmt = "rgb24"
-        for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
-            out.mux(packet)
-        for packet in stream.encode():
-            out.mux(packet)
-
-
-def test_image_folder_in_frame_order(tmp_path: Path) -> None:
+def test_image_folder_in_frame_order(tmp_path: Path, write_png: Callable[..., None]) -> None:
     folder = tmp_path / "cam07"
     folder.mkdir()
     for n in (10, 2, 1):  # written out of order; "img_10" sorts before "img_2" by name
-        _write_png(folder / f"img_{n}.png", np.full((6, 8, 3), n, dtype=np.uint8))
+        write_png(folder / f"img_{n}.png", np.full((6, 8, 3), n, dtype=np.uint8))
     (folder / "notes.txt").write_text("not an image")
     src = open_source(folder)
     assert (src.name, src.kind, src.size, src.n_frames) == ("cam07", "images", (8, 6), 3)
@@ -37,11 +27,11 @@ def test_image_folder_in_frame_order(tmp_path: Path) -> None:
     assert len(list(src.frames(max_frames=2))) == 2
 
 
-def test_image_of_another_size_is_named(tmp_path: Path) -> None:
+def test_image_of_another_size_is_named(tmp_path: Path, write_png: Callable[..., None]) -> None:
     folder = tmp_path / "cam1"
     folder.mkdir()
-    _write_png(folder / "f0.png", np.zeros((6, 8, 3), dtype=np.uint8))
-    _write_png(folder / "f1.png", np.zeros((7, 8, 3), dtype=np.uint8))
+    write_png(folder / "f0.png", np.zeros((6, 8, 3), dtype=np.uint8))
+    write_png(folder / "f1.png", np.zeros((7, 8, 3), dtype=np.uint8))
     with pytest.raises(InputError, match=r"f1\.png: image is 8x7, but the camera's first"):
         list(open_source(folder).frames())
 

@@ -1,0 +1,85 @@
+"""Benchmark: build + prune a motion graph from synthetic match points.
+
+Clips of 300 frames at 30 fps; about 100 match points per clip, drawn near-uniformly over clip
+pairs and frames (1,000 clips give ~100,000 match points). For each size it prints the build and
+prune times, the throughput in match points per second as a ratio to the smallest size (the
+reference run, measured in this same process), the peak traced memory, and the growth exponent
+of time and memory with size (a log-log fit).
+
+    python benchmarks/bench_graph.py [--sizes 100 300 1000] [--frames 300] [--per-clip 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import tracemalloc
+
+import numpy as np
+
+from fvvgraph.graph.build import build_graph_arrays
+from fvvgraph.graph.model import ClipInfo
+from fvvgraph.graph.prune import prune_graph
+
+LABELS = ("stand", "start", "walk", "stop", "turn")
+
+
+def synthetic(n_clips: int, frames: int, per_clip: int, seed: int = 0) -> tuple:
+    rng = np.random.default_rng(seed)
+    clips = [ClipInfo(f"take{k // 10:03d}_{LABELS[k % 5]}_{k % 10:02d}", frames, 30.0,
+                      (LABELS[k % 5],), joints=25) for k in range(n_clips)]
+    m = n_clips * per_clip
+    a = rng.integers(0, n_clips, m)
+    b = rng.integers(0, n_clips, m)
+    i = rng.integers(0, frames, m)
+    j = rng.integers(0, frames, m)
+    keep = ~((a == b) & (i == j))
+    a, b, i, j = a[keep], b[keep], i[keep], j[keep]
+    n = len(a)
+    return (clips, a, i, b, j, rng.uniform(0.2, 1.5, n), rng.uniform(-np.pi, np.pi, n),
+            rng.normal(0, 1, n), rng.normal(0, 1, n))
+
+
+def run(args: tuple) -> tuple[float, float, object]:
+    t0 = time.perf_counter()
+    graph = build_graph_arrays(*args)
+    t1 = time.perf_counter()
+    pruned = prune_graph(graph)
+    t2 = time.perf_counter()
+    return t1 - t0, t2 - t1, pruned
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[100, 300, 1000])
+    parser.add_argument("--frames", type=int, default=300)
+    parser.add_argument("--per-clip", type=int, default=100)
+    opts = parser.parse_args()
+    rows = []
+    print(f"{'clips':>6} {'matches':>8} {'nodes':>7} {'edges':>8} {'build s':>8} "
+          f"{'prune s':>8} {'total s':>8} {'rel. thru':>9} {'peak MB':>8}")
+    for size in opts.sizes:
+        data = synthetic(size, opts.frames, opts.per_clip)
+        build_s, prune_s, pruned = run(data)  # timed without tracing (tracemalloc slows it)
+        tracemalloc.start()
+        run(data)
+        peak = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+        matches = len(data[1])
+        total = build_s + prune_s
+        rows.append((size, matches, total, peak))
+        thru = matches / total / (rows[0][1] / rows[0][2])
+        g = pruned.prune_report  # type: ignore[attr-defined]
+        print(f"{size:>6} {matches:>8} {g.nodes_before:>7} "
+              f"{g.transitions_before + g.nodes_before:>8} {build_s:>8.2f} {prune_s:>8.2f} "
+              f"{total:>8.2f} {thru:>9.2f} {peak:>8.1f}")
+    if len(rows) > 1:
+        x = np.log([r[1] for r in rows])
+        t_exp = np.polyfit(x, np.log([r[2] for r in rows]), 1)[0]
+        m_exp = np.polyfit(x, np.log([r[3] for r in rows]), 1)[0]
+        print(f"growth with match points: time ~ M^{t_exp:.2f}, peak memory ~ M^{m_exp:.2f} "
+              "(rel. thru: match points per second against the first size)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""``fvvgraph evaluate --out report/``: the virtual-studio benchmark of the paper (ROC/AUC)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+_DESCRIPTION = """\
+Judge the detector by the paper's own measure (MacQuarrie & Steed 2020, Section 5.1): real mocap
+clips of the paper's six motions (walk forward, start, stop, jump, turn 180, walk arc) drive a
+skinned proxy avatar (1.72 m) inside a virtual ring of calibrated 2048x2048 cameras; simulated
+OpenPose detections (noise, confidences, occlusion from the avatar, dropouts, left/right swaps,
+outliers) are written as a capture folder and read back; each preset triangulates and scores
+them, and ROC/AUC are computed against the mesh ground truth (0.5 vertex position + 0.5 vertex
+velocity difference, normalised, similar below 0.3).
+
+Writes OUT/metrics.json (every parameter, the seed, mean self-similarity and all-pairs AUC per
+preset), OUT/table1.md and .html, and figures: fig4_heatmaps.png, fig5_window_sweep.png,
+fig6_roc.png, auc_vs_noise.png, auc_vs_window.png. The same seed gives the same metrics.json.
+
+--noise is the 2D noise sigma (px) at the rig's reference apparent height; the default was
+measured on the Pose2Sim balancing trial (real OpenPose; see fvvgraph.studio.noise), 'pose2sim'
+measures it again from the fetched trial.
+"""
+
+
+def register(subparsers: Any) -> None:
+    from fvvgraph.detector.presets import PRESETS
+    from fvvgraph.studio.noise import PAPER_NOISE_PX
+
+    parser = subparsers.add_parser(
+        "evaluate",
+        help="virtual-studio benchmark: ROC/AUC against a mesh ground truth, heatmaps",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
+                        help="report folder (created)")
+    parser.add_argument("--preset", action="append", choices=sorted(PRESETS), default=None,
+                        help="preset to evaluate (repeatable; default: paper and default)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the detections (default 0)")
+    parser.add_argument("--cameras", type=int, default=50, metavar="N",
+                        help="cameras of the cylinder rig (default 50, the paper's ~50)")
+    parser.add_argument("--rig", type=Path, default=None, metavar="CALIBRATION",
+                        help="use a real calibration file as the rig instead of the cylinder")
+    parser.add_argument("--noise", default=str(PAPER_NOISE_PX), metavar="PX|pose2sim",
+                        help=f"2D noise sigma in px at the reference size (default "
+                             f"{PAPER_NOISE_PX}, measured on the Pose2Sim trial)")
+    parser.add_argument("--noise-levels", type=float, nargs="+", default=None, metavar="PX",
+                        help="levels of the AUC-vs-noise sweep (default 0, 1/2, 1, 2, 4 x noise)")
+    parser.add_argument("--length-scale", type=float, default=1.0, metavar="F",
+                        help="clip lengths = the paper's x F (default 1; smaller is faster)")
+    parser.add_argument("--normalisation", choices=("pair", "global"), default="pair",
+                        help="ground-truth normalisation: each pair by its own maximum "
+                             "(default) or all pairs by one")
+    parser.add_argument("--keep-capture", action="store_true",
+                        help="keep the simulated capture folder as OUT/capture")
+    parser.set_defaults(run=run)
+
+
+def _noise(value: str) -> tuple[float, dict[str, Any] | None]:
+    from fvvgraph.errors import InputError
+
+    if value.strip().lower() == "pose2sim":
+        from fvvgraph.samples import pose2sim_demo
+        from fvvgraph.studio.detections import reference_height_px
+        from fvvgraph.studio.noise import measure_capture_noise
+        from fvvgraph.studio.rig import cylinder_rig
+
+        measured = measure_capture_noise(pose2sim_demo())
+        sigma = measured["sigma_relative"] * reference_height_px(cylinder_rig(50))
+        return round(float(sigma), 3), measured
+    try:
+        sigma = float(value)
+    except ValueError:
+        raise InputError(f"--noise: expected a number of pixels or 'pose2sim', got {value!r}") from None
+    return sigma, None
+
+
+def run(args: argparse.Namespace) -> int:
+    from fvvgraph.cli._progress import progress_callback
+    from fvvgraph.detector.evaluate import EvaluationConfig, evaluate, mean_auc
+    from fvvgraph.errors import InputError
+    from fvvgraph.report import PAPER_AUC, write_report
+
+    if args.cameras < 2:
+        raise InputError(f"--cameras: expected an integer >= 2, got {args.cameras}")
+    noise, measured = _noise(args.noise)
+    config = EvaluationConfig(
+        presets=tuple(args.preset or ("paper", "default")),
+        seed=args.seed,
+        n_cameras=args.cameras,
+        rig=str(args.rig) if args.rig else None,
+        noise_px=noise,
+        noise_levels=tuple(args.noise_levels) if args.noise_levels else None,
+        length_scale=args.length_scale,
+        normalisation=args.normalisation,
+    )
+    if measured is not None:
+        print(f"noise measured on the Pose2Sim trial: sigma {measured['sigma_px']:.2f} px on a "
+              f"{measured['apparent_height_px']:.0f} px performer -> {noise:.2f} px here",
+              file=sys.stderr)
+    out = Path(args.out)
+    capture = out / "capture" if args.keep_capture else None
+    started = time.perf_counter()
+    with progress_callback("evaluate") as advance:
+        ev = evaluate(config, capture_dir=capture, progress=lambda stage, n: advance(n))
+        written = write_report(ev, out)
+    elapsed = time.perf_counter() - started
+    for name, aucs in ev.auc.items():
+        self_mean = mean_auc(aucs, self_only=True)
+        all_mean = mean_auc(aucs, self_only=False)
+        print(f"{name:8s} self-similarity AUC {_fmt(self_mean)} (paper "
+              f"{PAPER_AUC['self_auc_mean']}), all pairs {_fmt(all_mean)} (paper "
+              f"{PAPER_AUC['all_pairs_auc_mean']})")
+    cams = ev.studio["rig"]["cameras"]
+    print(f"{len(ev.clips)} clips ({', '.join(ev.clips)}), {cams} cameras, noise {noise:g} px, "
+          f"seed {config.seed}; {elapsed:.0f} s")
+    print(f"wrote {len(written)} files to {out}")
+    return 0
+
+
+def _fmt(value: float | None) -> str:
+    return "–" if value is None else f"{value:.3f}"

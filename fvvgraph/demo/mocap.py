@@ -1,0 +1,152 @@
+"""Demo step: real mocap takes → labelled clips → match points, heatmaps, a Table-2 table."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fvvgraph._io import atomic_write_text
+from fvvgraph.clip import Clip, save_clip
+
+__all__ = ["MocapResult", "run_mocap_step", "select_clips"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class MocapResult:
+    clips: list[Clip]
+    clip_paths: dict[str, Path]
+    matches_path: Path
+    table_path: Path
+    heatmaps: list[Path]
+    summary: dict[str, Any]
+
+
+def select_clips(clips: list[Clip], per_label: int | None) -> list[Clip]:
+    """The first ``per_label`` clips of each label of each take, in time order (all if None)."""
+    if per_label is None:
+        return list(clips)
+    taken: dict[tuple[str, str], int] = {}
+    chosen = []
+    for clip in clips:
+        key = (clip.name.rsplit("_", 2)[0], clip.labels[0])
+        if taken.get(key, 0) < per_label:
+            taken[key] = taken.get(key, 0) + 1
+            chosen.append(clip)
+    return chosen
+
+
+def _best_pair_matrix(
+    matchset: Any, names: list[str], label_a: str, label_b: str, labels: dict[str, str]
+) -> tuple[int, int] | None:
+    """The (a, b) clip pair of the given labels with the lowest best score."""
+    best: tuple[float, int, int] | None = None
+    for pair in matchset.pairs:
+        la, lb = labels[names[pair.a]], labels[names[pair.b]]
+        if (
+            pair.best is None
+            or {la, lb} != {label_a, label_b}
+            or (pair.a == pair.b) != (label_a == label_b)
+        ):
+            continue
+        if best is None or pair.best.score < best[0]:
+            best = (pair.best.score, pair.a, pair.b)
+    return None if best is None else (best[1], best[2])
+
+
+def run_mocap_step(
+    out: Path,
+    *,
+    per_label: int | None = 4,
+    preset: str = "default",
+    progress: Callable[[int], None] | None = None,
+) -> MocapResult:
+    """Fetch the real takes, segment them, detect match points, draw heatmaps and Table 2."""
+    import numpy as np
+
+    from fvvgraph.detector.matchpoints import (
+        filtered_matrices,
+        find_match_points,
+        matches_table,
+        write_matches,
+    )
+    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.detector.segment import segment_take
+    from fvvgraph.plots import plot_score_heatmap
+    from fvvgraph.samples import mocap_takes
+
+    takes = [read_bvh(path) for path in mocap_takes()]
+    segmented = [clip for take in takes for clip in segment_take(take)]
+    clips = select_clips(segmented, per_label)
+    clip_dir = out / "clips"
+    clip_paths = {c.name: save_clip(c, clip_dir / f"{c.name}.npz") for c in clips}
+    log.info("%d takes -> %d clips; %d used", len(takes), len(segmented), len(clips))
+
+    matchset = find_match_points(clips, preset, progress=progress)
+    matches_path = write_matches(out / "matches.json", matchset, clip_paths)
+
+    names = [c.name for c in clips]
+    labels = {c.name: c.labels[0] for c in clips}
+    starts = [n for n in names if labels[n] == "start"]
+    walks = [n for n in names if labels[n] == "walk"]
+    table = (
+        "# Best match per clip pair: start walking vs walking (cf. the paper's Table 2)\n\n"
+        "Scores are the lowest temporally filtered score of each pair: metres summed over "
+        "joints, and millimetres per joint.\n\n" + matches_table(matchset, walks, starts)
+    )
+    table_path = atomic_write_text(out / "table2_start_vs_walk.md", table)
+
+    heatmaps = []
+    wanted = [("walk", "walk"), ("start", "walk"), ("walk", "stop"), ("stand", "walk")]
+    chosen_pairs = {}
+    for la, lb in wanted:
+        pair = _best_pair_matrix(matchset, names, la, lb, labels)
+        if pair is not None:
+            chosen_pairs[pair] = (la, lb)
+    if chosen_pairs:
+        subset = sorted({k for pair in chosen_pairs for k in pair})
+        sub_clips = [clips[k] for k in subset]
+        for a, b, matrix in filtered_matrices(sub_clips, preset):
+            pair = (subset[a], subset[b])
+            if pair not in chosen_pairs:
+                continue
+            ca, cb = clips[pair[0]], clips[pair[1]]
+            rows = np.flatnonzero(
+                (matchset.matches["a"] == pair[0]) & (matchset.matches["b"] == pair[1])
+            )
+            marks = np.stack([matchset.matches["i"][rows], matchset.matches["j"][rows]], axis=1)
+            heatmaps.append(
+                plot_score_heatmap(
+                    matrix,
+                    out / "heatmaps" / f"{ca.name}__{cb.name}.png",
+                    title=f"{ca.name} vs {cb.name} (window t={matchset.parameters['window']})",
+                    xlabel=f"{cb.name} frame",
+                    ylabel=f"{ca.name} frame",
+                    matches=marks,
+                )
+            )
+
+    best = {}
+    for la, lb in [("walk", "walk"), ("stand", "walk"), ("start", "walk"), ("walk", "stop")]:
+        scores = [
+            p.best.score_per_joint_mm
+            for p in matchset.pairs
+            if p.best is not None
+            and sorted((labels[names[p.a]], labels[names[p.b]])) == sorted((la, lb))
+            and (p.a != p.b or la == lb)
+        ]
+        best[f"{la}-{lb}"] = round(min(scores), 1) if scores else None
+    summary = {
+        "takes": {t.name: t.n_frames for t in takes},
+        "clips_segmented": len(segmented),
+        "clips_used": len(clips),
+        "frames_used": sum(c.n_frames for c in clips),
+        "labels": sorted(set(labels.values())),
+        "match_points": matchset.n_matches,
+        "best_mm_per_joint": best,
+    }
+    return MocapResult(clips, clip_paths, matches_path, table_path, heatmaps, summary)
