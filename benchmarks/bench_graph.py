@@ -56,7 +56,7 @@ def main() -> None:
     parser.add_argument("--per-clip", type=int, default=100)
     opts = parser.parse_args()
     rows = []
-    print(f"{'clips':>6} {'matches':>8} {'nodes':>7} {'edges':>8} {'build s':>8} "
+    print(f"{'clips':>6} {'matches':>8} {'nodes':>7} {'trans.':>8} {'build s':>8} "
           f"{'prune s':>8} {'total s':>8} {'rel. thru':>9} {'peak MB':>8}")
     for size in opts.sizes:
         data = synthetic(size, opts.frames, opts.per_clip)
@@ -71,7 +71,7 @@ def main() -> None:
         thru = matches / total / (rows[0][1] / rows[0][2])
         g = pruned.prune_report  # type: ignore[attr-defined]
         print(f"{size:>6} {matches:>8} {g.nodes_before:>7} "
-              f"{g.transitions_before + g.nodes_before:>8} {build_s:>8.2f} {prune_s:>8.2f} "
+              f"{g.transitions_before:>8} {build_s:>8.2f} {prune_s:>8.2f} "
               f"{total:>8.2f} {thru:>9.2f} {peak:>8.1f}")
     if len(rows) > 1:
         x = np.log([r[1] for r in rows])

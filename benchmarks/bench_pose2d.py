@@ -55,10 +55,12 @@ def throughput(frames: int, threads: int) -> None:
     for name in BUNDLED_MODELS:
         est = PoseEstimator(name, threads=threads)
         bare = _bare_rate(est, 20)
-        tracemalloc.start()
         start = time.perf_counter()
         cams = estimate_keypoints(videos, estimator=est, max_frames=frames)
         elapsed = time.perf_counter() - start
+        # Memory in a separate short run: tracemalloc slows numpy-heavy code down.
+        tracemalloc.start()
+        estimate_keypoints(videos, estimator=est, max_frames=3)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         n = sum(c.n_frames for c in cams)

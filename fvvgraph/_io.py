@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import tempfile
@@ -30,6 +31,14 @@ __all__ = [
 PathLike = str | os.PathLike[str]
 
 
+@functools.cache
+def _umask() -> int:
+    # os.umask can only be read by setting it; do that once, before any writer threads exist.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(path: PathLike, *, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it is renamed onto ``path``.
@@ -47,6 +56,8 @@ def atomic_path(path: PathLike, *, suffix: str | None = None) -> Iterator[Path]:
     except OSError as exc:
         raise input_error(target, f"cannot write here ({exc.strerror or exc})") from exc
     os.close(fd)
+    # mkstemp makes the file private (0600); give it the mode a plain open() would.
+    os.chmod(tmp_name, 0o666 & ~_umask())
     tmp = Path(tmp_name)
     try:
         yield tmp

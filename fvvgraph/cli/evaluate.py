@@ -39,27 +39,65 @@ def register(subparsers: Any) -> None:
         description=_DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
-                        help="report folder (created)")
-    parser.add_argument("--preset", action="append", choices=sorted(PRESETS), default=None,
-                        help="preset to evaluate (repeatable; default: paper and default)")
+    parser.add_argument(
+        "--out", required=True, type=Path, metavar="DIR", help="report folder (created)"
+    )
+    parser.add_argument(
+        "--preset",
+        action="append",
+        choices=sorted(PRESETS),
+        default=None,
+        help="preset to evaluate (repeatable; default: paper and default)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the detections (default 0)")
-    parser.add_argument("--cameras", type=int, default=50, metavar="N",
-                        help="cameras of the cylinder rig (default 50, the paper's ~50)")
-    parser.add_argument("--rig", type=Path, default=None, metavar="CALIBRATION",
-                        help="use a real calibration file as the rig instead of the cylinder")
-    parser.add_argument("--noise", default=str(PAPER_NOISE_PX), metavar="PX|pose2sim",
-                        help=f"2D noise sigma in px at the reference size (default "
-                             f"{PAPER_NOISE_PX}, measured on the Pose2Sim trial)")
-    parser.add_argument("--noise-levels", type=float, nargs="+", default=None, metavar="PX",
-                        help="levels of the AUC-vs-noise sweep (default 0, 1/2, 1, 2, 4 x noise)")
-    parser.add_argument("--length-scale", type=float, default=1.0, metavar="F",
-                        help="clip lengths = the paper's x F (default 1; smaller is faster)")
-    parser.add_argument("--normalisation", choices=("pair", "global"), default="pair",
-                        help="ground-truth normalisation: each pair by its own maximum "
-                             "(default) or all pairs by one")
-    parser.add_argument("--keep-capture", action="store_true",
-                        help="keep the simulated capture folder as OUT/capture")
+    parser.add_argument(
+        "--cameras",
+        type=int,
+        default=50,
+        metavar="N",
+        help="cameras of the cylinder rig (default 50, the paper's ~50)",
+    )
+    parser.add_argument(
+        "--rig",
+        type=Path,
+        default=None,
+        metavar="CALIBRATION",
+        help="use a real calibration file as the rig instead of the cylinder",
+    )
+    parser.add_argument(
+        "--noise",
+        default=str(PAPER_NOISE_PX),
+        metavar="PX|pose2sim",
+        help=f"2D noise sigma in px at the reference size (default "
+        f"{PAPER_NOISE_PX}, measured on the Pose2Sim trial)",
+    )
+    parser.add_argument(
+        "--noise-levels",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="PX",
+        help="levels of the AUC-vs-noise sweep (default 0, 1/2, 1, 2, 4 x noise)",
+    )
+    parser.add_argument(
+        "--length-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="clip lengths = the paper's x F (default 1; smaller is faster)",
+    )
+    parser.add_argument(
+        "--normalisation",
+        choices=("pair", "global"),
+        default="pair",
+        help="ground-truth normalisation: each pair by its own maximum "
+        "(default) or all pairs by one",
+    )
+    parser.add_argument(
+        "--keep-capture",
+        action="store_true",
+        help="keep the simulated capture folder as OUT/capture",
+    )
     parser.set_defaults(run=run)
 
 
@@ -78,7 +116,9 @@ def _noise(value: str) -> tuple[float, dict[str, Any] | None]:
     try:
         sigma = float(value)
     except ValueError:
-        raise InputError(f"--noise: expected a number of pixels or 'pose2sim', got {value!r}") from None
+        raise InputError(
+            f"--noise: expected a number of pixels or 'pose2sim', got {value!r}"
+        ) from None
     return sigma, None
 
 
@@ -102,9 +142,11 @@ def run(args: argparse.Namespace) -> int:
         normalisation=args.normalisation,
     )
     if measured is not None:
-        print(f"noise measured on the Pose2Sim trial: sigma {measured['sigma_px']:.2f} px on a "
-              f"{measured['apparent_height_px']:.0f} px performer -> {noise:.2f} px here",
-              file=sys.stderr)
+        print(
+            f"noise measured on the Pose2Sim trial: sigma {measured['sigma_px']:.2f} px on a "
+            f"{measured['apparent_height_px']:.0f} px performer -> {noise:.2f} px here",
+            file=sys.stderr,
+        )
     out = Path(args.out)
     capture = out / "capture" if args.keep_capture else None
     started = time.perf_counter()
@@ -115,12 +157,16 @@ def run(args: argparse.Namespace) -> int:
     for name, aucs in ev.auc.items():
         self_mean = mean_auc(aucs, self_only=True)
         all_mean = mean_auc(aucs, self_only=False)
-        print(f"{name:8s} self-similarity AUC {_fmt(self_mean)} (paper "
-              f"{PAPER_AUC['self_auc_mean']}), all pairs {_fmt(all_mean)} (paper "
-              f"{PAPER_AUC['all_pairs_auc_mean']})")
+        print(
+            f"{name:8s} self-similarity AUC {_fmt(self_mean)} (paper "
+            f"{PAPER_AUC['self_auc_mean']}), all pairs {_fmt(all_mean)} (paper "
+            f"{PAPER_AUC['all_pairs_auc_mean']})"
+        )
     cams = ev.studio["rig"]["cameras"]
-    print(f"{len(ev.clips)} clips ({', '.join(ev.clips)}), {cams} cameras, noise {noise:g} px, "
-          f"seed {config.seed}; {elapsed:.0f} s")
+    print(
+        f"{len(ev.clips)} clips ({', '.join(ev.clips)}), {cams} cameras, noise {noise:g} px, "
+        f"seed {config.seed}; {elapsed:.0f} s"
+    )
     print(f"wrote {len(written)} files to {out}")
     return 0
 

@@ -1,4 +1,4 @@
-"""``fvvgraph play graph.json``: walk the motion graph in a window, or render a preview offscreen."""
+"""``fvvgraph play graph.json``: walk the motion graph in a window, or render a preview."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import re
 import sys
 from typing import Any
 
-from fvvgraph.errors import InputError
+from fvvgraph.errors import GLUnavailableError, InputError
 
 __all__ = ["register"]
 
@@ -53,8 +53,8 @@ def register(subparsers: Any) -> None:
 
 
 def _load(path: str) -> tuple[Any, Any]:
-    from fvvgraph.graph import read_graph  # type: ignore[attr-defined]
     from fvvgraph.graph.frames import load_clips
+    from fvvgraph.graph.io import read_graph
 
     graph = read_graph(path)
     return graph, load_clips(graph)
@@ -68,6 +68,13 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--offscreen needs --out preview.mp4 or --out preview.png")
     if args.frames < 1:
         raise InputError(f"--frames must be a positive integer, got {args.frames}")
+    if not offscreen:
+        from fvvgraph.player.context import display_available
+        from fvvgraph.player.window import NO_DISPLAY_HINT
+
+        if not display_available():  # say so before spending time loading the graph
+            raise GLUnavailableError(f"no display to open a window on (DISPLAY is not set); "
+                                     f"{NO_DISPLAY_HINT.replace('GRAPH', args.graph)}")
     graph, clips = _load(args.graph)
     player = make_player(
         graph, clips, rng=args.seed, start=args.start, random=not args.no_random,

@@ -11,7 +11,7 @@ from typing import Any
 from fvvgraph._io import atomic_write_text
 from fvvgraph.clip import Clip, save_clip
 
-__all__ = ["MocapResult", "run_mocap_step", "select_clips"]
+__all__ = ["MocapResult", "run_mocap_step", "select_clips", "step"]
 
 log = logging.getLogger(__name__)
 
@@ -150,3 +150,12 @@ def run_mocap_step(
         "best_mm_per_joint": best,
     }
     return MocapResult(clips, clip_paths, matches_path, table_path, heatmaps, summary)
+
+
+def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
+    """Demo step 1; leaves the clips and matches for later steps in ``context``."""
+    with progress("match points", None) as advance:
+        result = run_mocap_step(out / "mocap", progress=advance)
+    context["mocap"] = result
+    return {**result.summary, "matches": str(result.matches_path), "table": str(result.table_path),
+            "heatmaps": [str(p) for p in result.heatmaps]}

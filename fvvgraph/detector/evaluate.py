@@ -33,7 +33,7 @@ import numpy as np
 from fvvgraph.errors import InputError
 from fvvgraph.studio.noise import PAPER_NOISE_PX
 
-__all__ = ["EvaluationConfig", "Evaluation", "evaluate", "mean_auc", "pair_aucs"]
+__all__ = ["Evaluation", "EvaluationConfig", "evaluate", "mean_auc", "pair_aucs"]
 
 log = logging.getLogger(__name__)
 
@@ -82,8 +82,14 @@ class EvaluationConfig:
     n_cameras: int = 50
     rig: str | None = None
     noise_px: float = PAPER_NOISE_PX
-    kinds: tuple[str, ...] = ("walk_forward", "start_walking", "stop_walking", "jump",
-                              "turn_180", "walk_arc")
+    kinds: tuple[str, ...] = (
+        "walk_forward",
+        "start_walking",
+        "stop_walking",
+        "jump",
+        "turn_180",
+        "walk_arc",
+    )
     length_scale: float = 1.0
     windows: tuple[int, ...] = (0, 1, 2, 3, 4)
     noise_levels: tuple[float, ...] | None = None
@@ -103,12 +109,16 @@ class EvaluationConfig:
         if not (self.noise_px >= 0):
             raise InputError(f"evaluate: 'noise' must be >= 0 pixels, got {self.noise_px!r}")
         if not (0 < self.length_scale <= 4):
-            raise InputError(f"evaluate: 'length_scale' must be in (0, 4], got {self.length_scale!r}")
+            raise InputError(
+                f"evaluate: 'length_scale' must be in (0, 4], got {self.length_scale!r}"
+            )
         from fvvgraph.detector.groundtruth import NORMALISATIONS
 
         if self.normalisation not in NORMALISATIONS:
-            raise InputError(f"evaluate: 'normalisation' must be one of {list(NORMALISATIONS)}, "
-                             f"got {self.normalisation!r}")
+            raise InputError(
+                f"evaluate: 'normalisation' must be one of {list(NORMALISATIONS)}, "
+                f"got {self.normalisation!r}"
+            )
         if any(int(w) != w or w < 0 for w in self.windows):
             raise InputError(f"evaluate: 'windows' must be integers >= 0, got {self.windows!r}")
 
@@ -148,8 +158,9 @@ class Evaluation:
     studio: dict[str, Any]
 
 
-def pair_aucs(ground_truth: dict[Pair, np.ndarray], scores: dict[Pair, np.ndarray]
-              ) -> dict[Pair, float | None]:
+def pair_aucs(
+    ground_truth: dict[Pair, np.ndarray], scores: dict[Pair, np.ndarray]
+) -> dict[Pair, float | None]:
     """AUC of each pair's scores against its binary ground truth (None where undefined)."""
     from fvvgraph.detector.groundtruth import binary_classification
     from fvvgraph.detector.roc import auc, pair_cells
@@ -167,12 +178,13 @@ def mean_auc(aucs: dict[Pair, float | None], *, self_only: bool) -> float | None
     return float(np.mean(values)) if values else None
 
 
-def _scores(clips: Sequence[Any], pairs: Sequence[Pair], preset: Any
-            ) -> dict[Pair, np.ndarray]:
+def _scores(clips: Sequence[Any], pairs: Sequence[Pair], preset: Any) -> dict[Pair, np.ndarray]:
     from fvvgraph.detector.distance import frame_distances
 
-    return {(a, b): frame_distances(clips[a], clips[a] if a == b else clips[b], preset)
-            for a, b in pairs}
+    return {
+        (a, b): frame_distances(clips[a], clips[a] if a == b else clips[b], preset)
+        for a, b in pairs
+    }
 
 
 def _triangulate(keypoints: Sequence[Any], cameras: Any, preset: Any) -> list[Any]:
@@ -181,22 +193,28 @@ def _triangulate(keypoints: Sequence[Any], cameras: Any, preset: Any) -> list[An
     options: dict[str, Any] = {"cutoff": preset.confidence_cutoff}
     out = []
     for kp in keypoints:
-        clip, _ = triangulate_keypoints(kp, cameras, method=preset.triangulation, name=kp.take,
-                                        **options)
+        clip, _ = triangulate_keypoints(
+            kp, cameras, method=preset.triangulation, name=kp.take, **options
+        )
         out.append(clip)
     return out
 
 
 def _joint_error_mm(clips: Sequence[Any], staged: Sequence[Any]) -> dict[str, Any]:
-    errors = np.concatenate([
-        np.linalg.norm(c.positions - s.landmarks, axis=-1).ravel() for c, s in zip(clips, staged,
-                                                                                   strict=True)
-    ])
+    errors = np.concatenate(
+        [
+            np.linalg.norm(c.positions - s.landmarks, axis=-1).ravel()
+            for c, s in zip(clips, staged, strict=True)
+        ]
+    )
     ok = np.isfinite(errors)
-    return {"mean_joint_error_mm": round(float(errors[ok].mean()) * 1000, 3) if ok.any() else None,
-            "median_joint_error_mm": round(float(np.median(errors[ok])) * 1000, 3)
-            if ok.any() else None,
-            "missing_joint_fraction": round(float(1 - ok.mean()), 6)}
+    return {
+        "mean_joint_error_mm": round(float(errors[ok].mean()) * 1000, 3) if ok.any() else None,
+        "median_joint_error_mm": round(float(np.median(errors[ok])) * 1000, 3)
+        if ok.any()
+        else None,
+        "missing_joint_fraction": round(float(1 - ok.mean()), 6),
+    }
 
 
 def _round(value: float | None) -> float | None:
@@ -242,8 +260,7 @@ def evaluate(
     if not motions:
         raise InputError("evaluate: none of the motion kinds was found in the takes")
     clips = cut_motions(takes, motions)
-    avatar = build_avatar(takes[0].layout, takes[0].positions[0],
-                          resolution=cfg.avatar_resolution)
+    avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=cfg.avatar_resolution)
     cameras = load_rig(cfg.rig) if cfg.rig else cylinder_rig(cfg.n_cameras)
     staged = stage_clips(clips, avatar, cameras, progress=lambda n: tick("stage", n))
     names = [s.name for s in staged]
@@ -261,8 +278,9 @@ def evaluate(
     detections = detect(staged, cameras, noise, cfg.seed)
     with tempfile.TemporaryDirectory(prefix="fvvgraph-studio-") as tmp:
         folder = Path(capture_dir) if capture_dir is not None else Path(tmp) / "capture"
-        write_capture(folder, cameras, detections, fps=clips[0].fps,
-                      progress=lambda n: tick("capture", n))
+        write_capture(
+            folder, cameras, detections, fps=clips[0].fps, progress=lambda n: tick("capture", n)
+        )
         capture = open_capture(folder)
         read_back = [capture.read_take(name, layout="BODY_25") for name in names]
         rig_read = capture.cameras
@@ -287,13 +305,15 @@ def evaluate(
             filtered = {p: temporal_filter(m, t) for p, m in static[name].items()}
             per_pair = pair_aucs(gt, filtered)
             k = (sweep_index, sweep_index)
-            windows[name].append({
-                "window": int(t),
-                "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
-                "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
-                "sweep_clip_auc": _round(per_pair[k]),
-                **_false_matches(filtered[k], gt[k]),
-            })
+            windows[name].append(
+                {
+                    "window": int(t),
+                    "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
+                    "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
+                    "sweep_clip_auc": _round(per_pair[k]),
+                    **_false_matches(filtered[k], gt[k]),
+                }
+            )
         tick("preset", 1)
 
     noise_rows: dict[str, list[dict[str, Any]]] = {name: [] for name in cfg.presets}
@@ -302,34 +322,57 @@ def evaluate(
         for name in cfg.presets:
             preset = get_preset(name)
             tri = _triangulate(kps, cameras, preset)
-            sw = {p: temporal_filter(m, preset.window) for p, m in
-                  _scores(tri, pairs, preset).items()}
+            sw = {
+                p: temporal_filter(m, preset.window) for p, m in _scores(tri, pairs, preset).items()
+            }
             per_pair = pair_aucs(gt, sw)
-            noise_rows[name].append({
-                "noise_px": float(level),
-                "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
-                "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
-                **_joint_error_mm(tri, staged),
-            })
+            noise_rows[name].append(
+                {
+                    "noise_px": float(level),
+                    "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
+                    "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
+                    **_joint_error_mm(tri, staged),
+                }
+            )
         tick("noise", 1)
 
     studio = {
-        "avatar": {"vertices": avatar.n_vertices, "faces": avatar.n_faces,
-                   "height_m": avatar.height, "scale": round(avatar.scale, 6),
-                   "bind_pose": f"{takes[0].name} frame 0"},
-        "rig": {"cameras": len(cameras), "source": cfg.rig or "cylinder",
-                "reference_height_px": round(reference_height_px(cameras), 3)},
+        "avatar": {
+            "vertices": avatar.n_vertices,
+            "faces": avatar.n_faces,
+            "height_m": avatar.height,
+            "scale": round(avatar.scale, 6),
+            "bind_pose": f"{takes[0].name} frame 0",
+        },
+        "rig": {
+            "cameras": len(cameras),
+            "source": cfg.rig or "cylinder",
+            "reference_height_px": round(reference_height_px(cameras), 3),
+        },
         "detection": noise.to_dict(),
-        "visible_fraction": round(float(np.mean(np.concatenate(
-            [s.visible.ravel() for s in staged]))), 6),
-        "ground_truth_max": {f"{names[a]}|{names[b]}": round(v, 9)
-                             for (a, b), v in gt_scale.items()},
+        "visible_fraction": round(
+            float(np.mean(np.concatenate([s.visible.ravel() for s in staged]))), 6
+        ),
+        "ground_truth_max": {
+            f"{names[a]}|{names[b]}": round(v, 9) for (a, b), v in gt_scale.items()
+        },
     }
     return Evaluation(
-        config=cfg, clips=names, frames=[s.clip.n_frames for s in staged],
-        motions=[m.to_dict() for m in motions], pairs=pairs, ground_truth=gt, gt_scale=gt_scale,
-        static=static, scores=scores, auc=aucs, auc_other_normalisation=other, window_sweep=windows, noise_sweep=noise_rows,
-        triangulation=tri_stats, studio=studio,
+        config=cfg,
+        clips=names,
+        frames=[s.clip.n_frames for s in staged],
+        motions=[m.to_dict() for m in motions],
+        pairs=pairs,
+        ground_truth=gt,
+        gt_scale=gt_scale,
+        static=static,
+        scores=scores,
+        auc=aucs,
+        auc_other_normalisation=other,
+        window_sweep=windows,
+        noise_sweep=noise_rows,
+        triangulation=tri_stats,
+        studio=studio,
     )
 
 

@@ -15,7 +15,8 @@ For frames ``i`` of mesh sequence A and ``j`` of B (Section 5.1, after Huang et 
 
 :func:`normalise` divides each clip pair's matrix by its largest ``D`` (the maximum over the frame
 pairs compared; or, with ``scope="global"``, by the largest over every pair of the evaluation), so
-``GT`` lies in ``[0, 1]`` with 0 for identical frames; :func:`binary_classification` marks cells with ``GT < 0.3`` as similar (the
+``GT`` lies in ``[0, 1]`` with 0 for identical frames; :func:`binary_classification` marks
+cells with ``GT < 0.3`` as similar (the
 paper's and Huang et al.'s threshold). Nothing here is tuned to the detector.
 
 All pairs are computed with matrix products for the yaw and tiled loops for the distances, so
@@ -38,6 +39,7 @@ __all__ = [
     "VELOCITY_WEIGHT",
     "binary_classification",
     "ground_truth_distances",
+    "ground_truth_terms",
     "normalise",
     "vertex_velocities",
 ]
@@ -92,10 +94,9 @@ def ground_truth_distances(
     *,
     position_weight: float = POSITION_WEIGHT,
     velocity_weight: float = VELOCITY_WEIGHT,
-    return_terms: bool = False,
     tile_bytes: int = _TILE_BYTES,
     progress: Callable[[int], None] | None = None,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> np.ndarray:
     """Unnormalised ground truth ``D(i, j)`` between every frame of ``a`` and of ``b``.
 
     Parameters
@@ -105,8 +106,6 @@ def ground_truth_distances(
         Mesh sequences of one fixed topology (same V, vertex k the same point of the body).
     position_weight, velocity_weight : float
         Weights of the two terms (the paper: 0.5 and 0.5).
-    return_terms : bool
-        Also return ``D_pos`` and ``D_vel``.
     tile_bytes : int
         Memory budget of one tile's temporaries.
     progress : callable, optional
@@ -114,10 +113,30 @@ def ground_truth_distances(
 
     Returns
     -------
-    D : (Fa, Fb) float64
-        ``position_weight * D_pos + velocity_weight * D_vel``.
-    D_pos : (Fa, Fb) float64, metres (only with ``return_terms``)
-    D_vel : (Fa, Fb) float64, metres per frame (only with ``return_terms``)
+    (Fa, Fb) float64: ``position_weight * D_pos + velocity_weight * D_vel``
+    (:func:`ground_truth_terms`).
+    """
+    d_pos, d_vel = ground_truth_terms(a, b, tile_bytes=tile_bytes, progress=progress)
+    return position_weight * d_pos + velocity_weight * d_vel
+
+
+def ground_truth_terms(
+    a: np.ndarray,
+    b: np.ndarray,
+    *,
+    tile_bytes: int = _TILE_BYTES,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The two terms of the ground truth between every frame of ``a`` and of ``b``.
+
+    Parameters are those of :func:`ground_truth_distances`.
+
+    Returns
+    -------
+    D_pos : (Fa, Fb) float64, metres
+        Mean vertex position difference after the vertex yaw-Kabsch.
+    D_vel : (Fa, Fb) float64, metres per frame
+        Mean vertex velocity difference, velocities rotated by the same yaw.
     """
     xa = _check_meshes(a, "a")
     xb = _check_meshes(b, "b")
@@ -148,13 +167,12 @@ def ground_truth_distances(
             d_vel[i0:i1, j0:j1] = _mean_rotated_distance(va[i0:i1], vb[j0:j1], cc, ss)
             if progress is not None:
                 progress((i1 - i0) * (j1 - j0))
-    total = position_weight * d_pos + velocity_weight * d_vel
-    if return_terms:
-        return total, d_pos, d_vel
-    return total
+    return d_pos, d_vel
 
 
-def _mean_rotated_distance(q: np.ndarray, p: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+def _mean_rotated_distance(
+    q: np.ndarray, p: np.ndarray, c: np.ndarray, s: np.ndarray
+) -> np.ndarray:
     """``mean_v |q[i, v] - R_y(yaw_ij) p[j, v]|`` for a tile; ``c, s`` are ``(ti, tj, 1)``."""
     qx, qy, qz = q[:, None, :, 0], q[:, None, :, 1], q[:, None, :, 2]
     px, py, pz = p[None, :, :, 0], p[None, :, :, 1], p[None, :, :, 2]
@@ -164,8 +182,9 @@ def _mean_rotated_distance(q: np.ndarray, p: np.ndarray, c: np.ndarray, s: np.nd
     return np.sqrt(dx * dx + dy * dy + dz * dz).mean(axis=2)
 
 
-def normalise(matrices: Mapping[K, np.ndarray], scope: str = "pair"
-              ) -> tuple[dict[K, np.ndarray], dict[K, float]]:
+def normalise(
+    matrices: Mapping[K, np.ndarray], scope: str = "pair"
+) -> tuple[dict[K, np.ndarray], dict[K, float]]:
     """Normalise ground-truth matrices into ``[0, 1]`` by a maximum.
 
     Parameters
@@ -186,7 +205,9 @@ def normalise(matrices: Mapping[K, np.ndarray], scope: str = "pair"
         The divisor of each matrix, in the unit of the inputs.
     """
     if scope not in NORMALISATIONS:
-        raise InputError(f"ground truth: 'scope' must be one of {list(NORMALISATIONS)}, got {scope!r}")
+        raise InputError(
+            f"ground truth: 'scope' must be one of {list(NORMALISATIONS)}, got {scope!r}"
+        )
     if not matrices:
         raise InputError("ground truth: nothing to normalise (no pairs compared)")
     peaks = {k: float(np.nanmax(m)) for k, m in matrices.items()}
@@ -195,12 +216,14 @@ def normalise(matrices: Mapping[K, np.ndarray], scope: str = "pair"
         peaks = dict.fromkeys(peaks, top)
     for k, peak in peaks.items():
         if not peak > 0:
-            raise InputError(f"ground truth: pair {k!r} compares identical frames only; "
-                             "cannot normalise")
+            raise InputError(
+                f"ground truth: pair {k!r} compares identical frames only; cannot normalise"
+            )
     return {k: np.asarray(m, dtype=np.float64) / peaks[k] for k, m in matrices.items()}, peaks
 
 
-def binary_classification(gt: np.ndarray | Sequence[Sequence[float]],
-                          threshold: float = SIMILAR_BELOW) -> np.ndarray:
+def binary_classification(
+    gt: np.ndarray | Sequence[Sequence[float]], threshold: float = SIMILAR_BELOW
+) -> np.ndarray:
     """``BC(i, j) = GT(i, j) < threshold`` as a bool matrix (the paper's 0.3)."""
     return np.asarray(gt, dtype=np.float64) < threshold

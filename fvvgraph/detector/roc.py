@@ -40,8 +40,9 @@ def _prepare(scores: np.ndarray, positive: np.ndarray) -> tuple[np.ndarray, np.n
     return s, y
 
 
-def roc_curve(scores: np.ndarray, positive: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def roc_curve(
+    scores: np.ndarray, positive: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The ROC curve of ``scores`` (lower = more similar) against ``positive``.
 
     Parameters

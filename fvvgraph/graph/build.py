@@ -9,9 +9,10 @@ two transitions, played as cuts to the frame *after* the matched pose:
 
 Both directions cut clip ``a`` at ``i + 1`` and clip ``b`` at ``j + 1``, so each clip is split at
 those frames into nodes ``[start, stop)``; consecutive nodes of a clip are joined by continuation
-edges, and so are clips cut back to back from one take (``ClipInfo.take``/``take_start``). A direction whose target frame would be past the clip's end is dropped. A clip matched
-with itself gives a forward jump and a backward loop. When several matches join the same two nodes
-the cheapest is kept.
+edges, and so are clips cut back to back from one take (``ClipInfo.take``/``take_start``). A
+direction whose target frame would be past the clip's end is dropped. A clip matched with itself
+gives a forward jump and a backward loop. When several matches join the same two nodes the
+cheapest is kept.
 """
 
 from __future__ import annotations

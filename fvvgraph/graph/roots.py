@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["IDENTITY", "RootTransform"]
 
@@ -56,7 +57,7 @@ class RootTransform:
         return np.array([[c, 0.0, s, self.x], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, self.z],
                          [0.0, 0.0, 0.0, 1.0]])
 
-    def apply(self, points: np.ndarray) -> np.ndarray:
+    def apply(self, points: npt.ArrayLike) -> np.ndarray:
         """Transform ``points : (..., 3) float, metres`` (NaN stays NaN)."""
         p = np.asarray(points, dtype=np.float64)
         c, s = np.cos(self.yaw), np.sin(self.yaw)

@@ -55,7 +55,9 @@ def create_context(backend: str = "egl", *, require: int = GL_VERSION) -> modern
             "pip install 'fvvgraph[player]'"
         ) from exc
     try:
-        ctx = moderngl.create_standalone_context(require=require, backend=backend)
+        # moderngl's stub types `backend` wrongly (as a settings dict); it takes the name.
+        ctx = moderngl.create_standalone_context(
+            require=require, backend=backend)  # type: ignore[arg-type]
     except Exception as exc:  # glcontext raises bare Exceptions whose text names the library
         detail = " ".join(str(exc).split()) or type(exc).__name__
         raise GLUnavailableError(

@@ -1,4 +1,4 @@
-"""Meshes the player draws, built once with trimesh: joint spheres, bone sticks, proxy capsules, grid.
+"""Meshes the player draws, built once with trimesh: joint spheres, bone sticks, capsules, grid.
 
 Every mesh is returned as plain arrays ready for a vertex buffer; nothing here touches OpenGL.
 Shapes are in a bone's *local* frame, whose +Y runs from the bone's start joint to its end joint,
@@ -107,7 +107,7 @@ def stick_mesh(sections: int = 8) -> TriangleMesh:
         raise InputError(f"stick 'sections' must be at least 3, got {sections}")
     angle = np.linspace(0.0, 2.0 * np.pi, sections, endpoint=False)
     ring = np.stack([np.cos(angle), np.zeros_like(angle), -np.sin(angle)], axis=1)
-    verts = np.concatenate([ring, ring + [0.0, 1.0, 0.0]])
+    verts = np.concatenate([ring, ring + np.array([0.0, 1.0, 0.0])])
     normals = np.concatenate([ring, ring])
     i = np.arange(sections)
     j = (i + 1) % sections
@@ -226,7 +226,7 @@ def grid_lines(half_extent: float = 10.0, spacing: float = 0.5) -> np.ndarray:
         raise InputError(
             f"grid 'spacing' and 'half_extent' must be positive, got {spacing} and {half_extent}"
         )
-    n = int(round(half_extent / spacing))
+    n = round(half_extent / spacing)
     ticks = np.arange(-n, n + 1) * spacing
     e = n * spacing
     lines = []

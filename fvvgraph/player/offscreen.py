@@ -108,7 +108,8 @@ def write_mp4(path: str | os.PathLike[str], images: Iterable[np.ndarray], fps: f
     first = _check_image(next(iterator, None), where=str(path))
     height, width = first.shape[:2]
     if width % 2 or height % 2:
-        raise InputError(f"{path}: MP4 frames must have even width and height, got {width}x{height}")
+        raise InputError(
+            f"{path}: MP4 frames must have even width and height, got {width}x{height}")
     count = 0
     with atomic_path(path, suffix=".mp4") as tmp:
         writer = imageio_ffmpeg.write_frames(
@@ -162,7 +163,7 @@ def write_preview(player: Player, path: str | os.PathLike[str], *, frames: int,
     images = render_frames(player, frames, size=size, samples=samples, ctx=ctx, progress=progress)
     if suffix == ".png":
         last = None
-        for last in images:
-            pass
+        for image in images:
+            last = image
         return write_png(path, _check_image(last, where=str(path)))
     return write_mp4(path, images, player.fps)

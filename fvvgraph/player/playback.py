@@ -30,8 +30,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "TRANSITIONS",
-    "PlayedFrame",
     "Playback",
+    "PlayedFrame",
     "blend_poses",
     "check_playable",
     "facing_yaw",

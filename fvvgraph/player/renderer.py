@@ -147,16 +147,16 @@ class Renderer:
             raise InputError(f"'samples' must be one of [0, 2, 4, 8], got {samples}")
         self.ctx = ctx
         self.size = (width, height)
-        self._programs = {
-            "spheres": ctx.program(**_shaders.SPHERES),
-            "sticks": ctx.program(**_shaders.STICKS),
-            "proxy": ctx.program(**_shaders.PROXY),
-            "grid": ctx.program(**_shaders.GRID),
-            "hud": ctx.program(**_shaders.HUD),
+        self._programs: dict[str, Any] = {  # Any: moderngl types uniforms as a union
+            name: ctx.program(vertex_shader=src["vertex_shader"],
+                              fragment_shader=src["fragment_shader"])
+            for name, src in (("spheres", _shaders.SPHERES), ("sticks", _shaders.STICKS),
+                              ("proxy", _shaders.PROXY), ("grid", _shaders.GRID),
+                              ("hud", _shaders.HUD))
         }
         self._programs["proxy"]["Bones"].binding = 0
         sphere, stick = sphere_mesh(1), stick_mesh(8)
-        self._static = {
+        self._static: dict[str, Any] = {
             "sphere_vbo": ctx.buffer(np.hstack([sphere.vertices, sphere.normals]).tobytes()),
             "sphere_ibo": ctx.buffer(sphere.faces.tobytes()),
             "stick_vbo": ctx.buffer(np.hstack([stick.vertices, stick.normals]).tobytes()),
@@ -165,7 +165,8 @@ class Renderer:
             "stick_count": stick.faces.size,
         }
         self._grid_vbo = ctx.buffer(grid_lines(12.0, GRID_SPACING).tobytes())
-        self._grid_vao = ctx.vertex_array(self._programs["grid"], [(self._grid_vbo, "3f", "in_pos")])
+        self._grid_vao = ctx.vertex_array(self._programs["grid"],
+                                          [(self._grid_vbo, "3f", "in_pos")])
         self._layouts: dict[SkeletonLayout, _LayoutBuffers] = {}
         self._hud_size = hud_size or max(10, height // 40)
         atlas = glyph_atlas(self._hud_size)

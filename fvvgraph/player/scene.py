@@ -123,7 +123,7 @@ class Camera:
         (as :mod:`fvvgraph.conventions` states). Points behind the camera come out NaN.
         """
         pts = np.asarray(points, dtype=np.float64)
-        homog = np.concatenate([pts, np.ones(pts.shape[:-1] + (1,))], axis=-1)
+        homog = np.concatenate([pts, np.ones((*pts.shape[:-1], 1))], axis=-1)
         clip = homog @ self.view_projection(size).T
         w = clip[..., 3]
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -9,7 +9,7 @@ camera moves with animation time, never wall-clock time.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -87,8 +87,8 @@ class Player:
         #: A one-line message for the HUD (e.g. why a request could not be planned).
         self.notice = ""
         self.animation_seconds = 0.0
-        self._target = self._root_target() if self._root_target() is not None else \
-            np.array([0.0, 1.0, 0.0])
+        first = self._root_target()
+        self._target: np.ndarray = first if first is not None else np.array([0.0, 1.0, 0.0])
 
     @property
     def fps(self) -> float:
@@ -146,7 +146,7 @@ class Player:
         """
         if key.isdigit() and len(key) == 1:
             return self.playback.request_key(key) is not None or key == "0"
-        actions = {
+        actions: dict[str, Callable[[], object]] = {
             "r": self.playback.toggle_random,
             "space": self.clock.toggle,
             ".": self.clock.step,

@@ -11,5 +11,11 @@ from fvvgraph.report.evaluation import (
     write_report,
 )
 
-__all__ = ["PAPER_AUC", "PAPER_TABLE", "metrics_document", "table_html", "table_markdown",
-           "write_report"]
+__all__ = [
+    "PAPER_AUC",
+    "PAPER_TABLE",
+    "metrics_document",
+    "table_html",
+    "table_markdown",
+    "write_report",
+]

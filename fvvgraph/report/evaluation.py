@@ -16,23 +16,40 @@ from typing import Any
 from fvvgraph._io import atomic_write_text, write_json
 from fvvgraph.detector.evaluate import Evaluation, mean_auc
 
-__all__ = ["PAPER_AUC", "PAPER_TABLE", "metrics_document", "table_html", "table_markdown",
-           "write_report"]
+__all__ = [
+    "PAPER_AUC",
+    "PAPER_TABLE",
+    "metrics_document",
+    "table_html",
+    "table_markdown",
+    "write_report",
+]
 
 #: The paper's means (Table 1): self-similarity and all pairs.
 PAPER_AUC = {"self_auc_mean": 0.988, "all_pairs_auc_mean": 0.972}
 #: The paper's Table 1 by kind pair (``None``: blank).
 PAPER_TABLE: dict[tuple[str, str], float | None] = {
-    ("walk_forward", "walk_forward"): 0.980, ("start_walking", "walk_forward"): 0.970,
-    ("start_walking", "start_walking"): 0.985, ("stop_walking", "walk_forward"): 0.975,
-    ("stop_walking", "start_walking"): 0.978, ("stop_walking", "stop_walking"): 0.993,
-    ("jump", "walk_forward"): None, ("jump", "start_walking"): 0.996,
-    ("jump", "stop_walking"): 0.996, ("jump", "jump"): 0.988,
-    ("turn_180", "walk_forward"): 0.963, ("turn_180", "start_walking"): 0.915,
-    ("turn_180", "stop_walking"): 0.938, ("turn_180", "jump"): 0.982,
-    ("turn_180", "turn_180"): 0.993, ("walk_arc", "walk_forward"): 0.966,
-    ("walk_arc", "start_walking"): 0.952, ("walk_arc", "stop_walking"): 0.943,
-    ("walk_arc", "jump"): None, ("walk_arc", "turn_180"): 0.961, ("walk_arc", "walk_arc"): 0.988,
+    ("walk_forward", "walk_forward"): 0.980,
+    ("start_walking", "walk_forward"): 0.970,
+    ("start_walking", "start_walking"): 0.985,
+    ("stop_walking", "walk_forward"): 0.975,
+    ("stop_walking", "start_walking"): 0.978,
+    ("stop_walking", "stop_walking"): 0.993,
+    ("jump", "walk_forward"): None,
+    ("jump", "start_walking"): 0.996,
+    ("jump", "stop_walking"): 0.996,
+    ("jump", "jump"): 0.988,
+    ("turn_180", "walk_forward"): 0.963,
+    ("turn_180", "start_walking"): 0.915,
+    ("turn_180", "stop_walking"): 0.938,
+    ("turn_180", "jump"): 0.982,
+    ("turn_180", "turn_180"): 0.993,
+    ("walk_arc", "walk_forward"): 0.966,
+    ("walk_arc", "start_walking"): 0.952,
+    ("walk_arc", "stop_walking"): 0.943,
+    ("walk_arc", "jump"): None,
+    ("walk_arc", "turn_180"): 0.961,
+    ("walk_arc", "walk_arc"): 0.988,
 }
 
 
@@ -49,8 +66,9 @@ def metrics_document(ev: Evaluation) -> dict[str, Any]:
             "self_auc_mean": _r(mean_auc(aucs, self_only=True)),
             "all_pairs_auc_mean": _r(mean_auc(aucs, self_only=False)),
             "defined_pairs": sum(v is not None for v in aucs.values()),
-            "pairs": [{"a": ev.clips[a], "b": ev.clips[b], "auc": _r(v)}
-                      for (a, b), v in aucs.items()],
+            "pairs": [
+                {"a": ev.clips[a], "b": ev.clips[b], "auc": _r(v)} for (a, b), v in aucs.items()
+            ],
             "other_normalisation": {
                 "normalisation": "global" if ev.config.normalisation == "pair" else "pair",
                 "self_auc_mean": _r(mean_auc(other, self_only=True)),
@@ -73,7 +91,7 @@ def metrics_document(ev: Evaluation) -> dict[str, Any]:
         "presets": presets,
         "definitions": {
             "ground_truth": "0.5 mean vertex position difference (m) + 0.5 mean vertex velocity "
-                            "difference (m/frame, next-frame velocity) after vertex yaw-Kabsch",
+            "difference (m/frame, next-frame velocity) after vertex yaw-Kabsch",
             "normalisation": ev.config.normalisation,
             "similar": "normalised ground truth < 0.3",
             "self_pair_cells": "upper triangle i < j (diagonal excluded)",
@@ -108,46 +126,70 @@ def table_markdown(ev: Evaluation) -> str:
     for preset in ev.auc:
         self_mean = mean_auc(ev.auc[preset], self_only=True)
         all_mean = mean_auc(ev.auc[preset], self_only=False)
-        lines += [f"## preset `{preset}`", "",
-                  f"mean self-similarity AUC **{_cell(self_mean)}** (paper 0.988), "
-                  f"mean all-pairs AUC **{_cell(all_mean)}** (paper 0.972)", "",
-                  "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += [
+            f"## preset `{preset}`",
+            "",
+            f"mean self-similarity AUC **{_cell(self_mean)}** (paper 0.988), "
+            f"mean all-pairs AUC **{_cell(all_mean)}** (paper 0.972)",
+            "",
+            "| " + " | ".join(header) + " |",
+            "|" + "---|" * len(header),
+        ]
         lines += ["| " + " | ".join(row) + " |" for row in _grid(ev, preset)]
         lines.append("")
-    lines += ["## the paper's Table 1", "", "| " + " | ".join(header) + " |",
-              "|" + "---|" * len(header)]
+    lines += [
+        "## the paper's Table 1",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
     for b, name_b in enumerate(ev.clips):
         row = [name_b]
         for a, name_a in enumerate(ev.clips):
             key = (name_b, name_a) if (name_b, name_a) in PAPER_TABLE else (name_a, name_b)
-            row.append("" if a > b else _cell(PAPER_TABLE.get(key)) if key in PAPER_TABLE
-                       else "n/a")
+            row.append(
+                "" if a > b else _cell(PAPER_TABLE.get(key)) if key in PAPER_TABLE else "n/a"
+            )
         lines.append("| " + " | ".join(row) + " |")
-    lines += ["", "Blank (–): the ground truth of that pair has no similar or no dissimilar cell.",
-              ""]
+    lines += [
+        "",
+        "Blank (–): the ground truth of that pair has no similar or no dissimilar cell.",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def table_html(ev: Evaluation) -> str:
     """The same tables as :func:`table_markdown`, as a standalone HTML page."""
-    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>fvvgraph evaluation"
-             "</title><style>table{border-collapse:collapse}td,th{border:1px solid #999;"
-             "padding:3px 8px;text-align:right}</style></head><body>",
-             "<h1>Area under ROC curves</h1>"]
+    parts = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>fvvgraph evaluation"
+        "</title><style>table{border-collapse:collapse}td,th{border:1px solid #999;"
+        "padding:3px 8px;text-align:right}</style></head><body>",
+        "<h1>Area under ROC curves</h1>",
+    ]
     for preset in ev.auc:
         self_mean = mean_auc(ev.auc[preset], self_only=True)
         all_mean = mean_auc(ev.auc[preset], self_only=False)
-        parts.append(f"<h2>preset {html.escape(preset)}</h2><p>mean self-similarity AUC "
-                     f"<b>{_cell(self_mean)}</b> (paper 0.988), mean all-pairs AUC "
-                     f"<b>{_cell(all_mean)}</b> (paper 0.972)</p><table><tr><th>clip</th>")
+        parts.append(
+            f"<h2>preset {html.escape(preset)}</h2><p>mean self-similarity AUC "
+            f"<b>{_cell(self_mean)}</b> (paper 0.988), mean all-pairs AUC "
+            f"<b>{_cell(all_mean)}</b> (paper 0.972)</p><table><tr><th>clip</th>"
+        )
         parts += [f"<th>{html.escape(c)}</th>" for c in ev.clips]
         parts.append("</tr>")
         for row in _grid(ev, preset):
-            parts.append("<tr><th>" + html.escape(row[0]) + "</th>"
-                         + "".join(f"<td>{html.escape(c)}</td>" for c in row[1:]) + "</tr>")
+            parts.append(
+                "<tr><th>"
+                + html.escape(row[0])
+                + "</th>"
+                + "".join(f"<td>{html.escape(c)}</td>" for c in row[1:])
+                + "</tr>"
+            )
         parts.append("</table>")
-    parts.append("<p>Blank (–): the ground truth of that pair has no similar or no dissimilar "
-                 "cell.</p></body></html>\n")
+    parts.append(
+        "<p>Blank (–): the ground truth of that pair has no similar or no dissimilar "
+        "cell.</p></body></html>\n"
+    )
     return "".join(parts)
 
 

@@ -38,10 +38,19 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def _heat(ax: Any, fig: Any, matrix: np.ndarray, title: str, label: str,
-          cmap: str = "viridis", vmin: float | None = 0.0, vmax: float | None = None) -> None:
-    image = ax.imshow(matrix, cmap=cmap, vmin=vmin, vmax=vmax, origin="upper",
-                      interpolation="nearest")
+def _heat(
+    ax: Any,
+    fig: Any,
+    matrix: np.ndarray,
+    title: str,
+    label: str,
+    cmap: str = "viridis",
+    vmin: float | None = 0.0,
+    vmax: float | None = None,
+) -> None:
+    image = ax.imshow(
+        matrix, cmap=cmap, vmin=vmin, vmax=vmax, origin="upper", interpolation="nearest"
+    )
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("frame", fontsize=8)
     ax.set_ylabel("frame", fontsize=8)
@@ -63,12 +72,30 @@ def _fig4(ev: Evaluation, folder: Path) -> Path:
         static = ev.static[preset][(k, k)]
         top = np.nanmax(static)
         _heat(axes[0, k], fig, gt, f"{name}\nground truth (normalised)", "GT", "magma", 0, 1)
-        _heat(axes[1, k], fig, binary_classification(gt).astype(float),
-              f"{name}\nGT < {SIMILAR_BELOW} (1 = similar)", "similar", "gray_r", 0, 1)
-        _heat(axes[2, k], fig, static / top if top > 0 else static,
-              f"{name}\n{preset}: static score t=0", "score / max", "magma", 0, 1)
-    fig.suptitle("Self-similarity: temporal ground truth, binary classification, detector "
-                 "(dark = similar)", fontsize=11)
+        _heat(
+            axes[1, k],
+            fig,
+            binary_classification(gt).astype(float),
+            f"{name}\nGT < {SIMILAR_BELOW} (1 = similar)",
+            "similar",
+            "gray_r",
+            0,
+            1,
+        )
+        _heat(
+            axes[2, k],
+            fig,
+            static / top if top > 0 else static,
+            f"{name}\n{preset}: static score t=0",
+            "score / max",
+            "magma",
+            0,
+            1,
+        )
+    fig.suptitle(
+        "Self-similarity: temporal ground truth, binary classification, detector (dark = similar)",
+        fontsize=11,
+    )
     return _save(fig, folder / "fig4_heatmaps.png")
 
 
@@ -90,11 +117,18 @@ def _fig5(ev: Evaluation, folder: Path) -> Path:
         auc = rows[t]["sweep_clip_auc"]
         auc_text = "–" if auc is None else f"{auc:.3f}"
         _heat(axes[0, c], fig, norm, f"t = {t} (AUC {auc_text})", "score / max", "magma", 0, 1)
-        _heat(axes[1, c], fig, (norm < 0.4).astype(float),
-              f"t = {t}: score < 0.4\n{rows[t]['false_matches_at_n']} false of "
-              f"{rows[t]['similar_cells']} lowest", "below 0.4", "gray_r", 0, 1)
-    fig.suptitle(f"Temporal window sweep, {sweep} self-similarity ({preset} preset)",
-                 fontsize=11)
+        _heat(
+            axes[1, c],
+            fig,
+            (norm < 0.4).astype(float),
+            f"t = {t}: score < 0.4\n{rows[t]['false_matches_at_n']} false of "
+            f"{rows[t]['similar_cells']} lowest",
+            "below 0.4",
+            "gray_r",
+            0,
+            1,
+        )
+    fig.suptitle(f"Temporal window sweep, {sweep} self-similarity ({preset} preset)", fontsize=11)
     return _save(fig, folder / "fig5_window_sweep.png")
 
 
@@ -109,7 +143,7 @@ def _fig6(ev: Evaluation, folder: Path) -> Path:
     for ax, preset in zip(axes, presets, strict=True):
         for k, name in enumerate(ev.clips):
             gt = ev.ground_truth[(k, k)]
-            cells = pair_cells(*gt.shape, True)
+            cells = pair_cells(gt.shape[0], gt.shape[1], True)
             curve = roc_curve(ev.scores[preset][(k, k)][cells], binary_classification(gt)[cells])
             auc = ev.auc[preset][(k, k)]
             if curve is None or auc is None:
@@ -134,8 +168,13 @@ def _noise(ev: Evaluation, folder: Path) -> Path:
         for key, style in (("self_auc_mean", "-o"), ("all_pairs_auc_mean", "--s")):
             y = [np.nan if r[key] is None else r[key] for r in rows]
             ax.plot(x, y, style, label=f"{preset}: {key.replace('_', ' ')}", markersize=4)
-    ax.axvline(ev.config.noise_px, color="0.5", linestyle=":", linewidth=1,
-               label=f"evaluated level ({ev.config.noise_px:g} px)")
+    ax.axvline(
+        ev.config.noise_px,
+        color="0.5",
+        linestyle=":",
+        linewidth=1,
+        label=f"evaluated level ({ev.config.noise_px:g} px)",
+    )
     ax.axhline(0.988, color="tab:red", linewidth=0.8, alpha=0.6, label="paper self 0.988")
     ax.axhline(0.972, color="tab:purple", linewidth=0.8, alpha=0.6, label="paper all 0.972")
     ax.set_xlabel("2D noise sigma at the reference apparent height (px)")
@@ -151,8 +190,11 @@ def _window_auc(ev: Evaluation, folder: Path) -> Path:
     ax = fig.subplots()
     for preset, rows in ev.window_sweep.items():
         x = [r["window"] for r in rows]
-        for key, style in (("self_auc_mean", "-o"), ("all_pairs_auc_mean", "--s"),
-                           ("sweep_clip_auc", ":^")):
+        for key, style in (
+            ("self_auc_mean", "-o"),
+            ("all_pairs_auc_mean", "--s"),
+            ("sweep_clip_auc", ":^"),
+        ):
             y = [np.nan if r[key] is None else r[key] for r in rows]
             ax.plot(x, y, style, label=f"{preset}: {key.replace('_', ' ')}", markersize=4)
     ax.set_xlabel("temporal window t (frames)")
@@ -166,5 +208,10 @@ def _window_auc(ev: Evaluation, folder: Path) -> Path:
 
 def write_figures(ev: Evaluation, folder: Path) -> list[Path]:
     """Write every figure of the report into ``folder`` and return their paths."""
-    return [_fig4(ev, folder), _fig5(ev, folder), _fig6(ev, folder), _noise(ev, folder),
-            _window_auc(ev, folder)]
+    return [
+        _fig4(ev, folder),
+        _fig5(ev, folder),
+        _fig6(ev, folder),
+        _noise(ev, folder),
+        _window_auc(ev, folder),
+    ]

@@ -15,8 +15,9 @@ _EPS = 1e-12
 _CHUNK = 1 << 21  # ray x triangle tests per block: bounds peak memory to ~100 MB
 
 
-def first_hit(origins: np.ndarray, directions: np.ndarray, triangles: np.ndarray,
-              t_min: float = 0.0) -> np.ndarray:
+def first_hit(
+    origins: np.ndarray, directions: np.ndarray, triangles: np.ndarray, t_min: float = 0.0
+) -> np.ndarray:
     """Smallest ray parameter ``t > t_min`` at which each ray meets a triangle.
 
     Parameters
@@ -45,8 +46,8 @@ def first_hit(origins: np.ndarray, directions: np.ndarray, triangles: np.ndarray
     e2 = tri[:, 2] - v0
     step = max(1, _CHUNK // tri.shape[0])
     for start in range(0, o.shape[0], step):
-        oo = o[start:start + step, None, :]
-        dd = d[start:start + step, None, :]
+        oo = o[start : start + step, None, :]
+        dd = d[start : start + step, None, :]
         p = np.cross(dd, e2[None])
         det = np.einsum("rtk,tk->rt", p, e1)
         ok = np.abs(det) > _EPS
@@ -58,12 +59,13 @@ def first_hit(origins: np.ndarray, directions: np.ndarray, triangles: np.ndarray
         t = np.einsum("rtk,tk->rt", q, e2) * inv
         hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > t_min)
         t = np.where(hit, t, np.inf)
-        best[start:start + step] = t.min(axis=1)
+        best[start : start + step] = t.min(axis=1)
     return best
 
 
-def segment_sphere_overlap(starts: np.ndarray, ends: np.ndarray, center: np.ndarray,
-                           radius: float) -> np.ndarray:
+def segment_sphere_overlap(
+    starts: np.ndarray, ends: np.ndarray, center: np.ndarray, radius: float
+) -> np.ndarray:
     """``(R,) bool``: whether each segment ``starts[r] → ends[r]`` comes within ``radius`` of
     ``center`` (all in metres)."""
     d = ends - starts

@@ -17,7 +17,8 @@ knees bend smoothly instead of creasing.
 
 The performer is scaled uniformly (about the origin, so the floor stays at ``y = 0``) until the
 bind-pose mesh is ``height`` metres tall (1.72 m as in the paper): :attr:`Avatar.scale` is the
-factor to apply to every clip animated with it (:func:`scale_positions`).
+factor to apply to every clip animated with it. Skinning itself is in
+:mod:`fvvgraph.studio.skinning`.
 
 BODY_25 landmarks (:data:`BODY25_SOURCES`) — what the simulated OpenPose detects:
 
@@ -40,33 +41,52 @@ R/LHeel              point on the back of the foot piece
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import BODY_25, SkeletonLayout
+from fvvgraph.studio._body import (
+    _body_axes,
+    _inside,
+    _Piece,
+    _piece_mesh,
+    _pieces,
+    _segment_distance,
+    _surface_direction,
+)
 from fvvgraph.studio._raycast import first_hit
 
-__all__ = [
-    "BODY25_SOURCES",
-    "PERFORMER_HEIGHT",
-    "REQUIRED_JOINTS",
-    "Avatar",
-    "build_avatar",
-    "joint_transforms",
-    "landmark_positions",
-    "scale_positions",
-    "skin",
-]
+__all__ = ["BODY25_SOURCES", "PERFORMER_HEIGHT", "REQUIRED_JOINTS", "Avatar", "build_avatar"]
 
 #: The paper's performer height, metres.
 PERFORMER_HEIGHT = 1.72
 
 #: Joints the avatar needs, by name (the mocap rig's).
 REQUIRED_JOINTS = (
-    "Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToe", "RightUpLeg", "RightLeg", "RightFoot",
-    "RightToe", "Spine", "Spine1", "Spine2", "Neck", "Head", "LeftShoulder", "LeftArm",
-    "LeftForeArm", "LeftHand", "RightShoulder", "RightArm", "RightForeArm", "RightHand",
+    "Hips",
+    "LeftUpLeg",
+    "LeftLeg",
+    "LeftFoot",
+    "LeftToe",
+    "RightUpLeg",
+    "RightLeg",
+    "RightFoot",
+    "RightToe",
+    "Spine",
+    "Spine1",
+    "Spine2",
+    "Neck",
+    "Head",
+    "LeftShoulder",
+    "LeftArm",
+    "LeftForeArm",
+    "LeftHand",
+    "RightShoulder",
+    "RightArm",
+    "RightForeArm",
+    "RightHand",
 )
 
 #: Where each BODY_25 landmark comes from: ``("joint", name)``, ``("mid", a, b)`` or
@@ -74,34 +94,30 @@ REQUIRED_JOINTS = (
 BODY25_SOURCES: dict[str, tuple[str, ...]] = {
     "Nose": ("surface", "head", "Head"),
     "Neck": ("mid", "LeftArm", "RightArm"),
-    "RShoulder": ("joint", "RightArm"), "RElbow": ("joint", "RightForeArm"),
+    "RShoulder": ("joint", "RightArm"),
+    "RElbow": ("joint", "RightForeArm"),
     "RWrist": ("joint", "RightHand"),
-    "LShoulder": ("joint", "LeftArm"), "LElbow": ("joint", "LeftForeArm"),
+    "LShoulder": ("joint", "LeftArm"),
+    "LElbow": ("joint", "LeftForeArm"),
     "LWrist": ("joint", "LeftHand"),
     "MidHip": ("mid", "LeftUpLeg", "RightUpLeg"),
-    "RHip": ("joint", "RightUpLeg"), "RKnee": ("joint", "RightLeg"),
+    "RHip": ("joint", "RightUpLeg"),
+    "RKnee": ("joint", "RightLeg"),
     "RAnkle": ("joint", "RightFoot"),
-    "LHip": ("joint", "LeftUpLeg"), "LKnee": ("joint", "LeftLeg"), "LAnkle": ("joint", "LeftFoot"),
-    "REye": ("surface", "head", "Head"), "LEye": ("surface", "head", "Head"),
-    "REar": ("surface", "head", "Head"), "LEar": ("surface", "head", "Head"),
-    "LBigToe": ("surface", "LeftToes", "LeftToe"), "LSmallToe": ("surface", "LeftToes", "LeftToe"),
+    "LHip": ("joint", "LeftUpLeg"),
+    "LKnee": ("joint", "LeftLeg"),
+    "LAnkle": ("joint", "LeftFoot"),
+    "REye": ("surface", "head", "Head"),
+    "LEye": ("surface", "head", "Head"),
+    "REar": ("surface", "head", "Head"),
+    "LEar": ("surface", "head", "Head"),
+    "LBigToe": ("surface", "LeftToes", "LeftToe"),
+    "LSmallToe": ("surface", "LeftToes", "LeftToe"),
     "LHeel": ("surface", "LeftFootPiece", "LeftFoot"),
     "RBigToe": ("surface", "RightToes", "RightToe"),
     "RSmallToe": ("surface", "RightToes", "RightToe"),
     "RHeel": ("surface", "RightFootPiece", "RightFoot"),
 }
-
-
-@dataclass(frozen=True)
-class _Piece:
-    name: str
-    start: np.ndarray  # (3,) bind, metres
-    end: np.ndarray  # (3,) bind, metres
-    radius: float  # metres
-    ref: np.ndarray  # (3,) direction the first cross-section axis leans to
-    scale_u: float  # cross-section scale along ref
-    scale_w: float  # cross-section scale along axis x ref
-    joints: tuple[int, ...]  # joints whose transforms the piece follows
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,17 +189,12 @@ class Avatar:
         face_part = self.part[self.faces[:, 0]]
         return [np.flatnonzero(face_part == p) for p in range(len(self.part_names))]
 
-    def to_trimesh(self, vertices: np.ndarray | None = None):  # type: ignore[no-untyped-def]
+    def to_trimesh(self, vertices: np.ndarray | None = None) -> Any:
         """A :class:`trimesh.Trimesh` of the bind pose (or of posed ``vertices (V, 3)``)."""
         import trimesh
 
         verts = self.vertices if vertices is None else np.asarray(vertices, dtype=np.float64)
         return trimesh.Trimesh(vertices=verts, faces=self.faces, process=False)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)
 
 
 def _check_layout(layout: SkeletonLayout) -> dict[str, int]:
@@ -204,76 +215,6 @@ def _main_children(layout: SkeletonLayout, idx: dict[str, int]) -> np.ndarray:
     main[idx["Hips"]] = idx["Spine"]
     main[idx["Spine2"]] = idx["Neck"]
     return main
-
-
-def _body_axes(P: np.ndarray, idx: dict[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Lateral (performer's left), up and forward unit vectors of a pose ``(..., J, 3)``."""
-    lateral = _unit(P[..., idx["LeftUpLeg"], :] - P[..., idx["RightUpLeg"], :])
-    up = P[..., idx["Spine1"], :] - P[..., idx["Hips"], :]
-    up = _unit(up - np.sum(up * lateral, axis=-1, keepdims=True) * lateral)
-    forward = np.cross(lateral, up)
-    return lateral, up, forward
-
-
-def _pieces(P: np.ndarray, idx: dict[str, int], h: float) -> list[_Piece]:
-    """Body pieces of the bind pose ``P (J, 3)``; sizes are fractions of the stature proxy ``h``."""
-    lat, up, fwd = _body_axes(P, idx)
-    pieces: list[_Piece] = []
-
-    def add(name: str, a: np.ndarray, b: np.ndarray, r: float, joints: tuple[str, ...],
-            ref: np.ndarray = lat, su: float = 1.0, sw: float = 1.0) -> None:
-        pieces.append(_Piece(name, np.asarray(a, float), np.asarray(b, float), r * h, ref, su, sw,
-                             tuple(idx[j] for j in joints)))
-
-    J = {name: P[i] for name, i in idx.items()}
-    head_dir = _unit(J["Head"] - J["Neck"])
-    head_c = J["Head"] + 0.035 * h * head_dir
-    add("head", head_c - 0.012 * h * head_dir, head_c + 0.012 * h * head_dir, 0.062, ("Head",),
-        su=0.85)
-    add("neck", J["Neck"], J["Head"], 0.032, ("Neck",))
-    chest_top = J["Neck"] - 0.05 * h * up
-    add("chest", J["Spine1"], chest_top, 0.095, ("Spine1", "Spine2"), su=1.2, sw=0.72)
-    add("abdomen", J["Hips"] + 0.02 * h * up, J["Spine1"], 0.085, ("Spine", "Spine1"),
-        su=1.1, sw=0.75)
-    add("pelvis", J["RightUpLeg"] + 0.01 * h * up, J["LeftUpLeg"] + 0.01 * h * up, 0.066,
-        ("Hips",), ref=fwd, su=0.95)
-    for side in ("Left", "Right"):
-        s = {k: J[f"{side}{k}"] for k in ("Shoulder", "Arm", "ForeArm", "Hand", "UpLeg", "Leg",
-                                            "Foot", "Toe")}
-        add(f"{side}ShoulderCap", s["Shoulder"], s["Arm"], 0.034, (f"{side}Shoulder",))
-        add(f"{side}UpperArm", s["Arm"], s["ForeArm"], 0.030, (f"{side}Arm",))
-        add(f"{side}LowerArm", s["ForeArm"], s["Hand"], 0.024, (f"{side}ForeArm",))
-        hand_dir = _unit(s["Hand"] - s["ForeArm"])
-        add(f"{side}HandPiece", s["Hand"] + 0.01 * h * hand_dir, s["Hand"] + 0.055 * h * hand_dir,
-            0.022, (f"{side}Hand",), ref=fwd, su=0.6)
-        add(f"{side}Thigh", s["UpLeg"], s["Leg"], 0.045, (f"{side}UpLeg",))
-        add(f"{side}Shin", s["Leg"], s["Foot"], 0.033, (f"{side}Leg",))
-        foot_dir = s["Toe"] - s["Foot"]
-        foot_dir = _unit(foot_dir - np.dot(foot_dir, up) * up)
-        add(f"{side}FootPiece", s["Foot"] - 0.025 * h * foot_dir, s["Toe"], 0.026,
-            (f"{side}Foot",), ref=up, su=0.8)
-        add(f"{side}Toes", s["Toe"], s["Toe"] + 0.03 * h * foot_dir, 0.021, (f"{side}Toe",),
-            ref=up, su=0.7)
-    return pieces
-
-
-def _piece_mesh(piece: _Piece, resolution: int) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh
-
-    a, u, w, length = _piece_axes(piece)
-    capsule = trimesh.creation.capsule(height=max(length, 1e-6), radius=piece.radius,
-                                       count=[resolution, resolution])
-    local = np.asarray(capsule.vertices, dtype=np.float64)  # axis along z, centred
-    local = local * np.array([piece.scale_u, piece.scale_w, 1.0])
-    verts = (piece.start + piece.end) / 2 + local @ np.stack([u, w, a])
-    return verts, np.asarray(capsule.faces, dtype=np.int64)
-
-
-def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    d = b - a
-    denom = float(np.dot(d, d))
-    s = np.clip((points - a) @ d / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(points))
-    return np.linalg.norm(points - (a + s[:, None] * d), axis=1)
 
 
 def build_avatar(
@@ -322,8 +263,19 @@ def build_avatar(
     # height is measured from the floor the toes stand on (the soles' capsules dip below it)
     scale = height / float(verts_all[:, 1].max())
     P = P * scale
-    pieces = [_Piece(pc.name, pc.start * scale, pc.end * scale, pc.radius * scale, pc.ref,
-                     pc.scale_u, pc.scale_w, pc.joints) for pc in pieces]
+    pieces = [
+        _Piece(
+            pc.name,
+            pc.start * scale,
+            pc.end * scale,
+            pc.radius * scale,
+            pc.ref,
+            pc.scale_u,
+            pc.scale_w,
+            pc.joints,
+        )
+        for pc in pieces
+    ]
     main = _main_children(layout, idx)
 
     vertices, faces, part = [], [], []
@@ -342,10 +294,22 @@ def build_avatar(
     for arr in (P, V, T, part_arr, weights, radius, main, *lm):
         arr.flags.writeable = False
     return Avatar(
-        layout=layout, bind_positions=P, vertices=V, faces=T, weights=weights, part=part_arr,
-        part_names=tuple(pc.name for pc in pieces), part_radius=radius, main_child=main,
-        landmark_layout=BODY_25, landmark_joints=lm[0], landmark_joint=lm[1],
-        landmark_point=lm[2], landmark_home=lm[3], scale=float(scale), height=float(height),
+        layout=layout,
+        bind_positions=P,
+        vertices=V,
+        faces=T,
+        weights=weights,
+        part=part_arr,
+        part_names=tuple(pc.name for pc in pieces),
+        part_radius=radius,
+        main_child=main,
+        landmark_layout=BODY_25,
+        landmark_joints=lm[0],
+        landmark_joint=lm[1],
+        landmark_point=lm[2],
+        landmark_home=lm[3],
+        scale=float(scale),
+        height=float(height),
     )
 
 
@@ -361,8 +325,15 @@ def _joint_segments(P: np.ndarray, main: np.ndarray, parents: tuple[int, ...]) -
     return seg
 
 
-def _weights(layout: SkeletonLayout, P: np.ndarray, main: np.ndarray, pieces: list[_Piece],
-             V: np.ndarray, part: np.ndarray, blend: float) -> np.ndarray:
+def _weights(
+    layout: SkeletonLayout,
+    P: np.ndarray,
+    main: np.ndarray,
+    pieces: list[_Piece],
+    V: np.ndarray,
+    part: np.ndarray,
+    blend: float,
+) -> np.ndarray:
     seg = _joint_segments(P, main, layout.parents)
     children: dict[int, list[int]] = {}
     for j, p in enumerate(layout.parents):
@@ -381,13 +352,19 @@ def _weights(layout: SkeletonLayout, P: np.ndarray, main: np.ndarray, pieces: li
         logits = -(d**2) / (2 * sigma**2)
         logits -= logits.max(axis=1, keepdims=True)
         w = np.exp(logits)
-        W[np.ix_(rows, cand)] = w / w.sum(axis=1, keepdims=True)
+        W[np.ix_(rows, np.asarray(cand, dtype=np.int64))] = w / w.sum(axis=1, keepdims=True)
     return W
 
 
-def _landmarks(layout: SkeletonLayout, idx: dict[str, int], P: np.ndarray, pieces: list[_Piece],
-               V: np.ndarray, T: np.ndarray, part: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _landmarks(
+    layout: SkeletonLayout,
+    idx: dict[str, int],
+    P: np.ndarray,
+    pieces: list[_Piece],
+    V: np.ndarray,
+    T: np.ndarray,
+    part: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     names = [pc.name for pc in pieces]
     lat, up, fwd = _body_axes(P, idx)
     L = BODY_25.n_joints
@@ -395,17 +372,17 @@ def _landmarks(layout: SkeletonLayout, idx: dict[str, int], P: np.ndarray, piece
     joint_of = np.full(L, -1, dtype=np.int64)
     point = np.zeros((L, 3))
     face_part = part[T[:, 0]]
-    for l, name in enumerate(BODY_25.joints):
+    for k, name in enumerate(BODY_25.joints):
         src = BODY25_SOURCES[name]
         if src[0] == "joint":
-            joints_w[l, idx[src[1]]] = 1.0
-            point[l] = P[idx[src[1]]]
+            joints_w[k, idx[src[1]]] = 1.0
+            point[k] = P[idx[src[1]]]
         elif src[0] == "mid":
-            joints_w[l, [idx[src[1]], idx[src[2]]]] = 0.5
-            point[l] = 0.5 * (P[idx[src[1]]] + P[idx[src[2]]])
+            joints_w[k, [idx[src[1]], idx[src[2]]]] = 0.5
+            point[k] = 0.5 * (P[idx[src[1]]] + P[idx[src[2]]])
         else:
             piece = pieces[names.index(src[1])]
-            joint_of[l] = idx[src[2]]
+            joint_of[k] = idx[src[2]]
             center = 0.5 * (piece.start + piece.end)
             direction = _surface_direction(name, lat, up, fwd, piece)
             tri = V[T[face_part == names.index(src[1])]]
@@ -413,7 +390,7 @@ def _landmarks(layout: SkeletonLayout, idx: dict[str, int], P: np.ndarray, piece
             t = first_hit(center[None], (direction * far)[None], tri)[0]
             if not np.isfinite(t):  # cannot happen for a closed convex piece; keep the centre
                 t = 0.0
-            point[l] = center + t * far * direction
+            point[k] = center + t * far * direction
     home = np.zeros((L, len(pieces)), dtype=bool)
     for p, pc in enumerate(pieces):
         # surface points are never inside a piece: any piece may hide them
@@ -421,161 +398,3 @@ def _landmarks(layout: SkeletonLayout, idx: dict[str, int], P: np.ndarray, piece
     return joints_w, joint_of, point, home
 
 
-def _piece_axes(piece: _Piece) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    axis = piece.end - piece.start
-    length = float(np.linalg.norm(axis))
-    a = axis / length if length > 0 else np.array([0.0, 1.0, 0.0])
-    u = piece.ref - np.dot(piece.ref, a) * a
-    if np.linalg.norm(u) < 1e-6:  # ref along the axis: any perpendicular will do
-        u = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 0.0, 1.0])
-    u = _unit(u)
-    return a, u, np.cross(a, u), length
-
-
-def _inside(piece: _Piece, points: np.ndarray) -> np.ndarray:
-    """``(N,) bool``: points strictly inside the (cross-section scaled) capsule."""
-    a, u, w, length = _piece_axes(piece)
-    rel = points - (piece.start + piece.end) / 2
-    local = np.stack([rel @ u / piece.scale_u, rel @ w / piece.scale_w, rel @ a], axis=-1)
-    along = np.clip(local[:, 2], -length / 2, length / 2)
-    local[:, 2] -= along
-    return np.linalg.norm(local, axis=1) < piece.radius * 0.999
-
-
-def _surface_direction(name: str, lat: np.ndarray, up: np.ndarray, fwd: np.ndarray,
-                       piece: _Piece) -> np.ndarray:
-    side = 1.0 if name.startswith("L") else -1.0  # performer's left is +lateral
-    if name == "Nose":
-        return _unit(fwd - 0.15 * up)
-    if name.endswith("Eye"):
-        return _unit(fwd + 0.15 * up + side * 0.35 * lat)
-    if name.endswith("Ear"):
-        return _unit(side * lat - 0.1 * fwd)
-    foot = _unit(piece.end - piece.start)
-    if name.endswith("BigToe"):
-        return _unit(foot - side * 0.5 * lat)  # medial: towards the other foot
-    if name.endswith("SmallToe"):
-        return _unit(foot + side * 0.6 * lat)
-    return _unit(-foot - 0.5 * up)  # heel: back and down
-
-
-def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(..., 3, 3)`` minimal rotations taking unit vectors ``a`` to ``b``."""
-    from scipy.spatial.transform import Rotation
-
-    cross = np.cross(a, b)
-    sin = np.linalg.norm(cross, axis=-1)
-    cos = np.sum(a * b, axis=-1)
-    angle = np.arctan2(sin, cos)
-    axis = cross / np.where(sin > 1e-12, sin, 1.0)[..., None]
-    flip = sin <= 1e-12
-    if np.any(flip & (cos < 0)):  # opposite directions: turn about any perpendicular
-        perp = np.cross(a, np.array([1.0, 0.0, 0.0]))
-        bad = np.linalg.norm(perp, axis=-1) < 1e-6
-        perp[bad] = np.cross(a[bad], np.array([0.0, 0.0, 1.0]))
-        axis = np.where((flip & (cos < 0))[..., None], _unit(perp), axis)
-    shape = a.shape[:-1]
-    rotvec = (axis * angle[..., None]).reshape(-1, 3)
-    return Rotation.from_rotvec(rotvec).as_matrix().reshape(*shape, 3, 3)
-
-
-def joint_transforms(avatar: Avatar, positions: np.ndarray) -> np.ndarray:
-    """Per-frame joint rotations relative to the bind pose, recovered from positions.
-
-    Parameters
-    ----------
-    positions : (F, J, 3) float, metres
-        Poses of the avatar's skeleton (scaled by :attr:`Avatar.scale`), no NaN.
-
-    Returns
-    -------
-    (F, J, 3, 3) float64: ``Q_j`` such that a point ``x`` of the bind pose rigidly attached to
-    joint ``j`` is at ``Q_j (x - bind_j) + p_j``.
-    """
-    pos = _check_positions(avatar, positions)
-    layout = avatar.layout
-    idx = {name: layout.index(name) for name in REQUIRED_JOINTS}
-    F, J = pos.shape[:2]
-    Q = np.zeros((F, J, 3, 3))
-    bl, bu, bf = _body_axes(avatar.bind_positions, idx)
-    cl, cu, cf = _body_axes(pos, idx)
-    bind_basis = np.stack([bl, bu, bf], axis=-1)  # columns
-    cur_basis = np.stack([cl, cu, cf], axis=-1)
-    for j in layout.topological_order:
-        parent = layout.parents[j]
-        if parent < 0:
-            Q[:, j] = cur_basis @ bind_basis.T
-            continue
-        Qp = Q[:, parent]
-        child = int(avatar.main_child[j])
-        if child < 0:
-            Q[:, j] = Qp
-            continue
-        d_bind = _unit(avatar.bind_positions[child] - avatar.bind_positions[j])
-        d_cur = _unit(pos[:, child] - pos[:, j])
-        carried = np.einsum("fab,b->fa", Qp, d_bind)
-        Q[:, j] = _swing(carried, d_cur) @ Qp
-    return Q
-
-
-def _check_positions(avatar: Avatar, positions: np.ndarray) -> np.ndarray:
-    pos = np.asarray(positions, dtype=np.float64)
-    J = avatar.layout.n_joints
-    if pos.ndim != 3 or pos.shape[1:] != (J, 3):
-        raise InputError(f"avatar: 'positions' must be (F, {J}, 3), got {pos.shape}")
-    if not np.isfinite(pos).all():
-        raise InputError("avatar: 'positions' must have no missing (NaN) joints to be skinned")
-    return pos
-
-
-def skin(avatar: Avatar, positions: np.ndarray, *, chunk: int = 64) -> np.ndarray:
-    """Linear-blend skinning of the avatar's mesh over poses of its skeleton.
-
-    Parameters
-    ----------
-    positions : (F, J, 3) float, metres
-        Scaled by :attr:`Avatar.scale` (see :func:`scale_positions`).
-    chunk : int
-        Frames per block (bounds memory).
-
-    Returns
-    -------
-    (F, V, 3) float64, metres: the mesh per frame; faces are :attr:`Avatar.faces`.
-    """
-    pos = _check_positions(avatar, positions)
-    out = np.empty((pos.shape[0], avatar.n_vertices, 3))
-    W = avatar.weights
-    for start in range(0, pos.shape[0], chunk):
-        p = pos[start:start + chunk]
-        Q = joint_transforms(avatar, p)
-        b = p - np.einsum("fjab,jb->fja", Q, avatar.bind_positions)
-        A = np.einsum("vj,fjab->fvab", W, Q)
-        out[start:start + chunk] = np.einsum("fvab,vb->fva", A, avatar.vertices) + W @ b
-    return out
-
-
-def landmark_positions(avatar: Avatar, positions: np.ndarray) -> np.ndarray:
-    """BODY_25 landmarks of each frame, from the skeleton and the avatar's surface.
-
-    Parameters
-    ----------
-    positions : (F, J, 3) float, metres (scaled)
-
-    Returns
-    -------
-    (F, 25, 3) float64, metres, in :data:`fvvgraph.skeleton.BODY_25` order.
-    """
-    pos = _check_positions(avatar, positions)
-    out = np.einsum("lj,fjk->flk", avatar.landmark_joints, pos)
-    surface = np.flatnonzero(avatar.landmark_joint >= 0)
-    if surface.size:
-        Q = joint_transforms(avatar, pos)
-        j = avatar.landmark_joint[surface]
-        local = avatar.landmark_point[surface] - avatar.bind_positions[j]
-        out[:, surface] = np.einsum("flab,lb->fla", Q[:, j], local) + pos[:, j]
-    return out
-
-
-def scale_positions(positions: np.ndarray, scale: float) -> np.ndarray:
-    """Joint positions ``(F, J, 3)`` metres scaled about the origin (the floor stays at y = 0)."""
-    return np.asarray(positions, dtype=np.float64) * float(scale)

@@ -64,16 +64,23 @@ def write_capture(
     for take in takes:
         extra = [c for c in take.camera_names if c not in known]
         if extra:
-            raise InputError(f"write_capture: take '{take.take}': cameras {extra} are not in the rig")
+            raise InputError(
+                f"write_capture: take '{take.take}': cameras {extra} are not in the rig"
+            )
     root.mkdir(parents=True, exist_ok=True)
     write_calibration_toml(root / "calibration.toml", cams)
-    atomic_write_text(root / "capture.toml",
-                      f'# written by fvvgraph.studio\nup = "y"\nfps = {float(fps)!r}\n'
-                      'layout = "BODY_25"\n')
+    atomic_write_text(
+        root / "capture.toml",
+        f'# written by fvvgraph.studio\nup = "y"\nfps = {float(fps)!r}\nlayout = "BODY_25"\n',
+    )
     for take in takes:
         for c, cam in enumerate(take.camera_names):
-            write_openpose_camera(root / "keypoints" / take.take / cam, take.points[c],
-                                  take.confidence[c], prefix=f"{take.take}_{cam}")
+            write_openpose_camera(
+                root / "keypoints" / take.take / cam,
+                take.points[c],
+                take.confidence[c],
+                prefix=f"{take.take}_{cam}",
+            )
             if progress is not None:
                 progress(1)
     return root

@@ -1,6 +1,7 @@
 """Simulated 2D detections that behave like OpenPose on a studio's cameras.
 
-Each camera sees the avatar's BODY_25 landmarks (:mod:`fvvgraph.studio.avatar`) projected through its
+Each camera sees the avatar's BODY_25 landmarks (:mod:`fvvgraph.studio.avatar`) projected through
+its
 calibration, and reports them the way OpenPose does:
 
 * **pixel noise**, isotropic Gaussian with ``sigma = sigma_px * (reference_px / apparent_px)``:
@@ -13,7 +14,8 @@ calibration, and reports them the way OpenPose does:
 * **dropouts** (a visible joint not reported) at rate ``dropout``;
 * **left/right swaps** of the whole body (OpenPose's typical back-view flip) at rate ``swap`` per
   camera and frame, with the confidences of the unswapped joints;
-* **gross outliers**: a joint placed anywhere in the performer's bounding box (grown by 20 %) at rate
+* **gross outliers**: a joint placed anywhere in the performer's bounding box (grown by 20 %) at
+  rate
   ``outlier``, with a confidence uniform in ``outlier_confidence``;
 * joints outside the image or behind the camera are not reported.
 
@@ -67,10 +69,13 @@ class DetectionNoise:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.sigma_px) and self.sigma_px >= 0):
-            raise InputError(f"detection noise: 'sigma_px' must be >= 0 pixels, got {self.sigma_px!r}")
+            raise InputError(
+                f"detection noise: 'sigma_px' must be >= 0 pixels, got {self.sigma_px!r}"
+            )
         if self.reference_px is not None and not (self.reference_px > 0):
             raise InputError(
-                f"detection noise: 'reference_px' must be > 0 pixels or None, got {self.reference_px!r}"
+                "detection noise: 'reference_px' must be > 0 pixels or None, "
+                f"got {self.reference_px!r}"
             )
         for name in ("dropout", "swap", "outlier", "occluded_detect"):
             value = getattr(self, name)
@@ -95,9 +100,11 @@ class DetectionNoise:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
-def reference_height_px(cameras: Sequence[Camera] | CameraSet,
-                        center: Sequence[float] = DEFAULT_TARGET,
-                        height_m: float = PERFORMER_HEIGHT) -> float:
+def reference_height_px(
+    cameras: Sequence[Camera] | CameraSet,
+    center: Sequence[float] = DEFAULT_TARGET,
+    height_m: float = PERFORMER_HEIGHT,
+) -> float:
     """Mean apparent height (pixels) over the cameras of a ``height_m`` performer at ``center``."""
     return float(np.nanmean(apparent_height_px(cameras, np.asarray(center, float), height_m)))
 
@@ -197,10 +204,20 @@ def simulate_detections(
 
     width = np.array([cam.size[0] for cam in cams], dtype=np.float64)[:, None, None]
     height = np.array([cam.size[1] for cam in cams], dtype=np.float64)[:, None, None]
-    inside = ((pts[..., 0] >= 0) & (pts[..., 0] <= width - 1)
-              & (pts[..., 1] >= 0) & (pts[..., 1] <= height - 1))
+    inside = (
+        (pts[..., 0] >= 0)
+        & (pts[..., 0] <= width - 1)
+        & (pts[..., 1] >= 0)
+        & (pts[..., 1] <= height - 1)
+    )
     ok = reported & inside & np.isfinite(pts).all(axis=-1) & np.isfinite(true_px).all(axis=-1)
     pts = np.where(ok[..., None], pts, np.nan)
     conf = np.where(ok, conf, 0.0)
-    return MultiViewKeypoints(camera_names=tuple(cam.name for cam in cams), points=pts,
-                              confidence=conf, layout=layout, take=take, fps=fps)
+    return MultiViewKeypoints(
+        camera_names=tuple(cam.name for cam in cams),
+        points=pts,
+        confidence=conf,
+        layout=layout,
+        take=take,
+        fps=fps,
+    )

@@ -38,14 +38,20 @@ import numpy as np
 from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
 
-__all__ = ["MOTION_KINDS", "PAPER_LENGTHS", "Motion", "cut_motions", "find_motions",
-           "load_takes"]
+__all__ = ["MOTION_KINDS", "PAPER_LENGTHS", "Motion", "cut_motions", "find_motions", "load_takes"]
 
 #: Kinds searched, in the paper's order (Figure 4, Table 1).
 MOTION_KINDS = ("walk_forward", "start_walking", "stop_walking", "jump", "turn_180", "walk_arc")
 #: The paper's clip lengths, frames at 30 fps (``turn_90`` stands in for ``turn_180``).
-PAPER_LENGTHS = {"walk_forward": 45, "start_walking": 71, "stop_walking": 72, "jump": 57,
-                 "turn_180": 24, "turn_90": 24, "walk_arc": 67}
+PAPER_LENGTHS = {
+    "walk_forward": 45,
+    "start_walking": 71,
+    "stop_walking": 72,
+    "jump": 57,
+    "turn_180": 24,
+    "turn_90": 24,
+    "walk_arc": 67,
+}
 
 _WALK = 0.6
 _STILL = 0.15
@@ -68,9 +74,14 @@ class Motion:
     measure: float
 
     def to_dict(self) -> dict[str, object]:
-        return {"kind": self.kind, "take": self.take_name, "start": self.start,
-                "stop": self.stop, "frames": self.stop - self.start,
-                "measure": round(self.measure, 3)}
+        return {
+            "kind": self.kind,
+            "take": self.take_name,
+            "start": self.start,
+            "stop": self.stop,
+            "frames": self.stop - self.start,
+            "measure": round(self.measure, 3),
+        }
 
 
 def load_takes(paths: Sequence[str] | None = None) -> list[Clip]:
@@ -125,7 +136,9 @@ def _search(kind: str, clip: Clip, width: int) -> tuple[int, float, float] | Non
         return None if k is None else (k, float(miss[k]), float(turned[k]))
     if kind == "walk_arc":
         same_sign = (rw.min(axis=1) >= 15) | (rw.max(axis=1) <= -15)
-        ok = (sw.min(axis=1) >= _WALK) & same_sign & (np.abs(turned) >= 60) & (np.abs(turned) <= 200)
+        ok = (
+            (sw.min(axis=1) >= _WALK) & same_sign & (np.abs(turned) >= 60) & (np.abs(turned) <= 200)
+        )
         var = rw.var(axis=1)
         k = _pick(var, ok)
         return None if k is None else (k, float(var[k]), float(turned[k]))

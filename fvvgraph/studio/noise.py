@@ -11,8 +11,8 @@ the confident keypoints, ≈ 0.93 of the stature from eyes to heels) and carried
 at its reference apparent height (:func:`fvvgraph.studio.detections.reference_height_px`).
 
 :data:`PAPER_NOISE_PX` is that level for the default 50-camera rig, as measured by
-:func:`measure_capture_noise` on the trial (see its figures in ``fvvgraph evaluate``'s
-``metrics.json``).
+:func:`measure_capture_noise` on the trial: sigma 13.56 px on a 792 px performer (1.71 %), times
+the rig's 917.5 px reference height (``tests/studio/test_noise.py`` measures it again).
 """
 
 from __future__ import annotations
@@ -34,8 +34,9 @@ PAPER_NOISE_PX = 15.7
 KEYPOINT_EXTENT_FRACTION = 0.93
 
 
-def measure_capture_noise(path: str | os.PathLike[str], *, layout: str = "BODY_25B",
-                          cutoff: float = 0.5) -> dict[str, Any]:
+def measure_capture_noise(
+    path: str | os.PathLike[str], *, layout: str = "BODY_25B", cutoff: float = 0.5
+) -> dict[str, Any]:
     """Measure OpenPose's noise and failure rates on a real capture folder.
 
     Parameters
@@ -66,8 +67,12 @@ def measure_capture_noise(path: str | os.PathLike[str], *, layout: str = "BODY_2
     cams = capture.cameras.ordered(kp.camera_names)
     used = np.asarray(tri.used)
     n_rays = used.sum(axis=0)  # (F, J)
-    residual = np.stack([np.linalg.norm(cam.project(tri.positions) - kp.points[c], axis=-1)
-                         for c, cam in enumerate(cams)])
+    residual = np.stack(
+        [
+            np.linalg.norm(cam.project(tri.positions) - kp.points[c], axis=-1)
+            for c, cam in enumerate(cams)
+        ]
+    )
     ok = used & np.isfinite(residual) & (n_rays >= 2)[None]
     if not ok.any():
         raise InputError(f"{path}: no joint was triangulated; cannot measure the noise")

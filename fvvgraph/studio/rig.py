@@ -126,22 +126,33 @@ def cylinder_rig(
     cameras = []
     for k in range(int(n_cameras)):
         azimuth = 2.0 * np.pi * k / n_cameras
-        center = np.array([radius * np.sin(azimuth), rings[k % len(rings)], radius * np.cos(azimuth)])
+        center = np.array(
+            [radius * np.sin(azimuth), rings[k % len(rings)], radius * np.cos(azimuth)]
+        )
         R = look_at(center, aim)
-        cameras.append(Camera(name=f"{prefix}{k + 1:0{digits}d}", K=K, R=R, t=-R @ center,
-                              dist=np.zeros(5), size=(int(size), int(size))))
+        cameras.append(
+            Camera(
+                name=f"{prefix}{k + 1:0{digits}d}",
+                K=K,
+                R=R,
+                t=-R @ center,
+                dist=np.zeros(5),
+                size=(int(size), int(size)),
+            )
+        )
     return CameraSet(cameras, source=f"cylinder rig ({n_cameras} cameras)")
 
 
 def load_rig(path: str | os.PathLike[str]) -> CameraSet:
-    """A real rig from a calibration file (any format :mod:`fvvgraph.detector.calibration` reads)."""
+    """A real rig from a calibration file (a format :mod:`fvvgraph.detector.calibration` reads)."""
     from fvvgraph.detector.calibration import read_calibration
 
     return read_calibration(path)
 
 
-def apparent_height_px(cameras: Sequence[Camera] | CameraSet, points: np.ndarray,
-                       height_m: float) -> np.ndarray:
+def apparent_height_px(
+    cameras: Sequence[Camera] | CameraSet, points: np.ndarray, height_m: float
+) -> np.ndarray:
     """Apparent height in pixels of a ``height_m`` tall performer centred on ``points``.
 
     The pinhole estimate ``f_y * height / depth``, with depth the camera-space z of the

@@ -17,8 +17,9 @@ import numpy as np
 from fvvgraph.clip import Clip
 from fvvgraph.detector.cameras import CameraSet
 from fvvgraph.detector.keypoints import MultiViewKeypoints
-from fvvgraph.studio.avatar import Avatar, landmark_positions, scale_positions, skin
+from fvvgraph.studio.avatar import Avatar
 from fvvgraph.studio.detections import DetectionNoise, simulate_detections
+from fvvgraph.studio.skinning import landmark_positions, scale_positions, skin
 from fvvgraph.studio.visibility import visibility
 
 __all__ = ["StagedClip", "clip_seeds", "detect", "stage_clips"]
@@ -69,7 +70,9 @@ def stage_clips(
         pos = scale_positions(clip.positions, avatar.scale)
         root = pos[:, clip.layout.topological_order[0]]
         shift = np.zeros(3)
-        shift[[0, 2]] = (np.nanmin(root[:, [0, 2]], axis=0) + np.nanmax(root[:, [0, 2]], axis=0)) / 2
+        shift[[0, 2]] = (
+            np.nanmin(root[:, [0, 2]], axis=0) + np.nanmax(root[:, [0, 2]], axis=0)
+        ) / 2
         pos = pos - shift
         moved = clip.with_(positions=pos, source=f"{clip.source or clip.name} (staged)")
         meshes = skin(avatar, pos)
@@ -84,12 +87,20 @@ def clip_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
     return np.random.SeedSequence(int(seed)).spawn(n)
 
 
-def detect(staged: Sequence[StagedClip], cameras: CameraSet, noise: DetectionNoise,
-           seed: int) -> list[MultiViewKeypoints]:
+def detect(
+    staged: Sequence[StagedClip], cameras: CameraSet, noise: DetectionNoise, seed: int
+) -> list[MultiViewKeypoints]:
     """Simulated OpenPose keypoints of every staged clip (take name = clip name)."""
     seeds = clip_seeds(seed, len(staged))
     return [
-        simulate_detections(s.landmarks, cameras, s.visible, noise,
-                            rng=np.random.default_rng(seeds[k]), take=s.name, fps=s.clip.fps)
+        simulate_detections(
+            s.landmarks,
+            cameras,
+            s.visible,
+            noise,
+            rng=np.random.default_rng(seeds[k]),
+            take=s.name,
+            fps=s.clip.fps,
+        )
         for k, s in enumerate(staged)
     ]

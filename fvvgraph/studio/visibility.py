@@ -59,9 +59,13 @@ def visibility(
     verts = np.asarray(meshes, dtype=np.float64)
     lms = np.asarray(landmarks, dtype=np.float64)
     if verts.ndim != 3 or verts.shape[1:] != (avatar.n_vertices, 3):
-        raise InputError(f"visibility: 'meshes' must be (F, {avatar.n_vertices}, 3), got {verts.shape}")
+        raise InputError(
+            f"visibility: 'meshes' must be (F, {avatar.n_vertices}, 3), got {verts.shape}"
+        )
     if lms.ndim != 3 or lms.shape[0] != verts.shape[0] or lms.shape[2] != 3:
-        raise InputError(f"visibility: 'landmarks' must be (F={verts.shape[0]}, L, 3), got {lms.shape}")
+        raise InputError(
+            f"visibility: 'landmarks' must be (F={verts.shape[0]}, L, 3), got {lms.shape}"
+        )
     if not (tolerance >= 0):
         raise InputError(f"visibility: 'tolerance' must be >= 0 metres, got {tolerance!r}")
     C, F, L = len(cams), lms.shape[0], lms.shape[1]

@@ -82,7 +82,7 @@ def test_build_walk_quality_budget(matches_file: Path, tmp_path: Path,
     (lambda d: d["matches"]["i"].__setitem__(0, 99),
      "'matches.i'[0]: frame 99 is outside clip 'stand_01'"),
 ], ids=["unknown-version", "missing-clip", "frame-out-of-range"])
-def test_build_bad_matches_exit_2(matches_file: Path, tmp_path: Path, change,  # type: ignore[no-untyped-def]
+def test_build_bad_matches_exit_2(matches_file: Path, tmp_path: Path, change,
                                   message: str, capsys: pytest.CaptureFixture[str]) -> None:
     doc = json.loads(matches_file.read_text())
     change(doc)

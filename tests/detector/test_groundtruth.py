@@ -13,6 +13,7 @@ from fvvgraph.detector.groundtruth import (
     SIMILAR_BELOW,
     binary_classification,
     ground_truth_distances,
+    ground_truth_terms,
     normalise,
     vertex_velocities,
 )
@@ -53,13 +54,18 @@ def test_matches_the_definition_pair_by_pair(rng):
 
 def test_tiles_do_not_change_the_result(rng):
     a, b = _wobbly(rng, 7), _wobbly(rng, 9)
-    assert_allclose(ground_truth_distances(a, b, tile_bytes=1),
-                    ground_truth_distances(a, b), rtol=1e-12)
+    assert_allclose(
+        ground_truth_distances(a, b, tile_bytes=1), ground_truth_distances(a, b), rtol=1e-12
+    )
 
 
 @settings(max_examples=25, deadline=None)
-@given(yaw=st.floats(-np.pi, np.pi), dx=st.floats(-3, 3), dz=st.floats(-3, 3),
-       seed=st.integers(0, 2**16))
+@given(
+    yaw=st.floats(-np.pi, np.pi),
+    dx=st.floats(-3, 3),
+    dz=st.floats(-3, 3),
+    seed=st.integers(0, 2**16),
+)
 def test_a_yaw_rotation_and_floor_shift_scores_zero(yaw, dx, dz, seed):
     a = _wobbly(np.random.default_rng(seed))
     b = apply_yaw(a, yaw, np.array([dx, 0.0, dz]))
@@ -68,15 +74,19 @@ def test_a_yaw_rotation_and_floor_shift_scores_zero(yaw, dx, dz, seed):
     assert_allclose(d, ground_truth_distances(a, a), atol=1e-9)
 
 
-@pytest.mark.parametrize(("direction", "expected"), [(1.0, 0.0), (-1.0, 2.0), (0.0, 1.0)],
-                         ids=["same-way", "opposite-way", "standing-still"])
+@pytest.mark.parametrize(
+    ("direction", "expected"),
+    [(1.0, 0.0), (-1.0, 2.0), (0.0, 1.0)],
+    ids=["same-way", "opposite-way", "standing-still"],
+)
 def test_velocity_term_sign_and_scale(rng, direction, expected):
     shape = _wobbly(rng, 1)[0]
     speed = 0.03  # metres per frame
     frames = np.arange(5)[:, None, None]
     a = shape[None] + frames * np.array([speed, 0.0, 0.0])
     b = shape[None] + frames * np.array([direction * speed, 0.0, 0.0])
-    total, d_pos, d_vel = ground_truth_distances(a, b, return_terms=True)
+    total = ground_truth_distances(a, b)
+    d_pos, d_vel = ground_truth_terms(a, b)
     assert_allclose(d_pos[np.arange(5), np.arange(5)], 0.0, atol=1e-12)  # same shape, aligned
     assert_allclose(d_vel, expected * speed, atol=1e-12)
     assert_allclose(total, 0.5 * d_pos + 0.5 * d_vel)
@@ -110,8 +120,11 @@ def test_binary_classification_uses_the_papers_threshold():
     assert binary_classification(gt).tolist() == [[True, True, False, False]]
 
 
-@pytest.mark.parametrize("bad", [np.zeros((3, 4)), np.zeros((0, 4, 3)), np.full((2, 3, 3), np.nan)],
-                         ids=["not-3d", "no-frames", "nan"])
+@pytest.mark.parametrize(
+    "bad",
+    [np.zeros((3, 4)), np.zeros((0, 4, 3)), np.full((2, 3, 3), np.nan)],
+    ids=["not-3d", "no-frames", "nan"],
+)
 def test_bad_meshes_raise(bad):
     with pytest.raises(InputError, match="ground truth"):
         ground_truth_distances(bad, np.zeros((2, 3, 3)))

@@ -35,9 +35,15 @@ def test_auc_equals_the_direct_pairwise_count_with_ties(cells):
     assert_allclose(np.trapezoid(tpr, fpr), expected, rtol=1e-12)
 
 
-@pytest.mark.parametrize(("scores", "expected"), [
-    ([0.1, 0.2, 0.8, 0.9], 1.0), ([0.9, 0.8, 0.2, 0.1], 0.0), ([0.5, 0.5, 0.5, 0.5], 0.5),
-], ids=["separated", "reversed", "all-tied"])
+@pytest.mark.parametrize(
+    ("scores", "expected"),
+    [
+        ([0.1, 0.2, 0.8, 0.9], 1.0),
+        ([0.9, 0.8, 0.2, 0.1], 0.0),
+        ([0.5, 0.5, 0.5, 0.5], 0.5),
+    ],
+    ids=["separated", "reversed", "all-tied"],
+)
 def test_auc_extremes(scores, expected):
     assert auc(np.array(scores), np.array([True, True, False, False])) == pytest.approx(expected)
 
@@ -64,8 +70,7 @@ def test_blank_when_no_positive_or_negative():
 
 def test_pair_cells():
     self_cells = pair_cells(3, 3, True)
-    assert self_cells.tolist() == [[False, True, True], [False, False, True],
-                                   [False, False, False]]
+    assert self_cells.tolist() == [[False, True, True], [False, False, True], [False, False, False]]
     assert pair_cells(2, 3, False).all()
     with pytest.raises(InputError, match="square"):
         pair_cells(2, 3, True)

@@ -93,7 +93,7 @@ def test_bad_matches_raise_naming_the_field(change: dict, message: str) -> None:
         build_graph_arrays(clips, *cols.values(), source="m.json")
 
 
-def test_node_ids_are_deterministic(graph_factory) -> None:  # type: ignore[no-untyped-def]
+def test_node_ids_are_deterministic(graph_factory) -> None:
     g1, g2 = graph_factory(5, 4, 30, 40), graph_factory(5, 4, 30, 40)
     assert list(g1.nx.edges(data=True)) == list(g2.nx.edges(data=True))
     frames = sum(g1.node_frames(n) for n in g1.nx.nodes)

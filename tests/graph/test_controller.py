@@ -15,7 +15,7 @@ from fvvgraph.graph.prune import prune_graph
 
 
 @pytest.fixture
-def loop_graph(make_walking_clip):  # type: ignore[no-untyped-def]
+def loop_graph(make_walking_clip):
     """stand <-> walk <-> stop, each clip also looping on itself."""
     names = {"stand_01": "stand", "walk_01": "walk", "stop_01": "stop"}
     clips = {n: make_walking_clip(n, 60, labels=(lab,)) for n, lab in names.items()}
@@ -29,7 +29,7 @@ def loop_graph(make_walking_clip):  # type: ignore[no-untyped-def]
     return g, clips
 
 
-def test_request_reaches_and_holds_the_label(loop_graph) -> None:  # type: ignore[no-untyped-def]
+def test_request_reaches_and_holds_the_label(loop_graph) -> None:
     g, clips = loop_graph
     ctl = Controller(g, clips, rng=4, start="stand_01:11-41")
     first = ctl.step()
@@ -45,7 +45,7 @@ def test_request_reaches_and_holds_the_label(loop_graph) -> None:  # type: ignor
     assert ctl.requested is None
 
 
-def test_controller_frames_match_walk_frames(loop_graph) -> None:  # type: ignore[no-untyped-def]
+def test_controller_frames_match_walk_frames(loop_graph) -> None:
     g, clips = loop_graph
     ctl = Controller(g, clips, rng=11)
     states = list(ctl.frames(300))
@@ -60,7 +60,7 @@ def test_controller_frames_match_walk_frames(loop_graph) -> None:  # type: ignor
             assert g.nx.has_edge(s.node, s.next_node)
 
 
-def test_same_seed_same_frames_and_toggle(loop_graph) -> None:  # type: ignore[no-untyped-def]
+def test_same_seed_same_frames_and_toggle(loop_graph) -> None:
     g, clips = loop_graph
     runs = []
     for _ in range(2):
@@ -76,7 +76,7 @@ def test_same_seed_same_frames_and_toggle(loop_graph) -> None:  # type: ignore[n
     assert nodes[0] == "walk_01:11-21" and len(set(nodes)) > 1
 
 
-def test_bad_requests(loop_graph) -> None:  # type: ignore[no-untyped-def]
+def test_bad_requests(loop_graph) -> None:
     g, clips = loop_graph
     ctl = Controller(g, clips, rng=0)
     before = ctl.plan
@@ -87,7 +87,7 @@ def test_bad_requests(loop_graph) -> None:  # type: ignore[no-untyped-def]
         Controller(g, clips, p_transition=2.0)
 
 
-def test_controller_blends_after_a_cut(loop_graph) -> None:  # type: ignore[no-untyped-def]
+def test_controller_blends_after_a_cut(loop_graph) -> None:
     g, clips = loop_graph
     ctl = Controller(g, clips, rng=2)
     states = list(ctl.frames(400))

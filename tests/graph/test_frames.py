@@ -36,7 +36,7 @@ def test_yaw_follows_the_conventions() -> None:
     assert_allclose(RootTransform(np.pi / 2).apply([1.0, 0.0, 0.0]), [0.0, 0.0, -1.0], atol=1e-12)
 
 
-def _two_walkers(make_walking_clip):  # type: ignore[no-untyped-def]
+def _two_walkers(make_walking_clip):
     """b is a copy of a's motion captured elsewhere: T(b[j]) = a[i] exactly for i = j + 20."""
     yaw, off = 0.7, (2.0, -1.0)
     a = make_walking_clip("a", 60, labels=("walk",))
@@ -52,7 +52,7 @@ def _two_walkers(make_walking_clip):  # type: ignore[no-untyped-def]
     return g, {"a": a, "b": b}
 
 
-def test_transition_continues_where_the_source_left_off(make_walking_clip) -> None:  # type: ignore[no-untyped-def]
+def test_transition_continues_where_the_source_left_off(make_walking_clip) -> None:
     g, clips = _two_walkers(make_walking_clip)
     walk = Walk(("a:0-31", "b:11-31"))
     frames = walk_frames(g, walk, clips)
@@ -69,7 +69,7 @@ def test_transition_continues_where_the_source_left_off(make_walking_clip) -> No
     assert_allclose(frames.blended(), frames.positions, atol=1e-9)  # identical motion
 
 
-def test_start_transform_and_clip_checks(make_walking_clip) -> None:  # type: ignore[no-untyped-def]
+def test_start_transform_and_clip_checks(make_walking_clip) -> None:
     g, clips = _two_walkers(make_walking_clip)
     start = RootTransform(1.0, 3.0, 4.0)
     frames = walk_frames(g, Walk(("a:0-31",)), clips, start=start)
@@ -81,7 +81,7 @@ def test_start_transform_and_clip_checks(make_walking_clip) -> None:  # type: ig
         walk_frames(g, Walk(("a:0-31",)), {"a": short})
 
 
-def test_identity_walk_of_one_clip(make_walking_clip) -> None:  # type: ignore[no-untyped-def]
+def test_identity_walk_of_one_clip(make_walking_clip) -> None:
     clip = make_walking_clip("w_01", 40, labels=("walk",))
     g = prune_graph(build_graph_arrays([ClipInfo("w_01", 40, 30.0, ("walk",))], [0], [5], [0],
                                        [35], [0.0], [0.0], [0.0], [0.0]))

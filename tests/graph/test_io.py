@@ -37,7 +37,7 @@ def test_clip_paths_are_relative_to_the_graph(three_clips: MotionGraph, tmp_path
     assert read_graph(path).clips[0].path == str(tmp_path / "clips" / "stand_01.npz")
 
 
-def _edit(path: Path, change) -> None:  # type: ignore[no-untyped-def]
+def _edit(path: Path, change) -> None:
     doc = json.loads(path.read_text())
     change(doc)
     path.write_text(json.dumps(doc))
@@ -55,7 +55,7 @@ def _edit(path: Path, change) -> None:  # type: ignore[no-untyped-def]
     (lambda d: d.pop("clips"), InputError, "'clips' is a required property"),
 ], ids=["version", "format", "edge-kind", "missing-clip", "frames-out-of-range", "missing-node",
         "missing-field"])
-def test_bad_graph_files(three_clips: MotionGraph, tmp_path: Path, change, error: type,  # type: ignore[no-untyped-def]
+def test_bad_graph_files(three_clips: MotionGraph, tmp_path: Path, change, error: type,
                          message: str) -> None:
     path = write_graph(prune_graph(three_clips), tmp_path / "graph.json")
     _edit(path, change)

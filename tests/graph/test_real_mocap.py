@@ -20,7 +20,7 @@ pytestmark = pytest.mark.network
 
 
 @pytest.fixture(scope="module")
-def real_graph(mocap_takes: list[Path]):  # type: ignore[no-untyped-def]
+def real_graph(mocap_takes: list[Path]):
     from fvvgraph.detector.matchpoints import find_match_points
     from fvvgraph.detector.mocap import read_clip_file
     from fvvgraph.detector.segment import segment_take
@@ -31,7 +31,7 @@ def real_graph(mocap_takes: list[Path]):  # type: ignore[no-untyped-def]
     return build_graph(matchset_table(matches, clips=clips)), {c.name: c for c in clips}
 
 
-def test_transitions_join_different_kinds(real_graph) -> None:  # type: ignore[no-untyped-def]
+def test_transitions_join_different_kinds(real_graph) -> None:
     graph, _ = real_graph
     assert nx.is_strongly_connected(graph.nx)
     kinds = {(graph.nx.nodes[u]["labels"][0], graph.nx.nodes[v]["labels"][0])
@@ -42,7 +42,7 @@ def test_transitions_join_different_kinds(real_graph) -> None:  # type: ignore[n
                          max_components=1)
 
 
-def test_goal_walk_stand_walk_stop(real_graph) -> None:  # type: ignore[no-untyped-def]
+def test_goal_walk_stand_walk_stop(real_graph) -> None:
     graph, clips = real_graph
     walk = plan_walk(graph, ["stand", "walk", "stop"], hold=15)
     labels = [graph.nx.nodes[n]["labels"][0] for n in walk.nodes]

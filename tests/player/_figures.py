@@ -6,9 +6,11 @@ Two clips that look nothing alike, so a test can tell from the pixels which one 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from fvvgraph.clip import Clip
+from fvvgraph.clip import Clip, save_clip
 from fvvgraph.graph.build import build_graph_arrays
 from fvvgraph.graph.model import ClipInfo, MotionGraph
 from fvvgraph.graph.prune import prune_graph
@@ -58,11 +60,19 @@ def cheer_clip(frames: int = 60) -> Clip:
     return Clip(positions, np.ones(positions.shape[:2]), FPS, "cheer_01", BODY_25, ("cheer",))
 
 
-def tiny_graph(blend_seconds: float = 0.2) -> tuple[MotionGraph, dict[str, Clip]]:
-    """A pruned graph: walk loops on itself, walk ↔ cheer both ways, cheer loops on itself."""
+def tiny_graph(blend_seconds: float = 0.2, folder: Path | None = None,
+               ) -> tuple[MotionGraph, dict[str, Clip]]:
+    """A pruned graph: walk loops on itself, walk ↔ cheer both ways, cheer loops on itself.
+
+    With ``folder``, the clips are saved there as ``.npz`` and the graph records their paths.
+    """
     walk, cheer = walk_clip(), cheer_clip()
-    infos = [ClipInfo(c.name, c.n_frames, c.fps, c.labels, joints=25, layout="BODY_25")
-             for c in (walk, cheer)]
+    paths = {c.name: "" for c in (walk, cheer)}
+    if folder is not None:
+        for c in (walk, cheer):
+            paths[c.name] = str(save_clip(c, folder / f"{c.name}.npz"))
+    infos = [ClipInfo(c.name, c.n_frames, c.fps, c.labels, path=paths[c.name], joints=25,
+                      layout="BODY_25") for c in (walk, cheer)]
     # T(b[j]) ≈ a[i]: walk's root moves +Z by 1/30 m a frame, cheer stays at the origin.
     a = [0, 0, 1]
     i = [50, 40, 50]
@@ -72,3 +82,13 @@ def tiny_graph(blend_seconds: float = 0.2) -> tuple[MotionGraph, dict[str, Clip]
     graph = build_graph_arrays(infos, a, i, b, j, [0.5, 0.8, 0.3], [0.0, 0.0, 0.0], [0.0] * 3,
                                oz, blend_seconds=blend_seconds)
     return prune_graph(graph, "largest"), {walk.name: walk, cheer.name: cheer}
+
+
+def read_video(path: Path) -> tuple[int, tuple[int, int], float]:
+    """Decode an MP4 for real: ``(frames, (width, height), fps)``."""
+    import av
+
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        frames = sum(1 for _ in container.decode(stream))
+        return frames, (stream.width, stream.height), float(stream.average_rate)

@@ -43,7 +43,7 @@ def test_an_old_driver_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
             Old.released = True
 
     monkeypatch.setattr(moderngl, "create_standalone_context", lambda **kw: Old())
-    with pytest.raises(GLUnavailableError, match="offers version 3.1, the player needs 3.3"):
+    with pytest.raises(GLUnavailableError, match=r"offers version 3\.1, the player needs 3\.3"):
         context.create_context()
     assert Old.released
 

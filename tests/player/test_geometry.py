@@ -71,7 +71,7 @@ def test_proxy_of_a_layout_without_bones_is_refused() -> None:
 @settings(max_examples=40, deadline=None)
 @given(start=st.lists(st.floats(-3, 3), min_size=3, max_size=3),
        axis=st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
-           lambda v: 0.05 < float(np.linalg.norm(v))))
+           lambda v: float(np.linalg.norm(v)) > 0.05))
 def test_capsule_surface_keeps_its_radius_for_any_bone(start: list[float], axis: list[float]
                                                        ) -> None:
     """Placed by its bone matrix, every capsule vertex is one radius from the bone segment."""

@@ -8,7 +8,7 @@ from fvvgraph.errors import InputError
 from fvvgraph.player.hud import glyph_atlas, layout_text
 
 
-def _cell(atlas, char):  # noqa: ANN001, ANN202 - test helper
+def _cell(atlas, char):
     k = atlas.index(char)
     w, h = atlas.cell
     r, c = divmod(k, atlas.columns)
@@ -45,5 +45,5 @@ def test_layout_places_cells_on_a_grid_and_skips_spaces() -> None:
 
 
 def test_absurd_font_sizes_are_refused() -> None:
-    with pytest.raises(InputError, match="6..128"):
+    with pytest.raises(InputError, match=r"6\.\.128"):
         glyph_atlas(2)

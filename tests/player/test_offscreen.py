@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _figures import FPS, read_video, tiny_graph
 
-from _figures import FPS, tiny_graph
 from fvvgraph.errors import InputError
 from fvvgraph.player.offscreen import render_frames, write_mp4, write_preview
 from fvvgraph.player.renderer import Renderer
@@ -84,18 +84,12 @@ def test_same_seed_renders_the_same_frames(gl_context: object) -> None:
 
 
 def test_mp4_has_the_frames_and_size_asked_for(tmp_path: Path, gl_context: object) -> None:
-    import imageio_ffmpeg
-
     graph, clips = tiny_graph()
     out = write_preview(make_player(graph, clips, rng=2), tmp_path / "preview.mp4", frames=24,
                         size=(160, 120), ctx=gl_context)  # type: ignore[arg-type]
-    reader = imageio_ffmpeg.read_frames(str(out))
-    meta = next(reader)
-    frames = list(reader)
-    assert meta["size"] == (160, 120)
-    assert meta["fps"] == pytest.approx(FPS)
-    assert len(frames) == 24
-    assert all(len(f) == 160 * 120 * 3 for f in frames)
+    frames, size, fps = read_video(out)
+    assert (frames, size) == (24, (160, 120))
+    assert fps == pytest.approx(FPS)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["preview.mp4"]  # no temporary left
 
 
@@ -123,7 +117,7 @@ def test_bad_previews_are_refused_before_rendering(tmp_path: Path, name: str,
 
 
 def test_a_failing_video_leaves_nothing_behind(tmp_path: Path) -> None:
-    def frames():  # noqa: ANN202 - a generator that breaks half-way
+    def frames():
         yield np.zeros((32, 32, 3), dtype=np.uint8)
         yield np.zeros((16, 16, 3), dtype=np.uint8)
 

@@ -7,11 +7,11 @@ import math
 import networkx as nx
 import numpy as np
 import pytest
+from _figures import FPS, pose, tiny_graph, walk_clip
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from _figures import FPS, pose, tiny_graph, walk_clip
 from fvvgraph.errors import GraphError, InputError
 from fvvgraph.graph.model import ClipInfo, MotionGraph
 from fvvgraph.graph.roots import RootTransform

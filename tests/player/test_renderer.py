@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _figures import pose
+
 from fvvgraph.errors import InputError
 from fvvgraph.player.renderer import Renderer
 from fvvgraph.player.scene import Camera, Scene
@@ -16,7 +16,7 @@ CAMERA = Camera(eye=(0.8, 1.3, 3.6), target=(0.0, 1.0, 0.0))
 
 
 def _scene(joints: np.ndarray, mode: str = "skeleton", hud: tuple[str, ...] = (),
-           layout=BODY_25) -> Scene:  # noqa: ANN001 - layout is a SkeletonLayout
+           layout=BODY_25) -> Scene:
     return Scene(joints, layout, CAMERA, mode=mode, hud=hud)
 
 

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from _figures import pose
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from _figures import pose
 from fvvgraph.errors import InputError
 from fvvgraph.player.scene import Camera, Scene, joint_colours, make_scene, orbit_camera
 from fvvgraph.skeleton import BODY_25

@@ -24,7 +24,7 @@ def walk(take, avatar):
     """24 walking frames of the real take, scaled and centred on the origin, metres."""
     import numpy as np
 
-    from fvvgraph.studio.avatar import scale_positions
+    from fvvgraph.studio.skinning import scale_positions
 
     pos = scale_positions(take.positions[2242:2266], avatar.scale)
     root = pos[:, 0]

@@ -11,7 +11,8 @@ from numpy.testing import assert_allclose
 from fvvgraph.detector.align import apply_yaw
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import BODY_25, SkeletonLayout
-from fvvgraph.studio.avatar import PERFORMER_HEIGHT, build_avatar, landmark_positions, skin
+from fvvgraph.studio.avatar import PERFORMER_HEIGHT, build_avatar
+from fvvgraph.studio.skinning import landmark_positions, skin
 
 pytestmark = pytest.mark.network
 
@@ -61,10 +62,12 @@ def test_joints_blend_smoothly(avatar):
 def test_moving_the_skeleton_rigidly_moves_the_mesh_rigidly(avatar, walk, yaw, dx, dz):
     offset = np.array([dx, 0.0, dz])
     moved = apply_yaw(walk[:3], yaw, offset)
-    assert_allclose(skin(avatar, moved), apply_yaw(skin(avatar, walk[:3]), yaw, offset),
-                    atol=1e-9)
-    assert_allclose(landmark_positions(avatar, moved),
-                    apply_yaw(landmark_positions(avatar, walk[:3]), yaw, offset), atol=1e-9)
+    assert_allclose(skin(avatar, moved), apply_yaw(skin(avatar, walk[:3]), yaw, offset), atol=1e-9)
+    assert_allclose(
+        landmark_positions(avatar, moved),
+        apply_yaw(landmark_positions(avatar, walk[:3]), yaw, offset),
+        atol=1e-9,
+    )
 
 
 def test_landmarks_follow_the_documented_joints(avatar, walk):

@@ -15,8 +15,9 @@ from fvvgraph.studio.rig import cylinder_rig
 
 def _take(rig, name, frames=3, seed=0):
     rng = np.random.default_rng(seed)
-    lms = np.column_stack([rng.uniform(-0.2, 0.2, 25), rng.uniform(0.1, 1.7, 25),
-                           rng.uniform(-0.1, 0.1, 25)])[None].repeat(frames, axis=0)
+    lms = np.column_stack(
+        [rng.uniform(-0.2, 0.2, 25), rng.uniform(0.1, 1.7, 25), rng.uniform(-0.1, 0.1, 25)]
+    )[None].repeat(frames, axis=0)
     vis = rng.random((len(rig), frames, 25)) > 0.2
     return simulate_detections(lms, rig, vis, rng=seed, take=name)
 

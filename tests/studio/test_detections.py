@@ -17,8 +17,9 @@ _QUIET = {"sigma_px": 0.0, "dropout": 0.0, "swap": 0.0, "outlier": 0.0, "occlude
 def _performer(frames: int = 4) -> np.ndarray:
     """A BODY_25-sized cloud of points around a standing body, metres."""
     rng = np.random.default_rng(1)
-    base = np.column_stack([rng.uniform(-0.25, 0.25, 25), rng.uniform(0.05, 1.7, 25),
-                            rng.uniform(-0.1, 0.1, 25)])
+    base = np.column_stack(
+        [rng.uniform(-0.25, 0.25, 25), rng.uniform(0.05, 1.7, 25), rng.uniform(-0.1, 0.1, 25)]
+    )
     return np.repeat(base[None], frames, axis=0)
 
 
@@ -42,8 +43,9 @@ def test_hidden_joints_are_dropped_or_guessed_with_low_confidence(rig):
     vis[:, :, :5] = False
     kp = simulate_detections(lms, rig, vis, DetectionNoise(**_QUIET), rng=0)
     assert np.isnan(kp.points[:, :, :5]).all() and (kp.confidence[:, :, :5] == 0).all()
-    guessed = simulate_detections(lms, rig, vis, DetectionNoise(**{**_QUIET, "occluded_detect": 1.0}),
-                                  rng=0)
+    guessed = simulate_detections(
+        lms, rig, vis, DetectionNoise(**{**_QUIET, "occluded_detect": 1.0}), rng=0
+    )
     assert (guessed.confidence[:, :, :5] <= 0.6).all() and (guessed.confidence[:, :, :5] > 0).all()
 
 
@@ -59,7 +61,7 @@ def test_same_seed_same_detections(rig):
 
 def test_noise_grows_as_the_performer_gets_smaller():
     cam = cylinder_rig(2, heights=(1.0,), target=(0.0, 1.0, 0.0))
-    first = list(cam.values())[0]
+    first = next(iter(cam.values()))
     toward = first.center * np.array([1.0, 0.0, 1.0]) / np.linalg.norm(first.center[[0, 2]])
     near = _performer(400) + 1.5 * toward
     far = _performer(400) - 1.5 * toward
@@ -73,8 +75,9 @@ def test_noise_grows_as_the_performer_gets_smaller():
     # sigma = k * reference / apparent, and apparent height is ~ 1 / depth
     assert errs[1] / errs[0] == pytest.approx(distance[1] / distance[0], rel=0.15)
     ref = reference_height_px([first])
-    assert ref == pytest.approx(first.K[1, 1] * 1.72 / np.linalg.norm(first.center - [0, 0.9, 0]),
-                                rel=0.02)
+    assert ref == pytest.approx(
+        first.K[1, 1] * 1.72 / np.linalg.norm(first.center - [0, 0.9, 0]), rel=0.02
+    )
 
 
 def test_swaps_mirror_left_and_right(rig):
@@ -87,18 +90,33 @@ def test_swaps_mirror_left_and_right(rig):
 
 def test_dropouts_and_outliers_at_their_rates(rig):
     lms, vis = _performer(200), np.ones((6, 200, 25), dtype=bool)
-    dropped = simulate_detections(lms, rig, vis, DetectionNoise(**{**_QUIET, "dropout": 0.3}), rng=0)
+    dropped = simulate_detections(
+        lms, rig, vis, DetectionNoise(**{**_QUIET, "dropout": 0.3}), rng=0
+    )
     assert np.mean(dropped.confidence == 0) == pytest.approx(0.3, abs=0.02)
     wild = simulate_detections(lms, rig, vis, DetectionNoise(**{**_QUIET, "outlier": 0.2}), rng=0)
-    moved = np.linalg.norm(wild.points - simulate_detections(
-        lms, rig, vis, DetectionNoise(**_QUIET), rng=0).points, axis=-1) > 1e-6
+    moved = (
+        np.linalg.norm(
+            wild.points
+            - simulate_detections(lms, rig, vis, DetectionNoise(**_QUIET), rng=0).points,
+            axis=-1,
+        )
+        > 1e-6
+    )
     assert np.mean(moved) == pytest.approx(0.2, abs=0.02)
 
 
-@pytest.mark.parametrize("kwargs", [{"sigma_px": -1.0}, {"dropout": 1.5}, {"swap": -0.1},
-                                    {"occluded_sigma_factor": 0.5},
-                                    {"outlier_confidence": (0.9, 0.1)}],
-                         ids=["sigma", "dropout", "swap", "factor", "confidence-range"])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"sigma_px": -1.0},
+        {"dropout": 1.5},
+        {"swap": -0.1},
+        {"occluded_sigma_factor": 0.5},
+        {"outlier_confidence": (0.9, 0.1)},
+    ],
+    ids=["sigma", "dropout", "swap", "factor", "confidence-range"],
+)
 def test_bad_noise_parameters_raise(kwargs):
     with pytest.raises(InputError, match="detection noise"):
         DetectionNoise(**kwargs)

@@ -42,7 +42,7 @@ def test_clips_obey_their_rules(takes, motions):
     def window(kind):  # speed and turn rate measured on the whole take, as the rules do
         m = by_kind[kind]
         speed, rate = motion[m.take]
-        return speed[m.start:m.stop], rate[m.start:m.stop]
+        return speed[m.start : m.stop], rate[m.start : m.stop]
 
     speed, rate = window("walk_forward")
     assert speed.min() >= 0.6 and np.abs(rate).max() <= 30

@@ -29,12 +29,12 @@ def test_field_of_view_and_rings():
     direction = first.R.T @ np.array([np.tan(np.radians(30)), 0.0, 1.0])
     edge = first.project(first.center + 2.0 * direction)
     assert_allclose(edge[0], 1023.5 + 1024.0, atol=1e-6)
-    assert list(rig) == ["cam1", "cam2", "cam3", "cam4", "cam5", "cam6"] or list(rig)[0] == "cam01"
+    assert list(rig) == ["cam01", "cam02", "cam03", "cam04", "cam05", "cam06"]
 
 
 def test_apparent_height_halves_at_twice_the_distance():
     rig = cylinder_rig(4, heights=(1.0,), target=(0.0, 1.0, 0.0))
-    cam = list(rig.values())[0]
+    cam = next(iter(rig.values()))
     near = cam.center + 0.5 * (np.array([0.0, 1.0, 0.0]) - cam.center)
     h = apparent_height_px([cam], np.stack([near, np.array([0.0, 1.0, 0.0])]), 1.72)
     assert_allclose(h[0, 0], 2 * h[0, 1])
@@ -46,9 +46,11 @@ def test_look_at_is_a_rotation():
     assert np.linalg.det(R) == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("kwargs", [{"n_cameras": 1}, {"radius": 0.0}, {"fov_deg": 180.0},
-                                    {"heights": ()}, {"size": 8}],
-                         ids=["one-camera", "radius", "fov", "no-rings", "tiny-sensor"])
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"n_cameras": 1}, {"radius": 0.0}, {"fov_deg": 180.0}, {"heights": ()}, {"size": 8}],
+    ids=["one-camera", "radius", "fov", "no-rings", "tiny-sensor"],
+)
 def test_bad_rigs_raise(kwargs):
     args = {"n_cameras": 8, **kwargs}
     with pytest.raises(InputError, match="cylinder_rig"):

@@ -8,8 +8,8 @@ import pytest
 from fvvgraph.detector.cameras import Camera
 from fvvgraph.skeleton import BODY_25
 from fvvgraph.studio._raycast import first_hit
-from fvvgraph.studio.avatar import landmark_positions, skin
 from fvvgraph.studio.rig import look_at
+from fvvgraph.studio.skinning import landmark_positions, skin
 from fvvgraph.studio.visibility import visibility
 
 pytestmark = pytest.mark.network
@@ -76,7 +76,10 @@ def test_points_behind_the_camera_are_not_visible(avatar):
 
 def test_ray_triangle_hit_parameter():
     tri = np.array([[[0.0, 0, 1], [1, 0, 1], [0, 1, 1]]])
-    t = first_hit(np.array([[0.2, 0.2, 0.0], [2.0, 2.0, 0.0]]),
-                  np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 2.0]]), tri)
+    t = first_hit(
+        np.array([[0.2, 0.2, 0.0], [2.0, 2.0, 0.0]]),
+        np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 2.0]]),
+        tri,
+    )
     assert t[0] == pytest.approx(0.5)
     assert np.isinf(t[1])

@@ -96,7 +96,8 @@ def write_capture(
         try:
             calib_bytes = calib.read_bytes()
         except OSError as exc:
-            raise input_error(calib, f"cannot read the calibration ({exc.strerror or exc})") from exc
+            reason = exc.strerror or exc
+            raise input_error(calib, f"cannot read the calibration ({reason})") from exc
     if root.exists() and not root.is_dir():
         raise input_error(root, "the capture folder is a file")
     for cam in cameras:

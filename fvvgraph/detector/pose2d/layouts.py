@@ -106,8 +106,8 @@ class LayoutMapping:
         conf = np.asarray(confidence, dtype=np.float64)
         lead = pts.shape[:-2]
         J = self.target.n_joints
-        out_p = np.full(lead + (J, 2), np.nan)
-        out_c = np.zeros(lead + (J,))
+        out_p = np.full((*lead, J, 2), np.nan)
+        out_c = np.zeros((*lead, J))
         for t, s in self.copies():
             out_p[..., t, :] = pts[..., s, :]
             out_c[..., t] = conf[..., s]

@@ -54,16 +54,18 @@ def bundled_model(name: str = DEFAULT_MODEL) -> Path:
     """Path of a bundled model by name (``'tfpose_mobilenet_thin'``, ``'pose_landmark_lite'``)."""
     key = name.removesuffix(".onnx")
     if key not in BUNDLED_MODELS:
-        raise InputError(f"unknown bundled model {name!r}; expected one of {sorted(BUNDLED_MODELS)}")
+        raise InputError(
+            f"unknown bundled model {name!r}; expected one of {sorted(BUNDLED_MODELS)}"
+        )
     return _MODELS_DIR / BUNDLED_MODELS[key]
 
 
 def _resolve_model(model: str | os.PathLike[str] | None) -> Path:
     if model is None:
         return bundled_model()
-    if isinstance(model, str) and model.removesuffix(".onnx") in BUNDLED_MODELS:
-        if not Path(model).exists():
-            return bundled_model(model)
+    named = isinstance(model, str) and model.removesuffix(".onnx") in BUNDLED_MODELS
+    if named and not Path(model).exists():
+        return bundled_model(str(model))
     return Path(model)
 
 

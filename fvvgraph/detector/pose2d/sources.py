@@ -191,8 +191,9 @@ def discover_sources(
 ) -> list[FrameSource]:
     """The cameras named by ``paths``: videos, image folders, or folders holding several of them.
 
-    A :class:`FrameSource` is passed through as it is. A folder holding ``videos/`` or ``images/`` (a capture folder), video files, or one image
-    folder per camera stands for all of them. Cameras whose names are the same once normalised
+    A :class:`FrameSource` is passed through as it is. A folder holding ``videos/`` or
+    ``images/`` (a capture folder), video files, or one image folder per camera stands for all
+    of them. Cameras whose names are the same once normalised
     (:func:`~fvvgraph.conventions.normalise_camera_name`) are refused.
     """
     if not paths:

@@ -56,7 +56,7 @@ def pick_performer(
     image_size: tuple[int, int],
     previous: tuple[np.ndarray, np.ndarray] | None = None,
     *,
-    max_jump: float = 0.5,
+    max_jump: float = 0.25,
 ) -> int | None:
     """Index of the performer among ``people``, or None.
 
@@ -66,10 +66,14 @@ def pick_performer(
         Everyone found in one image (full-image pixels).
     image_size : (width, height) int, pixels
     previous : ((J, 2) float, (J,) float), optional
-        The performer's keypoints in the previous frame. When given, the person closest to them
-        (:func:`same_person_distance`) is the performer if closer than ``max_jump`` (a fraction
-        of the performer's size); else nobody is (the caller starts afresh).
+        The performer's keypoints in the previous frame. When given, the performer is, among the
+        people closer than ``max_jump`` (a fraction of the performer's size, by
+        :func:`same_person_distance`), the one with the most joints within half that distance
+        of their previous place (then the closest); nobody if none is that close (the caller
+        starts afresh).
     max_jump : float
+        A quarter of the body's box diagonal by default: a performer moves far less between
+        frames, a bystander beside them is farther away.
 
     Notes
     -----
@@ -81,9 +85,21 @@ def pick_performer(
     if not people:
         return None
     if previous is not None:
-        dist = [same_person_distance(p, *previous) for p in people]
-        best = int(np.argmin(dist))
-        return best if dist[best] < max_jump else None
+        # Most joints in agreement first: a fragment of the performer (a few joints the decoder
+        # could not attach) agrees closely but on fewer joints than the whole person does.
+        best, best_key = None, (0, 0.0)
+        size = max(person_size(*previous), 1.0)
+        for n, p in enumerate(people):
+            dist = same_person_distance(p, *previous)
+            if not dist < max_jump:
+                continue
+            both = _usable(p.points, p.confidence) & _usable(*previous)
+            gap = np.linalg.norm(p.points[both] - previous[0][both], axis=-1)
+            near = gap < 0.5 * max_jump * size
+            key = (int(near.sum()), -dist)
+            if best is None or key > best_key:
+                best, best_key = n, key
+        return best
     w, h = image_size
     half_diag = 0.5 * float(np.hypot(w, h))
     scores = []

@@ -64,7 +64,8 @@ def test_corrupt_video_leaves_nothing_behind(tmp_path: Path, videos: list[Path])
     shutil.copy(videos[0], tmp_path / "in" / "cam01.mp4")
     out = tmp_path / "cap"
     with pytest.raises(InputError, match=r"cam03\.mp4: "):
-        estimate_capture([tmp_path / "in"], out, model="pose_landmark_lite", bootstrap="whole-image")
+        estimate_capture([tmp_path / "in"], out, model="pose_landmark_lite",
+                         bootstrap="whole-image")
     assert not (out / "keypoints").exists()
 
 

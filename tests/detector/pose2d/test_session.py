@@ -35,7 +35,7 @@ def test_requested_provider_short_name_and_unknown() -> None:
 
 
 def test_missing_and_corrupt_model_files(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="nothere.onnx: model file not found"):
+    with pytest.raises(InputError, match=r"nothere\.onnx: model file not found"):
         open_session(tmp_path / "nothere.onnx")
     bad = tmp_path / "broken.onnx"
     bad.write_bytes(b"\x08\x07 this is not a protobuf" * 10)

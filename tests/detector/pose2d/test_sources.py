@@ -64,7 +64,7 @@ def test_discover_capture_folders(tmp_path: Path, pose2sim_videos: Path) -> None
     assert [s.name for s in discover_sources([tmp_path])] == ["cam01", "cam02"]
     (tmp_path / "videos" / "cam_1.mp4").write_bytes((tmp_path / "videos" / "cam01.mp4")
                                                      .read_bytes())
-    with pytest.raises(InputError, match="'cam_1' is the same as .*cam01.mp4's once normalised"):
+    with pytest.raises(InputError, match=r"'cam_1' is the same as .*cam01\.mp4's once normalised"):
         discover_sources([tmp_path])
     with pytest.raises(InputError, match="no such video file or image folder"):
         discover_sources([tmp_path / "missing.mp4"])

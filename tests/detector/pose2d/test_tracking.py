@@ -54,3 +54,12 @@ def test_track_update(found: bool) -> None:
     assert track.active
     track.update(det if found else None)
     assert track.active is found
+
+
+def test_whole_person_beats_a_fragment_of_it() -> None:
+    # The decoder may leave a few joints of the performer as a separate "person".
+    whole = _person(500, 900, 700)
+    fragment = Detection(np.where(np.arange(25)[:, None] < 6, whole.points + 1.0, np.nan),
+                         np.where(np.arange(25) < 6, 0.8, 0.0), 0.5)
+    noisy = Detection(whole.points + 15.0, whole.confidence, 1.0)
+    assert pick_performer([fragment, noisy], SIZE, (whole.points, whole.confidence)) == 1

@@ -1,0 +1,27 @@
+"""Demo step: the virtual studio and the paper's own measure (ROC/AUC against ground truth)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+__all__ = ["step"]
+
+
+def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
+    """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``."""
+    from fvvgraph.detector.evaluate import EvaluationConfig, evaluate, mean_auc
+    from fvvgraph.report.evaluation import write_report
+
+    config = EvaluationConfig()
+    with progress("virtual studio", None) as advance:
+        evaluation = evaluate(config, progress=lambda stage, n: advance(n))
+    folder = out / "evaluate"
+    written = write_report(evaluation, folder)
+    means = {
+        preset: {"self_similarity": mean_auc(aucs, self_only=True),
+                 "all_pairs": mean_auc(aucs, self_only=False)}
+        for preset, aucs in evaluation.auc.items()
+    }
+    return {"report": str(folder), "files": [p.name for p in written],
+            "mean_auc": means, "paper": {"self_similarity": 0.988, "all_pairs": 0.972}}

@@ -1,0 +1,58 @@
+"""``fvvgraph evaluate``: a small run end to end, determinism, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from fvvgraph.cli import main
+
+pytestmark = [pytest.mark.network, pytest.mark.slow]
+
+_SMALL = ["--length-scale", "0.35", "--cameras", "8", "--noise-levels", "0", "20"]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, mocap_takes):
+    out = tmp_path_factory.mktemp("report")
+    assert main(["evaluate", "--out", str(out), *_SMALL, "--seed", "3"]) == 0
+    return out
+
+
+def test_report_files_and_metrics(report):
+    names = {p.name for p in report.iterdir()}
+    assert {
+        "metrics.json",
+        "table1.md",
+        "table1.html",
+        "fig4_heatmaps.png",
+        "fig5_window_sweep.png",
+        "fig6_roc.png",
+        "auc_vs_noise.png",
+        "auc_vs_window.png",
+    } <= names
+    metrics = json.loads((report / "metrics.json").read_text())
+    assert metrics["format"] == "fvvgraph.evaluation" and metrics["version"] == 1
+    assert metrics["seed"] == 3 and metrics["parameters"]["n_cameras"] == 8
+    for preset in ("paper", "default"):
+        entry = metrics["presets"][preset]
+        assert 0.5 < entry["self_auc_mean"] <= 1.0
+        assert 0.5 < entry["all_pairs_auc_mean"] <= 1.0
+        assert [r["window"] for r in entry["window_sweep"]] == [0, 1, 2, 3, 4]
+        assert [r["noise_px"] for r in entry["noise_sweep"]] == [0.0, 20.0]
+    assert "paper" in (report / "table1.md").read_text()
+    assert (report / "fig4_heatmaps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_same_seed_same_metrics(report, tmp_path):
+    assert main(["evaluate", "--out", str(tmp_path), *_SMALL, "--seed", "3"]) == 0
+    assert (tmp_path / "metrics.json").read_bytes() == (report / "metrics.json").read_bytes()
+
+
+@pytest.mark.parametrize(
+    "args", [["--noise", "loud"], ["--cameras", "1"]], ids=["noise-word", "one-camera"]
+)
+def test_bad_input_exits_2(tmp_path, capsys, args):
+    assert main(["evaluate", "--out", str(tmp_path), *args]) == 2
+    assert "error" in capsys.readouterr().err
