@@ -45,6 +45,12 @@ class Clip:
         ``reprojection_px (F, J)``); saved with the clip.
     source : str
         Where the clip came from (a file path, ``"test.bvh[120:300]"``), for messages.
+    take : str
+        The take (recording) the clip was cut from; ``""`` when the clip is a whole take. Clips
+        of one take share its timeline: the graph joins neighbours and the detector does not
+        count the recording's own continuity as a match.
+    take_start : int, frames
+        Where the clip's first frame lies in its take.
     """
 
     positions: np.ndarray
@@ -55,6 +61,8 @@ class Clip:
     labels: tuple[str, ...] = ()
     extras: Mapping[str, np.ndarray] = field(default_factory=dict)
     source: str = ""
+    take: str = ""
+    take_start: int = 0
 
     def __post_init__(self) -> None:
         where = f"clip '{self.name}'" + (f" ({self.source})" if self.source else "")
@@ -99,6 +107,10 @@ class Clip:
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "labels", tuple(str(label) for label in self.labels))
         object.__setattr__(self, "extras", MappingProxyType(extras))
+        if int(self.take_start) < 0:
+            raise input_error(where, f"must be >= 0, got {self.take_start}", field="'take_start'")
+        object.__setattr__(self, "take", str(self.take))
+        object.__setattr__(self, "take_start", int(self.take_start))
 
     @property
     def n_frames(self) -> int:
@@ -126,7 +138,8 @@ class Clip:
 
     def slice(self, start: int, stop: int, name: str | None = None,
               labels: tuple[str, ...] | None = None) -> Clip:
-        """Frames ``[start, stop)`` as a new clip (extras sliced too)."""
+        """Frames ``[start, stop)`` as a new clip (extras sliced too; ``take`` and ``take_start``
+    say where it lies in the take it was cut from)."""
         if not (0 <= start < stop <= self.n_frames):
             raise InputError(
                 f"clip '{self.name}': frame range [{start}, {stop}) is outside [0, {self.n_frames})"
@@ -139,6 +152,8 @@ class Clip:
             name=name if name is not None else f"{self.name}[{start}:{stop}]",
             labels=self.labels if labels is None else labels,
             source=f"{self.source or self.name}[{start}:{stop}]",
+            take=self.take or self.name,
+            take_start=self.take_start + start,
         )
 
     def with_(self, **changes: Any) -> Clip:
@@ -159,6 +174,8 @@ def save_clip(clip: Clip, path: str | os.PathLike[str]) -> Path:
         "fps": clip.fps,
         "labels": list(clip.labels),
         "source": clip.source,
+        "take": clip.take,
+        "take_start": clip.take_start,
         "layout": clip.layout.to_dict(),
         "units": "metres, Y up",
     }
@@ -203,5 +220,7 @@ def load_clip(path: str | os.PathLike[str]) -> Clip:
         layout=layout,
         labels=tuple(meta.get("labels", ())),
         extras=extras,
-        source=str(path),
+        source=str(meta.get("source") or path),
+        take=str(meta.get("take", "")),
+        take_start=int(meta.get("take_start", 0)),
     )

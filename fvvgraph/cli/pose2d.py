@@ -60,9 +60,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--threads must be 0 or more, got {args.threads}")
     sources = discover_sources(args.inputs)
     frames = [s.n_frames for s in sources]
-    total = None if any(n is None for n in frames) else sum(
-        min(n, args.max_frames) if args.max_frames else n for n in frames  # type: ignore[type-var]
-    )
+    total: int | None = None
+    if all(n is not None for n in frames):
+        total = sum(min(n or 0, args.max_frames or (n or 0)) for n in frames)
     with progress_callback("pose2d", total) as advance:
         out = estimate_capture(
             sources, args.out, calibration=args.calibration, model=args.model,

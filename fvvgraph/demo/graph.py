@@ -46,7 +46,7 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     if graph.prune_report is not None:
         atomic_write_text(folder / "prune_report.txt", graph.prune_report.format() + "\n")
 
-    labels_seen = []
+    labels_seen: list[str] = []
     for clip_name, _, _ in walk_segments(graph, walk):
         label = graph.clip(clip_name).labels[0] if graph.clip(clip_name).labels else clip_name
         if not labels_seen or labels_seen[-1] != label:

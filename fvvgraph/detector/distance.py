@@ -21,7 +21,14 @@ from fvvgraph.detector.align import check_translation
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import InputError
 
-__all__ = ["TILE_BYTES", "frame_distances", "per_joint_mm"]
+__all__ = [
+    "TILE_BYTES",
+    "frame_distances",
+    "per_joint_mm",
+    "prepare_frames",
+    "score_tile",
+    "tile_side",
+]
 
 log = logging.getLogger(__name__)
 
@@ -125,6 +132,47 @@ def _tile(
     return score
 
 
+def tile_side(n_joints: int, tile_bytes: int = TILE_BYTES) -> int:
+    """Side (frames) of the square tiles :func:`frame_distances` scores at once.
+
+    Tiles start at multiples of the side, from frame 0 of both clips; a faster engine that must
+    reproduce these scores bit for bit needs the same grid (BLAS sums depend on a tile's shape).
+    """
+    return max(1, int(np.sqrt(tile_bytes / (8 * _TEMPORARIES * n_joints))))
+
+
+def prepare_frames(positions: np.ndarray, alignment: str) -> tuple[np.ndarray, np.ndarray]:
+    """The coordinates :func:`frame_distances` scores, and their validity mask.
+
+    Parameters
+    ----------
+    positions : (F, J, 3) float, metres
+    alignment : {'centroid', 'floor'}
+
+    Returns
+    -------
+    coords : (3, J, F) float64, metres
+        Each frame moved by its own centroid (height too for ``"centroid"``); missing joints 0.
+    valid : (J, F) bool
+    """
+    floor = check_translation(alignment) == "floor"
+    return _prepare(np.asarray(positions, dtype=np.float64), centre_height=not floor)
+
+
+def score_tile(
+    a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, *, floor: bool,
+    rescale: bool, complete: bool,
+) -> np.ndarray:
+    """The static scores of one tile exactly as :func:`frame_distances` computes them.
+
+    ``a (3, J, ti)`` and ``b (3, J, tj)`` are slices of :func:`prepare_frames` coordinates,
+    ``va``, ``vb`` their masks; ``complete`` must be the flag of the :func:`frame_distances`
+    tile the cells belong to (whether all of its frames have every joint). Returns
+    ``(ti, tj)`` float64, metres summed over joints, NaN below 3 common joints.
+    """
+    return _tile(a, va, b, vb, floor=floor, rescale=rescale, complete=complete)
+
+
 def frame_distances(
     a: Clip | np.ndarray,
     b: Clip | np.ndarray,
@@ -190,7 +238,7 @@ def frame_distances(
     ca, ma = _prepare(pa, centre_height=not floor)
     cb, mb = (ca, ma) if symmetric else _prepare(pb, centre_height=not floor)
     n_joints, fa, fb = pa.shape[1], pa.shape[0], pb.shape[0]
-    side = max(1, int(np.sqrt(tile_bytes / (8 * _TEMPORARIES * n_joints))))
+    side = tile_side(n_joints, tile_bytes)
     out = np.empty((fa, fb))
     rescale = p.missing_joints == "rescale"
     for i0 in range(0, fa, side):

@@ -50,6 +50,8 @@ class ClipInfo:
     layout: str
     labels: tuple[str, ...] = ()
     path: str | None = None
+    take: str = ""
+    take_start: int = 0
 
 
 @dataclass(frozen=True)
@@ -174,6 +176,7 @@ def write_matches(
             "path": None if clip_path is None else _relative(clip_path, out.parent),
             "frames": info.frames, "fps": info.fps, "joints": info.joints,
             "layout": info.layout, "labels": list(info.labels),
+            "take": info.take, "take_start": info.take_start,
         })
     pairs = []
     for p in matchset.pairs:
@@ -250,6 +253,8 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
             name=r.get(c, "name", str, where), frames=r.get(c, "frames", int, where),
             fps=float(r.get(c, "fps", num, where)), joints=r.get(c, "joints", int, where),
             layout=r.get(c, "layout", str, where), labels=tuple(labels), path=clip_path,
+            take=r.get(c, "take", str, where, optional=True) or "",
+            take_start=r.get(c, "take_start", int, where, optional=True) or 0,
         ))
     n = len(clips)
     pairs = []

@@ -6,7 +6,11 @@ of clips ``(a, b)``, ``a <= b`` in input order, each clip with itself included:
 1. ``S_s = frame_distances(a, b, preset)`` and ``S_w = temporal_filter(S_s, window)``
    (:func:`filtered_matrices`).
 2. **Candidates**: finite cells of ``S_w``; for a clip with itself only ``j - i > self_exclusion``
-   (the matrix is symmetric and cells near the diagonal are trivial matches).
+   (the matrix is symmetric and cells near the diagonal are trivial matches). Two clips cut from
+   one take (the same non-empty :attr:`Clip.take <fvvgraph.clip.Clip.take>`) share its timeline:
+   cells whose take frames lie within ``self_exclusion`` of each other,
+   ``|(take_start_a + i) - (take_start_b + j)| <= self_exclusion``, are the recording's own
+   continuity, not matches (:func:`take_offset`).
 3. **Threshold**: one value in metres summed over joints for all pairs (:class:`Threshold`); a
    quantile is taken over the candidate cells of every pair compared.
 4. **Match points**: candidates with ``S_w(i, j) <= threshold`` and, with ``local_minima``, no
@@ -59,6 +63,7 @@ __all__ = [
     "matches_table",
     "n_frame_pairs",
     "read_matches",
+    "take_offset",
     "write_matches",
 ]
 
@@ -136,12 +141,31 @@ def n_frame_pairs(clips: Sequence[Clip]) -> int:
     return sum(clips[a].n_frames * clips[b].n_frames for a, b in clip_pairs(len(clips)))
 
 
-def candidate_mask(scores: np.ndarray, same_clip: bool, self_exclusion: int) -> np.ndarray:
-    """``(Fa, Fb) bool``: finite cells that may be match points (``j - i > self_exclusion``
-    for a clip with itself)."""
+def take_offset(a: Clip, b: Clip) -> int | None:
+    """``b.take_start - a.take_start`` for two different clips cut from one take, else None.
+
+    Frame ``j`` of ``b`` is frame ``j + offset`` of ``a``'s timeline.
+    """
+    if a is b or not a.take or a.take != b.take:
+        return None
+    return b.take_start - a.take_start
+
+
+def candidate_mask(scores: np.ndarray, same_clip: bool, self_exclusion: int,
+                   offset: int | None = None) -> np.ndarray:
+    """``(Fa, Fb) bool``: finite cells that may be match points.
+
+    For a clip with itself (``same_clip``) only ``j - i > self_exclusion``; for two clips of one
+    take (``offset`` from :func:`take_offset`) not ``|i - (j + offset)| <= self_exclusion``.
+    """
     mask = ~np.isnan(scores)
     if same_clip:
         mask &= np.triu(np.ones(scores.shape, dtype=bool), self_exclusion + 1)
+    elif offset is not None:
+        # the band is a diagonal strip: cheap to cut out of the (rarely touched) overlap only
+        rows = np.arange(scores.shape[0])[:, None]
+        cols = np.arange(scores.shape[1])[None, :] + offset
+        mask &= np.abs(rows - cols) > self_exclusion
     return mask
 
 
@@ -257,7 +281,8 @@ def match_points_from_matrices(
     if [(a, b) for a, b, _ in matrices] != expected:
         raise InputError(f"match points: expected matrices for the pairs {expected}")
     n_joints = clips[0].n_joints
-    masks = [candidate_mask(m, a == b, p.self_exclusion) for a, b, m in matrices]
+    masks = [candidate_mask(m, a == b, p.self_exclusion, take_offset(clips[a], clips[b]))
+             for a, b, m in matrices]
     cut = thr.metres(n_joints, [m[k] for (_, _, m), k in zip(matrices, masks, strict=True)])
     columns: dict[str, list[np.ndarray]] = {k: [] for k in
                                             ("a", "i", "b", "j", "score", "yaw", "offset_x",
@@ -286,7 +311,7 @@ def match_points_from_matrices(
                                            "value": thr.value, "metres": cut})
     infos = tuple(
         ClipInfo(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
-                 c.source or None)
+                 c.source or None, c.take, c.take_start)
         for c in clips
     )
     return MatchSet(infos, parameters, tuple(pairs),

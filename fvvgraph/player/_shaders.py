@@ -109,9 +109,9 @@ GRID = {
 uniform mat4 u_vp;
 uniform vec3 u_offset;
 in vec3 in_pos;
-out float v_dist;
+out vec2 v_floor;
 void main() {
-    v_dist = length(in_pos.xz);
+    v_floor = in_pos.xz;  // the distance is taken per fragment: a line's ends are both far out
     gl_Position = u_vp * vec4(in_pos + u_offset, 1.0);
 }
 """,
@@ -120,11 +120,12 @@ void main() {
 uniform vec3 u_colour;
 uniform vec3 u_background;
 uniform vec2 u_fade;        // distances from the grid's centre where fading starts and ends
-in float v_dist;
+in vec2 v_floor;
 out vec4 f_colour;
 void main() {
     // Fading into the background hides the far lines' moire and the grid's edge.
-    f_colour = vec4(mix(u_colour, u_background, smoothstep(u_fade.x, u_fade.y, v_dist)), 1.0);
+    float fade = smoothstep(u_fade.x, u_fade.y, length(v_floor));
+    f_colour = vec4(mix(u_colour, u_background, fade), 1.0);
 }
 """,
 }

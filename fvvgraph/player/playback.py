@@ -18,6 +18,7 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -55,12 +56,15 @@ def root_point(pose: np.ndarray, layout: SkeletonLayout) -> np.ndarray:
     The root is the mid-hip joint when the layout has one (``MidHip``, ``Hips``), else the middle
     of the hips, else the layout's first root joint; NaN if it is missing.
     """
-    idx = _root_indices(layout)
-    point = np.nanmean(pose[list(idx)], axis=0) if np.isfinite(pose[list(idx)]).any() else \
-        np.full(3, np.nan)
+    joints = pose[list(_root_indices(layout))]
+    joints = joints[np.isfinite(joints).all(axis=1)]
+    if not len(joints):
+        return np.full(3, np.nan)
+    point = joints.mean(axis=0)
     return np.array([point[0], 0.0, point[2]])
 
 
+@lru_cache(maxsize=16)
 def _root_indices(layout: SkeletonLayout) -> tuple[int, ...]:
     names = set(layout.joints)
     for name in _ROOT_NAMES:

@@ -281,7 +281,7 @@ class Renderer:
         prog["u_offset"].value = (ox, 0.0, oz)
         prog["u_colour"].value = _GRID_COLOUR
         prog["u_background"].value = BACKGROUND
-        prog["u_fade"].value = (3.0, 10.0)
+        prog["u_fade"].value = (3.0, 9.0)
         self._grid_vao.render(self.ctx.LINES)
 
     def _draw_skeleton(self, scene: Scene, buffers: _LayoutBuffers, vp: bytes) -> None:

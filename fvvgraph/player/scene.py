@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -24,6 +25,7 @@ __all__ = [
     "Scene",
     "bone_colours",
     "joint_colours",
+    "joint_side",
     "make_scene",
     "orbit_camera",
 ]
@@ -66,9 +68,9 @@ class Camera:
         target = tuple(float(v) for v in self.target)
         if len(eye) != 3 or len(target) != 3:
             raise InputError(f"camera: 'eye' and 'target' must have 3 values, got {eye}, {target}")
-        if not (np.isfinite(eye).all() and np.isfinite(target).all()):
+        if not all(math.isfinite(v) for v in (*eye, *target)):
             raise InputError(f"camera: 'eye' and 'target' must be finite, got {eye}, {target}")
-        if np.allclose(eye, target):
+        if max(abs(e - t) for e, t in zip(eye, target, strict=True)) < 1e-9:
             raise InputError(f"camera: 'eye' and 'target' must differ, both are {eye}")
         if not 1.0 <= self.fov_y <= 170.0:
             raise InputError(f"camera: 'fov_y' must be in [1, 170] degrees, got {self.fov_y}")
@@ -157,15 +159,31 @@ def orbit_camera(target: Sequence[float], azimuth: float, *, distance: float = 4
     return Camera(eye=eye, target=(tx, ty, tz), fov_y=fov_y)
 
 
+def joint_side(layout: SkeletonLayout, joint: int) -> str:
+    """``'L'``, ``'R'`` or ``'C'`` for a joint: OpenPose-style ``LWrist`` names as
+    :meth:`SkeletonLayout.side` tells them, and BVH-style ``LeftArm`` / ``RightUpLeg`` too."""
+    side = layout.side(joint)
+    if side != "C":
+        return side
+    name = layout.joints[joint].lower()
+    for prefix, found in (("left", "L"), ("right", "R")):
+        if name.startswith(prefix) or name.startswith(prefix[0] + "_"):
+            return found
+    return "C"
+
+
+@lru_cache(maxsize=16)
 def joint_colours(layout: SkeletonLayout) -> np.ndarray:
-    """``(J, 3) float32`` RGB in [0, 1] per joint, by side (:data:`SIDE_COLOURS`)."""
-    return np.array([SIDE_COLOURS[layout.side(j)] for j in range(layout.n_joints)],
-                    dtype=np.float32).reshape(-1, 3)
+    """``(J, 3) float32`` RGB in [0, 1] per joint, by side (:data:`SIDE_COLOURS`); read-only."""
+    colours = np.array([SIDE_COLOURS[joint_side(layout, j)] for j in range(layout.n_joints)],
+                       dtype=np.float32).reshape(-1, 3)
+    colours.flags.writeable = False
+    return colours
 
 
 def bone_colours(layout: SkeletonLayout) -> np.ndarray:
     """``(B, 3) float32`` RGB per bone: the side of its end joint (limbs take their side)."""
-    return np.array([SIDE_COLOURS[layout.side(end)] for _, end in layout.bones],
+    return np.array([SIDE_COLOURS[joint_side(layout, end)] for _, end in layout.bones],
                     dtype=np.float32).reshape(-1, 3)
 
 
@@ -215,11 +233,14 @@ class Scene:
         joints.flags.writeable = False
         colours = np.asarray(self.colours, dtype=np.float32).reshape(-1, 3)
         if colours.size == 0:
-            colours = joint_colours(self.layout)
+            colours = joint_colours(self.layout)  # shared and read-only
         elif colours.shape != (self.layout.n_joints, 3):
             raise InputError(
                 f"scene: 'colours' must be ({self.layout.n_joints}, 3), got {colours.shape}"
             )
+        else:
+            colours = colours.copy()
+            colours.flags.writeable = False
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "colours", colours)
         object.__setattr__(self, "hud", tuple(str(line) for line in self.hud))

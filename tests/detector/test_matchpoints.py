@@ -315,3 +315,25 @@ def test_presets_are_complete() -> None:
         Preset("x", "x", missing_joints="drop")
     with pytest.raises(InputError, match="'window' must be an integer >= 0"):
         Preset("x", "x", window=-1)
+
+
+def test_clips_cut_from_one_take_do_not_match_their_own_continuity(rng) -> None:
+    """Neighbours in a take meet at their shared boundary: that is the recording, not a match."""
+    from fvvgraph.detector.matchpoints import take_offset
+
+    steps = np.cumsum(rng.normal(scale=0.05, size=(60, 25, 3)), axis=0)
+    from fvvgraph.skeleton import BODY_25
+
+    take = Clip(steps, np.ones((60, 25)), 30.0, "take", BODY_25)
+    first, second = take.slice(0, 30, name="first"), take.slice(30, 60, name="second")
+    assert take_offset(first, second) == 30 and take_offset(first, first) is None
+    other = second.with_(name="other", take="another_take")
+    assert take_offset(first, other) is None
+    scores = np.ones((30, 30))
+    band = candidate_mask(scores, False, 10, take_offset(first, second))
+    i, j = np.nonzero(~band)
+    assert (np.abs(i - (j + 30)) <= 10).all() and (~band).sum() == sum(range(1, 11))
+    matches = find_match_points([first, second], "paper", threshold="1e9")
+    cross = matches.matches["a"] != matches.matches["b"]
+    take_gap = np.abs(matches.matches["i"][cross] - (matches.matches["j"][cross] + 30))
+    assert take_gap.min() > 10

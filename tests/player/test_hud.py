@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from fvvgraph.errors import InputError
-from fvvgraph.player.hud import glyph_atlas, layout_text
+from fvvgraph.player.hud import GlyphAtlas, glyph_atlas, layout_text
 
 
-def _cell(atlas, char):
+def _cell(atlas: GlyphAtlas, char: str) -> np.ndarray:
     k = atlas.index(char)
     w, h = atlas.cell
     r, c = divmod(k, atlas.columns)

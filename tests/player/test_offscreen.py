@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,8 @@ def _cut_player(transition: str) -> Player:
 
 
 def _mask(renderer: Renderer, scene: Scene) -> np.ndarray:
-    empty = Scene(np.full_like(scene.joints, np.nan), scene.layout, scene.camera)
+    empty = Scene(np.full_like(scene.joints, np.nan), scene.layout, scene.camera,
+                  grid_origin=scene.grid_origin)
     diff = np.abs(renderer.render(scene).astype(int) - renderer.render(empty).astype(int))
     return diff.max(axis=2) > 24
 
@@ -117,7 +119,7 @@ def test_bad_previews_are_refused_before_rendering(tmp_path: Path, name: str,
 
 
 def test_a_failing_video_leaves_nothing_behind(tmp_path: Path) -> None:
-    def frames():
+    def frames() -> Iterator[np.ndarray]:
         yield np.zeros((32, 32, 3), dtype=np.uint8)
         yield np.zeros((16, 16, 3), dtype=np.uint8)
 

@@ -9,20 +9,21 @@ from _figures import pose
 from fvvgraph.errors import InputError
 from fvvgraph.player.renderer import Renderer
 from fvvgraph.player.scene import Camera, Scene
-from fvvgraph.skeleton import BODY_25, COCO_17
+from fvvgraph.skeleton import BODY_25, COCO_17, SkeletonLayout
 
 SIZE = (240, 180)
 CAMERA = Camera(eye=(0.8, 1.3, 3.6), target=(0.0, 1.0, 0.0))
 
 
 def _scene(joints: np.ndarray, mode: str = "skeleton", hud: tuple[str, ...] = (),
-           layout=BODY_25) -> Scene:
+           layout: SkeletonLayout = BODY_25) -> Scene:
     return Scene(joints, layout, CAMERA, mode=mode, hud=hud)
 
 
 def _figure_mask(renderer: Renderer, scene: Scene) -> np.ndarray:
     """Pixels where the figure is: the frame differs from the same scene with no joints."""
-    empty = Scene(np.full_like(scene.joints, np.nan), scene.layout, scene.camera, mode=scene.mode)
+    empty = Scene(np.full_like(scene.joints, np.nan), scene.layout, scene.camera, mode=scene.mode,
+                  grid_origin=scene.grid_origin)
     diff = np.abs(renderer.render(scene).astype(int) - renderer.render(empty).astype(int))
     return diff.max(axis=2) > 24
 
@@ -126,3 +127,16 @@ def test_msaa_and_layout_switches(gl_context: object) -> None:
 def test_bad_renderer_settings_are_refused(gl_context: object, kwargs: dict, match: str) -> None:
     with pytest.raises(InputError, match=match):
         Renderer(gl_context, **kwargs)  # type: ignore[arg-type]
+
+
+def test_ground_grid_is_drawn_under_the_figure_and_fades_away(renderer: Renderer) -> None:
+    from fvvgraph.player.renderer import BACKGROUND
+
+    empty = renderer.render(_scene(np.full((BODY_25.n_joints, 3), np.nan)))
+    background = np.round(np.array(BACKGROUND) * 255)
+    lines = np.abs(empty.astype(int) - background).max(axis=2) > 12
+    feet = np.round(CAMERA.project(np.array([0.0, 0.0, 0.0]), SIZE)).astype(int)
+    near = lines[feet[1] - 20:feet[1] + 20, feet[0] - 30:feet[0] + 30]
+    assert near.mean() > 0.05  # grid lines around the figure's feet
+    horizon = CAMERA.project(np.array([0.0, 0.0, -40.0]), SIZE)[1]
+    assert not lines[: int(horizon) - 2].any()  # nothing above the far floor

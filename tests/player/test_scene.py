@@ -12,8 +12,16 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from fvvgraph.errors import InputError
-from fvvgraph.player.scene import Camera, Scene, joint_colours, make_scene, orbit_camera
-from fvvgraph.skeleton import BODY_25
+from fvvgraph.player.scene import (
+    SIDE_COLOURS,
+    Camera,
+    Scene,
+    joint_colours,
+    joint_side,
+    make_scene,
+    orbit_camera,
+)
+from fvvgraph.skeleton import BODY_25, SkeletonLayout
 
 
 def test_target_projects_to_the_image_centre() -> None:
@@ -79,3 +87,10 @@ def test_make_scene_frames_the_pose_and_colours_by_side() -> None:
     assert colours[left, 2] > colours[left, 0] and colours[right, 0] > colours[right, 2]
     assert scene.hud == ("hello",)
     assert not scene.joints.flags.writeable
+
+
+def test_bvh_style_names_get_their_sides() -> None:
+    layout = SkeletonLayout("bvh", ("Hips", "LeftUpLeg", "RightUpLeg", "Spine", "l_hand"),
+                            (-1, 0, 0, 0, 3))
+    assert [joint_side(layout, j) for j in range(5)] == ["C", "L", "R", "C", "L"]
+    assert_allclose(joint_colours(layout)[1], SIDE_COLOURS["L"])

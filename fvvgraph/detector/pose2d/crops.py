@@ -117,13 +117,13 @@ def _box_sum(image: np.ndarray, factor: int) -> np.ndarray:
     """
     h = (image.shape[0] // factor) * factor
     w = (image.shape[1] // factor) * factor
-    dtype = np.uint32 if factor > 16 or image.dtype != np.uint8 else np.uint16
+    dtype: type[np.generic] = np.uint16 if factor <= 16 and image.dtype == np.uint8 else np.uint32
     if image.dtype.kind == "f":
         dtype = np.float32
-    rows = image[0:h:factor].astype(dtype)
+    rows: np.ndarray = image[0:h:factor].astype(dtype)
     for i in range(1, factor):
         rows += image[i:h:factor]
-    out = rows[:, 0:w:factor].copy()
+    out: np.ndarray = rows[:, 0:w:factor].copy()
     for i in range(1, factor):
         out += rows[:, i:w:factor]
     return out

@@ -217,9 +217,9 @@ def decode_paf(
     conf = np.zeros((P, K))
     for n, p in enumerate(people):
         ids = p[:K].astype(np.intp)
-        found = ids >= 0
-        points[n, found] = all_peaks[ids[found], :2] * stride + (stride - 1) / 2.0
-        conf[n, found] = np.clip(all_peaks[ids[found], 2], 0.0, 1.0)
+        have = ids >= 0
+        points[n, have] = all_peaks[ids[have], :2] * stride + (stride - 1) / 2.0
+        conf[n, have] = np.clip(all_peaks[ids[have], 2], 0.0, 1.0)
     scores = np.array([p[-2] for p in people], dtype=np.float64)
     return PafPeople(points, conf, scores)
 
@@ -233,9 +233,9 @@ def _channels(shape: tuple[int | None, ...], counts: tuple[int, ...]) -> tuple[b
     if len(shape) != 4:
         return None
     if shape[3] in counts:
-        return True, int(shape[3])  # type: ignore[arg-type]
+        return True, int(shape[3] or 0)
     if shape[1] in counts:
-        return False, int(shape[1])  # type: ignore[arg-type]
+        return False, int(shape[1] or 0)
     return None
 
 

@@ -280,8 +280,9 @@ def estimate_keypoints(
     live = list(range(len(cameras)))
     J = BODY_25.n_joints
     while live:
-        images = {n: next(streams[n], None) for n in live}
-        live = [n for n in live if images[n] is not None]
+        frames = {n: next(streams[n], None) for n in live}
+        images = {n: im for n, im in frames.items() if im is not None}
+        live = list(images)
         if not live:
             break
         dets = est.estimate_frame([images[n] for n in live], [tracks[n] for n in live])

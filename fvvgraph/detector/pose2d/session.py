@@ -51,8 +51,8 @@ class TensorInfo:
     @property
     def size(self) -> int | None:
         """Number of elements per sample (batch axis excluded), ``None`` if any axis is dynamic."""
-        dims = self.shape[1:]
-        if any(d is None for d in dims):
+        dims = [d for d in self.shape[1:] if d is not None]
+        if len(dims) != len(self.shape) - 1:
             return None
         return int(np.prod(dims, dtype=np.int64)) if dims else 1
 

@@ -117,11 +117,12 @@ class FrameSource:
 def _read_image(path: Path) -> np.ndarray:
     import av
 
+    errors: tuple[type[BaseException], ...] = (StopIteration, *_av_errors())
     try:
         with av.open(str(path)) as container:
             frame = next(container.decode(video=0))
             return frame.to_ndarray(format="rgb24")
-    except (*_av_errors(), StopIteration) as exc:
+    except errors as exc:
         raise input_error(path, f"cannot read as an image ({exc})") from exc
 
 

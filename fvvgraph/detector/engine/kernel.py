@@ -1,0 +1,176 @@
+"""The compiled scoring kernel (numba): static scores of a block of frame pairs, both cores.
+
+Why a compiled kernel: scoring is 22 square roots and ~300 flops per frame pair; numpy spends
+most of its time writing ``(J, ti, tj)`` temporaries, numba keeps them in registers, releases the
+GIL (``nogil``) so two threads score two tiles at once, and is ~20x faster per core here.
+
+The kernel computes the same quantity as :func:`fvvgraph.detector.distance.frame_distances`
+(yaw-only Kabsch, the preset's translation model, missing joints left out, ``J / J_valid``
+rescaling, NaN below 3 common joints), but not bit for bit: its dot products sum in another
+order and it takes ``cos``/``sin`` of the yaw as ``A / r``, ``B / r``. The engine therefore
+treats its values as exact to within ``tolerance`` (see :func:`block_tolerance`) and settles
+every decision closer than that with :mod:`fvvgraph.detector.engine.exact`. A cell whose yaw is
+ill-conditioned (``r`` tiny against the moments' magnitude, so that rounding could move the yaw
+by more than ~4e-10 rad) is flagged ``degenerate`` and recomputed exactly by the caller.
+
+numba is optional (extra ``scale``); without it the engine scores blocks with the exact numpy
+path, which is slower but gives the same match points.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["DEGENERATE_RATIO", "block_tolerance", "compiled_kernels", "numba_available"]
+
+#: A cell is degenerate when ``hypot(A, B) <= DEGENERATE_RATIO * sum_j r_a r_b``.
+DEGENERATE_RATIO = 1e-4
+# Relative size of the tolerance: errors stay below ~1e-13 of the frames' extent; 1e-9 leaves
+# four orders of magnitude of headroom and still costs nothing (ties that close are rare).
+_TOLERANCE = 1e-9
+_MIN_JOINTS = 3
+
+
+def block_tolerance(extent_a: float, extent_b: float, n_joints: int, incomplete: bool) -> float:
+    """Largest difference (metres) between a kernel score and the direct path's.
+
+    ``extent_*`` is the largest ``sum_j |p_j|`` of a clip's frames
+    (:meth:`~fvvgraph.detector.engine.features.FrameFeatures.extent`); with missing joints the
+    ``J / J_valid`` rescaling can multiply errors by up to ``J / 3``.
+    """
+    scale = n_joints / _MIN_JOINTS if incomplete else 1.0
+    return _TOLERANCE * (extent_a + extent_b) * scale + 1e-300
+
+
+@functools.cache
+def numba_available() -> bool:
+    """Whether numba imports (the compiled kernel is used then)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@functools.cache
+def compiled_kernels() -> dict[str, Callable[..., Any]]:
+    """The numba kernels, compiled on first use (cached on disk by numba)."""
+    import numba
+
+    jit = numba.njit(nogil=True, cache=True, fastmath=False, boundscheck=False)
+
+    @jit
+    def block_complete(ca, ra, r0, r1, cb, rb, c0, c1, out, degen):  # pragma: no cover
+        n_joints = ca.shape[1]
+        nc = c1 - c0
+        big_a = np.empty(nc)
+        big_b = np.empty(nc)
+        g = np.empty(nc)
+        cs = np.empty(nc)
+        sn = np.empty(nc)
+        acc = np.empty(nc)
+        for i in range(r0, r1):
+            big_a[:] = 0.0
+            big_b[:] = 0.0
+            g[:] = 0.0
+            for k in range(n_joints):
+                ax = ca[0, k, i]
+                az = ca[2, k, i]
+                rak = ra[k, i]
+                for j in range(nc):
+                    bx = cb[0, k, c0 + j]
+                    bz = cb[2, k, c0 + j]
+                    big_a[j] += ax * bx + az * bz
+                    big_b[j] += ax * bz - az * bx
+                    g[j] += rak * rb[k, c0 + j]
+            for j in range(nc):
+                r = np.sqrt(big_a[j] * big_a[j] + big_b[j] * big_b[j])
+                if r > 0.0:
+                    cs[j] = big_a[j] / r
+                    sn[j] = big_b[j] / r
+                else:
+                    cs[j] = 1.0
+                    sn[j] = 0.0
+                degen[i - r0, j] = g[j] > 0.0 and r <= 1e-4 * g[j]
+                acc[j] = 0.0
+            for k in range(n_joints):
+                ax = ca[0, k, i]
+                ay = ca[1, k, i]
+                az = ca[2, k, i]
+                for j in range(nc):
+                    bx = cb[0, k, c0 + j]
+                    bz = cb[2, k, c0 + j]
+                    dx = ax - (cs[j] * bx + sn[j] * bz)
+                    dz = az - (cs[j] * bz - sn[j] * bx)
+                    dy = ay - cb[1, k, c0 + j]
+                    acc[j] += np.sqrt(dx * dx + dy * dy + dz * dz)
+            for j in range(nc):
+                out[i - r0, j] = acc[j]
+
+    @jit
+    def cell_masked(ca, va, ra, i, cb, vb, rb, j, floor, rescale):  # pragma: no cover
+        n_joints = ca.shape[1]
+        n = 0.0
+        sax = say = saz = sbx = sby = sbz = 0.0
+        big_a = big_b = g = 0.0
+        for k in range(n_joints):
+            if va[k, i] and vb[k, j]:
+                ax, ay, az = ca[0, k, i], ca[1, k, i], ca[2, k, i]
+                bx, by, bz = cb[0, k, j], cb[1, k, j], cb[2, k, j]
+                n += 1.0
+                sax += ax
+                say += ay
+                saz += az
+                sbx += bx
+                sby += by
+                sbz += bz
+                big_a += ax * bx + az * bz
+                big_b += ax * bz - az * bx
+                g += ra[k, i] * rb[k, j]
+        if n < 3.0:
+            return np.nan, False
+        cos_t = big_a - (sax * sbx + saz * sbz) / n
+        sin_t = big_b - (sax * sbz - saz * sbx) / n
+        g += (abs(sax * sbx) + abs(saz * sbz) + abs(sax * sbz) + abs(saz * sbx)) / n
+        r = np.sqrt(cos_t * cos_t + sin_t * sin_t)
+        if r > 0.0:
+            c = cos_t / r
+            s = sin_t / r
+        else:
+            c = 1.0
+            s = 0.0
+        degenerate = g > 0.0 and r <= 1e-4 * g
+        tx = (sax - c * sbx - s * sbz) / n
+        tz = (saz + s * sbx - c * sbz) / n
+        ty = 0.0 if floor else (say - sby) / n
+        total = 0.0
+        for k in range(n_joints):
+            if va[k, i] and vb[k, j]:
+                bx, bz = cb[0, k, j], cb[2, k, j]
+                dx = ca[0, k, i] - (c * bx + s * bz) - tx
+                dz = ca[2, k, i] - (c * bz - s * bx) - tz
+                dy = ca[1, k, i] - cb[1, k, j] - ty
+                total += np.sqrt(dx * dx + dy * dy + dz * dz)
+        if rescale:
+            total *= n_joints / n
+        return total, degenerate
+
+    @jit
+    def block_masked(ca, va, ra, r0, r1, cb, vb, rb, c0, c1, floor, rescale,
+                     out, degen):  # pragma: no cover
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                value, bad = cell_masked(ca, va, ra, i, cb, vb, rb, j, floor, rescale)
+                out[i - r0, j - c0] = value
+                degen[i - r0, j - c0] = bad
+
+    @jit
+    def cells(ca, va, ra, ii, cb, vb, rb, jj, floor, rescale, out):  # pragma: no cover
+        for m in range(ii.shape[0]):
+            out[m] = cell_masked(ca, va, ra, ii[m], cb, vb, rb, jj[m], floor, rescale)[0]
+
+    return {"block_complete": block_complete, "block_masked": block_masked, "cells": cells}

@@ -1,0 +1,67 @@
+"""Atomic, versioned I/O: nothing half-written, foreign files refused, no pickle."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from fvvgraph._io import atomic_path, load_npz, read_versioned_json, save_npz, write_json
+from fvvgraph.errors import FormatVersionError, InputError
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path) -> None:
+    target = tmp_path / "out.json"
+    write_json(target, {"format": "fvvgraph.x", "version": 1})
+    before = target.read_text()
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("crash mid-write")
+    assert target.read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
+
+
+def test_written_files_have_the_usual_mode(tmp_path) -> None:
+    path = write_json(tmp_path / "a.json", {"format": "fvvgraph.x", "version": 1})
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert os.stat(path).st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_nan_is_refused_in_json(tmp_path) -> None:
+    with pytest.raises(ValueError, match="JSON compliant"):
+        write_json(tmp_path / "a.json", {"x": float("nan")})
+    assert not (tmp_path / "a.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("document", "message"),
+    [
+        ({"format": "other.x", "version": 1}, "'format'"),
+        ({"format": "fvvgraph.x", "version": 7}, "'version'"),
+    ],
+    ids=["format", "version"],
+)
+def test_versioned_json_checks_format_and_version(tmp_path, document: dict, message: str) -> None:
+    path = write_json(tmp_path / "a.json", document)
+    with pytest.raises(FormatVersionError, match=message):
+        read_versioned_json(path, "x")
+
+
+def test_bad_json_names_the_line(tmp_path) -> None:
+    (tmp_path / "bad.json").write_text('{"a": 1,\n "b": }')
+    with pytest.raises(InputError, match=r"bad.json: not valid JSON \(line 2"):
+        read_versioned_json(tmp_path / "bad.json", "x")
+    with pytest.raises(InputError, match="file not found"):
+        read_versioned_json(tmp_path / "none.json", "x")
+
+
+def test_npz_round_trip_refuses_objects(tmp_path) -> None:
+    arrays = {"a": np.arange(6.0).reshape(2, 3), "s": np.array("text")}
+    back = load_npz(save_npz(tmp_path / "a.npz", arrays))
+    np.testing.assert_array_equal(back["a"], arrays["a"])
+    assert str(back["s"]) == "text"
+    with pytest.raises(TypeError, match="pickle"):
+        save_npz(tmp_path / "b.npz", {"o": np.array([{}], dtype=object)})
+    assert not (tmp_path / "b.npz").exists()
