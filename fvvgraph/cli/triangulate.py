@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 from typing import Any
 
@@ -32,9 +31,9 @@ take succeeds.
 
 
 def _default_method() -> str:
-    from fvvgraph.detector.presets import get_preset
+    from fvvgraph.detector.pipeline import default_method
 
-    return get_preset("default").triangulation
+    return default_method()
 
 
 def register(subparsers: Any) -> None:
@@ -71,89 +70,29 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(run=run)
 
 
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_.") or "take"
-
-
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from fvvgraph.cli._progress import progress_callback
-    from fvvgraph.clip import save_clip
-    from fvvgraph.detector.capture import open_capture
-    from fvvgraph.detector.presets import get_preset
-    from fvvgraph.detector.smoothing import smooth_clip
-    from fvvgraph.detector.triangulate import triangulate_keypoints
-    from fvvgraph.detector.triangulation_report import (
-        reprojection_residuals,
-        summarize_triangulation,
-        write_summary,
-    )
-    from fvvgraph.detector.world import to_fvvgraph, world_transform
+    from fvvgraph.detector.pipeline import triangulate_capture, write_takes
+
     from fvvgraph.errors import InputError
 
-    method = args.method or _default_method()
+    # option errors name the option as typed; the library checks the rest
     if args.max_gap < 0:
         raise InputError(f"--max-gap: expected an integer >= 0 frames, got {args.max_gap}")
-    if args.fps is not None and not (np.isfinite(args.fps) and args.fps > 0):
+    if args.fps is not None and not args.fps > 0:
         raise InputError(f"--fps: expected a positive number, got {args.fps}")
+    method = args.method or _default_method()
     if args.refine and method != "robust":
         raise InputError(f"--refine: only the 'robust' method refines, the method is {method!r}")
-    capture = open_capture(args.capture)
-    fps = float(args.fps or capture.fps)
-    if args.lowpass is not None and not (0 < args.lowpass < fps / 2):
-        raise InputError(
-            f"--lowpass: expected a cutoff in (0, {fps / 2:g}) Hz at {fps:g} fps, "
-            f"got {args.lowpass}"
-        )
-    takes = list(args.take or capture.take_names)
-    unknown = [t for t in takes if t not in capture.takes]
-    if unknown:
-        raise InputError(f"{capture.root}: --take: no take {unknown[0]!r}; takes are "
-                         f"{capture.take_names}")
-    up = args.up or capture.up
-
-    results = []
-    for take in takes:
-        with progress_callback(f"reading {take}") as advance:
-            keypoints = capture.read_take(take, args.layout, progress=advance)
-        cameras = capture.cameras.ordered(keypoints.camera_names)
-        transform = world_transform(up, cameras)
-        options: dict[str, Any]
-        if method == "paper":
-            options = {"cutoff": get_preset("paper").confidence_cutoff}
-        else:
-            options = {"layout": keypoints.layout, "refine": args.refine}
-        with progress_callback(f"triangulating {take}", keypoints.n_frames) as advance:
-            if method == "robust":
-                options["progress"] = advance
-            clip, tri = triangulate_keypoints(keypoints, capture.cameras, method=method, fps=fps,
-                                              name=take, **options)
-        extras = dict(clip.extras)
-        for name in ("uncertainty_m", "reasons"):
-            if hasattr(tri, name):
-                extras[name] = getattr(tri, name)
-        clip = clip.with_(positions=to_fvvgraph(clip.positions, transform), extras=extras,
-                          labels=capture.labels.labels_for(take),
-                          source=f"{capture.root}: {clip.source}; {transform.describe()}")
-        clip = smooth_clip(clip, max_gap=args.max_gap, cutoff_hz=args.lowpass)
-        residual = None
-        if method == "paper":
-            residual = reprojection_residuals(tri.positions, keypoints.points, cameras, tri.used,
-                                              distort=False)
-        summary = summarize_triangulation(
-            tri, keypoints.camera_names, keypoints.layout, take=take, method=method, fps=fps,
-            residual_px=residual, positions=clip.positions, filled=clip.extras["filled"],
-            world=transform,
-        )
-        results.append((take, clip, summary))
-
+    results = triangulate_capture(
+        args.capture, method=method, layout=args.layout, fps=args.fps, up=args.up,
+        max_gap=args.max_gap, lowpass_hz=args.lowpass, takes=args.take, refine=args.refine,
+        progress=progress_callback,
+    )
     # Every take succeeded: only now write, each file atomically.
-    args.out.mkdir(parents=True, exist_ok=True)
-    for take, clip, summary in results:
-        base = _safe(take)
-        save_clip(clip, args.out / f"{base}.npz")
-        write_summary(summary, args.out / f"{base}.summary.json")
-        print(summary.format())
-        print(f"  wrote {args.out / (base + '.npz')} and {base}.summary.json")
+    written = write_takes(results, args.out)
+    for result, (clip_path, summary_path) in zip(results, zip(written[::2], written[1::2],
+                                                              strict=True), strict=True):
+        print(result.summary.format())
+        print(f"  wrote {clip_path} and {summary_path.name}")
     return 0

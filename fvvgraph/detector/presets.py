@@ -109,9 +109,14 @@ PRESETS: dict[str, Preset] = {
     "default": Preset(
         name="default",
         description=(
-            "The paper's detector, but only cells that are local minima of their "
+            "The paper's metric on better skeletons and sharper match points: robust "
+            "triangulation (undistorted rays, camera-pair consensus, left/right swap test, "
+            "confidence- and distance-weighted reweighted least squares; 2D joints with "
+            "confidence < 0.2 ignored), and only cells that are local minima of their "
             "8-neighbourhood become match points (one per dip instead of a blob of neighbours)."
         ),
+        confidence_cutoff=0.2,
+        triangulation="robust",
         local_minima=True,
     ),
 }

@@ -63,10 +63,19 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
 
     jit = numba.njit(nogil=True, cache=True, fastmath=False, boundscheck=False)
 
-    @jit
+    # Contraction and reassociation only move the last bits, which the tolerance covers; no
+    # approximate functions ('afn'), so square roots stay correctly rounded.
+    fast = numba.njit(nogil=True, cache=True, boundscheck=False,
+                      fastmath={"contract", "reassoc", "nsz", "arcp"})
+
+    @fast
     def block_complete(ca, ra, r0, r1, cb, rb, c0, c1, out, degen):  # pragma: no cover
         n_joints = ca.shape[1]
         nc = c1 - c0
+        bxs = np.ascontiguousarray(cb[0, :, c0:c1])
+        bys = np.ascontiguousarray(cb[1, :, c0:c1])
+        bzs = np.ascontiguousarray(cb[2, :, c0:c1])
+        rbs = np.ascontiguousarray(rb[:, c0:c1])
         big_a = np.empty(nc)
         big_b = np.empty(nc)
         g = np.empty(nc)
@@ -81,12 +90,13 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
                 ax = ca[0, k, i]
                 az = ca[2, k, i]
                 rak = ra[k, i]
+                bx = bxs[k]
+                bz = bzs[k]
+                rbk = rbs[k]
                 for j in range(nc):
-                    bx = cb[0, k, c0 + j]
-                    bz = cb[2, k, c0 + j]
-                    big_a[j] += ax * bx + az * bz
-                    big_b[j] += ax * bz - az * bx
-                    g[j] += rak * rb[k, c0 + j]
+                    big_a[j] += ax * bx[j] + az * bz[j]
+                    big_b[j] += ax * bz[j] - az * bx[j]
+                    g[j] += rak * rbk[j]
             for j in range(nc):
                 r = np.sqrt(big_a[j] * big_a[j] + big_b[j] * big_b[j])
                 if r > 0.0:
@@ -101,15 +111,15 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
                 ax = ca[0, k, i]
                 ay = ca[1, k, i]
                 az = ca[2, k, i]
+                bx = bxs[k]
+                by = bys[k]
+                bz = bzs[k]
                 for j in range(nc):
-                    bx = cb[0, k, c0 + j]
-                    bz = cb[2, k, c0 + j]
-                    dx = ax - (cs[j] * bx + sn[j] * bz)
-                    dz = az - (cs[j] * bz - sn[j] * bx)
-                    dy = ay - cb[1, k, c0 + j]
+                    dx = ax - (cs[j] * bx[j] + sn[j] * bz[j])
+                    dz = az - (cs[j] * bz[j] - sn[j] * bx[j])
+                    dy = ay - by[j]
                     acc[j] += np.sqrt(dx * dx + dy * dy + dz * dz)
-            for j in range(nc):
-                out[i - r0, j] = acc[j]
+            out[i - r0, :] = acc
 
     @jit
     def cell_masked(ca, va, ra, i, cb, vb, rb, j, floor, rescale):  # pragma: no cover
