@@ -112,20 +112,21 @@ class SkeletonLayout:
         return tuple(order)
 
     def side(self, joint: int) -> str:
-        """``'L'``, ``'R'`` or ``'C'`` (centre) for joint index ``joint``, from its name."""
-        name = self.joints[joint]
-        if len(name) > 1 and name[0] in "LR" and name[1].isupper():
-            return name[0]
-        return "C"
+        """``'L'``, ``'R'`` or ``'C'`` (centre) for joint index ``joint``, from its name.
+
+        Understands OpenPose-style ``LWrist``, BVH-style ``LeftArm`` / ``RightUpLeg`` and
+        ``l_hip`` / ``r_hip``.
+        """
+        return _side_and_rest(self.joints[joint])[0]
 
     @cached_property
     def mirror(self) -> tuple[int, ...]:
         """Permutation swapping each left joint with its right twin (centre joints stay)."""
         perm = list(range(len(self.joints)))
         for j, name in enumerate(self.joints):
-            side = self.side(j)
+            side, prefix, rest = _side_and_rest(name)
             if side != "C":
-                twin = ("R" if side == "L" else "L") + name[1:]
+                twin = _TWIN_PREFIX[prefix] + rest
                 if twin in self._index:
                     perm[j] = self._index[twin]
         return tuple(perm)
@@ -172,6 +173,23 @@ class SkeletonLayout:
             (new_index[a], new_index[b]) for a, b in self.bones if a in new_index and b in new_index
         )
         return SkeletonLayout(name or f"{self.name}_subset", tuple(joints), tuple(parents), bones)
+
+
+_TWIN_PREFIX = {"L": "R", "R": "L", "Left": "Right", "Right": "Left", "left": "right",
+                "right": "left", "l_": "r_", "r_": "l_", "L_": "R_", "R_": "L_"}
+
+
+def _side_and_rest(name: str) -> tuple[str, str, str]:
+    """``(side, prefix, rest)``: ``("L", "Left", "Arm")`` for ``LeftArm``, ``("C", "", name)``."""
+    for prefix in ("Left", "Right", "left", "right"):
+        if name.startswith(prefix) and len(name) > len(prefix):
+            return prefix[0].upper(), prefix, name[len(prefix):]
+    for prefix in ("l_", "r_", "L_", "R_"):
+        if name.startswith(prefix) and len(name) > 2:
+            return prefix[0].upper(), prefix, name[2:]
+    if len(name) > 1 and name[0] in "LR" and name[1].isupper():
+        return name[0], name[0], name[1:]
+    return "C", "", name
 
 
 def _layout(

@@ -83,3 +83,10 @@ def test_bad_layouts_are_refused(kwargs: dict, message: str) -> None:
 def test_unknown_layout_lists_the_valid_ones() -> None:
     with pytest.raises(InputError, match="BODY_25B"):
         get_layout("BODY_99")
+
+
+def test_bvh_style_names_have_sides_and_twins() -> None:
+    joints = ("Hips", "LeftUpLeg", "RightUpLeg", "l_hand", "r_hand", "Lamp")
+    layout = SkeletonLayout("lafan", joints, (-1, 0, 0, 0, 0, 0))
+    assert [layout.side(j) for j in range(6)] == ["C", "L", "R", "L", "R", "C"]
+    assert layout.mirror == (0, 2, 1, 4, 3, 5)

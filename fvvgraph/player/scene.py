@@ -160,16 +160,8 @@ def orbit_camera(target: Sequence[float], azimuth: float, *, distance: float = 4
 
 
 def joint_side(layout: SkeletonLayout, joint: int) -> str:
-    """``'L'``, ``'R'`` or ``'C'`` for a joint: OpenPose-style ``LWrist`` names as
-    :meth:`SkeletonLayout.side` tells them, and BVH-style ``LeftArm`` / ``RightUpLeg`` too."""
-    side = layout.side(joint)
-    if side != "C":
-        return side
-    name = layout.joints[joint].lower()
-    for prefix, found in (("left", "L"), ("right", "R")):
-        if name.startswith(prefix) or name.startswith(prefix[0] + "_"):
-            return found
-    return "C"
+    """``'L'``, ``'R'`` or ``'C'`` for a joint (:meth:`SkeletonLayout.side`)."""
+    return layout.side(joint)
 
 
 @lru_cache(maxsize=16)

@@ -8,7 +8,7 @@ distance from the frame's vertical centroid axis, and its height) for the tile l
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,12 +34,21 @@ class FrameFeatures:
     alignment : {'centroid', 'floor'}
     joints : tuple of str
         Joint names (the layout's), to refuse comparing clips with different layouts.
+
+    Attributes
+    ----------
+    radius : (J, F) float64, metres
+        Each joint's horizontal distance from the frame's centroid axis (yaw-invariant).
+    complete : (F,) bool
+        Frames with every joint.
     """
 
     coords: np.ndarray
     valid: np.ndarray
     alignment: str
     joints: tuple[str, ...]
+    radius: np.ndarray = field(init=False, repr=False)
+    complete: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         check_translation(self.alignment)
@@ -54,10 +63,14 @@ class FrameFeatures:
             raise InputError(
                 f"FrameFeatures: {len(self.joints)} joint names for {coords.shape[1]} joints"
             )
-        for arr in (coords, valid):
+        radius = np.hypot(coords[0], coords[2])
+        complete = valid.all(axis=0)
+        for arr in (coords, valid, radius, complete):
             arr.flags.writeable = False
         object.__setattr__(self, "coords", coords)
         object.__setattr__(self, "valid", valid)
+        object.__setattr__(self, "radius", radius)
+        object.__setattr__(self, "complete", complete)
         object.__setattr__(self, "joints", tuple(self.joints))
 
     @property
@@ -67,16 +80,6 @@ class FrameFeatures:
     @property
     def n_frames(self) -> int:
         return int(self.coords.shape[2])
-
-    @property
-    def complete(self) -> np.ndarray:
-        """``(F,) bool``: frames with every joint."""
-        return np.asarray(self.valid.all(axis=0))
-
-    @property
-    def radius(self) -> np.ndarray:
-        """``(J, F)`` metres: each joint's horizontal distance from the frame's centroid axis."""
-        return np.asarray(np.hypot(self.coords[0], self.coords[2]))
 
     @property
     def height(self) -> np.ndarray:

@@ -1,0 +1,39 @@
+"""Demo step: the trial's camera videos → our own 2D keypoints (bundled ONNX model) → 3D.
+
+Runs the default model on the first frames of the four Pose2Sim videos, triangulates that
+capture like the shipped OpenPose JSON, and reports how far the two 3D results lie apart.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+__all__ = ["DEMO_FRAMES", "step"]
+
+#: Frames per camera the demo estimates (CPU-only pose estimation runs at a few frames/s).
+DEMO_FRAMES = 12
+
+
+def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
+    from fvvgraph.demo.pose2sim import POSE2SIM_FPS
+    from fvvgraph.detector.compare import joint_distances
+    from fvvgraph.detector.pipeline import triangulate_capture
+    from fvvgraph.detector.pose2d.capture import estimate_capture
+    from fvvgraph.samples import pose2sim_demo, pose2sim_videos
+
+    videos = sorted(pose2sim_videos().glob("cam0*.mp4"))
+    calibration = pose2sim_demo() / "calibration" / "Calib_qualisys.toml"
+    with progress("2D pose (onnxruntime)", DEMO_FRAMES * len(videos)) as advance:
+        capture = estimate_capture(videos, out / "pose2d" / "capture", calibration=calibration,
+                                   max_frames=DEMO_FRAMES, progress=advance)
+    ours = triangulate_capture(capture, method="robust", layout="BODY_25", fps=POSE2SIM_FPS)[0].clip
+    shipped = context["pose2sim"]["robust"].slice(0, ours.n_frames)
+    dist = joint_distances(ours, shipped)
+    return {
+        "capture": str(capture),
+        "cameras": len(videos),
+        "frames": ours.n_frames,
+        "joints_compared": list(dist.joints),
+        "median_cm_to_shipped_openpose": round(100 * dist.median, 2),
+    }

@@ -1,0 +1,335 @@
+"""The engine's entry point: every pair of clips, tiled, both cores, exactly the direct result.
+
+:func:`find_match_points_fast` returns the :class:`~fvvgraph.detector.matchfile.MatchSet` that
+:func:`fvvgraph.detector.matchpoints.find_match_points` returns for the same arguments — the
+same match points in the same order, the same pair counts and best cells, the same threshold
+(bit for bit, also for a quantile) — without ever holding a pair's full matrix:
+
+1. per-frame features once per clip (:mod:`~fvvgraph.detector.engine.features`);
+2. for a quantile threshold, an interval for it from a uniform sample of cells
+   (:mod:`~fvvgraph.detector.engine.threshold`), and per pair a probe (a few cells' scores)
+   that an exact block lower bound must beat to skip a tile (:mod:`~.bounds`);
+3. one pass over independent tiles (:mod:`~.tiles`) on a pool of threads (the compiled kernel
+   releases the GIL) or on a Dask cluster (:mod:`~.distributed`);
+4. the threshold from two order statistics, and every decision the kernel's tolerance leaves
+   open settled with bit-identical scores (:mod:`~.exact`); see :mod:`~.decide`.
+
+Match scores are the kernel's (within ``1e-9`` of the frames' extent of the direct path's,
+about ``1e-14`` relative in practice; exact with ``kernel="numpy"``); each pair's best score and
+the threshold are computed exactly.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from fvvgraph.clip import Clip
+from fvvgraph.detector.engine.decide import Accumulator, build_matchset, resolve_quantile
+from fvvgraph.detector.engine.features import FrameFeatures, frame_features
+from fvvgraph.detector.engine.kernel import numba_available
+from fvvgraph.detector.engine.threshold import quantile_interval
+from fvvgraph.detector.engine.tiles import (
+    PairJob,
+    Settings,
+    Tile,
+    TileResult,
+    filtered_cells,
+    plan_tiles,
+    process_tile,
+)
+from fvvgraph.detector.matchfile import MatchSet
+from fvvgraph.detector.matchpoints import Threshold, clip_pairs
+from fvvgraph.detector.presets import Preset, get_preset
+from fvvgraph.errors import InputError
+
+__all__ = ["KERNELS", "EngineResult", "EngineStats", "check_clips", "find_match_points_fast",
+           "run_engine"]
+
+log = logging.getLogger(__name__)
+
+#: Valid values of ``kernel``.
+KERNELS = ("auto", "numba", "numpy")
+# Below this many candidate cells the band simply holds all of them (no sample needed).
+_SMALL = 4_000_000
+_PROBES = 8
+_Z = 6.0
+
+Runner = Callable[[Callable[[Tile], TileResult], Sequence[Tile]], Iterable[TileResult]]
+
+
+@dataclass(frozen=True)
+class EngineStats:
+    """How the engine got there (for reports and benchmarks; not part of the result)."""
+
+    kernel: str
+    workers: int
+    tiles: int
+    tiles_skipped: int
+    cells: int
+    band: int
+    exact_cells: int
+    passes: int
+    threshold_interval: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class EngineResult:
+    matchset: MatchSet
+    stats: EngineStats
+
+
+def check_clips(clips: Sequence[Clip]) -> list[Clip]:
+    """Clips the engine can compare: a non-empty list of uniquely named clips of one layout."""
+    clips = list(clips)
+    if not clips:
+        raise InputError("find_match_points_fast: no clips given")
+    for k, c in enumerate(clips):
+        if not isinstance(c, Clip):
+            raise InputError(
+                f"find_match_points_fast: clips[{k}] is a {type(c).__name__}, not a Clip")
+    names = [c.name for c in clips]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise InputError(f"clip names must be unique; repeated: {dupes}")
+    first = clips[0]
+    for c in clips[1:]:
+        if c.layout.joints != first.layout.joints:
+            raise InputError(
+                f"clip '{c.name}': layout '{c.layout.name}' ({c.n_joints} joints) differs from "
+                f"clip '{first.name}''s layout '{first.layout.name}' ({first.n_joints} joints); "
+                "clips compared must share one joint layout"
+            )
+    return clips
+
+
+def _window(p: Preset, window: int | None) -> int:
+    t = p.window if window is None else window
+    if isinstance(t, bool) or int(t) != t or t < 0:
+        raise InputError(f"window: expected an integer >= 0 (frames), got {window!r}")
+    return int(t)
+
+
+def _kernel(kernel: str) -> str:
+    if kernel not in KERNELS:
+        raise InputError(f"kernel: expected one of {list(KERNELS)}, got {kernel!r}")
+    if kernel == "auto":
+        return "numba" if numba_available() else "numpy"
+    if kernel == "numba" and not numba_available():
+        raise InputError("kernel 'numba': numba is not installed (pip install 'fvvgraph[scale]')")
+    return kernel
+
+
+def _candidate_area(job: PairJob, self_exclusion: int) -> int:
+    fa, fb = job.fa.n_frames, job.fb.n_frames
+    if not job.same:
+        return fa * fb
+    d = fa - self_exclusion - 1
+    return d * (d + 1) // 2 if d > 0 else 0
+
+
+def _random_cells(job: PairJob, count: int, self_exclusion: int,
+                  gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` cells drawn uniformly among the pair's candidate positions."""
+    fa, fb = job.fa.n_frames, job.fb.n_frames
+    if not job.same:
+        return gen.integers(0, fa, count), gen.integers(0, fb, count)
+    ii, jj, have = [], [], 0
+    while have < count:
+        i = gen.integers(0, fa, 4 * (count - have) + 16)
+        j = gen.integers(0, fb, i.size)
+        ok = j - i > self_exclusion
+        ii.append(i[ok])
+        jj.append(j[ok])
+        have += int(ok.sum())
+    return np.concatenate(ii)[:count], np.concatenate(jj)[:count]
+
+
+def _probe(job: PairJob, s: Settings, gen: np.random.Generator) -> PairJob:
+    """The pair's job with ``skip_above``: the lowest score of a few of its cells."""
+    area = _candidate_area(job, s.self_exclusion)
+    if area == 0 or s.kernel == "numpy":
+        return job
+    ii, jj = _random_cells(job, min(_PROBES, area), s.self_exclusion, gen)
+    values = filtered_cells(job, ii, jj, s)
+    finite = values[np.isfinite(values)]
+    return replace(job, skip_above=float(finite.min()) + job.tol) if finite.size else job
+
+
+def _sample(jobs: list[PairJob], areas: np.ndarray, size: int, s: Settings,
+            gen: np.random.Generator) -> np.ndarray:
+    counts = gen.multinomial(size, areas / areas.sum())
+    values = []
+    for job, count in zip(jobs, counts.tolist(), strict=True):
+        if count:
+            ii, jj = _random_cells(job, count, s.self_exclusion, gen)
+            values.append(filtered_cells(job, ii, jj, s))
+    sample = np.concatenate(values) if values else np.empty(0)
+    return sample[np.isfinite(sample)]
+
+
+def _thread_runner(workers: int) -> Runner:
+    def run(fn: Callable[[Tile], TileResult], tiles: Sequence[Tile]) -> Iterator[TileResult]:
+        if workers <= 1:
+            yield from map(fn, tiles)
+            return
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            # Bounded look-ahead keeps the results waiting to be merged few.
+            window = 8 * workers
+            pending = [pool.submit(fn, t) for t in tiles[:window]]
+            for k in range(len(tiles)):
+                result = pending[k].result()
+                pending[k] = None  # type: ignore[call-overload]
+                if k + window < len(tiles):
+                    pending.append(pool.submit(fn, tiles[k + window]))
+                yield result
+    return run
+
+
+def run_engine(
+    clips: Sequence[Clip],
+    preset: str | Preset = "paper",
+    *,
+    window: int | None = None,
+    threshold: str | float | Threshold | None = None,
+    progress: Callable[[int], None] | None = None,
+    workers: int = 2,
+    kernel: str = "auto",
+    rng: np.random.Generator | int | None = 0,
+    runner: Runner | None = None,
+    features: Sequence[FrameFeatures] | None = None,
+) -> EngineResult:
+    """:func:`find_match_points_fast` with its statistics; ``runner`` maps the tile function
+    over tiles (default: a pool of ``workers`` threads); ``features`` reuses per-clip features
+    (one per clip, the preset's alignment)."""
+    clips = check_clips(clips)
+    p = get_preset(preset)
+    t = _window(p, window)
+    thr = Threshold.parse(p.threshold if threshold is None else threshold)
+    kern = _kernel(kernel)
+    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+        raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    gen = np.random.default_rng(rng)
+    if features is None:
+        feats = [frame_features(c, p.alignment) for c in clips]
+    else:
+        feats = list(features)
+        if len(feats) != len(clips) or any(f.alignment != p.alignment for f in feats):
+            raise InputError(f"features: expected {len(clips)} with alignment '{p.alignment}'")
+    base = Settings(window=t, self_exclusion=p.self_exclusion, local_minima=p.local_minima,
+                    rescale=p.missing_joints == "rescale", floor=p.alignment == "floor",
+                    low=-np.inf, high=np.inf, kernel=kern)
+    jobs = [_probe(PairJob.make(a, b, feats[a], feats[b], kern), base, gen)
+            for a, b in clip_pairs(len(clips))]
+    areas = np.array([_candidate_area(j, p.self_exclusion) for j in jobs], dtype=np.float64)
+    n_joints = clips[0].n_joints
+    z = _Z
+    low, high = -np.inf, np.inf
+    sample = np.empty(0)
+    if thr.kind != "quantile":
+        low = high = thr.metres(n_joints)
+    elif areas.sum() > _SMALL:
+        size = int(min(2_000_000, max(20_000, areas.sum() // 1000)))
+        sample = _sample(jobs, areas, size, base, gen)
+        low, high = quantile_interval(sample, thr.value, z=z)
+    run = runner or _thread_runner(int(workers))
+    passes = 0
+    while True:
+        passes += 1
+        s = replace(base, low=low, high=high)
+        acc = Accumulator(jobs, s)
+        tiles = [tile for k, job in enumerate(jobs) for tile in plan_tiles(k, job, s.self_exclusion)]
+        shares = _progress_shares(jobs, tiles) if progress is not None and passes == 1 else None
+        for k, result in enumerate(run(_TileFn(jobs, s), tiles)):
+            acc.add(tiles[k].pair, result)
+            if shares is not None and progress is not None and shares[k]:
+                progress(shares[k])
+        if thr.kind != "quantile":
+            cut = low
+            break
+        resolved = resolve_quantile(acc, thr.value)
+        if resolved is not None:
+            cut = resolved
+            break
+        log.info("threshold interval [%g, %g] missed the quantile; widening", low, high)
+        if not (np.isfinite(low) or np.isfinite(high)):
+            raise RuntimeError("quantile threshold not found with an unbounded band")
+        z *= 8
+        low, high = ((-np.inf, np.inf) if z > 1e4 or not sample.size
+                     else quantile_interval(sample, thr.value, z=z))
+    matchset = build_matchset(clips, p, t, thr, cut, acc)
+    stats = EngineStats(kern, int(workers), len(tiles), acc.skipped, acc.cells, acc.band_size,
+                        acc.exact_cells, passes, (float(low), float(high)))
+    return EngineResult(matchset, stats)
+
+
+class _TileFn:
+    """``process_tile`` bound to the jobs and settings (a picklable callable for Dask)."""
+
+    def __init__(self, jobs: list[PairJob], s: Settings) -> None:
+        self.jobs, self.s = jobs, s
+
+    def __call__(self, tile: Tile) -> TileResult:
+        return process_tile(self.jobs[tile.pair], tile, self.s)
+
+
+def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:
+    """Frame pairs to report per tile: each pair's ``Fa * Fb`` spread over its tiles."""
+    shares = [0] * len(tiles)
+    by_pair: dict[int, list[int]] = {}
+    for k, tile in enumerate(tiles):
+        by_pair.setdefault(tile.pair, []).append(k)
+    for pair, idx in by_pair.items():
+        total = jobs[pair].fa.n_frames * jobs[pair].fb.n_frames
+        area = sum(tiles[k].area for k in idx)
+        done = 0
+        for k in idx:
+            shares[k] = total * tiles[k].area // area
+            done += shares[k]
+        shares[idx[-1]] += total - done
+    return shares
+
+
+def find_match_points_fast(
+    clips: Sequence[Clip],
+    preset: str | Preset = "paper",
+    *,
+    window: int | None = None,
+    threshold: str | float | Threshold | None = None,
+    progress: Callable[[int], None] | None = None,
+    workers: int = 2,
+    kernel: str = "auto",
+    scheduler: Any = None,
+) -> MatchSet:
+    """The match points of :func:`~fvvgraph.detector.matchpoints.find_match_points`, fast.
+
+    Parameters
+    ----------
+    clips, preset, window, threshold
+        As for :func:`~fvvgraph.detector.matchpoints.find_match_points`.
+    progress : callable, optional
+        Called with frame pairs covered (``n_frame_pairs(clips)`` in all).
+    workers : int
+        Threads scoring tiles (default 2: this machine's cores).
+    kernel : {'auto', 'numba', 'numpy'}
+        ``'auto'``: the compiled kernel if numba is installed, else the exact numpy path.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (``tcp://host:port``) or client: tiles run on its workers.
+
+    Returns
+    -------
+    MatchSet
+        Equal to the direct path's (see the module docstring for score tolerances).
+    """
+    runner = None
+    if scheduler is not None:
+        from fvvgraph.detector.engine.distributed import dask_runner
+
+        runner = dask_runner(scheduler)
+    return run_engine(clips, preset, window=window, threshold=threshold, progress=progress,
+                      workers=workers, kernel=kernel, runner=runner).matchset

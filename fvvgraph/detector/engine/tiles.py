@@ -1,0 +1,235 @@
+"""Tile planning and the work on one tile: scores, candidates, threshold band, match candidates.
+
+A pair's filtered matrix ``S_w`` is cut into square tiles (``TILE`` frames a side; a clip
+against itself only where a cell may be a candidate, ``j - i > self_exclusion``). A tile's
+static block reaches ``window`` frames beyond it (the temporal window) and one more with local
+minima (the 8 neighbours of its edge cells), so tiles are independent: nothing is shared but the
+read-only features, and their results merge in plan order whatever ran them (threads here,
+Dask workers in :mod:`fvvgraph.detector.engine.distributed`).
+
+A tile keeps only what the final decision needs: its candidate count, how many candidates lie
+certainly below the threshold band's low end, the band's values, the cells that may be match
+points, and its best candidates. With the compiled kernel every value carries the tolerance
+``tol`` of :func:`~fvvgraph.detector.engine.kernel.block_tolerance`, and every test is made
+with that margin: a cell is dropped only if it certainly fails, and is marked ``ambiguous``
+when only an exact score can tell (:mod:`fvvgraph.detector.engine.search` settles those).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fvvgraph.detector.engine.bounds import block_lower_bound
+from fvvgraph.detector.engine.exact import ExactScorer
+from fvvgraph.detector.engine.features import FrameFeatures
+from fvvgraph.detector.engine.kernel import block_tolerance, compiled_kernels
+from fvvgraph.detector.temporal import temporal_filter
+
+__all__ = ["TILE", "PairJob", "Settings", "Tile", "TileResult", "filtered_cells", "plan_tiles",
+           "process_tile"]
+
+#: Tile side in frames: a 256 x 256 tile's working set (~2 MB) fits one core's L2 cache.
+TILE = 256
+_NEIGHBOURS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What every tile of a pass needs to know (plain values: cheap to send to a worker).
+
+    ``low`` and ``high`` bound the threshold in metres (equal for a fixed threshold; the
+    quantile's estimated interval otherwise; may be infinite).
+    """
+
+    window: int
+    self_exclusion: int
+    local_minima: bool
+    rescale: bool
+    floor: bool
+    low: float
+    high: float
+    kernel: str = "numba"
+
+
+@dataclass(frozen=True, eq=False)
+class PairJob:
+    """One pair of clips: indices, features (the same object for a clip against itself) and the
+    score tolerance of the kernel used (0 for the exact numpy path)."""
+
+    a: int
+    b: int
+    fa: FrameFeatures
+    fb: FrameFeatures
+    tol: float
+    skip_above: float = np.inf
+
+    @property
+    def same(self) -> bool:
+        return self.a == self.b
+
+    @classmethod
+    def make(cls, a: int, b: int, fa: FrameFeatures, fb: FrameFeatures, kernel: str) -> PairJob:
+        fb = fa if a == b else fb
+        incomplete = not (bool(fa.complete.all()) and bool(fb.complete.all()))
+        tol = 0.0 if kernel == "numpy" else block_tolerance(fa.extent(), fb.extent(),
+                                                            fa.n_joints, incomplete)
+        return cls(a, b, fa, fb, tol)
+
+
+@dataclass(frozen=True)
+class Tile:
+    """Rows ``[i0, i1)`` x columns ``[j0, j1)`` of pair ``pair`` (its index in the plan)."""
+
+    pair: int
+    i0: int
+    i1: int
+    j0: int
+    j1: int
+
+    @property
+    def area(self) -> int:
+        return (self.i1 - self.i0) * (self.j1 - self.j0)
+
+
+@dataclass
+class TileResult:
+    """What one tile found; flat cell indices are ``i * Fb + j`` of the pair's matrix."""
+
+    n_candidates: int = 0
+    n_below: int = 0
+    band_values: np.ndarray = field(default_factory=lambda: np.empty(0))
+    band_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    match_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    match_values: np.ndarray = field(default_factory=lambda: np.empty(0))
+    match_ambiguous: np.ndarray = field(default_factory=lambda: np.empty(0, bool))
+    best_value: float = np.inf
+    best_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    best_values: np.ndarray = field(default_factory=lambda: np.empty(0))
+    skipped: bool = False
+    exact_cells: int = 0
+
+
+def plan_tiles(pair: int, job: PairJob, self_exclusion: int, side: int = TILE) -> list[Tile]:
+    """The tiles of one pair, row-major; a clip against itself keeps tiles holding candidates."""
+    fa, fb = job.fa.n_frames, job.fb.n_frames
+    tiles = []
+    for i0 in range(0, fa, side):
+        i1 = min(fa, i0 + side)
+        for j0 in range(0, fb, side):
+            j1 = min(fb, j0 + side)
+            if job.same and j1 - 1 - i0 <= self_exclusion:
+                continue
+            tiles.append(Tile(pair, i0, i1, j0, j1))
+    return tiles
+
+
+def _candidates(tile: Tile, same: bool, self_exclusion: int) -> np.ndarray:
+    """``(ti, tj) bool``: the tile's cells that are candidates if finite."""
+    shape = (tile.i1 - tile.i0, tile.j1 - tile.j0)
+    if not same:
+        return np.ones(shape, dtype=bool)
+    ii = np.arange(tile.i0, tile.i1)[:, None]
+    jj = np.arange(tile.j0, tile.j1)[None, :]
+    return np.asarray(jj - ii > self_exclusion)
+
+
+def _static_block(job: PairJob, r0: int, r1: int, c0: int, c1: int,
+                  s: Settings) -> tuple[np.ndarray, int]:
+    """Static scores of a block, and how many degenerate cells were recomputed exactly."""
+    fa, fb = job.fa, job.fb
+    if s.kernel == "numpy":
+        return ExactScorer(fa, fb, rescale=s.rescale).block(r0, r1, c0, c1), 0
+    kernels = compiled_kernels()
+    out = np.empty((r1 - r0, c1 - c0))
+    degenerate = np.zeros(out.shape, dtype=bool)
+    if fa.complete[r0:r1].all() and fb.complete[c0:c1].all():
+        kernels["block_complete"](fa.coords, fa.radius, r0, r1, fb.coords, fb.radius, c0, c1,
+                                  out, degenerate)
+    else:
+        kernels["block_masked"](fa.coords, fa.valid, fa.radius, r0, r1, fb.coords, fb.valid,
+                                fb.radius, c0, c1, s.floor, s.rescale, out, degenerate)
+    bad = np.nonzero(degenerate)
+    if bad[0].size:
+        exact = ExactScorer(fa, fb, rescale=s.rescale)
+        out[bad] = exact.static(bad[0] + r0, bad[1] + c0)
+    return out, int(bad[0].size)
+
+
+def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
+    """Score one tile and keep what the decision needs (see the module docstring)."""
+    fa, fb = job.fa, job.fb
+    halo = s.window + (1 if s.local_minima else 0)
+    r0, r1 = max(0, tile.i0 - halo), min(fa.n_frames, tile.i1 + halo)
+    c0, c1 = max(0, tile.j0 - halo), min(fb.n_frames, tile.j1 + halo)
+    cand = _candidates(tile, job.same, s.self_exclusion)
+    tol = job.tol
+    if (np.isfinite(job.skip_above) and fa.complete[r0:r1].all() and fb.complete[c0:c1].all()
+            and block_lower_bound(fa, r0, r1, fb, c0, c1) > max(s.high, job.skip_above) + tol):
+        # Complete frames: every cell is finite, none can be a match nor the pair's best.
+        return TileResult(n_candidates=int(cand.sum()), skipped=True)
+    static, n_exact = _static_block(job, r0, r1, c0, c1, s)
+    filtered = temporal_filter(static, s.window)
+    # The tile and a ring of one cell (inf outside the matrix or where NaN).
+    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf)
+    gi0, gj0 = max(0, tile.i0 - 1), max(0, tile.j0 - 1)
+    gi1, gj1 = min(fa.n_frames, tile.i1 + 1), min(fb.n_frames, tile.j1 + 1)
+    part = filtered[gi0 - r0: gi1 - r0, gj0 - c0: gj1 - c0]
+    ring[gi0 - tile.i0 + 1: gi1 - tile.i0 + 1, gj0 - tile.j0 + 1: gj1 - tile.j0 + 1] = np.where(
+        np.isnan(part), np.inf, part)
+    values = ring[1:-1, 1:-1]
+    cand &= np.isfinite(values)
+    res = TileResult(n_candidates=int(cand.sum()), exact_cells=n_exact)
+    if not res.n_candidates:
+        return res
+    rows, cols = np.nonzero(cand)
+    flat = (rows + tile.i0).astype(np.int64) * fb.n_frames + (cols + tile.j0)
+    v = values[rows, cols]
+    res.n_below = int(np.count_nonzero(v < s.low - tol))
+    in_band = (v >= s.low - tol) & (v <= s.high + tol)
+    res.band_values, res.band_cells = v[in_band], flat[in_band]
+    keep = v <= s.high + tol
+    ambiguous = np.zeros(v.shape, dtype=bool)
+    if s.local_minima:
+        not_min = np.zeros(v.shape, dtype=bool)
+        for di, dj in _NEIGHBOURS:
+            nb = ring[rows + 1 + di, cols + 1 + dj]
+            not_min |= v > nb + 2 * tol
+            ambiguous |= v >= nb - 2 * tol
+        ambiguous &= ~not_min
+        # Ties between exactly equal values are minima by the definition; only a nonzero
+        # tolerance makes a near-tie undecidable here.
+        if tol == 0.0:
+            ambiguous[:] = False
+        keep &= ~not_min
+    res.match_cells, res.match_values = flat[keep], v[keep]
+    res.match_ambiguous = ambiguous[keep]
+    res.best_value = float(v.min())
+    near = v <= res.best_value + 2 * tol
+    res.best_cells, res.best_values = flat[near], v[near]
+    return res
+
+
+def filtered_cells(job: PairJob, ii: np.ndarray, jj: np.ndarray, s: Settings) -> np.ndarray:
+    """Filtered scores (within ``job.tol``) of scattered cells: for estimates and probes."""
+    fa, fb = job.fa, job.fb
+    t = s.window
+    reach = min(t, min(fa.n_frames, fb.n_frames) - 1) if t > 0 else 0
+    shifts = np.arange(-reach, reach + 1)
+    wi = ii[None, :] + shifts[:, None]
+    wj = jj[None, :] + shifts[:, None]
+    inside = (wi >= 0) & (wi < fa.n_frames) & (wj >= 0) & (wj < fb.n_frames)
+    static = np.full(wi.shape, np.nan)
+    if s.kernel == "numpy":
+        static[inside] = ExactScorer(fa, fb, rescale=s.rescale).static(wi[inside], wj[inside])
+    else:
+        out = np.empty(int(inside.sum()))
+        compiled_kernels()["cells"](fa.coords, fa.valid, fa.radius, wi[inside], fb.coords,
+                                    fb.valid, fb.radius, wj[inside], s.floor, s.rescale, out)
+        static[inside] = out
+    finite = ~np.isnan(static)
+    count = finite.sum(axis=0)
+    total = np.where(finite, static, 0.0).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
