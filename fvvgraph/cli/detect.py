@@ -17,6 +17,13 @@ _DESCRIPTION = """\
 Compare every pair of clips (each clip with itself too) frame by frame: summed joint distance
 after the best rotation about the up axis, averaged over a temporal window, and keep the frame
 pairs below a threshold as match points. Writes matches.json (format fvvgraph.matches v1).
+
+By default the match-point engine does it (tiles on both cores, exact lower bounds, no full
+matrix in memory); it finds exactly the match points of the direct computation, which
+--exact-dense runs instead (every pair's full matrix, for checking). --heatmaps draws every
+cell of every pair, so it implies --exact-dense. --library DIR adds the clips to an on-set
+library (created on first use; needs an absolute --threshold), comparing them with every take
+stored there, and writes the matches of the whole library.
 """
 
 
@@ -56,7 +63,18 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--threshold", metavar="SPEC",
                         help="match threshold (overrides the preset; syntax below)")
     parser.add_argument("--heatmaps", type=Path, metavar="DIR",
-                        help="also write a PNG heatmap of each pair's filtered scores here")
+                        help="also write a PNG heatmap of each pair's filtered scores here "
+                             "(needs every cell: implies --exact-dense)")
+    parser.add_argument("--exact-dense", action="store_true",
+                        help="use the direct path (each pair's full matrix) instead of the "
+                             "engine; same match points, slower, memory grows with F^2")
+    parser.add_argument("--workers", type=int, default=2, metavar="N",
+                        help="threads the engine scores tiles on (default: %(default)s)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the engine's tiles on this Dask scheduler (tcp://host:port)")
+    parser.add_argument("--library", type=Path, metavar="DIR",
+                        help="add the clips to the on-set library in DIR (created if missing) "
+                             "and write the matches of the whole library")
     parser.add_argument("--labels", type=Path, metavar="LABELS_TOML",
                         help="labels.toml giving each clip its labels")
     parser.set_defaults(run=run)
@@ -102,23 +120,42 @@ def run(args: argparse.Namespace) -> int:
         listed = "; ".join(f"'{n}' from {', '.join(paths)}" for n, paths in dupes.items())
         raise InputError(f"clip names must be unique, repeated: {listed}")
 
-    with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
-        matrices = list(filtered_matrices(clips, preset, window=args.window, progress=advance))
-    matchset = match_points_from_matrices(clips, matrices, preset, window=args.window,
-                                          threshold=threshold)
-    if args.heatmaps is not None:
-        _heatmaps(args.heatmaps, clips, matrices, matchset)
-    write_matches(args.out, matchset, list(args.clips))
+    if args.workers < 1:
+        raise InputError(f"--workers: expected an integer >= 1, got {args.workers}")
+    dense = args.exact_dense or args.heatmaps is not None
+    if args.library is not None:
+        if dense or args.scheduler is not None:
+            raise InputError("--library: cannot be combined with --exact-dense, --heatmaps "
+                             "or --scheduler")
+        matchset, clip_paths = _library(args, clips, preset, threshold)
+    elif dense:
+        with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
+            matrices = list(filtered_matrices(clips, preset, window=args.window,
+                                              progress=advance))
+        matchset = match_points_from_matrices(clips, matrices, preset, window=args.window,
+                                              threshold=threshold)
+        if args.heatmaps is not None:
+            _heatmaps(args.heatmaps, clips, matrices, matchset)
+        clip_paths = list(args.clips)
+    else:
+        from fvvgraph.detector.engine.search import find_match_points_fast
 
-    n_joints = clips[0].n_joints
+        with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
+            matchset = find_match_points_fast(clips, preset, window=args.window,
+                                              threshold=threshold, progress=advance,
+                                              workers=args.workers, scheduler=args.scheduler)
+        clip_paths = list(args.clips)
+    write_matches(args.out, matchset, clip_paths)
+    infos = matchset.clips
+    n_joints = infos[0].joints
     cut = float(matchset.parameters["threshold"]["metres"])
     resolved = (f"{cut:.3f} m = {float(per_joint_mm(cut, n_joints)):.1f} mm/joint"
                 if np.isfinite(cut) else "unresolved: no comparable frame pairs")
-    print(f"{len(matchset.pairs)} pairs of {len(clips)} clips, {matchset.n_matches} match points "
+    print(f"{len(matchset.pairs)} pairs of {len(infos)} clips, {matchset.n_matches} match points "
           f"(preset {preset.name}, window {matchset.parameters['window']}, threshold "
           f"{threshold.spec} = {resolved})")
     for pair in matchset.pairs:
-        name = f"{clips[pair.a].name} x {clips[pair.b].name}"
+        name = f"{infos[pair.a].name} x {infos[pair.b].name}"
         if pair.best is None:
             print(f"  {name}: no comparable frames")
         else:
@@ -126,6 +163,28 @@ def run(args: argparse.Namespace) -> int:
                   f"mm/joint at frames ({pair.best.i}, {pair.best.j})")
     print(f"wrote {args.out}")
     return 0
+
+
+def _library(args: argparse.Namespace, clips: list[Any], preset: Any,
+             threshold: Any) -> tuple[Any, list[Any]]:
+    from fvvgraph.cli._progress import progress_callback
+    from fvvgraph.detector.engine.library import MatchLibrary
+
+    if (args.library / "library.json").exists():
+        library = MatchLibrary.open(args.library)
+        if args.threshold is not None and library.threshold.spec != threshold.spec:
+            from fvvgraph.errors import InputError
+
+            raise InputError(f"--threshold {threshold.spec!r}: the library at {args.library} "
+                             f"uses {library.threshold.spec!r}")
+    else:
+        library = MatchLibrary.create(args.library, preset, threshold=threshold.spec,
+                                      window=args.window)
+    stored = sum(library.frames)
+    total = sum(c.n_frames * (stored + c.n_frames) for c in clips)
+    with progress_callback("detect", total=total) as advance:
+        library.add(clips, workers=args.workers, progress=advance)
+    return library.matchset(), library.clip_paths()
 
 
 def _heatmaps(folder: Path, clips: list[Any], matrices: list[Any], matchset: Any) -> None:

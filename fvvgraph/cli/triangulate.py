@@ -73,7 +73,6 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.detector.pipeline import triangulate_capture, write_takes
-
     from fvvgraph.errors import InputError
 
     # option errors name the option as typed; the library checks the rest

@@ -118,7 +118,8 @@ def triangulate_capture(
     rate = float(fps or cap.fps)
     if lowpass_hz is not None and not (0 < lowpass_hz < rate / 2):
         raise InputError(
-            f"--lowpass: expected a cutoff in (0, {rate / 2:g}) Hz at {rate:g} fps, got {lowpass_hz}"
+            f"--lowpass: expected a cutoff in (0, {rate / 2:g}) Hz at {rate:g} fps, "
+            f"got {lowpass_hz}"
         )
     names = list(takes or cap.take_names)
     unknown = [t for t in names if t not in cap.takes]

@@ -183,4 +183,81 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
         for m in range(ii.shape[0]):
             out[m] = cell_masked(ca, va, ra, ii[m], cb, vb, rb, jj[m], floor, rescale)[0]
 
-    return {"block_complete": block_complete, "block_masked": block_masked, "cells": cells}
+    @fast
+    def ring_filter(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co):  # pragma: no cover
+        # Filtered scores of block cells [gi0, gi1) x [gj0, gj1) (matrix frames) into
+        # ring[gi - ro, gj - co]; the block starts at matrix frame (r0, c0). inf where NaN.
+        nr, nc = static.shape
+        for gi in range(gi0, gi1):
+            for gj in range(gj0, gj1):
+                total = 0.0
+                count = 0
+                for s in range(-window, window + 1):
+                    bi = gi - r0 + s
+                    bj = gj - c0 + s
+                    if 0 <= bi < nr and 0 <= bj < nc:
+                        v = static[bi, bj]
+                        if v == v:
+                            total += v
+                            count += 1
+                ring[gi - ro, gj - co] = total / count if count > 0 else np.inf
+
+    @jit
+    def scan(ring, i0, i1, j0, j1, fb, same, self_exclusion, local_minima, low, high, tol,
+             band_v, band_c, match_c, match_v, match_amb, best_c, best_v):  # pragma: no cover
+        # One pass over a tile's cells (ring holds them with a one-cell border). Returns the
+        # counts (candidates, below, band, matches, best) written to the output arrays.
+        n_cand = n_below = n_band = n_match = 0
+        best = np.inf
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                if same and j - i <= self_exclusion:
+                    continue
+                v = ring[i - i0 + 1, j - j0 + 1]
+                if v == np.inf:
+                    continue
+                n_cand += 1
+                flat = i * fb + j
+                if v < low - tol:
+                    n_below += 1
+                elif v <= high + tol:
+                    band_v[n_band] = v
+                    band_c[n_band] = flat
+                    n_band += 1
+                if v < best:
+                    best = v
+                if v > high + tol:
+                    continue
+                ambiguous = False
+                if local_minima:
+                    not_min = False
+                    for di in range(-1, 2):
+                        for dj in range(-1, 2):
+                            if di == 0 and dj == 0:
+                                continue
+                            nb = ring[i - i0 + 1 + di, j - j0 + 1 + dj]
+                            if v > nb + 2 * tol:
+                                not_min = True
+                            elif v >= nb - 2 * tol and tol > 0.0:
+                                ambiguous = True
+                    if not_min:
+                        continue
+                match_c[n_match] = flat
+                match_v[n_match] = v
+                match_amb[n_match] = ambiguous
+                n_match += 1
+        n_best = 0
+        if n_cand:
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    if same and j - i <= self_exclusion:
+                        continue
+                    v = ring[i - i0 + 1, j - j0 + 1]
+                    if v != np.inf and v <= best + 2 * tol:
+                        best_c[n_best] = i * fb + j
+                        best_v[n_best] = v
+                        n_best += 1
+        return n_cand, n_below, n_band, n_match, n_best
+
+    return {"block_complete": block_complete, "block_masked": block_masked, "cells": cells,
+            "ring_filter": ring_filter, "scan": scan}

@@ -203,10 +203,17 @@ def run_engine(
     rng: np.random.Generator | int | None = 0,
     runner: Runner | None = None,
     features: Sequence[FrameFeatures] | None = None,
+    pairs: Sequence[tuple[int, int]] | None = None,
 ) -> EngineResult:
-    """:func:`find_match_points_fast` with its statistics; ``runner`` maps the tile function
-    over tiles (default: a pool of ``workers`` threads); ``features`` reuses per-clip features
-    (one per clip, the preset's alignment)."""
+    """:func:`find_match_points_fast` with its statistics.
+
+    ``runner`` maps the tile function over tiles in order (default: a pool of ``workers``
+    threads); ``features`` reuses per-clip features (one per clip, the preset's alignment);
+    ``pairs`` compares only those ``(a, b)``, ``a <= b`` (the result's ``pairs`` and matches
+    cover just them: the on-set path of :class:`~fvvgraph.detector.engine.library.MatchLibrary`;
+    a quantile is then taken over those pairs only). ``rng`` seeds the threshold sample and the
+    probes, which change the work done, never the result.
+    """
     clips = check_clips(clips)
     p = get_preset(preset)
     t = _window(p, window)
@@ -224,8 +231,11 @@ def run_engine(
     base = Settings(window=t, self_exclusion=p.self_exclusion, local_minima=p.local_minima,
                     rescale=p.missing_joints == "rescale", floor=p.alignment == "floor",
                     low=-np.inf, high=np.inf, kernel=kern)
-    jobs = [_probe(PairJob.make(a, b, feats[a], feats[b], kern), base, gen)
-            for a, b in clip_pairs(len(clips))]
+    wanted = clip_pairs(len(clips)) if pairs is None else [(int(a), int(b)) for a, b in pairs]
+    for a, b in wanted:
+        if not 0 <= a <= b < len(clips):
+            raise InputError(f"pairs: expected 0 <= a <= b < {len(clips)}, got ({a}, {b})")
+    jobs = [_probe(PairJob.make(a, b, feats[a], feats[b], kern), base, gen) for a, b in wanted]
     areas = np.array([_candidate_area(j, p.self_exclusion) for j in jobs], dtype=np.float64)
     n_joints = clips[0].n_joints
     z = _Z

@@ -170,6 +170,8 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
         # Complete frames: every cell is finite, none can be a match nor the pair's best.
         return TileResult(n_candidates=int(cand.sum()), skipped=True)
     static, n_exact = _static_block(job, r0, r1, c0, c1, s)
+    if s.kernel != "numpy":
+        return _scan_compiled(job, tile, s, static, r0, c0, n_exact)
     filtered = temporal_filter(static, s.window)
     # The tile and a ring of one cell (inf outside the matrix or where NaN).
     ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf)
@@ -208,6 +210,33 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
     res.best_value = float(v.min())
     near = v <= res.best_value + 2 * tol
     res.best_cells, res.best_values = flat[near], v[near]
+    return res
+
+
+def _scan_compiled(job: PairJob, tile: Tile, s: Settings, static: np.ndarray, r0: int, c0: int,
+                   n_exact: int) -> TileResult:
+    """:func:`process_tile`'s second half in the compiled kernel (same tests, one pass)."""
+    kernels = compiled_kernels()
+    fa, fb = job.fa.n_frames, job.fb.n_frames
+    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf)
+    kernels["ring_filter"](static, r0, c0, max(0, tile.i0 - 1), min(fa, tile.i1 + 1),
+                           max(0, tile.j0 - 1), min(fb, tile.j1 + 1), s.window, ring,
+                           tile.i0 - 1, tile.j0 - 1)
+    n = tile.area
+    band_v, match_v, best_v = np.empty(n), np.empty(n), np.empty(n)
+    band_c, match_c, best_c = (np.empty(n, np.int64) for _ in range(3))
+    match_amb = np.empty(n, dtype=bool)
+    n_cand, n_below, n_band, n_match, n_best = kernels["scan"](
+        ring, tile.i0, tile.i1, tile.j0, tile.j1, fb, job.same, s.self_exclusion,
+        s.local_minima, s.low, s.high, job.tol, band_v, band_c, match_c, match_v, match_amb,
+        best_c, best_v)
+    res = TileResult(n_candidates=n_cand, n_below=n_below, exact_cells=n_exact)
+    if n_cand:
+        res.band_values, res.band_cells = band_v[:n_band].copy(), band_c[:n_band].copy()
+        res.match_cells, res.match_values = match_c[:n_match].copy(), match_v[:n_match].copy()
+        res.match_ambiguous = match_amb[:n_match].copy()
+        res.best_cells, res.best_values = best_c[:n_best].copy(), best_v[:n_best].copy()
+        res.best_value = float(best_v[:n_best].min())
     return res
 
 

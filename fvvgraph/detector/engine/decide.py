@@ -1,0 +1,197 @@
+"""Merging tile results and taking the final decisions exactly.
+
+Tiles report values within a tolerance ``tol`` of the direct path's (0 with the numpy kernel).
+Here each decision is either certain at that margin or settled with bit-identical scores from
+:class:`~fvvgraph.detector.engine.exact.ExactScorer`: the quantile's order statistics, cells
+within ``tol`` of the threshold, local minima with a near-tied neighbour, and each pair's best
+cell (whose score is always recomputed exactly).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fvvgraph.clip import Clip
+from fvvgraph.detector.align import yaw_align
+from fvvgraph.detector.distance import per_joint_mm
+from fvvgraph.detector.engine.exact import ExactScorer
+from fvvgraph.detector.engine.threshold import (
+    band_order_statistic,
+    quantile_from_order_statistics,
+    quantile_ranks,
+)
+from fvvgraph.detector.engine.tiles import PairJob, Settings, TileResult
+from fvvgraph.detector.matchfile import BestMatch, ClipInfo, MatchSet, PairSummary
+from fvvgraph.detector.matchpoints import Threshold
+from fvvgraph.detector.presets import Preset
+
+__all__ = ["Accumulator", "build_matchset", "resolve_quantile"]
+
+_NEIGHBOURS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+
+
+class Accumulator:
+    """Everything the tiles of one pass found, merged per pair in plan order."""
+
+    def __init__(self, jobs: list[PairJob], s: Settings) -> None:
+        self.jobs, self.s = jobs, s
+        self.n_candidates = self.n_below = self.skipped = self.cells = self.exact_cells = 0
+        self._band: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self.matches: list[list[TileResult]] = [[] for _ in jobs]
+        self.best: list[list[TileResult]] = [[] for _ in jobs]
+        self._scorers: dict[int, ExactScorer] = {}
+
+    def add(self, pair: int, r: TileResult) -> None:
+        self.n_candidates += r.n_candidates
+        self.n_below += r.n_below
+        self.skipped += int(r.skipped)
+        self.exact_cells += r.exact_cells
+        if not r.skipped:
+            self.cells += r.n_candidates
+        if r.band_values.size:
+            self._band.append((pair, r.band_values, r.band_cells))
+        # Keep only what later steps read (the band lives in _band).
+        r.band_values = r.band_values[:0]
+        r.band_cells = r.band_cells[:0]
+        if r.match_cells.size:
+            self.matches[pair].append(r)
+        if np.isfinite(r.best_value):
+            self.best[pair].append(r)
+
+    @property
+    def band_size(self) -> int:
+        return sum(v.size for _, v, _ in self._band)
+
+    def band(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Band values, pair indices and flat cells, sorted by value."""
+        if not self._band:
+            return np.empty(0), np.empty(0, np.int64), np.empty(0, np.int64)
+        values = np.concatenate([v for _, v, _ in self._band])
+        pairs = np.concatenate([np.full(v.size, p, np.int64) for p, v, _ in self._band])
+        cells = np.concatenate([c for _, _, c in self._band])
+        order = np.argsort(values, kind="stable")
+        return values[order], pairs[order], cells[order]
+
+    def scorer(self, pair: int) -> ExactScorer:
+        if pair not in self._scorers:
+            job = self.jobs[pair]
+            self._scorers[pair] = ExactScorer(job.fa, job.fb, rescale=self.s.rescale)
+        return self._scorers[pair]
+
+    def exact(self, pair: int, cells: np.ndarray) -> np.ndarray:
+        """Bit-identical filtered scores of flat cells of one pair."""
+        fb = self.jobs[pair].fb.n_frames
+        return self.scorer(pair).filtered(cells // fb, cells % fb, self.s.window)
+
+
+def resolve_quantile(acc: Accumulator, q: float) -> float | None:
+    """The quantile threshold exactly, or None when the band missed it (run wider)."""
+    n = acc.n_candidates
+    if n == 0:
+        return float("nan")
+    values, pairs, cells = acc.band()
+    tol = max((j.tol for j in acc.jobs), default=0.0)
+
+    def exact(idx: np.ndarray) -> np.ndarray:
+        out = np.empty(idx.size)
+        for pair in np.unique(pairs[idx]).tolist():
+            sel = pairs[idx] == pair
+            out[sel] = acc.exact(pair, cells[idx][sel])
+        return out
+
+    lower, upper, _ = quantile_ranks(n, q)
+    found: dict[int, float] = {}
+    for rank in {lower, upper}:
+        v = band_order_statistic(rank, acc.n_below, values, tol, exact)
+        if v is None or not acc.s.low <= v <= acc.s.high:
+            return None
+        found[rank] = v
+    return quantile_from_order_statistics(n, q, found.__getitem__)
+
+
+def _best(acc: Accumulator, pair: int, n_joints: int) -> BestMatch | None:
+    results = acc.best[pair]
+    if not results:
+        return None
+    job = acc.jobs[pair]
+    cells = np.concatenate([r.best_cells for r in results])
+    values = np.concatenate([r.best_values for r in results])
+    near = values <= values.min() + 2 * job.tol
+    cells, values = cells[near], values[near]
+    if job.tol > 0 and cells.size > 1:
+        values = acc.exact(pair, cells)
+    # Lowest score, first in (i, j) order on ties, like numpy.argmin over the matrix.
+    cell = int(cells[np.lexsort((cells, values))[0]])
+    score = float(acc.exact(pair, np.array([cell]))[0])
+    bi, bj = divmod(cell, job.fb.n_frames)
+    return BestMatch(bi, bj, score, float(per_joint_mm(score, n_joints)))
+
+
+def _matches(acc: Accumulator, pair: int, cut: float,
+             local_minima: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Flat cells (sorted) and scores of the pair's match points."""
+    results = acc.matches[pair]
+    if not results or not np.isfinite(cut):
+        return np.empty(0, np.int64), np.empty(0)
+    job = acc.jobs[pair]
+    cells = np.concatenate([r.match_cells for r in results])
+    values = np.concatenate([r.match_values for r in results])
+    ambiguous = np.concatenate([r.match_ambiguous for r in results])
+    keep = (values <= cut - job.tol) & ~ambiguous
+    unsure = np.nonzero(~keep & (values <= cut + job.tol))[0]
+    if unsure.size:
+        exact = acc.exact(pair, cells[unsure])
+        values[unsure] = exact
+        ok = exact <= cut
+        if local_minima:
+            check = unsure[ok & ambiguous[unsure]]
+            ok[ok & ambiguous[unsure]] = _exact_minima(acc, pair, cells[check])
+        keep[unsure] = ok
+    order = np.argsort(cells[keep], kind="stable")
+    return cells[keep][order], values[keep][order]
+
+
+def _exact_minima(acc: Accumulator, pair: int, cells: np.ndarray) -> np.ndarray:
+    """Whether each cell's exact score is no higher than any finite 8-neighbour's."""
+    job = acc.jobs[pair]
+    fa, fb = job.fa.n_frames, job.fb.n_frames
+    ii, jj = cells // fb, cells % fb
+    centre = acc.exact(pair, cells)
+    ok = np.ones(cells.size, dtype=bool)
+    for di, dj in _NEIGHBOURS:
+        ni, nj = ii + di, jj + dj
+        inside = (ni >= 0) & (ni < fa) & (nj >= 0) & (nj < fb)
+        if inside.any():
+            nb = acc.exact(pair, ni[inside] * fb + nj[inside])
+            ok[inside] &= ~(centre[inside] > np.where(np.isnan(nb), np.inf, nb))
+    return ok
+
+
+def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cut: float,
+                   acc: Accumulator) -> MatchSet:
+    """The :class:`MatchSet` exactly as ``match_points_from_matrices`` builds it."""
+    n_joints = clips[0].n_joints
+    columns: dict[str, list[np.ndarray]] = {k: [] for k in (
+        "a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")}
+    pairs = []
+    for k, job in enumerate(acc.jobs):
+        a, b = job.a, job.b
+        cells, scores = _matches(acc, k, cut, p.local_minima)
+        ii, jj = cells // job.fb.n_frames, cells % job.fb.n_frames
+        yaw, offset = yaw_align(clips[a].positions[ii], clips[b].positions[jj],
+                                translation=p.alignment)
+        for key, values in (("a", np.full(ii.size, a)), ("i", ii), ("b", np.full(ii.size, b)),
+                            ("j", jj), ("score", scores), ("yaw", yaw),
+                            ("offset_x", offset[:, 0]), ("offset_z", offset[:, 2])):
+            columns[key].append(values)
+        pairs.append(PairSummary(a, b, int(ii.size), _best(acc, k, n_joints)))
+    parameters = p.to_dict()
+    parameters.update(window=window, threshold={"spec": thr.spec, "kind": thr.kind,
+                                                "value": thr.value, "metres": cut})
+    infos = tuple(
+        ClipInfo(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
+                 c.source or None)
+        for c in clips
+    )
+    return MatchSet(infos, parameters, tuple(pairs),
+                    {k: np.concatenate(v) for k, v in columns.items()})
