@@ -1,0 +1,153 @@
+"""The engine against the direct path: identical MatchSets, on synthetic and real data."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fvvgraph.detector.engine import search
+from fvvgraph.detector.engine.search import find_match_points_fast, run_engine
+from fvvgraph.detector.matchpoints import find_match_points
+from fvvgraph.detector.presets import get_preset
+from fvvgraph.errors import InputError
+from fvvgraph.skeleton import SkeletonLayout
+
+from ._clips import assert_same_matchset, walk
+
+FLOOR = replace(get_preset("default"), name="floor-test", alignment="floor", self_exclusion=3)
+SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window=1)
+
+
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+@pytest.mark.parametrize("threshold", [None, "0.4", "40mm", "q0.3", "q0", "q1"],
+                         ids=["preset", "metres", "mm", "q0.3", "q0", "q1"])
+@pytest.mark.parametrize("preset", ["paper", "default", FLOOR, SUM],
+                         ids=["paper", "default", "floor", "sum"])
+@pytest.mark.parametrize("missing", [0.0, 0.15], ids=["complete", "missing"])
+def test_identical_to_direct(rng: np.random.Generator, kernel: str, threshold: str | None,
+                             preset: object, missing: float) -> None:
+    clips = [walk(rng, 130, "a", missing=missing), walk(rng, 70, "b", missing=missing),
+             walk(rng, 12, "c", missing=missing)]
+    direct = find_match_points(clips, preset, threshold=threshold)  # type: ignore[arg-type]
+    fast = find_match_points_fast(clips, preset, threshold=threshold,  # type: ignore[arg-type]
+                                  kernel=kernel)
+    assert direct.n_matches > 0 or threshold == "q0"
+    assert_same_matchset(direct, fast, rtol=0 if kernel == "numpy" else 1e-12)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), frames=st.lists(st.integers(1, 90), min_size=1,
+                                                       max_size=3),
+       window=st.integers(0, 3), q=st.sampled_from(["q0.05", "q0.5", "0.3"]),
+       preset=st.sampled_from(["paper", "default"]), missing=st.sampled_from([0.0, 0.3]))
+def test_identical_property(seed: int, frames: list[int], window: int, q: str, preset: str,
+                            missing: float) -> None:
+    rng = np.random.default_rng(seed)
+    clips = [walk(rng, f, f"c{k}", missing=missing, yaw=float(rng.uniform(-3, 3)))
+             for k, f in enumerate(frames)]
+    clips = [c for c in clips if not np.isnan(c.positions).all()]
+    if not clips:
+        return
+    direct = find_match_points(clips, preset, window=window, threshold=q)
+    fast = find_match_points_fast(clips, preset, window=window, threshold=q)
+    assert_same_matchset(direct, fast)
+
+
+def test_sampled_quantile_and_a_missed_interval(rng: np.random.Generator,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """Above the small size the threshold interval comes from a sample; one that misses the
+    quantile is detected and the pass rerun wider, still exact."""
+    clips = [walk(rng, 700, "a"), walk(rng, 500, "b")]
+    monkeypatch.setattr(search, "_SMALL", 10_000)
+    direct = find_match_points(clips, "default")
+    result = run_engine(clips, "default")
+    assert result.stats.passes == 1 and np.isfinite(result.stats.threshold_interval).all()
+    assert 0 < result.stats.band < result.stats.cells / 5
+    assert_same_matchset(direct, result.matchset)
+
+    real = search.quantile_interval
+    calls = []
+
+    def too_high(sample: np.ndarray, q: float, *, z: float) -> tuple[float, float]:
+        low, high = real(sample, q, z=z)
+        calls.append(z)
+        return (high, high + 1.0) if len(calls) == 1 else (low, high)
+
+    monkeypatch.setattr(search, "quantile_interval", too_high)
+    missed = run_engine(clips, "default")
+    assert missed.stats.passes == 2
+    assert_same_matchset(direct, missed.matchset)
+
+
+def test_block_bound_skips_tiles_that_cannot_match(rng: np.random.Generator) -> None:
+    """A crouch against a take that crouches then stretches: the tiles of the stretch are
+    skipped (worse than cells the pair's probes already found), results identical."""
+    crouch = walk(rng, 300, "crouch")
+    pos = np.concatenate([crouch.positions[:260], crouch.positions * [1.0, 3.0, 1.0]])
+    clips = [crouch, crouch.with_(name="both", positions=pos, confidence=np.ones(pos.shape[:2]))]
+    result = run_engine(clips, "default", threshold="30mm")
+    assert result.stats.tiles_skipped >= 2
+    assert_same_matchset(find_match_points(clips, "default", threshold="30mm"),
+                         result.matchset)
+
+
+def test_progress_counts_every_frame_pair(rng: np.random.Generator) -> None:
+    clips = [walk(rng, 300, "a"), walk(rng, 270, "b")]
+    seen: list[int] = []
+    find_match_points_fast(clips, "default", progress=seen.append)
+    assert sum(seen) == 300 * 300 + 300 * 270 + 270 * 270
+
+
+def test_threads_and_seeds_do_not_change_the_result(rng: np.random.Generator,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    clips = [walk(rng, 400, "a"), walk(rng, 300, "b")]
+    monkeypatch.setattr(search, "_SMALL", 1000)
+    one = run_engine(clips, "default", workers=1, rng=1).matchset
+    two = run_engine(clips, "default", workers=2, rng=2).matchset
+    assert_same_matchset(one, two, rtol=0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"kernel": "cuda"}, "kernel: expected one of ['auto', 'numba', 'numpy'], got 'cuda'"),
+     ({"workers": 0}, "workers: expected an integer >= 1"),
+     ({"window": -1}, "window: expected an integer >= 0"),
+     ({"threshold": "lots"}, "threshold: expected")],
+    ids=["kernel", "workers", "window", "threshold"],
+)
+def test_bad_options_are_refused(rng: np.random.Generator, kwargs: dict[str, object],
+                                 message: str) -> None:
+    with pytest.raises(InputError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        find_match_points_fast([walk(rng, 20, "a")], "default", **kwargs)  # type: ignore[arg-type]
+
+
+def test_clips_with_different_layouts_are_refused(rng: np.random.Generator) -> None:
+    other = SkeletonLayout("other6", tuple(f"k{k}" for k in range(6)), (-1, 0, 1, 2, 0, 4))
+    clips = [walk(rng, 20, "a"), walk(rng, 20, "b", layout=other)]
+    with pytest.raises(InputError, match="clip 'b': layout 'other6' .* differs from clip 'a'"):
+        find_match_points_fast(clips)
+    with pytest.raises(InputError, match="names must be unique"):
+        find_match_points_fast([clips[0], clips[0]])
+
+
+@pytest.mark.slow
+@pytest.mark.network
+@pytest.mark.parametrize("preset", ["paper", "default"])
+def test_identical_on_the_demo_clips_of_the_real_takes(mocap_takes: list[object],
+                                                       preset: str) -> None:
+    """All pairs of the demo's clips (segmented real takes, 4 per label and take)."""
+    from fvvgraph.demo.mocap import select_clips
+    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.detector.segment import segment_take
+
+    segmented = [c for path in mocap_takes for c in segment_take(read_bvh(path))]  # type: ignore[arg-type]
+    clips = select_clips(segmented, 4)
+    assert len(clips) >= 20
+    direct = find_match_points(clips, preset)
+    fast = run_engine(clips, preset)
+    assert fast.stats.band > 0 and direct.n_matches > 100
+    assert_same_matchset(direct, fast.matchset)
