@@ -34,12 +34,16 @@ def register(subparsers: Any) -> None:
                              "(default: uniform over edges)")
     parser.add_argument("--cost-weight", type=float, default=1.0,
                         help="--to: weight per metre of transition cost (default: %(default)s)")
+    parser.add_argument("--hold", type=float, default=0.5, metavar="SECONDS",
+                        help="--to: how long each label but the last is shown before the walk "
+                             "moves on to the next (default: %(default)s s; 0: just reach it)")
     parser.add_argument("--length-weight", type=float, default=1.0,
                         help="--to: weight per second played (default: %(default)s)")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from fvvgraph.errors import InputError
     from fvvgraph.graph.io import read_graph, write_walk
     from fvvgraph.graph.walk import plan_walk, random_walk, walk_segments
 
@@ -48,17 +52,26 @@ def run(args: argparse.Namespace) -> int:
         walk = random_walk(graph, args.random, rng=args.seed, start=args.start,
                            p_transition=args.p_transition)
     else:
+        if not args.hold >= 0:
+            raise InputError(f"--hold: expected seconds >= 0, got {args.hold}")
+        fps = max(c.fps for c in graph.clips)
         walk = plan_walk(graph, args.to, start=args.start, cost_weight=args.cost_weight,
-                         length_weight=args.length_weight)
+                         length_weight=args.length_weight, hold=max(1, round(args.hold * fps)))
     write_walk(walk, args.out, graph, graph_path=args.graph)
     segments = walk_segments(graph, walk)
     frames = sum(b - a for _, a, b in segments)
     seconds = sum((b - a) / graph.clip(c).fps for c, a, b in segments)
     cuts = sum(1 for u, v in zip(walk.nodes[:-1], walk.nodes[1:], strict=True)
                if graph.edge(u, v).is_transition)
-    print(f"{walk.kind} walk: {len(segments)} steps, {frames} frames ({seconds:.1f} s), "
+    print(f"{walk.kind} walk: {len(segments)} nodes, {frames} frames ({seconds:.1f} s), "
           f"{cuts} transitions")
+    runs: list[list[Any]] = []  # a clip played on through consecutive nodes is one line
     for clip, a, b in segments:
+        if runs and runs[-1][0] == clip and runs[-1][2] == a:
+            runs[-1][2] = b
+        else:
+            runs.append([clip, a, b])
+    for clip, a, b in runs:
         print(f"  {clip} [{a}, {b}) {', '.join(graph.clip(clip).labels)}")
     print(f"wrote {args.out}")
     return 0
