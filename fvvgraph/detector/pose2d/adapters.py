@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, ClassVar, Literal, Protocol
 
 import numpy as np
@@ -85,6 +86,31 @@ class PoseAdapter(Protocol):
     def whole_image(self, image_size: tuple[int, int]) -> Crop:
         """The crop that sees the whole ``(width, height)`` image (padded, not stretched)."""
         ...
+
+
+class AdapterBase(ABC):
+    """What the concrete adapters share: the model input size and the fit test."""
+
+    _w: int
+    _h: int
+
+    @abstractmethod
+    def __init__(self, session: ModelSession) -> None:
+        """Check the model's inputs and outputs (raising :class:`InputError`) and keep them."""
+
+    @classmethod
+    def matches(cls, session: ModelSession) -> bool:
+        """Whether the model's inputs and outputs fit this adapter."""
+        try:
+            cls(session)
+        except InputError:
+            return False
+        return True
+
+    @property
+    def input_size(self) -> tuple[int, int]:
+        """Model input ``(width, height)``, pixels."""
+        return self._w, self._h
 
 
 def image_input(session: ModelSession, channels: int = 3) -> tuple[TensorInfo, bool, int, int]:

@@ -13,11 +13,11 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from fvvgraph.detector.pose2d.adapters import Detection, image_input
+from fvvgraph.detector.pose2d.adapters import AdapterBase, Detection, image_input
 from fvvgraph.detector.pose2d.crops import Crop, warp_crop
 from fvvgraph.detector.pose2d.layouts import BLAZEPOSE_TO_BODY_25, LayoutMapping
 from fvvgraph.detector.pose2d.session import ModelSession, output_by_size
-from fvvgraph.errors import InputError, input_error
+from fvvgraph.errors import input_error
 from fvvgraph.skeleton import BODY_25
 
 __all__ = ["BlazePoseAdapter", "roi_from_alignment"]
@@ -57,7 +57,7 @@ def roi_from_alignment(centre: np.ndarray, top: np.ndarray, scale: float = 1.25)
     return Crop((float(c[0]), float(c[1])), side, side, angle)
 
 
-class BlazePoseAdapter:
+class BlazePoseAdapter(AdapterBase):
     """BlazePose-33 landmark regression from a square crop around one person.
 
     The model takes one square image, NCHW or NHWC, **RGB in [0, 1]**; it gives one output of
@@ -97,19 +97,6 @@ class BlazePoseAdapter:
             raise input_error(session.path, f"expected a square image, got {self._w}x{self._h}",
                               field=f"input '{session.inputs[0].name}'")
         self._landmarks, self._presence = landmarks.name, presence.name
-
-    @classmethod
-    def matches(cls, session: ModelSession) -> bool:
-        """Whether the model's inputs and outputs fit this adapter."""
-        try:
-            cls(session)
-        except InputError:
-            return False
-        return True
-
-    @property
-    def input_size(self) -> tuple[int, int]:
-        return self._w, self._h
 
     def prepare(self, image: np.ndarray, crop: Crop) -> np.ndarray:
         """``(3, h, w)`` or ``(h, w, 3)`` float32 RGB [0, 1] sample of ``crop``."""

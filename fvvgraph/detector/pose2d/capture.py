@@ -15,7 +15,6 @@ are estimated before the first one is written.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import tempfile
@@ -24,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fvvgraph._io import atomic_write_bytes, atomic_write_text, write_json
+from fvvgraph._io import atomic_write_bytes, atomic_write_text, sha256_file, write_json
 from fvvgraph.detector.keypoints import write_openpose_camera
 from fvvgraph.detector.pose2d.run import CameraKeypoints, PoseEstimator, estimate_keypoints
 from fvvgraph.detector.pose2d.sources import FrameSource
@@ -35,14 +34,6 @@ __all__ = ["POSE2D_FORMAT", "POSE2D_VERSION", "estimate_capture", "write_capture
 
 POSE2D_FORMAT = "fvvgraph.pose2d"
 POSE2D_VERSION = 1
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def _write_camera(root: Path, cam: CameraKeypoints) -> Path:
@@ -175,7 +166,7 @@ def estimate_capture(
     cameras = estimate_keypoints(inputs, estimator=estimator, max_frames=max_frames,
                                  progress=progress)
     provenance: dict[str, object] = {
-        "model": {"file": estimator.model_path.name, "sha256": _sha256(estimator.model_path)},
+        "model": {"file": estimator.model_path.name, "sha256": sha256_file(estimator.model_path)},
         "adapter": estimator.adapter.name,
         "bootstrap": estimator.bootstrap,
         "providers": list(estimator.providers),
