@@ -32,7 +32,7 @@ def test_bound_is_below_every_score(seed: int, alignment: str, scale: float,
 
 def test_bound_is_tight_for_distinct_poses() -> None:
     rng = np.random.default_rng(3)
-    a = rng.normal(size=(20, 8, 3)) * 0.05 + [0.0, 1.0, 0.0]
+    a = rng.normal(size=(8, 3)) * 0.3 + rng.normal(size=(20, 8, 3)) * 0.005
     b = a * [3.0, 1.0, 3.0]
     fa, fb = frame_features(a), frame_features(b)
     scores = frame_distances(a, b)
