@@ -18,8 +18,7 @@ Names are imported lazily: ``import fvvgraph.export`` imports neither pxr nor tr
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
     "Pose": "rig", "Rig": "rig", "forward_kinematics": "rig", "make_rig": "rig",
@@ -36,11 +35,4 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"fvvgraph.export.{_LAZY[name]}"), name)
-    raise AttributeError(f"module 'fvvgraph.export' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -17,8 +17,7 @@ Names are imported lazily.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
     "ClipInfo": "model", "Edge": "model", "MotionGraph": "model", "graph_arrays": "model",
@@ -44,11 +43,4 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"fvvgraph.graph.{_LAZY[name]}"), name)
-    raise AttributeError(f"module 'fvvgraph.graph' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -15,8 +15,7 @@ Names are imported lazily: ``import fvvgraph.player`` loads neither moderngl nor
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
     "Camera": "fvvgraph.player.scene",
@@ -39,11 +38,4 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'fvvgraph.player' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

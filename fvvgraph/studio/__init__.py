@@ -5,8 +5,7 @@ Public names are imported lazily (``fvvgraph.studio.cylinder_rig`` loads only th
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
     "cylinder_rig": "fvvgraph.studio.rig",
@@ -40,11 +39,4 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'fvvgraph.studio' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
