@@ -2,8 +2,7 @@
 
 The robust triangulation (:mod:`fvvgraph.detector.robust`) works on *observations*: one per camera
 and point (a point is one joint in one frame), each an undistorted viewing ray with a confidence.
-This module holds the rig as flat arrays and the consensus steps that decide which observations
-agree:
+This module holds the consensus steps that decide which observations agree:
 
 1. For every point, the ``K`` most confident cameras give ``K (K - 1) / 2`` ray pairs; each pair
    with enough parallax proposes the midpoint of its rays' closest approach (O(K²) per point
@@ -15,178 +14,31 @@ agree:
    swapped observations agree with the consensus of the cameras and the pair's capped cost falls
    below half the unswapped cost, the camera is taken to have confused the sides.
 
-Errors are measured along the ray: ``f * tan(angle)`` between the observed ray and the ray to the
-point, which equals the undistorted pixel error at the image centre and stays within a few per cent
-of it over a normal field of view — close enough to gate and score with, at a fraction of the cost
-of a projection.
+Errors are measured along the ray (:mod:`~fvvgraph.detector.robust_rays`, whose names are
+re-exported here).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
 
-from fvvgraph.detector.cameras import Camera
+from fvvgraph.detector.robust_rays import Rig, angular_error_sq, ray_errors_sq, rays_from_pixels
 
 __all__ = [
+    "SWAP_MARGIN",
     "Rig",
     "angular_error_sq",
     "best_pair_candidates",
     "detect_swaps",
+    "ray_errors_sq",
     "rays_from_pixels",
 ]
 
-
-@dataclass(frozen=True, eq=False)
-class Rig:
-    """A camera set as stacked arrays (the cameras-first order of the observations).
-
-    Parameters
-    ----------
-    R : (C, 3, 3) float
-        World→camera rotations.
-    t : (C, 3) float, metres
-        World→camera translations.
-    K : (C, 3, 3) float
-        Intrinsics, pixels.
-    dist : (C, 5) float
-        OpenCV distortion ``(k1, k2, p1, p2, k3)``.
-    centers : (C, 3) float, metres
-        Camera centres in the world.
-    focal : (C,) float, pixels
-        Geometric mean of ``fx`` and ``fy``: converts angles to pixels.
-    image_size : (C,) float, pixels
-        The larger image side (from ``Camera.size``, else twice the principal point).
-    """
-
-    R: np.ndarray
-    t: np.ndarray
-    K: np.ndarray
-    dist: np.ndarray
-    centers: np.ndarray
-    focal: np.ndarray
-    image_size: np.ndarray
-
-    @classmethod
-    def from_cameras(cls, cameras: Sequence[Camera]) -> Rig:
-        """Stack ``cameras`` (in observation order)."""
-        R = np.stack([cam.R for cam in cameras])
-        K = np.stack([cam.K for cam in cameras])
-        sizes = []
-        for cam in cameras:
-            side = max(cam.size) if max(cam.size) > 0 else 2.0 * max(cam.K[0, 2], cam.K[1, 2])
-            sizes.append(float(side))
-        return cls(
-            R=R,
-            t=np.stack([cam.t for cam in cameras]),
-            K=K,
-            dist=np.stack([cam.dist for cam in cameras]),
-            centers=np.stack([cam.center for cam in cameras]),
-            focal=np.sqrt(K[:, 0, 0] * K[:, 1, 1]),
-            image_size=np.asarray(sizes),
-        )
-
-    @property
-    def n_cameras(self) -> int:
-        """Number of cameras C."""
-        return int(self.R.shape[0])
-
-    def project(self, points: np.ndarray, *, distort: bool = True) -> np.ndarray:
-        """Project points into every camera with the full OpenCV model.
-
-        Parameters
-        ----------
-        points : (N, 3) float, metres
-        distort : bool
-            Apply lens distortion.
-
-        Returns
-        -------
-        (C, N, 2) float, pixels; NaN behind a camera.
-        """
-        cam = np.matmul(points, self.R.transpose(0, 2, 1)) + self.t[:, None, :]
-        z = cam[..., 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = cam[..., 0] / z
-            y = cam[..., 1] / z
-        if distort and np.any(self.dist != 0):
-            k1, k2, p1, p2, k3 = (self.dist[:, i, None] for i in range(5))
-            r2 = x * x + y * y
-            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-            xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-            yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-            x, y = xd, yd
-        K = self.K
-        u = K[:, 0, 0, None] * x + K[:, 0, 1, None] * y + K[:, 0, 2, None]
-        v = K[:, 1, 1, None] * y + K[:, 1, 2, None]
-        uv = np.stack([u, v], axis=-1)
-        uv[~(z > 0)] = np.nan
-        return uv
-
-
-def rays_from_pixels(rig: Rig, cameras: Sequence[Camera], pixels: np.ndarray,
-                     *, undistort: bool) -> np.ndarray:
-    """Unit world ray directions of observed pixels.
-
-    Parameters
-    ----------
-    rig : Rig
-    cameras : sequence of Camera, length C
-        The same cameras as ``rig`` (their iterative undistortion is used).
-    pixels : (C, N, 2) float, pixels
-        Observations; NaN where missing.
-    undistort : bool
-        Remove lens distortion first.
-
-    Returns
-    -------
-    (C, N, 3) float: unit directions (NaN where the pixel is NaN).
-    """
-    if undistort:
-        pixels = np.stack([
-            cam.undistort_pixels(pixels[c]) if cam.has_distortion else pixels[c]
-            for c, cam in enumerate(cameras)
-        ])
-    Kinv = np.linalg.inv(rig.K)
-    u, v = pixels[..., 0], pixels[..., 1]
-    x = Kinv[:, None, 0, 0] * u + Kinv[:, None, 0, 1] * v + Kinv[:, None, 0, 2]
-    y = Kinv[:, None, 1, 1] * v + Kinv[:, None, 1, 2]
-    d_cam = np.stack([x, y, np.ones_like(x)], axis=-1)
-    d_world = np.matmul(d_cam, rig.R)  # R.T @ d per ray
-    d_world /= np.linalg.norm(d_world, axis=-1, keepdims=True)
-    return d_world
-
-
-def angular_error_sq(points: np.ndarray, origins: np.ndarray, directions: np.ndarray,
-                     focal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Squared ray error in pixels, ``(f * tan(angle))²``, and the distance to the camera.
-
-    Parameters
-    ----------
-    points : (..., N, 3) float, metres
-        Broadcast against the observations.
-    origins : (C, 1 or N, 3) float, metres
-        Camera centres.
-    directions : (C, N, 3) float
-        Unit observed rays.
-    focal : (C, 1) float, pixels
-
-    Returns
-    -------
-    err2 : (..., C, N) float, pixels²; ``inf`` for points behind the camera.
-    distance : (..., C, N) float, metres.
-    """
-    v = points[..., None, :, :] - origins
-    along = np.einsum("...cnx,cnx->...cn", v, directions)
-    dist2 = np.einsum("...x,...x->...", v, v)
-    perp2 = np.maximum(dist2 - along * along, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        err2 = focal * focal * perp2 / (along * along)
-    err2 = np.where(along > 0, err2, np.inf)
-    return err2, np.sqrt(dist2)
+#: Least fall of a swap's cost, in noise variances (px²), for a camera to count as swapped.
+SWAP_MARGIN = 8.0
 
 
 def _basis_table(directions: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -234,6 +86,7 @@ def best_pair_candidates(
     min_parallax_deg: float,
     finalists: int = 3,
     exclude: np.ndarray | None = None,
+    dir_dot_center: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The best two-ray proposal per point among the ``seeds`` most confident cameras' pairs.
 
@@ -256,6 +109,8 @@ def best_pair_candidates(
         best of those wins (guards against seeds dominated by outliers).
     exclude : (C, N) bool, optional
         Cameras not to use as seeds (a second try with other seeds).
+    dir_dot_center : (C, N) float, optional
+        ``directions · rig.centers`` per observation, if already known.
 
     Returns
     -------
@@ -319,10 +174,15 @@ def best_pair_candidates(
         np.broadcast_to(np.arange(m), (N, m)))
     finals = np.take_along_axis(cand, best_seed[..., None], axis=1)  # (N, m, 3)
     final_ok = np.take_along_axis(ok, best_seed, axis=1)
-    err2, _ = angular_error_sq(finals.transpose(1, 0, 2), rig.centers[:, None, :], directions,
-                               rig.focal[:, None])  # (m, C, N)
+    if dir_dot_center is None:
+        dir_dot_center = np.einsum("cnx,cx->cn", directions, rig.centers)
     w = np.where(valid, confidence, 0.0)
-    full = (w * np.maximum(0.0, 1.0 - err2 / (gate_px ** 2)[:, None])).sum(axis=1).T  # (N, m)
+    g2 = (gate_px ** 2)[:, None]
+    full = np.stack([
+        (w * np.maximum(0.0, 1.0 - ray_errors_sq(finals[:, i], directions, dir_dot_center,
+                                                 rig)[0] / g2)).sum(axis=0)
+        for i in range(m)
+    ], axis=1)  # (N, m)
     full = np.where(final_ok, full, -1.0)
     pick = np.argmax(full, axis=1)
     points = np.take_along_axis(finals, pick[:, None, None], axis=1)[:, 0]
@@ -339,8 +199,14 @@ def detect_swaps(
     mirror: Sequence[int],
     *,
     gate_px: np.ndarray,
+    noise_px: np.ndarray | None = None,
 ) -> np.ndarray:
     """Which cameras saw a left/right pair of joints the wrong way round.
+
+    A pair counts as swapped when both crossed observations pass the gate, the crossed pair's
+    capped cost is below half the straight one's and — given ``noise_px`` — the cost falls by more
+    than ``SWAP_MARGIN`` noise variances. Without that margin, twins closer together than the 2D
+    noise (eyes, ears seen from the side) would be "unswapped" at random, half the time wrongly.
 
     Parameters
     ----------
@@ -353,6 +219,8 @@ def detect_swaps(
     mirror : sequence of int, length J
         Each joint's left/right twin (itself for centre joints): ``SkeletonLayout.mirror``.
     gate_px : (C,) float, pixels
+    noise_px : (C,) float, pixels, optional
+        2D noise sigma per camera (:func:`~fvvgraph.detector.robust_gate.noise_gate`).
 
     Returns
     -------
@@ -386,6 +254,12 @@ def detect_swaps(
     both = (valid[:, :, a] & valid[:, :, b]
             & np.isfinite(pa[None, ..., 0]) & np.isfinite(pb[None, ..., 0]))
     swap = both & (e_ab < g2) & (e_ba < g2) & (crossed < 0.5 * straight)
+    if noise_px is not None:
+        # Not swapped, the cost difference is -2 s² - 2 s·(n_a - n_b) for twins s pixels apart
+        # and noise n: it can only exceed SWAP_MARGIN sigma² by chance once s is near sigma, and
+        # then rarely (a 3.5-sigma event at s = sigma); a true swap beats it once s > 2 sigma.
+        margin = SWAP_MARGIN * (np.nan_to_num(noise_px) ** 2)[:, None, None]
+        swap &= straight - crossed > margin
     swapped[:, :, a] = swap
     swapped[:, :, b] = swap
     return swapped

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from fvvgraph.detector.robust_consensus import Rig, angular_error_sq
+from fvvgraph.detector.robust_rays import Rig, ray_errors_sq
 
-__all__ = ["irls", "lm_refine", "solve_sym3", "uncertainty", "weighted_ray_ls"]
+__all__ = ["irls", "irls_errors", "lm_refine", "solve_sym3", "uncertainty", "weighted_ray_ls"]
 
 #: Relative determinant below which a normal matrix counts as singular (rays nearly collinear).
 _SINGULAR = 1e-9
@@ -69,8 +69,8 @@ def solve_sym3(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x, ok
 
 
-def weighted_ray_ls(directions: np.ndarray, centers: np.ndarray,
-                    weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def weighted_ray_ls(directions: np.ndarray, centers: np.ndarray, weights: np.ndarray,
+                    dir_dot_center: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The point nearest to weighted rays: ``argmin_X sum_c w_c |(I - d dᵀ)(X - o_c)|²``.
 
     Parameters
@@ -80,6 +80,8 @@ def weighted_ray_ls(directions: np.ndarray, centers: np.ndarray,
     centers : (C, 3) float, metres
         Ray origins (camera centres).
     weights : (C, N) float, >= 0
+    dir_dot_center : (C, N) float, optional
+        ``directions · centers`` per observation, if already known.
 
     Returns
     -------
@@ -92,8 +94,8 @@ def weighted_ray_ls(directions: np.ndarray, centers: np.ndarray,
     A[:, 0, 0] += wsum
     A[:, 1, 1] += wsum
     A[:, 2, 2] += wsum
-    do = np.einsum("cnx,cx->cn", directions, centers)
-    b = np.einsum("cn,cx->nx", weights, centers) - np.einsum("cnx,cn->nx", wd, do)
+    do = np.einsum("cnx,cx->cn", directions, centers) if dir_dot_center is None else dir_dot_center
+    b = weights.T @ centers - np.einsum("cnx,cn->nx", wd, do)
     return solve_sym3(A, b)
 
 
@@ -132,25 +134,65 @@ def irls(
     inliers : (C, N) bool: observations within the gate of the returned points.
     solvable : (N,) bool: the last solve was well conditioned with two inliers or more.
     """
+    X, err2, solvable = irls_errors(points, directions, confidence, valid, rig, gate_px=gate_px,
+                                    scale_px=scale_px, iterations=iterations)
+    inliers = valid & (err2 < (gate_px ** 2)[:, None]) & solvable[None, :]
+    return X, inliers, solvable
+
+
+def irls_errors(
+    points: np.ndarray,
+    directions: np.ndarray,
+    confidence: np.ndarray,
+    valid: np.ndarray,
+    rig: Rig,
+    *,
+    gate_px: np.ndarray,
+    scale_px: np.ndarray,
+    iterations: int,
+    dir_dot_center: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`irls`, returning every observation's squared ray error instead of the inliers.
+
+    Parameters
+    ----------
+    points, directions, confidence, valid, rig, gate_px, scale_px, iterations
+        As in :func:`irls`.
+    dir_dot_center : (C, N) float, optional
+        ``directions · rig.centers`` per observation, if already known.
+
+    Returns
+    -------
+    points : (N, 3) float, metres (NaN where not solvable)
+    err2 : (C, N) float, pixels²: ray errors at the returned points (at the starting points
+        where not solvable).
+    solvable : (N,) bool
+    """
+    if dir_dot_center is None:
+        dir_dot_center = np.einsum("cnx,cx->cn", directions, rig.centers)
     g2 = (gate_px ** 2)[:, None]
     s2 = (np.asarray(scale_px, dtype=np.float64) ** 2)[:, None]
-    f = rig.focal[:, None]
-    origins = rig.centers[:, None, :]
+    f2 = (rig.focal ** 2)[:, None]
+
+    def errors(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        finite = np.isfinite(P[:, 0])
+        e2, rho = ray_errors_sq(np.where(finite[:, None], P, 0.0), directions, dir_dot_center, rig)
+        return np.where(finite[None, :], e2, np.inf), rho
+
     X = points
     solvable = np.isfinite(points[:, 0])
+    err2, rho = errors(X)
     for _ in range(max(1, iterations)):
-        err2, rho = angular_error_sq(X, origins, directions, f)
         inl = valid & (err2 < g2)
         with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where(inl, confidence * (f / rho) ** 2 / (1.0 + err2 / s2), 0.0)
-        new, ok = weighted_ray_ls(directions, rig.centers, w)
+            w = np.where(inl, confidence * (f2 / (rho * rho)) / (1.0 + err2 / s2), 0.0)
+        new, ok = weighted_ray_ls(directions, rig.centers, w, dir_dot_center)
         ok &= inl.sum(axis=0) >= 2
         X = np.where(ok[:, None], new, X)
         solvable = ok
-    err2, _ = angular_error_sq(X, origins, directions, f)
-    inliers = valid & (err2 < g2) & solvable[None, :]
+        err2, rho = errors(X)
     X = np.where(solvable[:, None], X, np.nan)
-    return X, inliers, solvable
+    return X, err2, solvable
 
 
 def lm_refine(
@@ -231,9 +273,12 @@ def uncertainty(points: np.ndarray, directions: np.ndarray, inliers: np.ndarray,
     -------
     (N,) float, metres; NaN where fewer than two inliers.
     """
-    rho = np.linalg.norm(points[None] - rig.centers[:, None, :], axis=-1)
+    o = rig.centers
+    P = np.nan_to_num(points)
+    # |X - o|² expanded: no (C, N, 3) difference array (a weight needs no more precision).
+    rho2 = (P * P).sum(axis=1) - 2.0 * (o @ P.T) + (o * o).sum(axis=1)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        w = np.where(inliers, (rig.focal[:, None] / rho) ** 2, 0.0)
+        w = np.where(inliers, (rig.focal ** 2)[:, None] / rho2, 0.0)
     wd = w[..., None] * directions
     H = -np.matmul(wd.transpose(1, 2, 0), directions.transpose(1, 0, 2))
     wsum = w.sum(axis=0)

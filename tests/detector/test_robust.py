@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from fvvgraph.detector.cameras import Camera, CameraSet
 from fvvgraph.detector.keypoints import MultiViewKeypoints
 from fvvgraph.detector.robust import REASONS, RobustTriangulation, triangulate_robust
+from fvvgraph.detector.robust_gate import GATE_SIGMAS, noise_gate
 from fvvgraph.detector.triangulate import triangulate_keypoints, triangulate_points
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import BODY_25
@@ -54,6 +55,104 @@ def test_robust_median_stays_below_1cm_while_paper_grows(rig50, truth, rate):
     assert np.nanmedian(err_p) > 3 * np.median(err_r)
     if rate >= 0.2:
         assert np.nanmedian(err_p) > 0.1
+
+
+@pytest.mark.parametrize(
+    ("outliers", "swaps", "ratio"),
+    # Pure Gaussian noise with confidences that say nothing about it is least squares' home
+    # ground: robust may lose a little there (its Cauchy loss and confidence weights), never much.
+    [(0.0, 0.0, 1.1), (0.02, 0.01, 1.0)],
+    ids=["gaussian", "detector-like"],
+)
+def test_robust_holds_up_at_high_noise(rig50, truth, outliers, swaps, ratio):
+    # 60 px at 2048 px: the noise is larger than the fixed gate (41 px), which used to reject
+    # most good observations (median error ~180 mm against the paper's ~49 mm).
+    det = observe(rig50, truth, noise_px=60.0, outlier_rate=outliers, swap_rate=swaps, rng=7)
+    robust = triangulate_robust(det.points, det.confidence, rig50, layout=BODY_25)
+    paper = triangulate_points(det.points, det.confidence, rig50)
+    err_r = np.median(_errors(robust.positions, truth))
+    err_p = np.nanmedian(_errors(paper.positions, truth))
+    assert err_r <= ratio * err_p, f"robust {1e3 * err_r:.1f} mm vs paper {1e3 * err_p:.1f} mm"
+    assert robust.used.sum() > 0.9 * robust.observed.sum() * (1 - outliers - 2 * swaps)
+
+
+def test_gate_follows_the_noise_between_floor_and_ceiling(rig50, truth):
+    floor, ceiling = 0.02 * 2048, 0.2 * 2048
+    low = observe(rig50, truth, noise_px=2.0, outlier_rate=0.2, swap_rate=0.05, rng=7)
+    adaptive = triangulate_robust(low.points, low.confidence, rig50, layout=BODY_25)
+    fixed = triangulate_robust(low.points, low.confidence, rig50, layout=BODY_25, gate_px=floor)
+    # Low noise: the floor holds, and the result is exactly the fixed gate's.
+    assert_allclose(adaptive.gate_px, floor)
+    assert_array_equal(adaptive.positions, fixed.positions)
+    assert_array_equal(adaptive.used, fixed.used)
+    assert_allclose(np.median(adaptive.noise_px), 2.0, rtol=0.3)
+    high = observe(rig50, truth, noise_px=60.0, rng=7)
+    tri = triangulate_robust(high.points, high.confidence, rig50, layout=BODY_25)
+    # The estimate runs a little high (the first point's own error is in it), never low.
+    assert 1.0 <= np.median(tri.noise_px) / 60.0 < 1.3
+    assert_allclose(tri.gate_px, GATE_SIGMAS * np.median(tri.noise_px), rtol=0.1)
+    extreme = observe(rig50, truth, noise_px=300.0, rng=7)
+    assert_allclose(triangulate_robust(extreme.points, extreme.confidence, rig50).gate_px, ceiling)
+
+
+def test_wrong_extrinsic_camera_is_rejected_at_moderate_noise(rig50, truth):
+    # 8 px noise widens the gate to ~50 px; the camera turned by 0.05 rad is ~70 px off.
+    det = observe(rig50, truth, noise_px=8.0, outlier_rate=0.1, rng=9)
+    bad = rig50[17]
+    turn = np.array([[np.cos(0.05), 0, np.sin(0.05)], [0, 1, 0], [-np.sin(0.05), 0, np.cos(0.05)]])
+    cams = list(rig50)
+    cams[17] = Camera(bad.name, bad.K, turn @ bad.R, turn @ bad.t, bad.dist, bad.size)
+    tri = triangulate_robust(det.points, det.confidence, cams, layout=BODY_25)
+    assert np.median(tri.gate_px) > 0.02 * 2048
+    assert tri.noise_px[17] > 3 * np.median(tri.noise_px)  # its own errors give it away
+    rejected = 1 - tri.used.sum(axis=(1, 2)) / tri.observed.sum(axis=(1, 2))
+    assert rejected[17] > 0.8
+    assert np.median(np.delete(rejected, 17)) < 0.2
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), factor=st.floats(0.1, 10.0),
+       n_cameras=st.integers(1, 8), missing=st.floats(0.0, 1.0))
+def test_noise_gate_stays_in_bounds_and_scales_with_the_errors(seed, factor, n_cameras, missing):
+    gen = np.random.default_rng(seed)
+    errors = gen.rayleigh(gen.uniform(0.5, 80.0), (n_cameras, 60))
+    errors[gen.random(errors.shape) < missing] = np.nan
+    image = gen.choice([1080.0, 1920.0, 2048.0], n_cameras)
+    floor, ceiling = 0.02 * image, 0.2 * image
+    gate, sigma, own = noise_gate(errors, floor, ceiling, image)
+    assert (gate >= floor).all() and (gate <= ceiling).all()
+    scaled, sigma_k, own_k = noise_gate(errors * factor, floor * factor, ceiling * factor, image)
+    assert_allclose(scaled, gate * factor, rtol=1e-9)  # pixels are pixels: no hidden scale
+    assert_allclose(sigma_k, sigma * factor, rtol=1e-9)
+    assert_allclose(own_k, own * factor, rtol=1e-9)
+
+
+@pytest.mark.network
+def test_studio_noise_sweep_robust_at_least_as_good_as_paper(mocap_takes):
+    """The evaluation's noise sweep in small: a real walk, skinned, in the 50-camera studio."""
+    from fvvgraph.detector.bvh import read_bvh
+    from fvvgraph.studio.avatar import build_avatar
+    from fvvgraph.studio.detections import DetectionNoise, simulate_detections
+    from fvvgraph.studio.noise import PAPER_NOISE_PX
+    from fvvgraph.studio.rig import cylinder_rig
+    from fvvgraph.studio.skinning import landmark_positions, scale_positions, skin
+    from fvvgraph.studio.visibility import visibility
+
+    take = read_bvh(mocap_takes[0])
+    avatar = build_avatar(take.layout, take.positions[0], resolution=10)
+    pos = scale_positions(take.positions[2242:2266], avatar.scale)
+    pos = pos - np.array([pos[:, 0, 0].mean(), 0.0, pos[:, 0, 2].mean()])
+    cams = cylinder_rig(50)
+    landmarks = landmark_positions(avatar, pos)
+    seen = visibility(avatar, skin(avatar, pos), landmarks, cams)
+    for factor in (1, 2, 4):  # 15.7, 31.4 and 62.8 px, as the evaluation's sweep
+        noise = DetectionNoise(sigma_px=factor * PAPER_NOISE_PX)
+        kp = simulate_detections(landmarks, cams, seen, noise, rng=factor)
+        paper = triangulate_points(kp.points, kp.confidence, list(cams.values()))
+        robust = triangulate_robust(kp.points, kp.confidence, cams)
+        err_p = np.nanmedian(_errors(paper.positions, landmarks))
+        err_r = np.nanmedian(_errors(robust.positions, landmarks))
+        assert err_r <= err_p, f"x{factor}: robust {1e3 * err_r:.1f} vs paper {1e3 * err_p:.1f} mm"
 
 
 def test_paper_error_grows_with_outlier_rate(rig50, truth):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from fvvgraph.detector.cameras import Camera, CameraSet
 from fvvgraph.detector.keypoints import MultiViewKeypoints
@@ -59,6 +59,58 @@ def test_noiseless_rays_triangulate_exactly(seed: int, n_cameras: int, frames: i
     assert (tri.n_cameras == n_cameras).all()
     assert tri.used.all()
     assert_allclose(tri.reprojection_px, 0.0, atol=1e-6)
+
+
+def _reference(pts: np.ndarray, conf: np.ndarray, cams: list[Camera], cutoff: float,
+               undistort: bool) -> np.ndarray:
+    """The paper's normal equations written plainly: per camera ``I - d d^T``, one solve each."""
+    used = (conf >= cutoff) & np.isfinite(pts).all(axis=-1)
+    normal = np.zeros((*pts.shape[1:3], 3, 3))
+    rhs = np.zeros((*pts.shape[1:3], 3))
+    for c, cam in enumerate(cams):
+        origin, d = cam.rays(np.where(used[c][..., None], pts[c], 0.0), undistort=undistort)
+        proj = np.eye(3) - d[..., :, None] * d[..., None, :]
+        normal += np.where(used[c][..., None, None], proj, 0.0)
+        rhs += np.where(used[c][..., None], proj @ origin, 0.0)
+    out = np.full(rhs.shape, np.nan)
+    ok = (used.sum(axis=0) >= 2) & (np.linalg.eigvalsh(normal)[..., 0]
+                                    > 1e-10 * np.trace(normal, axis1=-2, axis2=-1))
+    out[ok] = np.linalg.solve(normal[ok], rhs[ok][..., None])[..., 0]
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_cameras=st.integers(2, 16), frames=st.integers(1, 90),
+       cutoff=st.floats(0.0, 0.9), undistort=st.booleans())
+def test_matches_the_plain_normal_equations(seed: int, n_cameras: int, frames: int,
+                                            cutoff: float, undistort: bool) -> None:
+    rng = np.random.default_rng(seed)
+    cams = _rig(n_cameras, rng, dist=(-0.04, 0.01, 0.001, -0.001, 0.0))
+    truth = rng.uniform(-1, 1, size=(frames, 7, 3))
+    pts = _observe(cams, truth, distort=True) + rng.normal(0, 20, (n_cameras, frames, 7, 2))
+    wild = rng.random(pts.shape[:3]) < 0.2
+    pts[wild] = rng.uniform(0, 2048, (int(wild.sum()), 2))  # wild detections: long lever arms
+    pts[rng.random(pts.shape[:3]) < 0.05] = np.nan
+    conf = rng.uniform(0, 1, pts.shape[:3])
+    tri = triangulate_points(pts, conf, cams, cutoff=cutoff, undistort=undistort)
+    ref = _reference(pts, conf, cams, cutoff, undistort)
+    assert_array_equal(np.isnan(tri.positions), np.isnan(ref))
+    assert_allclose(tri.positions, ref, atol=1e-9, rtol=1e-9)  # far points: ill-conditioned
+
+
+def test_threads_and_blocks_do_not_change_the_result(rng: np.random.Generator) -> None:
+    cams = _rig(9, rng)
+    truth = rng.uniform(-1, 1, size=(300, 25, 3))
+    pts = _observe(cams, truth) + rng.normal(0, 3, (9, 300, 25, 2))
+    conf = rng.uniform(0.3, 1, pts.shape[:3])
+    steps: list[int] = []
+    one = triangulate_points(pts, conf, cams, workers=1)
+    two = triangulate_points(pts, conf, cams, workers=2, progress=steps.append)
+    for name in ("positions", "reprojection_px", "n_cameras", "used"):
+        assert_array_equal(getattr(one, name), getattr(two, name))
+    assert sum(steps) == 300 and len(steps) > 1
+    with pytest.raises(InputError, match="'workers' must be >= 1"):
+        triangulate_points(pts, conf, cams, workers=0)
 
 
 def test_undistorts_when_asked(rng: np.random.Generator) -> None:

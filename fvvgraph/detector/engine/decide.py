@@ -27,6 +27,8 @@ from fvvgraph.detector.presets import Preset
 
 __all__ = ["Accumulator", "build_matchset", "resolve_quantile"]
 
+# Matches whose transforms are computed at once: ~40 MB of temporaries with 22 joints.
+_CHUNK = 20_000
 _NEIGHBOURS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
 
 
@@ -167,6 +169,18 @@ def _exact_minima(acc: Accumulator, pair: int, cells: np.ndarray) -> np.ndarray:
     return ok
 
 
+def _transforms(a: Clip, b: Clip, ii: np.ndarray, jj: np.ndarray,
+                alignment: str) -> tuple[np.ndarray, np.ndarray]:
+    """``yaw_align`` of each match's two frames, in chunks (rows are independent, so the values
+    are the same bits as one call; a paper-preset run has millions of matches)."""
+    yaw, offset = np.empty(ii.size), np.empty((ii.size, 3))
+    for k in range(0, ii.size, _CHUNK):
+        sl = slice(k, k + _CHUNK)
+        yaw[sl], offset[sl] = yaw_align(a.positions[ii[sl]], b.positions[jj[sl]],
+                                        translation=alignment)
+    return yaw, offset
+
+
 def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cut: float,
                    acc: Accumulator) -> MatchSet:
     """The :class:`MatchSet` exactly as ``match_points_from_matrices`` builds it."""
@@ -178,8 +192,7 @@ def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cu
         a, b = job.a, job.b
         cells, scores = _matches(acc, k, cut, p.local_minima)
         ii, jj = cells // job.fb.n_frames, cells % job.fb.n_frames
-        yaw, offset = yaw_align(clips[a].positions[ii], clips[b].positions[jj],
-                                translation=p.alignment)
+        yaw, offset = _transforms(clips[a], clips[b], ii, jj, p.alignment)
         for key, values in (("a", np.full(ii.size, a)), ("i", ii), ("b", np.full(ii.size, b)),
                             ("j", jj), ("score", scores), ("yaw", yaw),
                             ("offset_x", offset[:, 0]), ("offset_z", offset[:, 2])):
@@ -190,7 +203,7 @@ def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cu
                                                 "value": thr.value, "metres": cut})
     infos = tuple(
         ClipInfo(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
-                 c.source or None)
+                 c.source or None, c.take, c.take_start)
         for c in clips
     )
     return MatchSet(infos, parameters, tuple(pairs),

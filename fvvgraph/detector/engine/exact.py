@@ -26,6 +26,8 @@ __all__ = ["ExactScorer"]
 
 # Diagonal tiles kept per scorer: a pair's exact look-ups cluster along few diagonals.
 _CACHE_TILES = 16
+# Rows per block when scattered cells are scored in bands.
+_BAND = 8
 
 
 class ExactScorer:
@@ -98,9 +100,11 @@ class ExactScorer:
                 block = self._whole(ti, tj, i0, i1, j0, j1, complete)
                 out[idx] = block[r - i0, c - j0]
                 continue
-            r0, r1 = _span(int(r.min()), int(r.max()), i0, i1)
-            c0, c1 = _span(int(c.min()), int(c.max()), j0, j1)
-            out[idx] = self._score(r0, r1, c0, c1, complete)[r - r0, c - c0]
+            for part in _bands(r, c):
+                rp, cp = r[part], c[part]
+                r0, r1 = _span(int(rp.min()), int(rp.max()), i0, i1)
+                c0, c1 = _span(int(cp.min()), int(cp.max()), j0, j1)
+                out[idx[part]] = self._score(r0, r1, c0, c1, complete)[rp - r0, cp - c0]
         return out
 
     def block(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
@@ -131,6 +135,17 @@ class ExactScorer:
         count = finite.sum(axis=0).astype(np.float64)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(count > 0, total / count, np.nan)
+
+
+def _bands(r: np.ndarray, c: np.ndarray) -> list[np.ndarray]:
+    """Cells of one tile split into bands of ``_BAND`` rows when their bounding box would be
+    much larger than they are (cells along a diagonal), so each block scored stays small."""
+    if (np.ptp(r) + 1) * (np.ptp(c) + 1) <= 4 * r.size + 64:
+        return [np.arange(r.size)]
+    order = np.argsort(r, kind="stable")
+    band = (r[order] - r.min()) // _BAND
+    cuts = np.flatnonzero(np.diff(band)) + 1
+    return np.split(order, cuts)
 
 
 def _span(lo: int, hi: int, start: int, stop: int) -> tuple[int, int]:

@@ -49,6 +49,7 @@ class FrameFeatures:
     joints: tuple[str, ...]
     radius: np.ndarray = field(init=False, repr=False)
     complete: np.ndarray = field(init=False, repr=False)
+    _extent: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         check_translation(self.alignment)
@@ -71,6 +72,8 @@ class FrameFeatures:
         object.__setattr__(self, "valid", valid)
         object.__setattr__(self, "radius", radius)
         object.__setattr__(self, "complete", complete)
+        norms = np.sqrt((coords**2).sum(axis=0)).sum(axis=0)
+        object.__setattr__(self, "_extent", float(norms.max()) if norms.size else 0.0)
         object.__setattr__(self, "joints", tuple(self.joints))
 
     @property
@@ -88,8 +91,7 @@ class FrameFeatures:
 
     def extent(self) -> float:
         """Largest ``sum_j |p_j|`` over frames (metres): the scale of rounding errors."""
-        norms = np.sqrt((self.coords**2).sum(axis=0)).sum(axis=0)
-        return float(norms.max()) if norms.size else 0.0
+        return self._extent
 
 
 def frame_features(clip: Clip | np.ndarray, alignment: str = "centroid",

@@ -203,7 +203,8 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
                 ring[gi - ro, gj - co] = total / count if count > 0 else np.inf
 
     @jit
-    def scan(ring, i0, i1, j0, j1, fb, same, self_exclusion, local_minima, low, high, tol,
+    def scan(ring, i0, i1, j0, j1, fb, same, has_offset, offset, self_exclusion, local_minima,
+             low, high, tol,
              band_v, band_c, match_c, match_v, match_amb, best_c, best_v):  # pragma: no cover
         # One pass over a tile's cells (ring holds them with a one-cell border). Returns the
         # counts (candidates, below, band, matches, best) written to the output arrays.
@@ -212,6 +213,8 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
         for i in range(i0, i1):
             for j in range(j0, j1):
                 if same and j - i <= self_exclusion:
+                    continue
+                if has_offset and abs(i - (j + offset)) <= self_exclusion:
                     continue
                 v = ring[i - i0 + 1, j - j0 + 1]
                 if v == np.inf:
@@ -251,6 +254,8 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
             for i in range(i0, i1):
                 for j in range(j0, j1):
                     if same and j - i <= self_exclusion:
+                        continue
+                    if has_offset and abs(i - (j + offset)) <= self_exclusion:
                         continue
                     v = ring[i - i0 + 1, j - j0 + 1]
                     if v != np.inf and v <= best + 2 * tol:

@@ -175,8 +175,14 @@ class MatchLibrary:
         doc["layout"] = layout
         for k, (clip, feat) in enumerate(zip(takes, feats[old:], strict=True), start=old):
             stem = f"{k:04d}"
-            entry = {"name": clip.name, "frames": clip.n_frames, "clip": f"clips/{stem}.npz",
-                     "features": f"features/{stem}.npz", "matches": f"matches/{stem}.npz"}
+            entry: dict[str, Any] = {"name": clip.name, "frames": clip.n_frames,
+                                     "fps": clip.fps,
+                                     "layout": clip.layout.name, "labels": list(clip.labels),
+                                     "source": clip.source or None, "take": clip.take,
+                                     "take_start": clip.take_start,
+                                     "clip": f"clips/{stem}.npz",
+                                     "features": f"features/{stem}.npz",
+                                     "matches": f"matches/{stem}.npz"}
             save_clip(clip, self.folder / entry["clip"])
             save_npz(self.folder / entry["features"], {
                 "meta": _meta(_FEATURES, alignment=feat.alignment, joints=list(feat.joints)),
@@ -206,9 +212,10 @@ class MatchLibrary:
 
     def matchset(self) -> MatchSet:
         """All match points of the library, as :func:`find_match_points` would give them."""
-        clips = self.clips()
-        infos = tuple(ClipInfo(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
-                               c.source or None) for c in clips)
+        joints = len(self._doc["layout"]["joints"]) if self._doc["layout"] else 0
+        infos = tuple(ClipInfo(c["name"], int(c["frames"]), float(c["fps"]), joints, c["layout"],
+                               tuple(c["labels"]), c["source"], c["take"], int(c["take_start"]))
+                      for c in self._doc["clips"])
         pairs: list[PairSummary] = []
         columns: dict[str, list[np.ndarray]] = {name: [] for name in MATCH_COLUMNS}
         parameters: dict[str, Any] = {}

@@ -44,7 +44,7 @@ from fvvgraph.detector.engine.tiles import (
     process_tile,
 )
 from fvvgraph.detector.matchfile import MatchSet
-from fvvgraph.detector.matchpoints import Threshold, clip_pairs
+from fvvgraph.detector.matchpoints import Threshold, clip_pairs, take_offset
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import InputError
 
@@ -127,6 +127,11 @@ def _kernel(kernel: str) -> str:
 
 def _candidate_area(job: PairJob, self_exclusion: int) -> int:
     fa, fb = job.fa.n_frames, job.fb.n_frames
+    if job.take_offset is not None:
+        rows = np.arange(fa)[:, None]
+        inside = np.clip(np.minimum(fb - 1, rows - job.take_offset + self_exclusion)
+                         - np.maximum(0, rows - job.take_offset - self_exclusion) + 1, 0, None)
+        return int(fa * fb - inside.sum())
     if not job.same:
         return fa * fb
     d = fa - self_exclusion - 1
@@ -137,13 +142,11 @@ def _random_cells(job: PairJob, count: int, self_exclusion: int,
                   gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """``count`` cells drawn uniformly among the pair's candidate positions."""
     fa, fb = job.fa.n_frames, job.fb.n_frames
-    if not job.same:
-        return gen.integers(0, fa, count), gen.integers(0, fb, count)
     ii, jj, have = [], [], 0
     while have < count:
         i = gen.integers(0, fa, 4 * (count - have) + 16)
         j = gen.integers(0, fb, i.size)
-        ok = j - i > self_exclusion
+        ok = job.candidate(i, j, self_exclusion)
         ii.append(i[ok])
         jj.append(j[ok])
         have += int(ok.sum())
@@ -235,7 +238,8 @@ def run_engine(
     for a, b in wanted:
         if not 0 <= a <= b < len(clips):
             raise InputError(f"pairs: expected 0 <= a <= b < {len(clips)}, got ({a}, {b})")
-    jobs = [_probe(PairJob.make(a, b, feats[a], feats[b], kern), base, gen) for a, b in wanted]
+    jobs = [_probe(PairJob.make(a, b, feats[a], feats[b], kern, take_offset(clips[a], clips[b])),
+                   base, gen) for a, b in wanted]
     areas = np.array([_candidate_area(j, p.self_exclusion) for j in jobs], dtype=np.float64)
     n_joints = clips[0].n_joints
     z = _Z
@@ -253,7 +257,8 @@ def run_engine(
         passes += 1
         s = replace(base, low=low, high=high)
         acc = Accumulator(jobs, s)
-        tiles = [tile for k, job in enumerate(jobs) for tile in plan_tiles(k, job, s.self_exclusion)]
+        tiles = [tile for k, job in enumerate(jobs)
+                 for tile in plan_tiles(k, job, s.self_exclusion)]
         shares = _progress_shares(jobs, tiles) if progress is not None and passes == 1 else None
         for k, result in enumerate(run(_TileFn(jobs, s), tiles)):
             acc.add(tiles[k].pair, result)

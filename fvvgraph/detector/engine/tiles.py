@@ -55,8 +55,10 @@ class Settings:
 
 @dataclass(frozen=True, eq=False)
 class PairJob:
-    """One pair of clips: indices, features (the same object for a clip against itself) and the
-    score tolerance of the kernel used (0 for the exact numpy path)."""
+    """One pair of clips: indices, features (the same object for a clip against itself), the
+    score tolerance of the kernel used (0 for the exact numpy path), the score a tile's lower
+    bound must beat to be skipped, and for two clips of one take the offset of ``b`` in
+    ``a``'s timeline (:func:`~fvvgraph.detector.matchpoints.take_offset`)."""
 
     a: int
     b: int
@@ -64,18 +66,28 @@ class PairJob:
     fb: FrameFeatures
     tol: float
     skip_above: float = np.inf
+    take_offset: int | None = None
 
     @property
     def same(self) -> bool:
         return self.a == self.b
 
     @classmethod
-    def make(cls, a: int, b: int, fa: FrameFeatures, fb: FrameFeatures, kernel: str) -> PairJob:
+    def make(cls, a: int, b: int, fa: FrameFeatures, fb: FrameFeatures, kernel: str,
+             take_offset: int | None = None) -> PairJob:
         fb = fa if a == b else fb
         incomplete = not (bool(fa.complete.all()) and bool(fb.complete.all()))
         tol = 0.0 if kernel == "numpy" else block_tolerance(fa.extent(), fb.extent(),
                                                             fa.n_joints, incomplete)
-        return cls(a, b, fa, fb, tol)
+        return cls(a, b, fa, fb, tol, take_offset=None if a == b else take_offset)
+
+    def candidate(self, ii: np.ndarray, jj: np.ndarray, self_exclusion: int) -> np.ndarray:
+        """Whether cells may be candidates (if finite): outside the trivial band."""
+        if self.same:
+            return np.asarray(jj - ii > self_exclusion)
+        if self.take_offset is not None:
+            return np.asarray(np.abs(ii - (jj + self.take_offset)) > self_exclusion)
+        return np.ones(np.broadcast(ii, jj).shape, dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -125,14 +137,12 @@ def plan_tiles(pair: int, job: PairJob, self_exclusion: int, side: int = TILE) -
     return tiles
 
 
-def _candidates(tile: Tile, same: bool, self_exclusion: int) -> np.ndarray:
+def _candidates(tile: Tile, job: PairJob, self_exclusion: int) -> np.ndarray:
     """``(ti, tj) bool``: the tile's cells that are candidates if finite."""
-    shape = (tile.i1 - tile.i0, tile.j1 - tile.j0)
-    if not same:
-        return np.ones(shape, dtype=bool)
     ii = np.arange(tile.i0, tile.i1)[:, None]
     jj = np.arange(tile.j0, tile.j1)[None, :]
-    return np.asarray(jj - ii > self_exclusion)
+    return np.broadcast_to(job.candidate(ii, jj, self_exclusion),
+                           (tile.i1 - tile.i0, tile.j1 - tile.j0)).copy()
 
 
 def _static_block(job: PairJob, r0: int, r1: int, c0: int, c1: int,
@@ -163,7 +173,7 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
     halo = s.window + (1 if s.local_minima else 0)
     r0, r1 = max(0, tile.i0 - halo), min(fa.n_frames, tile.i1 + halo)
     c0, c1 = max(0, tile.j0 - halo), min(fb.n_frames, tile.j1 + halo)
-    cand = _candidates(tile, job.same, s.self_exclusion)
+    cand = _candidates(tile, job, s.self_exclusion)
     tol = job.tol
     if (np.isfinite(job.skip_above) and fa.complete[r0:r1].all() and fb.complete[c0:c1].all()
             and block_lower_bound(fa, r0, r1, fb, c0, c1) > max(s.high, job.skip_above) + tol):
@@ -227,7 +237,8 @@ def _scan_compiled(job: PairJob, tile: Tile, s: Settings, static: np.ndarray, r0
     band_c, match_c, best_c = (np.empty(n, np.int64) for _ in range(3))
     match_amb = np.empty(n, dtype=bool)
     n_cand, n_below, n_band, n_match, n_best = kernels["scan"](
-        ring, tile.i0, tile.i1, tile.j0, tile.j1, fb, job.same, s.self_exclusion,
+        ring, tile.i0, tile.i1, tile.j0, tile.j1, fb, job.same, job.take_offset is not None,
+        job.take_offset or 0, s.self_exclusion,
         s.local_minima, s.low, s.high, job.tol, band_v, band_c, match_c, match_v, match_amb,
         best_c, best_v)
     res = TileResult(n_candidates=n_cand, n_below=n_below, exact_cells=n_exact)

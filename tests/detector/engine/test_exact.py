@@ -53,3 +53,13 @@ def test_thin_tiles_and_blocks(frames: int) -> None:
     np.testing.assert_array_equal(scorer.block(0, frames, 0, 230), static)
     np.testing.assert_array_equal(scorer.block(frames - 1, frames, 100, 101),
                                   static[-1:, 100:101])
+
+
+def test_cells_along_a_diagonal_are_scored_in_small_bands() -> None:
+    a, b = _case(11, 300, 320, 0.0)
+    static = frame_distances(a, b)
+    scorer = ExactScorer(frame_features(a), frame_features(b), rescale=True)
+    ii = np.arange(290)
+    np.testing.assert_array_equal(scorer.static(ii, ii + 7), static[ii, ii + 7])
+    np.testing.assert_array_equal(scorer.filtered(ii, ii + 7, 2),
+                                  temporal_filter(static, 2)[ii, ii + 7])

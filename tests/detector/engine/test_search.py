@@ -128,7 +128,7 @@ def test_bad_options_are_refused(rng: np.random.Generator, kwargs: dict[str, obj
 def test_clips_with_different_layouts_are_refused(rng: np.random.Generator) -> None:
     other = SkeletonLayout("other6", tuple(f"k{k}" for k in range(6)), (-1, 0, 1, 2, 0, 4))
     clips = [walk(rng, 20, "a"), walk(rng, 20, "b", layout=other)]
-    with pytest.raises(InputError, match="clip 'b': layout 'other6' .* differs from clip 'a'"):
+    with pytest.raises(InputError, match=r"clip 'b': layout 'other6' .* differs from clip 'a'"):
         find_match_points_fast(clips)
     with pytest.raises(InputError, match="names must be unique"):
         find_match_points_fast([clips[0], clips[0]])

@@ -1,0 +1,174 @@
+"""The match-point engine on the real takes and on a one-hour library built from them.
+
+Run: ``python benchmarks/bench_engine.py [--hour-frames 108000] [--reference-frames 1500]
+[--direct]``
+
+Prints, in one run:
+
+1. the reference: the direct path (``frame_distances`` + ``temporal_filter``, plain tiled numpy)
+   on the first ``--reference-frames`` frames of each take (a vs b), pairs/s;
+2. the engine on the two real takes (all pairs, each take with itself too, default and paper
+   presets): time, effective frame pairs/s (the pairs the direct path computes, divided by the
+   engine's time), the ratio to the reference, peak traced memory; ``--direct`` also runs the
+   direct path on them and checks the match points are identical;
+3. a library of ``--hour-frames`` frames (108,000 = one hour at 30 fps) made of copies of the
+   two takes turned about the vertical and moved on the floor — the score is invariant to
+   both, so this is the same motion in volume — built with the on-set library at the absolute
+   threshold the default preset's quantile gave on the two takes; and the same at 1/8 and 1/4
+   of the size, to show how peak memory grows;
+4. the incremental cost of adding one 10 s take to the hour library.
+
+The two-takes figure is set against fairmotion's motion graph, 241 s for the same 11,129
+frames, as measured by the issue's author on this machine (fairmotion is not installed here).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import shutil
+import tempfile
+import time
+import tracemalloc
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
+
+from fvvgraph.clip import Clip
+from fvvgraph.detector.distance import frame_distances, per_joint_mm
+from fvvgraph.detector.engine.library import MatchLibrary
+from fvvgraph.detector.engine.search import run_engine
+from fvvgraph.detector.matchpoints import find_match_points, n_frame_pairs
+from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.detector.temporal import temporal_filter
+from fvvgraph.samples import mocap_takes
+
+T = TypeVar("T")
+MIB = 2**20
+FAIRMOTION_S = 241.0
+
+
+def _measured(fn: Callable[[], T]) -> tuple[T, float, float]:
+    """Result, seconds and peak traced memory (MiB) of ``fn()``."""
+    tracemalloc.reset_peak()
+    held, _ = tracemalloc.get_traced_memory()
+    start = time.perf_counter()
+    out = fn()
+    seconds = time.perf_counter() - start
+    _, peak = tracemalloc.get_traced_memory()
+    return out, seconds, (peak - held) / MIB
+
+
+def _rss() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _turned(clip: Clip, k: int, frames: int | None = None) -> Clip:
+    """Copy ``k`` of a clip: turned by a yaw, moved on the floor, optionally shortened."""
+    yaw = 0.7 * k + 0.3
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    pos = clip.positions[:frames] @ rot.T + [1.5 * k, 0.0, -0.8 * k]
+    return clip.with_(positions=pos, confidence=clip.confidence[:frames],
+                      name=f"{clip.name}_copy{k:02d}", extras={})
+
+
+def _library_clips(takes: list[Clip], total: int) -> list[Clip]:
+    clips, have, k = [], 0, 0
+    while have < total:
+        for take in takes:
+            if have < total:
+                n = min(take.n_frames, total - have)
+                clips.append(_turned(take, k, n))
+                have += n
+        k += 1
+    return clips
+
+
+def _build(folder: Path, clips: list[Clip], threshold: str) -> tuple[MatchLibrary, float, float]:
+    if folder.exists():
+        shutil.rmtree(folder)
+    lib = MatchLibrary.create(folder, "default", threshold=threshold)
+    _, seconds, peak = _measured(lambda: lib.add(clips))
+    return lib, seconds, peak
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hour-frames", type=int, default=108_000)
+    parser.add_argument("--reference-frames", type=int, default=1500)
+    parser.add_argument("--direct", action="store_true",
+                        help="also run the direct path on the two takes and compare")
+    args = parser.parse_args()
+    print(f"machine: {os.cpu_count()} cores; load average at start {os.getloadavg()[0]:.1f} "
+          "(other work on the machine slows every figure below alike)")
+    takes = [read_bvh(path) for path in mocap_takes()]
+    print(f"takes: {', '.join(f'{t.name} {t.n_frames} frames' for t in takes)}")
+    run_engine([takes[0].slice(0, 300, name="w")], "default")  # compile the kernels once
+    tracemalloc.start()
+
+    n = args.reference_frames
+    a, b = takes[0].positions[:n], takes[1].positions[:n]
+    _, t_ref, _ = _measured(lambda: temporal_filter(frame_distances(a, b), 2))
+    ref_rate = n * n / t_ref
+    print(f"\n1. reference (direct path, plain tiled numpy): {n} x {n} frames in {t_ref:.2f} s "
+          f"= {ref_rate / 1e6:.2f} M pairs/s")
+
+    pairs = n_frame_pairs(takes)
+    print(f"\n2. the two real takes, all {pairs:,} frame pairs (3 pairs of clips):")
+    results = {}
+    for preset in ("default", "paper"):
+        res, seconds, peak = _measured(lambda p=preset: run_engine(takes, p))
+        results[preset] = res
+        rate = pairs / seconds
+        print(f"   {preset:7s}: {seconds:6.2f} s = {rate / 1e6:5.1f} M pairs/s = "
+              f"{rate / ref_rate:4.1f}x the reference; {res.matchset.n_matches:,} match points; "
+              f"peak traced memory {peak:.0f} MiB; band {res.stats.band:,} cells, "
+              f"{res.stats.tiles_skipped}/{res.stats.tiles} tiles skipped by the bound")
+        print(f"            vs fairmotion's 241 s (issue author's measurement here): "
+              f"{FAIRMOTION_S / seconds:.0f}x faster")
+    if args.direct:
+        direct, seconds, peak = _measured(lambda: find_match_points(takes, "default"))
+        same = (direct.pairs == results["default"].matchset.pairs and all(
+            np.array_equal(direct.matches[k], results["default"].matchset.matches[k])
+            for k in ("a", "i", "b", "j")))
+        print(f"   direct path: {seconds:.1f} s, peak traced {peak:.0f} MiB; "
+              f"identical match points: {same}")
+    cut = float(results["default"].matchset.parameters["threshold"]["metres"])
+    threshold = f"{cut!r}"
+    print(f"   default preset's q0.05 threshold: {cut:.4f} m "
+          f"({float(per_joint_mm(cut, takes[0].n_joints)):.1f} mm/joint)")
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_engine_"))
+    try:
+        print(f"\n3. libraries of copies of the takes turned and moved (same motion, more of "
+              f"it), threshold {cut:.4f} m, default preset:")
+        sizes = sorted({args.hour_frames // 8, args.hour_frames // 4, args.hour_frames})
+        lib = None
+        for size in sizes:
+            clips = _library_clips(takes, size)
+            lib, seconds, peak = _build(tmp / f"lib{size}", clips, threshold)
+            cells = n_frame_pairs(clips)
+            ms = lib.matchset()
+            print(f"   {size:7,} frames ({size / 30 / 60:5.1f} min, {len(clips)} clips, "
+                  f"{cells / 1e9:.2f} G frame pairs): {seconds:7.1f} s = "
+                  f"{cells / seconds / 1e6:5.1f} M pairs/s ({cells / seconds / ref_rate:4.1f}x); "
+                  f"peak traced {peak:6.0f} MiB, peak RSS so far {_rss():6.0f} MiB; "
+                  f"{ms.n_matches:,} match points")
+        assert lib is not None
+        extra = _turned(takes[1], 99, 300).with_(name="onset_take")
+        _, seconds, peak = _measured(lambda: lib.add(extra))
+        print(f"\n4. adding one 10 s take (300 frames) to the {sizes[-1]:,}-frame library: "
+              f"{seconds:.2f} s, peak traced {peak:.0f} MiB")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    tracemalloc.stop()
+    print(f"\npeak resident memory of the process: {_rss():.0f} MiB; load average at end "
+          f"{os.getloadavg()[0]:.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,65 @@
+"""The on-set library: adding takes one by one gives the direct result over all of them."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fvvgraph.detector.engine.library import MatchLibrary
+from fvvgraph.detector.matchpoints import find_match_points
+from fvvgraph.errors import FormatVersionError, InputError
+from fvvgraph.skeleton import SkeletonLayout
+
+from ._clips import assert_same_matchset, walk
+
+
+@pytest.mark.parametrize("preset", ["paper", "default"])
+def test_incremental_equals_direct(tmp_path: Path, rng: np.random.Generator,
+                                   preset: str) -> None:
+    clips = [walk(rng, f, f"take{k}", missing=0.05 * k) for k, f in enumerate((90, 60, 75))]
+    lib = MatchLibrary.create(tmp_path / "lib", preset, threshold="45mm")
+    first = lib.add(clips[:2])
+    assert [(p.a, p.b) for p in first.pairs] == [(0, 0), (0, 1), (1, 1)]
+    again = MatchLibrary.open(tmp_path / "lib")
+    new = again.add(clips[2])
+    assert [(p.a, p.b) for p in new.pairs] == [(0, 2), (1, 2), (2, 2)]
+    assert again.names == ["take0", "take1", "take2"]
+    stored = again.features()
+    np.testing.assert_array_equal(stored[1].coords, first and lib.features()[1].coords)
+    assert_same_matchset(find_match_points(clips, preset, threshold="45mm"),
+                         MatchLibrary.open(tmp_path / "lib").matchset())
+
+
+def test_wrong_inputs_are_refused(tmp_path: Path, rng: np.random.Generator) -> None:
+    with pytest.raises(InputError, match=re.escape("'q0.05' is a quantile")):
+        MatchLibrary.create(tmp_path / "q", "default", threshold="q0.05")
+    lib = MatchLibrary.create(tmp_path / "lib", "default", threshold="1.0")
+    lib.add(walk(rng, 40, "a"))
+    other = SkeletonLayout("other6", tuple(f"k{k}" for k in range(6)), (-1, 0, 1, 2, 0, 4))
+    before = (tmp_path / "lib" / "library.json").read_text()
+    with pytest.raises(InputError, match=r"clip 'b': layout 'other6' .* differs from the "
+                                         r"library's 'test6'"):
+        lib.add(walk(rng, 40, "b", layout=other))
+    with pytest.raises(InputError, match="'a' is already in the library"):
+        lib.add(walk(rng, 40, "a"))
+    assert (tmp_path / "lib" / "library.json").read_text() == before
+    with pytest.raises(InputError, match="a library exists here already"):
+        MatchLibrary.create(tmp_path / "lib", "default", threshold="1.0")
+
+
+def test_a_library_of_another_version_is_refused(tmp_path: Path,
+                                                 rng: np.random.Generator) -> None:
+    lib = MatchLibrary.create(tmp_path / "lib", "default", threshold="1.0")
+    lib.add(walk(rng, 30, "a"))
+    path = tmp_path / "lib" / "library.json"
+    doc = json.loads(path.read_text())
+    doc["version"] = 2
+    path.write_text(json.dumps(doc))
+    with pytest.raises(FormatVersionError, match=re.escape(
+            "library.json: 'version': this fvvgraph reads version 1 of 'fvvgraph.library', "
+            "got 2")):
+        MatchLibrary.open(tmp_path / "lib")
