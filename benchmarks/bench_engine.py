@@ -16,7 +16,8 @@ Prints, in one run:
    both, so this is the same motion in volume — built with the on-set library at the absolute
    threshold the default preset's quantile gave on the two takes; and the same at 1/8 and 1/4
    of the size, to show how peak memory grows;
-4. the incremental cost of adding one 10 s take to the hour library.
+4. the incremental cost of adding one 10 s take to the hour library (on set: the library
+   object holds the takes it stored), and of one more after opening the library afresh.
 
 The two-takes figure is set against fairmotion's motion graph, 241 s for the same 11,129
 frames, as measured by the issue's author on this machine (fairmotion is not installed here).
@@ -162,6 +163,12 @@ def main() -> None:
         extra = _turned(takes[1], 99, 300).with_(name="onset_take")
         _, seconds, peak = _measured(lambda: lib.add(extra))
         print(f"\n4. adding one 10 s take (300 frames) to the {sizes[-1]:,}-frame library: "
+              f"{seconds:.2f} s, peak traced {peak:.0f} MiB (the library object that built it, "
+              "holding the stored takes)")
+        again = MatchLibrary.open(lib.folder)
+        second = _turned(takes[0], 98, 300).with_(name="onset_take_2")
+        _, seconds, peak = _measured(lambda: again.add(second))
+        print(f"   another 10 s take, library freshly opened (reads every stored take first): "
               f"{seconds:.2f} s, peak traced {peak:.0f} MiB")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -21,6 +21,7 @@ The graph JSON stays the authoritative file. Fields: docs/export.md.
 
 def register(subparsers: Any) -> None:
     from fvvgraph.export.files import EXPORT_KINDS
+    from fvvgraph.export.usd_library import BLEND_MODES
     from fvvgraph.export.usd_meshes import MISSING_MODES
 
     parser = subparsers.add_parser(
@@ -40,6 +41,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--no-proxy", action="store_true", help="leave out the capsule mesh")
     parser.add_argument("--display", action="store_true",
                         help="usd: add display joints (Points) and bones (BasisCurves)")
+    parser.add_argument("--blends", choices=BLEND_MODES, default="walks",
+                        help="usd: bake blend frames for the transitions the walks take, or for "
+                             "all transitions (default: %(default)s)")
     parser.add_argument("--library", default="", metavar="NAME",
                         help="godot: AnimationLibrary holding the clips (default: the global one)")
     parser.set_defaults(run=run)
@@ -53,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         written = export_files(
             args.kind, args.graph, args.out, walks=args.walk, meshes=args.meshes,
             missing_meshes=args.missing_meshes, proxy=not args.no_proxy, display=args.display,
-            library=args.library, progress=advance)
+            library=args.library, blends=args.blends, progress=advance)
     print(f"wrote {args.out}" + ("" if len(written) <= 1 else
                                  f" ({', '.join(str(p.relative_to(args.out)) for p in written)})"))
     return 0

@@ -15,6 +15,9 @@ __all__ = ["MocapResult", "run_mocap_step", "select_clips", "step"]
 
 log = logging.getLogger(__name__)
 
+#: Rows and columns of the Table-2-style excerpt.
+TABLE_SIZE = 6
+
 
 @dataclass(frozen=True)
 class MocapResult:
@@ -61,19 +64,15 @@ def _best_pair_matrix(
 def run_mocap_step(
     out: Path,
     *,
-    per_label: int | None = 4,
+    per_label: int | None = None,
     preset: str = "default",
     progress: Callable[[int], None] | None = None,
 ) -> MocapResult:
     """Fetch the real takes, segment them, detect match points, draw heatmaps and Table 2."""
     import numpy as np
 
-    from fvvgraph.detector.matchpoints import (
-        filtered_matrices,
-        find_match_points,
-        matches_table,
-        write_matches,
-    )
+    from fvvgraph.detector.engine import find_match_points_fast
+    from fvvgraph.detector.matchpoints import filtered_matrices, matches_table, write_matches
     from fvvgraph.detector.mocap import read_bvh
     from fvvgraph.detector.segment import segment_take
     from fvvgraph.plots import plot_score_heatmap
@@ -86,17 +85,19 @@ def run_mocap_step(
     clip_paths = {c.name: save_clip(c, clip_dir / f"{c.name}.npz") for c in clips}
     log.info("%d takes -> %d clips; %d used", len(takes), len(segmented), len(clips))
 
-    matchset = find_match_points(clips, preset, progress=progress)
+    matchset = find_match_points_fast(clips, preset, progress=progress)
     matches_path = write_matches(out / "matches.json", matchset, clip_paths)
 
     names = [c.name for c in clips]
     labels = {c.name: c.labels[0] for c in clips}
-    starts = [n for n in names if labels[n] == "start"]
-    walks = [n for n in names if labels[n] == "walk"]
+    # the paper's Table 2 compares separately filmed takes: starts of one take, walks of the other
+    starts = [n for n in names if labels[n] == "start" and n.startswith("test2_")][:TABLE_SIZE]
+    walks = [n for n in names if labels[n] == "walk" and n.startswith("test_")][:TABLE_SIZE]
     table = (
         "# Best match per clip pair: start walking vs walking (cf. the paper's Table 2)\n\n"
-        "Scores are the lowest temporally filtered score of each pair: metres summed over "
-        "joints, and millimetres per joint.\n\n" + matches_table(matchset, walks, starts)
+        f"Starts from take test2, walks from take test (the first {TABLE_SIZE} of each). Scores "
+        "are the lowest temporally filtered score of each pair: metres summed over joints, and "
+        "millimetres per joint.\n\n" + matches_table(matchset, walks, starts)
     )
     table_path = atomic_write_text(out / "table2_start_vs_walk.md", table)
 

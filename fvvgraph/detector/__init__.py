@@ -6,8 +6,7 @@ Names are imported lazily from the module that defines them (``_LAZY``: name -> 
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
     "Camera": "fvvgraph.detector.cameras",
@@ -49,16 +48,11 @@ _LAZY = {
     "write_takes": "fvvgraph.detector.pipeline",
     "world_transform": "fvvgraph.detector.world",
     "joint_distances": "fvvgraph.detector.compare",
+    "find_match_points_fast": "fvvgraph.detector.engine",
+    "MatchLibrary": "fvvgraph.detector.engine",
 }
 
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'fvvgraph.detector' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

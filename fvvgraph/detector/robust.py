@@ -13,15 +13,16 @@ keeps cost nearly linear in the number of cameras C:
 3. **Noise-aware gate** (:mod:`~fvvgraph.detector.robust_gate`): once every frame has its
    consensus, the take's 2D noise is estimated from the observations' errors (medians), and the
    inlier gate becomes ``5 sigma``, never below the fixed gate nor above ``gate_ceiling_fraction``
-   of the image side; every camera within its gate of a point is an inlier.
+   of the image side; every camera within its gate of a point is an inlier. The Cauchy scale
+   grows with it (at least ``3 sigma``).
 4. **Left/right swaps**: for each left/right joint pair and camera, the two observations are tried
    the other way round against the consensus of the cameras; a camera whose swapped pair fits
    (both within the gate, capped cost halved) is taken as swapped and its observations exchanged
    (``swapped``).
 5. **Refinement** (:mod:`~fvvgraph.detector.robust_refine`): least squares over the inliers with
    weights ``confidence * (focal / distance)²`` — the ray residual in pixels, so far and near
-   cameras count by their real pixel error — then iteratively reweighted (Cauchy, scale a quarter
-   of the gate) with the gate re-applied. Optionally (``refine=True``) Levenberg–Marquardt on the
+   cameras count by their real pixel error — then iteratively reweighted (Cauchy) with the gate
+   re-applied. Optionally (``refine=True``) Levenberg–Marquardt on the
    reprojection error with the full distorted camera model.
 6. **Diagnostics** per joint and frame: cameras used, mean reprojection error (pixels, full camera
    model against the raw observations), an uncertainty (metres, see
@@ -206,7 +207,9 @@ def triangulate_robust(
     iterations : int
         Reweighted least-squares passes.
     loss_scale_px : float, optional, pixels
-        Cauchy scale of the reweighting; default a quarter of each camera's gate.
+        Cauchy scale of the reweighting; default a quarter of each camera's gate, or three times
+        the take's noise if larger (:func:`~fvvgraph.detector.robust_gate.loss_scale`); with a
+        fixed ``gate_px``, a quarter of it.
     refine : bool
         Finish with Levenberg–Marquardt on the reprojection error with the full camera model.
     workers : int, optional

@@ -20,7 +20,7 @@ import numpy as np
 
 from fvvgraph.detector.cameras import Camera
 from fvvgraph.detector.robust_consensus import best_pair_candidates, detect_swaps
-from fvvgraph.detector.robust_rays import Rig, ray_errors_sq, rays_from_pixels
+from fvvgraph.detector.robust_rays import Rig, dot_centers, ray_errors_sq, rays_from_pixels
 from fvvgraph.detector.robust_refine import irls_errors, lm_refine, uncertainty
 
 __all__ = ["REASONS", "Views", "consensus_block", "refine_block", "views"]
@@ -72,7 +72,7 @@ def views(pts: np.ndarray, conf: np.ndarray, observed: np.ndarray, cams: list[Ca
     valid = valid & np.isfinite(dirs).all(axis=-1)
     dirs = np.where(valid[..., None], dirs, 0.0)
     return Views((C, Fb, J), pix, dirs, valid, np.where(valid, conf.reshape(C, n), 0.0),
-                  np.einsum("cnx,cx->cn", dirs, rig.centers))
+                  dot_centers(dirs, rig.centers))
 
 
 def consensus_block(v: Views, rig: Rig, out: dict[str, np.ndarray], frames: slice, *,

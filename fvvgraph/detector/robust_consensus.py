@@ -25,7 +25,13 @@ from itertools import combinations
 
 import numpy as np
 
-from fvvgraph.detector.robust_rays import Rig, angular_error_sq, ray_errors_sq, rays_from_pixels
+from fvvgraph.detector.robust_rays import (
+    Rig,
+    angular_error_sq,
+    dot_centers,
+    ray_errors_sq,
+    rays_from_pixels,
+)
 
 __all__ = [
     "SWAP_MARGIN",
@@ -141,10 +147,9 @@ def best_pair_candidates(
     pairs = np.array(list(combinations(range(k), 2)), dtype=np.intp).reshape(-1, 2)
     ia, ib = pairs[:, 0], pairs[:, 1]
     da, db, oa, ob = d_k[ia], d_k[ib], o_k[ia], o_k[ib]  # (P, N, 3)
-    cos = np.einsum("pnx,pnx->pn", da, db)
     w0 = oa - ob
-    dw_a = np.einsum("pnx,pnx->pn", da, w0)
-    dw_b = np.einsum("pnx,pnx->pn", db, w0)
+    cos, dw_a, dw_b = (sum(p[..., i] * q[..., i] for i in range(3))
+                       for p, q in ((da, db), (da, w0), (db, w0)))
     den = 1.0 - cos * cos
     ok = v_k[ia] & v_k[ib] & (den > np.sin(np.radians(min_parallax_deg)) ** 2)
     den = np.where(ok, den, 1.0)
@@ -175,7 +180,7 @@ def best_pair_candidates(
     finals = np.take_along_axis(cand, best_seed[..., None], axis=1)  # (N, m, 3)
     final_ok = np.take_along_axis(ok, best_seed, axis=1)
     if dir_dot_center is None:
-        dir_dot_center = np.einsum("cnx,cx->cn", directions, rig.centers)
+        dir_dot_center = dot_centers(directions, rig.centers)
     w = np.where(valid, confidence, 0.0)
     g2 = (gate_px ** 2)[:, None]
     full = np.stack([
@@ -239,8 +244,8 @@ def detect_swaps(
 
     def err2(pts: np.ndarray, dirs: np.ndarray) -> np.ndarray:
         v = pts[None] - o
-        along = np.einsum("cfpx,cfpx->cfp", v, dirs)
-        perp2 = np.maximum(np.einsum("cfpx,cfpx->cfp", v, v) - along * along, 0.0)
+        along = v[..., 0] * dirs[..., 0] + v[..., 1] * dirs[..., 1] + v[..., 2] * dirs[..., 2]
+        perp2 = np.maximum(v[..., 0] ** 2 + v[..., 1] ** 2 + v[..., 2] ** 2 - along * along, 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
             e = f2 * perp2 / (along * along)
         return np.where(along > 0, e, np.inf)

@@ -15,7 +15,7 @@ import numpy as np
 
 from fvvgraph.detector.cameras import Camera
 
-__all__ = ["Rig", "angular_error_sq", "ray_errors_sq", "rays_from_pixels"]
+__all__ = ["Rig", "angular_error_sq", "dot_centers", "ray_errors_sq", "rays_from_pixels"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,6 +167,13 @@ def angular_error_sq(points: np.ndarray, origins: np.ndarray, directions: np.nda
         err2 = focal * focal * perp2 / (along * along)
     err2 = np.where(along > 0, err2, np.inf)
     return err2, np.sqrt(dist2)
+
+
+def dot_centers(directions: np.ndarray, centers: np.ndarray) -> np.ndarray:
+    """``(C, N)``: each observation's ray ``directions (C, N, 3)`` dotted with its camera's centre
+    ``centers (C, 3)`` (metres); a batched matrix product (einsum is slower here and holds the GIL).
+    """
+    return np.matmul(directions, centers[:, :, None])[..., 0]
 
 
 def ray_errors_sq(points: np.ndarray, directions: np.ndarray, dir_dot_center: np.ndarray,

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fvvgraph.detector.robust_rays import Rig, ray_errors_sq
+from fvvgraph.detector.robust_rays import Rig, dot_centers, ray_errors_sq
 
 __all__ = ["irls", "irls_errors", "lm_refine", "solve_sym3", "uncertainty", "weighted_ray_ls"]
 
@@ -94,8 +94,8 @@ def weighted_ray_ls(directions: np.ndarray, centers: np.ndarray, weights: np.nda
     A[:, 0, 0] += wsum
     A[:, 1, 1] += wsum
     A[:, 2, 2] += wsum
-    do = np.einsum("cnx,cx->cn", directions, centers) if dir_dot_center is None else dir_dot_center
-    b = weights.T @ centers - np.einsum("cnx,cn->nx", wd, do)
+    do = dot_centers(directions, centers) if dir_dot_center is None else dir_dot_center
+    b = weights.T @ centers - np.matmul(do.T[:, None, :], wd.transpose(1, 0, 2))[:, 0]
     return solve_sym3(A, b)
 
 
@@ -169,7 +169,7 @@ def irls_errors(
     solvable : (N,) bool
     """
     if dir_dot_center is None:
-        dir_dot_center = np.einsum("cnx,cx->cn", directions, rig.centers)
+        dir_dot_center = dot_centers(directions, rig.centers)
     g2 = (gate_px ** 2)[:, None]
     s2 = (np.asarray(scale_px, dtype=np.float64) ** 2)[:, None]
     f2 = (rig.focal ** 2)[:, None]

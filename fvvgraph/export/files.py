@@ -40,6 +40,7 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
                  walks: Sequence[str | os.PathLike[str]] = (),
                  meshes: str | os.PathLike[str] | None = None, missing_meshes: str = "error",
                  proxy: bool = True, display: bool = False, library: str = "",
+                 blends: str = "walks",
                  progress: Callable[[int], None] | None = None) -> list[Path]:
     """Export ``graph_path`` (and walks) as ``kind``; returns the main files written.
 
@@ -57,8 +58,9 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
     walks : sequence of path-like
         walk.json files (named after their stems); a walk through nodes or edges the graph lacks
         raises :class:`~fvvgraph.errors.GraphError` before anything is written.
-    meshes, missing_meshes, proxy, display
-        As for :func:`~fvvgraph.export.usd_library.write_usd_library` (``meshes`` is USD only).
+    meshes, missing_meshes, proxy, display, blends
+        As for :func:`~fvvgraph.export.usd_library.write_usd_library` (``meshes`` and
+        ``blends`` are USD only).
     library : str
         Godot only: the ``AnimationLibrary`` name.
     """
@@ -95,5 +97,5 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
 
     lib = write_usd_library(out, graph, clips, walks=named, meshes=meshes,
                             missing_meshes=missing_meshes, proxy=proxy, display=display,
-                            progress=progress)
+                            blends=blends, progress=progress)
     return [lib.root, *lib.walks.values(), *lib.flat.values()]

@@ -8,7 +8,8 @@
     clips/<clip>.usda         one layer per source clip: references ../rig.usda and holds the
                               clip's animation samples at time codes 0…F-1 (see usd_skel)
     clips/manifest*.usda      value-clip manifests (which attributes the clips provide)
-    transitions/edge_<n>.usda baked cross-fade frames of each transition with blend > 0
+    transitions/edge_<n>.usda baked cross-fade frames of the transitions the walks take
+                              (``blends="all"``: of every transition with blend > 0)
     meshes/<clip>.usda        FVV mesh samples of each clip (with ``meshes=``; usd_meshes)
     walks/<walk>.usda         value clips sequencing the layers above (usd_walks); no copied data
     walks/<walk>_flat.usda    the same walk flattened, every value baked (for tools without clips)
@@ -67,7 +68,10 @@ from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
 
-__all__ = ["UsdLibrary", "write_usd_library"]
+__all__ = ["BLEND_MODES", "UsdLibrary", "write_usd_library"]
+
+#: Which transitions get baked blend layers (:func:`write_usd_library`'s ``blends``).
+BLEND_MODES = ("walks", "all")
 
 _FVV = f"{ROOT}/FVV"
 _DISPLAY = f"{ROOT}/Display"
@@ -282,7 +286,7 @@ def write_usd_library(
     out: str | os.PathLike[str], graph: MotionGraph, clips: Mapping[str, Clip], *,
     walks: Mapping[str, Walk] | None = None, meshes: str | os.PathLike[str] | None = None,
     missing_meshes: str = "error", proxy: bool = True, display: bool = False,
-    progress: Callable[[int], None] | None = None,
+    blends: str = "walks", progress: Callable[[int], None] | None = None,
 ) -> UsdLibrary:
     """Write the graph library folder ``out`` (layout and fields in the module docstring).
 
@@ -305,10 +309,15 @@ def write_usd_library(
         :attr:`UsdLibrary.missing_meshes` (``'skip'``).
     proxy, display : bool
         Capsule proxy mesh; display Points and BasisCurves.
+    blends : {'walks', 'all'}
+        Bake the cross-fade frames of the transitions the walks take (a large graph has tens of
+        thousands of transitions: one small layer each would swamp the folder), or of all.
     progress : callable, optional
         Called with 1 after each layer written.
     """
     pxr()
+    if blends not in BLEND_MODES:
+        raise InputError(f"blends: expected one of {list(BLEND_MODES)}, got {blends!r}")
     walks = dict(walks or {})
     for walk in walks.values():
         check_walk(graph, walk)
@@ -336,8 +345,10 @@ def write_usd_library(
     fps = table[used[0]].fps
     safe = engine_names(used)
     clip_rel = {n: f"clips/{safe[n]}.usda" for n in used}
+    taken = {edge for w in walks.values() for edge in zip(w.nodes[:-1], w.nodes[1:], strict=True)}
     edges = [(u, v) for u, v, d in graph.nx.edges(data=True)
-             if d["kind"] == TRANSITION and int(d["blend"]) > 0]
+             if d["kind"] == TRANSITION and int(d["blend"]) > 0
+             and (blends == "all" or (u, v) in taken)]
     edge_rel = {e: f"transitions/edge_{k}.usda" for k, e in enumerate(edges)}
     mesh_rel = {n: f"meshes/{safe[n]}.usda" for n in used} if meshes is not None else {}
     target = Path(out)

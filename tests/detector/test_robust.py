@@ -95,9 +95,18 @@ def test_gate_follows_the_noise_between_floor_and_ceiling(rig50, truth):
     assert_allclose(triangulate_robust(extreme.points, extreme.confidence, rig50).gate_px, ceiling)
 
 
+def test_noise_estimate_ignores_a_majority_of_outliers(rig50, truth):
+    # 60% outliers: a median of the errors would read them as noise and open the gate wide.
+    det = observe(rig50, truth, noise_px=2.0, outlier_rate=0.6, swap_rate=0.05, rng=7)
+    tri = triangulate_robust(det.points, det.confidence, rig50, layout=BODY_25)
+    assert_allclose(tri.gate_px, 0.02 * 2048)
+    assert np.median(tri.noise_px) < 8.0
+    assert np.median(_errors(tri.positions, truth)) <= 0.01
+
+
 def test_wrong_extrinsic_camera_is_rejected_at_moderate_noise(rig50, truth):
-    # 8 px noise widens the gate to ~50 px; the camera turned by 0.05 rad is ~70 px off.
-    det = observe(rig50, truth, noise_px=8.0, outlier_rate=0.1, rng=9)
+    # 10 px noise widens the gate to ~50 px; the camera turned by 0.05 rad is ~70 px off.
+    det = observe(rig50, truth, noise_px=10.0, outlier_rate=0.1, rng=9)
     bad = rig50[17]
     turn = np.array([[np.cos(0.05), 0, np.sin(0.05)], [0, 1, 0], [-np.sin(0.05), 0, np.cos(0.05)]])
     cams = list(rig50)

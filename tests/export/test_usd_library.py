@@ -72,7 +72,11 @@ def test_walk_layer_copies_no_clip_data(library: UsdLibrary) -> None:
     assert layer.GetPrimAtPath("/Character/Skeleton") is None
 
 
-def test_graph_prims_and_clip_variants(library: UsdLibrary, graph: MotionGraph) -> None:
+def test_graph_prims_and_clip_variants(library: UsdLibrary, graph: MotionGraph,
+                                       walk: Walk) -> None:
+    taken = set(zip(walk.nodes[:-1], walk.nodes[1:], strict=True))
+    baked = {(u, v) for u, v in taken if graph.edge(u, v).is_transition and graph.edge(u, v).blend}
+    assert baked and set(library.transitions) == baked  # only the walk's transitions are baked
     stage = Usd.Stage.Open(str(library.root))
     nodes = stage.GetPrimAtPath("/Library/Graph/Nodes").GetChildren()
     edges = stage.GetPrimAtPath("/Library/Graph/Transitions").GetChildren()
@@ -84,7 +88,7 @@ def test_graph_prims_and_clip_variants(library: UsdLibrary, graph: MotionGraph) 
         assert prim.GetAttribute("fvvgraph:cost").Get() == pytest.approx(e.cost)
         assert prim.GetAttribute("fvvgraph:blend").Get() == e.blend
         assert prim.GetRelationship("fvvgraph:to").GetTargets() == [by_id[v].GetPath()]
-        assert prim.HasAttribute("fvvgraph:blendLayer") == (e.is_transition and e.blend > 0)
+        assert prim.HasAttribute("fvvgraph:blendLayer") == ((u, v) in baked)
     node = by_id["walk_b:40-120"]
     assert (node.GetAttribute("fvvgraph:start").Get(), node.GetAttribute("fvvgraph:stop").Get()) \
         == (40, 120)
@@ -129,3 +133,14 @@ def test_missing_clip_is_named(graph: MotionGraph, graph_clips: dict[str, Clip],
                                tmp_path: Path) -> None:
     with pytest.raises(InputError, match="'walk_b' is used by the graph but was not given"):
         write_usd_library(tmp_path / "lib", graph, {"walk_a": graph_clips["walk_a"]})
+
+
+def test_every_transition_can_be_baked(graph: MotionGraph, graph_clips: dict[str, Clip],
+                                       tmp_path: Path) -> None:
+    lib = write_usd_library(tmp_path / "all", graph, graph_clips, blends="all")
+    every = {(u, v) for u, v, d in graph.nx.edges(data=True)
+             if d["kind"] == "transition" and d["blend"] > 0}
+    assert set(lib.transitions) == every
+    assert all(validate_stage(path) == [] for path in lib.transitions.values())
+    with pytest.raises(InputError, match="blends"):
+        write_usd_library(tmp_path / "bad", graph, graph_clips, blends="some")

@@ -19,6 +19,16 @@ down). Why not the bound suggested in the issue, ``sqrt`` of the least summed sq
 over yaw (from matrix products): on 2500 x 2500 frames of the real takes the summed distance of
 22 joints was 3.8 times that root (median), and at the 5% quantile threshold it skipped no cell
 at all, while costing a third of the exact kernel (measured while designing the engine).
+
+Why not the same bound per cell (``sum_j hypot(r_a - r_b, y_a - y_b)`` for every pair, pruning
+cells instead of tiles): on 2000 x 2000 frames of two turned copies of the real takes the
+summed distance was 1.35 times that bound (median) and, at the library's 2.135 m threshold,
+81% of static cells (82% of filtered cells with the square-root-free form
+``max(|dr|, |dy|, (|dr| + |dy|) / sqrt 2)``) lay above it. But the bound, the filtered means
+and the cells the kept windows need cost 1.8-2.0 ms per 262 x 262 block against 2.6-3.2 ms
+for scoring the whole block, and a library build of 13,500 frames took 8.0-13.3 s with it
+against 6.1-11.3 s without (same process, alternating, under load 2-3), so the engine scores
+whole blocks (measured while revisiting the engine).
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ __all__ = ["Accumulator", "build_matchset", "resolve_quantile"]
 
 # Matches whose transforms are computed at once: ~40 MB of temporaries with 22 joints.
 _CHUNK = 20_000
-_NEIGHBOURS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+_OFFSETS = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj])
 
 
 class Accumulator:
@@ -146,27 +146,32 @@ def _matches(acc: Accumulator, pair: int, cut: float,
         values[unsure] = exact
         ok = exact <= cut
         if local_minima:
-            check = unsure[ok & ambiguous[unsure]]
-            ok[ok & ambiguous[unsure]] = _exact_minima(acc, pair, cells[check])
+            sel = ok & ambiguous[unsure]
+            ok[sel] = _exact_minima(acc, pair, cells[unsure[sel]], exact[sel])
         keep[unsure] = ok
     order = np.argsort(cells[keep], kind="stable")
     return cells[keep][order], values[keep][order]
 
 
-def _exact_minima(acc: Accumulator, pair: int, cells: np.ndarray) -> np.ndarray:
-    """Whether each cell's exact score is no higher than any finite 8-neighbour's."""
+def _exact_minima(acc: Accumulator, pair: int, cells: np.ndarray,
+                  centre: np.ndarray) -> np.ndarray:
+    """Whether each cell's exact score ``centre`` is no higher than any finite 8-neighbour's.
+
+    All neighbours of all cells are scored in one call (each cell once): on footage that
+    repeats, near-ties come by the hundred thousand along diagonals, and one call per
+    neighbour direction scored the same tiles eight times over.
+    """
     job = acc.jobs[pair]
     fa, fb = job.fa.n_frames, job.fb.n_frames
-    ii, jj = cells // fb, cells % fb
-    centre = acc.exact(pair, cells)
-    ok = np.ones(cells.size, dtype=bool)
-    for di, dj in _NEIGHBOURS:
-        ni, nj = ii + di, jj + dj
-        inside = (ni >= 0) & (ni < fa) & (nj >= 0) & (nj < fb)
-        if inside.any():
-            nb = acc.exact(pair, ni[inside] * fb + nj[inside])
-            ok[inside] &= ~(centre[inside] > np.where(np.isnan(nb), np.inf, nb))
-    return ok
+    ni = (cells // fb)[:, None] + _OFFSETS[:, 0]
+    nj = (cells % fb)[:, None] + _OFFSETS[:, 1]
+    inside = (ni >= 0) & (ni < fa) & (nj >= 0) & (nj < fb)
+    nb = np.full(ni.shape, np.inf)
+    if inside.any():
+        uniq, inverse = np.unique(ni[inside] * fb + nj[inside], return_inverse=True)
+        values = acc.exact(pair, uniq)[inverse]
+        nb[inside] = np.where(np.isnan(values), np.inf, values)
+    return np.asarray(~(centre[:, None] > nb).any(axis=1))
 
 
 def _transforms(a: Clip, b: Clip, ii: np.ndarray, jj: np.ndarray,

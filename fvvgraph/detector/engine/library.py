@@ -10,6 +10,9 @@ and against itself — reusing the stored features, and streams the new match po
       matches/0003.npz          match points of the pairs (a, 3), a <= 3 (fvvgraph.library-matches)
 
 Files are written atomically, ``library.json`` last: a failed add leaves the library as it was.
+A :class:`MatchLibrary` holds the takes and features it stored or read (about 1.4 KB a frame
+with 22 joints), so that the next add reads only takes it does not hold yet; like
+``library.json``, which it reads once, that assumes one writer per folder.
 The threshold must be absolute (``"1.2"`` metres or ``"45mm"``): a quantile over all pairs would
 change with every take, so that nothing filmed before could be kept.
 :meth:`MatchLibrary.matchset` equals :func:`~fvvgraph.detector.matchpoints.find_match_points`
@@ -65,6 +68,10 @@ class MatchLibrary:
         self.folder = folder
         self._doc = document
         self.preset = get_preset(str(document["parameters"]["preset"]))
+        # The stored takes and features as read back from disk, kept for the next add: an
+        # on-set session adds take after take, and reading the whole library each time cost
+        # more than scoring the new take (see benchmarks/bench_engine.py).
+        self._stored: tuple[list[Clip], list[FrameFeatures]] = ([], [])
 
     @classmethod
     def create(cls, folder: str | os.PathLike[str], preset: str | Preset = "default", *,
@@ -131,14 +138,23 @@ class MatchLibrary:
 
     def features(self) -> list[FrameFeatures]:
         """Every stored take's features (read back, not recomputed)."""
-        out = []
-        for c in self._doc["clips"]:
-            path = self.folder / c["features"]
-            data = load_npz(path)
-            meta = _check_meta(path, data, _FEATURES)
-            out.append(FrameFeatures(data["coords"], data["valid"], meta["alignment"],
-                                     tuple(meta["joints"])))
-        return out
+        return [self._load_features(c) for c in self._doc["clips"]]
+
+    def _load_features(self, entry: dict[str, Any]) -> FrameFeatures:
+        path = self.folder / entry["features"]
+        data = load_npz(path)
+        meta = _check_meta(path, data, _FEATURES)
+        return FrameFeatures(data["coords"], data["valid"], meta["alignment"],
+                             tuple(meta["joints"]))
+
+    def _read_stored(self) -> tuple[list[Clip], list[FrameFeatures]]:
+        """The stored takes and features, reading from disk only those not held yet."""
+        clips, feats = self._stored
+        rest = self._doc["clips"][len(clips):]
+        clips = clips + [load_clip(self.folder / c["clip"]) for c in rest]
+        feats = feats + [self._load_features(c) for c in rest]
+        self._stored = (clips, feats)
+        return list(clips), list(feats)
 
     def add(self, new: Clip | Sequence[Clip], *, workers: int = 2, kernel: str = "auto",
             progress: Callable[[int], None] | None = None) -> MatchSet:
@@ -164,8 +180,9 @@ class MatchLibrary:
                 raise InputError(f"library add: clip name '{c.name}' is already in the library")
             names.add(c.name)
         old = len(self._doc["clips"])
-        clips = self.clips() + takes
-        feats = self.features() + [frame_features(c, self.preset.alignment) for c in takes]
+        stored_clips, stored_feats = self._read_stored()
+        clips = stored_clips + takes
+        feats = stored_feats + [frame_features(c, self.preset.alignment) for c in takes]
         pairs = [(a, b) for b in range(old, len(clips)) for a in range(b + 1)]
         pairs.sort()
         result = run_engine(clips, self.preset, window=self.window, threshold=self.threshold,
@@ -192,6 +209,11 @@ class MatchLibrary:
         doc["parameters"]["metres"] = result.matchset.parameters["threshold"]["metres"]
         write_json(self.folder / "library.json", doc)
         self._doc = doc
+        # What load_clip will read back (it names a clip without a source by its file), so a
+        # later add need not read these takes again.
+        kept = [c.with_(source=c.source or str(self.folder / e["clip"]))
+                for c, e in zip(takes, doc["clips"][old:], strict=True)]
+        self._stored = (stored_clips + kept, stored_feats + feats[old:])
         return result.matchset
 
     @staticmethod

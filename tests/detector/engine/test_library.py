@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from fvvgraph.detector.engine import library
 from fvvgraph.detector.engine.library import MatchLibrary
 from fvvgraph.detector.matchpoints import find_match_points
 from fvvgraph.errors import FormatVersionError, InputError
@@ -63,3 +65,27 @@ def test_a_library_of_another_version_is_refused(tmp_path: Path,
             "library.json: 'version': this fvvgraph reads version 1 of 'fvvgraph.library', "
             "got 2")):
         MatchLibrary.open(tmp_path / "lib")
+
+
+def test_a_later_add_reads_back_nothing_it_holds(tmp_path: Path, rng: np.random.Generator,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    clips = [walk(rng, f, f"take{k}", missing=0.05 * k) for k, f in enumerate((70, 50, 60))]
+    folder = tmp_path / "lib"
+    MatchLibrary.create(folder, "default", threshold="45mm").add(clips[:2])
+    fresh = MatchLibrary.open(folder).add(clips[2])
+    shutil.rmtree(folder)
+    lib = MatchLibrary.create(folder, "default", threshold="45mm")
+    lib.add(clips[:2])
+    read: list[str] = []
+
+    def counting_load(path: Path) -> object:
+        read.append(Path(path).name)
+        return real_load(path)
+
+    real_load = library.load_clip
+    monkeypatch.setattr(library, "load_clip", counting_load)
+    kept = lib.add(clips[2])
+    assert read == []
+    # The held takes are what reading them back gives: the same result, clip paths too.
+    assert [c.path for c in kept.clips[:2]] == [str(p) for p in lib.clip_paths()[:2]]
+    assert_same_matchset(fresh, kept, rtol=0)
