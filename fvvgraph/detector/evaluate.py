@@ -190,9 +190,11 @@ def _scores(clips: Sequence[Any], pairs: Sequence[Pair], preset: Any) -> dict[Pa
 def _triangulate(keypoints: Sequence[Any], cameras: Any, preset: Any) -> list[Any]:
     from fvvgraph.detector.triangulate import triangulate_keypoints
 
-    options: dict[str, Any] = {"cutoff": preset.confidence_cutoff}
     out = []
     for kp in keypoints:
+        options: dict[str, Any] = {"cutoff": preset.confidence_cutoff}
+        if preset.triangulation == "robust":
+            options["layout"] = kp.layout  # its left/right twins: the swap test
         clip, _ = triangulate_keypoints(
             kp, cameras, method=preset.triangulation, name=kp.take, **options
         )

@@ -165,36 +165,50 @@ def _graph_prims(stage: Any, graph: MotionGraph, clip_paths: Mapping[str, str],
     UsdGeom.Scope.Define(stage, "/Library/Graph/Nodes")
     UsdGeom.Scope.Define(stage, "/Library/Graph/Transitions")
     t = Sdf.ValueTypeNames
+    layer = stage.GetRootLayer()
     node_prim: dict[str, Sdf.Path] = {}
 
-    def attr(prim: Any, name: str, kind: Any, value: Any) -> None:
-        prim.CreateAttribute(f"fvvgraph:{name}", kind, custom=True).Set(value)
+    # A graph of a day's takes has tens of thousands of transitions: author the specs directly in
+    # the layer, in one change block, instead of recomposing the stage after every attribute.
+    def scope(path: str) -> Any:
+        spec = Sdf.CreatePrimInLayer(layer, path)
+        spec.specifier = Sdf.SpecifierDef
+        spec.typeName = "Scope"
+        return spec
 
-    for k, (n, d) in enumerate(graph.nx.nodes(data=True)):
-        prim = UsdGeom.Scope.Define(stage, f"/Library/Graph/Nodes/node_{k}").GetPrim()
-        node_prim[str(n)] = prim.GetPath()
-        attr(prim, "id", t.String, str(n))
-        attr(prim, "clip", t.String, str(d["clip"]))
-        attr(prim, "start", t.Int, int(d["start"]))
-        attr(prim, "stop", t.Int, int(d["stop"]))
-        attr(prim, "labels", t.StringArray, [str(x) for x in d.get("labels", ())])
-        attr(prim, "clipLayer", t.Asset, Sdf.AssetPath(clip_paths[str(d["clip"])]))
-    for k, (u, v) in enumerate(graph.nx.edges):
-        e = graph.edge(u, v)
-        prim = UsdGeom.Scope.Define(stage, f"/Library/Graph/Transitions/edge_{k}").GetPrim()
-        attr(prim, "source", t.String, str(u))
-        attr(prim, "target", t.String, str(v))
-        prim.CreateRelationship("fvvgraph:from", custom=True).SetTargets([node_prim[str(u)]])
-        prim.CreateRelationship("fvvgraph:to", custom=True).SetTargets([node_prim[str(v)]])
-        attr(prim, "kind", t.Token, e.kind)
-        attr(prim, "cost", t.Double, float(e.cost))
-        if e.cost_per_joint_mm is not None:
-            attr(prim, "costPerJointMm", t.Double, float(e.cost_per_joint_mm))
-        attr(prim, "blend", t.Int, int(e.blend))
-        attr(prim, "yaw", t.Double, float(e.yaw))
-        attr(prim, "offset", t.Double2, Gf.Vec2d(*e.offset))
-        if (u, v) in edge_paths:
-            attr(prim, "blendLayer", t.Asset, Sdf.AssetPath(edge_paths[(u, v)]))
+    def attr(spec: Any, name: str, kind: Any, value: Any) -> None:
+        Sdf.AttributeSpec(spec, f"fvvgraph:{name}", kind, declaresCustom=True).default = value
+
+    def rel(spec: Any, name: str, target: Any) -> None:
+        Sdf.RelationshipSpec(spec, f"fvvgraph:{name}", custom=True).targetPathList \
+            .explicitItems = [target]
+
+    with Sdf.ChangeBlock():
+        for k, (n, d) in enumerate(graph.nx.nodes(data=True)):
+            spec = scope(f"/Library/Graph/Nodes/node_{k}")
+            node_prim[str(n)] = spec.path
+            attr(spec, "id", t.String, str(n))
+            attr(spec, "clip", t.String, str(d["clip"]))
+            attr(spec, "start", t.Int, int(d["start"]))
+            attr(spec, "stop", t.Int, int(d["stop"]))
+            attr(spec, "labels", t.StringArray, [str(x) for x in d.get("labels", ())])
+            attr(spec, "clipLayer", t.Asset, Sdf.AssetPath(clip_paths[str(d["clip"])]))
+        for k, (u, v) in enumerate(graph.nx.edges):
+            e = graph.edge(u, v)
+            spec = scope(f"/Library/Graph/Transitions/edge_{k}")
+            attr(spec, "source", t.String, str(u))
+            attr(spec, "target", t.String, str(v))
+            rel(spec, "from", node_prim[str(u)])
+            rel(spec, "to", node_prim[str(v)])
+            attr(spec, "kind", t.Token, e.kind)
+            attr(spec, "cost", t.Double, float(e.cost))
+            if e.cost_per_joint_mm is not None:
+                attr(spec, "costPerJointMm", t.Double, float(e.cost_per_joint_mm))
+            attr(spec, "blend", t.Int, int(e.blend))
+            attr(spec, "yaw", t.Double, float(e.yaw))
+            attr(spec, "offset", t.Double2, Gf.Vec2d(*e.offset))
+            if (u, v) in edge_paths:
+                attr(spec, "blendLayer", t.Asset, Sdf.AssetPath(edge_paths[(u, v)]))
 
 
 def _library_layer(path: Path, graph: MotionGraph, clip_files: Mapping[str, str],

@@ -1,4 +1,4 @@
-"""Robust triangulation: accuracy under outliers and swaps, degenerate geometry, determinism."""
+"""Robust triangulation: outliers, swaps, the noise-aware gate, degenerate geometry, determinism."""
 
 from __future__ import annotations
 

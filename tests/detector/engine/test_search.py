@@ -151,3 +151,32 @@ def test_identical_on_the_demo_clips_of_the_real_takes(mocap_takes: list[object]
     fast = run_engine(clips, preset)
     assert fast.stats.band > 0 and direct.n_matches > 100
     assert_same_matchset(direct, fast.matchset)
+
+
+@pytest.mark.network
+def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A turned and moved copy scores ~1e-15 along its diagonal: near-tied neighbours by the
+    hundred, each settled exactly (the library benchmark's situation)."""
+    from fvvgraph.detector.engine import decide
+    from fvvgraph.detector.mocap import read_bvh
+
+    # Two separate takes (not one timeline), as the benchmark's copies of whole takes are.
+    take = read_bvh(mocap_takes[0]).slice(0, 400, name="take").with_(  # type: ignore[arg-type]
+        take="", take_start=0)
+    yaw = 1.1
+    rot = np.array([[np.cos(yaw), 0.0, np.sin(yaw)], [0.0, 1.0, 0.0],
+                    [-np.sin(yaw), 0.0, np.cos(yaw)]])
+    copy = take.with_(positions=take.positions @ rot.T + [1.5, 0.0, -0.8], name="copy")
+    settled: list[int] = []
+    real = decide._exact_minima
+
+    def counting(*args: object) -> np.ndarray:
+        settled.append(len(args[2]))  # type: ignore[arg-type]
+        return real(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(decide, "_exact_minima", counting)
+    direct = find_match_points([take, copy], "default", threshold="2.1355")
+    fast = find_match_points_fast([take, copy], "default", threshold="2.1355")
+    assert sum(settled) > 100
+    assert_same_matchset(direct, fast)
