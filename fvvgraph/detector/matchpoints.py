@@ -54,6 +54,8 @@ __all__ = [
     "MatchSet",
     "PairSummary",
     "Threshold",
+    "add_pair_columns",
+    "assemble_match_set",
     "candidate_mask",
     "clip_pairs",
     "filtered_matrices",
@@ -301,14 +303,29 @@ def match_points_from_matrices(
         ii, jj = np.nonzero(hit)  # row-major: ordered by (i, j)
         yaw, offset = yaw_align(clips[a].positions[ii], clips[b].positions[jj],
                                 translation=p.alignment)
-        for key, values in (("a", np.full(ii.size, a)), ("i", ii), ("b", np.full(ii.size, b)),
-                            ("j", jj), ("score", scores[ii, jj]), ("yaw", yaw),
-                            ("offset_x", offset[:, 0]), ("offset_z", offset[:, 2])):
-            columns[key].append(values)
+        add_pair_columns(columns, a, b, ii, jj, scores[ii, jj], yaw, offset)
         pairs.append(PairSummary(a, b, int(ii.size), best))
-    parameters = p.to_dict()
-    parameters.update(window=t, threshold={"spec": thr.spec, "kind": thr.kind,
-                                           "value": thr.value, "metres": cut})
+    return assemble_match_set(clips, p, t, thr, cut, pairs, columns)
+
+
+def add_pair_columns(columns: dict[str, list[np.ndarray]], a: int, b: int, ii: np.ndarray,
+                     jj: np.ndarray, scores: np.ndarray, yaw: np.ndarray,
+                     offset: np.ndarray) -> None:
+    """Append one pair's match points (rows ``ii``, columns ``jj``) to the column lists."""
+    for key, values in (("a", np.full(ii.size, a)), ("i", ii), ("b", np.full(ii.size, b)),
+                        ("j", jj), ("score", scores), ("yaw", yaw),
+                        ("offset_x", offset[:, 0]), ("offset_z", offset[:, 2])):
+        columns.setdefault(key, []).append(values)
+
+
+def assemble_match_set(clips: Sequence[Clip], preset: Preset, window: int, threshold: Threshold,
+                       cut: float, pairs: Sequence[PairSummary],
+                       columns: dict[str, list[np.ndarray]]) -> MatchSet:
+    """The :class:`MatchSet` of ``clips`` from per-pair summaries and match columns, with every
+    parameter recorded (the direct path and the engine build theirs the same way)."""
+    parameters = preset.to_dict()
+    parameters.update(window=window, threshold={"spec": threshold.spec, "kind": threshold.kind,
+                                                "value": threshold.value, "metres": cut})
     infos = tuple(
         ClipInfo(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
                  c.source or None, c.take, c.take_start)

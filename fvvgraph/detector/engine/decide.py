@@ -21,8 +21,8 @@ from fvvgraph.detector.engine.threshold import (
     quantile_ranks,
 )
 from fvvgraph.detector.engine.tiles import PairJob, Settings, TileResult
-from fvvgraph.detector.matchfile import BestMatch, ClipInfo, MatchSet, PairSummary
-from fvvgraph.detector.matchpoints import Threshold
+from fvvgraph.detector.matchfile import BestMatch, MatchSet, PairSummary
+from fvvgraph.detector.matchpoints import Threshold, add_pair_columns, assemble_match_set
 from fvvgraph.detector.presets import Preset
 
 __all__ = ["Accumulator", "build_matchset", "resolve_quantile"]
@@ -198,18 +198,6 @@ def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cu
         cells, scores = _matches(acc, k, cut, p.local_minima)
         ii, jj = cells // job.fb.n_frames, cells % job.fb.n_frames
         yaw, offset = _transforms(clips[a], clips[b], ii, jj, p.alignment)
-        for key, values in (("a", np.full(ii.size, a)), ("i", ii), ("b", np.full(ii.size, b)),
-                            ("j", jj), ("score", scores), ("yaw", yaw),
-                            ("offset_x", offset[:, 0]), ("offset_z", offset[:, 2])):
-            columns[key].append(values)
+        add_pair_columns(columns, a, b, ii, jj, scores, yaw, offset)
         pairs.append(PairSummary(a, b, int(ii.size), _best(acc, k, n_joints)))
-    parameters = p.to_dict()
-    parameters.update(window=window, threshold={"spec": thr.spec, "kind": thr.kind,
-                                                "value": thr.value, "metres": cut})
-    infos = tuple(
-        ClipInfo(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
-                 c.source or None, c.take, c.take_start)
-        for c in clips
-    )
-    return MatchSet(infos, parameters, tuple(pairs),
-                    {k: np.concatenate(v) for k, v in columns.items()})
+    return assemble_match_set(clips, p, window, thr, cut, pairs, columns)
