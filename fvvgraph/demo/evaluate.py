@@ -11,7 +11,7 @@ __all__ = ["step"]
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``."""
     from fvvgraph.detector.evaluate import EvaluationConfig, evaluate, mean_auc
-    from fvvgraph.report.evaluation import write_report
+    from fvvgraph.report.evaluation import PAPER_AUC, write_report
 
     config = EvaluationConfig()
     with progress("virtual studio", None) as advance:
@@ -24,4 +24,6 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         for preset, aucs in evaluation.auc.items()
     }
     return {"report": str(folder), "files": [p.name for p in written],
-            "mean_auc": means, "paper": {"self_similarity": 0.988, "all_pairs": 0.972}}
+            "mean_auc": means,
+            "paper": {"self_similarity": PAPER_AUC["self_auc_mean"],
+                      "all_pairs": PAPER_AUC["all_pairs_auc_mean"]}}

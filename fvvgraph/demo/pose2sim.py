@@ -32,13 +32,13 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         clip = results[0].clip
         dist = joint_distances(clip, reference, aliases=POSE2SIM_MARKER_NAMES)
         context.setdefault("pose2sim", {})[method] = clip
+        quality = results[0].summary.to_dict()
         summary[method] = {
             "median_cm": round(100 * dist.median, 2),
             "mean_cm": round(100 * dist.mean, 2),
             "joints_compared": len(dist.joints),
             "missing_joint_frames": int(clip.n_frames * clip.n_joints - clip.valid_mask().sum()),
-            "mean_reprojection_px": round(results[0].summary.to_dict()["reprojection_px"]["mean"],
-                                          2),
-            "flagged_cameras": results[0].summary.to_dict()["flagged_cameras"],
+            "mean_reprojection_px": round(quality["reprojection_px"]["mean"], 2),
+            "flagged_cameras": quality["flagged_cameras"],
         }
     return summary
