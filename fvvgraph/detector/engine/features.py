@@ -39,6 +39,11 @@ class FrameFeatures:
     ----------
     radius : (J, F) float64, metres
         Each joint's horizontal distance from the frame's centroid axis (yaw-invariant).
+    radius_norm : (F,) float64, metres
+        ``sqrt(sum_j radius**2)`` per frame (bounds the yaw moments, for degeneracy tests).
+    coords32 : (3, J, F) float32
+        ``coords`` rounded to single precision, for the screen of complete tiles
+        (:mod:`fvvgraph.detector.engine.screen`).
     complete : (F,) bool
         Frames with every joint.
     """
@@ -48,7 +53,10 @@ class FrameFeatures:
     alignment: str
     joints: tuple[str, ...]
     radius: np.ndarray = field(init=False, repr=False)
+    coords32: np.ndarray = field(init=False, repr=False)
+    radius_norm: np.ndarray = field(init=False, repr=False)
     complete: np.ndarray = field(init=False, repr=False)
+    _missing_before: np.ndarray = field(init=False, repr=False)
     _extent: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -66,12 +74,18 @@ class FrameFeatures:
             )
         radius = np.hypot(coords[0], coords[2])
         complete = valid.all(axis=0)
-        for arr in (coords, valid, radius, complete):
+        coords32 = coords.astype(np.float32)
+        radius_norm = np.sqrt((radius**2).sum(axis=0))
+        for arr in (coords, valid, radius, complete, coords32, radius_norm):
             arr.flags.writeable = False
+        object.__setattr__(self, "radius_norm", radius_norm)
+        object.__setattr__(self, "coords32", coords32)
         object.__setattr__(self, "coords", coords)
         object.__setattr__(self, "valid", valid)
         object.__setattr__(self, "radius", radius)
         object.__setattr__(self, "complete", complete)
+        object.__setattr__(self, "_missing_before",
+                           np.concatenate([[0], np.cumsum(~complete)]).astype(np.int64))
         norms = np.sqrt((coords**2).sum(axis=0)).sum(axis=0)
         object.__setattr__(self, "_extent", float(norms.max()) if norms.size else 0.0)
         object.__setattr__(self, "joints", tuple(self.joints))
@@ -88,6 +102,10 @@ class FrameFeatures:
     def height(self) -> np.ndarray:
         """``(J, F)`` metres: the joint's height (relative to the centroid for ``"centroid"``)."""
         return np.asarray(self.coords[1])
+
+    def all_complete(self, start: int, stop: int) -> bool:
+        """Whether every frame of ``[start, stop)`` has every joint (O(1): tiles ask often)."""
+        return bool(self._missing_before[stop] == self._missing_before[start])
 
     def extent(self) -> float:
         """Largest ``sum_j |p_j|`` over frames (metres): the scale of rounding errors."""

@@ -25,6 +25,7 @@ from fvvgraph.detector.engine.bounds import block_lower_bound
 from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.features import FrameFeatures
 from fvvgraph.detector.engine.kernel import block_tolerance, compiled_kernels
+from fvvgraph.detector.engine.screen import screen_kernels, screen_tolerance
 from fvvgraph.detector.temporal import temporal_filter
 
 __all__ = ["TILE", "PairJob", "Settings", "Tile", "TileResult", "filtered_cells", "plan_tiles",
@@ -57,8 +58,10 @@ class Settings:
 class PairJob:
     """One pair of clips: indices, features (the same object for a clip against itself), the
     score tolerance of the kernel used (0 for the exact numpy path), the score a tile's lower
-    bound must beat to be skipped, and for two clips of one take the offset of ``b`` in
-    ``a``'s timeline (:func:`~fvvgraph.detector.matchpoints.take_offset`)."""
+    bound must beat to be skipped, for two clips of one take the offset of ``b`` in ``a``'s
+    timeline (:func:`~fvvgraph.detector.matchpoints.take_offset`), and the margin of the
+    single-precision screen of complete tiles (:mod:`~fvvgraph.detector.engine.screen`).
+    Reported values always carry ``tol``: screened ones are refined first."""
 
     a: int
     b: int
@@ -67,6 +70,7 @@ class PairJob:
     tol: float
     skip_above: float = np.inf
     take_offset: int | None = None
+    screen_tol: float = np.inf
 
     @property
     def same(self) -> bool:
@@ -79,7 +83,10 @@ class PairJob:
         incomplete = not (bool(fa.complete.all()) and bool(fb.complete.all()))
         tol = 0.0 if kernel == "numpy" else block_tolerance(fa.extent(), fb.extent(),
                                                             fa.n_joints, incomplete)
-        return cls(a, b, fa, fb, tol, take_offset=None if a == b else take_offset)
+        screen_tol = (np.inf if kernel == "numpy"
+                      else screen_tolerance(fa.extent(), fb.extent(), fa.n_joints))
+        return cls(a, b, fa, fb, tol, take_offset=None if a == b else take_offset,
+                   screen_tol=screen_tol)
 
     def candidate(self, ii: np.ndarray, jj: np.ndarray, self_exclusion: int) -> np.ndarray:
         """Whether cells may be candidates (if finite): outside the trivial band."""
@@ -173,12 +180,16 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
     halo = s.window + (1 if s.local_minima else 0)
     r0, r1 = max(0, tile.i0 - halo), min(fa.n_frames, tile.i1 + halo)
     c0, c1 = max(0, tile.j0 - halo), min(fb.n_frames, tile.j1 + halo)
-    cand = _candidates(tile, job, s.self_exclusion)
+    complete = fa.all_complete(r0, r1) and fb.all_complete(c0, c1)
     tol = job.tol
-    if (np.isfinite(job.skip_above) and fa.complete[r0:r1].all() and fb.complete[c0:c1].all()
+    if (complete and np.isfinite(job.skip_above)
             and block_lower_bound(fa, r0, r1, fb, c0, c1) > max(s.high, job.skip_above) + tol):
         # Complete frames: every cell is finite, none can be a match nor the pair's best.
-        return TileResult(n_candidates=int(cand.sum()), skipped=True)
+        return TileResult(n_candidates=int(_candidates(tile, job, s.self_exclusion).sum()),
+                          skipped=True)
+    if s.kernel != "numpy" and complete and np.isfinite(job.screen_tol):
+        return _screened_tile(job, tile, s, r0, r1, c0, c1)
+    cand = _candidates(tile, job, s.self_exclusion)
     static, n_exact = _static_block(job, r0, r1, c0, c1, s)
     if s.kernel != "numpy":
         return _scan_compiled(job, tile, s, static, r0, c0, n_exact)
@@ -249,6 +260,129 @@ def _scan_compiled(job: PairJob, tile: Tile, s: Settings, static: np.ndarray, r0
         res.best_cells, res.best_values = best_c[:n_best].copy(), best_v[:n_best].copy()
         res.best_value = float(best_v[:n_best].min())
     return res
+
+
+def _screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: int,
+                   c1: int) -> TileResult:
+    """:func:`process_tile` for complete frames: screen in float32, refine in float64.
+
+    The screen's tests use ``job.screen_tol``; every cell they leave open is rescored in double
+    precision and tested again with ``job.tol``, so the result is the double kernel's.
+    """
+    kernels = screen_kernels()
+    fa, fb = job.fa, job.fb
+    static = np.empty((r1 - r0, c1 - c0), np.float32)
+    degenerate = np.zeros(static.shape, dtype=bool)
+    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1, fb.coords, fb.coords32,
+                       fb.radius_norm, c0, c1, static, degenerate)
+    exact = _LazyExact(fa, fb, s.rescale)
+    n_degenerate = 0
+    if degenerate.any():
+        bad = np.nonzero(degenerate)
+        static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
+        n_degenerate = int(bad[0].size)
+    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf, np.float32)
+    kernels["window32"](static, r0, c0, max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1),
+                        max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1), s.window, ring,
+                        tile.i0 - 1, tile.j0 - 1)
+    size = 2 * tile.area
+    rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
+    kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
+    n_cand, n_below, n_rec = kernels["screen"](
+        ring, tile.i0, tile.i1, tile.j0, tile.j1, job.same, job.take_offset is not None,
+        job.take_offset or 0, s.self_exclusion, s.local_minima, s.low, s.high, job.screen_tol,
+        rec_i, rec_j, kind, ties)
+    res = TileResult(n_candidates=n_cand, exact_cells=n_degenerate)
+    if not n_cand:
+        return res
+    rec_i, rec_j, kind, ties = rec_i[:n_rec], rec_j[:n_rec], kind[:n_rec], ties[:n_rec]
+    refine = _Refiner(job, s, exact, r0, r1, c0, c1)
+    v = refine.filtered(rec_i, rec_j)
+    fbn = fb.n_frames
+    flat = rec_i * fbn + rec_j
+    tol = job.tol
+    # Band: the screen counted the cells certainly below `low`; a refined band cell may be too.
+    band = (kind & 1).astype(bool)
+    res.n_below = n_below + int(np.count_nonzero(band & (v < s.low - tol)))
+    in_band = band & (v >= s.low - tol) & (v <= s.high + tol)
+    res.band_values, res.band_cells = v[in_band], flat[in_band]
+    # Matches: below the band's top, and no certainly lower neighbour among the screen's ties.
+    maybe = ((kind & 2).astype(bool)) & (v <= s.high + tol)
+    ambiguous = np.zeros(v.shape, dtype=bool)
+    if s.local_minima and maybe.any():
+        for bit, (di, dj) in enumerate(_NEIGHBOURS):
+            tied = maybe & ((ties >> bit) & 1).astype(bool)
+            if not tied.any():
+                continue
+            nb = refine.filtered(rec_i[tied] + di, rec_j[tied] + dj)
+            centre = v[tied]
+            not_min = centre > nb + 2 * tol
+            idx = np.flatnonzero(tied)
+            ambiguous[idx] |= centre >= nb - 2 * tol
+            maybe[idx[not_min]] = False
+        ambiguous &= maybe
+    res.match_cells, res.match_values = flat[maybe], v[maybe]
+    res.match_ambiguous = ambiguous[maybe]
+    best = kind == 4
+    res.best_value = float(v[best].min())
+    near = best & (v <= res.best_value + 2 * tol)
+    res.best_cells, res.best_values = flat[near], v[near]
+    res.exact_cells += refine.n_exact
+    return res
+
+
+class _LazyExact:
+    """An :class:`ExactScorer` made on first use (most screened tiles never need one)."""
+
+    def __init__(self, fa: FrameFeatures, fb: FrameFeatures, rescale: bool) -> None:
+        self.fa, self.fb, self.rescale = fa, fb, rescale
+        self._scorer: ExactScorer | None = None
+
+    @property
+    def scorer(self) -> ExactScorer:
+        if self._scorer is None:
+            self._scorer = ExactScorer(self.fa, self.fb, rescale=self.rescale)
+        return self._scorer
+
+
+class _Refiner:
+    """Double-precision filtered scores of a screened tile's cells, each static cell once."""
+
+    def __init__(self, job: PairJob, s: Settings, exact: _LazyExact, r0: int, r1: int,
+                 c0: int, c1: int) -> None:
+        self.job, self.s, self.exact = job, s, exact
+        self.r0, self.c0 = r0, c0
+        self.static = np.empty((r1 - r0, c1 - c0))
+        self.done = np.zeros(self.static.shape, dtype=bool)
+        self.degenerate = np.zeros(self.static.shape, dtype=bool)
+        self.n_exact = 0
+
+    def filtered(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """Filtered scores of matrix cells ``(ii, jj)`` (inf outside the matrix)."""
+        fa, fb = self.job.fa, self.job.fb
+        t = self.s.window
+        shifts = np.arange(-t, t + 1)
+        wi = ii[None, :] + shifts[:, None]
+        wj = jj[None, :] + shifts[:, None]
+        inside = (wi >= 0) & (wi < fa.n_frames) & (wj >= 0) & (wj < fb.n_frames)
+        bi, bj = wi[inside] - self.r0, wj[inside] - self.c0
+        fresh = ~self.done[bi, bj]
+        screen_kernels()["static64"](fa.coords, fa.radius, fb.coords, fb.radius, self.r0,
+                                     self.c0, bi, bj, self.static, self.done, self.degenerate)
+        bad = fresh & self.degenerate[bi, bj]
+        if bad.any():
+            cells = np.unique((bi[bad]) * self.static.shape[1] + bj[bad])
+            ri, rj = np.divmod(cells, self.static.shape[1])
+            self.static[ri, rj] = self.exact.scorer.static(ri + self.r0, rj + self.c0)
+            self.degenerate[ri, rj] = False
+            self.n_exact += int(cells.size)
+        taps = np.zeros(wi.shape)
+        taps[inside] = self.static[bi, bj]
+        count = inside.sum(axis=0)
+        centre_inside = (ii >= 0) & (ii < fa.n_frames) & (jj >= 0) & (jj < fb.n_frames)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = taps.sum(axis=0) / count
+        return np.where(centre_inside & (count > 0), out, np.inf)
 
 
 def filtered_cells(job: PairJob, ii: np.ndarray, jj: np.ndarray, s: Settings) -> np.ndarray:

@@ -1,0 +1,100 @@
+"""The single-precision screen: its error bound holds, and a screened tile reports what the
+double kernel's tile reports."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fvvgraph.detector.distance import frame_distances
+from fvvgraph.detector.engine.features import frame_features
+from fvvgraph.detector.engine.screen import screen_kernels, screen_tolerance
+from fvvgraph.detector.engine.tiles import PairJob, Settings, Tile, TileResult, process_tile
+from fvvgraph.detector.temporal import temporal_filter
+
+from ._clips import walk
+
+pytest.importorskip("numba")
+
+
+@pytest.fixture(scope="module")
+def real_takes(mocap_takes):  # type: ignore[no-untyped-def]
+    from fvvgraph.detector.mocap import read_bvh
+
+    return [read_bvh(path) for path in mocap_takes]
+
+
+def _screened_static(fa, fb):  # type: ignore[no-untyped-def]
+    out = np.empty((fa.n_frames, fb.n_frames), np.float32)
+    degenerate = np.zeros(out.shape, dtype=bool)
+    screen_kernels()["block32"](fa.coords, fa.coords32, fa.radius_norm, 0, fa.n_frames,
+                                fb.coords, fb.coords32, fb.radius_norm, 0, fb.n_frames, out,
+                                degenerate)
+    return out.astype(np.float64), degenerate
+
+
+@pytest.mark.parametrize("alignment", ["centroid", "floor"])
+def test_screen_error_is_well_inside_its_bound(real_takes, alignment: str) -> None:  # type: ignore[no-untyped-def]
+    a, b = real_takes[0].positions[1000:1400], real_takes[1].positions[500:900]
+    fa, fb = frame_features(a, alignment), frame_features(b, alignment)
+    screened, degenerate = _screened_static(fa, fb)
+    direct = frame_distances(a, b, alignment=alignment)
+    tol = screen_tolerance(fa.extent(), fb.extent(), fa.n_joints)
+    error = np.abs(screened - direct)[~degenerate]
+    # The bound is four times the worst case of the analysis; the real error is far below.
+    assert error.max() <= tol / 4
+    assert error.max() > 0  # float32 really is in use
+
+
+def _compare(ref: TileResult, got: TileResult) -> None:
+    assert got.n_candidates == ref.n_candidates
+    assert got.n_below == ref.n_below
+    for cells, values in (("band_cells", "band_values"), ("match_cells", "match_values"),
+                          ("best_cells", "best_values")):
+        r_order, g_order = np.argsort(getattr(ref, cells)), np.argsort(getattr(got, cells))
+        np.testing.assert_array_equal(getattr(got, cells)[g_order], getattr(ref, cells)[r_order])
+        np.testing.assert_allclose(getattr(got, values)[g_order],
+                                   getattr(ref, values)[r_order], rtol=1e-12, atol=1e-15)
+    order_r, order_g = np.argsort(ref.match_cells), np.argsort(got.match_cells)
+    np.testing.assert_array_equal(got.match_ambiguous[order_g], ref.match_ambiguous[order_r])
+    np.testing.assert_allclose(got.best_value, ref.best_value, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("local_minima", [True, False])
+@pytest.mark.parametrize("quantile_band", [False, True])
+def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_minima: bool,  # type: ignore[no-untyped-def]
+                                                           quantile_band: bool) -> None:
+    fa, fb = frame_features(real_takes[0]), frame_features(real_takes[1])
+    screened = PairJob.make(0, 1, fa, fb, "numba")
+    double = replace(screened, screen_tol=np.inf)
+    sample = temporal_filter(frame_distances(real_takes[0].positions[2000:2300],
+                                             real_takes[1].positions[1000:1300]), 2)
+    low, high = np.quantile(sample, [0.02, 0.08]) if quantile_band else [np.quantile(
+        sample, 0.05)] * 2
+    s = Settings(window=2, self_exclusion=30, local_minima=local_minima, rescale=True,
+                 floor=False, low=float(low), high=float(high))
+    for tile in (Tile(0, 2000, 2256, 1000, 1256), Tile(0, 0, 256, 0, 256),
+                 Tile(0, 7168, fa.n_frames, 3840, fb.n_frames)):
+        ref, got = process_tile(double, tile, s), process_tile(screened, tile, s)
+        assert ref.n_candidates > 0
+        _compare(ref, got)
+
+
+def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(rng: np.random.Generator) -> None:
+    """A pose held still and a clip against its turned copy: neighbours tie within the screen's
+    margin everywhere along the diagonal, and the refinement must settle them as doubles do."""
+    moving = walk(rng, 120, "m")
+    still = moving.positions.copy()
+    still[40:90] = still[40] + rng.normal(size=(50, *still.shape[1:])) * 1e-7
+    clip = moving.with_(positions=still, name="still")
+    fa = frame_features(clip)
+    turned = frame_features(clip.positions @ np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]]))
+    for fb in (fa, turned):
+        screened = PairJob.make(0, 0 if fb is fa else 1, fa, fb, "numba")
+        double = replace(screened, screen_tol=np.inf)
+        s = Settings(window=2, self_exclusion=3, local_minima=True, rescale=True, floor=False,
+                     low=0.5, high=0.5)
+        tile = Tile(0, 0, 120, 0, 120)
+        _compare(process_tile(double, tile, s), process_tile(screened, tile, s))
