@@ -9,6 +9,8 @@ cell (whose score is always recomputed exactly).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from fvvgraph.clip import Clip
@@ -20,7 +22,7 @@ from fvvgraph.detector.engine.threshold import (
     quantile_from_order_statistics,
     quantile_ranks,
 )
-from fvvgraph.detector.engine.tiles import PairJob, Settings, TileResult
+from fvvgraph.detector.engine.tiles import PairJob, Settings, TileResult, filtered_cells
 from fvvgraph.detector.matchfile import BestMatch, MatchSet, PairSummary
 from fvvgraph.detector.matchpoints import Threshold, add_pair_columns, assemble_match_set
 from fvvgraph.detector.presets import Preset
@@ -85,6 +87,12 @@ class Accumulator:
         fb = self.jobs[pair].fb.n_frames
         return self.scorer(pair).filtered(cells // fb, cells % fb, self.s.window)
 
+    def closer(self, pair: int, cells: np.ndarray) -> np.ndarray:
+        """Filtered scores of flat cells of one pair within the pair's ``tol`` (double kernel)."""
+        job = self.jobs[pair]
+        fb = job.fb.n_frames
+        return filtered_cells(job, cells // fb, cells % fb, self.s)
+
 
 def resolve_quantile(acc: Accumulator, q: float) -> float | None:
     """The quantile threshold exactly, or None when the band missed it (run wider)."""
@@ -92,19 +100,27 @@ def resolve_quantile(acc: Accumulator, q: float) -> float | None:
     if n == 0:
         return float("nan")
     values, pairs, cells = acc.band()
-    tol = max((j.tol for j in acc.jobs), default=0.0)
+    # Screened tiles report band values within their screen's margin, others within tol.
+    tol = max((max(j.tol, j.screen_tol if np.isfinite(j.screen_tol) else 0.0)
+               for j in acc.jobs), default=0.0)
 
-    def exact(idx: np.ndarray) -> np.ndarray:
-        out = np.empty(idx.size)
-        for pair in np.unique(pairs[idx]).tolist():
-            sel = pairs[idx] == pair
-            out[sel] = acc.exact(pair, cells[idx][sel])
-        return out
+    def per_pair(score: Callable[[int, np.ndarray], np.ndarray]) -> Callable[
+            [np.ndarray], np.ndarray]:
+        def values_of(idx: np.ndarray) -> np.ndarray:
+            out = np.empty(idx.size)
+            for pair in np.unique(pairs[idx]).tolist():
+                sel = pairs[idx] == pair
+                out[sel] = score(pair, cells[idx][sel])
+            return out
+        return values_of
+
+    exact, closer = per_pair(acc.exact), per_pair(acc.closer)
+    closer_tol = max((j.tol for j in acc.jobs), default=0.0)
 
     lower, upper, _ = quantile_ranks(n, q)
     found: dict[int, float] = {}
     for rank in {lower, upper}:
-        v = band_order_statistic(rank, acc.n_below, values, tol, exact)
+        v = band_order_statistic(rank, acc.n_below, values, tol, exact, closer, closer_tol)
         if v is None or not acc.s.low <= v <= acc.s.high:
             return None
         found[rank] = v

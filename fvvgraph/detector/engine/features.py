@@ -44,6 +44,8 @@ class FrameFeatures:
     coords32 : (3, J, F) float32
         ``coords`` rounded to single precision, for the screen of complete tiles
         (:mod:`fvvgraph.detector.engine.screen`).
+    radius32, height32 : (J, F) float32
+        ``radius`` and :attr:`height` in single precision, for the screen's lower bounds.
     complete : (F,) bool
         Frames with every joint.
     """
@@ -55,6 +57,8 @@ class FrameFeatures:
     radius: np.ndarray = field(init=False, repr=False)
     coords32: np.ndarray = field(init=False, repr=False)
     radius_norm: np.ndarray = field(init=False, repr=False)
+    radius32: np.ndarray = field(init=False, repr=False)
+    height32: np.ndarray = field(init=False, repr=False)
     complete: np.ndarray = field(init=False, repr=False)
     _missing_before: np.ndarray = field(init=False, repr=False)
     _extent: float = field(init=False, repr=False)
@@ -76,8 +80,12 @@ class FrameFeatures:
         complete = valid.all(axis=0)
         coords32 = coords.astype(np.float32)
         radius_norm = np.sqrt((radius**2).sum(axis=0))
-        for arr in (coords, valid, radius, complete, coords32, radius_norm):
+        radius32 = radius.astype(np.float32)
+        height32 = np.ascontiguousarray(coords32[1])
+        for arr in (coords, valid, radius, complete, coords32, radius_norm, radius32, height32):
             arr.flags.writeable = False
+        object.__setattr__(self, "radius32", radius32)
+        object.__setattr__(self, "height32", height32)
         object.__setattr__(self, "radius_norm", radius_norm)
         object.__setattr__(self, "coords32", coords32)
         object.__setattr__(self, "coords", coords)

@@ -57,7 +57,7 @@ log = logging.getLogger(__name__)
 KERNELS = ("auto", "numba", "numpy")
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
-_PROBES = 8
+_PROBES = 256
 _Z = 6.0
 
 Runner = Callable[[Callable[[Tile], TileResult], Sequence[Tile]], Iterable[TileResult]]
@@ -76,6 +76,7 @@ class EngineStats:
     exact_cells: int
     passes: int
     threshold_interval: tuple[float, float]
+    best_reruns: int = 0
 
 
 @dataclass(frozen=True)
@@ -238,8 +239,10 @@ def run_engine(
     for a, b in wanted:
         if not 0 <= a <= b < len(clips):
             raise InputError(f"pairs: expected 0 <= a <= b < {len(clips)}, got ({a}, {b})")
-    jobs = [_probe(PairJob.make(a, b, feats[a], feats[b], kern, take_offset(clips[a], clips[b])),
-                   base, gen) for a, b in wanted]
+    # Tiles may rule out everything above the band (skip_above -inf); a pair whose best then
+    # lies above the band is rescored for its best alone after the pass (see _settle_best).
+    jobs = [replace(PairJob.make(a, b, feats[a], feats[b], kern, take_offset(clips[a], clips[b])),
+                    skip_above=-np.inf) for a, b in wanted]
     areas = np.array([_candidate_area(j, p.self_exclusion) for j in jobs], dtype=np.float64)
     n_joints = clips[0].n_joints
     z = _Z
@@ -277,10 +280,40 @@ def run_engine(
         z *= 8
         low, high = ((-np.inf, np.inf) if z > 1e4 or not sample.size
                      else quantile_interval(sample, thr.value, z=z))
+    reruns = _settle_best(acc, jobs, s, run, gen)
     matchset = build_matchset(clips, p, t, thr, cut, acc)
     stats = EngineStats(kern, int(workers), len(tiles), acc.skipped, acc.cells, acc.band_size,
-                        acc.exact_cells, passes, (float(low), float(high)))
+                        acc.exact_cells, passes, (float(low), float(high)), reruns)
     return EngineResult(matchset, stats)
+
+
+def _settle_best(acc: Accumulator, jobs: list[PairJob], s: Settings, run: Runner,
+                 gen: np.random.Generator) -> int:
+    """Rescore, for their best cell only, the pairs whose best the pass may have missed.
+
+    The pass ruled out cells above the band's top ``s.high``, so a pair's best is certain when
+    a tile found a score at most ``s.high``; any other pair's tiles run again with
+    ``skip_above`` from a probe (an upper bound of the pair's best) and only their best cells
+    replace the pass's. Returns the number of pairs rescored.
+    """
+    again = []
+    for k, job in enumerate(jobs):
+        found = min((r.best_value for r in acc.best[k]), default=np.inf)
+        if not found + job.tol <= s.high and _candidate_area(job, s.self_exclusion) > 0:
+            again.append(k)
+    if not again:
+        return 0
+    probed = list(jobs)
+    for k in again:
+        probed[k] = _probe(replace(jobs[k], skip_above=np.inf), s, gen)
+    tiles = [tile for k in again for tile in plan_tiles(k, probed[k], s.self_exclusion)]
+    best: dict[int, list[TileResult]] = {k: [] for k in again}
+    for tile, result in zip(tiles, run(_TileFn(probed, s), tiles), strict=True):
+        if np.isfinite(result.best_value):
+            best[tile.pair].append(result)
+    for k in again:
+        acc.best[k] = best[k]
+    return len(again)
 
 
 class _TileFn:

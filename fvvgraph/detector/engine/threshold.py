@@ -78,7 +78,9 @@ def quantile_interval(sample: np.ndarray, q: float, *, z: float) -> tuple[float,
 
 
 def band_order_statistic(rank: int, n_below: int, band: np.ndarray, tol: float,
-                         exact: Callable[[np.ndarray], np.ndarray]) -> float | None:
+                         exact: Callable[[np.ndarray], np.ndarray],
+                         closer: Callable[[np.ndarray], np.ndarray] | None = None,
+                         closer_tol: float = 0.0) -> float | None:
     """The exact value of the global ``rank``-th smallest candidate, looked up in the band.
 
     Parameters
@@ -93,6 +95,10 @@ def band_order_statistic(rank: int, n_below: int, band: np.ndarray, tol: float,
         0 when the values are exact.
     exact : callable
         ``exact(indices)`` returns the exact values of those band entries.
+    closer, closer_tol : callable and float, optional
+        ``closer(indices)``: the entries' values within ``closer_tol < tol`` of exact, cheaper
+        than ``exact``; used to narrow the near-ties before the exact look-up (the band of
+        screened tiles is wide, and exact scores of scattered cells are slow).
 
     Returns
     -------
@@ -109,5 +115,15 @@ def band_order_statistic(rank: int, n_below: int, band: np.ndarray, tol: float,
     lo = int(np.searchsorted(band, y - 2 * tol, side="left"))
     hi = int(np.searchsorted(band, y + 2 * tol, side="right"))
     # Entries before lo are exactly below the k-th smallest, entries from hi on above it.
-    values = np.sort(exact(np.arange(lo, hi)))
-    return float(values[k - lo])
+    idx = np.arange(lo, hi)
+    k -= lo
+    if closer is not None and closer_tol < tol and idx.size > 1:
+        near = closer(idx)
+        order = np.argsort(near, kind="stable")
+        idx, near = idx[order], near[order]
+        y = near[k]
+        lo = int(np.searchsorted(near, y - 2 * closer_tol, side="left"))
+        hi = int(np.searchsorted(near, y + 2 * closer_tol, side="right"))
+        idx, k = idx[lo:hi], k - lo
+    values = np.sort(exact(idx))
+    return float(values[k])

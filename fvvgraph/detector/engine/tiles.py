@@ -25,7 +25,7 @@ from fvvgraph.detector.engine.bounds import block_lower_bound
 from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.features import FrameFeatures
 from fvvgraph.detector.engine.kernel import block_tolerance, compiled_kernels
-from fvvgraph.detector.engine.screen import screen_kernels, screen_tolerance
+from fvvgraph.detector.engine.screen import PRUNED, screen_kernels, screen_tolerance
 from fvvgraph.detector.temporal import temporal_filter
 
 __all__ = ["TILE", "PairJob", "Settings", "Tile", "TileResult", "filtered_cells", "plan_tiles",
@@ -57,11 +57,16 @@ class Settings:
 @dataclass(frozen=True, eq=False)
 class PairJob:
     """One pair of clips: indices, features (the same object for a clip against itself), the
-    score tolerance of the kernel used (0 for the exact numpy path), the score a tile's lower
-    bound must beat to be skipped, for two clips of one take the offset of ``b`` in ``a``'s
-    timeline (:func:`~fvvgraph.detector.matchpoints.take_offset`), and the margin of the
+    score tolerance of the kernel used (0 for the exact numpy path), ``skip_above``, for two
+    clips of one take the offset of ``b`` in ``a``'s timeline
+    (:func:`~fvvgraph.detector.matchpoints.take_offset`), and the margin of the
     single-precision screen of complete tiles (:mod:`~fvvgraph.detector.engine.screen`).
-    Reported values always carry ``tol``: screened ones are refined first."""
+    Reported values carry ``tol`` (screened ones are refined first), the band's ``screen_tol``.
+
+    Lower bounds may rule out tiles and cells above ``max(high, skip_above)``: with
+    ``skip_above = inf`` (the default) a tile reports its own best exactly; with an upper bound
+    of the pair's best score, that best is still found; with ``-inf`` a tile's best is right
+    only if it is at most ``high`` (the caller checks: :func:`~.search.run_engine`)."""
 
     a: int
     b: int
@@ -182,9 +187,11 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
     c0, c1 = max(0, tile.j0 - halo), min(fb.n_frames, tile.j1 + halo)
     complete = fa.all_complete(r0, r1) and fb.all_complete(c0, c1)
     tol = job.tol
-    if (complete and np.isfinite(job.skip_above)
-            and block_lower_bound(fa, r0, r1, fb, c0, c1) > max(s.high, job.skip_above) + tol):
-        # Complete frames: every cell is finite, none can be a match nor the pair's best.
+    limit = max(s.high, job.skip_above)
+    if (complete and np.isfinite(limit)
+            and block_lower_bound(fa, r0, r1, fb, c0, c1) > limit + tol):
+        # Complete frames: every cell is finite, none can be in the band, a match, or the
+        # pair's best (see PairJob).
         return TileResult(n_candidates=int(_candidates(tile, job, s.self_exclusion).sum()),
                           skipped=True)
     if s.kernel != "numpy" and complete and np.isfinite(job.screen_tol):
@@ -273,18 +280,39 @@ def _screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: 
     fa, fb = job.fa, job.fb
     static = np.empty((r1 - r0, c1 - c0), np.float32)
     degenerate = np.zeros(static.shape, dtype=bool)
-    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1, fb.coords, fb.coords32,
-                       fb.radius_norm, c0, c1, static, degenerate)
+    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf, np.float32)
+    ring_rows = (max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1))
+    ring_cols = (max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1))
+    # A cell above this can be neither in the band, nor a match, nor the pair's best (the
+    # probe's score bounds that); the margin covers the bound's and the screen's rounding.
+    cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
+    pruned = None
+    if np.isfinite(cutoff):
+        kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.radius32, fb.height32, c0, c1,
+                           static)
+        kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
+                            tile.i0 - 1, tile.j0 - 1)
+        need = np.zeros(static.shape, dtype=bool)
+        kept = kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window,
+                                 need)
+        if kept * 2 < ring.size:
+            pruned = ring == PRUNED
+            kernels["block32_needed"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
+                                      fb.coords, fb.coords32, fb.radius_norm, c0, c1, need,
+                                      static, degenerate)
+    if pruned is None:
+        kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1, fb.coords,
+                           fb.coords32, fb.radius_norm, c0, c1, static, degenerate)
     exact = _LazyExact(fa, fb, s.rescale)
     n_degenerate = 0
     if degenerate.any():
         bad = np.nonzero(degenerate)
         static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
         n_degenerate = int(bad[0].size)
-    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf, np.float32)
-    kernels["window32"](static, r0, c0, max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1),
-                        max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1), s.window, ring,
-                        tile.i0 - 1, tile.j0 - 1)
+    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, tile.i0 - 1,
+                        tile.j0 - 1)
+    if pruned is not None:
+        ring[pruned] = PRUNED
     size = 2 * tile.area
     rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
     kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
@@ -296,16 +324,19 @@ def _screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: 
     if not n_cand:
         return res
     rec_i, rec_j, kind, ties = rec_i[:n_rec], rec_j[:n_rec], kind[:n_rec], ties[:n_rec]
-    refine = _Refiner(job, s, exact, r0, r1, c0, c1)
-    v = refine.filtered(rec_i, rec_j)
     fbn = fb.n_frames
+    # Band: screened values (the quantile's resolution allows for job.screen_tol).
+    band = (kind & 1).astype(bool)
+    res.n_below = n_below
+    res.band_values = ring[rec_i[band] - tile.i0 + 1, rec_j[band] - tile.j0 + 1].astype(
+        np.float64)
+    res.band_cells = rec_i[band] * fbn + rec_j[band]
+    refine = (kind & 6).astype(bool)
+    rec_i, rec_j, kind, ties = rec_i[refine], rec_j[refine], kind[refine], ties[refine]
+    refiner = _Refiner(job, s, exact, r0, r1, c0, c1)
+    v = refiner.filtered(rec_i, rec_j)
     flat = rec_i * fbn + rec_j
     tol = job.tol
-    # Band: the screen counted the cells certainly below `low`; a refined band cell may be too.
-    band = (kind & 1).astype(bool)
-    res.n_below = n_below + int(np.count_nonzero(band & (v < s.low - tol)))
-    in_band = band & (v >= s.low - tol) & (v <= s.high + tol)
-    res.band_values, res.band_cells = v[in_band], flat[in_band]
     # Matches: below the band's top, and no certainly lower neighbour among the screen's ties.
     maybe = ((kind & 2).astype(bool)) & (v <= s.high + tol)
     ambiguous = np.zeros(v.shape, dtype=bool)
@@ -314,20 +345,20 @@ def _screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: 
             tied = maybe & ((ties >> bit) & 1).astype(bool)
             if not tied.any():
                 continue
-            nb = refine.filtered(rec_i[tied] + di, rec_j[tied] + dj)
+            nb = refiner.filtered(rec_i[tied] + di, rec_j[tied] + dj)
             centre = v[tied]
-            not_min = centre > nb + 2 * tol
             idx = np.flatnonzero(tied)
             ambiguous[idx] |= centre >= nb - 2 * tol
-            maybe[idx[not_min]] = False
+            maybe[idx[centre > nb + 2 * tol]] = False
         ambiguous &= maybe
     res.match_cells, res.match_values = flat[maybe], v[maybe]
     res.match_ambiguous = ambiguous[maybe]
     best = kind == 4
-    res.best_value = float(v[best].min())
-    near = best & (v <= res.best_value + 2 * tol)
-    res.best_cells, res.best_values = flat[near], v[near]
-    res.exact_cells += refine.n_exact
+    if best.any():  # none when the bound ruled out every cell: all above the pair's best
+        res.best_value = float(v[best].min())
+        near = best & (v <= res.best_value + 2 * tol)
+        res.best_cells, res.best_values = flat[near], v[near]
+    res.exact_cells += refiner.n_exact
     return res
 
 
@@ -350,7 +381,7 @@ class _Refiner:
 
     def __init__(self, job: PairJob, s: Settings, exact: _LazyExact, r0: int, r1: int,
                  c0: int, c1: int) -> None:
-        self.job, self.s, self.exact = job, s, exact
+        self.job, self.window, self.exact = job, s.window, exact
         self.r0, self.c0 = r0, c0
         self.static = np.empty((r1 - r0, c1 - c0))
         self.done = np.zeros(self.static.shape, dtype=bool)
@@ -360,33 +391,24 @@ class _Refiner:
     def filtered(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
         """Filtered scores of matrix cells ``(ii, jj)`` (inf outside the matrix)."""
         fa, fb = self.job.fa, self.job.fb
-        t = self.s.window
-        shifts = np.arange(-t, t + 1)
-        wi = ii[None, :] + shifts[:, None]
-        wj = jj[None, :] + shifts[:, None]
-        inside = (wi >= 0) & (wi < fa.n_frames) & (wj >= 0) & (wj < fb.n_frames)
-        bi, bj = wi[inside] - self.r0, wj[inside] - self.c0
-        fresh = ~self.done[bi, bj]
-        screen_kernels()["static64"](fa.coords, fa.radius, fb.coords, fb.radius, self.r0,
-                                     self.c0, bi, bj, self.static, self.done, self.degenerate)
-        bad = fresh & self.degenerate[bi, bj]
-        if bad.any():
-            cells = np.unique((bi[bad]) * self.static.shape[1] + bj[bad])
-            ri, rj = np.divmod(cells, self.static.shape[1])
+        kernels = screen_kernels()
+        ii, jj = np.ascontiguousarray(ii, np.int64), np.ascontiguousarray(jj, np.int64)
+        if kernels["taps64"](fa.coords, fa.radius, fb.coords, fb.radius, self.r0, self.c0,
+                             fa.n_frames, fb.n_frames, self.window, ii, jj, self.static,
+                             self.done, self.degenerate):
+            ri, rj = np.nonzero(self.degenerate)
             self.static[ri, rj] = self.exact.scorer.static(ri + self.r0, rj + self.c0)
             self.degenerate[ri, rj] = False
-            self.n_exact += int(cells.size)
-        taps = np.zeros(wi.shape)
-        taps[inside] = self.static[bi, bj]
-        count = inside.sum(axis=0)
-        centre_inside = (ii >= 0) & (ii < fa.n_frames) & (jj >= 0) & (jj < fb.n_frames)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out = taps.sum(axis=0) / count
-        return np.where(centre_inside & (count > 0), out, np.inf)
+            self.n_exact += int(ri.size)
+        out = np.empty(ii.size)
+        kernels["means64"](self.static, self.r0, self.c0, fa.n_frames, fb.n_frames,
+                           self.window, ii, jj, out)
+        return out
 
 
 def filtered_cells(job: PairJob, ii: np.ndarray, jj: np.ndarray, s: Settings) -> np.ndarray:
-    """Filtered scores (within ``job.tol``) of scattered cells: for estimates and probes."""
+    """Filtered scores of scattered cells, each within ``job.tol`` of the direct path's (taps
+    whose yaw is ill-conditioned are scored exactly): probes, samples and near-ties."""
     fa, fb = job.fa, job.fb
     t = s.window
     reach = min(t, min(fa.n_frames, fb.n_frames) - 1) if t > 0 else 0
@@ -395,12 +417,22 @@ def filtered_cells(job: PairJob, ii: np.ndarray, jj: np.ndarray, s: Settings) ->
     wj = jj[None, :] + shifts[:, None]
     inside = (wi >= 0) & (wi < fa.n_frames) & (wj >= 0) & (wj < fb.n_frames)
     static = np.full(wi.shape, np.nan)
+    wii, wjj = wi[inside], wj[inside]
     if s.kernel == "numpy":
-        static[inside] = ExactScorer(fa, fb, rescale=s.rescale).static(wi[inside], wj[inside])
+        static[inside] = ExactScorer(fa, fb, rescale=s.rescale).static(wii, wjj)
     else:
-        out = np.empty(int(inside.sum()))
-        compiled_kernels()["cells"](fa.coords, fa.valid, fa.radius, wi[inside], fb.coords,
-                                    fb.valid, fb.radius, wj[inside], s.floor, s.rescale, out)
+        out = np.empty(wii.size)
+        degenerate = np.zeros(wii.size, dtype=bool)
+        if fa.complete.all() and fb.complete.all():
+            compiled_kernels()["cells_complete"](fa.coords, fa.radius, wii, fb.coords,
+                                                 fb.radius, wjj, out, degenerate)
+        else:
+            compiled_kernels()["cells"](fa.coords, fa.valid, fa.radius, wii, fb.coords,
+                                        fb.valid, fb.radius, wjj, s.floor, s.rescale, out,
+                                        degenerate)
+        if degenerate.any():
+            out[degenerate] = ExactScorer(fa, fb, rescale=s.rescale).static(
+                wii[degenerate], wjj[degenerate])
         static[inside] = out
     finite = ~np.isnan(static)
     count = finite.sum(axis=0)

@@ -48,27 +48,49 @@ def test_screen_error_is_well_inside_its_bound(real_takes, alignment: str) -> No
     assert error.max() > 0  # float32 really is in use
 
 
-def _compare(ref: TileResult, got: TileResult) -> None:
+def _compare(ref: TileResult, got: TileResult, job: PairJob, s: Settings) -> None:
+    """``got`` (screened) against ``ref`` (double kernel). With ``job.skip_above = -inf`` the
+    screen may rule out cells above ``s.high``: its best is then checked only if it is below."""
     assert got.n_candidates == ref.n_candidates
-    assert got.n_below == ref.n_below
-    for cells, values in (("band_cells", "band_values"), ("match_cells", "match_values"),
-                          ("best_cells", "best_values")):
+    # The band is reported at the screen's precision: a superset of the double kernel's, whose
+    # extra cells lie within the screen's margin of its ends; values within that margin.
+    margin = job.screen_tol
+    assert got.n_below <= ref.n_below
+    assert np.isin(ref.band_cells, got.band_cells).all()
+    extra = ~np.isin(got.band_cells, ref.band_cells)
+    edge = np.minimum(np.abs(got.band_values - s.low), np.abs(got.band_values - s.high))
+    assert (edge[extra] <= margin).all()
+    common = dict(zip(got.band_cells.tolist(), got.band_values.tolist(), strict=True))
+    for cell, value in zip(ref.band_cells.tolist(), ref.band_values.tolist(), strict=True):
+        assert abs(common[cell] - value) <= margin
+    assert got.n_below + got.band_cells.size >= ref.n_below + ref.band_cells.size
+    best_known = job.skip_above > -np.inf or ref.best_value <= s.high
+    pairs = [("match_cells", "match_values")] + ([("best_cells", "best_values")] if best_known
+                                                 else [])
+    for cells, values in pairs:
         r_order, g_order = np.argsort(getattr(ref, cells)), np.argsort(getattr(got, cells))
         np.testing.assert_array_equal(getattr(got, cells)[g_order], getattr(ref, cells)[r_order])
         np.testing.assert_allclose(getattr(got, values)[g_order],
                                    getattr(ref, values)[r_order], rtol=1e-12, atol=1e-15)
     order_r, order_g = np.argsort(ref.match_cells), np.argsort(got.match_cells)
     np.testing.assert_array_equal(got.match_ambiguous[order_g], ref.match_ambiguous[order_r])
-    np.testing.assert_allclose(got.best_value, ref.best_value, rtol=1e-12, atol=1e-15)
+    if best_known:
+        np.testing.assert_allclose(got.best_value, ref.best_value, rtol=1e-12, atol=1e-15)
+    else:
+        assert got.best_value >= ref.best_value
 
 
+@pytest.mark.parametrize("prune", [False, True], ids=["keep-best", "prune"])
 @pytest.mark.parametrize("local_minima", [True, False])
 @pytest.mark.parametrize("quantile_band", [False, True])
 def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_minima: bool,  # type: ignore[no-untyped-def]
-                                                           quantile_band: bool) -> None:
+                                                           quantile_band: bool,
+                                                           prune: bool) -> None:
     fa, fb = frame_features(real_takes[0]), frame_features(real_takes[1])
     screened = PairJob.make(0, 1, fa, fb, "numba")
     double = replace(screened, screen_tol=np.inf)
+    if prune:  # the engine's first pass: cells above the band may be ruled out
+        screened = replace(screened, skip_above=-np.inf)
     sample = temporal_filter(frame_distances(real_takes[0].positions[2000:2300],
                                              real_takes[1].positions[1000:1300]), 2)
     low, high = np.quantile(sample, [0.02, 0.08]) if quantile_band else [np.quantile(
@@ -79,7 +101,7 @@ def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_min
                  Tile(0, 7168, fa.n_frames, 3840, fb.n_frames)):
         ref, got = process_tile(double, tile, s), process_tile(screened, tile, s)
         assert ref.n_candidates > 0
-        _compare(ref, got)
+        _compare(ref, got, screened, s)
 
 
 def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(rng: np.random.Generator) -> None:
@@ -97,4 +119,4 @@ def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(rng: np.random.Genera
         s = Settings(window=2, self_exclusion=3, local_minima=True, rescale=True, floor=False,
                      low=0.5, high=0.5)
         tile = Tile(0, 0, 120, 0, 120)
-        _compare(process_tile(double, tile, s), process_tile(screened, tile, s))
+        _compare(process_tile(double, tile, s), process_tile(screened, tile, s), screened, s)

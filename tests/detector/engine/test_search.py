@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fvvgraph.clip import Clip
 from fvvgraph.detector.engine import search
 from fvvgraph.detector.engine.search import find_match_points_fast, run_engine
 from fvvgraph.detector.matchpoints import find_match_points
@@ -16,7 +17,7 @@ from fvvgraph.detector.presets import get_preset
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
-from ._clips import assert_same_matchset, walk
+from ._clips import LAYOUT, assert_same_matchset, walk
 
 FLOOR = replace(get_preset("default"), name="floor-test", alignment="floor", self_exclusion=3)
 SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window=1)
@@ -180,3 +181,25 @@ def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
     fast = find_match_points_fast([take, copy], "default", threshold="2.1355")
     assert sum(settled) > 100
     assert_same_matchset(direct, fast)
+
+
+@pytest.mark.parametrize("preset", ["paper", "default"])
+def test_identical_where_the_yaw_is_ill_conditioned(rng: np.random.Generator,
+                                                    preset: str) -> None:
+    """A '+'-shaped pose against its mirror image: the yaw moments A and B cancel (every yaw
+    fits as well), so the yaw is whatever rounding makes it; those cells are scored exactly."""
+    plus = np.array([[0.3, 1.0, 0.0], [-0.3, 1.0, 0.0], [0.0, 1.0, 0.3], [0.0, 1.0, -0.3],
+                     [0.0, 0.5, 0.0], [0.0, 1.5, 0.0]])
+    frames = 40
+    wobble = rng.normal(size=(frames, 6, 3)) * 1e-9
+    a = plus + wobble
+    b = plus * [1.0, 1.0, -1.0] + wobble[::-1]
+    b[:, 0, 0] += np.linspace(0, 0.05, frames)  # some frames far from degenerate
+    clips = [Clip(a, np.ones((frames, 6)), 30.0, "plus", LAYOUT),
+             Clip(b, np.ones((frames, 6)), 30.0, "mirror", LAYOUT)]
+    # q1 with the paper preset: every cell is a match, so every score is compared.
+    threshold = "q1" if preset == "paper" else "q0.3"
+    direct = find_match_points(clips, preset, threshold=threshold)
+    fast = run_engine(clips, preset, threshold=threshold)
+    assert fast.stats.exact_cells > 0  # the degenerate cells were found and rescored
+    assert_same_matchset(direct, fast.matchset)
