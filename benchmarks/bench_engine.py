@@ -5,8 +5,10 @@ Run: ``python benchmarks/bench_engine.py [--hour-frames 108000] [--reference-fra
 
 Prints, in one run:
 
-1. the reference: the direct path (``frame_distances`` + ``temporal_filter``, plain tiled numpy)
-   on the first ``--reference-frames`` frames of each take (a vs b), pairs/s;
+1. the references: the direct path (``frame_distances`` + ``temporal_filter``, plain tiled
+   numpy) on the first ``--reference-frames`` frames of each take (a vs b), and the same score
+   one frame pair per Python iteration (fairmotion-scale work: its motion graph scores pairs
+   one by one), pairs/s;
 2. the engine on the two real takes (all pairs, each take with itself too, default and paper
    presets): time, effective frame pairs/s (the pairs the direct path computes, divided by the
    engine's time), the ratio to the reference, peak traced memory; ``--direct`` also runs the
@@ -21,6 +23,11 @@ Prints, in one run:
 
 The two-takes figure is set against fairmotion's motion graph, 241 s for the same 11,129
 frames, as measured by the issue's author on this machine (fairmotion is not installed here).
+
+Times are wall-clock with nothing traced (``tracemalloc`` slows Python-level allocation by
+half or more, so it is not used). Memory is the process's resident set, sampled every 5 ms by
+a thread while a case runs: its peak, and that peak's rise above the resident set when the case
+began (the process already holds numba, the takes and earlier cases' freed pages).
 """
 
 from __future__ import annotations
@@ -30,8 +37,8 @@ import os
 import resource
 import shutil
 import tempfile
+import threading
 import time
-import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
@@ -52,19 +59,51 @@ MIB = 2**20
 FAIRMOTION_S = 241.0
 
 
-def _measured(fn: Callable[[], T]) -> tuple[T, float, float]:
-    """Result, seconds and peak traced memory (MiB) of ``fn()``."""
-    tracemalloc.reset_peak()
-    held, _ = tracemalloc.get_traced_memory()
+_PAGE = os.sysconf("SC_PAGE_SIZE")
+
+
+def _rss_now() -> float:
+    """Resident set of this process now (MiB)."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * _PAGE / MIB
+
+
+def _measured(fn: Callable[[], T]) -> tuple[T, float, float, float]:
+    """Result, seconds, peak resident MiB while ``fn`` ran, and that peak's rise above the
+    resident set at its start (sampled every 5 ms by a thread)."""
+    start_rss = _rss_now()
+    peak = [start_rss]
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.wait(0.005):
+            peak[0] = max(peak[0], _rss_now())
+
+    watcher = threading.Thread(target=sample, daemon=True)
+    watcher.start()
     start = time.perf_counter()
-    out = fn()
-    seconds = time.perf_counter() - start
-    _, peak = tracemalloc.get_traced_memory()
-    return out, seconds, (peak - held) / MIB
+    try:
+        out = fn()
+    finally:
+        seconds = time.perf_counter() - start
+        done.set()
+        watcher.join()
+    peak[0] = max(peak[0], _rss_now())
+    return out, seconds, peak[0], peak[0] - start_rss
 
 
 def _rss() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def reference_pair(p: np.ndarray, q: np.ndarray) -> float:
+    """One pair, the plain way: centre, closed-form yaw, rotate, sum the joint distances."""
+    u, v = p - p.mean(axis=0), q - q.mean(axis=0)
+    yaw = np.arctan2(np.sum(u[:, 0] * v[:, 2] - u[:, 2] * v[:, 0]),
+                     np.sum(u[:, 0] * v[:, 0] + u[:, 2] * v[:, 2]))
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return float(np.linalg.norm(u - v @ rot.T, axis=1).sum())
 
 
 def _turned(clip: Clip, k: int, frames: int | None = None) -> Clip:
@@ -89,12 +128,13 @@ def _library_clips(takes: list[Clip], total: int) -> list[Clip]:
     return clips
 
 
-def _build(folder: Path, clips: list[Clip], threshold: str) -> tuple[MatchLibrary, float, float]:
+def _build(folder: Path, clips: list[Clip],
+           threshold: str) -> tuple[MatchLibrary, float, float, float]:
     if folder.exists():
         shutil.rmtree(folder)
     lib = MatchLibrary.create(folder, "default", threshold=threshold)
-    _, seconds, peak = _measured(lambda: lib.add(clips))
-    return lib, seconds, peak
+    _, seconds, peak, rise = _measured(lambda: lib.add(clips))
+    return lib, seconds, peak, rise
 
 
 def main() -> None:
@@ -109,34 +149,42 @@ def main() -> None:
     takes = [read_bvh(path) for path in mocap_takes()]
     print(f"takes: {', '.join(f'{t.name} {t.n_frames} frames' for t in takes)}")
     run_engine([takes[0].slice(0, 300, name="w")], "default")  # compile the kernels once
-    tracemalloc.start()
 
     n = args.reference_frames
     a, b = takes[0].positions[:n], takes[1].positions[:n]
-    _, t_ref, _ = _measured(lambda: temporal_filter(frame_distances(a, b), 2))
+    _, t_ref, _, _ = _measured(lambda: temporal_filter(frame_distances(a, b), 2))
     ref_rate = n * n / t_ref
-    print(f"\n1. reference (direct path, plain tiled numpy): {n} x {n} frames in {t_ref:.2f} s "
-          f"= {ref_rate / 1e6:.2f} M pairs/s")
+    one = min(n, 60)
+    _, t_one, _, _ = _measured(lambda: [reference_pair(a[i], b[j]) for i in range(one)
+                                        for j in range(one)])
+    one_rate = one * one / t_one
+    print(f"\n1. references: the direct path (plain tiled numpy), {n} x {n} frames in "
+          f"{t_ref:.2f} s = {ref_rate / 1e6:.2f} M pairs/s;\n   one pair per Python iteration "
+          f"(fairmotion-scale work), {one * one:,} pairs in {t_one:.2f} s = "
+          f"{one_rate / 1e3:.1f} k pairs/s")
 
     pairs = n_frame_pairs(takes)
     print(f"\n2. the two real takes, all {pairs:,} frame pairs (3 pairs of clips):")
     results = {}
     for preset in ("default", "paper"):
-        res, seconds, peak = _measured(lambda p=preset: run_engine(takes, p))
+        res, seconds, peak, rise = _measured(lambda p=preset: run_engine(takes, p))
         results[preset] = res
         rate = pairs / seconds
         print(f"   {preset:7s}: {seconds:6.2f} s = {rate / 1e6:5.1f} M pairs/s = "
-              f"{rate / ref_rate:4.1f}x the reference; {res.matchset.n_matches:,} match points; "
-              f"peak traced memory {peak:.0f} MiB; band {res.stats.band:,} cells, "
+              f"{rate / ref_rate:4.1f}x the plain numpy path = {rate / one_rate:,.0f}x one pair "
+              f"at a time; {res.matchset.n_matches:,} match points; peak RSS {peak:.0f} MiB "
+              f"(+{rise:.0f}); band {res.stats.band:,} cells; "
               f"{res.stats.tiles_skipped}/{res.stats.tiles} tiles skipped by the bound")
         print(f"            vs fairmotion's 241 s (issue author's measurement here): "
               f"{FAIRMOTION_S / seconds:.0f}x faster")
+    print("   (the paper preset keeps every cell below the threshold: its time is mostly the "
+          "yaw and offset of each of its match points, which the direct path computes alike)")
     if args.direct:
-        direct, seconds, peak = _measured(lambda: find_match_points(takes, "default"))
+        direct, seconds, peak, rise = _measured(lambda: find_match_points(takes, "default"))
         same = (direct.pairs == results["default"].matchset.pairs and all(
             np.array_equal(direct.matches[k], results["default"].matchset.matches[k])
             for k in ("a", "i", "b", "j")))
-        print(f"   direct path: {seconds:.1f} s, peak traced {peak:.0f} MiB; "
+        print(f"   direct path: {seconds:.1f} s, peak RSS {peak:.0f} MiB (+{rise:.0f}); "
               f"identical match points: {same}")
     cut = float(results["default"].matchset.parameters["threshold"]["metres"])
     threshold = f"{cut!r}"
@@ -151,28 +199,26 @@ def main() -> None:
         lib = None
         for size in sizes:
             clips = _library_clips(takes, size)
-            lib, seconds, peak = _build(tmp / f"lib{size}", clips, threshold)
+            lib, seconds, peak, rise = _build(tmp / f"lib{size}", clips, threshold)
             cells = n_frame_pairs(clips)
             ms = lib.matchset()
             print(f"   {size:7,} frames ({size / 30 / 60:5.1f} min, {len(clips)} clips, "
                   f"{cells / 1e9:.2f} G frame pairs): {seconds:7.1f} s = "
                   f"{cells / seconds / 1e6:5.1f} M pairs/s ({cells / seconds / ref_rate:4.1f}x); "
-                  f"peak traced {peak:6.0f} MiB, peak RSS so far {_rss():6.0f} MiB; "
-                  f"{ms.n_matches:,} match points")
+                  f"peak RSS {peak:6.0f} MiB (+{rise:5.0f}); {ms.n_matches:,} match points")
         assert lib is not None
         extra = _turned(takes[1], 99, 300).with_(name="onset_take")
-        _, seconds, peak = _measured(lambda: lib.add(extra))
+        _, seconds, peak, rise = _measured(lambda: lib.add(extra))
         print(f"\n4. adding one 10 s take (300 frames) to the {sizes[-1]:,}-frame library: "
-              f"{seconds:.2f} s, peak traced {peak:.0f} MiB (the library object that built it, "
-              "holding the stored takes)")
+              f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f}) (the library object "
+              "that built it, holding the stored takes)")
         again = MatchLibrary.open(lib.folder)
         second = _turned(takes[0], 98, 300).with_(name="onset_take_2")
-        _, seconds, peak = _measured(lambda: again.add(second))
+        _, seconds, peak, rise = _measured(lambda: again.add(second))
         print(f"   another 10 s take, library freshly opened (reads every stored take first): "
-              f"{seconds:.2f} s, peak traced {peak:.0f} MiB")
+              f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f})")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    tracemalloc.stop()
     print(f"\npeak resident memory of the process: {_rss():.0f} MiB; load average at end "
           f"{os.getloadavg()[0]:.1f}")
 

@@ -25,7 +25,8 @@ import numpy as np
 
 from fvvgraph.errors import InputError
 
-__all__ = ["TRANSLATIONS", "apply_yaw", "check_translation", "yaw_align", "yaw_matrix"]
+__all__ = ["TRANSLATIONS", "apply_yaw", "check_translation", "yaw_align", "yaw_align_frames",
+           "yaw_matrix"]
 
 #: Valid values of ``translation``.
 TRANSLATIONS = ("centroid", "floor")
@@ -99,6 +100,8 @@ def yaw_align(
         raise InputError(f"yaw_align: a and b must be (..., J, 3), got {a.shape} and {b.shape}")
     a, b = np.broadcast_arrays(a, b)
     valid = ~(np.isnan(a).any(axis=-1) | np.isnan(b).any(axis=-1))
+    if weights is None and valid.all():
+        return _yaw_align_complete(a, b, translation)
     w = valid.astype(np.float64)
     if weights is not None:
         wts = np.asarray(weights, dtype=np.float64)
@@ -122,6 +125,76 @@ def yaw_align(
     empty = ~(total > 0)
     yaw = np.where(empty, np.nan, yaw)
     offset[empty] = np.nan
+    return yaw, offset
+
+
+def _centred(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids ``(..., 3)`` and centred points of complete, unweighted skeletons, exactly as
+    :func:`yaw_align`'s general path computes them (its weights are all 1.0 then: multiplying
+    by them and masking change no bit; the sum runs over the joints of an array of the same
+    layout, so numpy adds in the same order)."""
+    a = np.ascontiguousarray(a)
+    ca = a.sum(axis=-2) / np.float64(a.shape[-2])
+    return ca, a - ca[..., None, :]
+
+
+def _from_centred(ca: np.ndarray, q: np.ndarray, cb: np.ndarray, p: np.ndarray,
+                  translation: str) -> tuple[np.ndarray, np.ndarray]:
+    sin_term = (q[..., 0] * p[..., 2] - q[..., 2] * p[..., 0]).sum(axis=-1)
+    cos_term = (q[..., 0] * p[..., 0] + q[..., 2] * p[..., 2]).sum(axis=-1)
+    yaw = np.arctan2(sin_term, cos_term)
+    offset = ca - np.einsum("...ij,...j->...i", yaw_matrix(yaw), cb)
+    if translation == "floor":
+        offset[..., 1] = 0.0
+    return yaw, offset
+
+
+def _yaw_align_complete(a: np.ndarray, b: np.ndarray,
+                        translation: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`yaw_align` when every joint is valid and unweighted, bit for bit, faster."""
+    ca, q = _centred(a)
+    cb, p = _centred(b)
+    return _from_centred(ca, q, cb, p, translation)
+
+
+def yaw_align_frames(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.ndarray, *,
+                     translation: str = "centroid") -> tuple[np.ndarray, np.ndarray]:
+    """``yaw_align(a[ii], b[jj])``, bit for bit, for many pairs of frames of two clips.
+
+    Match points number in millions (the paper preset keeps every cell below its threshold)
+    and reuse each frame many times: frames where every joint is present are centred once
+    here, instead of once per pair. Pairs with a missing joint go through :func:`yaw_align`.
+
+    Parameters
+    ----------
+    a, b : (Fa, J, 3), (Fb, J, 3) float, metres
+    ii, jj : (n,) int
+        Frame indices into ``a`` and ``b``.
+    """
+    check_translation(translation)
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    ii = np.asarray(ii, dtype=np.int64)
+    jj = np.asarray(jj, dtype=np.int64)
+    if a.ndim != 3 or b.ndim != 3 or a.shape[1:] != b.shape[1:] or a.shape[2] != 3:
+        raise InputError(f"yaw_align_frames: a and b must be (F, J, 3) with one J, got "
+                         f"{a.shape} and {b.shape}")
+    # Only the frames used are looked at (a few matches of long clips stay cheap).
+    ua, ia = np.unique(ii, return_inverse=True)
+    ub, ib = np.unique(jj, return_inverse=True)
+    fa, fb = a[ua], b[ub]
+    complete_a = ~np.isnan(fa).any(axis=(1, 2))
+    complete_b = ~np.isnan(fb).any(axis=(1, 2))
+    yaw, offset = np.empty(ii.size), np.empty((ii.size, 3))
+    full = complete_a[ia] & complete_b[ib]
+    if full.any():
+        ca, qa = _centred(fa)
+        cb, pb = _centred(fb)
+        fi, fj = ia[full], ib[full]
+        yaw[full], offset[full] = _from_centred(ca[fi], qa[fi], cb[fj], pb[fj], translation)
+    if not full.all():
+        rest = ~full
+        yaw[rest], offset[rest] = yaw_align(a[ii[rest]], b[jj[rest]], translation=translation)
     return yaw, offset
 
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.align import yaw_align
+from fvvgraph.detector.align import yaw_align_frames
 from fvvgraph.detector.distance import frame_distances, per_joint_mm
 from fvvgraph.detector.matchfile import (
     BestMatch,
@@ -301,8 +301,8 @@ def match_points_from_matrices(
         if p.local_minima:
             hit &= local_minima_mask(scores)
         ii, jj = np.nonzero(hit)  # row-major: ordered by (i, j)
-        yaw, offset = yaw_align(clips[a].positions[ii], clips[b].positions[jj],
-                                translation=p.alignment)
+        yaw, offset = yaw_align_frames(clips[a].positions, clips[b].positions, ii, jj,
+                                       translation=p.alignment)
         add_pair_columns(columns, a, b, ii, jj, scores[ii, jj], yaw, offset)
         pairs.append(PairSummary(a, b, int(ii.size), best))
     return assemble_match_set(clips, p, t, thr, cut, pairs, columns)

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.align import apply_yaw, yaw_align, yaw_matrix
+from fvvgraph.detector.align import apply_yaw, yaw_align, yaw_align_frames, yaw_matrix
 from fvvgraph.errors import InputError
 
 
@@ -115,3 +115,21 @@ def test_bad_options_raise(kwargs: dict, message: str) -> None:
 def test_bad_shape_raises() -> None:
     with pytest.raises(InputError, match=r"\(\.\.\., J, 3\)"):
         yaw_align(np.zeros((3, 2)), np.zeros((3, 2)))
+
+
+@pytest.mark.parametrize("translation", ["centroid", "floor"])
+@pytest.mark.parametrize("n_pairs", [1, 9, 5000])
+def test_frames_of_two_clips_give_the_same_bits(rng: np.random.Generator, translation: str,
+                                               n_pairs: int) -> None:
+    """yaw_align_frames centres each complete frame once; the general path (weights given,
+    so that it cannot take the complete-frame shortcut either) must agree bit for bit."""
+    a = rng.normal(size=(300, 22, 3)) + np.array([0.0, 1.0, 0.0])
+    b = rng.normal(size=(200, 22, 3)) * 0.5
+    b[rng.random(b.shape[:2]) < 0.002] = np.nan  # some frames go through the general path
+    ii, jj = rng.integers(0, 300, n_pairs), rng.integers(0, 200, n_pairs)
+    yaw, offset = yaw_align_frames(a, b, ii, jj, translation=translation)
+    ref_yaw, ref_offset = yaw_align(a[ii], b[jj], translation=translation,
+                                    weights=np.ones(22))
+    np.testing.assert_array_equal(yaw, ref_yaw)
+    np.testing.assert_array_equal(offset, ref_offset)
+    np.testing.assert_array_equal(yaw_align(a[ii], b[jj], translation=translation)[0], ref_yaw)

@@ -10,11 +10,12 @@ cell (whose score is always recomputed exactly).
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.align import yaw_align
+from fvvgraph.detector.align import yaw_align_frames
 from fvvgraph.detector.distance import per_joint_mm
 from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.threshold import (
@@ -190,21 +191,33 @@ def _exact_minima(acc: Accumulator, pair: int, cells: np.ndarray,
     return np.asarray(~(centre[:, None] > nb).any(axis=1))
 
 
-def _transforms(a: Clip, b: Clip, ii: np.ndarray, jj: np.ndarray,
-                alignment: str) -> tuple[np.ndarray, np.ndarray]:
-    """``yaw_align`` of each match's two frames, in chunks (rows are independent, so the values
-    are the same bits as one call; a paper-preset run has millions of matches)."""
+def _transforms(a: Clip, b: Clip, ii: np.ndarray, jj: np.ndarray, alignment: str,
+                workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """``yaw_align`` of each match's two frames (:func:`yaw_align_frames`), in chunks on
+    ``workers`` threads (rows are independent, so the values are the same bits as one call; a
+    paper-preset run has millions of matches, and numpy releases the GIL in its array
+    operations)."""
     yaw, offset = np.empty(ii.size), np.empty((ii.size, 3))
-    for k in range(0, ii.size, _CHUNK):
+
+    def chunk(k: int) -> None:
         sl = slice(k, k + _CHUNK)
-        yaw[sl], offset[sl] = yaw_align(a.positions[ii[sl]], b.positions[jj[sl]],
-                                        translation=alignment)
+        yaw[sl], offset[sl] = yaw_align_frames(a.positions, b.positions, ii[sl], jj[sl],
+                                               translation=alignment)
+
+    starts = range(0, ii.size, _CHUNK)
+    if workers > 1 and len(starts) > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(chunk, starts))
+    else:
+        for k in starts:
+            chunk(k)
     return yaw, offset
 
 
 def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cut: float,
-                   acc: Accumulator) -> MatchSet:
-    """The :class:`MatchSet` exactly as ``match_points_from_matrices`` builds it."""
+                   acc: Accumulator, workers: int = 1) -> MatchSet:
+    """The :class:`MatchSet` exactly as ``match_points_from_matrices`` builds it (the match
+    points' transforms on ``workers`` threads)."""
     n_joints = clips[0].n_joints
     columns: dict[str, list[np.ndarray]] = {k: [] for k in (
         "a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")}
@@ -213,7 +226,7 @@ def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cu
         a, b = job.a, job.b
         cells, scores = _matches(acc, k, cut, p.local_minima)
         ii, jj = cells // job.fb.n_frames, cells % job.fb.n_frames
-        yaw, offset = _transforms(clips[a], clips[b], ii, jj, p.alignment)
+        yaw, offset = _transforms(clips[a], clips[b], ii, jj, p.alignment, workers)
         add_pair_columns(columns, a, b, ii, jj, scores, yaw, offset)
         pairs.append(PairSummary(a, b, int(ii.size), _best(acc, k, n_joints)))
     return assemble_match_set(clips, p, window, thr, cut, pairs, columns)

@@ -281,7 +281,7 @@ def run_engine(
         low, high = ((-np.inf, np.inf) if z > 1e4 or not sample.size
                      else quantile_interval(sample, thr.value, z=z))
     reruns = _settle_best(acc, jobs, s, run, gen)
-    matchset = build_matchset(clips, p, t, thr, cut, acc)
+    matchset = build_matchset(clips, p, t, thr, cut, acc, int(workers))
     stats = EngineStats(kern, int(workers), len(tiles), acc.skipped, acc.cells, acc.band_size,
                         acc.exact_cells, passes, (float(low), float(high)), reruns)
     return EngineResult(matchset, stats)
