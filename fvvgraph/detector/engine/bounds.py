@@ -20,15 +20,13 @@ over yaw (from matrix products): on 2500 x 2500 frames of the real takes the sum
 22 joints was 3.8 times that root (median), and at the 5% quantile threshold it skipped no cell
 at all, while costing a third of the exact kernel (measured while designing the engine).
 
-Why not the same bound per cell (``sum_j hypot(r_a - r_b, y_a - y_b)`` for every pair, pruning
-cells instead of tiles): on 2000 x 2000 frames of two turned copies of the real takes the
-summed distance was 1.35 times that bound (median) and, at the library's 2.135 m threshold,
-81% of static cells (82% of filtered cells with the square-root-free form
-``max(|dr|, |dy|, (|dr| + |dy|) / sqrt 2)``) lay above it. But the bound, the filtered means
-and the cells the kept windows need cost 1.8-2.0 ms per 262 x 262 block against 2.6-3.2 ms
-for scoring the whole block, and a library build of 13,500 frames took 8.0-13.3 s with it
-against 6.1-11.3 s without (same process, alternating, under load 2-3), so the engine scores
-whole blocks (measured while revisiting the engine).
+The same bound per cell (``sum_j hypot(r_a - r_b, y_a - y_b)``, or its square-root-free
+form ``max(|dr|, |dy|, (|dr| + |dy|) / sqrt 2)``) is what the single-precision screen uses
+(:mod:`fvvgraph.detector.engine.screen`): on 1500 x 1500 frames of the two real takes, at the
+default preset's 2.1355 m threshold, it rules out 82% of the filtered cells (the summed
+distance is 1.42 times the bound, median), which leaves 25% of the static cells to score.
+Per cell it costs a quarter of a score; per block, as here, almost nothing, which is why whole
+tiles are tried first.
 """
 
 from __future__ import annotations

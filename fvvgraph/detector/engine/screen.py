@@ -2,8 +2,13 @@
 
 Almost every cell of a tile only needs to be known to be *above* the threshold band and not the
 pair's best; few need a precise score. So a tile whose frames all have every joint is scored in
-two steps:
+three steps:
 
+0. **Bound** (float32, no square root): the yaw-invariant lower bound of :mod:`~.bounds` per
+   static cell, averaged over the temporal window like the scores; a filtered cell whose bound
+   exceeds ``max(high, skip_above)`` by the margin cannot matter and is marked ``PRUNED``, and
+   only the static cells that the others' windows need are scored (when at least half the
+   ring is ruled out; otherwise the whole block is, which is then cheaper).
 1. **Screen** (float32, :func:`screen_kernels`): the yaw moments ``A, B`` are summed in double
    precision from the double coordinates (their rounding sets the yaw, and single-precision sums
    would err by ``~50 u g / r`` radians, 30 times the rest of the error budget), then each joint
@@ -37,12 +42,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PRUNED", "screen_kernels", "screen_tolerance"]
+__all__ = ["PRUNED", "SCREEN_CHUNK", "screen_kernels", "screen_tolerance"]
 
 _U = 2.0**-24
 _SAFETY = 4.0
-#: The screened score given to cells the lower bound ruled out (finite: they stay candidates).
-PRUNED = 3.0e38
+#: The screened score given to cells the lower bound ruled out (finite: they stay candidates;
+#: a power of two, so that float32 and float64 compare it equal).
+PRUNED = 2.0**127
+#: Columns scored together where only some cells of a row are needed (two AVX2 float32 lanes).
+SCREEN_CHUNK = _CHUNK = 16
 
 
 def screen_tolerance(extent_a: float, extent_b: float, n_joints: int) -> float:
@@ -61,66 +69,6 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
     fast = numba.njit(nogil=True, cache=True, boundscheck=False,
                       fastmath={"contract", "reassoc", "nsz", "arcp"})
     jit = numba.njit(nogil=True, cache=True, boundscheck=False)
-
-    @fast
-    def block32(ca, ca32, na, r0, r1, cb, cb32, nb, c0, c1, out, degen):  # pragma: no cover
-        # Static scores of rows [r0, r1) x columns [c0, c1) into out (float32); degen marks
-        # cells whose yaw may be ill-conditioned: hypot(A, B) <= 1e-4 |r_a| |r_b| (na, nb: the
-        # frames' radius norms), which holds wherever the double kernel's test
-        # hypot(A, B) <= 1e-4 sum r_a r_b does (Cauchy-Schwarz), and costs no sum per pair.
-        n_joints = ca.shape[1]
-        nc = c1 - c0
-        bx = np.ascontiguousarray(cb[0, :, c0:c1])
-        bz = np.ascontiguousarray(cb[2, :, c0:c1])
-        nbs = np.ascontiguousarray(nb[c0:c1])
-        bx32 = np.ascontiguousarray(cb32[0, :, c0:c1])
-        by32 = np.ascontiguousarray(cb32[1, :, c0:c1])
-        bz32 = np.ascontiguousarray(cb32[2, :, c0:c1])
-        big_a = np.empty(nc)
-        big_b = np.empty(nc)
-        cs = np.empty(nc, np.float32)
-        sn = np.empty(nc, np.float32)
-        acc = np.empty(nc, np.float32)
-        one = np.float32(1.0)
-        tiny = np.float32(1e-30)
-        for i in range(r0, r1):
-            big_a[:] = 0.0
-            big_b[:] = 0.0
-            for k in range(n_joints):
-                ax = ca[0, k, i]
-                az = ca[2, k, i]
-                bxk = bx[k]
-                bzk = bz[k]
-                for j in range(nc):
-                    big_a[j] += ax * bxk[j] + az * bzk[j]
-                    big_b[j] += ax * bzk[j] - az * bxk[j]
-            nai = na[i]
-            row_degen = degen[i - r0]
-            for j in range(nc):
-                r2 = big_a[j] * big_a[j] + big_b[j] * big_b[j]
-                gg = nai * nbs[j]
-                row_degen[j] = gg > 0.0 and r2 <= 1e-8 * gg * gg
-                a32 = np.float32(big_a[j])
-                b32 = np.float32(big_b[j])
-                # Branch-free: A = B = 0 is degenerate (recomputed) unless every radius is 0,
-                # and then the yaw changes nothing.
-                inv = one / np.sqrt(max(a32 * a32 + b32 * b32, tiny))
-                cs[j] = a32 * inv
-                sn[j] = b32 * inv
-                acc[j] = 0.0
-            for k in range(n_joints):
-                ax = ca32[0, k, i]
-                ay = ca32[1, k, i]
-                az = ca32[2, k, i]
-                bxk = bx32[k]
-                byk = by32[k]
-                bzk = bz32[k]
-                for j in range(nc):
-                    dx = ax - (cs[j] * bxk[j] + sn[j] * bzk[j])
-                    dz = az - (cs[j] * bzk[j] - sn[j] * bxk[j])
-                    dy = ay - byk[j]
-                    acc[j] += np.sqrt(dx * dx + dy * dy + dz * dz)
-            out[i - r0, :] = acc
 
     @fast
     def bound32(ra32, ya32, r0, r1, rb32, yb32, c0, c1, out):  # pragma: no cover
@@ -147,122 +95,131 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
                     acc[j] += max(max(dr, dy), (dr + dy) * half)
             out[i - r0, :] = acc
 
-    @fast
+    @jit
     def needed(ring_lb, cutoff, r0, c0, ro, co, window, need):  # pragma: no cover
-        # Marks in need (the static block, from matrix frame (r0, c0)) every window tap of the
-        # ring cells (matrix cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not
-        # exceed cutoff, and sets the others to PRUNED in ring_lb; returns how many were kept.
-        # Ring cells outside the matrix hold inf and are never kept. (Without local minima the
-        # block holds no taps of the ring's border, which is then unused.)
-        nr, nc = need.shape
+        # Marks in need (rows of the static block from matrix frame r0, columns in chunks of
+        # _CHUNK from matrix frame c0) the chunks holding a window tap of a ring cell (matrix
+        # cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not exceed cutoff, and
+        # sets the others to PRUNED in ring_lb; returns how many were kept. Ring cells outside
+        # the matrix hold inf and are never kept. (Without local minima the block holds no
+        # taps of the ring's border, which is then unused.)
+        nr, n_chunks = need.shape
         n_rows, n_cols = ring_lb.shape
-        keep = np.empty(n_cols, np.bool_)
+        before = np.zeros(n_cols + 1, np.int64)  # kept cells before each ring column
         kept = 0
         for a in range(n_rows):
             row = ring_lb[a]
             for b in range(n_cols):
-                keep[b] = row[b] <= cutoff
-            for b in range(n_cols):
-                if not keep[b] and row[b] != np.inf:
+                v = row[b]
+                keep = v <= cutoff
+                if not keep and v != np.inf:
                     row[b] = PRUNED
-            for b in range(n_cols):
-                kept += keep[b]
+                before[b + 1] = before[b] + keep
+            if before[n_cols] == 0:
+                continue
+            kept += before[n_cols]
             for s in range(-window, window + 1):
                 bi = a + ro + s - r0
                 if bi < 0 or bi >= nr:
                     continue
-                shift = co + s - c0  # block column of ring column b is b + shift
-                lo = max(0, -shift)
-                hi = min(n_cols, nc - shift)
-                if hi <= lo:
-                    continue
-                dest = need[bi, lo + shift:hi + shift]
-                src = keep[lo:hi]
-                for k in range(hi - lo):
-                    dest[k] |= src[k]
+                shift = co + s - c0  # ring column b is block column b + shift
+                for ch in range(n_chunks):
+                    lo = min(max(ch * _CHUNK - shift, 0), n_cols)
+                    hi = min(max((ch + 1) * _CHUNK - shift, 0), n_cols)
+                    if before[hi] > before[lo]:
+                        need[bi, ch] = True
         return kept
 
     @fast
-    def block32_needed(ca, ca32, na, r0, r1, cb, cb32, nb, c0, c1, need, out,
-                       degen):  # pragma: no cover
-        # block32 over the runs of needed cells of each row only (runs closer than 16 cells
-        # merge: a short gap costs less than a new run). Other cells are left unwritten.
-        n_joints = ca.shape[1]
+    def chunked(cb, cb32, nb, c0, c1):  # pragma: no cover
+        # Column frames [c0, c1) laid out by chunks of _CHUNK: (chunks, J, _CHUNK) for x and
+        # z in double, x, y, z in single, and (chunks, _CHUNK) radius norms; zero padded (a
+        # padded column scores finite garbage that is never stored).
+        n_joints = cb.shape[1]
         nc = c1 - c0
-        bx = np.ascontiguousarray(cb[0, :, c0:c1])
-        bz = np.ascontiguousarray(cb[2, :, c0:c1])
-        nbs = np.ascontiguousarray(nb[c0:c1])
-        bx32 = np.ascontiguousarray(cb32[0, :, c0:c1])
-        by32 = np.ascontiguousarray(cb32[1, :, c0:c1])
-        bz32 = np.ascontiguousarray(cb32[2, :, c0:c1])
-        big_a = np.empty(nc)
-        big_b = np.empty(nc)
-        cs = np.empty(nc, np.float32)
-        sn = np.empty(nc, np.float32)
-        acc = np.empty(nc, np.float32)
+        n_chunks = (nc + _CHUNK - 1) // _CHUNK
+        x64 = np.zeros((n_chunks, n_joints, _CHUNK))
+        z64 = np.zeros((n_chunks, n_joints, _CHUNK))
+        x32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
+        y32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
+        z32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
+        norm = np.zeros((n_chunks, _CHUNK))
+        for j in range(nc):
+            ch = j // _CHUNK
+            m = j % _CHUNK
+            norm[ch, m] = nb[c0 + j]
+            for k in range(n_joints):
+                x64[ch, k, m] = cb[0, k, c0 + j]
+                z64[ch, k, m] = cb[2, k, c0 + j]
+                x32[ch, k, m] = cb32[0, k, c0 + j]
+                y32[ch, k, m] = cb32[1, k, c0 + j]
+                z32[ch, k, m] = cb32[2, k, c0 + j]
+        return x64, z64, x32, y32, z32, norm
+
+    @fast
+    def block32(ca, ca32, na, r0, r1, cols, nc, need, out, degen):  # pragma: no cover
+        # Static scores of rows [r0, r1) x the nc columns laid out by chunked() (cols) into
+        # out (float32), for the chunks need[i - r0, chunk] marks (others stay unwritten);
+        # degen marks cells whose yaw may be ill-conditioned: hypot(A, B) <= 1e-4 |r_a| |r_b|
+        # (na and the norms: the frames' radius norms), which holds wherever the double
+        # kernel's test hypot(A, B) <= 1e-4 sum r_a r_b does (Cauchy-Schwarz), and costs no
+        # sum per pair. A chunk's loops have a fixed length: they vectorise without remainder.
+        x64, z64, x32, y32, z32, norm = cols
+        n_joints = ca.shape[1]
+        n_chunks = x64.shape[0]
+        big_a = np.empty(_CHUNK)
+        big_b = np.empty(_CHUNK)
+        cs = np.empty(_CHUNK, np.float32)
+        sn = np.empty(_CHUNK, np.float32)
+        acc = np.empty(_CHUNK, np.float32)
         one = np.float32(1.0)
         tiny = np.float32(1e-30)
         for i in range(r0, r1):
-            row_need = need[i - r0]
-            ja = 0
-            while ja < nc:
-                while ja < nc and not row_need[ja]:
-                    ja += 1
-                if ja >= nc:
-                    break
-                jb = ja + 1
-                gap = 0
-                jend = jb
-                while jb < nc and gap < 16:
-                    if row_need[jb]:
-                        gap = 0
-                        jend = jb + 1
-                    else:
-                        gap += 1
-                    jb += 1
-                n = jend - ja
-                a_v = big_a[:n]
-                b_v = big_b[:n]
-                a_v[:] = 0.0
-                b_v[:] = 0.0
+            nai = na[i]
+            for ch in range(n_chunks):
+                if not need[i - r0, ch]:
+                    continue
+                big_a[:] = 0.0
+                big_b[:] = 0.0
+                bx = x64[ch]
+                bz = z64[ch]
                 for k in range(n_joints):
                     ax = ca[0, k, i]
                     az = ca[2, k, i]
-                    bxk = bx[k, ja:jend]
-                    bzk = bz[k, ja:jend]
-                    for j in range(n):
-                        a_v[j] += ax * bxk[j] + az * bzk[j]
-                        b_v[j] += ax * bzk[j] - az * bxk[j]
-                nai = na[i]
-                nbv = nbs[ja:jend]
-                row_degen = degen[i - r0, ja:jend]
-                cs_v = cs[:n]
-                sn_v = sn[:n]
-                acc_v = acc[:n]
-                for j in range(n):
-                    r2 = a_v[j] * a_v[j] + b_v[j] * b_v[j]
-                    gg = nai * nbv[j]
-                    row_degen[j] = gg > 0.0 and r2 <= 1e-8 * gg * gg
-                    a32 = np.float32(a_v[j])
-                    b32 = np.float32(b_v[j])
+                    for j in range(_CHUNK):
+                        big_a[j] += ax * bx[k, j] + az * bz[k, j]
+                        big_b[j] += ax * bz[k, j] - az * bx[k, j]
+                nbv = norm[ch]
+                for j in range(_CHUNK):
+                    a32 = np.float32(big_a[j])
+                    b32 = np.float32(big_b[j])
+                    # Branch-free: A = B = 0 is degenerate (recomputed) unless every radius is
+                    # 0, and then the yaw changes nothing.
                     inv = one / np.sqrt(max(a32 * a32 + b32 * b32, tiny))
-                    cs_v[j] = a32 * inv
-                    sn_v[j] = b32 * inv
-                    acc_v[j] = 0.0
+                    cs[j] = a32 * inv
+                    sn[j] = b32 * inv
+                    acc[j] = 0.0
+                px = x32[ch]
+                py = y32[ch]
+                pz = z32[ch]
                 for k in range(n_joints):
                     ax = ca32[0, k, i]
                     ay = ca32[1, k, i]
                     az = ca32[2, k, i]
-                    bxk = bx32[k, ja:jend]
-                    byk = by32[k, ja:jend]
-                    bzk = bz32[k, ja:jend]
-                    for j in range(n):
-                        dx = ax - (cs_v[j] * bxk[j] + sn_v[j] * bzk[j])
-                        dz = az - (cs_v[j] * bzk[j] - sn_v[j] * bxk[j])
-                        dy = ay - byk[j]
-                        acc_v[j] += np.sqrt(dx * dx + dy * dy + dz * dz)
-                out[i - r0, ja:jend] = acc_v
-                ja = jend
+                    for j in range(_CHUNK):
+                        dx = ax - (cs[j] * px[k, j] + sn[j] * pz[k, j])
+                        dz = az - (cs[j] * pz[k, j] - sn[j] * px[k, j])
+                        dy = ay - py[k, j]
+                        acc[j] += np.sqrt(dx * dx + dy * dy + dz * dz)
+                base = ch * _CHUNK
+                width = min(_CHUNK, nc - base)
+                row = out[i - r0]
+                drow = degen[i - r0]
+                for j in range(width):
+                    row[base + j] = acc[j]
+                    r2 = big_a[j] * big_a[j] + big_b[j] * big_b[j]
+                    gg = nai * nbv[j]
+                    drow[base + j] = gg > 0.0 and r2 <= 1e-8 * gg * gg
 
     @fast
     def window32(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co):  # pragma: no cover
@@ -290,7 +247,8 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
                 # Taps s in [s_lo, s_hi] whose column gj + s lies in the block.
                 gj = gj0 + k
                 count = min(s_hi, c0 + nc - 1 - gj) - max(s_lo, c0 - gj) + 1
-                dest[k] = total[k] / np.float32(count) if count > 0 else np.inf
+                if dest[k] != PRUNED:  # cells the bound ruled out keep their mark
+                    dest[k] = total[k] / np.float32(count) if count > 0 else np.inf
 
     @jit
     def screen(ring, i0, i1, j0, j1, same, has_offset, offset, self_exclusion, local_minima,
@@ -425,6 +383,5 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
                     count += 1
             out[m] = total / count
 
-    return {"block32": block32, "bound32": bound32, "needed": needed,
-            "block32_needed": block32_needed, "window32": window32, "screen": screen,
-            "taps64": taps64, "means64": means64}
+    return {"chunked": chunked, "block32": block32, "bound32": bound32, "needed": needed,
+            "window32": window32, "screen": screen, "taps64": taps64, "means64": means64}

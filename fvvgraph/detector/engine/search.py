@@ -7,16 +7,20 @@ same match points in the same order, the same pair counts and best cells, the sa
 
 1. per-frame features once per clip (:mod:`~fvvgraph.detector.engine.features`);
 2. for a quantile threshold, an interval for it from a uniform sample of cells
-   (:mod:`~fvvgraph.detector.engine.threshold`), and per pair a probe (a few cells' scores)
-   that an exact block lower bound must beat to skip a tile (:mod:`~.bounds`);
-3. one pass over independent tiles (:mod:`~.tiles`) on a pool of threads (the compiled kernel
-   releases the GIL) or on a Dask cluster (:mod:`~.distributed`);
-4. the threshold from two order statistics, and every decision the kernel's tolerance leaves
+   (:mod:`~fvvgraph.detector.engine.threshold`);
+3. one pass over independent tiles (:mod:`~.tiles`) on a pool of threads (the compiled kernels
+   release the GIL) or on a Dask cluster (:mod:`~.distributed`). Tiles of complete frames are
+   screened in single precision after a per-cell lower bound has ruled out what lies above the
+   threshold interval, and what they report is refined in double (:mod:`~.screen`); exact block
+   bounds skip whole tiles (:mod:`~.bounds`);
+4. a pair whose best cell lies above the interval (the pass ruled it out) has its tiles run
+   again for that cell alone, bounded by a probe of its scores (:func:`_settle_best`);
+5. the threshold from two order statistics, and every decision the kernels' tolerance leaves
    open settled with bit-identical scores (:mod:`~.exact`); see :mod:`~.decide`.
 
-Match scores are the kernel's (within ``1e-9`` of the frames' extent of the direct path's,
-about ``1e-14`` relative in practice; exact with ``kernel="numpy"``); each pair's best score and
-the threshold are computed exactly.
+Match scores are the double kernel's (within ``1e-9`` of the frames' extent of the direct
+path's, about ``1e-14`` relative in practice; exact with ``kernel="numpy"``); each pair's best
+score, the threshold and the match points' transforms are the direct path's bit for bit.
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ KERNELS = ("auto", "numba", "numpy")
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
 _PROBES = 256
+_SAMPLE_CHUNK = 16_384
 _Z = 6.0
 
 Runner = Callable[[Callable[[Tile], TileResult], Sequence[Tile]], Iterable[TileResult]]
@@ -166,13 +171,25 @@ def _probe(job: PairJob, s: Settings, gen: np.random.Generator) -> PairJob:
 
 
 def _sample(jobs: list[PairJob], areas: np.ndarray, size: int, s: Settings,
-            gen: np.random.Generator) -> np.ndarray:
+            gen: np.random.Generator, workers: int = 1) -> np.ndarray:
+    """Filtered scores of ``size`` cells drawn uniformly among all pairs' candidates (drawn in
+    order from ``gen``; scored in chunks on ``workers`` threads: the kernel releases the GIL)."""
     counts = gen.multinomial(size, areas / areas.sum())
-    values = []
+    chunks = []
     for job, count in zip(jobs, counts.tolist(), strict=True):
         if count:
             ii, jj = _random_cells(job, count, s.self_exclusion, gen)
-            values.append(filtered_cells(job, ii, jj, s))
+            chunks += [(job, ii[k:k + _SAMPLE_CHUNK], jj[k:k + _SAMPLE_CHUNK])
+                       for k in range(0, ii.size, _SAMPLE_CHUNK)]
+
+    def score(chunk: tuple[PairJob, np.ndarray, np.ndarray]) -> np.ndarray:
+        return filtered_cells(chunk[0], chunk[1], chunk[2], s)
+
+    if workers > 1 and len(chunks) > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            values = list(pool.map(score, chunks))
+    else:
+        values = [score(c) for c in chunks]
     sample = np.concatenate(values) if values else np.empty(0)
     return sample[np.isfinite(sample)]
 
@@ -252,7 +269,7 @@ def run_engine(
         low = high = thr.metres(n_joints)
     elif areas.sum() > _SMALL:
         size = int(min(2_000_000, max(20_000, areas.sum() // 1000)))
-        sample = _sample(jobs, areas, size, base, gen)
+        sample = _sample(jobs, areas, size, base, gen, int(workers))
         low, high = quantile_interval(sample, thr.value, z=z)
     run = runner or _thread_runner(int(workers))
     passes = 0

@@ -25,7 +25,7 @@ from fvvgraph.detector.engine.bounds import block_lower_bound
 from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.features import FrameFeatures
 from fvvgraph.detector.engine.kernel import block_tolerance, compiled_kernels
-from fvvgraph.detector.engine.screen import PRUNED, screen_kernels, screen_tolerance
+from fvvgraph.detector.engine.screen import SCREEN_CHUNK, screen_kernels, screen_tolerance
 from fvvgraph.detector.temporal import temporal_filter
 
 __all__ = ["TILE", "PairJob", "Settings", "Tile", "TileResult", "filtered_cells", "plan_tiles",
@@ -286,23 +286,17 @@ def _screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: 
     # A cell above this can be neither in the band, nor a match, nor the pair's best (the
     # probe's score bounds that); the margin covers the bound's and the screen's rounding.
     cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
-    pruned = None
-    if np.isfinite(cutoff):
+    prune = bool(np.isfinite(cutoff))
+    need = np.full((static.shape[0], -(-static.shape[1] // SCREEN_CHUNK)), not prune)
+    if prune:
         kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.radius32, fb.height32, c0, c1,
                            static)
         kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
                             tile.i0 - 1, tile.j0 - 1)
-        need = np.zeros(static.shape, dtype=bool)
-        kept = kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window,
-                                 need)
-        if kept * 2 < ring.size:
-            pruned = ring == PRUNED
-            kernels["block32_needed"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
-                                      fb.coords, fb.coords32, fb.radius_norm, c0, c1, need,
-                                      static, degenerate)
-    if pruned is None:
-        kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1, fb.coords,
-                           fb.coords32, fb.radius_norm, c0, c1, static, degenerate)
+        kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window, need)
+    columns = kernels["chunked"](fb.coords, fb.coords32, fb.radius_norm, c0, c1)
+    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1, columns, c1 - c0, need,
+                       static, degenerate)
     exact = _LazyExact(fa, fb, s.rescale)
     n_degenerate = 0
     if degenerate.any():
@@ -311,8 +305,6 @@ def _screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: 
         n_degenerate = int(bad[0].size)
     kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, tile.i0 - 1,
                         tile.j0 - 1)
-    if pruned is not None:
-        ring[pruned] = PRUNED
     size = 2 * tile.area
     rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
     kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
