@@ -13,19 +13,21 @@ points, and its best candidates. With the compiled kernel every value carries th
 ``tol`` of :func:`~fvvgraph.detector.engine.kernel.block_tolerance`, and every test is made
 with that margin: a cell is dropped only if it certainly fails, and is marked ``ambiguous``
 when only an exact score can tell (:mod:`fvvgraph.detector.engine.search` settles those).
+
+Tiles whose frames all have every joint go to :func:`~.screened.screened_tile` (a lower bound,
+a single-precision screen, a double refinement: the same result, two to three times faster);
+tiles with missing joints, and the ``numpy`` kernel, are scored here in double precision.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from fvvgraph.detector.engine.bounds import block_lower_bound
 from fvvgraph.detector.engine.exact import ExactScorer
-from fvvgraph.detector.engine.features import FrameFeatures
-from fvvgraph.detector.engine.kernel import block_tolerance, compiled_kernels
-from fvvgraph.detector.engine.screen import SCREEN_CHUNK, screen_kernels, screen_tolerance
+from fvvgraph.detector.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
+from fvvgraph.detector.engine.kernel import compiled_kernels
+from fvvgraph.detector.engine.screened import screened_tile
 from fvvgraph.detector.temporal import temporal_filter
 
 __all__ = ["TILE", "PairJob", "Settings", "Tile", "TileResult", "filtered_cells", "plan_tiles",
@@ -33,106 +35,6 @@ __all__ = ["TILE", "PairJob", "Settings", "Tile", "TileResult", "filtered_cells"
 
 #: Tile side in frames: a 256 x 256 tile's working set (~2 MB) fits one core's L2 cache.
 TILE = 256
-_NEIGHBOURS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
-
-
-@dataclass(frozen=True)
-class Settings:
-    """What every tile of a pass needs to know (plain values: cheap to send to a worker).
-
-    ``low`` and ``high`` bound the threshold in metres (equal for a fixed threshold; the
-    quantile's estimated interval otherwise; may be infinite).
-    """
-
-    window: int
-    self_exclusion: int
-    local_minima: bool
-    rescale: bool
-    floor: bool
-    low: float
-    high: float
-    kernel: str = "numba"
-
-
-@dataclass(frozen=True, eq=False)
-class PairJob:
-    """One pair of clips: indices, features (the same object for a clip against itself), the
-    score tolerance of the kernel used (0 for the exact numpy path), ``skip_above``, for two
-    clips of one take the offset of ``b`` in ``a``'s timeline
-    (:func:`~fvvgraph.detector.matchpoints.take_offset`), and the margin of the
-    single-precision screen of complete tiles (:mod:`~fvvgraph.detector.engine.screen`).
-    Reported values carry ``tol`` (screened ones are refined first), the band's ``screen_tol``.
-
-    Lower bounds may rule out tiles and cells above ``max(high, skip_above)``: with
-    ``skip_above = inf`` (the default) a tile reports its own best exactly; with an upper bound
-    of the pair's best score, that best is still found; with ``-inf`` a tile's best is right
-    only if it is at most ``high`` (the caller checks: :func:`~.search.run_engine`)."""
-
-    a: int
-    b: int
-    fa: FrameFeatures
-    fb: FrameFeatures
-    tol: float
-    skip_above: float = np.inf
-    take_offset: int | None = None
-    screen_tol: float = np.inf
-
-    @property
-    def same(self) -> bool:
-        return self.a == self.b
-
-    @classmethod
-    def make(cls, a: int, b: int, fa: FrameFeatures, fb: FrameFeatures, kernel: str,
-             take_offset: int | None = None) -> PairJob:
-        fb = fa if a == b else fb
-        incomplete = not (bool(fa.complete.all()) and bool(fb.complete.all()))
-        tol = 0.0 if kernel == "numpy" else block_tolerance(fa.extent(), fb.extent(),
-                                                            fa.n_joints, incomplete)
-        screen_tol = (np.inf if kernel == "numpy"
-                      else screen_tolerance(fa.extent(), fb.extent(), fa.n_joints))
-        return cls(a, b, fa, fb, tol, take_offset=None if a == b else take_offset,
-                   screen_tol=screen_tol)
-
-    def candidate(self, ii: np.ndarray, jj: np.ndarray, self_exclusion: int) -> np.ndarray:
-        """Whether cells may be candidates (if finite): outside the trivial band."""
-        if self.same:
-            return np.asarray(jj - ii > self_exclusion)
-        if self.take_offset is not None:
-            return np.asarray(np.abs(ii - (jj + self.take_offset)) > self_exclusion)
-        return np.ones(np.broadcast(ii, jj).shape, dtype=bool)
-
-
-@dataclass(frozen=True)
-class Tile:
-    """Rows ``[i0, i1)`` x columns ``[j0, j1)`` of pair ``pair`` (its index in the plan)."""
-
-    pair: int
-    i0: int
-    i1: int
-    j0: int
-    j1: int
-
-    @property
-    def area(self) -> int:
-        return (self.i1 - self.i0) * (self.j1 - self.j0)
-
-
-@dataclass
-class TileResult:
-    """What one tile found; flat cell indices are ``i * Fb + j`` of the pair's matrix."""
-
-    n_candidates: int = 0
-    n_below: int = 0
-    band_values: np.ndarray = field(default_factory=lambda: np.empty(0))
-    band_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
-    match_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
-    match_values: np.ndarray = field(default_factory=lambda: np.empty(0))
-    match_ambiguous: np.ndarray = field(default_factory=lambda: np.empty(0, bool))
-    best_value: float = np.inf
-    best_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
-    best_values: np.ndarray = field(default_factory=lambda: np.empty(0))
-    skipped: bool = False
-    exact_cells: int = 0
 
 
 def plan_tiles(pair: int, job: PairJob, self_exclusion: int, side: int = TILE) -> list[Tile]:
@@ -195,7 +97,7 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
         return TileResult(n_candidates=int(_candidates(tile, job, s.self_exclusion).sum()),
                           skipped=True)
     if s.kernel != "numpy" and complete and np.isfinite(job.screen_tol):
-        return _screened_tile(job, tile, s, r0, r1, c0, c1)
+        return screened_tile(job, tile, s, r0, r1, c0, c1)
     cand = _candidates(tile, job, s.self_exclusion)
     static, n_exact = _static_block(job, r0, r1, c0, c1, s)
     if s.kernel != "numpy":
@@ -223,7 +125,7 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
     ambiguous = np.zeros(v.shape, dtype=bool)
     if s.local_minima:
         not_min = np.zeros(v.shape, dtype=bool)
-        for di, dj in _NEIGHBOURS:
+        for di, dj in NEIGHBOURS:
             nb = ring[rows + 1 + di, cols + 1 + dj]
             not_min |= v > nb + 2 * tol
             ambiguous |= v >= nb - 2 * tol
@@ -267,135 +169,6 @@ def _scan_compiled(job: PairJob, tile: Tile, s: Settings, static: np.ndarray, r0
         res.best_cells, res.best_values = best_c[:n_best].copy(), best_v[:n_best].copy()
         res.best_value = float(best_v[:n_best].min())
     return res
-
-
-def _screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: int,
-                   c1: int) -> TileResult:
-    """:func:`process_tile` for complete frames: screen in float32, refine in float64.
-
-    The screen's tests use ``job.screen_tol``; every cell they leave open is rescored in double
-    precision and tested again with ``job.tol``, so the result is the double kernel's.
-    """
-    kernels = screen_kernels()
-    fa, fb = job.fa, job.fb
-    static = np.empty((r1 - r0, c1 - c0), np.float32)
-    degenerate = np.zeros(static.shape, dtype=bool)
-    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf, np.float32)
-    ring_rows = (max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1))
-    ring_cols = (max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1))
-    # A cell above this can be neither in the band, nor a match, nor the pair's best (the
-    # probe's score bounds that); the margin covers the bound's and the screen's rounding.
-    cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
-    prune = bool(np.isfinite(cutoff))
-    need = np.full((static.shape[0], -(-static.shape[1] // SCREEN_CHUNK)), not prune)
-    if prune:
-        kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.radius32, fb.height32, c0, c1,
-                           static)
-        kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
-                            tile.i0 - 1, tile.j0 - 1)
-        kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window, need)
-    columns = kernels["chunked"](fb.coords, fb.coords32, fb.radius_norm, c0, c1)
-    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1, columns, c1 - c0, need,
-                       static, degenerate)
-    exact = _LazyExact(fa, fb, s.rescale)
-    n_degenerate = 0
-    if degenerate.any():
-        bad = np.nonzero(degenerate)
-        static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
-        n_degenerate = int(bad[0].size)
-    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, tile.i0 - 1,
-                        tile.j0 - 1)
-    size = 2 * tile.area
-    rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
-    kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
-    n_cand, n_below, n_rec = kernels["screen"](
-        ring, tile.i0, tile.i1, tile.j0, tile.j1, job.same, job.take_offset is not None,
-        job.take_offset or 0, s.self_exclusion, s.local_minima, s.low, s.high, job.screen_tol,
-        rec_i, rec_j, kind, ties)
-    res = TileResult(n_candidates=n_cand, exact_cells=n_degenerate)
-    if not n_cand:
-        return res
-    rec_i, rec_j, kind, ties = rec_i[:n_rec], rec_j[:n_rec], kind[:n_rec], ties[:n_rec]
-    fbn = fb.n_frames
-    # Band: screened values (the quantile's resolution allows for job.screen_tol).
-    band = (kind & 1).astype(bool)
-    res.n_below = n_below
-    res.band_values = ring[rec_i[band] - tile.i0 + 1, rec_j[band] - tile.j0 + 1].astype(
-        np.float64)
-    res.band_cells = rec_i[band] * fbn + rec_j[band]
-    refine = (kind & 6).astype(bool)
-    rec_i, rec_j, kind, ties = rec_i[refine], rec_j[refine], kind[refine], ties[refine]
-    refiner = _Refiner(job, s, exact, r0, r1, c0, c1)
-    v = refiner.filtered(rec_i, rec_j)
-    flat = rec_i * fbn + rec_j
-    tol = job.tol
-    # Matches: below the band's top, and no certainly lower neighbour among the screen's ties.
-    maybe = ((kind & 2).astype(bool)) & (v <= s.high + tol)
-    ambiguous = np.zeros(v.shape, dtype=bool)
-    if s.local_minima and maybe.any():
-        for bit, (di, dj) in enumerate(_NEIGHBOURS):
-            tied = maybe & ((ties >> bit) & 1).astype(bool)
-            if not tied.any():
-                continue
-            nb = refiner.filtered(rec_i[tied] + di, rec_j[tied] + dj)
-            centre = v[tied]
-            idx = np.flatnonzero(tied)
-            ambiguous[idx] |= centre >= nb - 2 * tol
-            maybe[idx[centre > nb + 2 * tol]] = False
-        ambiguous &= maybe
-    res.match_cells, res.match_values = flat[maybe], v[maybe]
-    res.match_ambiguous = ambiguous[maybe]
-    best = kind == 4
-    if best.any():  # none when the bound ruled out every cell: all above the pair's best
-        res.best_value = float(v[best].min())
-        near = best & (v <= res.best_value + 2 * tol)
-        res.best_cells, res.best_values = flat[near], v[near]
-    res.exact_cells += refiner.n_exact
-    return res
-
-
-class _LazyExact:
-    """An :class:`ExactScorer` made on first use (most screened tiles never need one)."""
-
-    def __init__(self, fa: FrameFeatures, fb: FrameFeatures, rescale: bool) -> None:
-        self.fa, self.fb, self.rescale = fa, fb, rescale
-        self._scorer: ExactScorer | None = None
-
-    @property
-    def scorer(self) -> ExactScorer:
-        if self._scorer is None:
-            self._scorer = ExactScorer(self.fa, self.fb, rescale=self.rescale)
-        return self._scorer
-
-
-class _Refiner:
-    """Double-precision filtered scores of a screened tile's cells, each static cell once."""
-
-    def __init__(self, job: PairJob, s: Settings, exact: _LazyExact, r0: int, r1: int,
-                 c0: int, c1: int) -> None:
-        self.job, self.window, self.exact = job, s.window, exact
-        self.r0, self.c0 = r0, c0
-        self.static = np.empty((r1 - r0, c1 - c0))
-        self.done = np.zeros(self.static.shape, dtype=bool)
-        self.degenerate = np.zeros(self.static.shape, dtype=bool)
-        self.n_exact = 0
-
-    def filtered(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
-        """Filtered scores of matrix cells ``(ii, jj)`` (inf outside the matrix)."""
-        fa, fb = self.job.fa, self.job.fb
-        kernels = screen_kernels()
-        ii, jj = np.ascontiguousarray(ii, np.int64), np.ascontiguousarray(jj, np.int64)
-        if kernels["taps64"](fa.coords, fa.radius, fb.coords, fb.radius, self.r0, self.c0,
-                             fa.n_frames, fb.n_frames, self.window, ii, jj, self.static,
-                             self.done, self.degenerate):
-            ri, rj = np.nonzero(self.degenerate)
-            self.static[ri, rj] = self.exact.scorer.static(ri + self.r0, rj + self.c0)
-            self.degenerate[ri, rj] = False
-            self.n_exact += int(ri.size)
-        out = np.empty(ii.size)
-        kernels["means64"](self.static, self.r0, self.c0, fa.n_frames, fb.n_frames,
-                           self.window, ii, jj, out)
-        return out
 
 
 def filtered_cells(job: PairJob, ii: np.ndarray, jj: np.ndarray, s: Settings) -> np.ndarray:
