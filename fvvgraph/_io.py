@@ -150,14 +150,18 @@ def read_versioned_json(path: PathLike, kind: str, versions: tuple[int, ...] = (
     return document
 
 
-def save_npz(path: PathLike, arrays: Mapping[str, np.ndarray]) -> Path:
-    """Write arrays to a compressed ``.npz`` atomically (object arrays are refused)."""
+def save_npz(path: PathLike, arrays: Mapping[str, np.ndarray], *, compress: bool = True) -> Path:
+    """Write arrays to an ``.npz`` atomically (object arrays are refused).
+
+    ``compress=False`` stores them as they are: for working stores written and read often (the
+    on-set match library), where zlib would cost more time than the disk space is worth.
+    """
     for key, value in arrays.items():
         if np.asarray(value).dtype == object:
             raise TypeError(f"{key}: object arrays would need pickle")
     with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
         named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
-        np.savez_compressed(fh, **named)
+        (np.savez_compressed if compress else np.savez)(fh, **named)
     return Path(path)
 
 

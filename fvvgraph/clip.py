@@ -165,7 +165,7 @@ class Clip:
         return ~np.isnan(self.positions[..., 0])
 
 
-def save_clip(clip: Clip, path: str | os.PathLike[str]) -> Path:
+def save_clip(clip: Clip, path: str | os.PathLike[str], *, compress: bool = True) -> Path:
     """Write ``clip`` to a versioned ``.npz`` atomically (no pickle) and return the path."""
     meta = {
         "format": CLIP_FORMAT,
@@ -186,7 +186,7 @@ def save_clip(clip: Clip, path: str | os.PathLike[str]) -> Path:
     }
     for key, value in clip.extras.items():
         arrays[f"extra__{key}"] = value
-    return save_npz(path, arrays)
+    return save_npz(path, arrays, compress=compress)
 
 
 def load_clip(path: str | os.PathLike[str]) -> Clip:

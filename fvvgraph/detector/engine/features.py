@@ -8,7 +8,9 @@ distance from the frame's vertical centroid axis, and its height) for the tile l
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -110,6 +112,14 @@ class FrameFeatures:
     def height(self) -> np.ndarray:
         """``(J, F)`` metres: the joint's height (relative to the centroid for ``"centroid"``)."""
         return np.asarray(self.coords[1])
+
+    @functools.cached_property
+    def chunks(self) -> tuple[Any, ...]:
+        """The frames laid out by column chunks for the screen's kernel (made on first use;
+        :func:`fvvgraph.detector.engine.screen.screen_kernels`, ``chunked``)."""
+        from fvvgraph.detector.engine.screen import screen_kernels
+
+        return tuple(screen_kernels()["chunked"](self.coords, self.coords32, self.radius_norm))
 
     def all_complete(self, start: int, stop: int) -> bool:
         """Whether every frame of ``[start, stop)`` has every joint (O(1): tiles ask often)."""

@@ -200,10 +200,12 @@ class MatchLibrary:
                                      "clip": f"clips/{stem}.npz",
                                      "features": f"features/{stem}.npz",
                                      "matches": f"matches/{stem}.npz"}
-            save_clip(clip, self.folder / entry["clip"])
+            # Uncompressed: on set a take is written once and every stored take read back
+            # when the library is opened; zlib took 10% of a library build.
+            save_clip(clip, self.folder / entry["clip"], compress=False)
             save_npz(self.folder / entry["features"], {
                 "meta": _meta(_FEATURES, alignment=feat.alignment, joints=list(feat.joints)),
-                "coords": feat.coords, "valid": feat.valid})
+                "coords": feat.coords, "valid": feat.valid}, compress=False)
             self._save_matches(self.folder / entry["matches"], result.matchset, k)
             doc["clips"].append(entry)
         doc["parameters"]["metres"] = result.matchset.parameters["threshold"]["metres"]
@@ -230,7 +232,7 @@ class MatchLibrary:
                                 np.int64).reshape(-1, 2),
             "best_score": np.array([np.nan if x is None else x.score for x in best]),
             "best_mm": np.array([np.nan if x is None else x.score_per_joint_mm for x in best]),
-        })
+        }, compress=False)
 
     def matchset(self) -> MatchSet:
         """All match points of the library, as :func:`find_match_points` would give them."""

@@ -131,12 +131,11 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
         return kept
 
     @fast
-    def chunked(cb, cb32, nb, c0, c1):  # pragma: no cover
-        # Column frames [c0, c1) laid out by chunks of _CHUNK: (chunks, J, _CHUNK) for x and
-        # z in double, x, y, z in single, and (chunks, _CHUNK) radius norms; zero padded (a
-        # padded column scores finite garbage that is never stored).
-        n_joints = cb.shape[1]
-        nc = c1 - c0
+    def chunked(cb, cb32, nb):  # pragma: no cover
+        # A clip's frames laid out by chunks of _CHUNK: (chunks, J, _CHUNK) for x and z in
+        # double, x, y, z in single, and (chunks, _CHUNK) radius norms; zero padded (a padded
+        # column scores finite garbage that is never stored).
+        n_joints, nc = cb.shape[1], cb.shape[2]
         n_chunks = (nc + _CHUNK - 1) // _CHUNK
         x64 = np.zeros((n_chunks, n_joints, _CHUNK))
         z64 = np.zeros((n_chunks, n_joints, _CHUNK))
@@ -147,26 +146,29 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
         for j in range(nc):
             ch = j // _CHUNK
             m = j % _CHUNK
-            norm[ch, m] = nb[c0 + j]
+            norm[ch, m] = nb[j]
             for k in range(n_joints):
-                x64[ch, k, m] = cb[0, k, c0 + j]
-                z64[ch, k, m] = cb[2, k, c0 + j]
-                x32[ch, k, m] = cb32[0, k, c0 + j]
-                y32[ch, k, m] = cb32[1, k, c0 + j]
-                z32[ch, k, m] = cb32[2, k, c0 + j]
+                x64[ch, k, m] = cb[0, k, j]
+                z64[ch, k, m] = cb[2, k, j]
+                x32[ch, k, m] = cb32[0, k, j]
+                y32[ch, k, m] = cb32[1, k, j]
+                z32[ch, k, m] = cb32[2, k, j]
         return x64, z64, x32, y32, z32, norm
 
     @fast
-    def block32(ca, ca32, na, r0, r1, cols, nc, need, out, degen):  # pragma: no cover
-        # Static scores of rows [r0, r1) x the nc columns laid out by chunked() (cols) into
-        # out (float32), for the chunks need[i - r0, chunk] marks (others stay unwritten);
+    def block32(ca, ca32, na, r0, r1, cols, ch0, nc, need, out, degen):  # pragma: no cover
+        # Static scores of rows [r0, r1) x columns [ch0 * _CHUNK, ch0 * _CHUNK + nc) of the
+        # clip laid out by chunked() (cols) into out (float32), for the chunks
+        # need[i - r0, chunk - ch0] marks (others stay unwritten); returns how many cells are
+        # degenerate:
         # degen marks cells whose yaw may be ill-conditioned: hypot(A, B) <= 1e-4 |r_a| |r_b|
         # (na and the norms: the frames' radius norms), which holds wherever the double
         # kernel's test hypot(A, B) <= 1e-4 sum r_a r_b does (Cauchy-Schwarz), and costs no
         # sum per pair. A chunk's loops have a fixed length: they vectorise without remainder.
         x64, z64, x32, y32, z32, norm = cols
         n_joints = ca.shape[1]
-        n_chunks = x64.shape[0]
+        n_chunks = need.shape[1]
+        n_degen = 0
         big_a = np.empty(_CHUNK)
         big_b = np.empty(_CHUNK)
         cs = np.empty(_CHUNK, np.float32)
@@ -176,9 +178,10 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
         tiny = np.float32(1e-30)
         for i in range(r0, r1):
             nai = na[i]
-            for ch in range(n_chunks):
-                if not need[i - r0, ch]:
+            for c in range(n_chunks):
+                if not need[i - r0, c]:
                     continue
+                ch = ch0 + c
                 big_a[:] = 0.0
                 big_b[:] = 0.0
                 bx = x64[ch]
@@ -211,7 +214,7 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
                         dz = az - (cs[j] * pz[k, j] - sn[j] * px[k, j])
                         dy = ay - py[k, j]
                         acc[j] += np.sqrt(dx * dx + dy * dy + dz * dz)
-                base = ch * _CHUNK
+                base = c * _CHUNK
                 width = min(_CHUNK, nc - base)
                 row = out[i - r0]
                 drow = degen[i - r0]
@@ -219,7 +222,10 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
                     row[base + j] = acc[j]
                     r2 = big_a[j] * big_a[j] + big_b[j] * big_b[j]
                     gg = nai * nbv[j]
-                    drow[base + j] = gg > 0.0 and r2 <= 1e-8 * gg * gg
+                    bad = gg > 0.0 and r2 <= 1e-8 * gg * gg
+                    drow[base + j] = bad
+                    n_degen += bad
+        return n_degen
 
     @fast
     def window32(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co):  # pragma: no cover

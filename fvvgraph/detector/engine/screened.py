@@ -43,15 +43,13 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
         kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
                             tile.i0 - 1, tile.j0 - 1)
         kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window, need)
-    columns = kernels["chunked"](fb.coords, fb.coords32, fb.radius_norm, c0, c1)
-    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1, columns, c1 - c0, need,
-                       static, degenerate)
+    n_degenerate = kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
+                                      fb.chunks, c0 // SCREEN_CHUNK, c1 - c0, need, static,
+                                      degenerate)
     exact = _LazyExact(fa, fb, s.rescale)
-    n_degenerate = 0
-    if degenerate.any():
+    if n_degenerate:
         bad = np.nonzero(degenerate)
         static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
-        n_degenerate = int(bad[0].size)
     kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, tile.i0 - 1,
                         tile.j0 - 1)
     size = 2 * tile.area
@@ -61,14 +59,13 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
         ring, tile.i0, tile.i1, tile.j0, tile.j1, job.same, job.take_offset is not None,
         job.take_offset or 0, s.self_exclusion, s.local_minima, s.low, s.high, job.screen_tol,
         rec_i, rec_j, kind, ties)
-    res = TileResult(n_candidates=n_cand, exact_cells=n_degenerate)
-    if not n_cand:
+    res = TileResult(n_candidates=n_cand, n_below=n_below, exact_cells=n_degenerate)
+    if not n_rec:  # every cell ruled out or above the band, and none the pair's best
         return res
     rec_i, rec_j, kind, ties = rec_i[:n_rec], rec_j[:n_rec], kind[:n_rec], ties[:n_rec]
     fbn = fb.n_frames
     # Band: screened values (the quantile's resolution allows for job.screen_tol).
     band = (kind & 1).astype(bool)
-    res.n_below = n_below
     res.band_values = ring[rec_i[band] - tile.i0 + 1, rec_j[band] - tile.j0 + 1].astype(
         np.float64)
     res.band_cells = rec_i[band] * fbn + rec_j[band]
@@ -81,7 +78,7 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     # Matches: below the band's top, and no certainly lower neighbour among the screen's ties.
     maybe = ((kind & 2).astype(bool)) & (v <= s.high + tol)
     ambiguous = np.zeros(v.shape, dtype=bool)
-    if s.local_minima and maybe.any():
+    if s.local_minima and ties[maybe].any():
         for bit, (di, dj) in enumerate(NEIGHBOURS):
             tied = maybe & ((ties >> bit) & 1).astype(bool)
             if not tied.any():

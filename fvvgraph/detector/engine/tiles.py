@@ -27,6 +27,7 @@ from fvvgraph.detector.engine.bounds import block_lower_bound
 from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
 from fvvgraph.detector.engine.kernel import compiled_kernels
+from fvvgraph.detector.engine.screen import SCREEN_CHUNK
 from fvvgraph.detector.engine.screened import screened_tile
 from fvvgraph.detector.temporal import temporal_filter
 
@@ -96,8 +97,11 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
         # pair's best (see PairJob).
         return TileResult(n_candidates=int(_candidates(tile, job, s.self_exclusion).sum()),
                           skipped=True)
-    if s.kernel != "numpy" and complete and np.isfinite(job.screen_tol):
-        return screened_tile(job, tile, s, r0, r1, c0, c1)
+    # The screen's column chunks start at multiples of SCREEN_CHUNK frames.
+    c0_chunk = c0 - c0 % SCREEN_CHUNK
+    if (s.kernel != "numpy" and complete and np.isfinite(job.screen_tol)
+            and fb.all_complete(c0_chunk, c0)):
+        return screened_tile(job, tile, s, r0, r1, c0_chunk, c1)
     cand = _candidates(tile, job, s.self_exclusion)
     static, n_exact = _static_block(job, r0, r1, c0, c1, s)
     if s.kernel != "numpy":

@@ -30,9 +30,8 @@ def _screened_static(fa, fb):  # type: ignore[no-untyped-def]
     out = np.empty((fa.n_frames, fb.n_frames), np.float32)
     degenerate = np.zeros(out.shape, dtype=bool)
     kernels = screen_kernels()
-    columns = kernels["chunked"](fb.coords, fb.coords32, fb.radius_norm, 0, fb.n_frames)
-    need = np.ones((fa.n_frames, columns[0].shape[0]), dtype=bool)
-    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, 0, fa.n_frames, columns,
+    need = np.ones((fa.n_frames, fb.chunks[0].shape[0]), dtype=bool)
+    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, 0, fa.n_frames, fb.chunks, 0,
                        fb.n_frames, need, out, degenerate)
     return out.astype(np.float64), degenerate
 
