@@ -34,12 +34,20 @@ from fvvgraph.detector.temporal import temporal_filter
 __all__ = ["TILE", "PairJob", "Settings", "Tile", "TileResult", "filtered_cells", "plan_tiles",
            "process_tile"]
 
-#: Tile side in frames: a 256 x 256 tile's working set (~2 MB) fits one core's L2 cache.
-TILE = 256
+#: Tile side in frames. A 512 x 512 tile's screened block (1 MB in float32) and ring fit one
+#: core's 2 MB L2 cache, and its Python glue (which holds the GIL) is paid a quarter as often
+#: as with 256: the two real takes ran in 1.23 s against 1.56 s with 256 and 1.17 s with 768
+#: (best of three each, alternating, in one process).
+TILE = 512
 
 
-def plan_tiles(pair: int, job: PairJob, self_exclusion: int, side: int = TILE) -> list[Tile]:
-    """The tiles of one pair, row-major; a clip against itself keeps tiles holding candidates."""
+def plan_tiles(pair: int, job: PairJob, self_exclusion: int,
+               side: int | None = None) -> list[Tile]:
+    """The tiles of one pair, row-major; a clip against itself keeps tiles holding candidates.
+
+    ``side`` defaults to the module's :data:`TILE` at call time (tests shrink it to cross
+    tile boundaries on small clips)."""
+    side = TILE if side is None else side
     fa, fb = job.fa.n_frames, job.fb.n_frames
     tiles = []
     for i0 in range(0, fa, side):

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.engine import search
+from fvvgraph.detector.engine import search, tiles
 from fvvgraph.detector.engine.search import find_match_points_fast, run_engine
 from fvvgraph.detector.matchpoints import find_match_points
 from fvvgraph.detector.presets import get_preset
@@ -23,6 +23,7 @@ FLOOR = replace(get_preset("default"), name="floor-test", alignment="floor", sel
 SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window=1)
 
 
+@pytest.mark.parametrize("side", [tiles.TILE, 48], ids=["tile", "small-tiles"])
 @pytest.mark.parametrize("kernel", ["numba", "numpy"])
 @pytest.mark.parametrize("threshold", [None, "0.4", "40mm", "q0.3", "q0", "q1"],
                          ids=["preset", "metres", "mm", "q0.3", "q0", "q1"])
@@ -30,7 +31,9 @@ SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window
                          ids=["paper", "default", "floor", "sum"])
 @pytest.mark.parametrize("missing", [0.0, 0.15], ids=["complete", "missing"])
 def test_identical_to_direct(rng: np.random.Generator, kernel: str, threshold: str | None,
-                             preset: object, missing: float) -> None:
+                             preset: object, missing: float, side: int,
+                             monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(tiles, "TILE", side)  # small tiles: cells on many tile boundaries
     clips = [walk(rng, 130, "a", missing=missing), walk(rng, 70, "b", missing=missing),
              walk(rng, 12, "c", missing=missing)]
     direct = find_match_points(clips, preset, threshold=threshold)  # type: ignore[arg-type]
@@ -84,9 +87,11 @@ def test_sampled_quantile_and_a_missed_interval(rng: np.random.Generator,
     assert_same_matchset(direct, missed.matchset)
 
 
-def test_block_bound_skips_tiles_that_cannot_match(rng: np.random.Generator) -> None:
+def test_block_bound_skips_tiles_that_cannot_match(rng: np.random.Generator,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     """A crouch against a take that crouches then stretches: the tiles of the stretch are
     skipped (worse than cells the pair's probes already found), results identical."""
+    monkeypatch.setattr(tiles, "TILE", 128)
     crouch = walk(rng, 300, "crouch")
     pos = np.concatenate([crouch.positions[:260], crouch.positions * [1.0, 3.0, 1.0]])
     clips = [crouch, crouch.with_(name="both", positions=pos, confidence=np.ones(pos.shape[:2]))]
