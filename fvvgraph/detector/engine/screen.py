@@ -257,71 +257,108 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
                     dest[k] = total[k] / np.float32(count) if count > 0 else np.inf
 
     @jit
+    def candidate_runs(i, j0, j1, same, has_offset, offset, self_exclusion,
+                       runs):  # pragma: no cover
+        # The candidate columns of row i within [j0, j1) as up to two runs [lo, hi) in runs
+        # (a clip against itself: j - i > self_exclusion; two clips of one take:
+        # |i - (j + offset)| > self_exclusion); returns how many.
+        if same:
+            lo = max(j0, i + self_exclusion + 1)
+            runs[0, 0], runs[0, 1] = lo, max(lo, j1)
+            return 1
+        if has_offset:
+            # Excluded: i - offset - self_exclusion <= j <= i - offset + self_exclusion.
+            cut_lo, cut_hi = i - offset - self_exclusion, i - offset + self_exclusion + 1
+            runs[0, 0], runs[0, 1] = j0, max(j0, min(j1, cut_lo))
+            runs[1, 0], runs[1, 1] = min(j1, max(j0, cut_hi)), j1
+            return 2
+        runs[0, 0], runs[0, 1] = j0, j1
+        return 1
+
+    @fast
+    def row_stats(values, low_cut, high_cut):  # pragma: no cover
+        # (finite cells, cells below low_cut, smallest value, any cell <= high_cut) of a run;
+        # branch-free, so that it vectorises (most rows hold nothing near the threshold).
+        n = 0
+        below = 0
+        smallest = np.float32(np.inf)
+        near = 0
+        for k in range(values.shape[0]):
+            v = values[k]
+            n += v != np.inf
+            below += v < low_cut
+            smallest = min(smallest, v)
+            near += v <= high_cut
+        return n, below, smallest, near > 0
+
+    @jit
     def screen(ring, i0, i1, j0, j1, same, has_offset, offset, self_exclusion, local_minima,
                low, high, tol, cand_i, cand_j, cand_kind, ties):  # pragma: no cover
         # The tile's tests at margin tol on screened values (ring: the tile plus a one-cell
         # border). Records the cells to refine: kind bit 1 = band (may lie in [low, high]),
         # 2 = may be a match, 4 = may be the tile's best; ties = the neighbours (bits 0-7 in
         # _NEIGHBOURS order) a local-minimum test could not decide. Returns (candidates,
-        # certainly below low, cells recorded).
+        # certainly below low, cells recorded). Each run of candidate cells is summed
+        # branch-free first; only runs holding a cell near the band are walked cell by cell.
         n_cand = n_below = n_rec = 0
         best = np.inf
+        runs = np.empty((2, 2), np.int64)
+        low_cut = low - tol
+        high_cut = high + tol
         for i in range(i0, i1):
-            for j in range(j0, j1):
-                if same and j - i <= self_exclusion:
+            row = ring[i - i0 + 1]
+            for r in range(candidate_runs(i, j0, j1, same, has_offset, offset, self_exclusion,
+                                          runs)):
+                lo, hi = runs[r, 0], runs[r, 1]
+                if hi <= lo:
                     continue
-                if has_offset and abs(i - (j + offset)) <= self_exclusion:
+                n, below, smallest, near = row_stats(row[lo - j0 + 1:hi - j0 + 1], low_cut,
+                                                     high_cut)
+                n_cand += n
+                n_below += below
+                best = min(best, smallest)
+                if not near:
                     continue
-                v = ring[i - i0 + 1, j - j0 + 1]
-                if v == np.inf:
-                    continue
-                n_cand += 1
-                if v < best:
-                    best = v
-                if v < low - tol:
-                    n_below += 1
-                    kind = 0
-                elif v <= high + tol:
-                    kind = 1
-                else:
-                    continue
-                tie = 0
-                maybe = True
-                if local_minima:
-                    bit = 0
-                    for di in range(-1, 2):
-                        for dj in range(-1, 2):
-                            if di == 0 and dj == 0:
-                                continue
-                            nb = ring[i - i0 + 1 + di, j - j0 + 1 + dj]
-                            if v > nb + 2 * tol:
-                                maybe = False
-                            elif v >= nb - 2 * tol:
-                                tie |= 1 << bit
-                            bit += 1
-                if maybe:
-                    kind |= 2
-                if kind:
-                    cand_i[n_rec] = i
-                    cand_j[n_rec] = j
-                    cand_kind[n_rec] = kind
-                    ties[n_rec] = tie if maybe else 0
-                    n_rec += 1
+                for j in range(lo, hi):
+                    v = row[j - j0 + 1]
+                    if v > high_cut or v == np.inf:
+                        continue
+                    kind = 0 if v < low_cut else 1
+                    tie = 0
+                    maybe = True
+                    if local_minima:
+                        bit = 0
+                        for di in range(-1, 2):
+                            for dj in range(-1, 2):
+                                if di == 0 and dj == 0:
+                                    continue
+                                nb = ring[i - i0 + 1 + di, j - j0 + 1 + dj]
+                                if v > nb + 2 * tol:
+                                    maybe = False
+                                elif v >= nb - 2 * tol:
+                                    tie |= 1 << bit
+                                bit += 1
+                    if maybe:
+                        kind |= 2
+                    if kind:
+                        cand_i[n_rec] = i
+                        cand_j[n_rec] = j
+                        cand_kind[n_rec] = kind
+                        ties[n_rec] = tie if maybe else 0
+                        n_rec += 1
         if n_cand and best < PRUNED:
             limit = best + 2 * tol
             for i in range(i0, i1):
-                for j in range(j0, j1):
-                    if same and j - i <= self_exclusion:
-                        continue
-                    if has_offset and abs(i - (j + offset)) <= self_exclusion:
-                        continue
-                    v = ring[i - i0 + 1, j - j0 + 1]
-                    if v <= limit:
-                        cand_i[n_rec] = i
-                        cand_j[n_rec] = j
-                        cand_kind[n_rec] = 4
-                        ties[n_rec] = 0
-                        n_rec += 1
+                row = ring[i - i0 + 1]
+                for r in range(candidate_runs(i, j0, j1, same, has_offset, offset,
+                                              self_exclusion, runs)):
+                    for j in range(runs[r, 0], runs[r, 1]):
+                        if row[j - j0 + 1] <= limit:
+                            cand_i[n_rec] = i
+                            cand_j[n_rec] = j
+                            cand_kind[n_rec] = 4
+                            ties[n_rec] = 0
+                            n_rec += 1
         return n_cand, n_below, n_rec
 
     @jit
