@@ -155,40 +155,46 @@ def _matches(acc: Accumulator, pair: int, cut: float,
     job = acc.jobs[pair]
     cells = np.concatenate([r.match_cells for r in results])
     values = np.concatenate([r.match_values for r in results])
-    ambiguous = np.concatenate([r.match_ambiguous for r in results])
+    ties = np.concatenate([r.match_ties for r in results])
+    ambiguous = ties != 0
     keep = (values <= cut - job.tol) & ~ambiguous
     unsure = np.nonzero(~keep & (values <= cut + job.tol))[0]
     if unsure.size:
-        exact = acc.exact(pair, cells[unsure])
+        # One exact look-up for the unsure cells and their tied neighbours together: exact
+        # scores come from blocks along the diagonals, which the two share.
+        tied = unsure[ambiguous[unsure]] if local_minima else unsure[:0]
+        ni, nj, wanted = _tied_neighbours(job, cells[tied], ties[tied])
+        nb_cells = ni[wanted] * job.fb.n_frames + nj[wanted]
+        uniq, inverse = np.unique(np.concatenate([cells[unsure], nb_cells]),
+                                  return_inverse=True)
+        scores = acc.exact(pair, uniq)[inverse]
+        exact = scores[:unsure.size]
         values[unsure] = exact
         ok = exact <= cut
-        if local_minima:
-            sel = ok & ambiguous[unsure]
-            ok[sel] = _exact_minima(acc, pair, cells[unsure[sel]], exact[sel])
+        if tied.size:
+            nb = np.full(ni.shape, np.inf)
+            nb[wanted] = np.where(np.isnan(scores[unsure.size:]), np.inf, scores[unsure.size:])
+            centre = values[tied]
+            minimum = ~(centre[:, None] > nb).any(axis=1)
+            where = np.searchsorted(unsure, tied)
+            ok[where] &= minimum
         keep[unsure] = ok
     order = np.argsort(cells[keep], kind="stable")
     return cells[keep][order], values[keep][order]
 
 
-def _exact_minima(acc: Accumulator, pair: int, cells: np.ndarray,
-                  centre: np.ndarray) -> np.ndarray:
-    """Whether each cell's exact score ``centre`` is no higher than any finite 8-neighbour's.
-
-    All neighbours of all cells are scored in one call (each cell once): on footage that
-    repeats, near-ties come by the hundred thousand along diagonals, and one call per
-    neighbour direction scored the same tiles eight times over.
-    """
-    job = acc.jobs[pair]
+def _tied_neighbours(job: PairJob, cells: np.ndarray,
+                     ties: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows and columns ``(n, 8)`` of each cell's neighbours (``_OFFSETS`` order), and which of
+    them are tied (bit k of ``ties``) and inside the matrix: the tiles found every other
+    neighbour certainly higher, so only these need exact scores for a local-minimum test. On
+    footage that repeats, near-ties come by the hundred thousand along diagonals (a cell and
+    the two next along its diagonal, rarely more)."""
     fa, fb = job.fa.n_frames, job.fb.n_frames
     ni = (cells // fb)[:, None] + _OFFSETS[:, 0]
     nj = (cells % fb)[:, None] + _OFFSETS[:, 1]
-    inside = (ni >= 0) & (ni < fa) & (nj >= 0) & (nj < fb)
-    nb = np.full(ni.shape, np.inf)
-    if inside.any():
-        uniq, inverse = np.unique(ni[inside] * fb + nj[inside], return_inverse=True)
-        values = acc.exact(pair, uniq)[inverse]
-        nb[inside] = np.where(np.isnan(values), np.inf, values)
-    return np.asarray(~(centre[:, None] > nb).any(axis=1))
+    tied = ((ties[:, None] >> np.arange(len(_OFFSETS), dtype=np.uint8)) & 1).astype(bool)
+    return ni, nj, tied & (ni >= 0) & (ni < fa) & (nj >= 0) & (nj < fb)
 
 
 def _transforms(a: Clip, b: Clip, ii: np.ndarray, jj: np.ndarray, alignment: str,

@@ -113,7 +113,7 @@ class TileResult:
     band_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
     match_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
     match_values: np.ndarray = field(default_factory=lambda: np.empty(0))
-    match_ambiguous: np.ndarray = field(default_factory=lambda: np.empty(0, bool))
+    match_ties: np.ndarray = field(default_factory=lambda: np.empty(0, np.uint8))
     best_value: float = np.inf
     best_cells: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
     best_values: np.ndarray = field(default_factory=lambda: np.empty(0))

@@ -257,9 +257,10 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
                     best = v
                 if v > high + tol:
                     continue
-                ambiguous = False
+                ties = 0  # bit k: neighbour k (NEIGHBOURS order) too close to tell
                 if local_minima:
                     not_min = False
+                    bit = 0
                     for di in range(-1, 2):
                         for dj in range(-1, 2):
                             if di == 0 and dj == 0:
@@ -268,12 +269,13 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
                             if v > nb + 2 * tol:
                                 not_min = True
                             elif v >= nb - 2 * tol and tol > 0.0:
-                                ambiguous = True
+                                ties |= 1 << bit
+                            bit += 1
                     if not_min:
                         continue
                 match_c[n_match] = flat
                 match_v[n_match] = v
-                match_amb[n_match] = ambiguous
+                match_amb[n_match] = ties
                 n_match += 1
         n_best = 0
         if n_cand:

@@ -77,7 +77,8 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     tol = job.tol
     # Matches: below the band's top, and no certainly lower neighbour among the screen's ties.
     maybe = ((kind & 2).astype(bool)) & (v <= s.high + tol)
-    ambiguous = np.zeros(v.shape, dtype=bool)
+    # The neighbours still too close to tell in double precision (bit k: NEIGHBOURS[k]).
+    ties64 = np.zeros(v.shape, dtype=np.uint8)
     if s.local_minima and ties[maybe].any():
         for bit, (di, dj) in enumerate(NEIGHBOURS):
             tied = maybe & ((ties >> bit) & 1).astype(bool)
@@ -86,11 +87,12 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
             nb = refiner.filtered(rec_i[tied] + di, rec_j[tied] + dj)
             centre = v[tied]
             idx = np.flatnonzero(tied)
-            ambiguous[idx] |= centre >= nb - 2 * tol
-            maybe[idx[centre > nb + 2 * tol]] = False
-        ambiguous &= maybe
+            above = centre > nb + 2 * tol
+            ties64[idx[(centre >= nb - 2 * tol) & ~above]] |= np.uint8(1 << bit)
+            maybe[idx[above]] = False
+        ties64[~maybe] = 0
     res.match_cells, res.match_values = flat[maybe], v[maybe]
-    res.match_ambiguous = ambiguous[maybe]
+    res.match_ties = ties64[maybe]
     best = kind == 4
     if best.any():  # none when the bound ruled out every cell: all above the pair's best
         res.best_value = float(v[best].min())

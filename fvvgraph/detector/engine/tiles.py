@@ -11,8 +11,9 @@ A tile keeps only what the final decision needs: its candidate count, how many c
 certainly below the threshold band's low end, the band's values, the cells that may be match
 points, and its best candidates. With the compiled kernel every value carries the tolerance
 ``tol`` of :func:`~fvvgraph.detector.engine.kernel.block_tolerance`, and every test is made
-with that margin: a cell is dropped only if it certainly fails, and is marked ``ambiguous``
-when only an exact score can tell (:mod:`fvvgraph.detector.engine.search` settles those).
+with that margin: a cell is dropped only if it certainly fails, and its ``match_ties`` mark
+the neighbours only exact scores can tell it from (:mod:`fvvgraph.detector.engine.decide`
+settles those).
 
 Tiles whose frames all have every joint go to :func:`~.screened.screened_tile` (a lower bound,
 a single-precision screen, a double refinement: the same result, two to three times faster);
@@ -134,21 +135,22 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
     in_band = (v >= s.low - tol) & (v <= s.high + tol)
     res.band_values, res.band_cells = v[in_band], flat[in_band]
     keep = v <= s.high + tol
-    ambiguous = np.zeros(v.shape, dtype=bool)
+    ties = np.zeros(v.shape, dtype=np.uint8)  # bit k: neighbour k too close to tell
     if s.local_minima:
         not_min = np.zeros(v.shape, dtype=bool)
-        for di, dj in NEIGHBOURS:
+        for bit, (di, dj) in enumerate(NEIGHBOURS):
             nb = ring[rows + 1 + di, cols + 1 + dj]
-            not_min |= v > nb + 2 * tol
-            ambiguous |= v >= nb - 2 * tol
-        ambiguous &= ~not_min
+            above = v > nb + 2 * tol
+            not_min |= above
+            ties |= ((v >= nb - 2 * tol) & ~above).astype(np.uint8) << bit
+        ties[not_min] = 0
         # Ties between exactly equal values are minima by the definition; only a nonzero
         # tolerance makes a near-tie undecidable here.
         if tol == 0.0:
-            ambiguous[:] = False
+            ties[:] = 0
         keep &= ~not_min
     res.match_cells, res.match_values = flat[keep], v[keep]
-    res.match_ambiguous = ambiguous[keep]
+    res.match_ties = ties[keep]
     res.best_value = float(v.min())
     near = v <= res.best_value + 2 * tol
     res.best_cells, res.best_values = flat[near], v[near]
@@ -167,17 +169,17 @@ def _scan_compiled(job: PairJob, tile: Tile, s: Settings, static: np.ndarray, r0
     n = tile.area
     band_v, match_v, best_v = np.empty(n), np.empty(n), np.empty(n)
     band_c, match_c, best_c = (np.empty(n, np.int64) for _ in range(3))
-    match_amb = np.empty(n, dtype=bool)
+    match_ties = np.empty(n, dtype=np.uint8)
     n_cand, n_below, n_band, n_match, n_best = kernels["scan"](
         ring, tile.i0, tile.i1, tile.j0, tile.j1, fb, job.same, job.take_offset is not None,
         job.take_offset or 0, s.self_exclusion,
-        s.local_minima, s.low, s.high, job.tol, band_v, band_c, match_c, match_v, match_amb,
+        s.local_minima, s.low, s.high, job.tol, band_v, band_c, match_c, match_v, match_ties,
         best_c, best_v)
     res = TileResult(n_candidates=n_cand, n_below=n_below, exact_cells=n_exact)
     if n_cand:
         res.band_values, res.band_cells = band_v[:n_band].copy(), band_c[:n_band].copy()
         res.match_cells, res.match_values = match_c[:n_match].copy(), match_v[:n_match].copy()
-        res.match_ambiguous = match_amb[:n_match].copy()
+        res.match_ties = match_ties[:n_match].copy()
         res.best_cells, res.best_values = best_c[:n_best].copy(), best_v[:n_best].copy()
         res.best_value = float(best_v[:n_best].min())
     return res

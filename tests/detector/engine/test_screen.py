@@ -74,7 +74,7 @@ def _compare(ref: TileResult, got: TileResult, job: PairJob, s: Settings) -> Non
         np.testing.assert_allclose(getattr(got, values)[g_order],
                                    getattr(ref, values)[r_order], rtol=1e-12, atol=1e-15)
     order_r, order_g = np.argsort(ref.match_cells), np.argsort(got.match_cells)
-    np.testing.assert_array_equal(got.match_ambiguous[order_g], ref.match_ambiguous[order_r])
+    np.testing.assert_array_equal(got.match_ties[order_g], ref.match_ties[order_r])
     if best_known:
         np.testing.assert_allclose(got.best_value, ref.best_value, rtol=1e-12, atol=1e-15)
     else:

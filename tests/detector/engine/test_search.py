@@ -175,13 +175,13 @@ def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
                     [-np.sin(yaw), 0.0, np.cos(yaw)]])
     copy = take.with_(positions=take.positions @ rot.T + [1.5, 0.0, -0.8], name="copy")
     settled: list[int] = []
-    real = decide._exact_minima
+    real = decide._tied_neighbours
 
-    def counting(*args: object) -> np.ndarray:
-        settled.append(len(args[2]))  # type: ignore[arg-type]
+    def counting(*args: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        settled.append(len(args[1]))  # type: ignore[arg-type]
         return real(*args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(decide, "_exact_minima", counting)
+    monkeypatch.setattr(decide, "_tied_neighbours", counting)
     direct = find_match_points([take, copy], "default", threshold="2.1355")
     fast = find_match_points_fast([take, copy], "default", threshold="2.1355")
     assert sum(settled) > 100
