@@ -68,14 +68,13 @@ class Accumulator:
         return sum(v.size for _, v, _ in self._band)
 
     def band(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Band values, pair indices and flat cells, sorted by value."""
+        """Band values, pair indices and flat cells (in plan order, not sorted)."""
         if not self._band:
             return np.empty(0), np.empty(0, np.int64), np.empty(0, np.int64)
         values = np.concatenate([v for _, v, _ in self._band])
         pairs = np.concatenate([np.full(v.size, p, np.int64) for p, v, _ in self._band])
         cells = np.concatenate([c for _, _, c in self._band])
-        order = np.argsort(values, kind="stable")
-        return values[order], pairs[order], cells[order]
+        return values, pairs, cells
 
     def scorer(self, pair: int) -> ExactScorer:
         if pair not in self._scorers:

@@ -90,7 +90,7 @@ def band_order_statistic(rank: int, n_below: int, band: np.ndarray, tol: float,
     n_below : int
         Candidates certainly below the band.
     band : (n,) float, metres
-        The band's values, sorted, each within ``tol`` of its exact value.
+        The band's values (in any order), each within ``tol`` of its exact value.
     tol : float, metres
         0 when the values are exact.
     exact : callable
@@ -109,14 +109,14 @@ def band_order_statistic(rank: int, n_below: int, band: np.ndarray, tol: float,
     k = rank - n_below
     if not 0 <= k < band.size:
         return None
+    # A selection, not a sort: the band of a quantile holds up to millions of cells.
+    y = float(np.partition(band, k)[k])
     if tol == 0.0:
-        return float(band[k])
-    y = band[k]
-    lo = int(np.searchsorted(band, y - 2 * tol, side="left"))
-    hi = int(np.searchsorted(band, y + 2 * tol, side="right"))
-    # Entries before lo are exactly below the k-th smallest, entries from hi on above it.
-    idx = np.arange(lo, hi)
-    k -= lo
+        return y
+    # Entries below y - 2 tol are exactly below the k-th smallest, entries above y + 2 tol
+    # exactly above it; only those between need closer looks.
+    k -= int(np.count_nonzero(band < y - 2 * tol))
+    idx = np.flatnonzero((band >= y - 2 * tol) & (band <= y + 2 * tol))
     if closer is not None and closer_tol < tol and idx.size > 1:
         near = closer(idx)
         order = np.argsort(near, kind="stable")
