@@ -10,9 +10,10 @@ Prints, in one run:
    one frame pair per Python iteration (fairmotion-scale work: its motion graph scores pairs
    one by one), pairs/s;
 2. the engine on the two real takes (all pairs, each take with itself too, default and paper
-   presets): time, effective frame pairs/s (the pairs the direct path computes, divided by the
-   engine's time), the ratio to the reference, peak traced memory; ``--direct`` also runs the
-   direct path on them and checks the match points are identical;
+   presets; like the references, best of three runs): time, effective frame pairs/s (the pairs
+   the direct path computes, divided by the engine's time), the ratio to the reference, peak
+   resident memory; ``--direct`` also runs the direct path on them and checks the match points
+   are identical;
 3. a library of ``--hour-frames`` frames (108,000 = one hour at 30 fps) made of copies of the
    two takes turned about the vertical and moved on the floor — the score is invariant to
    both, so this is the same motion in volume — built with the on-set library at the absolute
@@ -57,6 +58,9 @@ from fvvgraph.samples import mocap_takes
 T = TypeVar("T")
 MIB = 2**20
 FAIRMOTION_S = 241.0
+# The references and the two-takes runs are repeated and the best time kept for each, alike:
+# this machine's two cores vary by 15% or more from run to run.
+REPEATS = 3
 
 
 _PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -152,14 +156,17 @@ def main() -> None:
 
     n = args.reference_frames
     a, b = takes[0].positions[:n], takes[1].positions[:n]
-    _, t_ref, _, _ = _measured(lambda: temporal_filter(frame_distances(a, b), 2))
+    t_refs = [_measured(lambda: temporal_filter(frame_distances(a, b), 2))[1]
+              for _ in range(REPEATS)]
+    t_ref = min(t_refs)
     ref_rate = n * n / t_ref
     one = min(n, 60)
-    _, t_one, _, _ = _measured(lambda: [reference_pair(a[i], b[j]) for i in range(one)
-                                        for j in range(one)])
+    t_one = min(_measured(lambda: [reference_pair(a[i], b[j]) for i in range(one)
+                                   for j in range(one)])[1] for _ in range(REPEATS))
     one_rate = one * one / t_one
-    print(f"\n1. references: the direct path (plain tiled numpy), {n} x {n} frames in "
-          f"{t_ref:.2f} s = {ref_rate / 1e6:.2f} M pairs/s;\n   one pair per Python iteration "
+    print(f"\n1. references (best of {REPEATS}): the direct path (plain tiled numpy), {n} x {n} "
+          f"frames in {t_ref:.2f} s (runs: {', '.join(f'{t:.2f}' for t in t_refs)}) = "
+          f"{ref_rate / 1e6:.2f} M pairs/s;\n   one pair per Python iteration "
           f"(fairmotion-scale work), {one * one:,} pairs in {t_one:.2f} s = "
           f"{one_rate / 1e3:.1f} k pairs/s")
 
@@ -167,7 +174,9 @@ def main() -> None:
     print(f"\n2. the two real takes, all {pairs:,} frame pairs (3 pairs of clips):")
     results = {}
     for preset in ("default", "paper"):
-        res, seconds, peak, rise = _measured(lambda p=preset: run_engine(takes, p))
+        runs = [_measured(lambda p=preset: run_engine(takes, p)) for _ in range(REPEATS)]
+        res, seconds, peak, rise = min(runs, key=lambda run: run[1])
+        peak, rise = max(run[2] for run in runs), max(run[3] for run in runs)
         results[preset] = res
         rate = pairs / seconds
         print(f"   {preset:7s}: {seconds:6.2f} s = {rate / 1e6:5.1f} M pairs/s = "
@@ -175,7 +184,8 @@ def main() -> None:
               f"at a time; {res.matchset.n_matches:,} match points; peak RSS {peak:.0f} MiB "
               f"(+{rise:.0f}); band {res.stats.band:,} cells; "
               f"{res.stats.tiles_skipped}/{res.stats.tiles} tiles skipped by the bound")
-        print(f"            vs fairmotion's 241 s (issue author's measurement here): "
+        print(f"            best of {REPEATS} (runs: {', '.join(f'{r[1]:.2f}' for r in runs)} s); "
+              f"vs fairmotion's 241 s (issue author's measurement here): "
               f"{FAIRMOTION_S / seconds:.0f}x faster")
     print("   (the paper preset keeps every cell below the threshold: its time is mostly the "
           "yaw and offset of each of its match points, which the direct path computes alike)")
