@@ -28,12 +28,16 @@ frames, as measured by the issue's author on this machine (fairmotion is not ins
 Times are wall-clock with nothing traced (``tracemalloc`` slows Python-level allocation by
 half or more, so it is not used). Memory is the process's resident set, sampled every 5 ms by
 a thread while a case runs: its peak, and that peak's rise above the resident set when the case
-began (the process already holds numba, the takes and earlier cases' freed pages).
+began (after handing earlier cases' freed memory back with ``malloc_trim``; the process still
+holds numba, the takes and, for the library's additions, the library).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
+import gc
 import os
 import resource
 import shutil
@@ -72,9 +76,19 @@ def _rss_now() -> float:
         return int(f.read().split()[1]) * _PAGE / MIB
 
 
+def _release_freed_memory() -> None:
+    """Hand memory freed by earlier cases back to the system (glibc keeps it otherwise), so
+    that each case's resident set starts from what is really held."""
+    gc.collect()
+    # Not glibc: nothing is handed back, and the rise is then a lower bound.
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+
+
 def _measured(fn: Callable[[], T]) -> tuple[T, float, float, float]:
     """Result, seconds, peak resident MiB while ``fn`` ran, and that peak's rise above the
     resident set at its start (sampled every 5 ms by a thread)."""
+    _release_freed_memory()
     start_rss = _rss_now()
     peak = [start_rss]
     done = threading.Event()
@@ -177,7 +191,8 @@ def main() -> None:
         runs = [_measured(lambda p=preset: run_engine(takes, p)) for _ in range(REPEATS)]
         res, seconds, peak, rise = min(runs, key=lambda run: run[1])
         peak, rise = max(run[2] for run in runs), max(run[3] for run in runs)
-        results[preset] = res
+        if preset == "default":  # kept for the threshold and --direct; the paper's freed
+            results[preset] = res
         rate = pairs / seconds
         print(f"   {preset:7s}: {seconds:6.2f} s = {rate / 1e6:5.1f} M pairs/s = "
               f"{rate / ref_rate:4.1f}x the plain numpy path = {rate / one_rate:,.0f}x one pair "
@@ -187,6 +202,7 @@ def main() -> None:
         print(f"            best of {REPEATS} (runs: {', '.join(f'{r[1]:.2f}' for r in runs)} s); "
               f"vs fairmotion's 241 s (issue author's measurement here): "
               f"{FAIRMOTION_S / seconds:.0f}x faster")
+        del runs, res
     print("   (the paper preset keeps every cell below the threshold: its time is mostly the "
           "yaw and offset of each of its match points, which the direct path computes alike)")
     if args.direct:
