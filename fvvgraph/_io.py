@@ -8,6 +8,7 @@ import hashlib
 import json
 import os
 import tempfile
+import tomllib
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any
@@ -110,18 +111,32 @@ def write_json(path: PathLike, document: Mapping[str, Any], *, indent: int | Non
 def read_json(path: PathLike) -> Any:
     """Read a JSON file; a missing, unreadable or malformed file raises :class:`InputError`."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise input_error(p, "file not found") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise input_error(p, f"cannot read as UTF-8 text ({exc})") from exc
+    text = _read_text(p)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise input_error(
             p, f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
         ) from exc
+
+
+def _read_text(p: Path) -> str:
+    try:
+        return p.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise input_error(p, "file not found") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise input_error(p, f"cannot read as UTF-8 text ({exc})") from exc
+
+
+def read_toml(path: PathLike) -> dict[str, Any]:
+    """Read a TOML file; a missing, unreadable or malformed file raises :class:`InputError`."""
+    p = Path(path)
+    text = _read_text(p)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise input_error(p, f"not valid TOML ({exc})") from exc
 
 
 def check_format(

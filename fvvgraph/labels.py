@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import os
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
@@ -26,6 +25,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from fvvgraph._io import read_toml
 from fvvgraph.errors import input_error
 
 __all__ = ["LabelTable", "default_label", "read_labels"]
@@ -109,14 +109,7 @@ def read_labels(path: str | os.PathLike[str]) -> LabelTable:
         strings (naming the file, the section and the key).
     """
     p = Path(path)
-    try:
-        document = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise input_error(p, "file not found") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise input_error(p, f"cannot read as UTF-8 text ({exc})") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise input_error(p, f"not valid TOML ({exc})") from exc
+    document = read_toml(p)
     unknown = sorted(set(document) - set(_SECTIONS))
     if unknown:
         raise input_error(

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from fvvgraph._io import atomic_path
 from fvvgraph.errors import InputError
 
-__all__ = ["plot_score_heatmap"]
+__all__ = ["new_figure", "plot_score_heatmap", "save_figure"]
 
 #: Matrices larger than this many cells per axis are shown min-pooled (so dark dips survive).
 MAX_CELLS = 1200
@@ -30,6 +30,25 @@ def _min_pool(matrix: np.ndarray, factor: int) -> np.ndarray:
     finite = ~np.isnan(blocks)
     low = np.where(finite, blocks, np.inf).min(axis=(1, 3))
     return np.where(finite.any(axis=(1, 3)), low, np.nan)
+
+
+def new_figure(width: float, height: float, *, dpi: int = 100,
+               layout: Literal["constrained", "compressed", "tight"] | None = None) -> Any:
+    """A matplotlib ``Figure`` (inches) on its own Agg canvas: no pyplot state, no display."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=dpi, layout=layout)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str]) -> Path:
+    """Write ``fig`` atomically, in the format its suffix names (PNG when it has none)."""
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format=target.suffix.lstrip(".") or "png")
+    return target
 
 
 def plot_score_heatmap(
@@ -62,9 +81,6 @@ def plot_score_heatmap(
     dpi : int
         Resolution.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     data = np.asarray(matrix, dtype=np.float64)
     if data.ndim != 2 or 0 in data.shape:
         raise InputError(
@@ -76,8 +92,7 @@ def plot_score_heatmap(
     factor = max(1, int(np.ceil(max(data.shape) / MAX_CELLS)))
     shown = _min_pool(data, factor) if factor > 1 else data
     rows, cols = data.shape
-    fig = Figure(figsize=(7.0, 6.0), dpi=dpi)
-    FigureCanvasAgg(fig)
+    fig = new_figure(7.0, 6.0, dpi=dpi)
     ax = fig.add_subplot(1, 1, 1)
     cmap = _colormap()
     finite = shown[np.isfinite(shown)]
@@ -100,10 +115,7 @@ def plot_score_heatmap(
     bar = fig.colorbar(image, ax=ax)
     bar.set_label(f"score, {units} (darker = more similar)")
     fig.tight_layout()
-    target = Path(path)
-    with atomic_path(target, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    return target
+    return save_figure(fig, path)
 
 
 def _colormap() -> Any:

@@ -31,14 +31,13 @@ from __future__ import annotations
 import logging
 import os
 import re
-import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import atomic_write_text
+from fvvgraph._io import atomic_write_text, read_toml
 from fvvgraph.detector._filestorage import read_filestorage
 from fvvgraph.detector.cameras import Camera, CameraSet, matrix_to_rodrigues, rodrigues_to_matrix
 from fvvgraph.errors import InputError, input_error
@@ -140,12 +139,7 @@ def write_calibration_toml(path: PathLike, cameras: Iterable[Camera]) -> Path:
 
 
 def _read_toml(path: Path) -> list[Camera]:
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise input_error(path, f"not valid TOML ({exc})") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise input_error(path, f"cannot read as UTF-8 text ({exc})") from exc
+    document = read_toml(path)
     cameras = []
     for section, table in document.items():
         if not isinstance(table, dict) or section == "metadata" or "matrix" not in table:

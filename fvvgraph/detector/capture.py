@@ -32,6 +32,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from fvvgraph._io import read_toml
 from fvvgraph.conventions import DEFAULT_FPS
 from fvvgraph.detector.calibration import CALIBRATION_SUFFIXES, read_calibration
 from fvvgraph.detector.cameras import CameraSet
@@ -190,12 +191,7 @@ def _read_settings(path: Path) -> dict[str, Any]:
     settings: dict[str, Any] = {"up": "auto", "fps": DEFAULT_FPS, "layout": None}
     if not path.is_file():
         return settings
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise input_error(path, f"cannot read as UTF-8 text ({exc})") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise input_error(path, f"not valid TOML ({exc})") from exc
+    document = read_toml(path)
     unknown = sorted(set(document) - set(_CAPTURE_KEYS))
     if unknown:
         # other tools may add their own keys: say so, but do not refuse the capture

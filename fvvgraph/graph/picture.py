@@ -8,13 +8,12 @@ backend only (no display needed); matplotlib is imported inside the function.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import atomic_path
 from fvvgraph.graph.model import TRANSITION, MotionGraph
+from fvvgraph.plots import new_figure, save_figure
 
 __all__ = ["draw_graph"]
 
@@ -30,12 +29,11 @@ def draw_graph(graph: MotionGraph, path: str | os.PathLike[str] | None = None, *
     Returns the ``matplotlib.figure.Figure``.
     """
     from matplotlib.collections import LineCollection
-    from matplotlib.figure import Figure
 
     clips = graph.clips
     rows = {c.name: k for k, c in enumerate(clips)}
     labels = list(graph.labels)
-    fig = Figure(figsize=(10, max(2.5, 0.28 * len(clips) + 1.2)), dpi=dpi)
+    fig = new_figure(10, max(2.5, 0.28 * len(clips) + 1.2), dpi=dpi)
     ax = fig.add_subplot()
     from matplotlib import colormaps
 
@@ -74,7 +72,5 @@ def draw_graph(graph: MotionGraph, path: str | os.PathLike[str] | None = None, *
                           f"{graph.n_frames} of {graph.captured_frames} frames kept", fontsize=9)
     fig.tight_layout()
     if path is not None:
-        target = Path(path)
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format=target.suffix.lstrip(".") or "png")
+        save_figure(fig, path)
     return fig

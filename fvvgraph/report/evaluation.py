@@ -27,6 +27,7 @@ __all__ = [
 
 #: The paper's means (Table 1): self-similarity and all pairs.
 PAPER_AUC = {"self_auc_mean": 0.988, "all_pairs_auc_mean": 0.972}
+_PAPER_SELF, _PAPER_ALL = (f"{PAPER_AUC[k]:g}" for k in ("self_auc_mean", "all_pairs_auc_mean"))
 #: The paper's Table 1 by kind pair (``None``: blank).
 PAPER_TABLE: dict[tuple[str, str], float | None] = {
     ("walk_forward", "walk_forward"): 0.980,
@@ -129,8 +130,8 @@ def table_markdown(ev: Evaluation) -> str:
         lines += [
             f"## preset `{preset}`",
             "",
-            f"mean self-similarity AUC **{_cell(self_mean)}** (paper 0.988), "
-            f"mean all-pairs AUC **{_cell(all_mean)}** (paper 0.972)",
+            f"mean self-similarity AUC **{_cell(self_mean)}** (paper {_PAPER_SELF}), "
+            f"mean all-pairs AUC **{_cell(all_mean)}** (paper {_PAPER_ALL})",
             "",
             "| " + " | ".join(header) + " |",
             "|" + "---|" * len(header),
@@ -172,8 +173,8 @@ def table_html(ev: Evaluation) -> str:
         all_mean = mean_auc(ev.auc[preset], self_only=False)
         parts.append(
             f"<h2>preset {html.escape(preset)}</h2><p>mean self-similarity AUC "
-            f"<b>{_cell(self_mean)}</b> (paper 0.988), mean all-pairs AUC "
-            f"<b>{_cell(all_mean)}</b> (paper 0.972)</p><table><tr><th>clip</th>"
+            f"<b>{_cell(self_mean)}</b> (paper {_PAPER_SELF}), mean all-pairs AUC "
+            f"<b>{_cell(all_mean)}</b> (paper {_PAPER_ALL})</p><table><tr><th>clip</th>"
         )
         parts += [f"<th>{html.escape(c)}</th>" for c in ev.clips]
         parts.append("</tr>")

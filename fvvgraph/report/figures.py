@@ -17,25 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import atomic_path
 from fvvgraph.detector.evaluate import Evaluation
+from fvvgraph.plots import new_figure, save_figure
+from fvvgraph.report.evaluation import PAPER_AUC
 
 __all__ = ["write_figures"]
 
 
 def _figure(width: float, height: float) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), dpi=100, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig: Any, path: Path) -> Path:
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    return path
+    return new_figure(width, height, layout="constrained")
 
 
 def _heat(
@@ -96,7 +86,7 @@ def _fig4(ev: Evaluation, folder: Path) -> Path:
         "Self-similarity: temporal ground truth, binary classification, detector (dark = similar)",
         fontsize=11,
     )
-    return _save(fig, folder / "fig4_heatmaps.png")
+    return save_figure(fig, folder / "fig4_heatmaps.png")
 
 
 def _fig5(ev: Evaluation, folder: Path) -> Path:
@@ -129,7 +119,7 @@ def _fig5(ev: Evaluation, folder: Path) -> Path:
             1,
         )
     fig.suptitle(f"Temporal window sweep, {sweep} self-similarity ({preset} preset)", fontsize=11)
-    return _save(fig, folder / "fig5_window_sweep.png")
+    return save_figure(fig, folder / "fig5_window_sweep.png")
 
 
 def _fig6(ev: Evaluation, folder: Path) -> Path:
@@ -157,7 +147,7 @@ def _fig6(ev: Evaluation, folder: Path) -> Path:
         ax.set_title(f"Self-similarity ROC, preset {preset} (t = {get_preset(preset).window})")
         ax.legend(fontsize=7, loc="lower right")
         ax.grid(alpha=0.3)
-    return _save(fig, folder / "fig6_roc.png")
+    return save_figure(fig, folder / "fig6_roc.png")
 
 
 def _noise(ev: Evaluation, folder: Path) -> Path:
@@ -175,14 +165,17 @@ def _noise(ev: Evaluation, folder: Path) -> Path:
         linewidth=1,
         label=f"evaluated level ({ev.config.noise_px:g} px)",
     )
-    ax.axhline(0.988, color="tab:red", linewidth=0.8, alpha=0.6, label="paper self 0.988")
-    ax.axhline(0.972, color="tab:purple", linewidth=0.8, alpha=0.6, label="paper all 0.972")
+    paper_self, paper_all = PAPER_AUC["self_auc_mean"], PAPER_AUC["all_pairs_auc_mean"]
+    ax.axhline(paper_self, color="tab:red", linewidth=0.8, alpha=0.6,
+               label=f"paper self {paper_self:g}")
+    ax.axhline(paper_all, color="tab:purple", linewidth=0.8, alpha=0.6,
+               label=f"paper all {paper_all:g}")
     ax.set_xlabel("2D noise sigma at the reference apparent height (px)")
     ax.set_ylabel("mean AUC")
     ax.set_title("AUC against 2D detection noise")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    return _save(fig, folder / "auc_vs_noise.png")
+    return save_figure(fig, folder / "auc_vs_noise.png")
 
 
 def _window_auc(ev: Evaluation, folder: Path) -> Path:
@@ -203,7 +196,7 @@ def _window_auc(ev: Evaluation, folder: Path) -> Path:
     ax.set_title("AUC against the temporal window")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    return _save(fig, folder / "auc_vs_window.png")
+    return save_figure(fig, folder / "auc_vs_window.png")
 
 
 def write_figures(ev: Evaluation, folder: Path) -> list[Path]:

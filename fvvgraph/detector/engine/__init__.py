@@ -13,31 +13,22 @@ Names are imported lazily (``import fvvgraph`` stays light).
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
-    "EngineResult": "fvvgraph.detector.engine.search",
-    "EngineStats": "fvvgraph.detector.engine.search",
-    "KERNELS": "fvvgraph.detector.engine.search",
-    "find_match_points_fast": "fvvgraph.detector.engine.search",
-    "run_engine": "fvvgraph.detector.engine.search",
-    "FrameFeatures": "fvvgraph.detector.engine.features",
-    "frame_features": "fvvgraph.detector.engine.features",
-    "ExactScorer": "fvvgraph.detector.engine.exact",
-    "block_lower_bound": "fvvgraph.detector.engine.bounds",
-    "MatchLibrary": "fvvgraph.detector.engine.library",
-    "dask_runner": "fvvgraph.detector.engine.distributed",
+    "EngineResult": "search",
+    "EngineStats": "search",
+    "KERNELS": "search",
+    "find_match_points_fast": "search",
+    "run_engine": "search",
+    "FrameFeatures": "features",
+    "frame_features": "features",
+    "ExactScorer": "exact",
+    "block_lower_bound": "bounds",
+    "MatchLibrary": "library",
+    "dask_runner": "distributed",
 }
 
 __all__ = sorted(_LAZY)
 
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'fvvgraph.detector.engine' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -184,30 +184,33 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
             out[m], degen[m] = cell_masked(ca, va, ra, ii[m], cb, vb, rb, jj[m], floor, rescale)
 
     @jit
-    def cells_complete(ca, ra, ii, cb, rb, jj, out, degen):  # pragma: no cover
-        # cells() for frames with every joint: block_complete's formula, one cell at a time
-        # (no masks, no translation: the features are centred), about twice as fast.
+    def cell_complete(ca, ra, i, cb, rb, j):  # pragma: no cover
+        # block_complete's formula for one cell of frames with every joint (no masks, no
+        # translation: the features are centred): (score, degenerate).
         n_joints = ca.shape[1]
+        big_a = big_b = g = 0.0
+        for k in range(n_joints):
+            ax, az = ca[0, k, i], ca[2, k, i]
+            bx, bz = cb[0, k, j], cb[2, k, j]
+            big_a += ax * bx + az * bz
+            big_b += ax * bz - az * bx
+            g += ra[k, i] * rb[k, j]
+        r = np.sqrt(big_a * big_a + big_b * big_b)
+        c, s = (big_a / r, big_b / r) if r > 0.0 else (1.0, 0.0)
+        total = 0.0
+        for k in range(n_joints):
+            bx, bz = cb[0, k, j], cb[2, k, j]
+            dx = ca[0, k, i] - (c * bx + s * bz)
+            dz = ca[2, k, i] - (c * bz - s * bx)
+            dy = ca[1, k, i] - cb[1, k, j]
+            total += np.sqrt(dx * dx + dy * dy + dz * dz)
+        return total, g > 0.0 and r <= 1e-4 * g
+
+    @jit
+    def cells_complete(ca, ra, ii, cb, rb, jj, out, degen):  # pragma: no cover
+        # cells() for frames with every joint, about twice as fast.
         for m in range(ii.shape[0]):
-            i, j = ii[m], jj[m]
-            big_a = big_b = g = 0.0
-            for k in range(n_joints):
-                ax, az = ca[0, k, i], ca[2, k, i]
-                bx, bz = cb[0, k, j], cb[2, k, j]
-                big_a += ax * bx + az * bz
-                big_b += ax * bz - az * bx
-                g += ra[k, i] * rb[k, j]
-            r = np.sqrt(big_a * big_a + big_b * big_b)
-            c, s = (big_a / r, big_b / r) if r > 0.0 else (1.0, 0.0)
-            degen[m] = g > 0.0 and r <= 1e-4 * g
-            total = 0.0
-            for k in range(n_joints):
-                bx, bz = cb[0, k, j], cb[2, k, j]
-                dx = ca[0, k, i] - (c * bx + s * bz)
-                dz = ca[2, k, i] - (c * bz - s * bx)
-                dy = ca[1, k, i] - cb[1, k, j]
-                total += np.sqrt(dx * dx + dy * dy + dz * dz)
-            out[m] = total
+            out[m], degen[m] = cell_complete(ca, ra, ii[m], cb, rb, jj[m])
 
     @fast
     def ring_filter(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co):  # pragma: no cover
@@ -293,4 +296,5 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
         return n_cand, n_below, n_band, n_match, n_best
 
     return {"block_complete": block_complete, "block_masked": block_masked, "cells": cells,
-            "cells_complete": cells_complete, "ring_filter": ring_filter, "scan": scan}
+            "cell_complete": cell_complete, "cells_complete": cells_complete,
+            "ring_filter": ring_filter, "scan": scan}

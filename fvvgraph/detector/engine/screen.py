@@ -64,6 +64,10 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
     """The numba kernels of the two steps, compiled on first use (cached on disk by numba)."""
     import numba
 
+    from fvvgraph.detector.engine.kernel import compiled_kernels
+
+    # The double kernel's one-cell formula, for the refinement (taps64).
+    cell_complete = compiled_kernels()["cell_complete"]
     # No approximate functions ('afn'): square roots stay correctly rounded, as the error
     # budget assumes; contraction and reassociation are inside it.
     fast = numba.njit(nogil=True, cache=True, boundscheck=False,
@@ -369,7 +373,6 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
         # once (done marks those scored). degen marks ill-conditioned yaws, for the caller to
         # rescore exactly; returns how many new taps are degenerate. The double kernel's
         # formula, one cell at a time.
-        n_joints = ca.shape[1]
         n_degen = 0
         for m in range(ii.shape[0]):
             for s in range(-window, window + 1):
@@ -382,30 +385,10 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
                 if done[bi, bj]:
                     continue
                 done[bi, bj] = True
-                big_a = big_b = g = 0.0
-                for k in range(n_joints):
-                    ax, az = ca[0, k, i], ca[2, k, i]
-                    bx, bz = cb[0, k, j], cb[2, k, j]
-                    big_a += ax * bx + az * bz
-                    big_b += ax * bz - az * bx
-                    g += ra[k, i] * rb[k, j]
-                r = np.sqrt(big_a * big_a + big_b * big_b)
-                if r > 0.0:
-                    c = big_a / r
-                    sn = big_b / r
-                else:
-                    c = 1.0
-                    sn = 0.0
-                if g > 0.0 and r <= 1e-4 * g:
+                total, bad = cell_complete(ca, ra, i, cb, rb, j)
+                if bad:
                     degen[bi, bj] = True
                     n_degen += 1
-                total = 0.0
-                for k in range(n_joints):
-                    bx, bz = cb[0, k, j], cb[2, k, j]
-                    dx = ca[0, k, i] - (c * bx + sn * bz)
-                    dz = ca[2, k, i] - (c * bz - sn * bx)
-                    dy = ca[1, k, i] - cb[1, k, j]
-                    total += np.sqrt(dx * dx + dy * dy + dz * dz)
                 static[bi, bj] = total
         return n_degen
 
