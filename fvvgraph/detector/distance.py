@@ -18,6 +18,12 @@ import numpy as np
 
 from fvvgraph.clip import Clip
 from fvvgraph.detector.align import check_translation
+from fvvgraph.detector.canonical import (
+    DEGENERATE_RATIO,
+    MIN_JOINTS,
+    CanonicalScorer,
+    centre_frames,
+)
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import InputError
 
@@ -36,8 +42,6 @@ log = logging.getLogger(__name__)
 TILE_BYTES = 8 * 2**20
 # Temporaries of shape (J, ti, tj) alive at once inside a tile.
 _TEMPORARIES = 4
-# A pair needs this many joints present in both frames to be scored at all.
-_MIN_JOINTS = 3
 
 
 def per_joint_mm(score: np.ndarray | float, n_joints: int) -> np.ndarray:
@@ -60,27 +64,16 @@ def _positions(x: Clip | np.ndarray, label: str) -> tuple[np.ndarray, str, Any]:
     return pos, where, layout
 
 
-def _prepare(pos: np.ndarray, centre_height: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Joints-first coordinates ``(3, J, F)`` with missing joints 0, and the mask ``(J, F)``.
-
-    Each frame is moved by its own centroid first (height too only if ``centre_height``): the
-    score does not change, and the cross sums lose no precision far from the origin.
-    """
-    valid = ~np.isnan(pos).any(axis=2)
-    filled = np.where(valid[..., None], pos, 0.0)
-    count = valid.sum(axis=1)
-    centre = filled.sum(axis=1) / np.maximum(count, 1)[:, None]
-    if not centre_height:
-        centre[:, 1] = 0.0
-    filled = np.where(valid[..., None], filled - centre[:, None, :], 0.0)
-    return np.ascontiguousarray(filled.transpose(2, 1, 0)), np.ascontiguousarray(valid.T)
-
-
 def _tile(
     a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, *, floor: bool,
     rescale: bool, complete: bool,
 ) -> np.ndarray:
-    """Scores of one tile: ``a (3, J, ti)``, ``b (3, J, tj)``, masks ``(J, t)`` -> ``(ti, tj)``."""
+    """Scores of one tile: ``a (3, J, ti)``, ``b (3, J, tj)``, masks ``(J, t)`` -> ``(ti, tj)``.
+
+    Cells whose yaw is ill-conditioned (:data:`~fvvgraph.detector.canonical.DEGENERATE_RATIO`)
+    get their canonical score: rounding could turn their yaw by far more than the tolerance
+    the decisions allow for.
+    """
     n_joints = a.shape[1]
     ax, ay, az = a
     bx, by, bz = b
@@ -95,6 +88,11 @@ def _tile(
         sin_term = ax.T @ bz - az.T @ bx - (sax * sbz - saz * sbx) * inv_n
         yaw = np.arctan2(sin_term, cos_term)
         c, s = np.cos(yaw), np.sin(yaw)
+        # The moments' magnitude: radii are 0 at missing joints, so this sums over the joints
+        # common to both frames.
+        magnitude = np.hypot(ax, az).T @ np.hypot(bx, bz)
+        degenerate = (magnitude > 0) & (np.hypot(cos_term, sin_term)
+                                        <= DEGENERATE_RATIO * magnitude)
         # Translation T = c_a - R c_b of the pair's own centroids (0 when both frames are
         # complete: they were centred beforehand).
         tx = (sax - c * sbx - s * sbz) * inv_n
@@ -128,15 +126,18 @@ def _tile(
     if rescale:
         with np.errstate(invalid="ignore", divide="ignore"):
             score *= n_joints * inv_n
-    score[n < _MIN_JOINTS] = np.nan
+    score[n < MIN_JOINTS] = np.nan
+    rows, cols = np.nonzero(degenerate & (n >= MIN_JOINTS))
+    if rows.size:
+        score[rows, cols] = CanonicalScorer(a, va, b, vb, floor=floor,
+                                            rescale=rescale).static(rows, cols)
     return score
 
 
 def tile_side(n_joints: int, tile_bytes: int = TILE_BYTES) -> int:
     """Side (frames) of the square tiles :func:`frame_distances` scores at once.
 
-    Tiles start at multiples of the side, from frame 0 of both clips; a faster engine that must
-    reproduce these scores bit for bit needs the same grid (BLAS sums depend on a tile's shape).
+    Tiles start at multiples of the side, from frame 0 of both clips.
     """
     return max(1, int(np.sqrt(tile_bytes / (8 * _TEMPORARIES * n_joints))))
 
@@ -153,22 +154,25 @@ def prepare_frames(positions: np.ndarray, alignment: str) -> tuple[np.ndarray, n
     -------
     coords : (3, J, F) float64, metres
         Each frame moved by its own centroid (height too for ``"centroid"``); missing joints 0.
+        Canonical (:func:`~fvvgraph.detector.canonical.centre_frames`): the same bits on every
+        machine.
     valid : (J, F) bool
     """
     floor = check_translation(alignment) == "floor"
-    return _prepare(np.asarray(positions, dtype=np.float64), centre_height=not floor)
+    return centre_frames(positions, centre_height=not floor)
 
 
 def score_tile(
     a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, *, floor: bool,
     rescale: bool, complete: bool,
 ) -> np.ndarray:
-    """The static scores of one tile exactly as :func:`frame_distances` computes them.
+    """The static scores of a block of frame pairs, as :func:`frame_distances` computes them.
 
     ``a (3, J, ti)`` and ``b (3, J, tj)`` are slices of :func:`prepare_frames` coordinates,
-    ``va``, ``vb`` their masks; ``complete`` must be the flag of the :func:`frame_distances`
-    tile the cells belong to (whether all of its frames have every joint). Returns
-    ``(ti, tj)`` float64, metres summed over joints, NaN below 3 common joints.
+    ``va``, ``vb`` their masks; ``complete`` only if every frame of both has every joint.
+    Returns ``(ti, tj)`` float64, metres summed over joints, NaN below 3 common joints: within
+    :func:`~fvvgraph.detector.canonical.score_tolerance` of the canonical scores (BLAS sums in
+    an order that depends on the CPU and on the block's shape).
     """
     return _tile(a, va, b, vb, floor=floor, rescale=rescale, complete=complete)
 
@@ -207,12 +211,16 @@ def frame_distances(
     progress : callable, optional
         Called with the number of frame pairs just scored (``Fa * Fb`` in all).
     tile_bytes : int
-        Memory budget of one tile's temporaries (default 8 MiB: fastest here, cache-sized).
+        Memory budget of one tile's temporaries (default 8 MiB: about a core's cache).
 
     Returns
     -------
     (Fa, Fb) float64, metres summed over joints
-        NaN for pairs with fewer than 3 joints in common.
+        NaN for pairs with fewer than 3 joints in common. Within
+        :func:`~fvvgraph.detector.canonical.score_tolerance` of the canonical scores
+        (:class:`~fvvgraph.detector.canonical.CanonicalScorer`), the last bits depending on
+        the machine's BLAS; decisions on these values go through
+        :mod:`fvvgraph.detector.decision`.
 
     Raises
     ------
@@ -235,8 +243,8 @@ def frame_distances(
             f"'{layout_a.name}'; clips compared must share one joint layout"
         )
     floor = translation == "floor"
-    ca, ma = _prepare(pa, centre_height=not floor)
-    cb, mb = (ca, ma) if symmetric else _prepare(pb, centre_height=not floor)
+    ca, ma = centre_frames(pa, centre_height=not floor)
+    cb, mb = (ca, ma) if symmetric else centre_frames(pb, centre_height=not floor)
     n_joints, fa, fb = pa.shape[1], pa.shape[0], pb.shape[0]
     side = tile_side(n_joints, tile_bytes)
     out = np.empty((fa, fb))

@@ -15,12 +15,21 @@ of clips ``(a, b)``, ``a <= b`` in input order, each clip with itself included:
    quantile is taken over the candidate cells of every pair compared.
 4. **Match points**: candidates with ``S_w(i, j) <= threshold`` and, with ``local_minima``, no
    finite 8-neighbour lower than them (``S_w(i, j) <= S_w(n)``; ties are all kept, neighbours in
-   the trivial band count, NaN neighbours do not).
+   the trivial band count, NaN neighbours do not); a cell whose temporal window the matrix edge
+   cuts short must also be a minimum when its neighbours are scored with the same taps.
 5. Ordered by ``(a, b, i, j)``. Each carries the yaw-only transform (:func:`yaw_align` of those
    two frames alone, the preset's translation model) carrying ``b[j]`` onto ``a[i]``.
 
 A pair's **best** cell is its lowest candidate (first in ``(i, j)`` order on ties), whatever the
 threshold — the paper's Table 2.
+
+**On every machine the same.** Every comparison above (and the quantile's order statistics) is
+made on the *canonical* scores of :mod:`fvvgraph.detector.canonical`, computed in one fixed
+order of IEEE-754 operations; matrices computed by BLAS decide only where they are clearly on
+one side, and the rest is settled by :mod:`fvvgraph.detector.decision`. Scores are recorded
+rounded to 1 µm (summed over joints), transforms canonically. So the same clips give the same
+match points and the same file on any x86-64 or ARM64 machine, whichever SIMD kernels numpy,
+OpenBLAS or numba pick there, and the engine (:mod:`fvvgraph.detector.engine`) gives them too.
 """
 
 from __future__ import annotations
@@ -32,9 +41,26 @@ from dataclasses import dataclass
 import numpy as np
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.align import yaw_align_frames
-from fvvgraph.detector.distance import frame_distances, per_joint_mm
+from fvvgraph.detector.canonical import (
+    CanonicalScorer,
+    canonical_transforms,
+    frame_extent,
+    score_tolerance,
+)
+from fvvgraph.detector.decision import (
+    NEIGHBOURS,
+    SCORE_DECIMALS,
+    band_order_statistic,
+    border_minima,
+    minimum_tests,
+    quantile_from_order_statistics,
+    round_scores,
+    settle_best,
+    settle_matches,
+)
+from fvvgraph.detector.distance import frame_distances, per_joint_mm, prepare_frames
 from fvvgraph.detector.matchfile import (
+    MATCH_COLUMNS,
     BestMatch,
     ClipInfo,
     MatchSet,
@@ -273,7 +299,8 @@ def match_points_from_matrices(
 
     ``matrices`` is the output of :func:`filtered_matrices` for the same ``clips``, ``preset``
     and ``window`` (recorded in the parameters as given); :func:`find_match_points` is
-    ``filtered_matrices`` followed by this.
+    ``filtered_matrices`` followed by this. Their values decide where they are clear; every
+    closer decision is settled with canonical scores (:mod:`fvvgraph.detector.decision`).
     """
     clips = _check_clips(clips)
     p = get_preset(preset)
@@ -283,29 +310,118 @@ def match_points_from_matrices(
     if [(a, b) for a, b, _ in matrices] != expected:
         raise InputError(f"match points: expected matrices for the pairs {expected}")
     n_joints = clips[0].n_joints
+    frames = [_PairFrames.of(c, p) for c in clips]
+    exact = [frames[a].scorer(frames[b], p, t) for a, b, _ in matrices]
+    tols = [frames[a].tolerance(frames[b]) for a, b, _ in matrices]
     masks = [candidate_mask(m, a == b, p.self_exclusion, take_offset(clips[a], clips[b]))
              for a, b, m in matrices]
-    cut = thr.metres(n_joints, [m[k] for (_, _, m), k in zip(matrices, masks, strict=True)])
-    columns: dict[str, list[np.ndarray]] = {k: [] for k in
-                                            ("a", "i", "b", "j", "score", "yaw", "offset_x",
-                                             "offset_z")}
+    if thr.kind == "quantile":
+        cut = _quantile(thr.value, [m[k] for (_, _, m), k in zip(matrices, masks, strict=True)],
+                        [np.flatnonzero(k) for k in masks], exact, max(tols, default=0.0))
+    else:
+        cut = thr.metres(n_joints)
+    columns: dict[str, list[np.ndarray]] = {k: [] for k in MATCH_COLUMNS}
     pairs = []
-    for (a, b, scores), cand in zip(matrices, masks, strict=True):
+    for k, (a, b, scores) in enumerate(matrices):
+        cand, tol, pair_exact = masks[k], tols[k], exact[k]
+        fb = scores.shape[1]
+        flat = np.flatnonzero(cand)
+        values = scores.ravel()[flat]
         best = None
-        if cand.any():
-            flat = int(np.argmin(np.where(cand, scores, np.inf)))
-            bi, bj = divmod(flat, scores.shape[1])
-            best = BestMatch(bi, bj, float(scores[bi, bj]),
-                             float(per_joint_mm(scores[bi, bj], n_joints)))
-        hit = cand & (scores <= cut)
+        found = settle_best(flat, values, tol, pair_exact)
+        if found is not None:
+            score = float(np.round(found[1], SCORE_DECIMALS))
+            best = BestMatch(found[0] // fb, found[0] % fb, score,
+                             float(per_joint_mm(score, n_joints)))
+        possible = values <= cut + tol
+        cells, values = flat[possible], values[possible]
+        ties = np.zeros(cells.size, dtype=np.uint8)
         if p.local_minima:
-            hit &= local_minima_mask(scores)
-        ii, jj = np.nonzero(hit)  # row-major: ordered by (i, j)
-        yaw, offset = yaw_align_frames(clips[a].positions, clips[b].positions, ii, jj,
-                                       translation=p.alignment)
-        add_pair_columns(columns, a, b, ii, jj, scores[ii, jj], yaw, offset)
+            not_min, ties = minimum_tests(values, _neighbours(scores, cells), tol)
+            cells, values, ties = cells[~not_min], values[~not_min], ties[~not_min]
+        cells, values, settled = settle_matches(scores.shape, cells, values, ties, cut, tol,
+                                                p.local_minima, pair_exact)
+        if p.local_minima:
+            edge_ok = border_minima(frames[a].canonical(frames[b], p), cells, t)
+            cells, values, settled = cells[edge_ok], values[edge_ok], settled[edge_ok]
+        written = round_scores(values, tol, settled, _at(pair_exact, cells))
+        ii, jj = cells // fb, cells % fb
+        yaw, offset = canonical_transforms(clips[a].positions, clips[b].positions, ii, jj,
+                                           floor=p.alignment == "floor")
+        add_pair_columns(columns, a, b, ii, jj, written, yaw, offset)
         pairs.append(PairSummary(a, b, int(ii.size), best))
     return assemble_match_set(clips, p, t, thr, cut, pairs, columns)
+
+
+@dataclass(frozen=True, eq=False)
+class _PairFrames:
+    """One clip's canonical coordinates (:func:`prepare_frames`) and error scale."""
+
+    coords: np.ndarray
+    valid: np.ndarray
+    extent: float
+    complete: bool
+
+    @classmethod
+    def of(cls, clip: Clip, p: Preset) -> _PairFrames:
+        coords, valid = prepare_frames(clip.positions, p.alignment)
+        return cls(coords, valid, frame_extent(coords), bool(valid.all()))
+
+    def canonical(self, other: _PairFrames, p: Preset) -> CanonicalScorer:
+        return CanonicalScorer(self.coords, self.valid, other.coords, other.valid,
+                               floor=p.alignment == "floor",
+                               rescale=p.missing_joints == "rescale")
+
+    def scorer(self, other: _PairFrames, p: Preset,
+               window: int) -> Callable[[np.ndarray], np.ndarray]:
+        """Canonical filtered scores of flat cells of this clip (rows) against ``other``."""
+        canonical = self.canonical(other, p)
+        fb = other.coords.shape[2]
+        return lambda cells: canonical.filtered(cells // fb, cells % fb, window)
+
+    def tolerance(self, other: _PairFrames) -> float:
+        return score_tolerance(self.extent, other.extent, self.coords.shape[1],
+                               not (self.complete and other.complete))
+
+
+def _at(exact: Callable[[np.ndarray], np.ndarray],
+        cells: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """``exact`` of ``cells[idx]`` for indices ``idx``."""
+    return lambda idx: exact(cells[idx])
+
+
+def _neighbours(scores: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """``(n, 8)`` filtered scores of each flat cell's neighbours (:data:`NEIGHBOURS` order;
+    inf outside the matrix or where NaN)."""
+    cols = scores.shape[1]
+    padded = np.pad(np.where(np.isnan(scores), np.inf, scores), 1, constant_values=np.inf)
+    ii, jj = cells // cols + 1, cells % cols + 1
+    return np.stack([padded[ii + di, jj + dj] for di, dj in NEIGHBOURS], axis=1)
+
+
+def _quantile(q: float, values: Sequence[np.ndarray], cells: Sequence[np.ndarray],
+              exact: Sequence[Callable[[np.ndarray], np.ndarray]], tol: float) -> float:
+    """numpy's ``"linear"`` quantile of the canonical values of every candidate of every pair,
+    from the fast ``values`` (within ``tol``) and canonical look-ups of the near-ties."""
+    band = np.concatenate([np.ravel(v) for v in values]) if values else np.empty(0)
+    if not band.size:
+        return float("nan")
+    pair_of = np.concatenate([np.full(c.size, k, np.int64) for k, c in enumerate(cells)])
+    cell_of = np.concatenate(cells)
+
+    def canonical(idx: np.ndarray) -> np.ndarray:
+        out = np.empty(idx.size)
+        for pair in np.unique(pair_of[idx]).tolist():
+            sel = pair_of[idx] == pair
+            out[sel] = exact[pair](cell_of[idx][sel])
+        return out
+
+    def order_statistic(rank: int) -> float:
+        # The band is every candidate, so every rank lies in it.
+        value = band_order_statistic(rank, 0, band, tol, canonical)
+        return float("nan") if value is None else value
+
+    return quantile_from_order_statistics(band.size, q, order_statistic)
 
 
 def add_pair_columns(columns: dict[str, list[np.ndarray]], a: int, b: int, ii: np.ndarray,

@@ -16,6 +16,7 @@ from numpy.testing import assert_allclose
 
 from fvvgraph.clip import Clip
 from fvvgraph.detector.align import apply_yaw
+from fvvgraph.detector.distance import frame_distances
 from fvvgraph.detector.matchpoints import (
     MatchSet,
     Threshold,
@@ -116,17 +117,43 @@ def test_candidate_mask_excludes_the_trivial_band() -> None:
     assert candidate_mask(s, same_clip=False, self_exclusion=1).sum() == 24
 
 
+def _same_taps_minimum(static: np.ndarray, i: int, j: int, window: int) -> bool:
+    """Whether (i, j) is a minimum when every neighbour is averaged over (i, j)'s own taps."""
+    rows, cols = static.shape
+    taps = [t for t in range(-window, window + 1) if 0 <= i + t < rows and 0 <= j + t < cols]
+
+    def mean(r: int, c: int) -> float:
+        values = [static[r + t, c + t] for t in taps
+                  if 0 <= r + t < rows and 0 <= c + t < cols and not np.isnan(static[r + t, c + t])]
+        return float(np.mean(values)) if values else np.nan
+
+    centre = mean(i, j)
+    return all(not mean(i + di, j + dj) < centre
+               for di in (-1, 0, 1) for dj in (-1, 0, 1)
+               if (di or dj) and 0 <= i + di < rows and 0 <= j + dj < cols)
+
+
 def _reference(clips: list[Clip], preset: Preset, cut: float) -> list[tuple[int, int, int, int]]:
     """The module docstring's definition, cell by cell."""
     out = []
+    t = preset.window
     for a, b, s in filtered_matrices(clips, preset):
+        static = frame_distances(clips[a], clips[a] if a == b else clips[b], preset)
         minima = _brute_minima(s)
-        for i in range(s.shape[0]):
-            for j in range(s.shape[1]):
+        rows, cols = s.shape
+        for i in range(rows):
+            for j in range(cols):
                 if np.isnan(s[i, j]) or (a == b and j - i <= preset.self_exclusion):
                     continue
-                if s[i, j] <= cut and (minima[i, j] or not preset.local_minima):
-                    out.append((a, b, i, j))
+                if s[i, j] > cut:
+                    continue
+                if preset.local_minima:
+                    if not minima[i, j]:
+                        continue
+                    cut_short = min(i, j) < t or i + t >= rows or j + t >= cols
+                    if cut_short and not _same_taps_minimum(static, i, j, t):
+                        continue
+                out.append((a, b, i, j))
     return out
 
 
@@ -179,7 +206,9 @@ def test_best_is_lowest_outside_the_band(rng: np.random.Generator) -> None:
     band = candidate_mask(s, True, get_preset("paper").self_exclusion)
     best = ms.pairs[0].best
     assert best is not None
-    assert best.score == s[band].min() == s[best.i, best.j]
+    lowest = np.unravel_index(np.argmin(np.where(band, s, np.inf)), s.shape)
+    assert (best.i, best.j) == lowest
+    assert best.score == np.round(s[lowest], 6)  # scores are written to 1 µm
     assert best.j - best.i > 10
     assert_allclose(best.score_per_joint_mm, best.score / 6 * 1000)
 

@@ -1,10 +1,12 @@
-"""Merging tile results and taking the final decisions exactly.
+"""Merging tile results and taking the final decisions, the same on every machine.
 
-Tiles report values within a tolerance ``tol`` of the direct path's (0 with the numpy kernel).
-Here each decision is either certain at that margin or settled with bit-identical scores from
-:class:`~fvvgraph.detector.engine.exact.ExactScorer`: the quantile's order statistics, cells
-within ``tol`` of the threshold, local minima with a near-tied neighbour, and each pair's best
-cell (whose score is always recomputed exactly).
+Tiles report values within a tolerance ``tol`` of the canonical scores. Here each decision is
+either certain at that margin or settled with canonical scores from
+:class:`~fvvgraph.detector.engine.exact.ExactScorer`, by the rule of
+:mod:`fvvgraph.detector.decision` the direct path follows too: the quantile's order
+statistics, cells within ``tol`` of the threshold, local minima with a near-tied neighbour or
+a window cut short by the matrix edge, each pair's best cell (whose score is always canonical)
+and the written scores' rounding.
 """
 
 from __future__ import annotations
@@ -15,24 +17,28 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.align import yaw_align_frames
-from fvvgraph.detector.distance import per_joint_mm
-from fvvgraph.detector.engine.exact import ExactScorer
-from fvvgraph.detector.engine.threshold import (
+from fvvgraph.detector.canonical import canonical_transforms
+from fvvgraph.detector.decision import (
+    SCORE_DECIMALS,
     band_order_statistic,
+    border_minima,
     quantile_from_order_statistics,
     quantile_ranks,
+    round_scores,
+    settle_best,
+    settle_matches,
 )
+from fvvgraph.detector.distance import per_joint_mm
+from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.tiles import PairJob, Settings, TileResult, filtered_cells
-from fvvgraph.detector.matchfile import BestMatch, MatchSet, PairSummary
+from fvvgraph.detector.matchfile import MATCH_COLUMNS, BestMatch, MatchSet, PairSummary
 from fvvgraph.detector.matchpoints import Threshold, add_pair_columns, assemble_match_set
 from fvvgraph.detector.presets import Preset
 
 __all__ = ["Accumulator", "build_matchset", "resolve_quantile"]
 
-# Matches whose transforms are computed at once: ~40 MB of temporaries with 22 joints.
+# Matches whose transforms are computed at once per thread.
 _CHUNK = 20_000
-_OFFSETS = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj])
 
 
 class Accumulator:
@@ -83,7 +89,7 @@ class Accumulator:
         return self._scorers[pair]
 
     def exact(self, pair: int, cells: np.ndarray) -> np.ndarray:
-        """Bit-identical filtered scores of flat cells of one pair."""
+        """Canonical filtered scores of flat cells of one pair."""
         fb = self.jobs[pair].fb.n_frames
         return self.scorer(pair).filtered(cells // fb, cells % fb, self.s.window)
 
@@ -95,7 +101,8 @@ class Accumulator:
 
 
 def resolve_quantile(acc: Accumulator, q: float) -> float | None:
-    """The quantile threshold exactly, or None when the band missed it (run wider)."""
+    """The quantile threshold of the canonical values, or None when the band missed it (run
+    wider)."""
     n = acc.n_candidates
     if n == 0:
         return float("nan")
@@ -134,80 +141,48 @@ def _best(acc: Accumulator, pair: int, n_joints: int) -> BestMatch | None:
     job = acc.jobs[pair]
     cells = np.concatenate([r.best_cells for r in results])
     values = np.concatenate([r.best_values for r in results])
-    near = values <= values.min() + 2 * job.tol
-    cells, values = cells[near], values[near]
-    if job.tol > 0 and cells.size > 1:
-        values = acc.exact(pair, cells)
-    # Lowest score, first in (i, j) order on ties, like numpy.argmin over the matrix.
-    cell = int(cells[np.lexsort((cells, values))[0]])
-    score = float(acc.exact(pair, np.array([cell]))[0])
-    bi, bj = divmod(cell, job.fb.n_frames)
+    found = settle_best(cells, values, job.tol, lambda c: acc.exact(pair, c))
+    if found is None:
+        return None
+    score = float(np.round(found[1], SCORE_DECIMALS))
+    bi, bj = divmod(found[0], job.fb.n_frames)
     return BestMatch(bi, bj, score, float(per_joint_mm(score, n_joints)))
 
 
 def _matches(acc: Accumulator, pair: int, cut: float,
              local_minima: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Flat cells (sorted) and scores of the pair's match points."""
+    """Flat cells (sorted) and written scores of the pair's match points."""
     results = acc.matches[pair]
     if not results or not np.isfinite(cut):
         return np.empty(0, np.int64), np.empty(0)
     job = acc.jobs[pair]
-    cells = np.concatenate([r.match_cells for r in results])
-    values = np.concatenate([r.match_values for r in results])
-    ties = np.concatenate([r.match_ties for r in results])
-    ambiguous = ties != 0
-    keep = (values <= cut - job.tol) & ~ambiguous
-    unsure = np.nonzero(~keep & (values <= cut + job.tol))[0]
-    if unsure.size:
-        # One exact look-up for the unsure cells and their tied neighbours together: exact
-        # scores come from blocks along the diagonals, which the two share.
-        tied = unsure[ambiguous[unsure]] if local_minima else unsure[:0]
-        ni, nj, wanted = _tied_neighbours(job, cells[tied], ties[tied])
-        nb_cells = ni[wanted] * job.fb.n_frames + nj[wanted]
-        uniq, inverse = np.unique(np.concatenate([cells[unsure], nb_cells]),
-                                  return_inverse=True)
-        scores = acc.exact(pair, uniq)[inverse]
-        exact = scores[:unsure.size]
-        values[unsure] = exact
-        ok = exact <= cut
-        if tied.size:
-            nb = np.full(ni.shape, np.inf)
-            nb[wanted] = np.where(np.isnan(scores[unsure.size:]), np.inf, scores[unsure.size:])
-            centre = values[tied]
-            minimum = ~(centre[:, None] > nb).any(axis=1)
-            where = np.searchsorted(unsure, tied)
-            ok[where] &= minimum
-        keep[unsure] = ok
-    order = np.argsort(cells[keep], kind="stable")
-    return cells[keep][order], values[keep][order]
+    shape = (job.fa.n_frames, job.fb.n_frames)
 
+    def exact(cells: np.ndarray) -> np.ndarray:
+        return acc.exact(pair, cells)
 
-def _tied_neighbours(job: PairJob, cells: np.ndarray,
-                     ties: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows and columns ``(n, 8)`` of each cell's neighbours (``_OFFSETS`` order), and which of
-    them are tied (bit k of ``ties``) and inside the matrix: the tiles found every other
-    neighbour certainly higher, so only these need exact scores for a local-minimum test. On
-    footage that repeats, near-ties come by the hundred thousand along diagonals (a cell and
-    the two next along its diagonal, rarely more)."""
-    fa, fb = job.fa.n_frames, job.fb.n_frames
-    ni = (cells // fb)[:, None] + _OFFSETS[:, 0]
-    nj = (cells % fb)[:, None] + _OFFSETS[:, 1]
-    tied = ((ties[:, None] >> np.arange(len(_OFFSETS), dtype=np.uint8)) & 1).astype(bool)
-    return ni, nj, tied & (ni >= 0) & (ni < fa) & (nj >= 0) & (nj < fb)
+    cells, values, settled = settle_matches(
+        shape, np.concatenate([r.match_cells for r in results]),
+        np.concatenate([r.match_values for r in results]),
+        np.concatenate([r.match_ties for r in results]), cut, job.tol, local_minima, exact)
+    if local_minima:
+        keep = border_minima(acc.scorer(pair), cells, acc.s.window)
+        cells, values, settled = cells[keep], values[keep], settled[keep]
+    return cells, round_scores(values, job.tol, settled, lambda idx: exact(cells[idx]))
 
 
 def _transforms(a: Clip, b: Clip, ii: np.ndarray, jj: np.ndarray, alignment: str,
                 workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """``yaw_align`` of each match's two frames (:func:`yaw_align_frames`), in chunks on
-    ``workers`` threads (rows are independent, so the values are the same bits as one call; a
-    paper-preset run has millions of matches, and numpy releases the GIL in its array
-    operations)."""
+    """:func:`~fvvgraph.detector.canonical.canonical_transforms` of each match's two frames, in
+    chunks on ``workers`` threads (rows are independent, so the values are the same bits as
+    one call; a paper-preset run has millions of matches, and numpy releases the GIL in its
+    array operations)."""
     yaw, offset = np.empty(ii.size), np.empty((ii.size, 3))
 
     def chunk(k: int) -> None:
         sl = slice(k, k + _CHUNK)
-        yaw[sl], offset[sl] = yaw_align_frames(a.positions, b.positions, ii[sl], jj[sl],
-                                               translation=alignment)
+        yaw[sl], offset[sl] = canonical_transforms(a.positions, b.positions, ii[sl], jj[sl],
+                                                   floor=alignment == "floor")
 
     starts = range(0, ii.size, _CHUNK)
     if workers > 1 and len(starts) > 1:
@@ -221,11 +196,10 @@ def _transforms(a: Clip, b: Clip, ii: np.ndarray, jj: np.ndarray, alignment: str
 
 def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cut: float,
                    acc: Accumulator, workers: int = 1) -> MatchSet:
-    """The :class:`MatchSet` exactly as ``match_points_from_matrices`` builds it (the match
-    points' transforms on ``workers`` threads)."""
+    """The :class:`MatchSet` as ``match_points_from_matrices`` builds it (the match points'
+    transforms on ``workers`` threads)."""
     n_joints = clips[0].n_joints
-    columns: dict[str, list[np.ndarray]] = {k: [] for k in (
-        "a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")}
+    columns: dict[str, list[np.ndarray]] = {k: [] for k in MATCH_COLUMNS}
     pairs = []
     for k, job in enumerate(acc.jobs):
         a, b = job.a, job.b

@@ -12,14 +12,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fvvgraph.detector.decision import NEIGHBOURS
 from fvvgraph.detector.engine.features import FrameFeatures
 from fvvgraph.detector.engine.kernel import block_tolerance
 from fvvgraph.detector.engine.screen import screen_tolerance
 
 __all__ = ["NEIGHBOURS", "PairJob", "Settings", "Tile", "TileResult"]
 
-#: The 8-neighbourhood of a cell, in the order of the screen's tie bits.
-NEIGHBOURS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
 
 
 @dataclass(frozen=True)
@@ -43,7 +42,7 @@ class Settings:
 @dataclass(frozen=True, eq=False)
 class PairJob:
     """One pair of clips: indices, features (the same object for a clip against itself), the
-    score tolerance of the kernel used (0 for the exact numpy path), ``skip_above``, for two
+    score tolerance of the kernels against canonical scores, ``skip_above``, for two
     clips of one take the offset of ``b`` in ``a``'s timeline
     (:func:`~fvvgraph.detector.matchpoints.take_offset`), and the margin of the
     single-precision screen of complete tiles (:mod:`~fvvgraph.detector.engine.screen`).
@@ -72,8 +71,7 @@ class PairJob:
              take_offset: int | None = None) -> PairJob:
         fb = fa if a == b else fb
         incomplete = not (bool(fa.complete.all()) and bool(fb.complete.all()))
-        tol = 0.0 if kernel == "numpy" else block_tolerance(fa.extent(), fb.extent(),
-                                                            fa.n_joints, incomplete)
+        tol = block_tolerance(fa.extent(), fb.extent(), fa.n_joints, incomplete)
         screen_tol = (np.inf if kernel == "numpy"
                       else screen_tolerance(fa.extent(), fb.extent(), fa.n_joints))
         return cls(a, b, fa, fb, tol, take_offset=None if a == b else take_offset,

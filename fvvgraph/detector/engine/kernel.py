@@ -7,14 +7,15 @@ GIL (``nogil``) so two threads score two tiles at once, and is ~20x faster per c
 The kernel computes the same quantity as :func:`fvvgraph.detector.distance.frame_distances`
 (yaw-only Kabsch, the preset's translation model, missing joints left out, ``J / J_valid``
 rescaling, NaN below 3 common joints), but not bit for bit: its dot products sum in another
-order and it takes ``cos``/``sin`` of the yaw as ``A / r``, ``B / r``. The engine therefore
-treats its values as exact to within ``tolerance`` (see :func:`block_tolerance`) and settles
-every decision closer than that with :mod:`fvvgraph.detector.engine.exact`. A cell whose yaw is
-ill-conditioned (``r`` tiny against the moments' magnitude, so that rounding could move the yaw
-by more than ~4e-10 rad) is flagged ``degenerate`` and recomputed exactly by the caller.
+order and it takes ``cos``/``sin`` of the yaw as ``A / r``, ``B / r``, and the code numba
+generates depends on the CPU. The engine therefore treats its values as canonical to within
+``tolerance`` (see :func:`block_tolerance`) and settles every decision closer than that with
+canonical scores (:mod:`fvvgraph.detector.decision`). A cell whose yaw is ill-conditioned
+(``r <= DEGENERATE_RATIO * g``: rounding could turn the yaw by more than ~4e-10 rad) is flagged
+``degenerate`` and given its canonical score by the caller.
 
-numba is optional (extra ``scale``); without it the engine scores blocks with the exact numpy
-path, which is slower but gives the same match points.
+numba is optional (extra ``scale``); without it the engine scores blocks with numpy, as the
+direct path does, which is slower but gives the same match points.
 """
 
 from __future__ import annotations
@@ -25,25 +26,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DEGENERATE_RATIO", "block_tolerance", "compiled_kernels", "numba_available"]
+from fvvgraph.detector.canonical import DEGENERATE_RATIO, score_tolerance
 
-#: A cell is degenerate when ``hypot(A, B) <= DEGENERATE_RATIO * sum_j r_a r_b``.
-DEGENERATE_RATIO = 1e-4
-# Relative size of the tolerance: errors stay below ~1e-13 of the frames' extent; 1e-9 leaves
-# four orders of magnitude of headroom and still costs nothing (ties that close are rare).
-_TOLERANCE = 1e-9
-_MIN_JOINTS = 3
+__all__ = ["DEGENERATE_RATIO", "block_tolerance", "compiled_kernels", "numba_available"]
 
 
 def block_tolerance(extent_a: float, extent_b: float, n_joints: int, incomplete: bool) -> float:
-    """Largest difference (metres) between a kernel score and the direct path's.
-
-    ``extent_*`` is the largest ``sum_j |p_j|`` of a clip's frames
-    (:meth:`~fvvgraph.detector.engine.features.FrameFeatures.extent`); with missing joints the
-    ``J / J_valid`` rescaling can multiply errors by up to ``J / 3``.
-    """
-    scale = n_joints / _MIN_JOINTS if incomplete else 1.0
-    return _TOLERANCE * (extent_a + extent_b) * scale + 1e-300
+    """Largest difference (metres) between a kernel score and the canonical one
+    (:func:`~fvvgraph.detector.canonical.score_tolerance`)."""
+    return score_tolerance(extent_a, extent_b, n_joints, incomplete)
 
 
 @functools.cache
@@ -105,7 +96,7 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
                 else:
                     cs[j] = 1.0
                     sn[j] = 0.0
-                degen[i - r0, j] = g[j] > 0.0 and r <= 1e-4 * g[j]
+                degen[i - r0, j] = g[j] > 0.0 and r <= DEGENERATE_RATIO * g[j]
                 acc[j] = 0.0
             for k in range(n_joints):
                 ax = ca[0, k, i]
@@ -153,7 +144,7 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
         else:
             c = 1.0
             s = 0.0
-        degenerate = g > 0.0 and r <= 1e-4 * g
+        degenerate = g > 0.0 and r <= DEGENERATE_RATIO * g
         tx = (sax - c * sbx - s * sbz) / n
         tz = (saz + s * sbx - c * sbz) / n
         ty = 0.0 if floor else (say - sby) / n
@@ -204,7 +195,7 @@ def compiled_kernels() -> dict[str, Callable[..., Any]]:
             dz = ca[2, k, i] - (c * bz - s * bx)
             dy = ca[1, k, i] - cb[1, k, j]
             total += np.sqrt(dx * dx + dy * dy + dz * dz)
-        return total, g > 0.0 and r <= 1e-4 * g
+        return total, g > 0.0 and r <= DEGENERATE_RATIO * g
 
     @jit
     def cells_complete(ca, ra, ii, cb, rb, jj, out, degen):  # pragma: no cover

@@ -9,11 +9,11 @@ Dask workers in :mod:`fvvgraph.detector.engine.distributed`).
 
 A tile keeps only what the final decision needs: its candidate count, how many candidates lie
 certainly below the threshold band's low end, the band's values, the cells that may be match
-points, and its best candidates. With the compiled kernel every value carries the tolerance
-``tol`` of :func:`~fvvgraph.detector.engine.kernel.block_tolerance`, and every test is made
-with that margin: a cell is dropped only if it certainly fails, and its ``match_ties`` mark
-the neighbours only exact scores can tell it from (:mod:`fvvgraph.detector.engine.decide`
-settles those).
+points, and its best candidates. Every value carries the tolerance ``tol`` of
+:func:`~fvvgraph.detector.engine.kernel.block_tolerance` against the canonical scores, and
+every test is made with that margin: a cell is dropped only if it certainly fails, and its
+``match_ties`` mark the neighbours only canonical scores can tell it from
+(:mod:`fvvgraph.detector.engine.decide` settles those).
 
 Tiles whose frames all have every joint go to :func:`~.screened.screened_tile` (a lower bound,
 a single-precision screen, a double refinement: the same result, two to three times faster);
@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvvgraph.detector.decision import minimum_tests
+from fvvgraph.detector.distance import score_tile
 from fvvgraph.detector.engine.bounds import block_lower_bound
 from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
@@ -71,10 +73,13 @@ def _candidates(tile: Tile, job: PairJob, self_exclusion: int) -> np.ndarray:
 
 def _static_block(job: PairJob, r0: int, r1: int, c0: int, c1: int,
                   s: Settings) -> tuple[np.ndarray, int]:
-    """Static scores of a block, and how many degenerate cells were recomputed exactly."""
+    """Static scores of a block, and how many degenerate cells were given canonical scores."""
     fa, fb = job.fa, job.fb
     if s.kernel == "numpy":
-        return ExactScorer(fa, fb, rescale=s.rescale).block(r0, r1, c0, c1), 0
+        complete = fa.all_complete(r0, r1) and fb.all_complete(c0, c1)
+        return score_tile(fa.coords[:, :, r0:r1], fa.valid[:, r0:r1], fb.coords[:, :, c0:c1],
+                          fb.valid[:, c0:c1], floor=s.floor, rescale=s.rescale,
+                          complete=complete), 0
     kernels = compiled_kernels()
     out = np.empty((r1 - r0, c1 - c0))
     degenerate = np.zeros(out.shape, dtype=bool)
@@ -137,17 +142,9 @@ def process_tile(job: PairJob, tile: Tile, s: Settings) -> TileResult:
     keep = v <= s.high + tol
     ties = np.zeros(v.shape, dtype=np.uint8)  # bit k: neighbour k too close to tell
     if s.local_minima:
-        not_min = np.zeros(v.shape, dtype=bool)
-        for bit, (di, dj) in enumerate(NEIGHBOURS):
-            nb = ring[rows + 1 + di, cols + 1 + dj]
-            above = v > nb + 2 * tol
-            not_min |= above
-            ties |= ((v >= nb - 2 * tol) & ~above).astype(np.uint8) << bit
-        ties[not_min] = 0
-        # Ties between exactly equal values are minima by the definition; only a nonzero
-        # tolerance makes a near-tie undecidable here.
-        if tol == 0.0:
-            ties[:] = 0
+        neighbours = np.stack([ring[rows + 1 + di, cols + 1 + dj] for di, dj in NEIGHBOURS],
+                              axis=1)
+        not_min, ties = minimum_tests(v, neighbours, tol)
         keep &= ~not_min
     res.match_cells, res.match_values = flat[keep], v[keep]
     res.match_ties = ties[keep]
@@ -186,8 +183,8 @@ def _scan_compiled(job: PairJob, tile: Tile, s: Settings, static: np.ndarray, r0
 
 
 def filtered_cells(job: PairJob, ii: np.ndarray, jj: np.ndarray, s: Settings) -> np.ndarray:
-    """Filtered scores of scattered cells, each within ``job.tol`` of the direct path's (taps
-    whose yaw is ill-conditioned are scored exactly): probes, samples and near-ties."""
+    """Filtered scores of scattered cells, each within ``job.tol`` of the canonical ones (taps
+    whose yaw is ill-conditioned are scored canonically): probes, samples and near-ties."""
     fa, fb = job.fa, job.fb
     t = s.window
     reach = min(t, min(fa.n_frames, fb.n_frames) - 1) if t > 0 else 0

@@ -163,8 +163,8 @@ def test_identical_on_the_demo_clips_of_the_real_takes(mocap_takes: list[object]
 def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     """A turned and moved copy scores ~1e-15 along its diagonal: near-tied neighbours by the
-    hundred, each settled exactly (the library benchmark's situation)."""
-    from fvvgraph.detector.engine import decide
+    hundred, each settled canonically (the library benchmark's situation)."""
+    from fvvgraph.detector import decision
     from fvvgraph.detector.mocap import read_bvh
 
     # Two separate takes (not one timeline), as the benchmark's copies of whole takes are.
@@ -175,13 +175,13 @@ def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
                     [-np.sin(yaw), 0.0, np.cos(yaw)]])
     copy = take.with_(positions=take.positions @ rot.T + [1.5, 0.0, -0.8], name="copy")
     settled: list[int] = []
-    real = decide._tied_neighbours
+    real = decision._tied_neighbours
 
     def counting(*args: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         settled.append(len(args[1]))  # type: ignore[arg-type]
         return real(*args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(decide, "_tied_neighbours", counting)
+    monkeypatch.setattr(decision, "_tied_neighbours", counting)
     direct = find_match_points([take, copy], "default", threshold="2.1355")
     fast = find_match_points_fast([take, copy], "default", threshold="2.1355")
     assert sum(settled) > 100

@@ -1,0 +1,295 @@
+"""Canonical scores: the one computation every decision of the detector is taken on.
+
+Fast paths (numpy over BLAS, the compiled kernels, the single-precision screen) compute the
+static score ``S_s`` and the filtered score ``S_w`` of :mod:`fvvgraph.detector.distance` and
+:mod:`fvvgraph.detector.temporal` in whatever order their kernels sum, and the kernel a machine
+runs depends on its CPU: OpenBLAS, numpy and numba choose AVX-512, AVX2 or SSE code at run time,
+and the last bits of a sum follow. A decision taken on those bits (is a cell below the
+threshold, a local minimum, a pair's best?) could flip from one machine to the next.
+
+This module computes the same quantities *canonically*: IEEE-754 double precision, only the
+operations IEEE-754 rounds correctly (``+ - * /`` and the square root), every sum in one fixed
+sequential order (joints in layout order, window taps from ``-t`` to ``+t``), each operation a
+separate numpy ufunc call over the cells (so no fused multiply-add, no reassociation, and a
+vector lane gives the same bits as a scalar), no BLAS, no numpy reduction and no library
+transcendental function (the yaw enters as ``cos = C / hypot``, ``sin = S / hypot`` from its
+moments; the one angle written out comes from :func:`canonical_atan2`, itself built from those
+operations). Every IEEE-754 machine (x86-64 with any SIMD set, ARM64) therefore gives the same
+bits, and a cell gives the same bits whichever batch it is scored in.
+
+The fast paths' values lie within :func:`score_tolerance` of these; the decision rule
+(:mod:`fvvgraph.detector.decision`) settles every decision closer than that with canonical
+values, so that the result does not depend on the machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "DEGENERATE_RATIO",
+    "MIN_JOINTS",
+    "CanonicalScorer",
+    "canonical_atan2",
+    "canonical_transforms",
+    "centre_frames",
+    "frame_extent",
+    "score_tolerance",
+]
+
+#: A pair needs this many joints present in both frames to be scored at all.
+MIN_JOINTS = 3
+#: A cell's yaw is ill-conditioned when ``hypot(C, S) <= DEGENERATE_RATIO * sum_j r_a r_b``
+#: (its moments nearly vanish against their magnitude): fast paths take no decision on it and
+#: use the canonical score instead.
+DEGENERATE_RATIO = 1e-4
+# Relative size of the fast paths' tolerance: their errors stay below ~1e-13 of the frames'
+# extent (the kernels' sums of ~J products of coordinates, a few ulps each); 1e-9 leaves four
+# orders of magnitude of headroom and costs nothing (decisions that close are rare).
+_TOLERANCE = 1e-9
+# Cells scored at once: (J, n) temporaries of 22 joints stay within a few MB.
+_CHUNK = 8192
+
+
+def score_tolerance(extent_a: float, extent_b: float, n_joints: int, incomplete: bool) -> float:
+    """Largest difference (metres) between a fast path's score and the canonical one.
+
+    ``extent_*`` is the largest ``sum_j |p_j|`` of a clip's frames (:func:`frame_extent`); with
+    missing joints the ``J / J_valid`` rescaling can multiply errors by up to ``J / 3``. Holds
+    for static and filtered scores (a mean is no further off than its terms), for cells whose
+    yaw is not ill-conditioned (:data:`DEGENERATE_RATIO`).
+    """
+    scale = n_joints / MIN_JOINTS if incomplete else 1.0
+    return _TOLERANCE * (extent_a + extent_b) * scale + 1e-300
+
+
+def frame_extent(coords: np.ndarray) -> float:
+    """Largest ``sum_j |p_j|`` over the frames of centred coordinates ``(3, J, F)``, metres.
+
+    The scale of rounding errors; it sets a tolerance, never a decision, so it may be computed
+    with numpy's reductions.
+    """
+    if coords.size == 0:
+        return 0.0
+    return float(np.sqrt((coords**2).sum(axis=0)).sum(axis=0).max())
+
+
+def _ordered_sum(rows: np.ndarray) -> np.ndarray:
+    """``rows[0] + rows[1] + …`` left to right, elementwise over the trailing axes."""
+    total = rows[0].copy()
+    for k in range(1, rows.shape[0]):
+        total += rows[k]
+    return total
+
+
+def centre_frames(positions: np.ndarray, centre_height: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Joints-first coordinates ``(3, J, F)`` centred per frame, missing joints 0; mask ``(J, F)``.
+
+    Each frame is moved by the centroid of its present joints (its height too only if
+    ``centre_height``), summed in joint order: the scores do not change, and the moments lose no
+    precision far from the origin. Canonical: the same bits on every machine.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    valid = np.asarray(~np.isnan(pos).any(axis=2))
+    filled = np.where(valid[..., None], pos, 0.0).transpose(1, 0, 2)  # (J, F, 3)
+    count = valid.sum(axis=1)  # integers: exact in any order
+    centre = _ordered_sum(filled) / np.maximum(count, 1)[:, None]
+    if not centre_height:
+        centre[:, 1] = 0.0
+    centred = np.where(valid.T[..., None], filled - centre[None], 0.0)  # (J, F, 3)
+    return np.ascontiguousarray(centred.transpose(2, 0, 1)), np.ascontiguousarray(valid.T)
+
+
+class CanonicalScorer:
+    """Canonical static and filtered scores of any cells of one pair of clips.
+
+    Parameters
+    ----------
+    coords_a, coords_b : (3, J, Fa), (3, J, Fb) float64, metres
+        :func:`centre_frames` output (the same object twice for a clip against itself).
+    valid_a, valid_b : (J, Fa), (J, Fb) bool
+    floor : bool
+        The ``"floor"`` translation model (heights are not centred, nor translated).
+    rescale : bool
+        The preset's ``missing_joints == "rescale"``: sums over ``J_valid < J`` joints are
+        multiplied by ``J / J_valid`` (as ``(sum * J) / J_valid``).
+
+    Notes
+    -----
+    For a cell ``(i, j)`` with ``w_k`` the joints present in both frames and ``n = sum w_k``
+    (fewer than 3: NaN), in this order: the common centroids ``m_a = (sum_k w_k a_k) / n``,
+    ``m_b`` likewise (heights excluded with ``floor``); ``p_k = a_k - m_a``, ``q_k = b_k - m_b``;
+    the moments ``C = sum_k (p_kx q_kx + p_kz q_kz)``, ``S = sum_k (p_kx q_kz - p_kz q_kx)``;
+    ``h = sqrt(C C + S S)``, ``c = C / h``, ``s = S / h`` (``c, s = 1, 0`` when ``h = 0``);
+    ``d_k = sqrt(dx dx + dy dy + dz dz)`` with ``dx = p_kx - (c q_kx + s q_kz)``,
+    ``dz = p_kz - (c q_kz - s q_kx)``, ``dy = p_ky - q_ky``; ``S_s = sum_k w_k d_k``. Every sum
+    runs over ``k = 0 … J-1`` in order. ``S_w`` is the mean of the finite ``S_s`` of the taps
+    ``-t … +t`` inside the matrix, summed in that order, divided by their count.
+    """
+
+    def __init__(self, coords_a: np.ndarray, valid_a: np.ndarray, coords_b: np.ndarray,
+                 valid_b: np.ndarray, *, floor: bool, rescale: bool) -> None:
+        self.coords_a, self.valid_a = coords_a, valid_a
+        self.coords_b, self.valid_b = coords_b, valid_b
+        self.floor, self.rescale = floor, rescale
+        self.shape = (int(coords_a.shape[2]), int(coords_b.shape[2]))
+
+    def static(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """``S_s`` of the cells ``(ii[k], jj[k])``: ``(n,)`` float64, metres summed over joints
+        (NaN below 3 common joints)."""
+        ii = np.asarray(ii, dtype=np.int64).ravel()
+        jj = np.asarray(jj, dtype=np.int64).ravel()
+        out = np.empty(ii.size)
+        for k in range(0, ii.size, _CHUNK):
+            out[k:k + _CHUNK] = self._static(ii[k:k + _CHUNK], jj[k:k + _CHUNK])
+        return out
+
+    def _static(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        n_joints = self.coords_a.shape[1]
+        w = self.valid_a[:, ii] & self.valid_b[:, jj]  # (J, n)
+        wf = w.astype(np.float64)
+        a = self.coords_a[:, :, ii] * wf  # (3, J, n); products with 1.0 and 0.0 are exact
+        b = self.coords_b[:, :, jj] * wf
+        count = _ordered_sum(wf)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            p = a - (_ordered_sum(a.transpose(1, 0, 2)) / count)[:, None, :] * wf
+            q = b - (_ordered_sum(b.transpose(1, 0, 2)) / count)[:, None, :] * wf
+            if self.floor:
+                p[1], q[1] = a[1], b[1]
+            big_c = _ordered_sum(p[0] * q[0] + p[2] * q[2])
+            big_s = _ordered_sum(p[0] * q[2] - p[2] * q[0])
+            h = np.sqrt(big_c * big_c + big_s * big_s)
+            flat = h == 0.0
+            cos = np.where(flat, 1.0, big_c / np.where(flat, 1.0, h))
+            sin = np.where(flat, 0.0, big_s / np.where(flat, 1.0, h))
+            dx = p[0] - (cos * q[0] + sin * q[2])
+            dz = p[2] - (cos * q[2] - sin * q[0])
+            dy = p[1] - q[1]
+            dist = np.sqrt(dx * dx + dy * dy + dz * dz) * wf
+            score = _ordered_sum(dist)
+            if self.rescale:
+                score = (score * float(n_joints)) / count
+        return np.where(count >= MIN_JOINTS, score, np.nan)
+
+    def taps(self, ii: np.ndarray, jj: np.ndarray, shifts: np.ndarray) -> np.ndarray:
+        """The mean of the finite ``S_s(i + s, j + s)`` over the taps ``s`` inside the matrix,
+        summed in the order given: ``(n,)`` float64 (NaN where no tap is finite).
+
+        ``shifts`` is ``(m,)`` (the same taps for every cell) or ``(m, n)`` (per cell)."""
+        ii = np.asarray(ii, dtype=np.int64).ravel()
+        jj = np.asarray(jj, dtype=np.int64).ravel()
+        sh = np.asarray(shifts, dtype=np.int64)
+        if sh.ndim == 1:
+            sh = np.broadcast_to(sh[:, None], (sh.size, ii.size))
+        wi, wj = ii[None, :] + sh, jj[None, :] + sh
+        fa, fb = self.shape
+        inside = (wi >= 0) & (wi < fa) & (wj >= 0) & (wj < fb)
+        values = np.full(wi.shape, np.nan)
+        if inside.any():
+            flat = wi[inside] * fb + wj[inside]
+            uniq, inverse = np.unique(flat, return_inverse=True)
+            values[inside] = self.static(uniq // fb, uniq % fb)[inverse]
+        finite = ~np.isnan(values)
+        total = np.where(finite[0], values[0], 0.0)
+        for row in range(1, sh.shape[0]):
+            total = np.where(finite[row], total + values[row], total)
+        count = _ordered_sum(finite.astype(np.float64))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(count > 0, total / count, np.nan)
+
+    def filtered(self, ii: np.ndarray, jj: np.ndarray, window: int) -> np.ndarray:
+        """``S_w`` of the cells ``(ii[k], jj[k])`` with half-width ``window``: ``(n,)``."""
+        return self.taps(ii, jj, np.arange(-int(window), int(window) + 1))
+
+
+def canonical_atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``atan2(y, x)`` in radians from IEEE-754 operations only: the same bits on every machine.
+
+    Octant reduction to ``t = min / max`` of ``|x|, |y|`` in ``[0, 1]``, two half-angle steps
+    ``t -> t / (1 + sqrt(1 + t t))`` (then ``t <= tan(pi / 16)``), the arctangent series
+    ``t (1 - t^2 / 3 + t^4 / 5 - …)`` to ``t^27`` by Horner's rule (truncation below
+    ``1e-20``), then ``4 atan(t)`` unfolded; within a few ulps of the true angle.
+    ``atan2(0, 0) = 0``.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    ax, ay = np.abs(x), np.abs(y)
+    swap = ay > ax
+    num, den = np.where(swap, ax, ay), np.where(swap, ay, ax)
+    zero = den == 0.0
+    t = np.where(zero, 0.0, num / np.where(zero, 1.0, den))
+    for _ in range(2):
+        t = t / (1.0 + np.sqrt(1.0 + t * t))
+    t2 = t * t
+    series = np.full(t.shape, _ATAN_SERIES[-1])
+    for coefficient in _ATAN_SERIES[-2::-1]:
+        series = series * t2 + coefficient
+    angle = 4.0 * (t * series)
+    angle = np.where(swap, _HALF_PI - angle, angle)
+    angle = np.where(x < 0.0, _PI - angle, angle)
+    return np.where(y < 0.0, -angle, angle)
+
+
+# (-1)^m / (2m + 1), m = 0 … 13, and pi as the double nearest to it (float literals parse
+# the same everywhere).
+_ATAN_SERIES = tuple((-1.0 if m % 2 else 1.0) / (2 * m + 1) for m in range(14))
+_PI = 3.141592653589793
+_HALF_PI = 1.5707963267948966
+
+
+def canonical_transforms(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.ndarray, *,
+                         floor: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The yaw-only Kabsch transform carrying ``b[jj]`` onto ``a[ii]``, canonically.
+
+    ``T(p) = R_y(yaw) p + offset`` as :func:`fvvgraph.detector.align.yaw_align` defines it:
+    over the joints present in both frames, the centroids ``m_a``, ``m_b``, the moments ``C``,
+    ``S`` and ``c, s`` of the centred points as in :class:`CanonicalScorer`,
+    ``yaw = canonical_atan2(S, C)`` and ``offset = m_a - R m_b`` (``offset_y = 0`` with
+    ``floor``), every sum in joint order.
+
+    Parameters
+    ----------
+    a, b : (Fa, J, 3), (Fb, J, 3) float, metres
+        Missing joints NaN.
+    ii, jj : (n,) int
+        Frame indices into ``a`` and ``b``.
+
+    Returns
+    -------
+    yaw : (n,) float64, radians
+    offset : (n, 3) float64, metres
+        NaN where the frames share no joint.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    ii = np.asarray(ii, dtype=np.int64).ravel()
+    jj = np.asarray(jj, dtype=np.int64).ravel()
+    yaw, offset = np.empty(ii.size), np.empty((ii.size, 3))
+    for k in range(0, ii.size, _CHUNK):
+        sl = slice(k, k + _CHUNK)
+        pa = a[ii[sl]].transpose(2, 1, 0)  # (3, J, n)
+        pb = b[jj[sl]].transpose(2, 1, 0)
+        w = ~(np.isnan(pa).any(axis=0) | np.isnan(pb).any(axis=0))  # (J, n)
+        wf = w.astype(np.float64)
+        pa, pb = np.where(w, pa, 0.0), np.where(w, pb, 0.0)
+        count = _ordered_sum(wf)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ma = _ordered_sum(pa.transpose(1, 0, 2)) / count  # (3, n)
+            mb = _ordered_sum(pb.transpose(1, 0, 2)) / count
+            p, q = pa - ma[:, None, :] * wf, pb - mb[:, None, :] * wf
+            big_c = _ordered_sum(p[0] * q[0] + p[2] * q[2])
+            big_s = _ordered_sum(p[0] * q[2] - p[2] * q[0])
+            h = np.sqrt(big_c * big_c + big_s * big_s)
+            flat = h == 0.0
+            cos = np.where(flat, 1.0, big_c / np.where(flat, 1.0, h))
+            sin = np.where(flat, 0.0, big_s / np.where(flat, 1.0, h))
+            off = np.stack([ma[0] - (cos * mb[0] + sin * mb[2]),
+                            ma[1] - mb[1],
+                            ma[2] - (cos * mb[2] - sin * mb[0])], axis=1)
+        if floor:
+            off[:, 1] = 0.0
+        empty = count == 0
+        yaw[sl] = np.where(empty, np.nan, canonical_atan2(big_s, big_c))
+        off[empty] = np.nan
+        offset[sl] = off
+    return yaw, offset
