@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fvvgraph.canonical_math import cos_sin_degrees, matmul3
 from fvvgraph.clip import Clip
 from fvvgraph.errors import input_error
 from fvvgraph.skeleton import SkeletonLayout
@@ -232,10 +233,10 @@ def _fps(frame_time: float, text: str) -> float:
     return exact
 
 
-def _axis_rotation(axis: str, angles: np.ndarray) -> np.ndarray:
-    """``(F, 3, 3)`` rotations by ``angles (F,)`` radians about the X, Y or Z axis."""
-    c, s = np.cos(angles), np.sin(angles)
-    out = np.zeros((angles.size, 3, 3))
+def _axis_rotation(axis: str, degrees: np.ndarray) -> np.ndarray:
+    """``(F, 3, 3)`` rotations by ``degrees (F,)`` about the X, Y or Z axis."""
+    c, s = cos_sin_degrees(degrees)
+    out = np.zeros((degrees.size, 3, 3))
     a = _AXES[axis]
     b, d = (a + 1) % 3, (a + 2) % 3
     out[:, a, a] = 1.0
@@ -247,7 +248,11 @@ def _axis_rotation(axis: str, angles: np.ndarray) -> np.ndarray:
 
 
 def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray:
-    """``(F, n_joints, 3)`` world positions (file units) of every joint and End Site."""
+    """``(F, n_joints, 3)`` world positions (file units) of every joint and End Site.
+
+    Canonical arithmetic (:mod:`fvvgraph.canonical_math`): the same positions on every machine,
+    so that everything computed from a take is too.
+    """
     F = values.shape[0]
     n = len(hierarchy.joints)
     positions = np.empty((F, n, 3))
@@ -265,15 +270,16 @@ def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray
         # rotations compose in declared order: R = R_first @ R_second @ ... (intrinsic)
         local_r: np.ndarray | None = None
         for axis, col in zip(axes, angle_cols, strict=True):
-            turn = _axis_rotation(axis, np.radians(values[:, col]))
-            local_r = turn if local_r is None else local_r @ turn
+            turn = _axis_rotation(axis, values[:, col])
+            local_r = turn if local_r is None else matmul3(local_r, turn)
         if joint.parent < 0:
             positions[:, j] = local_t
             rotations[:, j] = np.eye(3) if local_r is None else local_r
         else:
             parent_r = rotations[:, joint.parent]
-            positions[:, j] = positions[:, joint.parent] + (parent_r @ local_t[..., None])[..., 0]
-            rotations[:, j] = parent_r if local_r is None else parent_r @ local_r
+            positions[:, j] = positions[:, joint.parent] + matmul3(parent_r,
+                                                                   local_t[..., None])[..., 0]
+            rotations[:, j] = parent_r if local_r is None else matmul3(parent_r, local_r)
     return positions
 
 

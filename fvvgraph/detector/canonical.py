@@ -14,8 +14,9 @@ separate numpy ufunc call over the cells (so no fused multiply-add, no reassocia
 vector lane gives the same bits as a scalar), no BLAS, no numpy reduction and no library
 transcendental function (the yaw enters as ``cos = C / hypot``, ``sin = S / hypot`` from its
 moments; the one angle written out comes from :func:`canonical_atan2`, itself built from those
-operations). Every IEEE-754 machine (x86-64 with any SIMD set, ARM64) therefore gives the same
-bits, and a cell gives the same bits whichever batch it is scored in.
+operations: :mod:`fvvgraph.canonical_math`). Every IEEE-754 machine (x86-64 with any SIMD set,
+ARM64) therefore gives the same bits, and a cell gives the same bits whichever batch it is
+scored in.
 
 The fast paths' values lie within :func:`score_tolerance` of these; the decision rule
 (:mod:`fvvgraph.detector.decision`) settles every decision closer than that with canonical
@@ -25,6 +26,8 @@ values, so that the result does not depend on the machine.
 from __future__ import annotations
 
 import numpy as np
+
+from fvvgraph.canonical_math import atan2, ordered_sum
 
 __all__ = [
     "DEGENERATE_RATIO",
@@ -74,14 +77,6 @@ def frame_extent(coords: np.ndarray) -> float:
     return float(np.sqrt((coords**2).sum(axis=0)).sum(axis=0).max())
 
 
-def _ordered_sum(rows: np.ndarray) -> np.ndarray:
-    """``rows[0] + rows[1] + …`` left to right, elementwise over the trailing axes."""
-    total = rows[0].copy()
-    for k in range(1, rows.shape[0]):
-        total += rows[k]
-    return total
-
-
 def centre_frames(positions: np.ndarray, centre_height: bool) -> tuple[np.ndarray, np.ndarray]:
     """Joints-first coordinates ``(3, J, F)`` centred per frame, missing joints 0; mask ``(J, F)``.
 
@@ -93,7 +88,7 @@ def centre_frames(positions: np.ndarray, centre_height: bool) -> tuple[np.ndarra
     valid = np.asarray(~np.isnan(pos).any(axis=2))
     filled = np.where(valid[..., None], pos, 0.0).transpose(1, 0, 2)  # (J, F, 3)
     count = valid.sum(axis=1)  # integers: exact in any order
-    centre = _ordered_sum(filled) / np.maximum(count, 1)[:, None]
+    centre = ordered_sum(filled) / np.maximum(count, 1)[:, None]
     if not centre_height:
         centre[:, 1] = 0.0
     centred = np.where(valid.T[..., None], filled - centre[None], 0.0)  # (J, F, 3)
@@ -150,14 +145,14 @@ class CanonicalScorer:
         wf = w.astype(np.float64)
         a = self.coords_a[:, :, ii] * wf  # (3, J, n); products with 1.0 and 0.0 are exact
         b = self.coords_b[:, :, jj] * wf
-        count = _ordered_sum(wf)
+        count = ordered_sum(wf)
         with np.errstate(invalid="ignore", divide="ignore"):
-            p = a - (_ordered_sum(a.transpose(1, 0, 2)) / count)[:, None, :] * wf
-            q = b - (_ordered_sum(b.transpose(1, 0, 2)) / count)[:, None, :] * wf
+            p = a - (ordered_sum(a.transpose(1, 0, 2)) / count)[:, None, :] * wf
+            q = b - (ordered_sum(b.transpose(1, 0, 2)) / count)[:, None, :] * wf
             if self.floor:
                 p[1], q[1] = a[1], b[1]
-            big_c = _ordered_sum(p[0] * q[0] + p[2] * q[2])
-            big_s = _ordered_sum(p[0] * q[2] - p[2] * q[0])
+            big_c = ordered_sum(p[0] * q[0] + p[2] * q[2])
+            big_s = ordered_sum(p[0] * q[2] - p[2] * q[0])
             h = np.sqrt(big_c * big_c + big_s * big_s)
             flat = h == 0.0
             cos = np.where(flat, 1.0, big_c / np.where(flat, 1.0, h))
@@ -166,7 +161,7 @@ class CanonicalScorer:
             dz = p[2] - (cos * q[2] - sin * q[0])
             dy = p[1] - q[1]
             dist = np.sqrt(dx * dx + dy * dy + dz * dz) * wf
-            score = _ordered_sum(dist)
+            score = ordered_sum(dist)
             if self.rescale:
                 score = (score * float(n_joints)) / count
         return np.where(count >= MIN_JOINTS, score, np.nan)
@@ -193,7 +188,7 @@ class CanonicalScorer:
         total = np.where(finite[0], values[0], 0.0)
         for row in range(1, sh.shape[0]):
             total = np.where(finite[row], total + values[row], total)
-        count = _ordered_sum(finite.astype(np.float64))
+        count = ordered_sum(finite.astype(np.float64))
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(count > 0, total / count, np.nan)
 
@@ -203,38 +198,9 @@ class CanonicalScorer:
 
 
 def canonical_atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``atan2(y, x)`` in radians from IEEE-754 operations only: the same bits on every machine.
-
-    Octant reduction to ``t = min / max`` of ``|x|, |y|`` in ``[0, 1]``, two half-angle steps
-    ``t -> t / (1 + sqrt(1 + t t))`` (then ``t <= tan(pi / 16)``), the arctangent series
-    ``t (1 - t^2 / 3 + t^4 / 5 - …)`` to ``t^27`` by Horner's rule (truncation below
-    ``1e-20``), then ``4 atan(t)`` unfolded; within a few ulps of the true angle.
-    ``atan2(0, 0) = 0``.
-    """
-    y = np.asarray(y, dtype=np.float64)
-    x = np.asarray(x, dtype=np.float64)
-    ax, ay = np.abs(x), np.abs(y)
-    swap = ay > ax
-    num, den = np.where(swap, ax, ay), np.where(swap, ay, ax)
-    zero = den == 0.0
-    t = np.where(zero, 0.0, num / np.where(zero, 1.0, den))
-    for _ in range(2):
-        t = t / (1.0 + np.sqrt(1.0 + t * t))
-    t2 = t * t
-    series = np.full(t.shape, _ATAN_SERIES[-1])
-    for coefficient in _ATAN_SERIES[-2::-1]:
-        series = series * t2 + coefficient
-    angle = 4.0 * (t * series)
-    angle = np.where(swap, _HALF_PI - angle, angle)
-    angle = np.where(x < 0.0, _PI - angle, angle)
-    return np.where(y < 0.0, -angle, angle)
-
-
-# (-1)^m / (2m + 1), m = 0 … 13, and pi as the double nearest to it (float literals parse
-# the same everywhere).
-_ATAN_SERIES = tuple((-1.0 if m % 2 else 1.0) / (2 * m + 1) for m in range(14))
-_PI = 3.141592653589793
-_HALF_PI = 1.5707963267948966
+    """``atan2(y, x)`` in radians, the same bits on every machine
+    (:func:`fvvgraph.canonical_math.atan2`)."""
+    return atan2(y, x)
 
 
 def canonical_transforms(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.ndarray, *,
@@ -272,13 +238,13 @@ def canonical_transforms(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.nd
         w = ~(np.isnan(pa).any(axis=0) | np.isnan(pb).any(axis=0))  # (J, n)
         wf = w.astype(np.float64)
         pa, pb = np.where(w, pa, 0.0), np.where(w, pb, 0.0)
-        count = _ordered_sum(wf)
+        count = ordered_sum(wf)
         with np.errstate(invalid="ignore", divide="ignore"):
-            ma = _ordered_sum(pa.transpose(1, 0, 2)) / count  # (3, n)
-            mb = _ordered_sum(pb.transpose(1, 0, 2)) / count
+            ma = ordered_sum(pa.transpose(1, 0, 2)) / count  # (3, n)
+            mb = ordered_sum(pb.transpose(1, 0, 2)) / count
             p, q = pa - ma[:, None, :] * wf, pb - mb[:, None, :] * wf
-            big_c = _ordered_sum(p[0] * q[0] + p[2] * q[2])
-            big_s = _ordered_sum(p[0] * q[2] - p[2] * q[0])
+            big_c = ordered_sum(p[0] * q[0] + p[2] * q[2])
+            big_s = ordered_sum(p[0] * q[2] - p[2] * q[0])
             h = np.sqrt(big_c * big_c + big_s * big_s)
             flat = h == 0.0
             cos = np.where(flat, 1.0, big_c / np.where(flat, 1.0, h))

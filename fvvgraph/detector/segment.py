@@ -28,10 +28,12 @@ Clips are named ``<take>_<label>_<nn>`` (numbered per label in time order) and c
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from fvvgraph.canonical_math import atan2
 from fvvgraph.clip import Clip
 from fvvgraph.conventions import UP_INDEX
 from fvvgraph.errors import InputError
@@ -122,7 +124,10 @@ def root_motion(
     trajectory = gaussian_filter1d(
         pos[:, root][:, floor], p.smooth_s * clip.fps, axis=0, mode="nearest"
     )
-    speed = np.linalg.norm(np.gradient(trajectory, axis=0), axis=1) * clip.fps
+    # Canonical arithmetic where a value meets a threshold (fvvgraph.canonical_math): numpy's
+    # norm and arctan2 use CPU-dependent kernels, and a cut must not move with the machine.
+    step = np.gradient(trajectory, axis=0)
+    speed = np.sqrt(step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1]) * clip.fps
 
     left, right = _find(joints, _LEFT_HIP), _find(joints, _RIGHT_HIP)
     if left is None or right is None:
@@ -134,7 +139,7 @@ def root_motion(
     else:  # no left/right joints: the direction of travel
         facing = np.zeros_like(pos[:, 0])
         facing[:, floor] = np.gradient(trajectory, axis=0)
-    heading = np.unwrap(np.arctan2(facing[:, floor[0]], facing[:, floor[1]]))
+    heading = np.unwrap(atan2(facing[:, floor[0]], facing[:, floor[1]]))
     heading = gaussian_filter1d(heading, p.heading_smooth_s * clip.fps, mode="nearest")
     turn_rate = np.degrees(np.gradient(heading)) * clip.fps
     return speed, turn_rate
@@ -189,7 +194,7 @@ def segment_frames(clip: Clip, params: SegmentParameters | None = None) -> list[
             a -= 1
         while b < F and turning[b]:
             b += 1
-        total = abs(np.sum(turn_rate[a:b])) / clip.fps
+        total = abs(math.fsum(turn_rate[a:b].tolist())) / clip.fps
         if b - a >= p.min_turn_s * clip.fps and total >= p.min_turn_deg:
             inside = (labels[a:b] == "stand") | (labels[a:b] == "walk") | (labels[a:b] == "turn")
             labels[a:b][inside] = "turn"

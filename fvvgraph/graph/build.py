@@ -25,6 +25,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from fvvgraph.canonical_math import cos_sin
 from fvvgraph.errors import InputError
 from fvvgraph.graph.model import CONTINUATION, TRANSITION, ClipInfo, MotionGraph, node_id
 
@@ -147,8 +148,9 @@ def build_graph_arrays(
 
     keep = np.ones(m, dtype=bool) if max_cost is None else score <= max_cost
     a, i, b, j, score, yaw, ox, oz = (x[keep] for x in (a, i, b, j, score, yaw, ox, oz))
-    # Both directions of every match: forward carries b onto a with T, reverse with T⁻¹.
-    c, s = np.cos(yaw), np.sin(yaw)
+    # Both directions of every match: forward carries b onto a with T, reverse with T⁻¹ (in
+    # canonical arithmetic: graph.json must not depend on the CPU's cos and sin kernels).
+    c, s = cos_sin(yaw)
     src_clip = np.concatenate([a, b])
     src_end = np.concatenate([i + 1, j + 1])
     dst_clip = np.concatenate([b, a])
