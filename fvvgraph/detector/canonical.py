@@ -142,13 +142,20 @@ class CanonicalScorer:
     def _static(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
         n_joints = self.coords_a.shape[1]
         w = self.valid_a[:, ii] & self.valid_b[:, jj]  # (J, n)
+        a = self.coords_a[:, :, ii]  # (3, J, n)
+        b = self.coords_b[:, :, jj]
+        # With every joint present the weights are all 1.0: multiplying by them changes no bit,
+        # so the shortcut gives the general path's values.
+        complete = bool(w.all())
         wf = w.astype(np.float64)
-        a = self.coords_a[:, :, ii] * wf  # (3, J, n); products with 1.0 and 0.0 are exact
-        b = self.coords_b[:, :, jj] * wf
+        if not complete:
+            a, b = a * wf, b * wf  # products with 1.0 and 0.0 are exact
         count = ordered_sum(wf)
         with np.errstate(invalid="ignore", divide="ignore"):
-            p = a - (ordered_sum(a.transpose(1, 0, 2)) / count)[:, None, :] * wf
-            q = b - (ordered_sum(b.transpose(1, 0, 2)) / count)[:, None, :] * wf
+            ma = (ordered_sum(a.transpose(1, 0, 2)) / count)[:, None, :]
+            mb = (ordered_sum(b.transpose(1, 0, 2)) / count)[:, None, :]
+            p = a - (ma if complete else ma * wf)
+            q = b - (mb if complete else mb * wf)
             if self.floor:
                 p[1], q[1] = a[1], b[1]
             big_c = ordered_sum(p[0] * q[0] + p[2] * q[2])
@@ -160,8 +167,8 @@ class CanonicalScorer:
             dx = p[0] - (cos * q[0] + sin * q[2])
             dz = p[2] - (cos * q[2] - sin * q[0])
             dy = p[1] - q[1]
-            dist = np.sqrt(dx * dx + dy * dy + dz * dz) * wf
-            score = ordered_sum(dist)
+            dist = np.sqrt(dx * dx + dy * dy + dz * dz)
+            score = ordered_sum(dist if complete else dist * wf)
             if self.rescale:
                 score = (score * float(n_joints)) / count
         return np.where(count >= MIN_JOINTS, score, np.nan)
@@ -231,31 +238,75 @@ def canonical_transforms(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.nd
     ii = np.asarray(ii, dtype=np.int64).ravel()
     jj = np.asarray(jj, dtype=np.int64).ravel()
     yaw, offset = np.empty(ii.size), np.empty((ii.size, 3))
-    for k in range(0, ii.size, _CHUNK):
-        sl = slice(k, k + _CHUNK)
-        pa = a[ii[sl]].transpose(2, 1, 0)  # (3, J, n)
-        pb = b[jj[sl]].transpose(2, 1, 0)
-        w = ~(np.isnan(pa).any(axis=0) | np.isnan(pb).any(axis=0))  # (J, n)
-        wf = w.astype(np.float64)
-        pa, pb = np.where(w, pa, 0.0), np.where(w, pb, 0.0)
-        count = ordered_sum(wf)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ma = ordered_sum(pa.transpose(1, 0, 2)) / count  # (3, n)
-            mb = ordered_sum(pb.transpose(1, 0, 2)) / count
-            p, q = pa - ma[:, None, :] * wf, pb - mb[:, None, :] * wf
+    # Match points number in millions and reuse each frame many times: frames with every joint
+    # are centred once (the same operations the general path makes with weights 1, so the
+    # same bits), the rest go through the general path.
+    ua, ia = np.unique(ii, return_inverse=True)
+    ub, ib = np.unique(jj, return_inverse=True)
+    fa, fb = a[ua], b[ub]
+    complete_a = ~np.isnan(fa).any(axis=(1, 2))
+    complete_b = ~np.isnan(fb).any(axis=(1, 2))
+    full = complete_a[ia] & complete_b[ib]
+    if full.any():
+        ma, pa = _centred(fa)
+        mb, pb = _centred(fb)
+        fi, fj = ia[full], ib[full]
+        out_yaw, out_offset = np.empty(fi.size), np.empty((fi.size, 3))
+        for k in range(0, fi.size, _CHUNK):
+            sl = slice(k, k + _CHUNK)
+            i, j = fi[sl], fj[sl]
+            p, q = pa[:, :, i], pb[:, :, j]
             big_c = ordered_sum(p[0] * q[0] + p[2] * q[2])
             big_s = ordered_sum(p[0] * q[2] - p[2] * q[0])
-            h = np.sqrt(big_c * big_c + big_s * big_s)
-            flat = h == 0.0
-            cos = np.where(flat, 1.0, big_c / np.where(flat, 1.0, h))
-            sin = np.where(flat, 0.0, big_s / np.where(flat, 1.0, h))
-            off = np.stack([ma[0] - (cos * mb[0] + sin * mb[2]),
-                            ma[1] - mb[1],
-                            ma[2] - (cos * mb[2] - sin * mb[0])], axis=1)
-        if floor:
-            off[:, 1] = 0.0
-        empty = count == 0
-        yaw[sl] = np.where(empty, np.nan, canonical_atan2(big_s, big_c))
-        off[empty] = np.nan
-        offset[sl] = off
+            out_yaw[sl], out_offset[sl] = _yaw_offset(big_c, big_s, ma[:, i], mb[:, j], floor)
+        yaw[full], offset[full] = out_yaw, out_offset
+    rest = np.flatnonzero(~full)
+    for k in range(0, rest.size, _CHUNK):
+        sl = rest[k:k + _CHUNK]
+        yaw[sl], offset[sl] = _transforms_general(a, b, ii[sl], jj[sl], floor)
     return yaw, offset
+
+
+def _centred(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids ``(3, F)`` and centred points ``(3, J, F)`` of frames ``(F, J, 3)``."""
+    coords = np.ascontiguousarray(frames.transpose(2, 1, 0))
+    count = ordered_sum(np.ones((frames.shape[1], 1)))
+    centre = ordered_sum(coords.transpose(1, 0, 2)) / count
+    return centre, coords - centre[:, None, :]
+
+
+def _yaw_offset(big_c: np.ndarray, big_s: np.ndarray, ma: np.ndarray, mb: np.ndarray,
+                floor: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Yaw and offset ``m_a - R m_b`` from the moments and the centroids ``(3, n)``."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        h = np.sqrt(big_c * big_c + big_s * big_s)
+        flat = h == 0.0
+        cos = np.where(flat, 1.0, big_c / np.where(flat, 1.0, h))
+        sin = np.where(flat, 0.0, big_s / np.where(flat, 1.0, h))
+        off = np.stack([ma[0] - (cos * mb[0] + sin * mb[2]),
+                        ma[1] - mb[1],
+                        ma[2] - (cos * mb[2] - sin * mb[0])], axis=1)
+    if floor:
+        off[:, 1] = 0.0
+    return atan2(big_s, big_c), off
+
+
+def _transforms_general(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.ndarray,
+                        floor: bool) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`canonical_transforms` of pairs of frames with missing joints (any pairs)."""
+    pa = a[ii].transpose(2, 1, 0)  # (3, J, n)
+    pb = b[jj].transpose(2, 1, 0)
+    w = ~(np.isnan(pa).any(axis=0) | np.isnan(pb).any(axis=0))  # (J, n)
+    wf = w.astype(np.float64)
+    pa, pb = np.where(w, pa, 0.0), np.where(w, pb, 0.0)
+    count = ordered_sum(wf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ma = ordered_sum(pa.transpose(1, 0, 2)) / count  # (3, n)
+        mb = ordered_sum(pb.transpose(1, 0, 2)) / count
+        p, q = pa - ma[:, None, :] * wf, pb - mb[:, None, :] * wf
+        big_c = ordered_sum(p[0] * q[0] + p[2] * q[2])
+        big_s = ordered_sum(p[0] * q[2] - p[2] * q[0])
+        yaw, off = _yaw_offset(big_c, big_s, ma, mb, floor)
+    empty = count == 0
+    off[empty] = np.nan
+    return np.where(empty, np.nan, yaw), off

@@ -13,7 +13,7 @@ by recomputing the canonical scores of the cells involved:
 - **a pair's best**: the lowest ``S_w``, the first in ``(i, j)`` order on ties;
 - **a quantile threshold**: numpy's ``"linear"`` quantile of the canonical values of every
   candidate, from two order statistics (:func:`quantile_from_order_statistics`);
-- **written scores**: canonical values rounded to :data:`SCORE_DECIMALS` decimals (1 µm summed
+- **written scores**: canonical values rounded to :data:`SCORE_DECIMALS` decimals (10 µm summed
   over joints), settled where a fast value lies within ``tol`` of a rounding boundary
   (:func:`round_scores`).
 
@@ -48,8 +48,11 @@ __all__ = [
 #: The 8-neighbourhood of a cell, in the order of the tie bits.
 NEIGHBOURS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
 _OFFSETS = np.array(NEIGHBOURS)
-#: Decimals of the scores written to match files: metres summed over joints, to 1 µm.
-SCORE_DECIMALS = 6
+#: Decimals of the scores written to match files: metres summed over joints, to 10 µm (half a
+#: micrometre per joint with 22). Coarse enough that few fast values lie within their
+#: tolerance of a rounding boundary (each of those costs a canonical score), fine enough that
+#: no two scores a user could tell apart print alike.
+SCORE_DECIMALS = 5
 _SCALE = 10.0**SCORE_DECIMALS
 
 #: ``exact(flat_cells)``: canonical filtered scores of flat cells ``i * Fb + j`` of one pair.
@@ -177,19 +180,17 @@ def border_minima(scorer: CanonicalScorer, cells: np.ndarray, window: int) -> np
     bi, bj = ii[idx], jj[idx]
     inside = ((bi + shifts >= 0) & (bi + shifts < fa) & (bj + shifts >= 0)
               & (bj + shifts < fb))
-    # Taps outside the cell's window are pushed out of every matrix (skipped for all).
+    # Taps outside the cell's window are pushed out of every matrix (skipped for all); the
+    # centre and its 8 neighbours in one canonical look-up (a neighbour outside is NaN).
     taps = np.where(inside, shifts, -(fa + fb + 2 * t + 2))
-    centre = scorer.taps(bi, bj, taps)
-    ok = np.ones(idx.size, dtype=bool)
-    for di, dj in NEIGHBOURS:
-        ni, nj = bi + di, bj + dj
-        there = (ni >= 0) & (ni < fa) & (nj >= 0) & (nj < fb)
-        if not there.any():
-            continue
-        nb = np.full(idx.size, np.nan)
-        nb[there] = scorer.taps(ni[there], nj[there], taps[:, there])
-        ok &= ~(nb < centre)
-    keep[idx] = ok
+    offsets = np.array([(0, 0), *NEIGHBOURS])
+    qi = (bi[None, :] + offsets[:, :1]).ravel()
+    qj = (bj[None, :] + offsets[:, 1:]).ravel()
+    there = (qi >= 0) & (qi < fa) & (qj >= 0) & (qj < fb)
+    values = np.full(qi.size, np.nan)
+    values[there] = scorer.taps(qi[there], qj[there], np.tile(taps, len(offsets))[:, there])
+    values = values.reshape(len(offsets), idx.size)
+    keep[idx] = ~(values[1:] < values[0]).any(axis=0)
     return keep
 
 
@@ -222,14 +223,15 @@ def round_scores(values: np.ndarray, tol: float, settled: np.ndarray | None,
                  exact: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
     """Canonical scores rounded to :data:`SCORE_DECIMALS` decimals, from fast values.
 
-    ``numpy.round(x, SCORE_DECIMALS)`` of the canonical value ``x`` (``rint(x * 1e6) / 1e6``);
+    ``numpy.round(x, SCORE_DECIMALS)`` of the canonical value ``x`` (``rint(x * 1e5) / 1e5``);
     a fast value decides unless it lies within ``tol`` (plus the rounding of the product) of a
     boundary ``k + 1/2``; then ``exact(indices)`` gives the canonical values of those entries.
     ``settled`` marks values that are canonical already.
     """
     values = np.asarray(values, dtype=np.float64)
     scaled = values * _SCALE
-    margin = 2.0 * tol * _SCALE + 4.0 * np.spacing(np.abs(scaled))
+    # |x - x*| <= tol, so the scaled values differ by at most tol * scale and their roundings.
+    margin = tol * _SCALE + 4.0 * np.spacing(np.abs(scaled))
     near = np.abs(scaled - np.floor(scaled) - 0.5) <= margin
     if settled is not None:
         near &= ~settled

@@ -27,7 +27,7 @@ threshold — the paper's Table 2.
 made on the *canonical* scores of :mod:`fvvgraph.detector.canonical`, computed in one fixed
 order of IEEE-754 operations; matrices computed by BLAS decide only where they are clearly on
 one side, and the rest is settled by :mod:`fvvgraph.detector.decision`. Scores are recorded
-rounded to 1 µm (summed over joints), transforms canonically. So the same clips give the same
+rounded to 10 µm (summed over joints), transforms canonically. So the same clips give the same
 match points and the same file on any x86-64 or ARM64 machine, whichever SIMD kernels numpy,
 OpenBLAS or numba pick there, and the engine (:mod:`fvvgraph.detector.engine`) gives them too.
 """

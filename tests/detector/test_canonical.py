@@ -122,3 +122,17 @@ def test_transforms_are_yaw_align(alignment: str) -> None:
     np.testing.assert_array_equal(np.isnan(yaw), np.isnan(want_yaw))
     assert_allclose(yaw, want_yaw, atol=1e-12)
     assert_allclose(offset, want_offset, atol=1e-12)
+
+
+@pytest.mark.parametrize("alignment", ["centroid", "floor"])
+def test_complete_frames_take_a_shortcut_to_the_same_bits(alignment: str) -> None:
+    from fvvgraph.detector.canonical import _transforms_general
+
+    a, b = _case(2, 20, 25, 0.0)
+    rng = np.random.default_rng(2)
+    ii, jj = rng.integers(0, 20, 3000), rng.integers(0, 25, 3000)
+    floor = alignment == "floor"
+    yaw, offset = canonical_transforms(a, b, ii, jj, floor=floor)
+    want_yaw, want_offset = _transforms_general(a, b, ii, jj, floor)
+    np.testing.assert_array_equal(yaw, want_yaw)
+    np.testing.assert_array_equal(offset, want_offset)

@@ -33,8 +33,8 @@ class _StaticTaps:
 
 
 def test_rounding_settles_values_near_a_boundary() -> None:
-    fast = np.array([0.1234565, 0.2000004, 0.3])  # the first sits on a boundary
-    canonical = np.array([0.12345650001, 0.2000004, 0.3])
+    fast = np.array([0.123465, 0.200004, 0.3])  # the first sits on a boundary
+    canonical = np.array([0.1234650001, 0.200004, 0.3])
     asked: list[np.ndarray] = []
 
     def exact(idx: np.ndarray) -> np.ndarray:
@@ -42,7 +42,7 @@ def test_rounding_settles_values_near_a_boundary() -> None:
         return canonical[idx]
 
     got = round_scores(fast, 1e-9, None, exact)
-    assert got.tolist() == [0.123457, 0.2, 0.3]
+    assert got.tolist() == [0.12347, 0.2, 0.3]
     assert [a.tolist() for a in asked] == [[0]]
     # A settled value is canonical already: never asked again.
     asked.clear()

@@ -16,6 +16,7 @@ from numpy.testing import assert_allclose
 
 from fvvgraph.clip import Clip
 from fvvgraph.detector.align import apply_yaw
+from fvvgraph.detector.decision import SCORE_DECIMALS
 from fvvgraph.detector.distance import frame_distances
 from fvvgraph.detector.matchpoints import (
     MatchSet,
@@ -208,7 +209,7 @@ def test_best_is_lowest_outside_the_band(rng: np.random.Generator) -> None:
     assert best is not None
     lowest = np.unravel_index(np.argmin(np.where(band, s, np.inf)), s.shape)
     assert (best.i, best.j) == lowest
-    assert best.score == np.round(s[lowest], 6)  # scores are written to 1 µm
+    assert best.score == np.round(s[lowest], SCORE_DECIMALS)  # to 10 µm
     assert best.j - best.i > 10
     assert_allclose(best.score_per_joint_mm, best.score / 6 * 1000)
 
