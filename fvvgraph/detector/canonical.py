@@ -262,8 +262,8 @@ def canonical_transforms(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.nd
         yaw[full], offset[full] = out_yaw, out_offset
     rest = np.flatnonzero(~full)
     for k in range(0, rest.size, _CHUNK):
-        sl = rest[k:k + _CHUNK]
-        yaw[sl], offset[sl] = _transforms_general(a, b, ii[sl], jj[sl], floor)
+        part = rest[k:k + _CHUNK]
+        yaw[part], offset[part] = _transforms_general(a, b, ii[part], jj[part], floor)
     return yaw, offset
 
 

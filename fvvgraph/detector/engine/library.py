@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import load_npz, read_versioned_json, save_npz, write_json
+from fvvgraph._io import check_format, load_npz, read_json, save_npz, write_json
 from fvvgraph.clip import Clip, load_clip, save_clip
 from fvvgraph.detector.engine.features import FrameFeatures, frame_features
 from fvvgraph.detector.engine.search import run_engine
@@ -41,9 +41,11 @@ from fvvgraph.errors import FormatVersionError, InputError, input_error
 __all__ = ["LIBRARY_FORMAT", "LIBRARY_VERSION", "MatchLibrary"]
 
 LIBRARY_FORMAT = "fvvgraph.library"
-LIBRARY_VERSION = 1
-_FEATURES = ("fvvgraph.features", 1)
-_MATCHES = ("fvvgraph.library-matches", 1)
+# Version 2: canonical coordinates and scores (the same on every machine); a version 1
+# library's stored matches were decided on CPU-dependent scores and cannot be extended.
+LIBRARY_VERSION = 2
+_FEATURES = ("fvvgraph.features", 2)
+_MATCHES = ("fvvgraph.library-matches", 2)
 
 
 def _meta(kind: tuple[str, int], **fields: Any) -> np.ndarray:
@@ -102,7 +104,14 @@ class MatchLibrary:
     def open(cls, folder: str | os.PathLike[str]) -> MatchLibrary:
         """An existing library; another format or version is refused naming the file."""
         root = Path(folder)
-        doc = read_versioned_json(root / "library.json", "library", (LIBRARY_VERSION,))
+        doc = read_json(root / "library.json")
+        if isinstance(doc, dict) and doc.get("format") == LIBRARY_FORMAT \
+                and doc.get("version") == 1:
+            raise FormatVersionError(
+                f"{root / 'library.json'}: 'version': this fvvgraph reads version "
+                f"{LIBRARY_VERSION} of '{LIBRARY_FORMAT}', got 1 (made before match scores were "
+                f"the same on every machine): detect its takes into a new library")
+        check_format(doc, root / "library.json", "library", (LIBRARY_VERSION,))
         params = doc.get("parameters")
         if not isinstance(params, dict) or not {"preset", "window", "threshold"} <= set(params):
             raise input_error(root / "library.json", "expected preset, window and threshold",

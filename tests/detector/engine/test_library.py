@@ -59,11 +59,15 @@ def test_a_library_of_another_version_is_refused(tmp_path: Path,
     lib.add(walk(rng, 30, "a"))
     path = tmp_path / "lib" / "library.json"
     doc = json.loads(path.read_text())
-    doc["version"] = 2
+    doc["version"] = 3
     path.write_text(json.dumps(doc))
     with pytest.raises(FormatVersionError, match=re.escape(
-            "library.json: 'version': this fvvgraph reads version 1 of 'fvvgraph.library', "
-            "got 2")):
+            "library.json: 'version': this fvvgraph reads version 2 of 'fvvgraph.library', "
+            "got 3")):
+        MatchLibrary.open(tmp_path / "lib")
+    doc["version"] = 1  # decided on machine-dependent scores: says what to do
+    path.write_text(json.dumps(doc))
+    with pytest.raises(FormatVersionError, match="detect its takes into a new library"):
         MatchLibrary.open(tmp_path / "lib")
 
 
