@@ -108,6 +108,28 @@ def write_json(path: PathLike, document: Mapping[str, Any], *, indent: int | Non
     return atomic_write_text(path, text + "\n")
 
 
+def write_json_columns(path: PathLike, document: Mapping[str, Any], key: str,
+                       columns: Mapping[str, np.ndarray]) -> Path:
+    """Write ``document`` with ``document[key] = columns`` atomically, one column a line.
+
+    The same JSON as :func:`write_json` would write (numbers as Python prints them: the
+    shortest text that reads back the same double), without the JSON encoder's cost per element:
+    match files hold hundreds of thousands. Non-finite numbers are refused.
+    """
+    head = json.dumps({k: v for k, v in document.items() if k != key}, indent=1,
+                      default=_json_default, allow_nan=False)
+    lines = []
+    for name, values in columns.items():
+        array = np.asarray(values)
+        if array.dtype.kind == "f" and not np.isfinite(array).all():
+            raise ValueError(f"{key}.{name}: JSON has no NaN or infinity")
+        text = ",".join(map(repr if array.dtype.kind == "f" else str, array.tolist()))
+        lines.append(f"  {json.dumps(str(name))}: [{text}]")
+    body = ",\n".join(lines)
+    inner = f"{{\n{body}\n }}" if lines else "{}"
+    return atomic_write_text(path, f"{head[:-2]},\n {json.dumps(key)}: {inner}\n}}\n")
+
+
 def read_json(path: PathLike) -> Any:
     """Read a JSON file; a missing, unreadable or malformed file raises :class:`InputError`."""
     p = Path(path)

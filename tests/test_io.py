@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fvvgraph._io import atomic_path, load_npz, read_versioned_json, save_npz, write_json
+from fvvgraph._io import (
+    atomic_path,
+    load_npz,
+    read_versioned_json,
+    save_npz,
+    write_json,
+    write_json_columns,
+)
 from fvvgraph.errors import FormatVersionError, InputError
 
 
@@ -65,3 +74,19 @@ def test_npz_round_trip_refuses_objects(tmp_path) -> None:
     with pytest.raises(TypeError, match="pickle"):
         save_npz(tmp_path / "b.npz", {"o": np.array([{}], dtype=object)})
     assert not (tmp_path / "b.npz").exists()
+
+
+def test_columns_are_written_as_the_json_encoder_would_read_them(tmp_path: Path) -> None:
+    document = {"format": "fvvgraph.test", "version": 1, "nested": {"x": [1, 2]}}
+    columns = {"i": np.array([3, 1, 2]), "score": np.array([0.1, 1e-20, 2.5, 1 / 3])[:3]}
+    write_json_columns(tmp_path / "a.json", document, "matches", columns)
+    write_json(tmp_path / "b.json", {**document,
+                                     "matches": {k: v.tolist() for k, v in columns.items()}})
+    assert json.loads((tmp_path / "a.json").read_text()) == json.loads(
+        (tmp_path / "b.json").read_text())
+    assert (tmp_path / "a.json").read_text().count("\n") < (tmp_path / "b.json").read_text(
+        ).count("\n")
+    with pytest.raises(ValueError, match="matches.score: JSON has no NaN"):
+        write_json_columns(tmp_path / "c.json", document, "matches",
+                           {"score": np.array([np.nan])})
+    assert not (tmp_path / "c.json").exists()

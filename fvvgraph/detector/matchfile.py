@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import read_versioned_json, write_json
+from fvvgraph._io import read_versioned_json, write_json_columns
 from fvvgraph.errors import InputError, input_error
 
 __all__ = [
@@ -193,9 +193,9 @@ def write_matches(
         "units": UNITS,
         "clips": clips,
         "pairs": pairs,
-        "matches": {name: matchset.matches[name].tolist() for name in MATCH_COLUMNS},
     }
-    return write_json(out, document)
+    return write_json_columns(out, document, "matches",
+                              {name: matchset.matches[name] for name in MATCH_COLUMNS})
 
 
 def _json_safe(value: Any) -> Any:
