@@ -86,7 +86,7 @@ def test_columns_are_written_as_the_json_encoder_would_read_them(tmp_path: Path)
         (tmp_path / "b.json").read_text())
     assert (tmp_path / "a.json").read_text().count("\n") < (tmp_path / "b.json").read_text(
         ).count("\n")
-    with pytest.raises(ValueError, match="matches.score: JSON has no NaN"):
+    with pytest.raises(ValueError, match=r"matches\.score: JSON has no NaN"):
         write_json_columns(tmp_path / "c.json", document, "matches",
                            {"score": np.array([np.nan])})
     assert not (tmp_path / "c.json").exists()
