@@ -34,7 +34,8 @@ COMMANDS = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:
+    """The parser of ``commands`` (default: all of them, for ``--help``)."""
     from fvvgraph import __version__
 
     parser = argparse.ArgumentParser(
@@ -47,20 +48,28 @@ def build_parser() -> argparse.ArgumentParser:
         "-v", "--verbose", action="count", default=0, help="log more (-v: info, -vv: debug)"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"fvvgraph.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"fvvgraph.cli.{name}":
-                continue  # that command has not landed in this build
-            raise
-        module.register(sub)
+    for name in commands:
+        importlib.import_module(f"fvvgraph.cli.{name}").register(sub)
     return parser
 
 
+def _requested(argv: Sequence[str]) -> str | None:
+    """The command named by ``argv`` (its first word that is not an option), if it is one."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in COMMANDS else None
+        if word in ("-h", "--help"):
+            return None
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    # Only the command asked for is set up: registering every command imports what each one's
+    # help text names (networkx, the pose models' adapters, ...), about a second of a short run.
+    named = _requested(words)
+    parser = build_parser(COMMANDS if named is None else (named,))
+    args = parser.parse_args(words)
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:

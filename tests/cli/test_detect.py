@@ -137,3 +137,11 @@ def test_unknown_preset_is_a_usage_error(tmp_path: Path, clip_files: list[Path])
     with pytest.raises(SystemExit) as info:
         main(["detect", str(clip_files[0]), "--out", str(tmp_path / "m.json"), "--preset", "x"])
     assert info.value.code == 2
+
+
+def test_only_the_command_asked_for_is_set_up() -> None:
+    from fvvgraph.cli import _requested
+
+    assert _requested(["-v", "detect", "x.npz"]) == "detect"
+    assert _requested(["--help"]) is None
+    assert _requested(["nope"]) is None  # the full parser says which commands exist

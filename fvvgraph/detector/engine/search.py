@@ -26,6 +26,8 @@ score, the threshold and the match points' transforms are the direct path's bit 
 from __future__ import annotations
 
 import logging
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
@@ -48,17 +50,28 @@ from fvvgraph.detector.engine.tiles import (
     process_tile,
 )
 from fvvgraph.detector.matchfile import MatchSet
-from fvvgraph.detector.matchpoints import Threshold, clip_pairs, take_offset
+from fvvgraph.detector.matchpoints import (
+    Threshold,
+    clip_pairs,
+    find_match_points,
+    n_frame_pairs,
+    take_offset,
+)
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import InputError
+from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["KERNELS", "EngineResult", "EngineStats", "check_clips", "find_match_points_fast",
-           "run_engine"]
+__all__ = ["DIRECT_PAIRS", "KERNELS", "EngineResult", "EngineStats", "check_clips",
+           "find_match_points_fast", "run_engine", "warm_up"]
 
 log = logging.getLogger(__name__)
 
 #: Valid values of ``kernel``.
 KERNELS = ("auto", "numba", "numpy")
+#: Frame pairs up to which ``kernel="auto"`` takes the direct path in a process whose compiled
+#: kernels are not ready yet: it scores ~3.4 M pairs/s, and readying the kernels (importing
+#: numba, loading them from its cache) costs ~1.5 s, in which the engine would do the rest.
+DIRECT_PAIRS = 4_000_000
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
 _PROBES = 256
@@ -82,6 +95,11 @@ class EngineStats:
     passes: int
     threshold_interval: tuple[float, float]
     best_reruns: int = 0
+    #: Seconds this run spent making the compiled kernels ready (0 once a process has them):
+    #: loading them from numba's disk cache, or compiling the ``compiled`` ones not found there
+    #: (the first run on a machine, or after an upgrade).
+    warmup_seconds: float = 0.0
+    compiled: int = 0
 
 
 @dataclass(frozen=True)
@@ -242,6 +260,12 @@ def run_engine(
     kern = _kernel(kernel)
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    warmup = warm_up() if kern == "numba" else (0.0, 0)
+    if warmup[0] > 0:
+        log.info("compiled kernels ready in %.2f s (%s)", warmup[0],
+                 f"{warmup[1]} compiled: first run on this machine or version"
+                 if warmup[1] else "loaded from numba's cache")
+    started = time.perf_counter()
     gen = np.random.default_rng(rng)
     if features is None:
         feats = [frame_features(c, p.alignment) for c in clips]
@@ -299,8 +323,12 @@ def run_engine(
                      else quantile_interval(sample, thr.value, z=z))
     reruns = _settle_best(acc, jobs, s, run, gen)
     matchset = build_matchset(clips, p, t, thr, cut, acc, int(workers))
+    log.log(logging.DEBUG if _warming else logging.INFO,
+            "engine: %.2f s after warm-up, %d tiles (%d skipped by the bound), %d pass(es)",
+            time.perf_counter() - started, len(tiles), acc.skipped, passes)
     stats = EngineStats(kern, int(workers), len(tiles), acc.skipped, acc.cells, acc.band_size,
-                        acc.exact_cells, passes, (float(low), float(high)), reruns)
+                        acc.exact_cells, passes, (float(low), float(high)), reruns,
+                        warmup[0], warmup[1])
     return EngineResult(matchset, stats)
 
 
@@ -343,6 +371,50 @@ class _TileFn:
         return process_tile(self.jobs[tile.pair], tile, self.s)
 
 
+_WARM = threading.RLock()
+_warmed = _warming = False
+
+
+def warm_up() -> tuple[float, int]:
+    """Make the compiled kernels ready in this process: ``(seconds, kernels compiled)``.
+
+    Runs the engine once on two tiny clips (complete frames, and frames with missing joints),
+    which loads every kernel a run uses from numba's disk cache, or compiles those it does not
+    hold. ``(0.0, 0)`` once done in this process.
+    """
+    global _warmed, _warming
+    with _WARM:
+        if _warmed:
+            return 0.0, 0
+        from fvvgraph.detector.engine import _numba_kernels, _numba_screen
+
+        def misses() -> int:
+            return sum(sum(d.stats.cache_misses.values())
+                       for m in (_numba_kernels, _numba_screen)
+                       for d in vars(m).values() if hasattr(d, "stats"))
+
+        start, before = time.perf_counter(), misses()
+        _warmed = _warming = True  # the runs below must not warm up again
+        gen = np.random.default_rng(0)
+        complete = gen.normal(size=(48, 4, 3))
+        masked = complete.copy()
+        masked[5, 1] = np.nan
+        for frames, threshold in ((complete, "q0.5"), (masked, "1.0")):
+            layout = SkeletonLayout("warm-up", ("a", "b", "c", "d"), (-1, 0, 1, 2))
+            clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
+            run_engine([clip], "default", threshold=threshold, workers=1)
+            features = frame_features(clip)
+            # Probes and samples score scattered cells (big runs only, so not above).
+            filtered_cells(PairJob.make(0, 0, features, features, "numba"), np.array([0, 3]),
+                           np.array([20, 30]), _SETTINGS)
+        _warming = False
+        return time.perf_counter() - start, misses() - before
+
+
+_SETTINGS = Settings(window=2, self_exclusion=10, local_minima=True, rescale=True, floor=False,
+                     low=-np.inf, high=np.inf, kernel="numba")
+
+
 def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:
     """Frame pairs to report per tile: each pair's ``Fa * Fb`` spread over its tiles."""
     shares = [0] * len(tiles)
@@ -382,7 +454,10 @@ def find_match_points_fast(
     workers : int
         Threads scoring tiles (default 2: this machine's cores).
     kernel : {'auto', 'numba', 'numpy'}
-        ``'auto'``: the compiled kernel if numba is installed, else the exact numpy path.
+        ``'auto'``: the compiled kernel if numba is installed, else the engine's numpy path;
+        and below :data:`DIRECT_PAIRS` frame pairs, while this process has not readied the
+        compiled kernels, the direct path
+        (:func:`~fvvgraph.detector.matchpoints.find_match_points`), which is done by then.
     scheduler : str or distributed.Client, optional
         A Dask scheduler address (``tcp://host:port``) or client: tiles run on its workers.
 
@@ -391,6 +466,13 @@ def find_match_points_fast(
     MatchSet
         Equal to the direct path's (see the module docstring for score tolerances).
     """
+    if scheduler is None and kernel == "auto" and not _warmed and \
+            n_frame_pairs(clips) <= DIRECT_PAIRS:
+        # Small work: the direct path is done before the compiled kernels would be ready (the
+        # same result by construction, see fvvgraph.detector.decision).
+        log.info("%d frame pairs: the direct path", n_frame_pairs(clips))
+        return find_match_points(clips, preset, window=window, threshold=threshold,
+                                 progress=progress)
     runner = None
     if scheduler is not None:
         from fvvgraph.detector.engine.distributed import dask_runner

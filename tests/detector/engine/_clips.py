@@ -26,13 +26,12 @@ def walk(rng: np.random.Generator, frames: int, name: str, *, missing: float = 0
     return Clip(pos, np.ones((frames, n)), 30.0, name, layout)
 
 
-def assert_same_matchset(direct: MatchSet, fast: MatchSet, rtol: float = 1e-12) -> None:
-    """Same clips, parameters, pairs (counts and best cells, bit for bit), match cells in the
-    same order, transforms bit for bit, scores within ``rtol``."""
+def assert_same_matchset(direct: MatchSet, fast: MatchSet) -> None:
+    """Same clips, parameters, pairs (counts and best cells), match cells in the same order,
+    transforms and scores: bit for bit (both decide and round on canonical scores)."""
     assert fast.clips == direct.clips
     # repr compares NaN (an unresolved quantile) with NaN as equal, unlike ==.
     assert repr(dict(fast.parameters)) == repr(dict(direct.parameters))
     assert fast.pairs == direct.pairs
-    for key in ("a", "i", "b", "j", "yaw", "offset_x", "offset_z"):
+    for key in ("a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z"):
         np.testing.assert_array_equal(fast.matches[key], direct.matches[key], err_msg=key)
-    np.testing.assert_allclose(fast.matches["score"], direct.matches["score"], rtol=rtol, atol=0)

@@ -28,7 +28,7 @@ def test_local_cluster_gives_identical_results(rng: np.random.Generator) -> None
         by_address = find_match_points_fast(clips, "default", threshold="q0.1",
                                             scheduler=cluster.scheduler_address)
     assert_same_matchset(direct, by_client)
-    assert_same_matchset(by_client, by_address, rtol=0)
+    assert_same_matchset(by_client, by_address)
 
 
 def test_unreachable_scheduler_is_an_input_error(rng: np.random.Generator) -> None:

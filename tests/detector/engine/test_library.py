@@ -92,4 +92,4 @@ def test_a_later_add_reads_back_nothing_it_holds(tmp_path: Path, rng: np.random.
     assert read == []
     # The held takes are what reading them back gives: the same result, clip paths too.
     assert [c.path for c in kept.clips[:2]] == [str(p) for p in lib.clip_paths()[:2]]
-    assert_same_matchset(fresh, kept, rtol=0)
+    assert_same_matchset(fresh, kept)

@@ -40,7 +40,7 @@ def test_identical_to_direct(rng: np.random.Generator, kernel: str, threshold: s
     fast = find_match_points_fast(clips, preset, threshold=threshold,  # type: ignore[arg-type]
                                   kernel=kernel)
     assert direct.n_matches > 0 or threshold == "q0"
-    assert_same_matchset(direct, fast, rtol=0 if kernel == "numpy" else 1e-12)
+    assert_same_matchset(direct, fast)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -114,7 +114,7 @@ def test_threads_and_seeds_do_not_change_the_result(rng: np.random.Generator,
     monkeypatch.setattr(search, "_SMALL", 1000)
     one = run_engine(clips, "default", workers=1, rng=1).matchset
     two = run_engine(clips, "default", workers=2, rng=2).matchset
-    assert_same_matchset(one, two, rtol=0)
+    assert_same_matchset(one, two)
 
 
 @pytest.mark.parametrize(
@@ -208,3 +208,19 @@ def test_identical_where_the_yaw_is_ill_conditioned(rng: np.random.Generator,
     fast = run_engine(clips, preset, threshold=threshold)
     assert fast.stats.exact_cells > 0  # the degenerate cells were found and rescored
     assert_same_matchset(direct, fast.matchset)
+
+
+def test_small_work_takes_the_direct_path_to_the_same_result(
+        rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    clips = [walk(rng, 60, "a"), walk(rng, 50, "b", missing=0.05)]
+    engine = find_match_points_fast(clips, "default", kernel="numba")
+    monkeypatch.setattr(search, "_warmed", False)
+    monkeypatch.setattr(search, "run_engine", None)  # the engine must not run
+    assert_same_matchset(engine, find_match_points_fast(clips, "default"))
+
+
+def test_warm_up_readies_the_kernels_once(rng: np.random.Generator) -> None:
+    search.warm_up()  # whatever an earlier test left, the kernels are ready now
+    assert search.warm_up() == (0.0, 0)
+    stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
+    assert stats.warmup_seconds == 0.0 and stats.compiled == 0
