@@ -1,7 +1,7 @@
 """The match-point engine on the real takes and on a one-hour library built from them.
 
 Run: ``python benchmarks/bench_engine.py [--hour-frames 108000] [--reference-frames 1500]
-[--direct]``
+[--direct] [--threshold SPEC]``
 
 Prints, in one run:
 
@@ -20,7 +20,12 @@ Prints, in one run:
    threshold the default preset's quantile gave on the two takes; and the same at 1/8 and 1/4
    of the size, to show how peak memory grows;
 4. the incremental cost of adding one 10 s take to the hour library (on set: the library
-   object holds the takes it stored), and of one more after opening the library afresh.
+   object holds the takes it stored), and of one more after opening the library afresh;
+5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
+   matches.json included) on the two takes — the first run on a machine (numba's cache
+   empty: every kernel compiled) and the next one (kernels loaded from the cache), with the
+   warm-up each reports — on one short 455-frame clip beside ``--exact-dense``, and adding a
+   10 s take to the hour library with ``--library`` (one process per take, as on set).
 
 The two-takes figure is set against fairmotion's motion graph, 241 s for the same 11,129
 frames, as measured by the issue's author on this machine (fairmotion is not installed here).
@@ -41,6 +46,8 @@ import gc
 import os
 import resource
 import shutil
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -50,12 +57,13 @@ from typing import TypeVar
 
 import numpy as np
 
-from fvvgraph.clip import Clip
+from fvvgraph.clip import Clip, save_clip
 from fvvgraph.detector.distance import frame_distances, per_joint_mm
 from fvvgraph.detector.engine.library import MatchLibrary
 from fvvgraph.detector.engine.search import run_engine
-from fvvgraph.detector.matchpoints import find_match_points, n_frame_pairs
+from fvvgraph.detector.matchpoints import Threshold, find_match_points, n_frame_pairs
 from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.detector.presets import get_preset
 from fvvgraph.detector.temporal import temporal_filter
 from fvvgraph.samples import mocap_takes
 
@@ -155,12 +163,53 @@ def _build(folder: Path, clips: list[Clip],
     return lib, seconds, peak, rise
 
 
+def _command(words: list[str], env: dict[str, str]) -> tuple[float, str]:
+    """Wall seconds of ``fvvgraph WORDS`` in a fresh process, and what it logged."""
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "fvvgraph", "-v", *words], env=env,
+                          capture_output=True, text=True, check=True)
+    return time.perf_counter() - start, done.stderr
+
+
+def _warmup_line(log: str) -> str:
+    lines = [line.split(": ", 1)[1] for line in log.splitlines() if "kernels ready" in line]
+    return lines[0] if lines else "no compiled kernels used"
+
+
+def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
+                   ref_rate: float) -> None:
+    paths = [str(p) for p in mocap_takes()]
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba-cache")}
+    print("\n5. fvvgraph detect as a user runs it (fresh process each, wall clock, -v):")
+    for label in ("first run on this machine (numba's cache empty)",
+                  "next run (kernels from numba's cache)", "and again"):
+        seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], env)
+        print(f"   two takes, {label}: {seconds:.2f} s = {pairs / seconds / 1e6:.1f} M pairs/s "
+              f"= {pairs / seconds / ref_rate:.1f}x the plain numpy path; {_warmup_line(log)}")
+    short = save_clip(takes[0].slice(1000, 1455, name="short"), tmp / "short.npz")
+    for extra in ([], ["--exact-dense"]):
+        runs = [_command(["detect", str(short), "--out", str(tmp / "s.json"), *extra], env)[0]
+                for _ in range(REPEATS)]
+        print(f"   one 455-frame clip{' --exact-dense' if extra else ''}: {min(runs):.2f} s "
+              f"(best of {REPEATS}: {', '.join(f'{r:.2f}' for r in runs)})")
+    take = save_clip(_turned(takes[1], 97, 300).with_(name="onset_take_3"),
+                     tmp / "onset_take_3.npz")
+    seconds, log = _command(["detect", str(take), "--library", str(library), "--out",
+                             str(tmp / "lib.json")], env)
+    print(f"   adding a 10 s take to the hour library (reads the library, writes the matches of "
+          f"all of it): {seconds:.2f} s; {_warmup_line(log)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hour-frames", type=int, default=108_000)
     parser.add_argument("--reference-frames", type=int, default=1500)
     parser.add_argument("--direct", action="store_true",
                         help="also run the direct path on the two takes and compare")
+    parser.add_argument("--threshold", default=None,
+                        help="the libraries' absolute threshold (default: the default "
+                             "preset's own if absolute, else the value its quantile takes on "
+                             "the two takes)")
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores; load average at start {os.getloadavg()[0]:.1f} "
           "(other work on the machine slows every figure below alike)")
@@ -212,15 +261,17 @@ def main() -> None:
             for k in ("a", "i", "b", "j")))
         print(f"   direct path: {seconds:.1f} s, peak RSS {peak:.0f} MiB (+{rise:.0f}); "
               f"identical match points: {same}")
-    cut = float(results["default"].matchset.parameters["threshold"]["metres"])
-    threshold = f"{cut!r}"
-    print(f"   default preset's q0.05 threshold: {cut:.4f} m "
-          f"({float(per_joint_mm(cut, takes[0].n_joints)):.1f} mm/joint)")
+    resolved = float(results["default"].matchset.parameters["threshold"]["metres"])
+    own = Threshold.parse(get_preset("default").threshold)
+    threshold = args.threshold or (own.spec if own.kind != "quantile" else f"{resolved!r}")
+    cut = Threshold.parse(threshold).metres(takes[0].n_joints)
+    print(f"   default preset's threshold {own.spec} on the two takes: {resolved:.4f} m "
+          f"({float(per_joint_mm(resolved, takes[0].n_joints)):.1f} mm/joint)")
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_engine_"))
     try:
         print(f"\n3. libraries of copies of the takes turned and moved (same motion, more of "
-              f"it), threshold {cut:.4f} m, default preset:")
+              f"it), threshold {threshold} = {cut:.4f} m, default preset:")
         sizes = sorted({args.hour_frames // 8, args.hour_frames // 4, args.hour_frames})
         lib = None
         for size in sizes:
@@ -243,6 +294,7 @@ def main() -> None:
         _, seconds, peak, rise = _measured(lambda: again.add(second))
         print(f"   another 10 s take, library freshly opened (reads every stored take first): "
               f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f})")
+        _user_commands(tmp, takes, lib.folder, pairs, ref_rate)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"\npeak resident memory of the process: {_rss():.0f} MiB; load average at end "
