@@ -31,6 +31,7 @@ COMMANDS = (
     "budget",
     "export",
     "evaluate",
+    "samples",
 )
 
 

@@ -15,8 +15,6 @@ from fvvgraph.clip import Clip, save_clip
 from fvvgraph.detector.matchpoints import read_matches
 from fvvgraph.skeleton import SkeletonLayout
 
-pytest.importorskip("fvvgraph.detector.mocap")  # the clip reader the command uses
-
 LAYOUT = SkeletonLayout("test", tuple(f"j{k}" for k in range(5)), (-1, 0, 1, 2, 0))
 
 
