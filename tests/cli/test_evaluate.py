@@ -8,8 +8,6 @@ import pytest
 
 from fvvgraph.cli import main
 
-pytestmark = [pytest.mark.network, pytest.mark.slow]
-
 _SMALL = ["--length-scale", "0.35", "--cameras", "8", "--noise-levels", "0", "20"]
 
 
@@ -20,6 +18,7 @@ def report(tmp_path_factory, mocap_takes):
     return out
 
 
+@pytest.mark.slow
 def test_report_files_and_metrics(report):
     names = {p.name for p in report.iterdir()}
     assert {
@@ -45,6 +44,7 @@ def test_report_files_and_metrics(report):
     assert (report / "fig4_heatmaps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_same_seed_same_metrics(report, tmp_path):
     assert main(["evaluate", "--out", str(tmp_path), *_SMALL, "--seed", "3"]) == 0
     assert (tmp_path / "metrics.json").read_bytes() == (report / "metrics.json").read_bytes()

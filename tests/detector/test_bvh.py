@@ -181,7 +181,6 @@ def test_fk_matches_an_independent_implementation(tmp_path_factory: pytest.TempP
     assert_allclose(clip.positions, _reference_fk(spec, values), atol=1e-9)
 
 
-@pytest.mark.network
 def test_real_walking_takes(mocap_takes: list[Path]) -> None:
     for path, frames in zip(mocap_takes, (7184, 3945), strict=True):
         clip = read_bvh(path)

@@ -41,7 +41,6 @@ def test_pose2sim_toml_reads_four_portrait_cameras() -> None:
     assert_allclose(cam.t, [0.32110489, 0.95633206, 2.89071305], atol=1e-8)
 
 
-@pytest.mark.network
 def test_real_sample_calibration_matches_committed_copy(pose2sim_demo: Path) -> None:
     _same_cameras(read_calibration(pose2sim_demo / "calibration" / "Calib_qualisys.toml"),
                   read_calibration(TOML))

@@ -84,7 +84,6 @@ def test_pose2sim_layout_as_is(tmp_path: Path) -> None:
     assert views.points.shape == (2, 3, 25, 2)
 
 
-@pytest.mark.network
 def test_real_pose2sim_demo(pose2sim_demo: Path) -> None:
     capture = open_capture(pose2sim_demo)
     (take,) = capture.take_names

@@ -279,7 +279,6 @@ def _triangulate(points: np.ndarray, conf: np.ndarray, cams) -> np.ndarray:
     return out
 
 
-@pytest.mark.network
 @pytest.mark.parametrize("use_calibration", [True, False], ids=["calibrated", "score-only"])
 def test_real_trial_one_performer_in_every_frame(pose2sim_demo: Path,
                                                   use_calibration: bool) -> None:
@@ -310,7 +309,6 @@ def test_real_trial_one_performer_in_every_frame(pose2sim_demo: Path,
             assert size >= max(sizes) - 1e-6, (f, c)
 
 
-@pytest.mark.network
 def test_calibration_overrules_a_bigger_bystander(pose2sim_demo: Path, tmp_path: Path) -> None:
     """Blow the camera-1 bystander up to 4x (it then outscores the performer): only the calibration
     can tell that it is not the performer (its points do not agree with cameras 2-4)."""

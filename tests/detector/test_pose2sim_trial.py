@@ -18,8 +18,6 @@ from fvvgraph.detector.triangulate import triangulate_keypoints
 from fvvgraph.detector.world import to_fvvgraph, world_transform
 from fvvgraph.skeleton import BODY_25B
 
-pytestmark = pytest.mark.network
-
 _TRC_NAMES = {"Neck": "UpperNeck", "Head": "HeadTop"}
 
 

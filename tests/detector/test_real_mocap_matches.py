@@ -9,8 +9,6 @@ from fvvgraph.detector.matchpoints import find_match_points
 from fvvgraph.detector.mocap import read_bvh
 from fvvgraph.detector.segment import segment_take
 
-pytestmark = pytest.mark.network
-
 #: The best walk↔walk match must score at most this fraction of the best stand↔walk one. A walk
 #: repeats its poses every gait cycle (~1 s), so some pair of walking frames agrees to within a
 #: few millimetres per joint; a standing pose, even the one closest to a stride, still differs by

@@ -136,7 +136,6 @@ def test_noise_gate_stays_in_bounds_and_scales_with_the_errors(seed, factor, n_c
     assert_allclose(own_k, own * factor, rtol=1e-9)
 
 
-@pytest.mark.network
 def test_studio_noise_sweep_robust_at_least_as_good_as_paper(mocap_takes):
     """The evaluation's noise sweep in small: a real walk, skinned, in the 50-camera studio."""
     from fvvgraph.detector.bvh import read_bvh

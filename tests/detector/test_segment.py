@@ -104,7 +104,6 @@ def test_a_joint_missing_everywhere_is_refused() -> None:
         segment_frames(clip.with_(positions=pos))
 
 
-@pytest.mark.network
 def test_real_takes_hold_every_kind(mocap_takes) -> None:
     from fvvgraph.detector.mocap import read_bvh
 

@@ -30,7 +30,6 @@ def _clip(rng: np.random.Generator, layout: SkeletonLayout = COCO_17, frames: in
     return Clip(pos, np.ones(pos.shape[:2]), fps, "take_1", layout)
 
 
-@pytest.mark.network
 def test_pose2sim_trc(pose2sim_demo: Path) -> None:
     clip = read_trc(pose2sim_demo / "opensim" / "Balancing_for_IK.trc")
     assert clip.n_frames == 100 and clip.fps == 60.0

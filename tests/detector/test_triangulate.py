@@ -229,7 +229,6 @@ def test_camera_missing_from_calibration_raises(rng: np.random.Generator) -> Non
         triangulate_keypoints(kp, CameraSet(cams[1:]))
 
 
-@pytest.mark.network
 def test_real_pose2sim_trial_agrees_with_its_reference(pose2sim_demo: Path) -> None:
     """Pose2Sim's balancing trial: our rays land within centimetres of Pose2Sim's own TRC."""
     from fvvgraph.detector.capture import open_capture

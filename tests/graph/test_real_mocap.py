@@ -16,8 +16,6 @@ from fvvgraph.graph import (
     walk_frames,
 )
 
-pytestmark = pytest.mark.network
-
 
 @pytest.fixture(scope="module")
 def real_graph(mocap_takes: list[Path]):

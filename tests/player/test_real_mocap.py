@@ -11,8 +11,6 @@ from fvvgraph.clip import Clip
 from fvvgraph.player.renderer import Renderer
 from fvvgraph.player.scene import Scene, make_scene
 
-pytestmark = pytest.mark.network
-
 SIZE = (240, 180)
 
 

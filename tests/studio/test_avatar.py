@@ -14,8 +14,6 @@ from fvvgraph.skeleton import BODY_25, SkeletonLayout
 from fvvgraph.studio.avatar import PERFORMER_HEIGHT, build_avatar
 from fvvgraph.studio.skinning import landmark_positions, skin
 
-pytestmark = pytest.mark.network
-
 
 def test_mesh_is_one_fixed_topology_at_the_papers_height(avatar):
     assert 2000 <= avatar.n_vertices <= 6000

@@ -15,8 +15,6 @@ from fvvgraph.studio.motions import (
     load_takes,
 )
 
-pytestmark = pytest.mark.network
-
 
 @pytest.fixture(scope="module")
 def takes(mocap_takes):

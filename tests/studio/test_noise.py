@@ -8,8 +8,6 @@ from fvvgraph.studio.detections import DetectionNoise, reference_height_px
 from fvvgraph.studio.noise import PAPER_NOISE_PX, measure_capture_noise
 from fvvgraph.studio.rig import cylinder_rig
 
-pytestmark = pytest.mark.network
-
 
 def test_paper_noise_matches_the_measurement(pose2sim_demo):
     measured = measure_capture_noise(pose2sim_demo)

@@ -12,8 +12,6 @@ from fvvgraph.studio.rig import look_at
 from fvvgraph.studio.skinning import landmark_positions, skin
 from fvvgraph.studio.visibility import visibility
 
-pytestmark = pytest.mark.network
-
 
 def _camera(name: str, center: np.ndarray, target: np.ndarray) -> Camera:
     R = look_at(center, target)
