@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 OUT    ?= out/demo
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast samples bench lint venv clean
+.PHONY: demo test test-fast test-dispatch samples bench lint venv clean
 
 venv: $(STAMP)
 
@@ -34,6 +34,11 @@ test: $(STAMP)
 # For iterating: no sample data, nothing slow, no window; runs offline.
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not network and not slow and not window" -q
+
+# The same matches.json, graph.json and walk.json under narrowed CPU dispatch (numpy SIMD, numba
+# target, OpenBLAS kernel) and from both detector paths; also part of `make test`.
+test-dispatch: $(STAMP)
+	$(BIN)/python -m pytest tests/test_cpu_dispatch.py
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
