@@ -41,6 +41,8 @@ BUILD = {"paper": ("--max-cost", "0.8"), "default": ()}
 PRESETS = tuple(BUILD)
 PATHS = {"engine": (), "direct": ("--exact-dense",)}
 FILES = ("matches.json", "graph.json", "walk_random.json", "walk_goal.json")
+#: Files written once per environment (not per preset and path).
+TAKE_FILES = ("takes.json",)
 #: Variables this test sets; the default environment runs with none of them.
 _CONTROLLED = ("NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES", "NUMBA_CPU_NAME",
                "NUMBA_CPU_FEATURES", "OPENBLAS_CORETYPE")
@@ -68,6 +70,19 @@ for preset, build in {build!r}.items():
             status = main(argv)
             if status:
                 sys.exit(f"fvvgraph {{' '.join(argv)}}: exit status {{status}}")
+
+# The takes themselves: forward kinematics and segmentation must not move with the CPU either.
+import hashlib
+from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.detector.segment import segment_take
+
+read = {{}}
+for take in {takes!r}:
+    clip = read_bvh(take)
+    read[clip.name] = {{"positions": hashlib.sha256(clip.positions.tobytes()).hexdigest(),
+                       "segments": [[c.name, c.take_start, c.n_frames, list(c.labels)]
+                                    for c in segment_take(clip)]}}
+(root / "takes.json").write_text(json.dumps(read, indent=1))
 
 import numba, numpy, threadpoolctl
 
@@ -148,23 +163,26 @@ def demo_clips(mocap_takes: list[Path], tmp_path_factory: pytest.TempPathFactory
     return [save_clip(c, folder / f"{c.name}.npz") for c in clips]
 
 
-def _run(name: str, overrides: dict[str, str], root: Path, clips: list[Path]) -> Path:
+def _run(name: str, overrides: dict[str, str], root: Path, clips: list[Path],
+         takes: list[Path]) -> Path:
     out = root / name
     env = {k: v for k, v in os.environ.items() if k not in _CONTROLLED} | overrides
     code = _DRIVER.format(paths={k: list(v) for k, v in PATHS.items()},
-                          build={k: list(v) for k, v in BUILD.items()})
+                          build={k: list(v) for k, v in BUILD.items()},
+                          takes=[str(t) for t in takes])
     result = subprocess.run([sys.executable, "-c", code, str(out), *map(str, clips)], env=env,
                             capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, f"{name} ({overrides}): {result.stderr[-3000:]}"
     return out
 
 
-def test_same_files_on_every_dispatch_and_both_paths(demo_clips: list[Path]) -> None:
+def test_same_files_on_every_dispatch_and_both_paths(demo_clips: list[Path],
+                                                     mocap_takes: list[Path]) -> None:
     envs = environments()
     root = demo_clips[0].parent.parent
     # two at a time: the machine's two cores; the results do not depend on the load
     with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {name: pool.submit(_run, name, overrides, root, demo_clips)
+        futures = {name: pool.submit(_run, name, overrides, root, demo_clips, mocap_takes)
                    for name, overrides in envs.items()}
         outs = {name: future.result() for name, future in futures.items()}
 
@@ -186,6 +204,10 @@ def test_same_files_on_every_dispatch_and_both_paths(demo_clips: list[Path]) -> 
     reference = outs["default"]
     differ = []
     for name, out in outs.items():
+        for file in TAKE_FILES:
+            found = _compare(out / file, reference / file)
+            if found is not None:
+                differ.append(f"{name} {file} vs default {file}: {found}")
         for preset in PRESETS:
             for path in PATHS:
                 for file in FILES:
