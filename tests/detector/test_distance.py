@@ -184,8 +184,9 @@ def test_per_joint_mm() -> None:
 @pytest.mark.network
 def test_real_walking_take(mocap_takes: list[Path]) -> None:
     """A real BVH take: agrees with the reference; walking repeats, so frames find close matches."""
-    mocap = pytest.importorskip("fvvgraph.detector.mocap")
-    clip = mocap.read_bvh(mocap_takes[0])
+    from fvvgraph.detector.mocap import read_bvh
+
+    clip = read_bvh(mocap_takes[0])
     part = clip.positions[::4]  # every 4th frame of 7184: 1796 frames at 7.5 fps
     scores = frame_distances(part, part)
     sample = np.arange(0, len(part), 97)

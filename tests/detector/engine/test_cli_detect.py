@@ -14,8 +14,6 @@ from fvvgraph.detector.matchpoints import read_matches
 
 from ._clips import walk
 
-pytest.importorskip("fvvgraph.detector.mocap")
-
 
 @pytest.fixture
 def clip_files(tmp_path: Path, rng: np.random.Generator) -> list[Path]:
@@ -29,6 +27,7 @@ def _document(path: Path) -> dict[str, object]:
     return doc
 
 
+@pytest.mark.slow  # pays for compiling the kernels when it runs first
 def test_engine_and_exact_dense_write_the_same_matches(tmp_path: Path,
                                                        clip_files: list[Path]) -> None:
     args = [*map(str, clip_files), "--preset", "default", "--threshold", "q0.2"]
@@ -59,7 +58,9 @@ def test_library_grows_take_by_take(tmp_path: Path, clip_files: list[Path],
     ("extra", "message"),
     [(["--library", "LIB"], "'q0.05' is a quantile"),
      (["--library", "LIB", "--threshold", "1.0", "--exact-dense"], "--library: cannot"),
-     (["--scheduler", "tcp://127.0.0.1:9"], "scheduler 'tcp://127.0.0.1:9': cannot connect"),
+     pytest.param(["--scheduler", "tcp://127.0.0.1:9"],
+                  "scheduler 'tcp://127.0.0.1:9': cannot connect",
+                  marks=pytest.mark.slow),  # waits for the connection to time out
      (["--workers", "0"], "--workers: expected an integer >= 1")],
     ids=["library-quantile", "library-dense", "scheduler", "workers"],
 )

@@ -31,6 +31,7 @@ def test_local_cluster_gives_identical_results(rng: np.random.Generator) -> None
     assert_same_matchset(by_client, by_address)
 
 
+@pytest.mark.slow  # waits for the connection to time out
 def test_unreachable_scheduler_is_an_input_error(rng: np.random.Generator) -> None:
     message = re.escape("scheduler 'tcp://127.0.0.1:9': cannot connect")
     with pytest.raises(InputError, match=message):
