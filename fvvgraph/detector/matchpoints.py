@@ -45,6 +45,7 @@ from fvvgraph.detector.matchfile import (
 )
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.detector.temporal import temporal_filter
+from fvvgraph.detector.thinning import thin_match_set
 from fvvgraph.errors import InputError
 
 __all__ = [
@@ -326,10 +327,11 @@ def assemble_match_set(clips: Sequence[Clip], preset: Preset, window: int, thres
     parameters = preset.to_dict()
     parameters.update(window=window, threshold={"spec": threshold.spec, "kind": threshold.kind,
                                                 "value": threshold.value, "metres": cut})
+    matches, pairs = thin_match_set({k: np.concatenate(v) for k, v in columns.items()}, pairs,
+                                    preset.thinning)
     infos = tuple(
         ClipInfo(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
                  c.source or None, c.take, c.take_start)
         for c in clips
     )
-    return MatchSet(infos, parameters, tuple(pairs),
-                    {k: np.concatenate(v) for k, v in columns.items()})
+    return MatchSet(infos, parameters, tuple(pairs), matches)

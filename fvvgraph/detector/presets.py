@@ -46,6 +46,9 @@ class Preset:
     missing_joints : {'rescale', 'sum'}
         Joints missing in either frame are left out of the sum; ``"rescale"`` multiplies the sum
         by ``J / J_valid`` so scores stay comparable, ``"sum"`` does not.
+    thinning : int, frames
+        Minimum spacing of the match points kept per clip pair, so one dip gives one transition
+        (:mod:`fvvgraph.detector.thinning`); 0 keeps every match point.
     """
 
     name: str
@@ -58,6 +61,7 @@ class Preset:
     local_minima: bool = True
     self_exclusion: int = 10
     missing_joints: str = "rescale"
+    thinning: int = 0
 
     def __post_init__(self) -> None:
         from fvvgraph.detector.align import check_translation
@@ -84,6 +88,11 @@ class Preset:
                 f"{where}: 'missing_joints' must be one of {list(MISSING_JOINTS)}, "
                 f"got {self.missing_joints!r}"
             )
+        if int(self.thinning) != self.thinning or self.thinning < 0:
+            raise InputError(
+                f"{where}: 'thinning' must be an integer >= 0 (frames), got {self.thinning!r}"
+            )
+        object.__setattr__(self, "thinning", int(self.thinning))
         object.__setattr__(self, "window", int(self.window))
         object.__setattr__(self, "self_exclusion", int(self.self_exclusion))
 
@@ -112,12 +121,20 @@ PRESETS: dict[str, Preset] = {
             "The paper's metric on better skeletons and sharper match points: robust "
             "triangulation (undistorted rays, camera-pair consensus, left/right swap test, "
             "confidence- and distance-weighted reweighted least squares; 2D joints with "
-            "confidence < 0.2 ignored), and only cells that are local minima of their "
-            "8-neighbourhood become match points (one per dip instead of a blob of neighbours)."
+            "confidence < 0.2 ignored); match points are cells scoring at most 40 mm per "
+            "joint (an absolute limit, the same for every capture) that are local minima of "
+            "their 8-neighbourhood, thinned to one per dip (9 frames apart per clip pair, "
+            "about a blend)."
         ),
         confidence_cutoff=0.2,
         triangulation="robust",
+        # Measured on the two real takes (jump at the cut, mm per joint, against the score):
+        # scores <= 25 mm jump median 22 / p95 30; <= 40 mm: median 36 / p95 57. The graph's cut
+        # check keeps jumps <= 30 mm, and no match point scoring above 40 mm passes it, so 40 mm
+        # loses nothing a designer would ship while keeping detection small.
+        threshold="40mm",
         local_minima=True,
+        thinning=9,
     ),
 }
 

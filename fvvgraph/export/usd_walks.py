@@ -28,6 +28,7 @@ import numpy as np
 from fvvgraph.clip import Clip
 from fvvgraph.export.rig import Rig, solve_pose
 from fvvgraph.export.usd_skel import ANIM, ROOT, author_animation, author_display
+from fvvgraph.graph.blend import blend_poses
 from fvvgraph.graph.frames import WalkFrames, blend_weights
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.roots import RootTransform
@@ -51,20 +52,20 @@ def blend_frames(graph: MotionGraph, u: str, v: str, clips: Mapping[str, Clip]) 
 
     ``b = min(blend, frames of v)``; frame ``m`` mixes ``v``'s frame ``v.start + m`` (weight
     ``1 - w_m``) with ``u``'s frame ``u.stop + m`` (its last frame if past the end) carried into
-    ``v``'s space by the inverse edge transform (weight ``w_m``, :func:`blend_weights`); a joint
-    missing in ``u`` keeps ``v``'s position. Equals :meth:`WalkFrames.blended` up to the walk's
-    root transform.
+    ``v``'s space by the inverse edge transform (weight ``w_m``, :func:`blend_weights`), root-
+    aligned (:func:`fvvgraph.graph.blend.blend_poses`); a joint missing in ``u`` keeps ``v``'s
+    position. Equals :meth:`WalkFrames.blended` up to the walk's root transform (the blend
+    commutes with floor motions).
     """
     edge = graph.edge(u, v)
     nu, nv = graph.nx.nodes[u], graph.nx.nodes[v]
     src, dst = clips[nu["clip"]], clips[nv["clip"]]
     b = min(edge.blend, int(nv["stop"]) - int(nv["start"]))
-    w = blend_weights(edge.blend)[:b, None, None]
+    w = blend_weights(edge.blend)[:b]
     target = dst.positions[int(nv["start"]):int(nv["start"]) + b]
     frames = np.minimum(np.arange(int(nu["stop"]), int(nu["stop"]) + b), src.n_frames - 1)
     source = RootTransform(edge.yaw, *edge.offset).inverse().apply(src.positions[frames])
-    mixed = (1.0 - w) * target + w * source
-    return np.where(np.isnan(source), target, mixed)
+    return blend_poses(target, source, w, dst.layout)
 
 
 def walk_sources(graph: MotionGraph, walk: Walk, frames: WalkFrames,

@@ -28,13 +28,25 @@ import numpy as np
 from fvvgraph.errors import InputError
 from fvvgraph.graph.model import CONTINUATION, TRANSITION, ClipInfo, MotionGraph, node_id
 
-__all__ = ["DEFAULT_BLEND_SECONDS", "build_graph", "build_graph_arrays", "take_neighbours"]
+__all__ = ["DEFAULT_BLEND_SECONDS", "DEFAULT_MAX_JUMP_MM", "DEFAULT_MIN_NODE_SECONDS",
+           "build_graph", "build_graph_arrays", "take_neighbours"]
 
 log = logging.getLogger(__name__)
 
 #: Cross-fade after a cut, seconds (Kovar et al. blend over about a third of a second; FVV meshes
 #: of the paper were cut without blending, so players may ignore it).
-DEFAULT_BLEND_SECONDS = 0.2
+DEFAULT_BLEND_SECONDS = 0.3
+#: Shortest node, seconds: about a blend, so a blend never runs into the next cut and a walk
+#: shows each piece of motion long enough to read (:mod:`fvvgraph.graph.cutpoints`).
+DEFAULT_MIN_NODE_SECONDS = 0.3
+#: The cut check: no transition whose jump at the cut (:mod:`fvvgraph.graph.cuts`, the target's
+#: first pose against the pose the source would have played next, with the edge's one floor
+#: transform) exceeds this, millimetres per joint. The paper's score aligns every frame pair on
+#: its own, so it cannot see two clips whose roots move apart (a forward step matching a
+#: backward one); on the two real takes, match points scoring under 25 mm per joint still jump
+#: up to 58 mm at the cut. Kept at or below 30 mm: the cuts' median is 22 mm, below the natural
+#: frame-to-frame motion of walking (about 17-24 mm per joint per frame).
+DEFAULT_MAX_JUMP_MM = 30.0
 
 
 def _column(values: Any, name: str, n: int | None, source: str, *, integer: bool) -> np.ndarray:
@@ -82,7 +94,9 @@ def take_neighbours(clips: Sequence[ClipInfo]) -> list[tuple[int, int]]:
 def build_graph_arrays(
     clips: Sequence[ClipInfo], a: Any, i: Any, b: Any, j: Any, score: Any, yaw: Any,
     offset_x: Any, offset_z: Any, *, max_cost: float | None = None,
-    blend_seconds: float = DEFAULT_BLEND_SECONDS, source: str = "matches",
+    blend_seconds: float = DEFAULT_BLEND_SECONDS, min_node_seconds: float = 0.0,
+    jump_mm: Any = None,
+    max_jump_mm: float | None = None, source: str = "matches",
     detector_parameters: Mapping[str, Any] | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> MotionGraph:
@@ -104,6 +118,15 @@ def build_graph_arrays(
         Drop matches scoring above this (None keeps every match given).
     blend_seconds : float, seconds
         Cross-fade after each cut, capped by the source frames left after the cut.
+    min_node_seconds : float, seconds
+        No node shorter than this (rounded to each clip's frames): match points that would cut a
+        clip closer are merged, cheapest first (:func:`~fvvgraph.graph.cutpoints.merge_cuts`);
+        0 (this low-level builder's default) keeps every match point; :func:`build_graph`
+        applies :data:`DEFAULT_MIN_NODE_SECONDS`.
+    jump_mm : (M,) float, millimetres per joint, optional
+        Each match point's jump at the cut (:func:`~fvvgraph.graph.cuts.match_jumps`).
+    max_jump_mm : float or None, millimetres per joint
+        The cut check: drop match points jumping more (needs ``jump_mm``; None: no check).
     source : str
         Name used in error messages (the matches file).
     detector_parameters : mapping, optional
@@ -121,6 +144,9 @@ def build_graph_arrays(
         raise InputError(f"{source}: 'clips' is empty; a graph needs at least one clip")
     if not np.isfinite(blend_seconds) or blend_seconds < 0:
         raise InputError(f"blend_seconds must be a non-negative number, got {blend_seconds!r}")
+    if not np.isfinite(min_node_seconds) or min_node_seconds < 0:
+        raise InputError(
+            f"min_node_seconds must be a non-negative number, got {min_node_seconds!r}")
     if max_cost is not None and not (np.isfinite(max_cost) and max_cost >= 0):
         raise InputError(f"max_cost must be a non-negative number of metres, got {max_cost!r}")
     a = _column(a, "a", None, source, integer=True)
@@ -146,7 +172,25 @@ def build_graph_arrays(
         raise InputError(f"{source}: 'matches.score'[{bad[0]}] must be >= 0, got {score[bad[0]]}")
 
     keep = np.ones(m, dtype=bool) if max_cost is None else score <= max_cost
+    if max_jump_mm is not None:
+        if not (np.isfinite(max_jump_mm) and max_jump_mm > 0):
+            raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
+                             f"got {max_jump_mm!r}")
+        if jump_mm is None:
+            raise InputError("max_jump_mm needs each match point's jump_mm (measured on the "
+                             "clips); pass max_jump_mm=None to build without the cut check")
+        jumps = np.asarray(jump_mm, dtype=np.float64)
+        if jumps.shape != (m,):
+            raise InputError(f"jump_mm must have one entry per match point ({m}), got shape "
+                             f"{jumps.shape}")
+        keep &= jumps <= max_jump_mm  # NaN (no joint to compare) fails the check
+    checked = int(keep.sum())
     a, i, b, j, score, yaw, ox, oz = (x[keep] for x in (a, i, b, j, score, yaw, ox, oz))
+    from fvvgraph.graph.cutpoints import merge_cuts
+
+    min_frames = np.round(min_node_seconds * fps).astype(np.int64)
+    merged = merge_cuts(frames, a, i, b, j, score, min_frames)
+    a, i, b, j, score, yaw, ox, oz = (x[merged] for x in (a, i, b, j, score, yaw, ox, oz))
     # Both directions of every match: forward carries b onto a with T, reverse with T⁻¹.
     c, s = np.cos(yaw), np.sin(yaw)
     src_clip = np.concatenate([a, b])
@@ -222,8 +266,12 @@ def build_graph_arrays(
         progress(1)
     parameters: dict[str, Any] = {
         "build": {"source": os.path.basename(source), "max_cost": max_cost,
-                  "blend_seconds": float(blend_seconds), "matches": int(m),
-                  "matches_used": int(keep.sum()), "cut": "plays source frame i, then target j+1"},
+                  "blend_seconds": float(blend_seconds),
+                  "min_node_seconds": float(min_node_seconds),
+                  "max_jump_mm": None if max_jump_mm is None else float(max_jump_mm),
+                  "matches": int(m), "matches_checked": checked,
+                  "matches_used": int(merged.sum()),
+                  "cut": "plays source frame i, then target j+1"},
     }
     if detector_parameters:
         parameters["detector"] = dict(detector_parameters)
@@ -235,7 +283,10 @@ def build_graph_arrays(
 def build_graph(
     matches: str | os.PathLike[str] | Any, *, labels: Any = None, prune: str | None = "largest",
     required_labels: Sequence[str] | None = None, max_cost: float | None = None,
-    blend_seconds: float = DEFAULT_BLEND_SECONDS, progress: Callable[[int], None] | None = None,
+    blend_seconds: float = DEFAULT_BLEND_SECONDS,
+    min_node_seconds: float = DEFAULT_MIN_NODE_SECONDS,
+    max_jump_mm: float | None = DEFAULT_MAX_JUMP_MM, clips: Any = None,
+    progress: Callable[[int], None] | None = None,
 ) -> MotionGraph:
     """Read match points and build (and by default prune) the motion graph.
 
@@ -251,8 +302,11 @@ def build_graph(
         Pruning mode of :func:`~fvvgraph.graph.prune.prune_graph` (None: keep everything).
     required_labels : sequence of str, optional
         Labels the ``'labels'`` mode must keep (default: all).
-    max_cost, blend_seconds, progress
-        As for :func:`build_graph_arrays`.
+    max_cost, blend_seconds, min_node_seconds, max_jump_mm, progress
+        As for :func:`build_graph_arrays`; the cut check's jumps are measured on the clips.
+    clips : mapping of name to Clip, or sequence of Clip, optional
+        The clips, for the cut check; default: read from the paths the matches give (a clip
+        that cannot be read raises :class:`InputError`; ``max_jump_mm=None`` skips the check).
     """
     from fvvgraph.graph._labels import apply_labels
     from fvvgraph.graph._matches import MatchTable, matchset_table, read_matches_table
@@ -264,11 +318,45 @@ def build_graph(
         table = read_matches_table(matches)
     else:
         table = matchset_table(matches)
-    clips = apply_labels(table.clips, labels)
+    infos = apply_labels(table.clips, labels)
+    jumps = None
+    if max_jump_mm is not None:
+        jumps = _match_jumps(infos, table, clips)
     graph = build_graph_arrays(
-        clips, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
-        table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds, source=table.source,
+        infos, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
+        table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds,
+        min_node_seconds=min_node_seconds, jump_mm=jumps, max_jump_mm=max_jump_mm,
+        source=table.source,
         detector_parameters=table.parameters, progress=progress)
     if prune is None:
         return graph
     return prune_graph(graph, prune, labels=required_labels)
+
+
+def _match_jumps(infos: Sequence[ClipInfo], table: Any, clips: Any) -> np.ndarray:
+    """Jump at the cut of every match point of ``table``, on ``clips`` or the clips' files."""
+    from fvvgraph.graph.cuts import match_jumps
+
+    given = {} if clips is None else (dict(clips) if isinstance(clips, Mapping)
+                                      else {c.name: c for c in clips})
+    positions = []
+    for info in infos:
+        clip = given.get(info.name)
+        if clip is None:
+            clip = _read_clip(info, table.source)
+        if clip.n_frames != info.frames:
+            raise InputError(f"clip '{info.name}': has {clip.n_frames} frames but "
+                             f"{table.source} says {info.frames}")
+        positions.append(clip.positions)
+    return match_jumps(positions, table.a, table.i, table.b, table.j, table.yaw,
+                       table.offset_x, table.offset_z)
+
+
+def _read_clip(info: ClipInfo, source: str) -> Any:
+    from fvvgraph.graph.frames import read_clip
+
+    if not info.path:
+        raise InputError(f"{source}: clip '{info.name}' has no path; the cut check measures "
+                         "each transition on the clips (build with max_jump_mm=None, "
+                         "--max-jump none, to skip it)")
+    return read_clip(info.path, info.name)

@@ -4,7 +4,8 @@ Across a transition the walk's root transform is composed with the edge's (see
 :mod:`fvvgraph.graph.roots`), so the character continues where the previous clip left off.
 For ``blend`` frames after a cut, the frames the *source* clip would have played next are given
 too (in the source's world placement) with a weight falling linearly from ``B/(B+1)`` to
-``1/(B+1)``: a player may cross-fade (:meth:`WalkFrames.blended`) or simply cut.
+``1/(B+1)``: a player may cross-fade (:meth:`WalkFrames.blended`, root-aligned as in
+:mod:`fvvgraph.graph.blend`) or simply cut.
 """
 
 from __future__ import annotations
@@ -18,11 +19,14 @@ import numpy as np
 
 from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
+from fvvgraph.graph.blend import blend_poses, blend_weights
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.roots import IDENTITY, RootTransform
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
+from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["WalkFrames", "blend_weights", "check_clips", "load_clips", "walk_frames"]
+__all__ = ["WalkFrames", "blend_weights", "check_clips", "load_clips", "read_clip",
+           "walk_frames"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,6 +51,8 @@ class WalkFrames:
         World positions the outgoing clip would have shown; NaN where ``blend_weight`` is 0.
     fps : float
         Frame rate of the walk (its first clip's).
+    layout : SkeletonLayout or None
+        Joint layout of the clips (root-aligned blending needs it; None mixes joint by joint).
     """
 
     clip: np.ndarray
@@ -57,21 +63,28 @@ class WalkFrames:
     blend_weight: np.ndarray
     blend_positions: np.ndarray
     fps: float
+    layout: SkeletonLayout | None = None
 
     def __len__(self) -> int:
         return int(self.frame.shape[0])
 
     def blended(self) -> np.ndarray:
-        """``(N, J, 3)`` positions cross-faded inside blend windows (joint by joint; a joint
-        missing in either clip keeps the walk's own position)."""
-        w = self.blend_weight[:, None, None]
-        mixed = (1.0 - w) * self.positions + w * self.blend_positions
-        return np.where(np.isnan(self.blend_positions), self.positions, mixed)
-
-
-def blend_weights(blend: int) -> np.ndarray:
-    """``(blend,) float``: outgoing clip's weight for each frame after a cut (``1 - m/(B+1)``)."""
-    return 1.0 - np.arange(1, blend + 1) / (blend + 1)
+        """``(N, J, 3)`` positions cross-faded inside blend windows, root-aligned
+        (:func:`~fvvgraph.graph.blend.blend_poses`; joint by joint without a layout). A joint
+        missing in either clip keeps the walk's own position."""
+        out = self.positions.copy()
+        inside = self.blend_weight > 0
+        if not inside.any():
+            return out
+        if self.layout is None:
+            w = self.blend_weight[inside, None, None]
+            mixed = (1.0 - w) * self.positions[inside] + w * self.blend_positions[inside]
+            out[inside] = np.where(np.isnan(self.blend_positions[inside]),
+                                   self.positions[inside], mixed)
+        else:
+            out[inside] = blend_poses(self.positions[inside], self.blend_positions[inside],
+                                      self.blend_weight[inside], self.layout)
+        return out
 
 
 def check_clips(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
@@ -108,21 +121,27 @@ def load_clips(graph: MotionGraph, names: Iterable[str] | None = None) -> dict[s
         info = graph.clip(name)
         if not info.path:
             raise InputError(f"clip '{name}': the graph does not say where its file is")
-        path = Path(info.path)
-        if path.suffix.lower() == ".npz":
-            from fvvgraph.clip import load_clip
-
-            clip = load_clip(path)
-        else:
-            try:
-                from fvvgraph.detector.mocap import read_clip_file
-            except ImportError as exc:  # the mocap reader is a separate module
-                raise InputError(f"{path}: cannot read {path.suffix} clips in this build") from exc
-            clip = read_clip_file(os.fspath(path))
-        if clip.name != name:
-            clip = clip.with_(name=name)
-        out[name] = clip
+        out[name] = read_clip(info.path, name)
     return out
+
+
+def read_clip(path: str | os.PathLike[str], name: str | None = None) -> Clip:
+    """Read one clip file (``.npz``; ``.bvh``/``.trc`` through the detector's reader), renamed
+    to ``name`` if given."""
+    path = Path(path)
+    if path.suffix.lower() == ".npz":
+        from fvvgraph.clip import load_clip
+
+        clip = load_clip(path)
+    else:
+        try:
+            from fvvgraph.detector.mocap import read_clip_file
+        except ImportError as exc:  # the mocap reader is a separate module
+            raise InputError(f"{path}: cannot read {path.suffix} clips in this build") from exc
+        clip = read_clip_file(os.fspath(path))
+    if name is not None and clip.name != name:
+        clip = clip.with_(name=name)
+    return clip
 
 
 def walk_frames(graph: MotionGraph, walk: Walk, clips: Mapping[str, Clip] | Sequence[Clip], *,
@@ -181,4 +200,5 @@ def walk_frames(graph: MotionGraph, walk: Walk, clips: Mapping[str, Clip] | Sequ
             weight[t:t + b] = w[:b]
             blend = (src, src_next + b, src_world, w[b:]) if b < len(w) else None
         t += m
-    return WalkFrames(clip_idx, frame, step, positions, transform, weight, blend_pos, first.fps)
+    return WalkFrames(clip_idx, frame, step, positions, transform, weight, blend_pos, first.fps,
+                      first.layout)

@@ -5,9 +5,8 @@ decides what pose to show. At a transition it can
 
 * **cut** — show the target clip's frame at once (how FVV meshes will be sequenced), or
 * **blend** — for the transition's blend length, cross-fade from the frames the source clip would
-  have played to the target's, with *root alignment*: both poses are taken relative to their root
-  and facing, those local poses are mixed, and the mixed pose is put back at the interpolated root
-  position and facing (so a blend never shrinks limbs when the two poses face apart).
+  have played to the target's, with *root alignment* (:func:`fvvgraph.graph.blend.blend_poses`,
+  the blend the exports bake and ``fvvgraph quality`` measures).
 
 Root motion accumulates in the controller (each transition composes its floor transform).
 """
@@ -15,15 +14,14 @@ Root motion accumulates in the controller (each transition composes its floor tr
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fvvgraph.errors import GraphError, InputError
+from fvvgraph.graph.blend import blend_poses, facing_yaw, root_point
 from fvvgraph.skeleton import SkeletonLayout
 
 if TYPE_CHECKING:
@@ -43,102 +41,6 @@ log = logging.getLogger(__name__)
 
 #: What happens at a transition.
 TRANSITIONS = ("cut", "blend")
-
-# Joint pairs (left, right) whose horizontal direction gives the facing, best first.
-_FACING_PAIRS = (("LHip", "RHip"), ("LeftUpLeg", "RightUpLeg"), ("LShoulder", "RShoulder"),
-                 ("LeftArm", "RightArm"), ("LeftShoulder", "RightShoulder"))
-_ROOT_NAMES = ("MidHip", "Hips", "Pelvis", "Root")
-
-
-def root_point(pose: np.ndarray, layout: SkeletonLayout) -> np.ndarray:
-    """Floor position ``(x, 0, z)`` of a pose's root, ``(3,) float`` metres.
-
-    The root is the mid-hip joint when the layout has one (``MidHip``, ``Hips``), else the middle
-    of the hips, else the layout's first root joint; NaN if it is missing.
-    """
-    joints = pose[list(_root_indices(layout))]
-    joints = joints[np.isfinite(joints).all(axis=1)]
-    if not len(joints):
-        return np.full(3, np.nan)
-    point = joints.mean(axis=0)
-    return np.array([point[0], 0.0, point[2]])
-
-
-@lru_cache(maxsize=16)
-def _root_indices(layout: SkeletonLayout) -> tuple[int, ...]:
-    names = set(layout.joints)
-    for name in _ROOT_NAMES:
-        if name in names:
-            return (layout.index(name),)
-    for left, right in _FACING_PAIRS[:2]:
-        if left in names and right in names:
-            return (layout.index(left), layout.index(right))
-    return (layout.topological_order[0],)
-
-
-def facing_yaw(pose: np.ndarray, layout: SkeletonLayout) -> float:
-    """Yaw (radians about +Y) of the performer's left→right axis; NaN if it cannot be told.
-
-    A performer standing with their left side towards +X (facing +Z) has yaw 0; the angle follows
-    :mod:`fvvgraph.conventions` (positive turns +X towards -Z).
-    """
-    names = set(layout.joints)
-    for left, right in _FACING_PAIRS:
-        if left in names and right in names:
-            v = pose[layout.index(left)] - pose[layout.index(right)]
-            if np.isfinite(v).all() and math.hypot(v[0], v[2]) > 1e-6:
-                return math.atan2(-v[2], v[0])
-    return math.nan
-
-
-def _rotate_y(points: np.ndarray, yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    out = points.copy()
-    out[..., 0] = c * points[..., 0] + s * points[..., 2]
-    out[..., 2] = -s * points[..., 0] + c * points[..., 2]
-    return out
-
-
-def blend_poses(incoming: np.ndarray, outgoing: np.ndarray, weight: float,
-                layout: SkeletonLayout) -> np.ndarray:
-    """Cross-fade two world poses with root alignment.
-
-    Parameters
-    ----------
-    incoming : (J, 3) float, metres
-        The pose being cut to (the target clip, already carried by the walk's root transform).
-    outgoing : (J, 3) float, metres
-        The pose the source clip would have shown.
-    weight : float in [0, 1]
-        Weight of ``outgoing`` (1 shows it alone, 0 shows ``incoming``).
-    layout : SkeletonLayout
-
-    Returns
-    -------
-    (J, 3) float64, metres. Each pose is expressed relative to its root's floor position and its
-    facing; the local poses and the root positions are mixed linearly and the facings along the
-    shorter arc. Joints missing in either pose keep ``incoming``'s; when a facing cannot be told
-    the poses are mixed joint by joint.
-    """
-    if not 0.0 <= weight <= 1.0:
-        raise InputError(f"blend 'weight' must be in [0, 1], got {weight!r}")
-    a = np.asarray(incoming, dtype=np.float64)
-    b = np.asarray(outgoing, dtype=np.float64)
-    if a.shape != b.shape or a.shape != (layout.n_joints, 3):
-        raise InputError(
-            f"blend: poses must both be ({layout.n_joints}, 3), got {a.shape} and {b.shape}")
-    w = float(weight)
-    ya, yb = facing_yaw(a, layout), facing_yaw(b, layout)
-    ra, rb = root_point(a, layout), root_point(b, layout)
-    if not (math.isfinite(ya) and math.isfinite(yb) and np.isfinite(ra).all()
-            and np.isfinite(rb).all()):
-        mixed = (1.0 - w) * a + w * b
-    else:
-        local = (1.0 - w) * _rotate_y(a - ra, -ya) + w * _rotate_y(b - rb, -yb)
-        turn = math.remainder(yb - ya, 2.0 * math.pi)
-        mixed = _rotate_y(local, ya + w * turn) + (1.0 - w) * ra + w * rb
-    return np.where(np.isnan(b) | np.isnan(mixed), a, mixed)
-
 
 @dataclass(frozen=True, eq=False)
 class PlayedFrame:

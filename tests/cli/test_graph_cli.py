@@ -33,7 +33,10 @@ def matches_file(tmp_path: Path) -> Path:
            # stand 40 ~ walk 10, walk 50 ~ stop 20, stand 10 ~ stop 50, walk 10 ~ walk 40
            "matches": {"a": [0, 1, 0, 1], "i": [40, 50, 10, 10], "b": [1, 2, 2, 1],
                        "j": [10, 20, 50, 40], "score": [0.2, 0.3, 0.1, 0.2], "yaw": [0.0] * 4,
-                       "offset_x": [0.0] * 4, "offset_z": [0.0] * 4}}
+                       # the floor shift laying b[j] on a[i] (the clips walk along +z)
+                       "offset_x": [0.0] * 4,
+                       "offset_z": [(i - j) / 59 for i, j in ((40, 10), (50, 20), (10, 50),
+                                                              (10, 40))]}}
     return write_json(tmp_path / "matches.json", doc)
 
 

@@ -50,7 +50,7 @@ def test_handles_merge_and_takes(three_clips: MotionGraph) -> None:
     b = frame_budget(g, handles=6)
     ranges = {t.take: t.ranges for t in b.takes}
     assert ranges == {"stand_01": ((5, 47),), "walk_01": ((5, 77),), "stop_01": ((0, 50),)}
-    assert frame_budget(g).handles == 6  # the graph's longest blend
+    assert frame_budget(g).handles == 9  # the graph's longest blend (0.3 s)
     # clips cut from one take merge in take frame numbers
     clips = [ClipInfo("t_a", 10, 30.0, take="t", take_start=0),
              ClipInfo("t_b", 10, 30.0, take="t", take_start=10)]

@@ -95,6 +95,6 @@ def test_controller_blends_after_a_cut(loop_graph) -> None:
             and states[k - 1].frames_to_next == 0]
     assert cuts
     k = cuts[0]
-    assert states[k].blend_weight == pytest.approx(6 / 7)
+    assert states[k].blend_weight == pytest.approx(9 / 10)  # 0.3 s at 30 fps
     assert states[k].blend_positions_world is not None
     assert isinstance(g, MotionGraph)

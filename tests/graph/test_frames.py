@@ -62,10 +62,10 @@ def test_transition_continues_where_the_source_left_off(make_walking_clip) -> No
     assert_allclose(frames.positions[31], clips["a"].positions[31], atol=1e-9)
     assert_allclose(frames.positions[31:], clips["a"].positions[31:51], atol=1e-9)
     assert_allclose(frames.transform[40], (0.7, 2.0, -1.0))
-    # blend window: the outgoing clip's frames 31.. at weights 6/7 … 1/7
-    assert_allclose(frames.blend_weight[31:37], blend_weights(6))
-    assert frames.blend_weight[37] == 0 and np.isnan(frames.blend_positions[37]).all()
-    assert_allclose(frames.blend_positions[31:37], clips["a"].positions[31:37], atol=1e-9)
+    # blend window (0.3 s): the outgoing clip's frames 31.. at weights 9/10 … 1/10
+    assert_allclose(frames.blend_weight[31:40], blend_weights(9))
+    assert frames.blend_weight[40] == 0 and np.isnan(frames.blend_positions[40]).all()
+    assert_allclose(frames.blend_positions[31:40], clips["a"].positions[31:40], atol=1e-9)
     assert_allclose(frames.blended(), frames.positions, atol=1e-9)  # identical motion
 
 

@@ -1,0 +1,261 @@
+"""Every transition measured at the cut, from the clips themselves (not the detector's score).
+
+For a transition ``u → v`` (source clip ``A``, last frame played ``i = u.stop - 1``; target clip
+``B``, first frame played ``j + 1 = v.start``; floor transform ``T`` of the edge; blend ``n``
+frames):
+
+``jump_mm``
+    Mean joint distance, millimetres, between the pose the source would have played next,
+    ``A[i + 1]``, and the target's first pose moved by the edge's transform, ``T(B[j + 1])``:
+    the pop a hard cut shows, and what a blend has to hide.
+``velocity_jump``
+    Mean joint distance between the two velocities at the cut, ``A[i + 1] - A[i]`` and
+    ``R_T (B[j + 1] - B[j])``, in metres per second: what makes a blend look like a push.
+``added_acceleration``
+    Peak over the blend of the mean joint acceleration of what is played (``A[i - 1]``, ``A[i]``,
+    the ``n`` blended frames, then the target) minus the same peak of the source clip played on,
+    metres per second squared: how hard the blend yanks the body.
+``sliding_cm``
+    Foot sliding during the blend, centimetres: a foot joint is *planted* in a clip frame when it
+    is within ``contact_height`` of that clip's floor (the lowest 2 % of its heights) and moves
+    slower than ``contact_speed`` horizontally; in the blend it is planted where the clips' plant
+    flags, weighted like the poses, reach one half. The horizontal travel of the blended joint
+    between consecutive planted frames, from the last source frame to the first unblended target
+    frame, is summed; the worst foot joint counts.
+
+The blend is :func:`fvvgraph.graph.blend.blend_poses` — the one the player shows and the exports
+bake. Past a clip's last frame the last velocity is carried on (source) or the last frame held.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fvvgraph.clip import Clip
+from fvvgraph.errors import InputError
+from fvvgraph.graph.blend import blend_poses, blend_weights
+from fvvgraph.graph.model import TRANSITION, MotionGraph
+from fvvgraph.graph.roots import RootTransform
+
+__all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "foot_contacts",
+           "measure_cuts"]
+
+#: Joints whose ground contact is tracked, by layout naming (BVH, OpenPose, COCO).
+FOOT_JOINTS = ("LeftFoot", "LeftToe", "LeftToeBase", "RightFoot", "RightToe", "RightToeBase",
+               "LAnkle", "RAnkle", "LBigToe", "RBigToe", "LHeel", "RHeel", "LeftAnkle",
+               "RightAnkle")
+#: A planted foot joint is at most this far above its floor, metres.
+CONTACT_HEIGHT = 0.03
+#: … and moves slower than this horizontally, metres per second.
+CONTACT_SPEED = 0.3
+
+
+@dataclass(frozen=True, eq=False)
+class CutTable:
+    """The transitions of a graph measured at the cut (T transitions, in ``graph.nx`` order).
+
+    Attributes
+    ----------
+    source, target : tuple of str, length T
+        Node ids of each transition.
+    blend : (T,) int, frames
+    jump_mm : (T,) float, millimetres per joint
+    velocity_jump : (T,) float, metres per second per joint
+    added_acceleration : (T,) float, metres per second squared
+    sliding_cm : (T,) float, centimetres (NaN when the layout has no foot joints)
+    """
+
+    source: tuple[str, ...]
+    target: tuple[str, ...]
+    blend: np.ndarray
+    jump_mm: np.ndarray
+    velocity_jump: np.ndarray
+    added_acceleration: np.ndarray
+    sliding_cm: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.source)
+
+    def index(self) -> dict[tuple[str, str], int]:
+        """``{(source, target): row}``."""
+        return {e: k for k, e in enumerate(zip(self.source, self.target, strict=True))}
+
+
+def foot_contacts(clip: Clip, *, height: float = CONTACT_HEIGHT,
+                  speed: float = CONTACT_SPEED) -> tuple[np.ndarray, np.ndarray]:
+    """Foot joints of ``clip`` and where they are planted.
+
+    Returns
+    -------
+    joints : (K,) int
+        Indices of the layout's foot joints (:data:`FOOT_JOINTS`; empty if it has none).
+    planted : (F, K) bool
+        Within ``height`` metres of the joint's floor (its lowest 2 % of heights in the clip) and
+        slower than ``speed`` m/s horizontally (central differences).
+    """
+    names = clip.layout.joints
+    joints = np.array([names.index(n) for n in FOOT_JOINTS if n in names], dtype=np.int64)
+    p = clip.positions[:, joints, :]
+    if clip.n_frames < 2 or not joints.size:
+        return joints, np.zeros((clip.n_frames, joints.size), dtype=bool)
+    floor = np.nanpercentile(p[..., 1], 2, axis=0)
+    v = np.gradient(p[..., [0, 2]], axis=0) * clip.fps
+    planted = (p[..., 1] <= floor + height) & (np.hypot(v[..., 0], v[..., 1]) < speed)
+    return joints, planted
+
+
+def _frames(positions: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """``positions[frames]``, carrying the last velocity on past the end."""
+    last = positions.shape[0] - 1
+    inside = np.minimum(frames, last)
+    out = positions[inside].copy()
+    beyond = frames - inside
+    if last >= 1 and beyond.any():
+        step = positions[last] - positions[last - 1]
+        out += beyond[:, None, None] * step
+    return out
+
+
+def _acc_peak(seq: np.ndarray, fps: float) -> float:
+    acc = (seq[2:] - 2.0 * seq[1:-1] + seq[:-2]) * fps * fps
+    norms = np.linalg.norm(acc, axis=-1)
+    per_frame = np.nanmean(norms, axis=-1)
+    return float(np.nanmax(per_frame)) if per_frame.size else 0.0
+
+
+def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform, blend: int,
+                 feet_src: tuple[np.ndarray, np.ndarray],
+                 feet_dst: tuple[np.ndarray, np.ndarray]) -> tuple[float, float, float, float]:
+    layout = src.layout
+    fps = src.fps
+    played_src = _frames(src.positions, np.arange(i - 1, i + blend + 3))  # A[i-1] … A[i+n+2]
+    if i == 0:
+        played_src[0] = played_src[1]
+    tgt_frames = np.minimum(np.arange(j1 - 1, j1 + blend + 2), dst.n_frames - 1)
+    tgt = transform.apply(dst.positions[tgt_frames])                     # B[j] … B[j+n+2]
+    nxt_src, first_tgt = played_src[2], tgt[1]
+    jump = float(np.nanmean(np.linalg.norm(nxt_src - first_tgt, axis=-1))) * 1000.0
+    v_src = played_src[2] - played_src[1]
+    v_tgt = tgt[1] - tgt[0]
+    vel = float(np.nanmean(np.linalg.norm(v_src - v_tgt, axis=-1))) * fps
+    w = blend_weights(blend)
+    mixed = blend_poses(tgt[1:1 + blend], played_src[2:2 + blend], w, layout)
+    # Played: A[i-1], A[i], the blend, then the target unblended for two frames.
+    shown = np.concatenate([played_src[:2], mixed, tgt[1 + blend:3 + blend]])
+    natural = played_src[:blend + 4]
+    added = _acc_peak(shown, fps) - _acc_peak(natural, fps)
+
+    joints, planted_src = feet_src
+    if not joints.size:
+        return jump, vel, added, float("nan")
+    _, planted_dst = feet_dst
+    k_src = np.minimum(np.arange(i, i + blend + 2), src.n_frames - 1)
+    k_dst = np.minimum(np.arange(j1 - 1, j1 + blend + 1), dst.n_frames - 1)
+    # Weights of the source for: A[i] (1), the blend (w), the first unblended target frame (0).
+    ws = np.concatenate([[1.0], w, [0.0]])
+    flag = ws[:, None] * planted_src[k_src] + (1.0 - ws[:, None]) * planted_dst[k_dst]
+    planted = flag >= 0.5
+    feet = shown[1:blend + 3][:, joints, :]
+    step = np.hypot(*(np.diff(feet[..., [0, 2]], axis=0).transpose(2, 0, 1)))
+    both = planted[1:] & planted[:-1]
+    slide = np.where(both, step, 0.0).sum(axis=0)
+    return jump, vel, added, float(np.max(slide)) * 100.0
+
+
+def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
+                 edges: Sequence[tuple[str, str]] | None = None) -> CutTable:
+    """Measure the transitions of ``graph`` (or only ``edges``) on their clips.
+
+    Parameters
+    ----------
+    graph : MotionGraph
+    clips : mapping of name to Clip, or sequence of Clip
+        The clips the transitions use (:func:`fvvgraph.graph.frames.load_clips`); frames and
+        joints must match the graph's clip table.
+    edges : sequence of (source, target) node ids, optional
+        Default: every transition, in ``graph.nx`` order.
+
+    Returns
+    -------
+    CutTable
+    """
+    from fvvgraph.graph.frames import check_clips
+
+    if edges is None:
+        edges = [(u, v) for u, v, k in graph.nx.edges(data="kind") if k == TRANSITION]
+    g = graph.nx
+    used = dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e)
+    table = check_clips(graph, clips, used)
+    contacts: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    out: list[tuple[float, float, float, float]] = []
+    blends = []
+    for u, v in edges:
+        edge = graph.edge(u, v)
+        if not edge.is_transition:
+            raise InputError(f"measure_cuts: {u!r} -> {v!r} is not a transition")
+        du, dv = g.nodes[u], g.nodes[v]
+        src, dst = table[du["clip"]], table[dv["clip"]]
+        for c in (src, dst):
+            if c.name not in contacts:
+                contacts[c.name] = foot_contacts(c)
+        out.append(_measure_one(src, int(du["stop"]) - 1, dst, int(dv["start"]),
+                                RootTransform(edge.yaw, *edge.offset), edge.blend,
+                                contacts[src.name], contacts[dst.name]))
+        blends.append(edge.blend)
+    arr = np.array(out, dtype=np.float64).reshape(-1, 4)
+    return CutTable(tuple(u for u, _ in edges), tuple(v for _, v in edges),
+                    np.array(blends, dtype=np.int64), arr[:, 0], arr[:, 1], arr[:, 2],
+                    arr[:, 3])
+
+
+def cut_columns(table: CutTable) -> dict[str, Any]:
+    """JSON-ready columns of ``table``."""
+    def col(x: np.ndarray) -> list[float | None]:
+        return [None if not np.isfinite(v) else round(float(v), 3) for v in x]
+
+    return {"source": list(table.source), "target": list(table.target),
+            "blend": table.blend.tolist(), "jump_mm": col(table.jump_mm),
+            "velocity_jump": col(table.velocity_jump),
+            "added_acceleration": col(table.added_acceleration),
+            "sliding_cm": col(table.sliding_cm)}
+
+
+def match_jumps(positions: Sequence[np.ndarray], a: np.ndarray, i: np.ndarray, b: np.ndarray,
+                j: np.ndarray, yaw: np.ndarray, offset_x: np.ndarray,
+                offset_z: np.ndarray) -> np.ndarray:
+    """The jump at the cut (mm per joint, as ``jump_mm`` above) of match points, both directions
+    being the same distance: ``A[i + 1]`` against ``T(B[j + 1])`` (past a clip's end, its last
+    velocity carried on).
+
+    Parameters
+    ----------
+    positions : sequence of (F_c, J, 3) float, metres
+        Each clip's positions, indexed by the clip indices ``a`` and ``b``.
+    a, i, b, j : (M,) int
+    yaw, offset_x, offset_z : (M,) float, radians and metres
+        Floor transform carrying ``b[j]`` onto ``a[i]``.
+
+    Returns
+    -------
+    (M,) float, millimetres per joint (NaN where every joint is missing).
+    """
+    a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+    out = np.full(a.shape[0], np.nan)
+    for ca in np.unique(a).tolist():
+        for cb in np.unique(b[a == ca]).tolist():
+            k = np.flatnonzero((a == ca) & (b == cb))
+            pa = _frames(positions[ca], i[k] + 1)
+            pb = _frames(positions[cb], j[k] + 1)
+            c, s = np.cos(yaw[k])[:, None], np.sin(yaw[k])[:, None]
+            moved = np.empty_like(pb)
+            moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + np.asarray(offset_x)[k, None]
+            moved[..., 1] = pb[..., 1]
+            moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + np.asarray(offset_z)[k, None]
+            with np.errstate(invalid="ignore"):
+                d = np.linalg.norm(pa - moved, axis=-1)
+                out[k] = np.nanmean(np.where(np.isfinite(d), d, np.nan), axis=-1) * 1000.0
+    return out
