@@ -16,19 +16,29 @@ def _epilog() -> str:
              "  --require kept>=0.5 --require response[walk]<=90 --require reachable=walk,stop",
              "metrics:"]
     lines += [f"  {name:<14} {desc}" for name, (desc, _) in METRICS.items()]
-    lines += ["exit status: 0 all hold, 1 a requirement failed, 2 bad input or requirement"]
+    lines += ["metrics marked (clips) are measured on the clips the graph names (skipped with",
+              "--no-clips); exit status: 0 all hold, 3 a requirement failed, 2 bad input or",
+              "requirement, 1 an internal error"]
     return "\n".join(lines)
 
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        "quality", help="measure a graph; exit 1 if a --require fails",
+        "quality", help="measure a graph; exit 3 if a --require fails",
         description="Frames kept, components, label reachability and response times, "
-                    "transition costs, branching and the longest stretch without a choice.",
+                    "transition costs, branching and the longest stretch without a choice; "
+                    "on the clips, every transition at the cut: jump, velocity jump, added "
+                    "acceleration, foot sliding during the blend, and which takes and labels "
+                    "are held only by transitions above --jump-limit.",
         epilog=_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("graph", type=Path, metavar="GRAPH_JSON", help="graph.json")
     parser.add_argument("--require", action="append", default=[], metavar="REQ",
                         help="a requirement (repeatable; syntax below)")
+    parser.add_argument("--jump-limit", type=float, default=30.0, metavar="MM",
+                        help="jump at the cut (mm per joint) a shippable transition stays under "
+                             "(default: %(default)s)")
+    parser.add_argument("--no-clips", action="store_true",
+                        help="do not read the clips (no figures at the cut)")
     parser.add_argument("--json", type=Path, metavar="PATH",
                         help="also write the figures as JSON (format fvvgraph.quality v1)")
     parser.set_defaults(run=run)
@@ -42,8 +52,11 @@ def run(args: argparse.Namespace) -> int:
     from fvvgraph.graph.quality import check_requirements, graph_quality, parse_requirement
 
     requirements = [parse_requirement(r) for r in args.require]  # malformed: exit 2 first
+    from fvvgraph.graph.frames import load_clips
+
     graph = read_graph(args.graph)
-    report = graph_quality(graph)
+    clips = None if args.no_clips else load_clips(graph)
+    report = graph_quality(graph, clips=clips, jump_limit_mm=args.jump_limit)
     failures = check_requirements(report, requirements)
     print(report.format())
     if args.json is not None:
@@ -54,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{len(failures)} of {len(requirements)} requirement(s) failed:", file=sys.stderr)
         for line in failures:
             print(f"  {line}", file=sys.stderr)
-        return 1
+        return 3
     if requirements:
         print(f"all {len(requirements)} requirement(s) hold")
     return 0

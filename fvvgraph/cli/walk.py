@@ -9,7 +9,8 @@ from typing import Any
 __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
-A random walk of N frames (seeded), or the cheapest walk through nodes carrying the given labels
+A random walk of N frames (seeded; after each transition it stays --dwell seconds in the clip,
+then draws its way out with transitions weighted by their quality), or the cheapest walk through nodes carrying the given labels
 in order (--to stand walk stop), minimising cost-weight x transition cost (metres) +
 length-weight x seconds played. Writes walk.json (format fvvgraph.walk v1).
 """
@@ -30,8 +31,14 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--start", metavar="NODE",
                         help="first node (default: random for --random, cheapest for --to)")
     parser.add_argument("--p-transition", type=float, metavar="P",
-                        help="--random: chance of cutting where a clip could continue "
-                             "(default: uniform over edges)")
+                        help="--random: once it may leave a clip, the chance of cutting where "
+                             "the clip could continue (default: by weights)")
+    parser.add_argument("--dwell", type=float, default=1.5, metavar="SECONDS",
+                        help="--random: time in a clip after a transition before the next "
+                             "(default: %(default)s s)")
+    parser.add_argument("--quality-scale", type=float, default=10.0, metavar="MM",
+                        help="--random: a transition weighs exp(-its mm per joint / MM) against "
+                             "1 for continuing the clip (default: %(default)s)")
     parser.add_argument("--cost-weight", type=float, default=1.0,
                         help="--to: weight per metre of transition cost (default: %(default)s)")
     parser.add_argument("--hold", type=float, default=0.5, metavar="SECONDS",
@@ -45,12 +52,12 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from fvvgraph.errors import InputError
     from fvvgraph.graph.io import read_graph, write_walk
-    from fvvgraph.graph.walk import plan_walk, random_walk, walk_segments
+    from fvvgraph.graph.walk import DwellPolicy, plan_walk, random_walk, walk_segments
 
     graph = read_graph(args.graph)
     if args.random is not None:
-        walk = random_walk(graph, args.random, rng=args.seed, start=args.start,
-                           p_transition=args.p_transition)
+        policy = DwellPolicy(args.dwell, args.quality_scale, args.p_transition)
+        walk = random_walk(graph, args.random, rng=args.seed, start=args.start, policy=policy)
     else:
         if not args.hold >= 0:
             raise InputError(f"--hold: expected seconds >= 0, got {args.hold}")

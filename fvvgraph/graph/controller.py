@@ -32,7 +32,7 @@ from fvvgraph.errors import GraphError, InputError
 from fvvgraph.graph.frames import blend_weights, check_clips
 from fvvgraph.graph.model import Edge, MotionGraph
 from fvvgraph.graph.roots import IDENTITY, RootTransform
-from fvvgraph.graph.walk import Planner, Walk, _rng
+from fvvgraph.graph.walk import DwellPolicy, Planner, Walk, _rng, choose_successor
 
 __all__ = ["Controller", "FrameState"]
 
@@ -100,7 +100,11 @@ class Controller:
     cost_weight, length_weight : float
         Planner weights (per metre of transition cost, per second played).
     p_transition : float, optional
-        In random mode, chance of cutting where the clip could also continue (None: uniform).
+        Shorthand for the policy's ``p_transition``.
+    policy : DwellPolicy, optional
+        How random mode chooses its way out of each node (:class:`~fvvgraph.graph.walk.
+        DwellPolicy`: by default at least 1.5 s in a clip after each transition, transitions
+        weighted by their cost), as random walks do.
     start_transform : RootTransform
         Where the first clip is put.
     """
@@ -109,7 +113,8 @@ class Controller:
                  rng: np.random.Generator | int | None = None, start: str | None = None,
                  random: bool = True, cost_weight: float = 1.0, length_weight: float = 1.0,
                  p_transition: float | None = None,
-                 start_transform: RootTransform = IDENTITY) -> None:
+                 start_transform: RootTransform = IDENTITY,
+                 policy: DwellPolicy | None = None) -> None:
         if graph.nx.number_of_nodes() == 0:
             raise GraphError("cannot play an empty graph")
         if p_transition is not None and not 0.0 <= p_transition <= 1.0:
@@ -119,11 +124,17 @@ class Controller:
         self._rng = _rng(rng)
         self._planner = Planner(graph, cost_weight=cost_weight, length_weight=length_weight)
         self._order = {n: k for k, n in enumerate(graph.nx.nodes)}
-        self._p_transition = p_transition
+        policy = policy or DwellPolicy()
+        if p_transition is not None:
+            policy = DwellPolicy(policy.min_dwell_seconds, policy.quality_scale_mm, p_transition)
+        self._policy = policy
         self._random = bool(random)
         self._requested: str | None = None
         self._plan: list[str] = []
         self._node = graph.check_node(start) if start is not None else next(iter(graph.nx.nodes))
+        self._restart_dwell = False
+        self._dwelt = graph.node_frames(self._node) / self._clips[
+            graph.nx.nodes[self._node]["clip"]].fps
         self._offset = 0
         self._world = start_transform
         self._blend: tuple[Clip, int, RootTransform, np.ndarray] | None = None
@@ -210,7 +221,11 @@ class Controller:
                 self._blend = ((clip, int(data["stop"]), self._world, blend_weights(edge.blend))
                                if edge.blend > 0 else None)
                 self._world = self._world.compose(RootTransform(edge.yaw, *edge.offset))
+                if self._restart_dwell:
+                    self._dwelt = 0.0
             self._node = self._next
+            self._dwelt += self.graph.node_frames(self._node) / self._clips[
+                self.graph.nx.nodes[self._node]["clip"]].fps
             self._offset = 0
             self._history.append(self._node)
             self._next = self._decide()
@@ -238,6 +253,7 @@ class Controller:
     def _decide(self) -> str:
         node = self._node
         succ = self._successors(node)
+        self._restart_dwell = True  # a cut on the way to a request counts as chosen
         label = self._requested
         if label is not None:
             if label in self.graph.nx.nodes[node]["labels"]:
@@ -253,11 +269,8 @@ class Controller:
             self._plan = path[2:]
             return path[1]
         if self._random:
-            if self._p_transition is not None:
-                g = self.graph.nx
-                cont = [s for s in succ if g.edges[node, s]["kind"] == "continuation"]
-                trans = [s for s in succ if s not in cont]
-                if cont and trans:
-                    succ = trans if self._rng.random() < self._p_transition else cont
-            return succ[int(self._rng.integers(len(succ)))]
+            nxt, chosen = choose_successor(self.graph, node, succ, self._dwelt, self._policy,
+                                           self._rng)
+            self._restart_dwell = chosen
+            return nxt
         return self._cheapest(node, succ)

@@ -41,8 +41,9 @@ from fvvgraph.graph.blend import blend_poses, blend_weights
 from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 
-__all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "foot_contacts",
-           "measure_cuts"]
+__all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
+           "cut_columns", "cut_summary", "foot_contacts", "match_jumps", "measure_cuts",
+           "reachable_only_through"]
 
 #: Joints whose ground contact is tracked, by layout naming (BVH, OpenPose, COCO).
 FOOT_JOINTS = ("LeftFoot", "LeftToe", "LeftToeBase", "RightFoot", "RightToe", "RightToeBase",
@@ -258,4 +259,84 @@ def match_jumps(positions: Sequence[np.ndarray], a: np.ndarray, i: np.ndarray, b
             with np.errstate(invalid="ignore"):
                 d = np.linalg.norm(pa - moved, axis=-1)
                 out[k] = np.nanmean(np.where(np.isfinite(d), d, np.nan), axis=-1) * 1000.0
+    return out
+
+
+#: Quantiles the summaries give.
+QUANTILES = (("min", 0), ("median", 50), ("p95", 95), ("max", 100))
+
+
+def cut_summary(table: CutTable) -> dict[str, dict[str, float | None]]:
+    """``{figure: {min, median, p95, max, mean}}`` of each column of ``table`` (None if empty)."""
+    out: dict[str, dict[str, float | None]] = {}
+    for name in ("jump_mm", "velocity_jump", "added_acceleration", "sliding_cm"):
+        x = np.asarray(getattr(table, name), dtype=np.float64)
+        x = x[np.isfinite(x)]
+        q: dict[str, float | None] = {k: (float(np.percentile(x, p)) if x.size else None)
+                                      for k, p in QUANTILES}
+        q["mean"] = float(x.mean()) if x.size else None
+        out[name] = q
+    return out
+
+
+@dataclass(frozen=True)
+class OnlyThrough:
+    """A take or label some of whose frames join the rest only through cuts above a limit."""
+
+    kind: str            # 'take' or 'label'
+    name: str
+    frames_cut_off: int  # its frames outside the component the good cuts hold together
+    frames: int
+    best_source: str | None
+    best_target: str | None
+    best_jump_mm: float | None
+
+
+def reachable_only_through(graph: MotionGraph, table: CutTable,
+                           limit_mm: float) -> list[OnlyThrough]:
+    """Takes and labels whose frames are held in the graph only by transitions above
+    ``limit_mm``: with only the continuations and the transitions jumping at most the limit, the
+    strongly connected component with the most frames leaves them (partly) out. Each comes with
+    its best transition above the limit (the lowest jump into or out of its cut-off frames)."""
+    from scipy.sparse import csr_array
+    from scipy.sparse.csgraph import connected_components
+
+    g = graph.nx
+    nodes = list(g.nodes)
+    index = {n: k for k, n in enumerate(nodes)}
+    if not nodes:
+        return []
+    jumps = {e: float(x) for e, x in zip(zip(table.source, table.target, strict=True),
+                                         table.jump_mm.tolist(), strict=True)}
+    src, dst = [], []
+    for u, v, kind in g.edges(data="kind"):
+        if kind != TRANSITION or jumps.get((u, v), np.inf) <= limit_mm:
+            src.append(index[u])
+            dst.append(index[v])
+    n = len(nodes)
+    adj = csr_array((np.ones(len(src)), (src, dst)), shape=(n, n))
+    _, comp = connected_components(adj, directed=True, connection="strong")
+    length = np.array([g.nodes[v]["stop"] - g.nodes[v]["start"] for v in nodes])
+    main = int(np.argmax(np.bincount(comp, weights=length)))
+    outside = comp != main
+    groups: dict[tuple[str, str], list[int]] = {}
+    for k, v in enumerate(nodes):
+        d = g.nodes[v]
+        groups.setdefault(("take", graph.clip(d["clip"]).take_name), []).append(k)
+        for lab in d["labels"]:
+            groups.setdefault(("label", lab), []).append(k)
+    out = []
+    for (kind, name), members in sorted(groups.items()):
+        cut_off = [k for k in members if outside[k]]
+        if not cut_off:
+            continue
+        inside = {nodes[k] for k in cut_off}
+        best: tuple[float, str, str] | None = None
+        for (u, v), jump in sorted(jumps.items()):
+            if (jump > limit_mm and (u in inside) != (v in inside)
+                    and (best is None or jump < best[0])):
+                best = (jump, u, v)
+        out.append(OnlyThrough(kind, name, int(length[cut_off].sum()),
+                               int(length[members].sum()), best and best[1], best and best[2],
+                               best and best[0]))
     return out

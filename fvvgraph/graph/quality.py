@@ -8,7 +8,11 @@
   taking the shortest way (worst case and mean over every frame of the graph);
 * transition cost distribution (metres summed over joints, and mm per joint);
 * branching (mean out-degree, share of nodes offering a choice) and the longest stretch a player
-  must sit through without any choice.
+  must sit through without any choice; the shortest node;
+* with the clips, every transition measured at the cut, independently of the detector's score
+  (:mod:`fvvgraph.graph.cuts`: jump in mm per joint, velocity jump, the blend's added
+  acceleration, foot sliding during the blend), their quantiles, and which takes and labels the
+  graph holds only through transitions jumping more than a limit (with the best such one).
 
 Requirements (``--require`` at the command line, :func:`assert_graph_quality` in pytest) read
 ``METRIC[LABEL] OP VALUE`` — see :func:`parse_requirement`.
@@ -68,6 +72,11 @@ class QualityReport:
     choice_share: float
     longest_stretch: float
     longest_stretch_node: str | None
+    fps: float = 30.0
+    node_frames_min: int = 0
+    cuts: Mapping[str, Mapping[str, float | None]] | None = None
+    jump_limit_mm: float | None = None
+    only_through: tuple[Any, ...] = ()
 
     def label(self, name: str) -> LabelQuality:
         for q in self.labels:
@@ -86,6 +95,8 @@ class QualityReport:
         for q in d["labels"]:
             for key in ("response_worst", "response_mean"):
                 q[key] = None if math.isinf(q[key]) else q[key]
+        d["cuts"] = None if self.cuts is None else {k: dict(v) for k, v in self.cuts.items()}
+        d["only_through"] = [asdict(x) for x in self.only_through]
         return d
 
     def format(self) -> str:
@@ -104,11 +115,36 @@ class QualityReport:
             lines.append("transition cost (m, summed over joints): " + ", ".join(
                 f"{k} {v:.3g}" for k, v in q.items())
                 + (f"; median {mm:.1f} mm per joint" if mm is not None else ""))
+        lines.append(f"shortest node: {self.node_frames_min} frames")
+        if self.cuts is not None:
+            lines.append("at the cut (measured on the clips; min / median / p95 / max):")
+            for key, name, unit in (("jump_mm", "jump", "mm per joint"),
+                                    ("velocity_jump", "velocity jump", "m/s per joint"),
+                                    ("added_acceleration", "added acceleration", "m/s^2"),
+                                    ("sliding_cm", "foot sliding in the blend", "cm")):
+                q = self.cuts[key]
+                vals = " / ".join("-" if q[k] is None else f"{q[k]:.3g}"
+                                  for k in ("min", "median", "p95", "max"))
+                lines.append(f"  {name:<26} {vals} {unit}")
+            if self.only_through:
+                lines.append(f"held only by transitions jumping more than "
+                             f"{self.jump_limit_mm:g} mm per joint:")
+                for x in self.only_through:
+                    best = ("" if x.best_jump_mm is None else
+                            f"; best {x.best_source} -> {x.best_target} jumps "
+                            f"{x.best_jump_mm:.1f} mm")
+                    lines.append(f"  {x.kind} {x.name}: {x.frames_cut_off} of {x.frames} "
+                                 f"frames{best}")
+            else:
+                lines.append(f"every take and label is held by transitions jumping at most "
+                             f"{self.jump_limit_mm:g} mm per joint")
         lines.append("labels (response in frames, worst / mean):")
         for lq in self.labels:
             lines.append(f"  {lq.label:<16} {lq.frames:>7} frames, reachable from "
                          f"{100 * lq.reachable_share:5.1f}% of nodes, response "
-                         f"{lq.response_worst:g} / {lq.response_mean:.1f}")
+                         f"{lq.response_worst:g} / {lq.response_mean:.1f} "
+                         f"({lq.response_worst / self.fps:.1f} s / "
+                         f"{lq.response_mean / self.fps:.1f} s)")
         return "\n".join(lines)
 
 
@@ -162,8 +198,25 @@ def _longest_stretch(arrays: Any, outdeg: np.ndarray) -> tuple[float, int | None
     return float(stretch[best]), best
 
 
-def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None) -> QualityReport:
-    """Measure ``graph`` (see the module docstring); ``labels`` defaults to all of them."""
+#: Jump at the cut, mm per joint, above which a transition counts as one a designer would not ship.
+DEFAULT_JUMP_LIMIT_MM = 30.0
+
+
+def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None, *,
+                  clips: Any = None,
+                  jump_limit_mm: float = DEFAULT_JUMP_LIMIT_MM) -> QualityReport:
+    """Measure ``graph`` (see the module docstring); ``labels`` defaults to all of them.
+
+    Parameters
+    ----------
+    graph : MotionGraph
+    labels : sequence of str, optional
+    clips : mapping of name to Clip, or sequence of Clip, optional
+        The graph's clips (:func:`fvvgraph.graph.frames.load_clips`): with them every
+        transition is measured at the cut; without, those figures are None.
+    jump_limit_mm : float, millimetres per joint
+        Which takes and labels the graph holds only through transitions jumping more.
+    """
     from scipy.sparse.csgraph import connected_components
 
     names = tuple(graph.labels) if labels is None else tuple(graph.check_label(x) for x in labels)
@@ -201,6 +254,16 @@ def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None) -> Qu
                    if t and x is not None]
     outdeg = np.bincount(arrays.src, minlength=n)
     stretch, stretch_node = _longest_stretch(arrays, outdeg)
+    cuts = None
+    only: tuple[Any, ...] = ()
+    if clips is not None:
+        from fvvgraph.graph.cuts import cut_summary, measure_cuts, reachable_only_through
+
+        table = measure_cuts(graph, clips)
+        cuts = cut_summary(table)
+        only = tuple(reachable_only_through(graph, table, jump_limit_mm))
+    used = {graph.nx.nodes[v]["clip"] for v in arrays.nodes}
+    fps = max((c.fps for c in graph.clips if c.name in used), default=30.0)
     return QualityReport(
         captured_frames=graph.captured_frames, kept_frames=total,
         kept=total / graph.captured_frames if graph.captured_frames else 0.0, nodes=n,
@@ -210,7 +273,9 @@ def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None) -> Qu
         cost_per_joint_mm_median=float(np.median(per_joint_t)) if per_joint_t else None,
         branching=float(outdeg.mean()) if n else 0.0,
         choice_share=float(np.mean(outdeg >= 2)) if n else 0.0, longest_stretch=stretch,
-        longest_stretch_node=arrays.nodes[stretch_node] if stretch_node is not None else None)
+        longest_stretch_node=arrays.nodes[stretch_node] if stretch_node is not None else None,
+        fps=fps, node_frames_min=int(length.min()) if n else 0, cuts=cuts,
+        jump_limit_mm=float(jump_limit_mm) if clips is not None else None, only_through=only)
 
 
 #: metric -> (description, whether it takes a [label])
@@ -228,7 +293,19 @@ METRICS: dict[str, tuple[str, bool]] = {
     "mean_response": ("mean frames to respond: mean_response[walk]", True),
     "reachable": ("labels reachable from every node: reachable=walk,stop", False),
     "label_frames": ("frames carrying a label: label_frames[stop]", True),
+    "nodes": ("number of nodes", False),
+    "min_node": ("frames of the shortest node", False),
+    "response_s": ("worst seconds to respond: response_s[walk] (no label: every label)", True),
+    "jump": ("jump at the cut, mm per joint: jump[max], jump[p95], jump[median] … (clips)", True),
+    "velocity_jump": ("velocity jump at the cut, m/s per joint: velocity_jump[p95] (clips)",
+                      True),
+    "acceleration": ("acceleration the blend adds, m/s^2: acceleration[median] (clips)", True),
+    "sliding": ("foot sliding during the blend, cm: sliding[median] (clips)", True),
+    "only_through": ("takes and labels held only by transitions above the jump limit (clips)",
+                     False),
 }
+_CUT_METRICS = {"jump": "jump_mm", "velocity_jump": "velocity_jump",
+                "acceleration": "added_acceleration", "sliding": "sliding_cm"}
 
 _OPS = {">=": np.greater_equal, "<=": np.less_equal, ">": np.greater, "<": np.less,
         "==": np.equal, "=": np.equal}
@@ -270,6 +347,8 @@ def parse_requirement(text: str) -> Requirement:
         if not labels:
             raise InputError(f"requirement {text!r}: 'reachable' needs at least one label")
         return Requirement(metric, None, "=", labels, text)
+    if metric in _CUT_METRICS and label not in (None, "min", "median", "p95", "max", "mean"):
+        raise InputError(f"requirement {text!r}: {metric} takes [min|median|p95|max|mean]")
     if metric == "cost" and label not in (None, "min", "p05", "p25", "median", "p75", "p95",
                                           "max", "mean"):
         raise InputError(f"requirement {text!r}: cost takes [min|p05|p25|median|p75|p95|max|mean]")
@@ -286,13 +365,25 @@ def _measure(report: QualityReport, req: Requirement) -> list[tuple[str, float]]
     m = req.metric
     simple = {"kept": report.kept, "frames": report.kept_frames, "components": report.components,
               "transitions": report.transitions, "branching": report.branching,
-              "choice": report.choice_share, "stretch": report.longest_stretch}
+              "choice": report.choice_share, "stretch": report.longest_stretch,
+              "nodes": report.nodes, "min_node": report.node_frames_min}
     if m in simple:
         return [(m, float(simple[m]))]
+    if m in _CUT_METRICS or m == "only_through":
+        if report.cuts is None:
+            raise InputError(f"requirement {req.text!r}: {m} is measured on the clips, and "
+                             "the graph was measured without them")
+        if m == "only_through":
+            return [(m, float(len(report.only_through)))]
+        key = req.label or "max"
+        got = report.cuts[_CUT_METRICS[m]][key]
+        return [(f"{m}[{key}]", math.nan if got is None else float(got))]
     if m == "cost":
         key = req.label or "max"
         return [(f"cost[{key}]", report.cost_quantiles.get(key, 0.0))]
     labels = [report.label(req.label)] if req.label else list(report.labels)
+    if m == "response_s":
+        return [(f"{m}[{q.label}]", q.response_worst / report.fps) for q in labels]
     field = {"response": "response_worst", "mean_response": "response_mean",
              "label_frames": "frames"}[m]
     return [(f"{m}[{q.label}]", float(getattr(q, field))) for q in labels]

@@ -9,12 +9,23 @@ summed over the nodes entered: with the defaults, one metre of summed joint erro
 one second of extra motion, so a clean transition is worth a short detour. The path is found with
 Dijkstra over *(node, labels reached so far)*, so a sequence (``stand → walk → stop``) is optimal
 as a whole, not leg by leg.
+
+Random walks (and the interactive controller's random mode) follow a **dwell policy**
+(:class:`DwellPolicy`) so that playing the graph looks like acting, not channel-surfing:
+
+* after a transition it chose, the walk stays in its clip for at least ``min_dwell_seconds``
+  (it takes a transition earlier only where the clip offers no continuation; such forced cuts,
+  a clip's end looping back, do not restart the clock);
+* once it may leave, every way out is drawn with a weight: a continuation weighs 1, a transition
+  ``exp(-cost_per_joint_mm / quality_scale_mm)`` (a 10 mm cut weighs 0.37, a 30 mm one 0.05), so
+  clean cuts are taken far more often than poor ones and no cut is ever forbidden.
 """
 
 from __future__ import annotations
 
 import heapq
 import logging
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,7 +35,8 @@ import numpy as np
 from fvvgraph.errors import GraphError, InputError, NoPathError
 from fvvgraph.graph.model import MotionGraph, graph_arrays
 
-__all__ = ["Planner", "Walk", "check_walk", "plan_walk", "random_walk", "walk_segments"]
+__all__ = ["DwellPolicy", "Planner", "Walk", "check_walk", "choose_successor", "plan_walk",
+           "random_walk", "walk_segments"]
 
 log = logging.getLogger(__name__)
 
@@ -85,8 +97,74 @@ def _rng(rng: np.random.Generator | int | None) -> np.random.Generator:
     return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
 
 
+@dataclass(frozen=True)
+class DwellPolicy:
+    """How random walks choose their way (see the module docstring).
+
+    Parameters
+    ----------
+    min_dwell_seconds : float, seconds
+        Time in a clip after a transition before another may be taken (0: none).
+    quality_scale_mm : float, millimetres per joint
+        A transition's weight is ``exp(-cost_per_joint_mm / quality_scale_mm)``; ``inf`` weighs
+        every way out alike.
+    p_transition : float in [0, 1], optional
+        Where leaving is allowed and both kinds exist, the chance of a transition rather than the
+        continuation (drawn first; the transitions are then weighted among themselves).
+    """
+
+    min_dwell_seconds: float = 1.5
+    quality_scale_mm: float = 10.0
+    p_transition: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.min_dwell_seconds) and self.min_dwell_seconds >= 0):
+            raise InputError(f"walk policy: 'min_dwell_seconds' must be a number >= 0, got "
+                             f"{self.min_dwell_seconds!r}")
+        if not self.quality_scale_mm > 0:
+            raise InputError(f"walk policy: 'quality_scale_mm' must be > 0, got "
+                             f"{self.quality_scale_mm!r}")
+        if self.p_transition is not None and not 0.0 <= self.p_transition <= 1.0:
+            raise InputError(f"walk policy: 'p_transition' must be in [0, 1], got "
+                             f"{self.p_transition!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"min_dwell_seconds": self.min_dwell_seconds,
+                "quality_scale_mm": self.quality_scale_mm, "p_transition": self.p_transition}
+
+
+#: Uniform over the ways out, no dwell: the walks of a graph before the policy existed.
+UNIFORM = DwellPolicy(0.0, float("inf"))
+
+
+def choose_successor(graph: MotionGraph, node: str, succ: Sequence[str], dwelt_seconds: float,
+                     policy: DwellPolicy, gen: np.random.Generator) -> tuple[str, bool]:
+    """Draw the next node among ``succ`` (in graph order) by ``policy``, ``dwelt_seconds`` after
+    the last chosen transition; also whether this step is a chosen transition (a transition
+    taken where the clip could have continued), which restarts the dwell clock."""
+    g = graph.nx
+    cont = [s for s in succ if g.edges[node, s]["kind"] != "transition"]
+    trans = [s for s in succ if s not in cont]
+    if cont and dwelt_seconds < policy.min_dwell_seconds:
+        pool = cont
+    elif cont and trans and policy.p_transition is not None:
+        pool = trans if gen.random() < policy.p_transition else cont
+    else:
+        pool = list(succ)
+    if len(pool) == 1:
+        return pool[0], bool(cont) and pool[0] not in cont
+    weights = np.array([1.0 if s in cont else math.exp(
+        -float(g.edges[node, s].get("cost_per_joint_mm") or 0.0) / policy.quality_scale_mm)
+        for s in pool])
+    if not weights.sum() > 0:
+        weights = np.ones(len(pool))
+    pick = pool[int(gen.choice(len(pool), p=weights / weights.sum()))]
+    return pick, bool(cont) and pick not in cont
+
+
 def random_walk(graph: MotionGraph, frames: int, *, rng: np.random.Generator | int | None = None,
-                start: str | None = None, p_transition: float | None = None) -> Walk:
+                start: str | None = None, p_transition: float | None = None,
+                policy: DwellPolicy | None = None) -> Walk:
     """A random walk of ``frames`` frames (whole nodes, the last one cut to length).
 
     Parameters
@@ -100,8 +178,10 @@ def random_walk(graph: MotionGraph, frames: int, *, rng: np.random.Generator | i
     start : str, optional
         First node (default: one drawn with ``rng``).
     p_transition : float in [0, 1], optional
-        Where a node offers both, the chance of taking a transition rather than continuing the
-        clip; None draws uniformly among all outgoing edges.
+        Shorthand for the policy's ``p_transition``.
+    policy : DwellPolicy, optional
+        How the way out of each node is chosen (default :class:`DwellPolicy` ``()``: 1.5 s in a
+        clip after each transition, transitions weighted by their cost).
     """
     if int(frames) != frames or frames < 1:
         raise InputError(f"random walk: 'frames' must be a positive integer, got {frames!r}")
@@ -113,23 +193,28 @@ def random_walk(graph: MotionGraph, frames: int, *, rng: np.random.Generator | i
         raise GraphError("cannot walk an empty graph")
     order = {n: k for k, n in enumerate(nodes)}
     node = graph.check_node(start) if start is not None else nodes[int(gen.integers(len(nodes)))]
+    policy = policy or DwellPolicy()
+    if p_transition is not None:
+        policy = DwellPolicy(policy.min_dwell_seconds, policy.quality_scale_mm, p_transition)
     walk = [node]
     played = graph.node_frames(node)
+    fps = graph.clip(graph.nx.nodes[node]["clip"]).fps
+    dwelt = played / fps
     while played < frames:
         succ = sorted(graph.nx.successors(node), key=order.__getitem__)
         if not succ:
             raise GraphError(f"random walk: node {node!r} has no way out (prune the graph first)")
-        if p_transition is not None:
-            cont = [s for s in succ if graph.nx.edges[node, s]["kind"] == "continuation"]
-            trans = [s for s in succ if s not in cont]
-            if cont and trans:
-                succ = trans if gen.random() < p_transition else cont
-        node = succ[int(gen.integers(len(succ)))]
+        nxt, chosen = choose_successor(graph, node, succ, dwelt, policy, gen)
+        if chosen:
+            dwelt = 0.0
+        node = nxt
         walk.append(node)
-        played += graph.node_frames(node)
+        n = graph.node_frames(node)
+        played += n
+        dwelt += n / graph.clip(graph.nx.nodes[node]["clip"]).fps
     seed = rng if isinstance(rng, int) else None
     return Walk(tuple(walk), "random", {"seed": seed, "frames": int(frames),
-                                        "p_transition": p_transition}, int(frames))
+                                        "policy": policy.to_dict()}, int(frames))
 
 
 class Planner:

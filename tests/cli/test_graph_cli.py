@@ -65,7 +65,7 @@ def test_build_walk_quality_budget(matches_file: Path, tmp_path: Path,
                  "--json", str(tmp_path / "q.json")]) == 0
     assert "all 3 requirement(s) hold" in capsys.readouterr().out
     assert json.loads((tmp_path / "q.json").read_text())["failures"] == []
-    assert main(["quality", str(graph), "--require", "kept>=0.99"]) == 1
+    assert main(["quality", str(graph), "--require", "kept>=0.99"]) == 3
     err = capsys.readouterr().err
     assert "1 of 1 requirement(s) failed" in err and "kept>=0.99: kept is" in err
     assert main(["quality", str(graph), "--require", "kept>>1"]) == 2

@@ -135,8 +135,9 @@ def test_same_seed_same_frames() -> None:
     graph, clips = tiny_graph()
 
     def run(seed: int) -> np.ndarray:
+        # 20 s: the dwell policy holds each clip 1.5 s after a cut, so seeds part later
         player = make_player(graph, clips, rng=seed)
-        return np.stack([player.update(1.0 / FPS).joints for _ in range(150)])
+        return np.stack([player.update(1.0 / FPS).joints for _ in range(600)])
 
     assert np.array_equal(run(5), run(5))
     assert not all(np.array_equal(run(5), run(s)) for s in (6, 7, 8))

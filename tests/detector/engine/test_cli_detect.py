@@ -57,7 +57,7 @@ def test_library_grows_take_by_take(tmp_path: Path, clip_files: list[Path],
 
 @pytest.mark.parametrize(
     ("extra", "message"),
-    [(["--library", "LIB"], "'q0.05' is a quantile"),
+    [(["--library", "LIB", "--threshold", "q0.05"], "'q0.05' is a quantile"),
      (["--library", "LIB", "--threshold", "1.0", "--exact-dense"], "--library: cannot"),
      (["--scheduler", "tcp://127.0.0.1:9"], "scheduler 'tcp://127.0.0.1:9': cannot connect"),
      (["--workers", "0"], "--workers: expected an integer >= 1")],
