@@ -117,8 +117,10 @@ def test_candidate_mask_excludes_the_trivial_band() -> None:
 
 
 def _reference(clips: list[Clip], preset: Preset, cut: float) -> list[tuple[int, int, int, int]]:
-    """The module docstring's definition, cell by cell."""
+    """The module docstring's definition, cell by cell, then the preset's thinning: cheapest
+    first per pair, a cell dropped when a kept one is closer than the spacing in both frames."""
     out = []
+    scores = {}
     for a, b, s in filtered_matrices(clips, preset):
         minima = _brute_minima(s)
         for i in range(s.shape[0]):
@@ -127,7 +129,18 @@ def _reference(clips: list[Clip], preset: Preset, cut: float) -> list[tuple[int,
                     continue
                 if s[i, j] <= cut and (minima[i, j] or not preset.local_minima):
                     out.append((a, b, i, j))
-    return out
+                    scores[(a, b, i, j)] = s[i, j]
+    if preset.thinning <= 1:
+        return out
+    kept: list[tuple[int, int, int, int]] = []
+    for cell in sorted(out, key=lambda c: (scores[c], c)):
+        sp = preset.thinning
+        if not any(k[:2] == cell[:2] and (
+                abs(k[2] - cell[2]) < sp and abs(k[3] - cell[3]) < sp
+                or cell[0] == cell[1] and abs(k[2] - cell[3]) < sp and abs(k[3] - cell[2]) < sp)
+                for k in kept):
+            kept.append(cell)
+    return sorted(kept)
 
 
 @pytest.mark.parametrize("preset", ["paper", "default"], ids=["paper", "default"])

@@ -67,8 +67,8 @@ def test_sampled_quantile_and_a_missed_interval(rng: np.random.Generator,
     quantile is detected and the pass rerun wider, still exact."""
     clips = [walk(rng, 700, "a"), walk(rng, 500, "b")]
     monkeypatch.setattr(search, "_SMALL", 10_000)
-    direct = find_match_points(clips, "default")
-    result = run_engine(clips, "default")
+    direct = find_match_points(clips, "default", threshold="q0.05")
+    result = run_engine(clips, "default", threshold="q0.05")
     assert result.stats.passes == 1 and np.isfinite(result.stats.threshold_interval).all()
     assert 0 < result.stats.band < result.stats.cells / 5
     assert_same_matchset(direct, result.matchset)
@@ -82,7 +82,7 @@ def test_sampled_quantile_and_a_missed_interval(rng: np.random.Generator,
         return (high, high + 1.0) if len(calls) == 1 else (low, high)
 
     monkeypatch.setattr(search, "quantile_interval", too_high)
-    missed = run_engine(clips, "default")
+    missed = run_engine(clips, "default", threshold="q0.05")
     assert missed.stats.passes == 2
     assert_same_matchset(direct, missed.matchset)
 
