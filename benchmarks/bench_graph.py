@@ -7,6 +7,12 @@ reference run, measured in this same process), the peak traced memory, and the g
 of time and memory with size (a log-log fit).
 
     python benchmarks/bench_graph.py [--sizes 100 300 1000] [--frames 300] [--per-clip 100]
+        [--real | --no-real]
+
+With the sample data cached, it also times the step after detection on the two real takes
+(``--real``, the default when they are there): ``build_graph`` with the default cut check (the
+clips read and every match point measured), node merging and label pruning, then the quality
+measured at the cut — the seconds a user waits between ``fvvgraph detect`` and a graph.
 """
 
 from __future__ import annotations
@@ -49,12 +55,51 @@ def run(args: tuple) -> tuple[float, float, object]:
     return t1 - t0, t2 - t1, pruned
 
 
+def real_takes() -> None:
+    """Detect once (not timed), then time build + prune and quality on the real takes."""
+    import tempfile
+    from pathlib import Path
+
+    from fvvgraph.clip import save_clip
+    from fvvgraph.detector.engine import find_match_points_fast
+    from fvvgraph.detector.matchpoints import write_matches
+    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.detector.segment import segment_take
+    from fvvgraph.graph import build_graph, graph_quality, load_clips
+    from fvvgraph.samples import mocap_takes
+
+    clips = [c for p in mocap_takes() for c in segment_take(read_bvh(p))]
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {c.name: save_clip(c, Path(tmp) / f"{c.name}.npz") for c in clips}
+        matches = write_matches(Path(tmp) / "matches.json",
+                                find_match_points_fast(clips, "default"), paths)
+        t0 = time.perf_counter()
+        graph = build_graph(matches, prune="labels")
+        t1 = time.perf_counter()
+        report = graph_quality(graph, clips=load_clips(graph))
+        t2 = time.perf_counter()
+    cuts = report.cuts or {}
+    print(f"real takes ({sum(c.n_frames for c in clips)} frames, {len(clips)} clips): build + "
+          f"prune {t1 - t0:.2f} s (after detect), quality at the cut {t2 - t1:.2f} s; "
+          f"{report.nodes} nodes, {report.transitions} transitions, jump median "
+          f"{cuts.get('jump_mm', {}).get('median')} mm")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 300, 1000])
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--per-clip", type=int, default=100)
+    parser.add_argument("--real", action=argparse.BooleanOptionalAction, default=None,
+                        help="also time the two real takes (default: when cached)")
     opts = parser.parse_args()
+    if opts.real is not False:
+        try:
+            real_takes()
+        except Exception as exc:  # the sample data is optional here: say why it was skipped
+            if opts.real:
+                raise
+            print(f"real takes skipped: {exc}")
     rows = []
     print(f"{'clips':>6} {'matches':>8} {'nodes':>7} {'trans.':>8} {'build s':>8} "
           f"{'prune s':>8} {'total s':>8} {'rel. thru':>9} {'peak MB':>8}")

@@ -2,8 +2,8 @@
 
 Each subcommand lives in ``fvvgraph/cli/<name>.py`` and provides ``register(subparsers)``,
 which adds its parser and sets ``run=<function(args) -> int>``. Exit status: 0 success, 2 bad
-input or usage (one line naming the file, the field and what was expected), 1 internal error, 3 a failed
-``fvvgraph quality --require``.
+input or usage (one line naming the file, the field and what was expected), 1 internal error,
+3 a failed ``fvvgraph quality --require``.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ COMMANDS = (
     "demo",
     "pose2d",
     "triangulate",
+    "segment",
     "detect",
     "build",
     "walk",

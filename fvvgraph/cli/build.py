@@ -11,7 +11,9 @@ __all__ = ["register", "run"]
 _DESCRIPTION = """\
 Split every clip at its match points, join the pieces with continuations and transitions (both
 directions of every match; a cut plays the source's matched frame i, then the target's frame j+1),
-and prune to one strongly connected component so no walk ever gets stuck. Writes graph.json
+keep no node shorter than --min-node (cuts closer are merged, cheapest first), drop every
+transition whose jump at the cut, measured on the clips, exceeds --max-jump, and prune to one
+strongly connected component so no walk ever gets stuck. Writes graph.json
 (format fvvgraph.graph v1, JSON Schema in the package) and prints what pruning cut.
 """
 
@@ -33,8 +35,14 @@ def register(subparsers: Any) -> None:
                              "default: all)")
     parser.add_argument("--max-cost", type=float, metavar="METRES",
                         help="drop match points scoring above this (metres summed over joints)")
-    parser.add_argument("--blend", type=float, default=0.2, metavar="SECONDS",
+    parser.add_argument("--blend", type=float, default=0.3, metavar="SECONDS",
                         help="cross-fade after each cut (default: %(default)s s)")
+    parser.add_argument("--min-node", type=float, default=0.3, metavar="SECONDS",
+                        help="shortest node (default: %(default)s s; 0 cuts at every match)")
+    parser.add_argument("--max-jump", default="30", metavar="MM",
+                        help="the cut check: drop transitions jumping more than MM per joint at "
+                             "the cut, measured on the clips the matches name (default: "
+                             "%(default)s; 'none' skips it)")
     parser.add_argument("--picture", type=Path, metavar="PNG",
                         help="also draw the graph (clip timelines and transitions)")
     parser.set_defaults(run=run)
@@ -48,11 +56,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.keep_labels and args.prune != "labels":
         raise InputError("--keep-label needs --prune labels")
+    try:
+        max_jump = None if args.max_jump.lower() == "none" else float(args.max_jump)
+    except ValueError:
+        raise InputError(f"--max-jump: expected millimetres or 'none', got "
+                         f"{args.max_jump!r}") from None
     with progress_callback("build", total=3) as advance:
         graph = build_graph(args.matches, labels=args.labels,
                             prune=None if args.prune == "none" else args.prune,
                             required_labels=args.keep_labels, max_cost=args.max_cost,
-                            blend_seconds=args.blend, progress=advance)
+                            blend_seconds=args.blend, min_node_seconds=args.min_node,
+                            max_jump_mm=max_jump, progress=advance)
     write_graph(graph, args.out)
     print(f"{graph.nx.number_of_nodes()} nodes, {graph.n_transitions} transitions, "
           f"{graph.n_frames} of {graph.captured_frames} captured frames, labels: "

@@ -30,9 +30,12 @@ def run(args: argparse.Namespace) -> int:
     from fvvgraph.demo import run_demo
 
     def report(name: str, result: dict[str, Any]) -> None:
-        shown = {k: v for k, v in result.items() if not isinstance(v, list) or len(v) <= 6}
+        shown = {k: v for k, v in result.items()
+                 if (not isinstance(v, list) or len(v) <= 6) and k != "quality"}
         print(f"== {name} ({result.get('seconds', 0)} s)")
         print(json.dumps(shown, indent=1))
+        if "quality" in result:  # the graph's quality summary, as fvvgraph quality prints it
+            print(result["quality"])
 
     run_demo(args.out, progress=progress_callback, on_step=report)
     print(f"demo written to {args.out}/ (summary.md)")

@@ -10,9 +10,10 @@ __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
 A random walk of N frames (seeded; after each transition it stays --dwell seconds in the clip,
-then draws its way out with transitions weighted by their quality), or the cheapest walk through nodes carrying the given labels
-in order (--to stand walk stop), minimising cost-weight x transition cost (metres) +
-length-weight x seconds played. Writes walk.json (format fvvgraph.walk v1).
+then draws its way out with transitions weighted by their quality), or the cheapest walk
+through nodes carrying the given labels in order (--to stand walk stop), minimising
+cost-weight x transition cost (metres) + length-weight x seconds played. Writes walk.json
+(format fvvgraph.walk v1).
 """
 
 

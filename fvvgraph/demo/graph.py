@@ -9,20 +9,24 @@ from fvvgraph._io import atomic_write_text
 
 __all__ = ["WALK_LABELS", "step"]
 
-#: The goal-directed walk the demo plans: the paper's start–walk–stop sequence (Figure 1).
-WALK_LABELS = ("stand", "walk", "stop")
-#: Frames each label but the last is shown before the walk moves on (half a second at 30 fps).
-HOLD_FRAMES = 15
+#: The goal-directed walk the demo plans: every label of the segmented takes, in acting order.
+WALK_LABELS = ("stand", "start", "walk", "turn", "stop")
+#: Frames each label but the last is shown before the walk moves on (4 s at 30 fps), so the walk
+#: lasts well over 20 s and each action reads.
+HOLD_FRAMES = 120
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
-    """Build and prune the graph from the mocap step's matches; plan stand → walk → stop."""
+    """Build and prune the graph from the mocap step's matches (default cut check and node
+    length); measure it at the cut; plan stand → start → walk → turn → stop with holds."""
     from fvvgraph.graph import (
         build_graph,
         draw_graph,
         frame_budget,
         graph_quality,
+        load_clips,
         plan_walk,
+        random_walk,
         walk_segments,
         write_graph,
         write_walk,
@@ -35,10 +39,14 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     picture = folder / "graph.png"
     draw_graph(graph, picture, title="Motion graph of the real mocap clips (pruned)")
 
-    quality = graph_quality(graph)
+    clips = load_clips(graph)
+    quality = graph_quality(graph, clips=clips)
     budget = frame_budget(graph)
     walk = plan_walk(graph, list(WALK_LABELS), hold=HOLD_FRAMES)
-    walk_path = write_walk(walk, folder / "walk_stand_walk_stop.json", graph, graph_path=graph_path)
+    walk_path = write_walk(walk, folder / "walk_goal.json", graph, graph_path=graph_path)
+    wander = random_walk(graph, 1800, rng=1)
+    cuts_60s = sum(1 for u, v in zip(wander.nodes[:-1], wander.nodes[1:], strict=True)
+                   if graph.edge(u, v).is_transition)
     walk_budget = frame_budget(graph, [walk])
     atomic_write_text(folder / "quality.txt", quality.format() + "\n")
     atomic_write_text(folder / "budget.txt", budget.format() + "\n\nOnly the demo walk:\n"
@@ -64,6 +72,9 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         "walk": str(walk_path),
         "walk_labels_in_order": labels_seen,
         "walk_frames": int(sum(b - a for _, a, b in walk_segments(graph, walk))),
+        "quality": quality.format(),
+        "at_the_cut": q["cuts"],
+        "random_walk_60s_transitions": cuts_60s,
         "budget_graph": budget.to_dict().get("cost"),
         "budget_walk": walk_budget.to_dict().get("cost"),
     }

@@ -59,7 +59,7 @@ def root_point(pose: np.ndarray, layout: SkeletonLayout) -> np.ndarray:
     of the hips, else the layout's first root joint; NaN where it is missing.
     """
     p = np.asarray(pose, dtype=np.float64)[..., list(_root_indices(layout)), :]
-    ok = np.isfinite(p).all(axis=-1)
+    ok = np.asarray(np.isfinite(p).all(axis=-1))
     count = ok.sum(axis=-1)
     total = np.where(ok[..., None], p, 0.0).sum(axis=-2)
     with np.errstate(invalid="ignore", divide="ignore"):

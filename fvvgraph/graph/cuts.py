@@ -245,6 +245,8 @@ def match_jumps(positions: Sequence[np.ndarray], a: np.ndarray, i: np.ndarray, b
     (M,) float, millimetres per joint (NaN where every joint is missing).
     """
     a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+    yaw, offset_x, offset_z = (np.asarray(x, dtype=np.float64)
+                               for x in (yaw, offset_x, offset_z))
     out = np.full(a.shape[0], np.nan)
     for ca in np.unique(a).tolist():
         for cb in np.unique(b[a == ca]).tolist():

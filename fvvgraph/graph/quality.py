@@ -122,8 +122,8 @@ class QualityReport:
                                     ("velocity_jump", "velocity jump", "m/s per joint"),
                                     ("added_acceleration", "added acceleration", "m/s^2"),
                                     ("sliding_cm", "foot sliding in the blend", "cm")):
-                q = self.cuts[key]
-                vals = " / ".join("-" if q[k] is None else f"{q[k]:.3g}"
+                fig = self.cuts[key]
+                vals = " / ".join("-" if fig[k] is None else f"{fig[k]:.3g}"
                                   for k in ("min", "median", "p95", "max"))
                 lines.append(f"  {name:<26} {vals} {unit}")
             if self.only_through:

@@ -136,8 +136,8 @@ def _reference(clips: list[Clip], preset: Preset, cut: float) -> list[tuple[int,
     for cell in sorted(out, key=lambda c: (scores[c], c)):
         sp = preset.thinning
         if not any(k[:2] == cell[:2] and (
-                abs(k[2] - cell[2]) < sp and abs(k[3] - cell[3]) < sp
-                or cell[0] == cell[1] and abs(k[2] - cell[3]) < sp and abs(k[3] - cell[2]) < sp)
+                (abs(k[2] - cell[2]) < sp and abs(k[3] - cell[3]) < sp)
+                or (cell[0] == cell[1] and abs(k[2] - cell[3]) < sp and abs(k[3] - cell[2]) < sp))
                 for k in kept):
             kept.append(cell)
     return sorted(kept)

@@ -28,7 +28,7 @@ def real_graph(mocap_takes: list[Path]):
     take = read_clip_file(mocap_takes[0]).slice(0, 2400, name="test")  # the first 80 s
     clips = segment_take(take)
     matches = find_match_points(clips, "default")
-    return build_graph(matchset_table(matches)), {c.name: c for c in clips}
+    return build_graph(matchset_table(matches), clips=clips), {c.name: c for c in clips}
 
 
 def test_transitions_join_different_kinds(real_graph) -> None:

@@ -1,0 +1,85 @@
+"""The two real takes, default preset: the graph a designer gets, measured at the cut."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fvvgraph.graph import build_graph, graph_quality, matchset_table, random_walk
+
+pytestmark = [pytest.mark.network, pytest.mark.slow]
+
+
+@pytest.fixture(scope="module")
+def designer_graph(mocap_takes: list[Path]):
+    from fvvgraph.detector.engine import find_match_points_fast
+    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.detector.segment import segment_take
+
+    clips = [c for p in mocap_takes[:2] for c in segment_take(read_clip_file(p))]
+    matches = find_match_points_fast(clips, "default")
+    table = {c.name: c for c in clips}
+    graph = build_graph(matchset_table(matches), clips=clips, prune="labels")
+    return graph, table
+
+
+def _jumps_by_hand(graph, clips) -> np.ndarray:
+    """A[i + 1] against T(B[j + 1]) for every transition, written out independently."""
+    out = []
+    for u, v, d in graph.nx.edges(data=True):
+        if d["kind"] != "transition":
+            continue
+        a = clips[graph.nx.nodes[u]["clip"]].positions
+        b = clips[graph.nx.nodes[v]["clip"]].positions
+        nxt = graph.nx.nodes[u]["stop"]
+        pa = a[nxt] if nxt < len(a) else 2 * a[-1] - a[-2]
+        pb = b[graph.nx.nodes[v]["start"]]
+        c, s = np.cos(d["yaw"]), np.sin(d["yaw"])
+        moved = np.stack([c * pb[:, 0] + s * pb[:, 2] + d["offset"][0], pb[:, 1],
+                          -s * pb[:, 0] + c * pb[:, 2] + d["offset"][1]], axis=1)
+        out.append(np.linalg.norm(pa - moved, axis=1).mean() * 1000)
+    return np.array(out)
+
+
+def test_jumps_at_the_cut(designer_graph) -> None:
+    graph, clips = designer_graph
+    report = graph_quality(graph, clips=clips)
+    jumps = _jumps_by_hand(graph, clips)
+    assert report.cuts is not None
+    np.testing.assert_allclose(np.median(jumps), report.cuts["jump_mm"]["median"], rtol=1e-9)
+    assert jumps.max() <= 40 and np.percentile(jumps, 95) <= 30 and np.median(jumps) <= 25
+
+
+def test_nodes_components_labels(designer_graph) -> None:
+    graph, _ = designer_graph
+    report = graph_quality(graph)
+    assert report.node_frames_min >= 8 and report.nodes <= 1500
+    assert report.components == 1 and report.kept >= 0.6
+    assert {q.label for q in report.labels} == {"stand", "start", "walk", "turn", "stop"}
+    assert all(q.reachable_share == 1.0 for q in report.labels)
+
+
+def test_random_walk_dwells(designer_graph) -> None:
+    graph, _ = designer_graph
+    walk = random_walk(graph, 1800, rng=1)
+    cuts = sum(1 for u, v in zip(walk.nodes[:-1], walk.nodes[1:], strict=True)
+               if graph.edge(u, v).is_transition)
+    assert 60.0 / max(cuts, 1) >= 1.5
+
+
+@pytest.mark.xfail(strict=True, reason="measured 40.9 s worst response (stand): the cut check "
+                   "leaves too few transitions out of long clips")
+def test_worst_response_within_3_s(designer_graph) -> None:
+    graph, _ = designer_graph
+    report = graph_quality(graph)
+    assert max(q.response_worst for q in report.labels) / report.fps <= 3.0
+
+
+@pytest.mark.xfail(strict=True, reason="measured median 4.3 cm: the blend does not lock "
+                   "planted feet")
+def test_foot_sliding_median_within_2_cm(designer_graph) -> None:
+    graph, clips = designer_graph
+    report = graph_quality(graph, clips=clips)
+    assert report.cuts is not None and report.cuts["sliding_cm"]["median"] <= 2.0

@@ -1,0 +1,82 @@
+"""Thinning, node merging and the cut measured on the clips: synthetic clips with known cuts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from fvvgraph.detector.thinning import thinning_keep
+from fvvgraph.graph import build_graph_arrays
+from fvvgraph.graph.cutpoints import merge_cuts
+from fvvgraph.graph.cuts import match_jumps, measure_cuts
+from fvvgraph.graph.model import ClipInfo
+from fvvgraph.graph.walk import DwellPolicy, random_walk
+
+
+def test_thinning_keeps_the_bottom_of_each_dip() -> None:
+    # one dip along the diagonal (three minima a frame apart) and one far away, same pair
+    a = np.array([0, 0, 0, 0, 1])
+    b = np.array([1, 1, 1, 1, 1])
+    i = np.array([10, 11, 12, 40, 5])
+    j = np.array([20, 21, 22, 20, 30])
+    score = np.array([0.3, 0.2, 0.25, 0.4, 0.1])
+    keep = thinning_keep(a, i, b, j, score, 9)
+    assert keep.tolist() == [False, True, False, True, True]
+    assert thinning_keep(a, i, b, j, score, 0).all()
+    # a clip with itself: (i, j) and (j, i) are the same frames
+    assert thinning_keep(np.array([2, 2]), np.array([10, 31]), np.array([2, 2]),
+                         np.array([30, 11]), np.array([0.2, 0.1]), 9).tolist() == [False, True]
+
+
+def test_merged_cuts_leave_no_short_node() -> None:
+    frames = np.array([100, 100])
+    # cuts of clip 0 at 31, 34 and 95 (too near each other / the end); clip 1 at 51, 53, 71
+    a, i = np.array([0, 0, 0, 0]), np.array([30, 33, 94, 60])
+    b, j = np.array([1, 1, 1, 1]), np.array([50, 52, 70, 20])
+    score = np.array([0.2, 0.1, 0.3, 0.4])
+    keep = merge_cuts(frames, a, i, b, j, score, 9)
+    assert keep.tolist() == [False, True, False, True]  # the cheaper of two close cuts wins
+    clips = [ClipInfo("x", 100, 30.0, ("walk",)), ClipInfo("y", 100, 30.0, ("walk",))]
+    g = build_graph_arrays(clips, a, i, b, j, score, np.zeros(4), np.zeros(4), np.zeros(4),
+                           min_node_seconds=0.3)
+    assert min(d["stop"] - d["start"] for _, d in g.nx.nodes(data=True)) >= 9
+    assert g.parameters["build"]["matches_used"] == 2
+
+
+def test_the_jump_is_what_the_cut_shows(make_walking_clip) -> None:
+    # b is a walking a turned and moved, half a step ahead: the true transform lays b[j] on
+    # a[j] exactly, so cutting a after frame i to b[j + 1] jumps by the motion of a frame pair
+    yaw, off = 0.6, (1.5, -2.0)
+    ca = make_walking_clip("a", 90, labels=("walk",))
+    cb = make_walking_clip("b", 90, yaw=yaw, offset=off, labels=("walk",))
+    c, s = np.cos(-yaw), np.sin(-yaw)
+    # T = inverse of the move: R(-yaw) (p - offset)
+    tx = -(c * off[0] + s * off[1])
+    tz = -(-s * off[0] + c * off[1])
+    infos = [ClipInfo("a", 90, 30.0, ("walk",), joints=4), ClipInfo("b", 90, 30.0, ("walk",),
+                                                                      joints=4)]
+    g = build_graph_arrays(infos, [0], [40], [1], [40], [0.0], [-yaw], [tx], [tz])
+    table = measure_cuts(g, {"a": ca, "b": cb})
+    assert len(table) == 2
+    assert_allclose(table.jump_mm, 0.0, atol=1e-6)          # the right transform: no jump
+    assert_allclose(table.velocity_jump, 0.0, atol=1e-6)
+    jumps = match_jumps([ca.positions, cb.positions], [0], [40], [1], [45], [-yaw], [tx], [tz])
+    # five frames apart at 1 m/s (the head sways too): about 167 mm on the root
+    root = np.linalg.norm(ca.positions[41, 0] - ca.positions[46, 0]) * 1000
+    assert jumps[0] == pytest.approx(root, rel=0.2)
+
+
+def test_random_walks_dwell(graph_factory) -> None:
+    from fvvgraph.graph import prune_graph
+
+    g = prune_graph(graph_factory(3, 12, 200, 120))
+    walk = random_walk(g, 1800, rng=1, policy=DwellPolicy(1.5))
+    uniform = random_walk(g, 1800, rng=1, policy=DwellPolicy(0.0, float("inf")))
+
+    def cuts(w):
+        return sum(1 for u, v in zip(w.nodes[:-1], w.nodes[1:], strict=True)
+                   if g.edge(u, v).is_transition)
+
+    assert cuts(walk) < cuts(uniform)
+    assert random_walk(g, 1800, rng=1).nodes == random_walk(g, 1800, rng=1).nodes
