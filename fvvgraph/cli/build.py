@@ -44,7 +44,11 @@ def register(subparsers: Any) -> None:
                              "the cut, measured on the clips the matches name (default: "
                              "%(default)s; 'none' skips it)")
     parser.add_argument("--picture", type=Path, metavar="PNG",
-                        help="also draw the graph (clip timelines and transitions)")
+                        help="also draw the graph: a box per label, transitions bundled with "
+                             "their count and best/median jump")
+    parser.add_argument("--picture-by", choices=("label", "clip", "frames"), default="label",
+                        help="--picture: boxes per label or per clip, or every node and "
+                             "transition on clip timelines (default: %(default)s)")
     parser.set_defaults(run=run)
 
 
@@ -76,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     if args.picture is not None:
         from fvvgraph.graph.picture import draw_graph
 
-        draw_graph(graph, args.picture)
+        draw_graph(graph, args.picture, by=args.picture_by)
         print(f"wrote {args.picture}")
     print(f"wrote {args.out}")
     return 0

@@ -34,9 +34,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--p-transition", type=float, metavar="P",
                         help="--random: once it may leave a clip, the chance of cutting where "
                              "the clip could continue (default: by weights)")
-    parser.add_argument("--dwell", type=float, default=1.5, metavar="SECONDS",
-                        help="--random: time in a clip after a transition before the next "
-                             "(default: %(default)s s)")
+    parser.add_argument("--dwell", type=float, default=1.0, metavar="SECONDS",
+                        help="time in a clip after a transition before the next (--random, "
+                             "and --to keeps to it too; default: %(default)s s)")
     parser.add_argument("--quality-scale", type=float, default=10.0, metavar="MM",
                         help="--random: a transition weighs exp(-its mm per joint / MM) against "
                              "1 for continuing the clip (default: %(default)s)")
@@ -60,11 +60,13 @@ def run(args: argparse.Namespace) -> int:
         policy = DwellPolicy(args.dwell, args.quality_scale, args.p_transition)
         walk = random_walk(graph, args.random, rng=args.seed, start=args.start, policy=policy)
     else:
+        policy = DwellPolicy(args.dwell)
         if not args.hold >= 0:
             raise InputError(f"--hold: expected seconds >= 0, got {args.hold}")
         fps = max(c.fps for c in graph.clips)
         walk = plan_walk(graph, args.to, start=args.start, cost_weight=args.cost_weight,
-                         length_weight=args.length_weight, hold=max(1, round(args.hold * fps)))
+                         length_weight=args.length_weight, hold=max(1, round(args.hold * fps)),
+                         policy=policy)
     write_walk(walk, args.out, graph, graph_path=args.graph)
     segments = walk_segments(graph, walk)
     frames = sum(b - a for _, a, b in segments)

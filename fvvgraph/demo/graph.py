@@ -37,9 +37,9 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         graph = build_graph(context["mocap"].matches_path, prune="labels", progress=advance)
     graph_path = write_graph(graph, folder / "graph.json")
     picture = folder / "graph.png"
-    draw_graph(graph, picture, title="Motion graph of the real mocap clips (pruned)")
-
     clips = load_clips(graph)
+    draw_graph(graph, picture, clips=clips)
+    draw_graph(graph, folder / "graph_clips.png", by="clip", clips=clips)
     quality = graph_quality(graph, clips=clips)
     budget = frame_budget(graph)
     walk = plan_walk(graph, list(WALK_LABELS), hold=HOLD_FRAMES)

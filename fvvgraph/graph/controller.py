@@ -103,8 +103,10 @@ class Controller:
         Shorthand for the policy's ``p_transition``.
     policy : DwellPolicy, optional
         How random mode chooses its way out of each node (:class:`~fvvgraph.graph.walk.
-        DwellPolicy`: by default at least 1.5 s in a clip after each transition, transitions
-        weighted by their cost), as random walks do.
+        DwellPolicy`: by default at least 1 s in a clip after each transition, transitions
+        weighted by their cost), as random walks do. A label request is served at once by the
+        cheapest way there (the responsiveness ``fvvgraph quality`` measures), not held back
+        by the dwell.
     start_transform : RootTransform
         Where the first clip is put.
     """

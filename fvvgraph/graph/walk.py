@@ -19,6 +19,10 @@ Random walks (and the interactive controller's random mode) follow a **dwell pol
 * once it may leave, every way out is drawn with a weight: a continuation weighs 1, a transition
   ``exp(-cost_per_joint_mm / quality_scale_mm)`` (a 10 mm cut weighs 0.37, a 30 mm one 0.05), so
   clean cuts are taken far more often than poor ones and no cut is ever forbidden.
+
+Goal-directed walks (:func:`plan_walk`) keep to the same minimum dwell and are the cheapest walks
+that do (the dwell is part of the search state); the interactive controller serves a label
+request at once, without the dwell, since responsiveness is what a player asks of it.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ import numpy as np
 from fvvgraph.errors import GraphError, InputError, NoPathError
 from fvvgraph.graph.model import MotionGraph, graph_arrays
 
-__all__ = ["DwellPolicy", "Planner", "Walk", "check_walk", "choose_successor", "plan_walk",
+__all__ = ["UNIFORM", "DwellPolicy", "Planner", "Walk", "check_walk", "choose_successor", "plan_walk",
            "random_walk", "walk_segments"]
 
 log = logging.getLogger(__name__)
@@ -99,7 +103,7 @@ def _rng(rng: np.random.Generator | int | None) -> np.random.Generator:
 
 @dataclass(frozen=True)
 class DwellPolicy:
-    """How random walks choose their way (see the module docstring).
+    """How walks choose their way (see the module docstring).
 
     Parameters
     ----------
@@ -113,7 +117,7 @@ class DwellPolicy:
         continuation (drawn first; the transitions are then weighted among themselves).
     """
 
-    min_dwell_seconds: float = 1.5
+    min_dwell_seconds: float = 1.0
     quality_scale_mm: float = 10.0
     p_transition: float | None = None
 
@@ -180,7 +184,7 @@ def random_walk(graph: MotionGraph, frames: int, *, rng: np.random.Generator | i
     p_transition : float in [0, 1], optional
         Shorthand for the policy's ``p_transition``.
     policy : DwellPolicy, optional
-        How the way out of each node is chosen (default :class:`DwellPolicy` ``()``: 1.5 s in a
+        How the way out of each node is chosen (default :class:`DwellPolicy` ``()``: 1 s in a
         clip after each transition, transitions weighted by their cost).
     """
     if int(frames) != frames or frames < 1:
@@ -247,6 +251,9 @@ class Planner:
         self.succ = arrays.dst[order]
         self.edge_w = cost_weight * arrays.cost[order] + length_weight * self.seconds[self.succ]
         self.frames = arrays.length
+        self.is_transition = arrays.transition[order]
+        self.has_continuation = np.zeros(len(self.nodes), dtype=bool)
+        self.has_continuation[arrays.src[~arrays.transition]] = True
         self._labels = [graph.nx.nodes[n]["labels"] for n in self.nodes]
 
     def has_label(self, label: str) -> np.ndarray:
@@ -254,7 +261,8 @@ class Planner:
         return np.array([label in labs for labs in self._labels], dtype=bool)
 
     def plan(self, labels: Sequence[str], start: str | None = None, *, hold: int = 1,
-             include_start: bool = True) -> list[str]:
+             include_start: bool = True, min_dwell: int = 0,
+             dwelt: int | None = None) -> list[str]:
         """Cheapest node sequence from ``start`` through nodes carrying ``labels`` in order.
 
         Each label but the last must be shown for ``hold`` consecutive frames (nodes carrying it)
@@ -263,12 +271,23 @@ class Planner:
         lets the walk begin wherever it is cheapest. With ``include_start=False`` the start
         node's own labels do not count (to leave a label and come back to it). Returns node
         ids from the start to the node completing the last label.
+
+        ``min_dwell`` (frames) applies the dwell policy (:class:`DwellPolicy`): a transition
+        may be chosen only ``min_dwell`` frames after the last chosen one (forced ones, from a
+        node without a continuation, are always allowed and do not restart the clock);
+        ``dwelt`` is how long the start node's clip has been playing since (default: free to
+        leave). The walk is the cheapest *among walks obeying the policy*: the search runs over
+        (node, labels reached, hold, dwell) with the dwell capped at ``min_dwell``.
         """
         seq = [self.graph.check_label(x) for x in labels]
         if not seq:
             raise InputError("plan: give at least one label")
         if int(hold) != hold or hold < 1:
             raise InputError(f"plan: 'hold' must be a positive number of frames, got {hold!r}")
+        if int(min_dwell) != min_dwell or min_dwell < 0:
+            raise InputError(f"plan: 'min_dwell' must be a whole number of frames >= 0, got "
+                             f"{min_dwell!r}")
+        dwell_cap = int(min_dwell)
         has = [self.has_label(x) for x in seq]
         k_goal = len(seq)
         frames = self.frames
@@ -285,8 +304,8 @@ class Planner:
                 k, h = k + 1, min(n, hold)
             return k, h
 
-        State = tuple[int, int, int]
-        heap: list[tuple[float, int, int, int, int]] = []
+        State = tuple[int, int, int, int]
+        heap: list[tuple[float, int, int, int, int, int]] = []
         dist: dict[State, float] = {}
         prev: dict[State, State | None] = {}
         if start is None:
@@ -295,31 +314,40 @@ class Planner:
         else:
             starts = [(0.0, self.index[self.graph.check_node(start)])]
         counter = 0
+        w0 = dwell_cap if dwelt is None else min(int(dwelt), dwell_cap)
         for d0, v in starts:
             k, h = enter(0, hold, v) if include_start else (0, hold)
-            dist[(v, k, h)] = d0
-            prev[(v, k, h)] = None
-            heapq.heappush(heap, (d0, counter, v, k, h))
+            st = (v, k, h, w0 if start is not None else dwell_cap)
+            dist[st] = d0
+            prev[st] = None
+            heapq.heappush(heap, (d0, counter, *st))
             counter += 1
         goal: State | None = None
         while heap:
-            d, _, u, k, h = heapq.heappop(heap)
-            if d > dist[(u, k, h)]:
+            d, _, u, k, h, w = heapq.heappop(heap)
+            if d > dist[(u, k, h, w)]:
                 continue
             if k == k_goal:
-                goal = (u, k, h)
+                goal = (u, k, h, w)
                 break
+            free = not self.has_continuation[u]
             for e in range(self.indptr[u], self.indptr[u + 1]):
                 v = int(self.succ[e])
-                nxt = (v, *enter(k, h, v))
+                if self.is_transition[e] and not free:
+                    if w < dwell_cap:
+                        continue  # the policy keeps the walk in its clip a while longer
+                    nw = min(int(frames[v]), dwell_cap)
+                else:
+                    nw = min(w + int(frames[v]), dwell_cap)
+                nxt = (v, *enter(k, h, v), nw)
                 nd = d + float(self.edge_w[e])
                 if nd < dist.get(nxt, np.inf):
                     dist[nxt] = nd
-                    prev[nxt] = (u, k, h)
+                    prev[nxt] = (u, k, h, w)
                     heapq.heappush(heap, (nd, counter, *nxt))
                     counter += 1
         if goal is None:
-            best_k = max(k for _, k, _ in dist)
+            best_k = max(k for _, k, _, _ in dist)
             best_k = min(best_k, k_goal - 1)
             where = f"from node {start!r}" if start is not None else "from any node"
             stuck = f" (after reaching {' → '.join(seq[:best_k])})" if best_k else ""
@@ -334,7 +362,8 @@ class Planner:
 
 
 def plan_walk(graph: MotionGraph, labels: str | Sequence[str], *, start: str | None = None,
-              hold: int = 1, cost_weight: float = 1.0, length_weight: float = 1.0) -> Walk:
+              hold: int = 1, cost_weight: float = 1.0, length_weight: float = 1.0,
+              policy: DwellPolicy | None = None) -> Walk:
     """The cheapest walk from ``start`` through nodes carrying ``labels`` in order.
 
     Parameters
@@ -350,6 +379,9 @@ def plan_walk(graph: MotionGraph, labels: str | Sequence[str], *, start: str | N
         reach it).
     cost_weight : float, per metre of transition cost
     length_weight : float, per second played
+    policy : DwellPolicy, optional
+        Its ``min_dwell_seconds`` holds for the walk too (default :class:`DwellPolicy` ``()``,
+        1 s; :data:`UNIFORM` for none); the walk is the cheapest that obeys it.
 
     Raises
     ------
@@ -357,7 +389,11 @@ def plan_walk(graph: MotionGraph, labels: str | Sequence[str], *, start: str | N
         When no walk exists, naming the start node and the label that cannot be reached.
     """
     seq = [labels] if isinstance(labels, str) else list(labels)
+    policy = policy or DwellPolicy()
     planner = Planner(graph, cost_weight=cost_weight, length_weight=length_weight)
-    nodes = planner.plan(seq, start, hold=hold)
+    fps = max((c.fps for c in graph.clips), default=30.0)
+    nodes = planner.plan(seq, start, hold=hold,
+                         min_dwell=int(round(policy.min_dwell_seconds * fps)))
     return Walk(tuple(nodes), "goal", {"labels": seq, "start": start, "hold": int(hold),
-                                       "cost_weight": cost_weight, "length_weight": length_weight})
+                                       "cost_weight": cost_weight, "length_weight": length_weight,
+                                       "min_dwell_seconds": policy.min_dwell_seconds})

@@ -135,7 +135,7 @@ def test_same_seed_same_frames() -> None:
     graph, clips = tiny_graph()
 
     def run(seed: int) -> np.ndarray:
-        # 20 s: the dwell policy holds each clip 1.5 s after a cut, so seeds part later
+        # 20 s: the dwell policy holds each clip 1 s after a cut, so seeds part later
         player = make_player(graph, clips, rng=seed)
         return np.stack([player.update(1.0 / FPS).joints for _ in range(600)])
 
