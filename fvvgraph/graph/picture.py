@@ -109,7 +109,7 @@ def _draw_boxes(graph: MotionGraph, path: str | os.PathLike[str] | None, *, by: 
                 rows.setdefault(c.take_name, []).append(c)
         keys = []
         place = {}
-        line = 0
+        line = 0.0
         for _, members in sorted(rows.items()):  # a take reads left to right, wrapped
             ordered = sorted(members, key=lambda c: c.take_start)
             for k, c in enumerate(ordered):

@@ -39,8 +39,8 @@ import numpy as np
 from fvvgraph.errors import GraphError, InputError, NoPathError
 from fvvgraph.graph.model import MotionGraph, graph_arrays
 
-__all__ = ["UNIFORM", "DwellPolicy", "Planner", "Walk", "check_walk", "choose_successor", "plan_walk",
-           "random_walk", "walk_segments"]
+__all__ = ["UNIFORM", "DwellPolicy", "Planner", "Walk", "check_walk", "choose_successor",
+           "plan_walk", "random_walk", "walk_segments"]
 
 log = logging.getLogger(__name__)
 
@@ -393,7 +393,7 @@ def plan_walk(graph: MotionGraph, labels: str | Sequence[str], *, start: str | N
     planner = Planner(graph, cost_weight=cost_weight, length_weight=length_weight)
     fps = max((c.fps for c in graph.clips), default=30.0)
     nodes = planner.plan(seq, start, hold=hold,
-                         min_dwell=int(round(policy.min_dwell_seconds * fps)))
+                         min_dwell=round(policy.min_dwell_seconds * fps))
     return Walk(tuple(nodes), "goal", {"labels": seq, "start": start, "hold": int(hold),
                                        "cost_weight": cost_weight, "length_weight": length_weight,
                                        "min_dwell_seconds": policy.min_dwell_seconds})
