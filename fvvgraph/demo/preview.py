@@ -1,32 +1,38 @@
-"""Demo step: render the goal-directed walk offscreen (EGL), as a video and a still."""
+"""Demo step: render the demo's goal walk offscreen (EGL), as a video and stills.
+
+The video plays the walk the graph step planned (stand → start → walk → turn → stop, each held),
+node by node with root-aligned blends at its transitions, from its first frame to its last.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
-__all__ = ["PREVIEW_FRAMES", "step"]
+__all__ = ["STILL_FRAME", "step"]
 
-#: Frames of the preview video (10 s at 30 fps).
-PREVIEW_FRAMES = 300
+#: Frame of the goal walk the stills show (5 s in).
+STILL_FRAME = 150
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
-    from fvvgraph.demo.graph import WALK_LABELS
-    from fvvgraph.graph import load_clips
+    from fvvgraph.graph import load_clips, walk_segments
     from fvvgraph.player.offscreen import write_preview
     from fvvgraph.player.session import make_player
 
     graph = context["graph"]["graph"]
+    walk = context["graph"]["walk"]
     clips = load_clips(graph)
     folder = out / "preview"
     written = {}
-    for mode, name, frames in (("proxy", "preview.mp4", PREVIEW_FRAMES),
-                               ("proxy", "still.png", 150), ("skeleton", "skeleton.png", 150)):
-        # the same seed each time: every render of this step shows the same walk
-        player = make_player(graph, clips, rng=0, goals=list(WALK_LABELS), mode=mode,
-                             transition="blend")
+    walk_frames = sum(b - a for _, a, b in walk_segments(graph, walk))
+    for mode, name, frames in (("proxy", "preview.mp4", walk_frames),
+                               ("proxy", "still.png", STILL_FRAME),
+                               ("skeleton", "skeleton.png", STILL_FRAME)):
+        player = make_player(graph, clips, rng=0, walk=walk, mode=mode, transition="blend")
         with progress(f"render {name}", frames) as advance:
             written[name] = str(write_preview(player, folder / name, frames=frames,
                                               progress=advance))
-    return {"files": written, "frames": PREVIEW_FRAMES, "size": "1280x720"}
+    return {"files": written, "frames": walk_frames,
+            "walk_seconds": round(walk_frames / graph.clip(walk_segments(graph, walk)[0][0]).fps, 1),
+            "size": "1280x720"}

@@ -319,24 +319,90 @@ def build_graph(
     else:
         table = matchset_table(matches)
     infos = apply_labels(table.clips, labels)
-    jumps = None
-    if max_jump_mm is not None:
-        jumps = _match_jumps(infos, table, clips)
-    graph = build_graph_arrays(
-        infos, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
-        table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds,
-        min_node_seconds=min_node_seconds, jump_mm=jumps, max_jump_mm=max_jump_mm,
-        source=table.source,
-        detector_parameters=table.parameters, progress=progress)
+    if max_jump_mm is None:
+        graph = build_graph_arrays(
+            infos, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
+            table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds,
+            min_node_seconds=min_node_seconds, source=table.source,
+            detector_parameters=table.parameters, progress=progress)
+    else:
+        graph = _build_checked(infos, table, clips, max_cost=max_cost,
+                               blend_seconds=blend_seconds, min_node_seconds=min_node_seconds,
+                               max_jump_mm=max_jump_mm, progress=progress)
     if prune is None:
         return graph
     return prune_graph(graph, prune, labels=required_labels)
 
 
-def _match_jumps(infos: Sequence[ClipInfo], table: Any, clips: Any) -> np.ndarray:
-    """Jump at the cut of every match point of ``table``, on ``clips`` or the clips' files."""
+def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
+                   max_cost: float | None, blend_seconds: float, min_node_seconds: float,
+                   max_jump_mm: float, progress: Callable[[int], None] | None) -> MotionGraph:
+    """The build with the cut check: every match point measured on the clips, cuts merged with
+    moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`)."""
+    from fvvgraph.detector.align import yaw_align_frames
+    from fvvgraph.graph.cutpoints import merge_cuts_measured
     from fvvgraph.graph.cuts import match_jumps
 
+    if not (np.isfinite(max_jump_mm) and max_jump_mm > 0):
+        raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
+                         f"got {max_jump_mm!r}")
+    if not np.isfinite(min_node_seconds) or min_node_seconds < 0:
+        raise InputError(
+            f"min_node_seconds must be a non-negative number, got {min_node_seconds!r}")
+    positions = _clip_positions(infos, table, clips)
+    cols = {k: np.array(getattr(table, k)) for k in
+            ("a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")}
+    # Checked here as the array builder checks them, before the clips are indexed with them.
+    m = cols["a"].shape[0]
+    a = cols["a"] = _column(cols["a"], "a", None, table.source, integer=True)
+    b = cols["b"] = _column(cols["b"], "b", m, table.source, integer=True)
+    cols["i"] = _column(cols["i"], "i", m, table.source, integer=True)
+    cols["j"] = _column(cols["j"], "j", m, table.source, integer=True)
+    for name in ("score", "yaw", "offset_x", "offset_z"):
+        cols[name] = _column(cols[name], name, m, table.source, integer=False)
+    frames = np.array([c.frames for c in infos], dtype=np.int64)
+    _check_frames(a, cols["i"], frames, infos, "a", "i", table.source)
+    _check_frames(b, cols["j"], frames, infos, "b", "j", table.source)
+    if max_cost is not None:
+        if not (np.isfinite(max_cost) and max_cost >= 0):
+            raise InputError(f"max_cost must be a non-negative number of metres, got "
+                             f"{max_cost!r}")
+        cols = {k: v[cols["score"] <= max_cost] for k, v in cols.items()}
+        a, b = cols["a"], cols["b"]
+    jumps = match_jumps(positions, a, cols["i"], b, cols["j"], cols["yaw"], cols["offset_x"],
+                        cols["offset_z"])
+    alignment = str(table.parameters.get("alignment", "centroid"))
+
+    def remeasure(k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
+        pa, pb = positions[a[k]], positions[b[k]]
+        yaw, offset = yaw_align_frames(pa, pb, np.array([i2]), np.array([j2]),
+                                       translation=alignment)
+        jump = match_jumps([pa, pb], [0], [i2], [1], [j2], yaw, offset[:, 0], offset[:, 2])
+        return float(jump[0]), float(yaw[0]), float(offset[0, 0]), float(offset[0, 2])
+
+    fps = np.array([c.fps for c in infos])
+    min_frames = np.round(min_node_seconds * fps).astype(np.int64)
+    keep, new_i, new_j, moved = merge_cuts_measured(
+        frames, a, cols["i"], b, cols["j"], jumps, min_frames, max_jump_mm, remeasure)
+    cols["i"], cols["j"] = new_i, new_j
+    for k, (yaw, ox, oz) in moved.items():
+        cols["yaw"][k], cols["offset_x"][k], cols["offset_z"][k] = yaw, ox, oz
+        jumps[k] = remeasure(k, int(new_i[k]), int(new_j[k]))[0]
+    cols = {k: v[keep] for k, v in cols.items()}
+    graph = build_graph_arrays(
+        infos, cols["a"], cols["i"], cols["b"], cols["j"], cols["score"], cols["yaw"],
+        cols["offset_x"], cols["offset_z"], blend_seconds=blend_seconds, min_node_seconds=0.0,
+        jump_mm=jumps[keep], max_jump_mm=max_jump_mm, source=table.source,
+        detector_parameters=table.parameters, progress=progress)
+    graph.parameters["build"].update(
+        max_cost=max_cost, min_node_seconds=float(min_node_seconds), matches=int(m),
+        matches_passing=int(np.sum(jumps <= max_jump_mm)), matches_used=int(keep.sum()),
+        matches_moved=len(moved))
+    return graph
+
+
+def _clip_positions(infos: Sequence[ClipInfo], table: Any, clips: Any) -> list[np.ndarray]:
+    """Each clip's positions, from ``clips`` or the clips' files."""
     given = {} if clips is None else (dict(clips) if isinstance(clips, Mapping)
                                       else {c.name: c for c in clips})
     positions = []
@@ -348,8 +414,7 @@ def _match_jumps(infos: Sequence[ClipInfo], table: Any, clips: Any) -> np.ndarra
             raise InputError(f"clip '{info.name}': has {clip.n_frames} frames but "
                              f"{table.source} says {info.frames}")
         positions.append(clip.positions)
-    return match_jumps(positions, table.a, table.i, table.b, table.j, table.yaw,
-                       table.offset_x, table.offset_z)
+    return positions
 
 
 def _read_clip(info: ClipInfo, source: str) -> Any:

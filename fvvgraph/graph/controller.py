@@ -107,6 +107,9 @@ class Controller:
         weighted by their cost), as random walks do. A label request is served at once by the
         cheapest way there (the responsiveness ``fvvgraph quality`` measures), not held back
         by the dwell.
+    walk : Walk, optional
+        Play this walk first, node by node (a planned walk, for previews); afterwards the
+        controller carries on as usual. Its first node is the start.
     start_transform : RootTransform
         Where the first clip is put.
     """
@@ -116,7 +119,7 @@ class Controller:
                  random: bool = True, cost_weight: float = 1.0, length_weight: float = 1.0,
                  p_transition: float | None = None,
                  start_transform: RootTransform = IDENTITY,
-                 policy: DwellPolicy | None = None) -> None:
+                 policy: DwellPolicy | None = None, walk: Walk | None = None) -> None:
         if graph.nx.number_of_nodes() == 0:
             raise GraphError("cannot play an empty graph")
         if p_transition is not None and not 0.0 <= p_transition <= 1.0:
@@ -133,6 +136,16 @@ class Controller:
         self._random = bool(random)
         self._requested: str | None = None
         self._plan: list[str] = []
+        self._script: list[str] = []
+        if walk is not None:
+            from fvvgraph.graph.walk import check_walk
+
+            check_walk(graph, walk)
+            if start is not None and start != walk.nodes[0]:
+                raise InputError(f"controller: 'start' {start!r} is not the walk's first node "
+                                 f"{walk.nodes[0]!r}")
+            start = walk.nodes[0]
+            self._script = list(walk.nodes[1:])
         self._node = graph.check_node(start) if start is not None else next(iter(graph.nx.nodes))
         self._restart_dwell = False
         self._dwelt = graph.node_frames(self._node) / self._clips[
@@ -256,6 +269,8 @@ class Controller:
         node = self._node
         succ = self._successors(node)
         self._restart_dwell = True  # a cut on the way to a request counts as chosen
+        if self._script and self._requested is None:
+            return self._script.pop(0)
         label = self._requested
         if label is not None:
             if label in self.graph.nx.nodes[node]["labels"]:

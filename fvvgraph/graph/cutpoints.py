@@ -10,21 +10,28 @@ which are cuts already):
 2. A match point whose two cuts each land on a kept cut, or at least ``min_frames`` from every
    kept cut of its clip, is kept.
 3. Otherwise it is *merged* into the cheaper cut nearby, which stands for it: the match point
-   is dropped. (Moving it along its diagonal to land on the kept cut was tried and rejected: the
-   floor transform was fitted at the matched frames, and on the real takes the two clips' roots
-   drift apart by about 9 mm a frame, so a moved cut jumps far more than either original.)
+   is dropped. (Moving it onto the kept cut without measuring again is no good: on the real
+   takes the two clips' roots drift apart by about 9 mm a frame, so a moved cut with the old
+   transform jumps far more than either original.)
 
 The result is a set of cuts per clip that no two are closer than ``min_frames``, so no node is
 shorter — except a clip shorter than that, which stays one node.
+
+With the clips at hand (:func:`merge_cuts_measured`, what :func:`fvvgraph.graph.build_graph`
+uses), step 3 can do better than drop: the match point is moved so its cut lands on the kept cut
+(one end, or both along the diagonal), its floor transform fitted again to the moved frames, and
+it is kept if the moved cut, measured on the clips, still passes the cut check. Match points are
+then visited by their measured jump rather than their score.
 """
 
 from __future__ import annotations
 
 import bisect
+from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["merge_cuts"]
+__all__ = ["merge_cuts", "merge_cuts_measured"]
 
 
 def _clear(cuts: list[int], c: int, min_frames: int) -> bool:
@@ -81,3 +88,95 @@ def merge_cuts(frames: np.ndarray, a: np.ndarray, i: np.ndarray, b: np.ndarray, 
                     cuts[clip].insert(pos, c)
             keep[k] = True
     return keep
+
+
+def merge_cuts_measured(
+    frames: np.ndarray, a: np.ndarray, i: np.ndarray, b: np.ndarray, j: np.ndarray,
+    jump_mm: np.ndarray, min_frames: int | np.ndarray, limit_mm: float,
+    remeasure: Callable[[int, int, int], tuple[float, float, float, float]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[float, float, float]]]:
+    """:func:`merge_cuts` with the clips at hand: a match point too close to a kept cut is
+    moved onto it when the moved cut, measured again, still jumps at most ``limit_mm``.
+
+    Match points are visited by their jump at the cut (lowest first; ties by ``(a, b, i, j)``).
+    One that does not fit as it is tries each way of landing its cuts on kept cuts closer than
+    ``min_frames``, or just ``min_frames`` clear of them (one end moved, or both by the same
+    shift along the diagonal); ``remeasure(k,
+    i', j')`` gives the floor transform fitted to the moved frames and its jump, and the fitting
+    way with the lowest jump at most ``limit_mm`` is kept. Only moves are measured here; the
+    match points as they are were measured by the caller (``jump_mm``).
+
+    Parameters
+    ----------
+    frames : (C,) int
+    a, i, b, j : (M,) int
+    jump_mm : (M,) float, millimetres per joint
+        Each match point's jump at the cut as it is.
+    min_frames : int or (C,) int
+    limit_mm : float
+        Moved cuts must jump at most this.
+    remeasure : callable ``(k, i', j') -> (jump_mm, yaw, offset_x, offset_z)``
+
+    Returns
+    -------
+    keep : (M,) bool
+    i, j : (M,) int
+        Frames after moving (the input where not moved).
+    moved : dict
+        ``{k: (yaw, offset_x, offset_z)}``: the transforms of the moved match points.
+    """
+    a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+    m = a.shape[0]
+    new_i, new_j = i.copy(), j.copy()
+    moved: dict[int, tuple[float, float, float]] = {}
+    spacing = np.broadcast_to(np.asarray(min_frames, dtype=np.int64), np.shape(frames)).tolist()
+    keep = np.zeros(m, dtype=bool)
+    cuts: list[list[int]] = [[0, int(f)] for f in np.asarray(frames).tolist()]
+    jumps = np.asarray(jump_mm, dtype=np.float64)
+    order = np.lexsort((j, i, b, a, np.where(np.isfinite(jumps), jumps, np.inf)))
+
+    def fits(ak: int, bk: int, ca: int, cb: int) -> bool:
+        if not (1 <= ca <= int(frames[ak]) and 1 <= cb <= int(frames[bk])):
+            return False
+        if ak == bk and abs(ca - cb) < spacing[ak]:
+            return False
+        return _clear(cuts[ak], ca, spacing[ak]) and _clear(cuts[bk], cb, spacing[bk])
+
+    def near(clip: int, c: int) -> list[int]:
+        """Shifts putting ``c`` on a kept cut closer than the spacing, or just clear of it."""
+        sp = spacing[clip]
+        lo = bisect.bisect_left(cuts[clip], c - sp + 1)
+        hi = bisect.bisect_right(cuts[clip], c + sp - 1)
+        out = {x - c + off for x in cuts[clip][lo:hi] for off in (0, -sp, sp)}
+        return sorted(d for d in out if 0 < abs(d) < 2 * sp)
+
+    for k in order.tolist():
+        if not jumps[k] <= limit_mm:
+            continue
+        ak, bk, ca, cb = int(a[k]), int(b[k]), int(i[k]) + 1, int(j[k]) + 1
+        chosen: tuple[int, int] | None = (0, 0) if fits(ak, bk, ca, cb) else None
+        if chosen is None and max(spacing[ak], spacing[bk]) > 1:
+            da, db = near(ak, ca), near(bk, cb)
+            ways = {(d, 0) for d in da} | {(0, d) for d in db} | {(d, d) for d in da + db}
+            ways |= {(x, y) for x in da for y in db}
+            best: tuple[float, int, int] | None = None
+            for x, y in sorted(ways, key=lambda w: (abs(w[0]) + abs(w[1]), w)):
+                if not fits(ak, bk, ca + x, cb + y):
+                    continue
+                jump, yaw, ox, oz = remeasure(k, ca + x - 1, cb + y - 1)
+                if jump <= limit_mm and (best is None or jump < best[0]):
+                    best = (jump, x, y)
+                    moved[k] = (yaw, ox, oz)
+            if best is not None:
+                chosen = (best[1], best[2])
+        if chosen is None:
+            moved.pop(k, None)
+            continue
+        x, y = chosen
+        for clip, c in ((ak, ca + x), (bk, cb + y)):
+            pos = bisect.bisect_left(cuts[clip], c)
+            if pos == len(cuts[clip]) or cuts[clip][pos] != c:
+                cuts[clip].insert(pos, c)
+        keep[k] = True
+        new_i[k], new_j[k] = ca + x - 1, cb + y - 1
+    return keep, new_i, new_j, moved

@@ -77,6 +77,7 @@ class QualityReport:
     cuts: Mapping[str, Mapping[str, float | None]] | None = None
     jump_limit_mm: float | None = None
     only_through: tuple[Any, ...] = ()
+    cut_table: Any = None  # the CutTable of every transition (Python API; "transitions" in JSON)
 
     def label(self, name: str) -> LabelQuality:
         for q in self.labels:
@@ -86,7 +87,13 @@ class QualityReport:
                          f"{[q.label for q in self.labels]}")
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        from dataclasses import replace
+
+        from fvvgraph.graph.cuts import cut_columns
+
+        d = asdict(replace(self, cut_table=None))  # the table's arrays go out as columns
+        d.pop("cut_table")
+        d["transitions"] = None if self.cut_table is None else cut_columns(self.cut_table)
         d["component_frames"] = list(self.component_frames)
         d["labels"] = [asdict(q) for q in self.labels]
         d["cost_quantiles"] = dict(self.cost_quantiles)
@@ -262,6 +269,8 @@ def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None, *,
         table = measure_cuts(graph, clips)
         cuts = cut_summary(table)
         only = tuple(reachable_only_through(graph, table, jump_limit_mm))
+    else:
+        table = None
     used = {graph.nx.nodes[v]["clip"] for v in arrays.nodes}
     fps = max((c.fps for c in graph.clips if c.name in used), default=30.0)
     return QualityReport(
@@ -275,7 +284,8 @@ def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None, *,
         choice_share=float(np.mean(outdeg >= 2)) if n else 0.0, longest_stretch=stretch,
         longest_stretch_node=arrays.nodes[stretch_node] if stretch_node is not None else None,
         fps=fps, node_frames_min=int(length.min()) if n else 0, cuts=cuts,
-        jump_limit_mm=float(jump_limit_mm) if clips is not None else None, only_through=only)
+        jump_limit_mm=float(jump_limit_mm) if clips is not None else None, only_through=only,
+        cut_table=table)
 
 
 #: metric -> (description, whether it takes a [label])

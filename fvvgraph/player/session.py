@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -177,7 +177,7 @@ def make_player(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip], 
                 rng: np.random.Generator | int | None = None, start: str | None = None,
                 random: bool = True, transition: str = "cut", goals: Sequence[str] = (),
                 mode: str = "skeleton", camera: str = "follow", speed: float = 1.0,
-                hud: bool = True, source: str = "graph") -> Player:
+                hud: bool = True, source: str = "graph", walk: Any = None) -> Player:
     """A :class:`Player` over ``graph`` (checked playable) with its clips.
 
     Parameters
@@ -199,11 +199,13 @@ def make_player(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip], 
         As for :class:`Player`.
     source : str
         Name of the graph in error messages (its file).
+    walk : Walk, optional
+        A walk to play first (e.g. :func:`~fvvgraph.graph.walk.plan_walk`'s), node by node.
     """
     from fvvgraph.graph.controller import Controller
 
     check_playable(graph, source)
-    controller = Controller(graph, clips, rng=rng, start=start, random=random)
+    controller = Controller(graph, clips, rng=rng, start=start, random=random, walk=walk)
     table = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
     first = table[str(graph.nx.nodes[controller.node]["clip"])]
     playback = Playback(controller, first.layout, transition=transition, goals=goals)

@@ -83,3 +83,31 @@ def test_foot_sliding_median_within_2_cm(designer_graph) -> None:
     graph, clips = designer_graph
     report = graph_quality(graph, clips=clips)
     assert report.cuts is not None and report.cuts["sliding_cm"]["median"] <= 2.0
+
+
+def test_a_take_split_with_one_clip_turned_and_moved_builds_one_scc(
+        mocap_takes: list[Path]) -> None:
+    """Clips of one take as separate recordings (no shared timeline), one of them turned and
+    moved on the floor: transitions carry their own floor transforms and the cut check measures
+    with them, so the graph is the same as without the move."""
+    import networkx as nx
+
+    from fvvgraph.detector.engine import find_match_points_fast
+    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.graph.roots import RootTransform
+
+    take = read_clip_file(mocap_takes[0])
+    parts = [take.slice(k * 600, (k + 1) * 600, name=f"part_{k}").with_(
+        labels=("walk",), take="", take_start=0) for k in range(4)]
+    moved = list(parts)
+    moved[2] = parts[2].with_(positions=RootTransform(1.1, 3.0, -2.0).apply(parts[2].positions))
+
+    def graph_of(clips):
+        matches = find_match_points_fast(clips, "default")
+        return build_graph(matchset_table(matches), clips=clips)
+
+    plain, turned = graph_of(parts), graph_of(moved)
+    assert nx.is_strongly_connected(turned.nx)
+    assert {d["clip"] for _, d in turned.nx.nodes(data=True)} == {c.name for c in parts}
+    assert sorted(turned.nx.nodes) == sorted(plain.nx.nodes)
+    assert turned.n_transitions == plain.n_transitions
