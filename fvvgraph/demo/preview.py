@@ -33,6 +33,6 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         with progress(f"render {name}", frames) as advance:
             written[name] = str(write_preview(player, folder / name, frames=frames,
                                               progress=advance))
-    return {"files": written, "frames": walk_frames,
-            "walk_seconds": round(walk_frames / graph.clip(walk_segments(graph, walk)[0][0]).fps, 1),
+    fps = graph.clip(walk_segments(graph, walk)[0][0]).fps
+    return {"files": written, "frames": walk_frames, "walk_seconds": round(walk_frames / fps, 1),
             "size": "1280x720"}

@@ -176,6 +176,11 @@ class Controller:
         return self._world
 
     @property
+    def script(self) -> tuple[str, ...]:
+        """Nodes of the walk given at construction still to play after the next one."""
+        return tuple(self._script)
+
+    @property
     def plan(self) -> tuple[str, ...]:
         """Nodes planned after the current one (the next first)."""
         return (self._next, *self._plan)

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
@@ -225,9 +226,9 @@ def cut_columns(table: CutTable) -> dict[str, Any]:
             "sliding_cm": col(table.sliding_cm)}
 
 
-def match_jumps(positions: Sequence[np.ndarray], a: np.ndarray, i: np.ndarray, b: np.ndarray,
-                j: np.ndarray, yaw: np.ndarray, offset_x: np.ndarray,
-                offset_z: np.ndarray) -> np.ndarray:
+def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayLike,
+                b: npt.ArrayLike, j: npt.ArrayLike, yaw: npt.ArrayLike, offset_x: npt.ArrayLike,
+                offset_z: npt.ArrayLike) -> np.ndarray:
     """The jump at the cut (mm per joint, as ``jump_mm`` above) of match points, both directions
     being the same distance: ``A[i + 1]`` against ``T(B[j + 1])`` (past a clip's end, its last
     velocity carried on).
@@ -244,20 +245,19 @@ def match_jumps(positions: Sequence[np.ndarray], a: np.ndarray, i: np.ndarray, b
     -------
     (M,) float, millimetres per joint (NaN where every joint is missing).
     """
-    a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
-    yaw, offset_x, offset_z = (np.asarray(x, dtype=np.float64)
-                               for x in (yaw, offset_x, offset_z))
-    out = np.full(a.shape[0], np.nan)
-    for ca in np.unique(a).tolist():
-        for cb in np.unique(b[a == ca]).tolist():
-            k = np.flatnonzero((a == ca) & (b == cb))
-            pa = _frames(positions[ca], i[k] + 1)
-            pb = _frames(positions[cb], j[k] + 1)
-            c, s = np.cos(yaw[k])[:, None], np.sin(yaw[k])[:, None]
+    ca_, ia, cb_, jb = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+    yw, ox, oz = (np.asarray(x, dtype=np.float64) for x in (yaw, offset_x, offset_z))
+    out = np.full(ca_.shape[0], np.nan)
+    for ca in np.unique(ca_).tolist():
+        for cb in np.unique(cb_[ca_ == ca]).tolist():
+            k = np.flatnonzero((ca_ == ca) & (cb_ == cb))
+            pa = _frames(positions[ca], ia[k] + 1)
+            pb = _frames(positions[cb], jb[k] + 1)
+            c, s = np.cos(yw[k])[:, None], np.sin(yw[k])[:, None]
             moved = np.empty_like(pb)
-            moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + np.asarray(offset_x)[k, None]
+            moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + ox[k, None]
             moved[..., 1] = pb[..., 1]
-            moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + np.asarray(offset_z)[k, None]
+            moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[k, None]
             with np.errstate(invalid="ignore"):
                 d = np.linalg.norm(pa - moved, axis=-1)
                 out[k] = np.nanmean(np.where(np.isfinite(d), d, np.nan), axis=-1) * 1000.0

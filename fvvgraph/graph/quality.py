@@ -77,7 +77,7 @@ class QualityReport:
     cuts: Mapping[str, Mapping[str, float | None]] | None = None
     jump_limit_mm: float | None = None
     only_through: tuple[Any, ...] = ()
-    cut_table: Any = None  # the CutTable of every transition (Python API; "transitions" in JSON)
+    cut_table: Any = None  # the CutTable of every transition (Python API; "per_transition" in JSON)
 
     def label(self, name: str) -> LabelQuality:
         for q in self.labels:
@@ -93,7 +93,7 @@ class QualityReport:
 
         d = asdict(replace(self, cut_table=None))  # the table's arrays go out as columns
         d.pop("cut_table")
-        d["transitions"] = None if self.cut_table is None else cut_columns(self.cut_table)
+        d["per_transition"] = None if self.cut_table is None else cut_columns(self.cut_table)
         d["component_frames"] = list(self.component_frames)
         d["labels"] = [asdict(q) for q in self.labels]
         d["cost_quantiles"] = dict(self.cost_quantiles)
@@ -387,7 +387,11 @@ def _measure(report: QualityReport, req: Requirement) -> list[tuple[str, float]]
             return [(m, float(len(report.only_through)))]
         key = req.label or "max"
         got = report.cuts[_CUT_METRICS[m]][key]
-        return [(f"{m}[{key}]", math.nan if got is None else float(got))]
+        if got is None:
+            why = (" (the clips' layout has no foot joints)" if m == "sliding"
+                   else " (the graph has no transitions)")
+            raise InputError(f"requirement {req.text!r}: {m} could not be measured{why}")
+        return [(f"{m}[{key}]", float(got))]
     if m == "cost":
         key = req.label or "max"
         return [(f"cost[{key}]", report.cost_quantiles.get(key, 0.0))]

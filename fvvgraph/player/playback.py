@@ -163,6 +163,9 @@ class Playback:
         else:
             lines.append(f"next: continue into {st.next_node}")
         mode_text = "random walk" if self.controller.random else "cheapest continuation"
+        left = len(self.controller.script)
+        if left:
+            mode_text = f"playing the planned walk, {left} nodes to go"
         if st.requested is None:
             lines.append(f"request: none ({mode_text})")
         else:

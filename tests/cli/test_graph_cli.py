@@ -70,6 +70,21 @@ def test_build_walk_quality_budget(matches_file: Path, tmp_path: Path,
     assert "1 of 1 requirement(s) failed" in err and "kept>=0.99: kept is" in err
     assert main(["quality", str(graph), "--require", "kept>>1"]) == 2
     assert "requirement 'kept>>1'" in capsys.readouterr().err
+    # the figures at the cut, measured on the clips the graph names, gate like any other
+    assert main(["quality", str(graph), "--require", "jump[max]<=30", "--require",
+                 "min_node>=9", "--require", "velocity_jump[p95]<=0.5", "--json",
+                 str(tmp_path / "q2.json")]) == 0
+    out = capsys.readouterr().out
+    assert "at the cut (measured on the clips" in out and "all 3 requirement(s) hold" in out
+    figures = json.loads((tmp_path / "q2.json").read_text())["figures"]
+    assert figures["cuts"]["jump_mm"]["max"] <= 30
+    assert len(figures["per_transition"]["jump_mm"]) == figures["transitions"]
+    assert main(["quality", str(graph), "--require", "jump[median]>=1"]) == 3  # they are 0
+    assert "jump[median]>=1: jump[median] is" in capsys.readouterr().err
+    assert main(["quality", str(graph), "--no-clips", "--require", "jump[max]<=30"]) == 2
+    assert "measured on the clips" in capsys.readouterr().err
+    assert main(["quality", str(graph), "--require", "sliding[median]<=2"]) == 2
+    assert "no foot joints" in capsys.readouterr().err  # the stick figure has no feet
 
     assert main(["budget", str(graph), "--walk", str(walk), "--json",
                  str(tmp_path / "b.json")]) == 0
@@ -108,3 +123,26 @@ def test_walk_to_unknown_label_exit_2(matches_file: Path, tmp_path: Path,
     labels.write_text('[clips]\nrun_01 = ["run"]\n')
     assert main(["build", str(matches_file), "--out", str(graph), "--labels", str(labels)]) == 2
     assert "run_01" in capsys.readouterr().err
+
+
+def test_segment_cuts_a_take_into_labelled_clips(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    # stand 2 s, walk 4 s at 1 m/s (accelerating and slowing over 0.5 s), stand 2 s
+    t = np.arange(240) / 30.0
+    speed = np.interp(t, [0, 2, 2.5, 5.5, 6, 8], [0, 0, 1, 1, 0, 0])
+    z = np.cumsum(speed) / 30.0
+    pos = np.zeros((240, 2, 3))
+    pos[:, :, 2] = z[:, None]
+    pos[:, 0, 1], pos[:, 1, 1] = 0.9, 1.6
+    take = tmp_path / "take.npz"
+    save_clip(Clip(pos, np.ones((240, 2)), 30.0, "take", LAYOUT), take)
+    out = tmp_path / "clips"
+    assert main(["segment", str(take), "--out", str(out)]) == 0
+    names = sorted(p.stem for p in out.glob("*.npz"))
+    assert names[0].startswith("take_") and {n.split("_")[1] for n in names} >= {"stand", "walk"}
+    assert "take: 240 frames ->" in capsys.readouterr().out
+    assert main(["segment", str(take), "--out", str(tmp_path / "w"), "--labels", "walk"]) == 0
+    assert {p.stem.split("_")[1] for p in (tmp_path / "w").glob("*.npz")} == {"walk"}
+    assert main(["segment", str(take), "--out", str(tmp_path / "x"), "--labels", "run"]) == 2
+    assert "'run' is not a segment label" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

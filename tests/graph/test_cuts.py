@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -80,3 +82,87 @@ def test_random_walks_dwell(graph_factory) -> None:
 
     assert cuts(walk) < cuts(uniform)
     assert random_walk(g, 1800, rng=1).nodes == random_walk(g, 1800, rng=1).nodes
+
+
+def test_a_cut_too_close_is_moved_and_measured_again(make_walking_clip) -> None:
+    """Clip b is clip a moved on the floor: every diagonal cell of the pair is a perfect cut.
+    A second match point 3 frames from a kept one is moved onto it (one end, or both) and its
+    transform fitted again; measured again it still jumps 0."""
+    from fvvgraph.graph import build_graph
+    from fvvgraph.graph._matches import MatchTable
+
+    yaw, off = 0.4, (1.0, 2.0)
+    ca = make_walking_clip("a", 120, labels=("walk",))
+    cb = make_walking_clip("b", 120, yaw=yaw, offset=off, labels=("walk",))
+    c, s = np.cos(-yaw), np.sin(-yaw)
+    tx, tz = -(c * off[0] + s * off[1]), -(-s * off[0] + c * off[1])
+    infos = (ClipInfo("a", 120, 30.0, ("walk",), joints=4),
+             ClipInfo("b", 120, 30.0, ("walk",), joints=4))
+    # (30, 30) cheapest; (33, 33) is 3 frames off in both clips; (80, 40) pairs frames 40
+    # apart in time, so b's root is 40 frames of walking (1.3 m) away: the cut check drops it
+    table = MatchTable(infos, np.array([0, 0, 0]), np.array([30, 33, 80]), np.array([1, 1, 1]),
+                       np.array([30, 33, 40]), np.array([0.1, 0.2, 0.3]), np.full(3, -yaw),
+                       np.full(3, tx), np.full(3, tz), parameters={"alignment": "centroid"})
+    g = build_graph(table, clips=[ca, cb], prune=None)
+    lengths = [d["stop"] - d["start"] for _, d in g.nx.nodes(data=True)]
+    assert min(lengths) >= 9
+    moved = g.parameters["build"]
+    assert (moved["matches"], moved["matches_passing"]) == (3, 2)
+    assert moved["matches_used"] == 2 and moved["matches_moved"] == 1
+    assert sorted(g.nx.nodes) == ["a:0-31", "a:31-120", "b:0-31", "b:31-120"]
+    report = measure_cuts(g, {"a": ca, "b": cb})
+    assert len(report) == 2
+    assert_allclose(report.jump_mm, 0.0, atol=1e-6)
+
+
+def test_goal_walks_keep_to_the_dwell_and_stay_cheapest(graph_factory) -> None:
+    from fvvgraph.errors import NoPathError
+    from fvvgraph.graph import plan_walk, prune_graph
+    from fvvgraph.graph.walk import Planner
+
+    g = prune_graph(graph_factory(5, 10, 150, 150))
+    labels = list(g.labels)[:3]
+    free = plan_walk(g, labels, policy=DwellPolicy(0.0))
+    try:
+        held = plan_walk(g, labels, policy=DwellPolicy(1.0))
+    except NoPathError:
+        pytest.skip("this random graph has no walk keeping a 1 s dwell")
+    planner = Planner(g)
+
+    def cost(nodes):
+        return sum(planner.edge_w[k] for u, v in itertools.pairwise(nodes)
+                   for k in range(planner.indptr[planner.index[u]],
+                                  planner.indptr[planner.index[u] + 1])
+                   if planner.nodes[planner.succ[k]] == v)
+
+    assert cost(free.nodes) <= cost(held.nodes) + 1e-9
+    # in the held walk, a chosen transition comes at least 30 frames after the last one
+    since = None
+    for u, v in zip(held.nodes[:-1], held.nodes[1:], strict=True):
+        edge = g.edge(u, v)
+        has_cont = any(g.edge(u, w).kind == "continuation" for w in g.nx.successors(u))
+        if edge.is_transition and has_cont:
+            assert since is None or since >= 30
+            since = g.node_frames(v)
+        elif since is not None:
+            since += g.node_frames(v)
+
+
+def test_the_controller_plays_a_planned_walk(make_walking_clip) -> None:
+    from fvvgraph.graph import Controller, plan_walk
+
+    names = {"stand_01": "stand", "walk_01": "walk", "stop_01": "stop"}
+    clips = {n: make_walking_clip(n, 60, labels=(lab,)) for n, lab in names.items()}
+    infos = [ClipInfo(n, 60, 30.0, (lab,), joints=4) for n, lab in names.items()]
+    from fvvgraph.graph import prune_graph
+
+    g = prune_graph(build_graph_arrays(infos, [0, 1, 2, 0, 1, 0], [10, 10, 10, 40, 40, 50],
+                                       [0, 1, 2, 1, 2, 2], [50, 50, 50, 20, 20, 30],
+                                       np.full(6, 0.2), np.full(6, 0.3), np.full(6, 0.5),
+                                       np.zeros(6)))
+    walk = plan_walk(g, ["stand", "walk", "stop"], hold=20, policy=DwellPolicy(0.0))
+    ctl = Controller(g, clips, rng=0, walk=walk)
+    total = sum(g.node_frames(n) for n in walk.nodes)
+    seen = [ctl.step().node for _ in range(total)]
+    assert list(dict.fromkeys(seen)) == list(dict.fromkeys(walk.nodes))
+    assert ctl.script == ()
