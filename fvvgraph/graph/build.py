@@ -29,7 +29,7 @@ from fvvgraph.errors import InputError
 from fvvgraph.graph.model import CONTINUATION, TRANSITION, ClipInfo, MotionGraph, node_id
 
 __all__ = ["DEFAULT_BLEND_SECONDS", "DEFAULT_MAX_JUMP_MM", "DEFAULT_MIN_NODE_SECONDS",
-           "build_graph", "build_graph_arrays", "take_neighbours"]
+           "build_graph", "build_graph_arrays", "left_out", "take_neighbours"]
 
 log = logging.getLogger(__name__)
 
@@ -326,19 +326,82 @@ def build_graph(
             min_node_seconds=min_node_seconds, source=table.source,
             detector_parameters=table.parameters, progress=progress)
     else:
-        graph = _build_checked(infos, table, clips, max_cost=max_cost,
-                               blend_seconds=blend_seconds, min_node_seconds=min_node_seconds,
-                               max_jump_mm=max_jump_mm, progress=progress)
+        graph, measured = _build_checked(
+            infos, table, clips, max_cost=max_cost, blend_seconds=blend_seconds,
+            min_node_seconds=min_node_seconds, max_jump_mm=max_jump_mm, progress=progress)
     if prune is None:
         return graph
-    return prune_graph(graph, prune, labels=required_labels)
+    pruned = prune_graph(graph, prune, labels=required_labels)
+    if max_jump_mm is not None:
+        pruned.parameters["build"]["left_out"] = left_out(pruned, *measured)
+    return pruned
+
+
+def left_out(graph: MotionGraph, a: np.ndarray, i: np.ndarray, b: np.ndarray, j: np.ndarray,
+             jump_mm: np.ndarray) -> list[dict[str, Any]]:
+    """Takes and labels of the clip table with no frame in ``graph``, each with the best match
+    point (lowest jump at the cut) that would have joined it to the frames the graph keeps.
+
+    Parameters
+    ----------
+    graph : MotionGraph
+        Built and pruned.
+    a, i, b, j : (M,) int
+        Every match point measured (clip indices into ``graph.clips`` and frames).
+    jump_mm : (M,) float, millimetres per joint
+
+    Returns
+    -------
+    list of dict
+        ``{"kind": "take"|"label", "name", "frames", "best": {"clip_a", "frame_a", "clip_b",
+        "frame_b", "jump_mm"} or None}``, takes first, by name.
+    """
+    clips = graph.clips
+    kept_ranges: dict[int, list[tuple[int, int]]] = {}
+    for _, d in graph.nx.nodes(data=True):
+        kept_ranges.setdefault(graph.clip_index(d["clip"]), []).append(
+            (int(d["start"]), int(d["stop"])))
+
+    def kept(clip: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        out = np.zeros(clip.shape[0], dtype=bool)
+        for c, ranges in kept_ranges.items():
+            sel = clip == c
+            for st, sp in ranges:
+                out |= sel & (frame >= st) & (frame < sp)
+        return out
+
+    in_a, in_b = kept(a, i), kept(b, j)
+    groups: dict[tuple[str, str], set[int]] = {}
+    for k, c in enumerate(clips):
+        groups.setdefault(("take", c.take_name), set()).add(k)
+        for lab in c.labels:
+            groups.setdefault(("label", lab), set()).add(k)
+    out = []
+    for (kind, name), members in sorted(groups.items()):
+        if any(k in kept_ranges for k in members):
+            continue
+        idx = np.array(sorted(members))
+        # one end in the group, the other on frames the graph keeps
+        joins = (np.isin(a, idx) & in_b) | (np.isin(b, idx) & in_a)
+        cand = np.flatnonzero(joins & np.isfinite(jump_mm))
+        best = None
+        if cand.size:
+            k = int(cand[np.lexsort((j[cand], i[cand], b[cand], a[cand], jump_mm[cand]))[0]])
+            best = {"clip_a": clips[a[k]].name, "frame_a": int(i[k]),
+                    "clip_b": clips[b[k]].name, "frame_b": int(j[k]),
+                    "jump_mm": round(float(jump_mm[k]), 2)}
+        out.append({"kind": kind, "name": name,
+                    "frames": int(sum(clips[k].frames for k in members)), "best": best})
+    return out
 
 
 def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
                    max_cost: float | None, blend_seconds: float, min_node_seconds: float,
-                   max_jump_mm: float, progress: Callable[[int], None] | None) -> MotionGraph:
+                   max_jump_mm: float, progress: Callable[[int], None] | None,
+                   ) -> tuple[MotionGraph, tuple[np.ndarray, ...]]:
     """The build with the cut check: every match point measured on the clips, cuts merged with
-    moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`)."""
+    moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`). Also
+    returns every match point as measured, ``(a, i, b, j, jump_mm)``, for :func:`left_out`."""
     from fvvgraph.detector.align import yaw_align_frames
     from fvvgraph.graph.cutpoints import merge_cuts_measured
     from fvvgraph.graph.cuts import match_jumps
@@ -384,6 +447,7 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
     min_frames = np.round(min_node_seconds * fps).astype(np.int64)
     keep, new_i, new_j, moved = merge_cuts_measured(
         frames, a, cols["i"], b, cols["j"], jumps, min_frames, max_jump_mm, remeasure)
+    measured = (a.copy(), cols["i"].copy(), b.copy(), cols["j"].copy(), jumps.copy())
     cols["i"], cols["j"] = new_i, new_j
     for k, (yaw, ox, oz) in moved.items():
         cols["yaw"][k], cols["offset_x"][k], cols["offset_z"][k] = yaw, ox, oz
@@ -398,7 +462,7 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
         max_cost=max_cost, min_node_seconds=float(min_node_seconds), matches=int(m),
         matches_passing=int(np.sum(jumps <= max_jump_mm)), matches_used=int(keep.sum()),
         matches_moved=len(moved))
-    return graph
+    return graph, measured
 
 
 def _clip_positions(infos: Sequence[ClipInfo], table: Any, clips: Any) -> list[np.ndarray]:

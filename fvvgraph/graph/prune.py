@@ -13,6 +13,9 @@ Modes
         Each kept label's frames stay mutually reachable and reachable from every kept node;
         labels no single component can keep together are reported in ``labels_lost``.
 
+A component of one node with no edge to itself cannot be played (a walk there is stuck), so any
+component with a cycle is preferred to it, however many frames the lone node holds.
+
 Every dropped frame range is reported per clip with its reason relative to the kept component:
 ``dead end`` (it can be reached but never returns), ``lead-in`` (it leads into the component but
 cannot be reached from it) or ``disconnected`` (neither).
@@ -173,6 +176,12 @@ def prune_graph(graph: MotionGraph, mode: str = "largest", *,
     comp_frames = np.bincount(comp, weights=length, minlength=n_comp).astype(np.int64)
     first_node = np.full(n_comp, n, dtype=np.int64)
     np.minimum.at(first_node, comp, np.arange(n))
+    # A lone node with no edge to itself is a component nobody can play in (a walk entering it
+    # is stuck): any component with a cycle comes first.
+    size = np.bincount(comp, minlength=n_comp)
+    loop = np.zeros(n_comp, dtype=bool)
+    loop[comp[arrays.src[arrays.src == arrays.dst]]] = True
+    playable = (size > 1) | loop
     if mode == "labels":
         node_labels = [graph.nx.nodes[v]["labels"] for v in arrays.nodes]
         held = np.zeros(n_comp, dtype=np.int64)
@@ -180,9 +189,9 @@ def prune_graph(graph: MotionGraph, mode: str = "largest", *,
             has = np.zeros(n_comp, dtype=bool)
             has[comp[[label in lab for lab in node_labels]]] = True
             held += has  # count of required labels each component holds
-        order = np.lexsort((first_node, -comp_frames, -held))
+        order = np.lexsort((first_node, -comp_frames, -held, ~playable))
     else:
-        order = np.lexsort((first_node, -comp_frames))
+        order = np.lexsort((first_node, -comp_frames, ~playable))
     best = order[0]
     kept = comp == best
     kept_idx = np.flatnonzero(kept)

@@ -77,6 +77,7 @@ class QualityReport:
     cuts: Mapping[str, Mapping[str, float | None]] | None = None
     jump_limit_mm: float | None = None
     only_through: tuple[Any, ...] = ()
+    left_out: tuple[Mapping[str, Any], ...] = ()
     cut_table: Any = None  # the CutTable of every transition (Python API; "per_transition" in JSON)
 
     def label(self, name: str) -> LabelQuality:
@@ -133,6 +134,14 @@ class QualityReport:
                 vals = " / ".join("-" if fig[k] is None else f"{fig[k]:.3g}"
                                   for k in ("min", "median", "p95", "max"))
                 lines.append(f"  {name:<26} {vals} {unit}")
+            for x in self.left_out:
+                best = x.get("best")
+                how = ("no match point joins it" if best is None else
+                       f"the best cut that would join it jumps {best['jump_mm']:.1f} mm per "
+                       f"joint: {best['clip_a']}[{best['frame_a']}] ~ "
+                       f"{best['clip_b']}[{best['frame_b']}]")
+                lines.append(f"{x['kind']} {x['name']} ({x['frames']} frames) is not in the "
+                             f"graph: {how}")
             if self.only_through:
                 lines.append(f"held only by transitions jumping more than "
                              f"{self.jump_limit_mm:g} mm per joint:")
@@ -143,8 +152,8 @@ class QualityReport:
                     lines.append(f"  {x.kind} {x.name}: {x.frames_cut_off} of {x.frames} "
                                  f"frames{best}")
             else:
-                lines.append(f"every take and label is held by transitions jumping at most "
-                             f"{self.jump_limit_mm:g} mm per joint")
+                lines.append(f"every take and label in the graph is held by transitions "
+                             f"jumping at most {self.jump_limit_mm:g} mm per joint")
         lines.append("labels (response in frames, worst / mean):")
         for lq in self.labels:
             lines.append(f"  {lq.label:<16} {lq.frames:>7} frames, reachable from "
@@ -273,6 +282,7 @@ def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None, *,
         table = None
     used = {graph.nx.nodes[v]["clip"] for v in arrays.nodes}
     fps = max((c.fps for c in graph.clips if c.name in used), default=30.0)
+    left = tuple(graph.parameters.get("build", {}).get("left_out") or ())
     return QualityReport(
         captured_frames=graph.captured_frames, kept_frames=total,
         kept=total / graph.captured_frames if graph.captured_frames else 0.0, nodes=n,
@@ -285,7 +295,7 @@ def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None, *,
         longest_stretch_node=arrays.nodes[stretch_node] if stretch_node is not None else None,
         fps=fps, node_frames_min=int(length.min()) if n else 0, cuts=cuts,
         jump_limit_mm=float(jump_limit_mm) if clips is not None else None, only_through=only,
-        cut_table=table)
+        left_out=left, cut_table=table)
 
 
 #: metric -> (description, whether it takes a [label])
@@ -311,8 +321,8 @@ METRICS: dict[str, tuple[str, bool]] = {
                       True),
     "acceleration": ("acceleration the blend adds, m/s^2: acceleration[median] (clips)", True),
     "sliding": ("foot sliding during the blend, cm: sliding[median] (clips)", True),
-    "only_through": ("takes and labels held only by transitions above the jump limit (clips)",
-                     False),
+    "only_through": ("takes and labels held only by transitions above the jump limit, or left "
+                     "out by the build's cut check (clips)", False),
 }
 _CUT_METRICS = {"jump": "jump_mm", "velocity_jump": "velocity_jump",
                 "acceleration": "added_acceleration", "sliding": "sliding_cm"}
@@ -384,7 +394,7 @@ def _measure(report: QualityReport, req: Requirement) -> list[tuple[str, float]]
             raise InputError(f"requirement {req.text!r}: {m} is measured on the clips, and "
                              "the graph was measured without them")
         if m == "only_through":
-            return [(m, float(len(report.only_through)))]
+            return [(m, float(len(report.only_through) + len(report.left_out)))]
         key = req.label or "max"
         got = report.cuts[_CUT_METRICS[m]][key]
         if got is None:

@@ -166,3 +166,29 @@ def test_the_controller_plays_a_planned_walk(make_walking_clip) -> None:
     seen = [ctl.step().node for _ in range(total)]
     assert list(dict.fromkeys(seen)) == list(dict.fromkeys(walk.nodes))
     assert ctl.script == ()
+
+
+def test_a_take_the_cut_check_leaves_out_is_named_with_its_best_cut(make_walking_clip) -> None:
+    """Take 'b' matches 'a' only 40 frames out of step (its root 1.3 m off): the cut check drops
+    it, pruning leaves 'a' alone, and quality says which cut would have joined 'b'."""
+    from fvvgraph.graph import build_graph, graph_quality
+    from fvvgraph.graph._matches import MatchTable
+
+    ca = make_walking_clip("a", 120, labels=("walk",))
+    cb = make_walking_clip("b", 120, labels=("walk",)).with_(take="other")
+    ca = ca.with_(take="main")
+    infos = (ClipInfo("a", 120, 30.0, ("walk",), joints=4, take="main"),
+             ClipInfo("b", 120, 30.0, ("walk",), joints=4, take="other"))
+    # a with itself one period apart (a perfect loop), a with b out of step
+    table = MatchTable(infos, np.array([0, 0, 0]), np.array([20, 30, 80]), np.array([0, 1, 1]),
+                       np.array([50, 70, 35]), np.array([0.1, 0.2, 0.3]), np.zeros(3),
+                       np.array([0.0, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]))
+    g = build_graph(table, clips=[ca, cb])
+    assert {d["clip"] for _, d in g.nx.nodes(data=True)} == {"a"}
+    (left,) = g.parameters["build"]["left_out"]
+    assert left["kind"] == "take" and left["name"] == "other" and left["frames"] == 120
+    jumps = match_jumps([ca.positions, cb.positions], [0, 0], [30, 80], [1, 1], [70, 35],
+                        [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    assert left["best"]["jump_mm"] == pytest.approx(jumps.min(), abs=0.01)
+    report = graph_quality(g, clips={"a": ca, "b": cb})
+    assert "take other (120 frames) is not in the graph" in report.format()

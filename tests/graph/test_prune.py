@@ -63,7 +63,10 @@ def test_pruned_graph_is_strongly_connected(seed: int, n_clips: int, n_matches: 
     g = random_graph(seed, n_clips, 30, n_matches)
     pruned = prune_graph(g)
     assert nx.is_strongly_connected(pruned.nx)
-    sizes = [sum(g.node_frames(n) for n in c) for c in nx.strongly_connected_components(g.nx)]
+    comps = list(nx.strongly_connected_components(g.nx))
+    # the largest component one can play in: a cycle (a lone node needs an edge to itself)
+    playable = [c for c in comps if len(c) > 1 or any(g.nx.has_edge(n, n) for n in c)]
+    sizes = [sum(g.node_frames(n) for n in c) for c in (playable or comps)]
     assert pruned.n_frames == max(sizes)
     r = pruned.prune_report
     assert sum(c.kept for c in r.clips) == pruned.n_frames
