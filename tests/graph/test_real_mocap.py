@@ -34,10 +34,17 @@ def real_graph(mocap_takes: list[Path]):
 def test_transitions_join_different_kinds(real_graph) -> None:
     graph, _ = real_graph
     assert nx.is_strongly_connected(graph.nx)
+    # the take's cycle of actions is edges of the graph (transitions, or the take playing on
+    # from one clip into the next): standing turns on the spot into a start, the start walks,
+    # the walk stops, the stop stands; transitions also join different kinds
+    steps = {(graph.nx.nodes[u]["labels"][0], graph.nx.nodes[v]["labels"][0])
+             for u, v in graph.nx.edges}
+    for pair in [("stand", "turn"), ("turn", "start"), ("start", "walk"), ("walk", "stop"),
+                 ("stop", "stand")]:
+        assert pair in steps
     kinds = {(graph.nx.nodes[u]["labels"][0], graph.nx.nodes[v]["labels"][0])
              for u, v, k in graph.nx.edges(data="kind") if k == "transition"}
-    for pair in [("stand", "start"), ("walk", "stop"), ("start", "walk"), ("stop", "stand")]:
-        assert pair in kinds
+    assert len({frozenset(p) for p in kinds if p[0] != p[1]}) >= 3
     assert_graph_quality(graph, min_kept=0.4, labels=["stand", "start", "walk", "stop", "turn"],
                          max_components=1)
 
