@@ -77,6 +77,13 @@ def run(args: argparse.Namespace) -> int:
           f"{', '.join(graph.labels) or '(none)'}")
     if graph.prune_report is not None:
         print(graph.prune_report.format())
+    for x in graph.parameters["build"].get("left_out") or ():
+        best = x["best"]
+        how = ("no match point joins it" if best is None else
+               f"its best cut jumps {best['jump_mm']:.1f} mm per joint ({best['clip_a']}"
+               f"[{best['frame_a']}] ~ {best['clip_b']}[{best['frame_b']}])")
+        print(f"{x['kind']} {x['name']} ({x['frames']} frames) is not in the graph: {how}, "
+              f"and the cut check keeps cuts up to {args.max_jump} mm (--max-jump)")
     if args.picture is not None:
         from fvvgraph.graph.picture import draw_graph
 
