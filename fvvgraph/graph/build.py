@@ -404,7 +404,7 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
     returns every match point as measured, ``(a, i, b, j, jump_mm)``, for :func:`left_out`."""
     from fvvgraph.detector.align import yaw_align_frames
     from fvvgraph.graph.cutpoints import merge_cuts_measured
-    from fvvgraph.graph.cuts import match_jumps
+    from fvvgraph.graph.cuts import match_jump, match_jumps
 
     if not (np.isfinite(max_jump_mm) and max_jump_mm > 0):
         raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
@@ -440,8 +440,8 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
         pa, pb = positions[a[k]], positions[b[k]]
         yaw, offset = yaw_align_frames(pa, pb, np.array([i2]), np.array([j2]),
                                        translation=alignment)
-        jump = match_jumps([pa, pb], [0], [i2], [1], [j2], yaw, offset[:, 0], offset[:, 2])
-        return float(jump[0]), float(yaw[0]), float(offset[0, 0]), float(offset[0, 2])
+        y, ox, oz = float(yaw[0]), float(offset[0, 0]), float(offset[0, 2])
+        return match_jump(pa, pb, i2, j2, y, ox, oz), y, ox, oz
 
     fps = np.array([c.fps for c in infos])
     min_frames = np.round(min_node_seconds * fps).astype(np.int64)

@@ -43,7 +43,8 @@ from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
-           "cut_columns", "cut_summary", "foot_contacts", "match_jumps", "measure_cuts",
+           "cut_columns", "cut_summary", "foot_contacts", "match_jump", "match_jumps",
+           "measure_cuts",
            "reachable_only_through"]
 
 #: Joints whose ground contact is tracked, by layout naming (BVH, OpenPose, COCO).
@@ -224,6 +225,21 @@ def cut_columns(table: CutTable) -> dict[str, Any]:
             "velocity_jump": col(table.velocity_jump),
             "added_acceleration": col(table.added_acceleration),
             "sliding_cm": col(table.sliding_cm)}
+
+
+def match_jump(pa: np.ndarray, pb: np.ndarray, i: int, j: int, yaw: float, offset_x: float,
+               offset_z: float) -> float:
+    """:func:`match_jumps` of one match point between clip positions ``pa`` and ``pb``."""
+    a_next = _frames(pa, np.array([i + 1]))[0]
+    b_next = _frames(pb, np.array([j + 1]))[0]
+    c, s = np.cos(yaw), np.sin(yaw)
+    moved = np.empty_like(b_next)
+    moved[:, 0] = c * b_next[:, 0] + s * b_next[:, 2] + offset_x
+    moved[:, 1] = b_next[:, 1]
+    moved[:, 2] = -s * b_next[:, 0] + c * b_next[:, 2] + offset_z
+    d = np.linalg.norm(a_next - moved, axis=-1)
+    d = d[np.isfinite(d)]
+    return float(d.mean()) * 1000.0 if d.size else float("nan")
 
 
 def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayLike,
