@@ -69,16 +69,16 @@ def test_random_walk_dwells(designer_graph) -> None:
     assert 60.0 / max(cuts, 1) >= 1.5
 
 
-@pytest.mark.xfail(strict=True, reason="measured 40.9 s worst response (stand): the cut check "
-                   "leaves too few transitions out of long clips")
+@pytest.mark.xfail(strict=True, reason="measured 30.0 s worst response (stand; 25.9 s stop): "
+                   "cuts of at most 30 mm per joint leave long walks with no way to a stop")
 def test_worst_response_within_3_s(designer_graph) -> None:
     graph, _ = designer_graph
     report = graph_quality(graph)
     assert max(q.response_worst for q in report.labels) / report.fps <= 3.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured median 4.3 cm: the blend does not lock "
-                   "planted feet")
+@pytest.mark.xfail(strict=True, reason="measured median 4.8 cm (0.9 cm in the clips played "
+                   "on): the blend does not lock planted feet")
 def test_foot_sliding_median_within_2_cm(designer_graph) -> None:
     graph, clips = designer_graph
     report = graph_quality(graph, clips=clips)
