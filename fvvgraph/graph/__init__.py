@@ -11,7 +11,9 @@
 Modules: :mod:`~fvvgraph.graph.model` (``MotionGraph``), :mod:`~fvvgraph.graph.build`,
 :mod:`~fvvgraph.graph.prune`, :mod:`~fvvgraph.graph.walk`, :mod:`~fvvgraph.graph.frames`,
 :mod:`~fvvgraph.graph.controller`, :mod:`~fvvgraph.graph.roots`, :mod:`~fvvgraph.graph.quality`,
-:mod:`~fvvgraph.graph.budget`, :mod:`~fvvgraph.graph.io`, :mod:`~fvvgraph.graph.picture`.
+:mod:`~fvvgraph.graph.budget`, :mod:`~fvvgraph.graph.io`, :mod:`~fvvgraph.graph.picture`,
+:mod:`~fvvgraph.graph.blend` (the root-aligned blend), :mod:`~fvvgraph.graph.cuts` (transitions
+measured at the cut), :mod:`~fvvgraph.graph.cutpoints` (no node shorter than a minimum).
 Names are imported lazily.
 """
 
@@ -26,7 +28,8 @@ _LAZY = {
     "MatchTable": "_matches", "matchset_table": "_matches", "read_matches_table": "_matches",
     "apply_labels": "_labels",
     "PruneReport": "prune", "prune_graph": "prune",
-    "Planner": "walk", "Walk": "walk", "check_walk": "walk", "plan_walk": "walk",
+    "DwellPolicy": "walk", "Planner": "walk", "Walk": "walk", "check_walk": "walk",
+    "plan_walk": "walk",
     "random_walk": "walk", "walk_segments": "walk",
     "WalkFrames": "frames", "load_clips": "frames", "walk_frames": "frames",
     "Controller": "controller", "FrameState": "controller",
@@ -38,6 +41,7 @@ _LAZY = {
     "load_schema": "io", "read_graph": "io", "read_walk": "io", "write_graph": "io",
     "write_walk": "io",
     "draw_graph": "picture",
+    "CutTable": "cuts", "measure_cuts": "cuts", "blend_poses": "blend",
 }
 
 __all__ = sorted(_LAZY)
