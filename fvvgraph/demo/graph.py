@@ -73,7 +73,8 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         "walk_labels_in_order": labels_seen,
         "walk_frames": int(sum(b - a for _, a, b in walk_segments(graph, walk))),
         "quality": quality.format(),
-        "at_the_cut": q["cuts"],
+        "at_the_cut": {k: {s: None if x is None else round(x, 2) for s, x in v.items()}
+                       for k, v in (q["cuts"] or {}).items()},
         "random_walk_60s_transitions": cuts_60s,
         "budget_graph": budget.to_dict().get("cost"),
         "budget_walk": walk_budget.to_dict().get("cost"),
