@@ -64,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
                                "graph": str(args.graph), "requirements": args.require,
                                "failures": failures, "figures": report.to_dict()})
     if failures:
-        print(f"{len(failures)} of {len(requirements)} requirement(s) failed:", file=sys.stderr)
+        failed = sum(any(line.startswith(f"{r.text}:") for line in failures)
+                     for r in requirements)
+        print(f"{failed} of {len(requirements)} requirement(s) failed:", file=sys.stderr)
         for line in failures:
             print(f"  {line}", file=sys.stderr)
         return 3

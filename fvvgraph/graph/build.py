@@ -13,6 +13,17 @@ edges, and so are clips cut back to back from one take (``ClipInfo.take``/``take
 direction whose target frame would be past the clip's end is dropped. A clip matched with itself
 gives a forward jump and a backward loop. When several matches join the same two nodes the
 cheapest is kept.
+
+:func:`build_graph`, what ``fvvgraph build`` runs, adds what a designer needs on top of that
+split (:func:`build_graph_arrays` is the split alone):
+
+* **the cut check** — every match point measured on the clips (the target's first pose against
+  the pose the source would have played next, with the one floor transform of the edge:
+  :func:`~fvvgraph.graph.cuts.match_jumps`), those jumping more than ``max_jump_mm`` dropped;
+* **no node shorter than** ``min_node_seconds`` — cuts closer are merged, lowest jump first, a
+  moved cut fitted and measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`);
+* after pruning, the takes and labels the check left out, each with the best cut that would
+  have joined it (``parameters["build"]["left_out"]``, :func:`left_out`).
 """
 
 from __future__ import annotations
