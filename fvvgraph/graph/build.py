@@ -13,6 +13,17 @@ edges, and so are clips cut back to back from one take (``ClipInfo.take``/``take
 direction whose target frame would be past the clip's end is dropped. A clip matched with itself
 gives a forward jump and a backward loop. When several matches join the same two nodes the
 cheapest is kept.
+
+:func:`build_graph`, what ``fvvgraph build`` runs, adds what a designer needs on top of that
+split (:func:`build_graph_arrays` is the split alone):
+
+* **the cut check** — every match point measured on the clips (the target's first pose against
+  the pose the source would have played next, with the one floor transform of the edge:
+  :func:`~fvvgraph.graph.cuts.match_jumps`), those jumping more than ``max_jump_mm`` dropped;
+* **no node shorter than** ``min_node_seconds`` — cuts closer are merged, lowest jump first, a
+  moved cut fitted and measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`);
+* after pruning, the takes and labels the check left out, each with the best cut that would
+  have joined it (``parameters["build"]["left_out"]``, :func:`left_out`).
 """
 
 from __future__ import annotations
@@ -29,13 +40,25 @@ from fvvgraph.canonical_math import cos_sin
 from fvvgraph.errors import InputError
 from fvvgraph.graph.model import CONTINUATION, TRANSITION, ClipInfo, MotionGraph, node_id
 
-__all__ = ["DEFAULT_BLEND_SECONDS", "build_graph", "build_graph_arrays", "take_neighbours"]
+__all__ = ["DEFAULT_BLEND_SECONDS", "DEFAULT_MAX_JUMP_MM", "DEFAULT_MIN_NODE_SECONDS",
+           "build_graph", "build_graph_arrays", "left_out", "take_neighbours"]
 
 log = logging.getLogger(__name__)
 
 #: Cross-fade after a cut, seconds (Kovar et al. blend over about a third of a second; FVV meshes
 #: of the paper were cut without blending, so players may ignore it).
-DEFAULT_BLEND_SECONDS = 0.2
+DEFAULT_BLEND_SECONDS = 0.3
+#: Shortest node, seconds: about a blend, so a blend never runs into the next cut and a walk
+#: shows each piece of motion long enough to read (:mod:`fvvgraph.graph.cutpoints`).
+DEFAULT_MIN_NODE_SECONDS = 0.3
+#: The cut check: no transition whose jump at the cut (:mod:`fvvgraph.graph.cuts`, the target's
+#: first pose against the pose the source would have played next, with the edge's one floor
+#: transform) exceeds this, millimetres per joint. The paper's score aligns every frame pair on
+#: its own, so it cannot see two clips whose roots move apart (a forward step matching a
+#: backward one); on the two real takes, match points scoring under 25 mm per joint still jump
+#: up to 58 mm at the cut. Kept at or below 30 mm: the cuts' median is 22 mm, below the natural
+#: frame-to-frame motion of walking (about 17-24 mm per joint per frame).
+DEFAULT_MAX_JUMP_MM = 30.0
 
 
 def _column(values: Any, name: str, n: int | None, source: str, *, integer: bool) -> np.ndarray:
@@ -83,7 +106,9 @@ def take_neighbours(clips: Sequence[ClipInfo]) -> list[tuple[int, int]]:
 def build_graph_arrays(
     clips: Sequence[ClipInfo], a: Any, i: Any, b: Any, j: Any, score: Any, yaw: Any,
     offset_x: Any, offset_z: Any, *, max_cost: float | None = None,
-    blend_seconds: float = DEFAULT_BLEND_SECONDS, source: str = "matches",
+    blend_seconds: float = DEFAULT_BLEND_SECONDS, min_node_seconds: float = 0.0,
+    jump_mm: Any = None,
+    max_jump_mm: float | None = None, source: str = "matches",
     detector_parameters: Mapping[str, Any] | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> MotionGraph:
@@ -105,6 +130,15 @@ def build_graph_arrays(
         Drop matches scoring above this (None keeps every match given).
     blend_seconds : float, seconds
         Cross-fade after each cut, capped by the source frames left after the cut.
+    min_node_seconds : float, seconds
+        No node shorter than this (rounded to each clip's frames): match points that would cut a
+        clip closer are merged, cheapest first (:func:`~fvvgraph.graph.cutpoints.merge_cuts`);
+        0 (this low-level builder's default) keeps every match point; :func:`build_graph`
+        applies :data:`DEFAULT_MIN_NODE_SECONDS`.
+    jump_mm : (M,) float, millimetres per joint, optional
+        Each match point's jump at the cut (:func:`~fvvgraph.graph.cuts.match_jumps`).
+    max_jump_mm : float or None, millimetres per joint
+        The cut check: drop match points jumping more (needs ``jump_mm``; None: no check).
     source : str
         Name used in error messages (the matches file).
     detector_parameters : mapping, optional
@@ -122,6 +156,9 @@ def build_graph_arrays(
         raise InputError(f"{source}: 'clips' is empty; a graph needs at least one clip")
     if not np.isfinite(blend_seconds) or blend_seconds < 0:
         raise InputError(f"blend_seconds must be a non-negative number, got {blend_seconds!r}")
+    if not np.isfinite(min_node_seconds) or min_node_seconds < 0:
+        raise InputError(
+            f"min_node_seconds must be a non-negative number, got {min_node_seconds!r}")
     if max_cost is not None and not (np.isfinite(max_cost) and max_cost >= 0):
         raise InputError(f"max_cost must be a non-negative number of metres, got {max_cost!r}")
     a = _column(a, "a", None, source, integer=True)
@@ -147,7 +184,25 @@ def build_graph_arrays(
         raise InputError(f"{source}: 'matches.score'[{bad[0]}] must be >= 0, got {score[bad[0]]}")
 
     keep = np.ones(m, dtype=bool) if max_cost is None else score <= max_cost
+    if max_jump_mm is not None:
+        if not (np.isfinite(max_jump_mm) and max_jump_mm > 0):
+            raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
+                             f"got {max_jump_mm!r}")
+        if jump_mm is None:
+            raise InputError("max_jump_mm needs each match point's jump_mm (measured on the "
+                             "clips); pass max_jump_mm=None to build without the cut check")
+        jumps = np.asarray(jump_mm, dtype=np.float64)
+        if jumps.shape != (m,):
+            raise InputError(f"jump_mm must have one entry per match point ({m}), got shape "
+                             f"{jumps.shape}")
+        keep &= jumps <= max_jump_mm  # NaN (no joint to compare) fails the check
+    checked = int(keep.sum())
     a, i, b, j, score, yaw, ox, oz = (x[keep] for x in (a, i, b, j, score, yaw, ox, oz))
+    from fvvgraph.graph.cutpoints import merge_cuts
+
+    min_frames = np.round(min_node_seconds * fps).astype(np.int64)
+    merged = merge_cuts(frames, a, i, b, j, score, min_frames)
+    a, i, b, j, score, yaw, ox, oz = (x[merged] for x in (a, i, b, j, score, yaw, ox, oz))
     # Both directions of every match: forward carries b onto a with T, reverse with T⁻¹ (in
     # canonical arithmetic: graph.json must not depend on the CPU's cos and sin kernels).
     c, s = cos_sin(yaw)
@@ -224,8 +279,12 @@ def build_graph_arrays(
         progress(1)
     parameters: dict[str, Any] = {
         "build": {"source": os.path.basename(source), "max_cost": max_cost,
-                  "blend_seconds": float(blend_seconds), "matches": int(m),
-                  "matches_used": int(keep.sum()), "cut": "plays source frame i, then target j+1"},
+                  "blend_seconds": float(blend_seconds),
+                  "min_node_seconds": float(min_node_seconds),
+                  "max_jump_mm": None if max_jump_mm is None else float(max_jump_mm),
+                  "matches": int(m), "matches_checked": checked,
+                  "matches_used": int(merged.sum()),
+                  "cut": "plays source frame i, then target j+1"},
     }
     if detector_parameters:
         parameters["detector"] = dict(detector_parameters)
@@ -237,7 +296,10 @@ def build_graph_arrays(
 def build_graph(
     matches: str | os.PathLike[str] | Any, *, labels: Any = None, prune: str | None = "largest",
     required_labels: Sequence[str] | None = None, max_cost: float | None = None,
-    blend_seconds: float = DEFAULT_BLEND_SECONDS, progress: Callable[[int], None] | None = None,
+    blend_seconds: float = DEFAULT_BLEND_SECONDS,
+    min_node_seconds: float = DEFAULT_MIN_NODE_SECONDS,
+    max_jump_mm: float | None = DEFAULT_MAX_JUMP_MM, clips: Any = None,
+    progress: Callable[[int], None] | None = None,
 ) -> MotionGraph:
     """Read match points and build (and by default prune) the motion graph.
 
@@ -253,8 +315,11 @@ def build_graph(
         Pruning mode of :func:`~fvvgraph.graph.prune.prune_graph` (None: keep everything).
     required_labels : sequence of str, optional
         Labels the ``'labels'`` mode must keep (default: all).
-    max_cost, blend_seconds, progress
-        As for :func:`build_graph_arrays`.
+    max_cost, blend_seconds, min_node_seconds, max_jump_mm, progress
+        As for :func:`build_graph_arrays`; the cut check's jumps are measured on the clips.
+    clips : mapping of name to Clip, or sequence of Clip, optional
+        The clips, for the cut check; default: read from the paths the matches give (a clip
+        that cannot be read raises :class:`InputError`; ``max_jump_mm=None`` skips the check).
     """
     from fvvgraph.graph._labels import apply_labels
     from fvvgraph.graph._matches import MatchTable, matchset_table, read_matches_table
@@ -266,11 +331,174 @@ def build_graph(
         table = read_matches_table(matches)
     else:
         table = matchset_table(matches)
-    clips = apply_labels(table.clips, labels)
-    graph = build_graph_arrays(
-        clips, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
-        table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds, source=table.source,
-        detector_parameters=table.parameters, progress=progress)
+    infos = apply_labels(table.clips, labels)
+    if max_jump_mm is None:
+        graph = build_graph_arrays(
+            infos, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
+            table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds,
+            min_node_seconds=min_node_seconds, source=table.source,
+            detector_parameters=table.parameters, progress=progress)
+    else:
+        graph, measured = _build_checked(
+            infos, table, clips, max_cost=max_cost, blend_seconds=blend_seconds,
+            min_node_seconds=min_node_seconds, max_jump_mm=max_jump_mm, progress=progress)
     if prune is None:
         return graph
-    return prune_graph(graph, prune, labels=required_labels)
+    pruned = prune_graph(graph, prune, labels=required_labels)
+    if max_jump_mm is not None:
+        pruned.parameters["build"]["left_out"] = left_out(pruned, *measured)
+    return pruned
+
+
+def left_out(graph: MotionGraph, a: np.ndarray, i: np.ndarray, b: np.ndarray, j: np.ndarray,
+             jump_mm: np.ndarray) -> list[dict[str, Any]]:
+    """Takes and labels of the clip table with no frame in ``graph``, each with the best match
+    point (lowest jump at the cut) that would have joined it to the frames the graph keeps.
+
+    Parameters
+    ----------
+    graph : MotionGraph
+        Built and pruned.
+    a, i, b, j : (M,) int
+        Every match point measured (clip indices into ``graph.clips`` and frames).
+    jump_mm : (M,) float, millimetres per joint
+
+    Returns
+    -------
+    list of dict
+        ``{"kind": "take"|"label", "name", "frames", "best": {"clip_a", "frame_a", "clip_b",
+        "frame_b", "jump_mm"} or None}``, takes first, by name.
+    """
+    clips = graph.clips
+    kept_ranges: dict[int, list[tuple[int, int]]] = {}
+    for _, d in graph.nx.nodes(data=True):
+        kept_ranges.setdefault(graph.clip_index(d["clip"]), []).append(
+            (int(d["start"]), int(d["stop"])))
+
+    def kept(clip: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        out = np.zeros(clip.shape[0], dtype=bool)
+        for c, ranges in kept_ranges.items():
+            sel = clip == c
+            for st, sp in ranges:
+                out |= sel & (frame >= st) & (frame < sp)
+        return out
+
+    in_a, in_b = kept(a, i), kept(b, j)
+    groups: dict[tuple[str, str], set[int]] = {}
+    for k, c in enumerate(clips):
+        groups.setdefault(("take", c.take_name), set()).add(k)
+        for lab in c.labels:
+            groups.setdefault(("label", lab), set()).add(k)
+    out = []
+    for (kind, name), members in sorted(groups.items()):
+        if any(k in kept_ranges for k in members):
+            continue
+        idx = np.array(sorted(members))
+        # one end in the group, the other on frames the graph keeps
+        joins = (np.isin(a, idx) & in_b) | (np.isin(b, idx) & in_a)
+        cand = np.flatnonzero(joins & np.isfinite(jump_mm))
+        best = None
+        if cand.size:
+            k = int(cand[np.lexsort((j[cand], i[cand], b[cand], a[cand], jump_mm[cand]))[0]])
+            best = {"clip_a": clips[a[k]].name, "frame_a": int(i[k]),
+                    "clip_b": clips[b[k]].name, "frame_b": int(j[k]),
+                    "jump_mm": round(float(jump_mm[k]), 2)}
+        out.append({"kind": kind, "name": name,
+                    "frames": int(sum(clips[k].frames for k in members)), "best": best})
+    return out
+
+
+def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
+                   max_cost: float | None, blend_seconds: float, min_node_seconds: float,
+                   max_jump_mm: float, progress: Callable[[int], None] | None,
+                   ) -> tuple[MotionGraph, tuple[np.ndarray, ...]]:
+    """The build with the cut check: every match point measured on the clips, cuts merged with
+    moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`). Also
+    returns every match point as measured, ``(a, i, b, j, jump_mm)``, for :func:`left_out`."""
+    from fvvgraph.detector.align import yaw_align_frames
+    from fvvgraph.graph.cutpoints import merge_cuts_measured
+    from fvvgraph.graph.cuts import match_jump, match_jumps
+
+    if not (np.isfinite(max_jump_mm) and max_jump_mm > 0):
+        raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
+                         f"got {max_jump_mm!r}")
+    if not np.isfinite(min_node_seconds) or min_node_seconds < 0:
+        raise InputError(
+            f"min_node_seconds must be a non-negative number, got {min_node_seconds!r}")
+    positions = _clip_positions(infos, table, clips)
+    cols = {k: np.array(getattr(table, k)) for k in
+            ("a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")}
+    # Checked here as the array builder checks them, before the clips are indexed with them.
+    m = cols["a"].shape[0]
+    a = cols["a"] = _column(cols["a"], "a", None, table.source, integer=True)
+    b = cols["b"] = _column(cols["b"], "b", m, table.source, integer=True)
+    cols["i"] = _column(cols["i"], "i", m, table.source, integer=True)
+    cols["j"] = _column(cols["j"], "j", m, table.source, integer=True)
+    for name in ("score", "yaw", "offset_x", "offset_z"):
+        cols[name] = _column(cols[name], name, m, table.source, integer=False)
+    frames = np.array([c.frames for c in infos], dtype=np.int64)
+    _check_frames(a, cols["i"], frames, infos, "a", "i", table.source)
+    _check_frames(b, cols["j"], frames, infos, "b", "j", table.source)
+    if max_cost is not None:
+        if not (np.isfinite(max_cost) and max_cost >= 0):
+            raise InputError(f"max_cost must be a non-negative number of metres, got "
+                             f"{max_cost!r}")
+        cols = {k: v[cols["score"] <= max_cost] for k, v in cols.items()}
+        a, b = cols["a"], cols["b"]
+    jumps = match_jumps(positions, a, cols["i"], b, cols["j"], cols["yaw"], cols["offset_x"],
+                        cols["offset_z"])
+    alignment = str(table.parameters.get("alignment", "centroid"))
+
+    def remeasure(k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
+        pa, pb = positions[a[k]], positions[b[k]]
+        yaw, offset = yaw_align_frames(pa, pb, np.array([i2]), np.array([j2]),
+                                       translation=alignment)
+        y, ox, oz = float(yaw[0]), float(offset[0, 0]), float(offset[0, 2])
+        return match_jump(pa, pb, i2, j2, y, ox, oz), y, ox, oz
+
+    fps = np.array([c.fps for c in infos])
+    min_frames = np.round(min_node_seconds * fps).astype(np.int64)
+    keep, new_i, new_j, moved = merge_cuts_measured(
+        frames, a, cols["i"], b, cols["j"], jumps, min_frames, max_jump_mm, remeasure)
+    measured = (a.copy(), cols["i"].copy(), b.copy(), cols["j"].copy(), jumps.copy())
+    cols["i"], cols["j"] = new_i, new_j
+    for k, (yaw, ox, oz) in moved.items():
+        cols["yaw"][k], cols["offset_x"][k], cols["offset_z"][k] = yaw, ox, oz
+        jumps[k] = remeasure(k, int(new_i[k]), int(new_j[k]))[0]
+    cols = {k: v[keep] for k, v in cols.items()}
+    graph = build_graph_arrays(
+        infos, cols["a"], cols["i"], cols["b"], cols["j"], cols["score"], cols["yaw"],
+        cols["offset_x"], cols["offset_z"], blend_seconds=blend_seconds, min_node_seconds=0.0,
+        jump_mm=jumps[keep], max_jump_mm=max_jump_mm, source=table.source,
+        detector_parameters=table.parameters, progress=progress)
+    graph.parameters["build"].update(
+        max_cost=max_cost, min_node_seconds=float(min_node_seconds), matches=int(m),
+        matches_passing=int(np.sum(jumps <= max_jump_mm)), matches_used=int(keep.sum()),
+        matches_moved=len(moved))
+    return graph, measured
+
+
+def _clip_positions(infos: Sequence[ClipInfo], table: Any, clips: Any) -> list[np.ndarray]:
+    """Each clip's positions, from ``clips`` or the clips' files."""
+    given = {} if clips is None else (dict(clips) if isinstance(clips, Mapping)
+                                      else {c.name: c for c in clips})
+    positions = []
+    for info in infos:
+        clip = given.get(info.name)
+        if clip is None:
+            clip = _read_clip(info, table.source)
+        if clip.n_frames != info.frames:
+            raise InputError(f"clip '{info.name}': has {clip.n_frames} frames but "
+                             f"{table.source} says {info.frames}")
+        positions.append(clip.positions)
+    return positions
+
+
+def _read_clip(info: ClipInfo, source: str) -> Any:
+    from fvvgraph.graph.frames import read_clip
+
+    if not info.path:
+        raise InputError(f"{source}: clip '{info.name}' has no path; the cut check measures "
+                         "each transition on the clips (build with max_jump_mm=None, "
+                         "--max-jump none, to skip it)")
+    return read_clip(info.path, info.name)

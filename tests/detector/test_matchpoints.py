@@ -135,9 +135,11 @@ def _same_taps_minimum(static: np.ndarray, i: int, j: int, window: int) -> bool:
 
 
 def _reference(clips: list[Clip], preset: Preset, cut: float) -> list[tuple[int, int, int, int]]:
-    """The module docstring's definition, cell by cell."""
+    """The module docstring's definition, cell by cell, then the preset's thinning: cheapest
+    first per pair, a cell dropped when a kept one is closer than the spacing in both frames."""
     out = []
     t = preset.window
+    scores = {}
     for a, b, s in filtered_matrices(clips, preset):
         static = frame_distances(clips[a], clips[a] if a == b else clips[b], preset)
         minima = _brute_minima(s)
@@ -155,7 +157,18 @@ def _reference(clips: list[Clip], preset: Preset, cut: float) -> list[tuple[int,
                     if cut_short and not _same_taps_minimum(static, i, j, t):
                         continue
                 out.append((a, b, i, j))
-    return out
+                scores[(a, b, i, j)] = np.round(s[i, j], SCORE_DECIMALS)  # as written
+    if preset.thinning <= 1:
+        return out
+    kept: list[tuple[int, int, int, int]] = []
+    for cell in sorted(out, key=lambda c: (scores[c], c)):
+        sp = preset.thinning
+        if not any(k[:2] == cell[:2] and (
+                (abs(k[2] - cell[2]) < sp and abs(k[3] - cell[3]) < sp)
+                or (cell[0] == cell[1] and abs(k[2] - cell[3]) < sp and abs(k[3] - cell[2]) < sp))
+                for k in kept):
+            kept.append(cell)
+    return sorted(kept)
 
 
 @pytest.mark.parametrize("preset", ["paper", "default"], ids=["paper", "default"])
