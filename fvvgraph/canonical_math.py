@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["atan2", "cos_sin", "cos_sin_degrees", "matmul3", "norm3", "ordered_sum"]
 
@@ -63,7 +64,7 @@ def _horner(coefficients: tuple[float, ...], x: np.ndarray) -> np.ndarray:
     return out
 
 
-def atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+def atan2(y: npt.ArrayLike, x: npt.ArrayLike) -> np.ndarray:
     """``atan2(y, x)``, radians in ``[-pi, pi]``; ``atan2(0, 0) = 0``.
 
     Octant reduction to ``t = min / max`` of ``|x|, |y|``, two half-angle steps
@@ -96,7 +97,7 @@ def _cos_sin_reduced(r: np.ndarray, quadrant: np.ndarray) -> tuple[np.ndarray, n
     return cos, sin
 
 
-def cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def cos_sin(angle: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """``cos`` and ``sin`` of radians (accurate for ``|angle| < 1e5``)."""
     x = np.asarray(angle, dtype=np.float64)
     k = np.rint(x / _HALF_PI)
@@ -106,7 +107,7 @@ def cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return _cos_sin_reduced(r, k.astype(np.int64))
 
 
-def cos_sin_degrees(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def cos_sin_degrees(angle: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """``cos`` and ``sin`` of degrees, reduced exactly (``x - 90 k`` needs no rounding), so
     multiples of 90 give exact 0 and ±1."""
     x = np.asarray(angle, dtype=np.float64)

@@ -17,6 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from fvvgraph.canonical_math import atan2, cos_sin
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -82,14 +83,14 @@ def facing_yaw(pose: np.ndarray, layout: SkeletonLayout) -> np.ndarray | float:
         v = p[..., left, :] - p[..., right, :]
         good = np.isfinite(v).all(axis=-1) & (np.hypot(v[..., 0], v[..., 2]) > 1e-6)
         take = np.isnan(out) & good
-        out = np.where(take, np.arctan2(-v[..., 2], v[..., 0]), out)
+        out = np.where(take, atan2(-v[..., 2], v[..., 0]), out)
     return float(out) if out.ndim == 0 else out
 
 
 def _rotate_y(points: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """``points (..., J, 3)`` turned by ``yaw (...)`` radians about +Y."""
-    c = np.cos(yaw)[..., None]
-    s = np.sin(yaw)[..., None]
+    c, s = cos_sin(yaw)
+    c, s = c[..., None], s[..., None]
     out = points.copy()
     out[..., 0] = c * points[..., 0] + s * points[..., 2]
     out[..., 2] = -s * points[..., 0] + c * points[..., 2]

@@ -415,7 +415,7 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
     """The build with the cut check: every match point measured on the clips, cuts merged with
     moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`). Also
     returns every match point as measured, ``(a, i, b, j, jump_mm)``, for :func:`left_out`."""
-    from fvvgraph.detector.align import yaw_align_frames
+    from fvvgraph.detector.canonical import canonical_transforms
     from fvvgraph.graph.cutpoints import merge_cuts_measured
     from fvvgraph.graph.cuts import match_jump, match_jumps
 
@@ -451,8 +451,9 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
 
     def remeasure(k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
         pa, pb = positions[a[k]], positions[b[k]]
-        yaw, offset = yaw_align_frames(pa, pb, np.array([i2]), np.array([j2]),
-                                       translation=alignment)
+        # Canonical, like the detector's: the refitted transform is written to graph.json.
+        yaw, offset = canonical_transforms(pa, pb, np.array([i2]), np.array([j2]),
+                                           floor=alignment == "floor")
         y, ox, oz = float(yaw[0]), float(offset[0, 0]), float(offset[0, 2])
         return match_jump(pa, pb, i2, j2, y, ox, oz), y, ox, oz
 

@@ -90,6 +90,10 @@ def merge_cuts(frames: np.ndarray, a: np.ndarray, i: np.ndarray, b: np.ndarray, 
     return keep
 
 
+# Decimals of millimetres to which merging compares jumps.
+_JUMP_DECIMALS = 6
+
+
 def merge_cuts_measured(
     frames: np.ndarray, a: np.ndarray, i: np.ndarray, b: np.ndarray, j: np.ndarray,
     jump_mm: np.ndarray, min_frames: int | np.ndarray, limit_mm: float,
@@ -98,7 +102,8 @@ def merge_cuts_measured(
     """:func:`merge_cuts` with the clips at hand: a match point too close to a kept cut is
     moved onto it when the moved cut, measured again, still jumps at most ``limit_mm``.
 
-    Match points are visited by their jump at the cut (lowest first; ties by ``(a, b, i, j)``).
+    Match points are visited by their jump at the cut (lowest first, to a nanometre; ties by
+    ``(a, b, i, j)``).
     One that does not fit as it is tries each way of landing its cuts on kept cuts closer than
     ``min_frames``, or just ``min_frames`` clear of them (one end moved, or both by the same
     shift along the diagonal); ``remeasure(k,
@@ -133,7 +138,10 @@ def merge_cuts_measured(
     keep = np.zeros(m, dtype=bool)
     cuts: list[list[int]] = [[0, int(f)] for f in np.asarray(frames).tolist()]
     jumps = np.asarray(jump_mm, dtype=np.float64)
-    order = np.lexsort((j, i, b, a, np.where(np.isfinite(jumps), jumps, np.inf)))
+    # Jumps within a nanometre per joint are equal (perfect cuts differ only by rounding):
+    # then (a, b, i, j) orders them, and the smallest move wins.
+    order = np.lexsort((j, i, b, a, np.where(np.isfinite(jumps),
+                                             np.round(jumps, _JUMP_DECIMALS), np.inf)))
 
     def fits(ak: int, bk: int, ca: int, cb: int) -> bool:
         if not (1 <= ca <= int(frames[ak]) and 1 <= cb <= int(frames[bk])):
@@ -164,6 +172,7 @@ def merge_cuts_measured(
                 if not fits(ak, bk, ca + x, cb + y):
                     continue
                 jump, yaw, ox, oz = remeasure(k, ca + x - 1, cb + y - 1)
+                jump = round(jump, _JUMP_DECIMALS)
                 if jump <= limit_mm and (best is None or jump < best[0]):
                     best = (jump, x, y)
                     moved[k] = (yaw, ox, oz)

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fvvgraph.canonical_math import cos_sin, norm3, ordered_sum
 from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
 from fvvgraph.graph.blend import blend_poses, blend_weights
@@ -141,10 +142,10 @@ def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform
     tgt_frames = np.minimum(np.arange(j1 - 1, j1 + blend + 2), dst.n_frames - 1)
     tgt = transform.apply(dst.positions[tgt_frames])                     # B[j] … B[j+n+2]
     nxt_src, first_tgt = played_src[2], tgt[1]
-    jump = float(np.nanmean(np.linalg.norm(nxt_src - first_tgt, axis=-1))) * 1000.0
+    jump = float(_mean_distance(nxt_src, first_tgt)) * 1000.0
     v_src = played_src[2] - played_src[1]
     v_tgt = tgt[1] - tgt[0]
-    vel = float(np.nanmean(np.linalg.norm(v_src - v_tgt, axis=-1))) * fps
+    vel = float(_mean_distance(v_src, v_tgt)) * fps
     w = blend_weights(blend)
     mixed = blend_poses(tgt[1:1 + blend], played_src[2:2 + blend], w, layout)
     # Played: A[i-1], A[i], the blend, then the target unblended for two frames.
@@ -230,16 +231,7 @@ def cut_columns(table: CutTable) -> dict[str, Any]:
 def match_jump(pa: np.ndarray, pb: np.ndarray, i: int, j: int, yaw: float, offset_x: float,
                offset_z: float) -> float:
     """:func:`match_jumps` of one match point between clip positions ``pa`` and ``pb``."""
-    a_next = _frames(pa, np.array([i + 1]))[0]
-    b_next = _frames(pb, np.array([j + 1]))[0]
-    c, s = np.cos(yaw), np.sin(yaw)
-    moved = np.empty_like(b_next)
-    moved[:, 0] = c * b_next[:, 0] + s * b_next[:, 2] + offset_x
-    moved[:, 1] = b_next[:, 1]
-    moved[:, 2] = -s * b_next[:, 0] + c * b_next[:, 2] + offset_z
-    d = np.linalg.norm(a_next - moved, axis=-1)
-    d = d[np.isfinite(d)]
-    return float(d.mean()) * 1000.0 if d.size else float("nan")
+    return float(match_jumps([pa, pb], [0], [i], [1], [j], [yaw], [offset_x], [offset_z])[0])
 
 
 def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayLike,
@@ -269,15 +261,26 @@ def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayL
             k = np.flatnonzero((ca_ == ca) & (cb_ == cb))
             pa = _frames(positions[ca], ia[k] + 1)
             pb = _frames(positions[cb], jb[k] + 1)
-            c, s = np.cos(yw[k])[:, None], np.sin(yw[k])[:, None]
+            c, s = cos_sin(yw[k])
+            c, s = c[:, None], s[:, None]
             moved = np.empty_like(pb)
             moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + ox[k, None]
             moved[..., 1] = pb[..., 1]
             moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[k, None]
-            with np.errstate(invalid="ignore"):
-                d = np.linalg.norm(pa - moved, axis=-1)
-                out[k] = np.nanmean(np.where(np.isfinite(d), d, np.nan), axis=-1) * 1000.0
+            out[k] = _mean_distance(pa, moved) * 1000.0
     return out
+
+
+def _mean_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Mean joint distance ``(...)`` of poses ``(..., J, 3)`` over the joints present in both
+    (NaN if none), in canonical arithmetic: the build keeps or drops a cut on this value, and
+    the graph must not depend on the CPU (:mod:`fvvgraph.canonical_math`)."""
+    d = norm3(p - q)
+    finite = np.isfinite(d)
+    total = ordered_sum(np.moveaxis(np.where(finite, d, 0.0), -1, 0))
+    count = ordered_sum(np.moveaxis(finite.astype(np.float64), -1, 0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / count, np.nan)
 
 
 #: Quantiles the summaries give.

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from fvvgraph.canonical_math import cos_sin
+
 __all__ = ["IDENTITY", "RootTransform"]
 
 
@@ -37,9 +39,15 @@ class RootTransform:
         object.__setattr__(self, "x", float(self.x))
         object.__setattr__(self, "z", float(self.z))
 
+    def _cos_sin(self) -> tuple[float, float]:
+        # Canonical (fvvgraph.canonical_math): where a walk puts a clip must not depend on the
+        # CPU's cos and sin kernels.
+        c, s = cos_sin(np.asarray(self.yaw))
+        return float(c), float(s)
+
     def compose(self, other: RootTransform) -> RootTransform:
         """``self ∘ other``: apply ``other`` first, then ``self``."""
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        c, s = self._cos_sin()
         # R_y(yaw) (x, 0, z) = (c x + s z, 0, -s x + c z)
         return RootTransform(self.yaw + other.yaw,
                              c * other.x + s * other.z + self.x,
@@ -47,20 +55,20 @@ class RootTransform:
 
     def inverse(self) -> RootTransform:
         """``W⁻¹`` with ``W ∘ W⁻¹ = identity``."""
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        c, s = self._cos_sin()
         # R_y(-yaw) (-x, 0, -z)
         return RootTransform(-self.yaw, -(c * self.x - s * self.z), -(s * self.x + c * self.z))
 
     def matrix(self) -> np.ndarray:
         """``(4, 4) float64`` homogeneous matrix (column vectors)."""
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        c, s = self._cos_sin()
         return np.array([[c, 0.0, s, self.x], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, self.z],
                          [0.0, 0.0, 0.0, 1.0]])
 
     def apply(self, points: npt.ArrayLike) -> np.ndarray:
         """Transform ``points : (..., 3) float, metres`` (NaN stays NaN)."""
         p = np.asarray(points, dtype=np.float64)
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        c, s = self._cos_sin()
         out = np.empty(p.shape, dtype=np.float64)
         out[..., 0] = c * p[..., 0] + s * p[..., 2] + self.x
         out[..., 1] = p[..., 1]
