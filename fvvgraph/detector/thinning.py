@@ -60,17 +60,27 @@ def thinning_keep(a: np.ndarray, i: np.ndarray, b: np.ndarray, j: np.ndarray,
         return keep
     # Cheapest first within each pair; lexsort's last key is the primary one.
     order = np.lexsort((j, i, b, a, score))
-    kept: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    # Kept points by pair and by square bucket of ``spacing`` frames: a point closer than the
+    # spacing in both frames lies in one of the 3 x 3 buckets around it (its mirror, for a clip
+    # with itself, around the mirrored bucket), so each test looks at a few points, not all.
+    buckets: dict[tuple[int, int, int, int], list[tuple[int, int]]] = {}
+
+    def near(pair: tuple[int, int], p: int, q: int) -> bool:
+        bp, bq = p // spacing, q // spacing
+        for dp in (-1, 0, 1):
+            for dq in (-1, 0, 1):
+                for x, y in buckets.get((*pair, bp + dp, bq + dq), ()):
+                    if abs(p - x) < spacing and abs(q - y) < spacing:
+                        return True
+        return False
+
     for k in order.tolist():
         ak, bk, ik, jk = int(a[k]), int(b[k]), int(i[k]), int(j[k])
         pair = (min(ak, bk), max(ak, bk))
-        here = (ik, jk) if ak <= bk else (jk, ik)
-        others = kept.setdefault(pair, [])
-        if any((abs(here[0] - p) < spacing and abs(here[1] - q) < spacing)
-               or (ak == bk and abs(here[0] - q) < spacing and abs(here[1] - p) < spacing)
-               for p, q in others):
+        p, q = (ik, jk) if ak <= bk else (jk, ik)
+        if near(pair, p, q) or (ak == bk and near(pair, q, p)):
             continue
-        others.append(here)
+        buckets.setdefault((*pair, p // spacing, q // spacing), []).append((p, q))
         keep[k] = True
     return keep
 
