@@ -36,8 +36,9 @@ PER_LABEL = 2
 #: minima) keeps ~76 000 match points on these clips, a 150 000-edge graph whose schema check
 #: alone takes over a minute to read back; its graph keeps the ~19 000 below 0.8 m summed over
 #: the 22 joints (~36 mm per joint; every label survives pruning), a decision on the scores'
-#: last bits too.
-BUILD = {"paper": ("--max-cost", "0.8"), "default": ()}
+#: last bits too, without the cut check (at 30 mm per joint it leaves no walk to stop here); the
+#: default preset's graph goes through the cut check, measured on the clips.
+BUILD = {"paper": ("--max-cost", "0.8", "--max-jump", "none"), "default": ()}
 PRESETS = tuple(BUILD)
 PATHS = {"engine": (), "direct": ("--exact-dense",)}
 FILES = ("matches.json", "graph.json", "walk_random.json", "walk_goal.json")
