@@ -64,10 +64,16 @@ for preset, build in {build!r}.items():
              "--out", str(out / "graph.json")],
             ["walk", str(out / "graph.json"), "--random", "300", "--seed", "7",
              "--out", str(out / "walk_random.json")],
-            ["walk", str(out / "graph.json"), "--to", "stand", "walk", "stop",
+            ["walk", str(out / "graph.json"), "--to", "GOAL",
              "--out", str(out / "walk_goal.json")],
         ]
         for argv in steps:
+            if "GOAL" in argv:  # stand, walk, stop: those the pruned graph kept
+                from fvvgraph.graph.io import read_graph
+
+                kept = read_graph(out / "graph.json").labels
+                at = argv.index("GOAL")
+                argv[at:at + 1] = [x for x in ("stand", "walk", "stop") if x in kept]
             status = main(argv)
             if status:
                 sys.exit(f"fvvgraph {{' '.join(argv)}}: exit status {{status}}")
