@@ -12,7 +12,15 @@ __all__ = ["register"]
 
 def register(subparsers: Any) -> None:
     from fvvgraph.detector.pose2d.adapters import ADAPTERS
-    from fvvgraph.detector.pose2d.run import BOOTSTRAPS, BUNDLED_MODELS, DEFAULT_MODEL
+    from fvvgraph.detector.pose2d.derive import PRECISIONS
+    from fvvgraph.detector.pose2d.run import (
+        BOOTSTRAPS,
+        BUNDLED_MODELS,
+        DEFAULT_INPUT_SIZE,
+        DEFAULT_MAX_BATCH,
+        DEFAULT_MODEL,
+        DEFAULT_PRECISION,
+    )
 
     p = subparsers.add_parser(
         "pose2d",
@@ -37,6 +45,21 @@ def register(subparsers: Any) -> None:
     p.add_argument("--bootstrap", default="auto", choices=list(BOOTSTRAPS),
                    help="how a top-down model finds the performer with no track: the bundled "
                         "bottom-up model (paf, the default) or the whole image")
+    p.add_argument("--precision", default=DEFAULT_PRECISION, choices=["auto", *PRECISIONS],
+                   help="int8: the model statically quantised at first use from its shipped "
+                        "calibration table (cached); auto: int8 when the model ships one, "
+                        f"else float32 (default {DEFAULT_PRECISION})")
+    p.add_argument("--input-size", default=None, metavar="WxH",
+                   help="size of the crop around a tracked performer fed to a size-free model, "
+                        f"multiples of 8 (default {DEFAULT_INPUT_SIZE[0]}x{DEFAULT_INPUT_SIZE[1]}; "
+                        "'native': the model's own size)")
+    p.add_argument("--max-batch", type=int, default=DEFAULT_MAX_BATCH, metavar="N",
+                   help=f"most crops per model call (default {DEFAULT_MAX_BATCH}); also the "
+                        "number of cameras estimated together, locally or per Dask task")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the cameras as tasks on a Dask cluster (tcp://host:8786), each "
+                        "worker with its own onnxruntime session; the videos must be at the "
+                        "same path on the workers")
     p.add_argument("--calibration", type=Path, default=None, metavar="FILE",
                    help="calibration copied unchanged into the capture (ready to triangulate)")
     p.add_argument("--threads", type=int, default=2,
@@ -49,26 +72,60 @@ def register(subparsers: Any) -> None:
     p.set_defaults(run=run)
 
 
+def _input_size(text: str | None) -> tuple[int, int] | str | None:
+    from fvvgraph.errors import InputError
+
+    if text is None:
+        return "default"
+    if text.strip().lower() == "native":
+        return None
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--input-size: expected WxH (e.g. 192x256) or 'native', got {text!r}"
+                         ) from None
+    return w, h
+
+
 def run(args: argparse.Namespace) -> int:
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.detector.pose2d.capture import estimate_capture
+    from fvvgraph.detector.pose2d.run import PoseSettings
     from fvvgraph.detector.pose2d.sources import discover_sources
+    from fvvgraph.errors import InputError
 
     if args.threads < 0:
-        from fvvgraph.errors import InputError
-
         raise InputError(f"--threads must be 0 or more, got {args.threads}")
+    size = _input_size(args.input_size)
+    fields: dict[str, object] = {}
+    if size != "default":
+        fields["input_size"] = size
+    settings = PoseSettings(
+        model=args.model or PoseSettings().model, adapter=args.adapter, bootstrap=args.bootstrap,
+        precision=args.precision, threads=args.threads or None,
+        providers=tuple(args.provider) if args.provider else None, max_batch=args.max_batch,
+        **fields,  # type: ignore[arg-type]
+    )
     sources = discover_sources(args.inputs)
     frames = [s.n_frames for s in sources]
     total: int | None = None
     if all(n is not None for n in frames):
         total = sum(min(n or 0, args.max_frames or (n or 0)) for n in frames)
+    kept: list[str] = []
+
+    def on_camera(name: str, estimated: bool) -> None:
+        if not estimated:
+            kept.append(name)
+
     with progress_callback("pose2d", total) as advance:
         out = estimate_capture(
-            sources, args.out, calibration=args.calibration, model=args.model,
-            adapter=args.adapter, bootstrap=args.bootstrap, providers=args.provider,
-            threads=args.threads or None, max_frames=args.max_frames, progress=advance,
+            sources, args.out, calibration=args.calibration, settings=settings,
+            scheduler=args.scheduler, max_frames=args.max_frames, progress=advance,
+            on_camera=on_camera,
         )
     names = ", ".join(s.name for s in sources)
     print(f"wrote {out / 'keypoints'} ({len(sources)} cameras: {names})", file=sys.stdout)
+    if kept:
+        print(f"kept from an earlier run (complete and valid): {', '.join(kept)}",
+              file=sys.stdout)
     return 0

@@ -1,7 +1,8 @@
 """Demo step: the trial's camera videos → our own 2D keypoints (bundled ONNX model) → 3D.
 
-Runs the default model on the first frames of the four Pose2Sim videos, triangulates that
-capture like the shipped OpenPose JSON, and reports how far the two 3D results lie apart.
+Runs the default settings (the bundled model, int8, tracked crops at the default size, the four
+cameras batched) on the first frames of the four Pose2Sim videos, triangulates that capture like
+the shipped OpenPose JSON, and reports how far the two 3D results lie apart and how fast it ran.
 """
 
 from __future__ import annotations
@@ -11,11 +12,14 @@ from typing import Any
 
 __all__ = ["DEMO_FRAMES", "step"]
 
-#: Frames per camera the demo estimates (CPU-only pose estimation runs at a few frames/s).
-DEMO_FRAMES = 12
+#: Frames per camera the demo estimates (a few seconds of CPU per camera at the defaults).
+DEMO_FRAMES = 24
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
+    import time
+
+    from fvvgraph._io import read_json
     from fvvgraph.demo.pose2sim import POSE2SIM_FPS
     from fvvgraph.detector.compare import joint_distances
     from fvvgraph.detector.pipeline import triangulate_capture
@@ -24,9 +28,12 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
 
     videos = sorted(pose2sim_videos().glob("cam0*.mp4"))
     calibration = pose2sim_demo() / "calibration" / "Calib_qualisys.toml"
+    start = time.perf_counter()
     with progress("2D pose (onnxruntime)", DEMO_FRAMES * len(videos)) as advance:
         capture = estimate_capture(videos, out / "pose2d" / "capture", calibration=calibration,
                                    max_frames=DEMO_FRAMES, progress=advance)
+    elapsed = time.perf_counter() - start
+    made = read_json(capture / "pose2d.json")
     ours = triangulate_capture(capture, method="robust", layout="BODY_25", fps=POSE2SIM_FPS)[0].clip
     shipped = context["pose2sim"]["robust"].slice(0, ours.n_frames)
     dist = joint_distances(ours, shipped)
@@ -36,4 +43,10 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         "frames": ours.n_frames,
         "joints_compared": list(dist.joints),
         "median_cm_to_shipped_openpose": round(100 * dist.median, 2),
+        "settings": made["settings"],
+        "providers": made["providers"],
+        # Includes opening the model (and deriving it, the first time); 0 when kept from a
+        # previous demo run (the capture's cameras were complete and valid).
+        "camera_frames_per_s": (round(DEMO_FRAMES * len(made["estimated"]) / elapsed, 2)
+                                if made["estimated"] else 0.0),
     }

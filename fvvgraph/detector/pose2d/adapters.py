@@ -95,14 +95,15 @@ class AdapterBase(ABC):
     _h: int
 
     @abstractmethod
-    def __init__(self, session: ModelSession) -> None:
+    def __init__(self, session: ModelSession, *,
+                 input_size: tuple[int, int] | None = None) -> None:
         """Check the model's inputs and outputs (raising :class:`InputError`) and keep them."""
 
     @classmethod
-    def matches(cls, session: ModelSession) -> bool:
-        """Whether the model's inputs and outputs fit this adapter."""
+    def matches(cls, session: ModelSession, input_size: tuple[int, int] | None = None) -> bool:
+        """Whether the model's inputs and outputs fit this adapter (run at ``input_size``)."""
         try:
-            cls(session)
+            cls(session, input_size=input_size)
         except InputError:
             return False
         return True
@@ -113,29 +114,51 @@ class AdapterBase(ABC):
         return self._w, self._h
 
 
-def image_input(session: ModelSession, channels: int = 3) -> tuple[TensorInfo, bool, int, int]:
+def image_input(session: ModelSession, channels: int = 3, *,
+                size: tuple[int, int] | None = None) -> tuple[TensorInfo, bool, int, int]:
     """The model's image input: ``(info, channels_last, height, width)``.
 
-    Raises :class:`InputError` naming the model when the first input is not a fixed-size image.
+    Parameters
+    ----------
+    session : ModelSession
+    channels : int
+    size : (int, int), optional
+        ``(width, height)`` to run at, pixels: required when the model's image axes are symbolic
+        (a size-free model, see :mod:`~fvvgraph.detector.pose2d.derive`), and must equal the
+        model's own size when they are fixed.
+
+    Raises :class:`InputError` naming the model when the first input is not an image, or when
+    ``size`` does not fit it.
     """
     if not session.inputs:
         raise input_error(session.path, "the model has no input")
     info = session.inputs[0]
     shape = info.shape
-    if len(shape) == 4 and shape[3] == channels and shape[1] and shape[2]:
-        return info, True, int(shape[1]), int(shape[2])
-    if len(shape) == 4 and shape[1] == channels and shape[2] and shape[3]:
-        return info, False, int(shape[2]), int(shape[3])
-    raise input_error(
-        session.path,
-        f"expected an image of fixed size with {channels} channels (NHWC or NCHW), "
-        f"got {info.describe()}",
-        field=f"input '{info.name}'",
-    )
+    layout: bool | None = None
+    if len(shape) == 4 and shape[3] == channels:
+        layout, hw = True, (shape[1], shape[2])
+    elif len(shape) == 4 and shape[1] == channels:
+        layout, hw = False, (shape[2], shape[3])
+    if layout is None:
+        raise input_error(
+            session.path,
+            f"expected an image with {channels} channels (NHWC or NCHW), got {info.describe()}",
+            field=f"input '{info.name}'",
+        )
+    h, w = hw
+    if h and w:
+        if size is not None and tuple(size) != (w, h):
+            raise input_error(session.path, f"the model takes {w}x{h} images only, not "
+                              f"{size[0]}x{size[1]}", field=f"input '{info.name}'")
+        return info, layout, int(h), int(w)
+    if size is None:
+        raise input_error(session.path, "the image size is symbolic: give the size to run at",
+                          field=f"input '{info.name}'")
+    return info, layout, int(size[1]), int(size[0])
 
 
-def detect_adapter(session: ModelSession) -> str:
-    """The adapter name fitting a model's inputs and outputs.
+def detect_adapter(session: ModelSession, input_size: tuple[int, int] | None = None) -> str:
+    """The adapter name fitting a model's inputs and outputs (``input_size``: see make_adapter).
 
     Raises
     ------
@@ -146,7 +169,7 @@ def detect_adapter(session: ModelSession) -> str:
     from fvvgraph.detector.pose2d.paf import PafAdapter
 
     for cls in (PafAdapter, BlazePoseAdapter):
-        if cls.matches(session):
+        if cls.matches(session, input_size):
             return cls.name
     raise input_error(
         session.path,
@@ -155,20 +178,22 @@ def detect_adapter(session: ModelSession) -> str:
     )
 
 
-def make_adapter(session: ModelSession, adapter: str = "auto") -> PoseAdapter:
+def make_adapter(session: ModelSession, adapter: str = "auto", *,
+                 input_size: tuple[int, int] | None = None) -> PoseAdapter:
     """Wrap ``session`` in the adapter called ``adapter``, one of ``{'auto', 'paf', 'blazepose'}``.
 
     ``'auto'`` detects it from the model's inputs and outputs. A named adapter whose model does not
     fit raises :class:`InputError` naming the model and the tensor that does not fit.
+    ``input_size`` ``(width, height)`` is the size to run a model with symbolic image axes at.
     """
     from fvvgraph.detector.pose2d.blazepose import BlazePoseAdapter
     from fvvgraph.detector.pose2d.paf import PafAdapter
 
     name = adapter.strip().lower()
     if name == "auto":
-        name = detect_adapter(session)
+        name = detect_adapter(session, input_size)
     if name == "paf":
-        return PafAdapter(session)
+        return PafAdapter(session, input_size=input_size)
     if name == "blazepose":
-        return BlazePoseAdapter(session)
+        return BlazePoseAdapter(session, input_size=input_size)
     raise InputError(f"unknown adapter {adapter!r}; expected one of {['auto', *ADAPTERS]}")

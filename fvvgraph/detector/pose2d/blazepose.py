@@ -71,6 +71,8 @@ class BlazePoseAdapter(AdapterBase):
         Below this presence the crop holds no person (the track is lost; MediaPipe uses 0.5).
     scale : float
         Enlargement of the crop around the body's circle.
+    input_size : (int, int), optional
+        ``(width, height)``: needed only by a model with symbolic image axes.
     """
 
     name: ClassVar[str] = "blazepose"
@@ -78,11 +80,11 @@ class BlazePoseAdapter(AdapterBase):
     mapping: ClassVar[LayoutMapping] = BLAZEPOSE_TO_BODY_25
 
     def __init__(self, session: ModelSession, *, presence_threshold: float = 0.5,
-                 scale: float = 1.25) -> None:
+                 scale: float = 1.25, input_size: tuple[int, int] | None = None) -> None:
         self.session = session
         self.presence_threshold = float(presence_threshold)
         self.scale = float(scale)
-        _, self._channels_last, self._h, self._w = image_input(session)
+        _, self._channels_last, self._h, self._w = image_input(session, size=input_size)
         landmarks = output_by_size(session, _LANDMARKS * _VALUES)
         presence = output_by_size(session, 1)
         if landmarks is None or presence is None:

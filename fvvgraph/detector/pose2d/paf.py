@@ -20,7 +20,7 @@ from fvvgraph.detector.pose2d.adapters import AdapterBase, Detection, image_inpu
 from fvvgraph.detector.pose2d.crops import Crop, crop_around_points, full_image_crop, warp_crop
 from fvvgraph.detector.pose2d.layouts import COCO_18_TO_BODY_25, LayoutMapping
 from fvvgraph.detector.pose2d.session import ModelSession
-from fvvgraph.errors import input_error
+from fvvgraph.errors import InputError, input_error
 
 __all__ = ["COCO_18_LIMBS", "PafAdapter", "PafPeople", "decode_paf", "find_peaks"]
 
@@ -252,16 +252,25 @@ class PafAdapter(AdapterBase):
     session : ModelSession
     margin : float
         Fraction of a person's keypoint box added on each side of the crop for the next frame.
+    input_size : (int, int), optional
+        ``(width, height)`` to run at, pixels, multiples of the grid cell (8): required by a
+        size-free model (symbolic image axes), the model's own size otherwise. Its aspect is the
+        crop's: a portrait size suits a standing performer.
     """
 
     name: ClassVar[str] = "paf"
     kind: ClassVar[Literal["bottom-up", "top-down"]] = "bottom-up"
     mapping: ClassVar[LayoutMapping] = COCO_18_TO_BODY_25
 
-    def __init__(self, session: ModelSession, *, margin: float = 0.2) -> None:
+    def __init__(self, session: ModelSession, *, margin: float = 0.2,
+                 input_size: tuple[int, int] | None = None) -> None:
         self.session = session
         self.margin = float(margin)
-        _, self._channels_last, self._h, self._w = image_input(session)
+        if input_size is not None and (input_size[0] % 8 or input_size[1] % 8
+                                       or min(input_size) < 32):
+            raise InputError(f"input size must be multiples of 8 pixels, at least 32, got "
+                             f"{input_size[0]}x{input_size[1]}")
+        _, self._channels_last, self._h, self._w = image_input(session, size=input_size)
         self._heat_name, self._field_name, self._out_last = self._find_outputs(session)
 
     @staticmethod

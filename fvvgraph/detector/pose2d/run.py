@@ -2,25 +2,29 @@
 
 :class:`PoseEstimator` runs one frame of every camera at a time: cameras that are following the
 performer run on a crop around last frame's keypoints; the others (first frame, track lost) are
-bootstrapped from a whole-image pass. Crops of all cameras go to the model as one batch when its
-batch axis is dynamic. :func:`estimate_keypoints` drives it over whole videos; writing a capture
-folder is :func:`fvvgraph.detector.pose2d.capture.estimate_capture`.
+bootstrapped from a whole-image pass. Crops of all cameras go to the model as one batch (the
+model's batch axis made symbolic by :mod:`~fvvgraph.detector.pose2d.derive`). What to run, at
+which precision and input size, is a :class:`PoseSettings`; :func:`estimate_keypoints` drives an
+estimator over whole videos, decoding each camera's video in a thread of its own; writing a
+capture folder is :func:`fvvgraph.detector.pose2d.capture.estimate_capture`.
 """
 
 from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Generator, Iterator, Sequence
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from fvvgraph.detector.pose2d.adapters import Detection, PoseAdapter, make_adapter
 from fvvgraph.detector.pose2d.crops import Crop
+from fvvgraph.detector.pose2d.derive import PRECISIONS, calibration_table, derive_model
 from fvvgraph.detector.pose2d.session import open_session
-from fvvgraph.detector.pose2d.sources import FrameSource, discover_sources
+from fvvgraph.detector.pose2d.sources import FrameSource, discover_sources, prefetch
 from fvvgraph.detector.pose2d.tracking import Track, pick_performer
 from fvvgraph.errors import InputError, input_error
 from fvvgraph.skeleton import BODY_25
@@ -28,11 +32,16 @@ from fvvgraph.skeleton import BODY_25
 __all__ = [
     "BOOTSTRAPS",
     "BUNDLED_MODELS",
+    "DEFAULT_INPUT_SIZE",
+    "DEFAULT_MAX_BATCH",
     "DEFAULT_MODEL",
+    "DEFAULT_PRECISION",
     "CameraKeypoints",
     "PoseEstimator",
+    "PoseSettings",
     "bundled_model",
     "estimate_keypoints",
+    "iter_keypoints",
 ]
 
 log = logging.getLogger(__name__)
@@ -48,6 +57,15 @@ DEFAULT_MODEL = "tfpose_mobilenet_thin"
 #: How a top-down model finds the performer when it has no track: with the bundled bottom-up
 #: model ('paf'), or from the whole image padded square ('whole-image'); 'auto' is 'paf'.
 BOOTSTRAPS: tuple[str, ...] = ("auto", "paf", "whole-image")
+#: Precision by default: 'auto' is int8 for a model that ships an int8 calibration table (the
+#: default model does; ``benchmarks/bench_pose2d.py`` measures the speed/accuracy table that
+#: chose it), float32 for the others.
+DEFAULT_PRECISION = "auto"
+#: ``(width, height)`` of the crop around a tracked performer fed to a size-free bottom-up model,
+#: pixels; portrait, as a standing performer is. Chosen from the same table.
+DEFAULT_INPUT_SIZE: tuple[int, int] = (192, 256)
+#: Most crops per model call (memory grows with the batch; speed stops growing well before).
+DEFAULT_MAX_BATCH = 8
 
 
 def bundled_model(name: str = DEFAULT_MODEL) -> Path:
@@ -95,23 +113,111 @@ class CameraKeypoints:
         return int(self.points.shape[0])
 
 
+@dataclass(frozen=True)
+class PoseSettings:
+    """Everything that decides what the pose front end computes (and how fast).
+
+    Two runs with equal settings on the same videos write the same keypoint bytes; the settings
+    (with the model's sha256) are what a capture's manifest records to tell whether a camera
+    already written can be kept.
+
+    Parameters
+    ----------
+    model : str
+        A bundled model name or an ``.onnx`` path; default :data:`DEFAULT_MODEL`.
+    adapter : {'auto', 'paf', 'blazepose'}
+        How to read the model; ``'auto'`` detects it from the model's inputs and outputs.
+    bootstrap : {'auto', 'paf', 'whole-image'}
+        How a top-down model finds the performer without a track (ignored for bottom-up models).
+    precision : {'auto', 'int8', 'float32'}
+        ``'int8'``: the model statically quantised from its shipped calibration table
+        (:mod:`~fvvgraph.detector.pose2d.derive`); ``'float32'``: the model's own weights;
+        ``'auto'``: int8 when the model ships a calibration table, else float32.
+    input_size : (int, int) or None
+        ``(width, height)`` of a tracked crop for a size-free bottom-up model, pixels (multiples
+        of 8); ``None``: the model's own size. Whole-image passes always run at the model's own
+        size. Ignored by fixed-size models.
+    threads : int or None
+        Intra-op threads of the CPU provider (``None``: onnxruntime chooses).
+    providers : tuple of str or None
+        onnxruntime execution providers; ``None``: the best available.
+    max_batch : int
+        Most crops per model call.
+    """
+
+    model: str = DEFAULT_MODEL
+    adapter: str = "auto"
+    bootstrap: str = "auto"
+    precision: str = DEFAULT_PRECISION
+    input_size: tuple[int, int] | None = DEFAULT_INPUT_SIZE
+    threads: int | None = 2
+    providers: tuple[str, ...] | None = field(default=None)
+
+    max_batch: int = DEFAULT_MAX_BATCH
+
+    def __post_init__(self) -> None:
+        if self.bootstrap not in BOOTSTRAPS:
+            raise InputError(f"unknown bootstrap {self.bootstrap!r}; expected one of "
+                             f"{list(BOOTSTRAPS)}")
+        if self.precision not in ("auto", *PRECISIONS):
+            raise InputError(f"unknown precision {self.precision!r}; expected one of "
+                             f"{['auto', *PRECISIONS]}")
+        if self.max_batch < 1:
+            raise InputError(f"max_batch must be at least 1, got {self.max_batch}")
+        if self.input_size is not None:
+            size = tuple(int(v) for v in self.input_size)
+            if len(size) != 2 or size[0] % 8 or size[1] % 8 or min(size) < 32:
+                raise InputError(f"input size must be two multiples of 8 pixels, at least 32, "
+                                 f"got {self.input_size}")
+            object.__setattr__(self, "input_size", size)
+        if self.providers is not None:
+            object.__setattr__(self, "providers", tuple(self.providers))
+
+    def results_key(self) -> dict[str, Any]:
+        """The settings that change the keypoints (threads, providers and batch do not on CPU)."""
+        key = asdict(self)
+        for speed_only in ("threads", "providers", "max_batch"):
+            key.pop(speed_only)
+        key["input_size"] = list(self.input_size) if self.input_size else None
+        return key
+
+
+def _open_model(path: Path, adapter: str, precision: str, settings: PoseSettings,
+                input_size: tuple[int, int] | None) -> tuple[PoseAdapter, PoseAdapter | None, Path]:
+    """The adapter for tracked crops, a whole-image adapter at the model's own size (bottom-up
+    models), and the model file actually run."""
+    if precision == "auto":
+        precision = "int8" if calibration_table(path).is_file() else "float32"
+    try:
+        derived = derive_model(path, precision)
+    except InputError:
+        if precision != "float32":
+            raise
+        # A model whose rewritten axes do not reproduce it bit for bit is run as exported,
+        # one sample per call.
+        log.warning("%s: running with its fixed batch of 1", path.name)
+        session = open_session(path, providers=settings.providers, threads=settings.threads)
+        return make_adapter(session, adapter), None, path
+    session = open_session(derived.path, providers=settings.providers, threads=settings.threads)
+    size = (input_size or derived.native_size) if derived.size_free else None
+    tracked = make_adapter(session, adapter, input_size=size)
+    whole = None
+    if derived.size_free and tracked.kind == "bottom-up":
+        whole = make_adapter(session, tracked.name, input_size=derived.native_size)
+    return tracked, whole, derived.path
+
+
 class PoseEstimator:
     """A pose model (and, for a top-down model, its bootstrap model) ready to run.
 
     Parameters
     ----------
-    model : path or bundled model name, optional
-        The ONNX model; default :data:`DEFAULT_MODEL`.
-    adapter : {'auto', 'paf', 'blazepose'}
-        How to read the model; ``'auto'`` detects it from the model's inputs and outputs.
-    bootstrap : {'auto', 'paf', 'whole-image'}
-        How a top-down model finds the performer without a track (ignored for bottom-up models).
-    providers : sequence of str, optional
-        onnxruntime execution providers; default the best available.
-    threads : int or None
-        Intra-op threads of the CPU provider.
+    settings : PoseSettings, optional
+        What to run (default :class:`PoseSettings()`); the keywords below override its fields.
+    model, adapter, bootstrap, precision, input_size, providers, threads, max_batch
+        See :class:`PoseSettings`.
     batched : bool, optional
-        Run the cameras of a frame in one call (needs a dynamic batch axis) or one by one;
+        Run the crops of a frame in one call (needs a dynamic batch axis) or one by one;
         default: one call when the model allows it.
     """
 
@@ -119,27 +225,38 @@ class PoseEstimator:
         self,
         model: str | os.PathLike[str] | None = None,
         *,
-        adapter: str = "auto",
-        bootstrap: str = "auto",
-        providers: Sequence[str] | None = None,
-        threads: int | None = 2,
+        settings: PoseSettings | None = None,
         batched: bool | None = None,
+        **overrides: Any,
     ) -> None:
-        if bootstrap not in BOOTSTRAPS:
-            raise InputError(f"unknown bootstrap {bootstrap!r}; expected one of {list(BOOTSTRAPS)}")
+        base = settings or PoseSettings()
+        if model is not None:
+            overrides["model"] = str(model)
+        unknown = set(overrides) - set(asdict(base))
+        if unknown:
+            raise TypeError(f"unknown PoseEstimator options: {sorted(unknown)}")
+        if "providers" in overrides and overrides["providers"] is not None:
+            overrides["providers"] = tuple(overrides["providers"])
+        self.settings = PoseSettings(**{**asdict(base), **overrides})
+        st = self.settings
         self.batched = batched
-        self.model_path = _resolve_model(model)
-        self.adapter: PoseAdapter = make_adapter(
-            open_session(self.model_path, providers=providers, threads=threads), adapter
-        )
-        self.finder: PoseAdapter | None = None  # bottom-up model that bootstraps a top-down one
-        self.bootstrap = "self" if self.adapter.kind == "bottom-up" else bootstrap
-        if self.bootstrap in ("auto", "paf"):
+        self.source_model = _resolve_model(st.model)
+        self.adapter, whole, self.model_path = _open_model(
+            self.source_model, st.adapter, st.precision, st, st.input_size)
+        self.finder: PoseAdapter | None = None  # finds the performer in a whole image
+        self.bootstrap = "self" if self.adapter.kind == "bottom-up" else st.bootstrap
+        if self.adapter.kind == "bottom-up":
+            self.finder = whole
+        elif self.bootstrap in ("auto", "paf"):
             self.bootstrap = "paf"
-            self.finder = make_adapter(
-                open_session(bundled_model("tfpose_mobilenet_thin"), providers=providers,
-                             threads=threads), "paf",
-            )
+            self.finder, whole_paf, _ = _open_model(
+                bundled_model("tfpose_mobilenet_thin"), "paf", st.precision, st, None)
+            self.finder = whole_paf or self.finder
+
+    def describe(self) -> dict[str, Any]:
+        """What this estimator runs: adapter, bootstrap, model file, execution providers."""
+        return {"adapter": self.adapter.name, "bootstrap": self.bootstrap,
+                "model_file": self.model_path.name, "providers": list(self.providers)}
 
     @property
     def providers(self) -> tuple[str, ...]:
@@ -147,12 +264,16 @@ class PoseEstimator:
 
     def _run(self, adapter: PoseAdapter, images: list[np.ndarray],
              crops: list[Crop]) -> list[list[Detection]]:
-        if not images:
-            return []
-        batch = np.stack([adapter.prepare(im, cr) for im, cr in zip(images, crops, strict=True)])
-        outputs = adapter.session.run(batch, batched=self.batched)
-        return [adapter.decode({k: v[i] for k, v in outputs.items()}, crop)
-                for i, crop in enumerate(crops)]
+        found: list[list[Detection]] = []
+        step = self.settings.max_batch
+        for k in range(0, len(images), step):
+            part = crops[k:k + step]
+            batch = np.stack([adapter.prepare(im, cr)
+                              for im, cr in zip(images[k:k + step], part, strict=True)])
+            outputs = adapter.session.run(batch, batched=self.batched)
+            found += [adapter.decode({name: v[i] for name, v in outputs.items()}, crop)
+                      for i, crop in enumerate(part)]
+        return found
 
     def _track_crop(self, track: Track) -> Crop | None:
         if track.next_crop is not None:
@@ -164,7 +285,9 @@ class PoseEstimator:
     def _bootstrap(self, images: list[np.ndarray]) -> list[Detection | None]:
         """Find the performer afresh in each image (no history)."""
         sizes = [(im.shape[1], im.shape[0]) for im in images]
-        finder = self.adapter if self.bootstrap == "self" else self.finder
+        finder = self.finder
+        if finder is None and self.bootstrap == "self":
+            finder = self.adapter
         if finder is not None:
             found = self._run(finder, images, [finder.whole_image(s) for s in sizes])
             seeds: list[Detection | None] = []
@@ -231,17 +354,69 @@ class PoseEstimator:
         return result
 
 
+def _estimate_group(est: PoseEstimator, cameras: Sequence[FrameSource], max_frames: int | None,
+                    progress: Callable[[int], None] | None) -> Iterator[CameraKeypoints]:
+    """Cameras advanced frame by frame together (their crops batched); each yielded once done."""
+    streams: list[Generator[np.ndarray, None, None]] = [
+        prefetch(cam.frames(max_frames)) for cam in cameras]
+    try:
+        tracks = [Track() for _ in cameras]
+        points: list[list[np.ndarray]] = [[] for _ in cameras]
+        conf: list[list[np.ndarray]] = [[] for _ in cameras]
+        live = list(range(len(cameras)))
+        J = BODY_25.n_joints
+        while live:
+            frames = {n: next(streams[n], None) for n in live}
+            for n in [n for n, im in frames.items() if im is None]:
+                if not points[n]:
+                    raise input_error(cameras[n].path, "no frames to read")
+                yield CameraKeypoints(cameras[n].name, np.stack(points[n]), np.stack(conf[n]),
+                                      cameras[n])
+            live = [n for n in live if frames[n] is not None]
+            if not live:
+                break
+            dets = est.estimate_frame([frames[n] for n in live],  # type: ignore[misc]
+                                      [tracks[n] for n in live])
+            for n, det in zip(live, dets, strict=True):
+                points[n].append(det.points if det is not None else np.full((J, 2), np.nan))
+                conf[n].append(det.confidence if det is not None else np.zeros(J))
+            if progress is not None:
+                progress(len(live))
+    finally:
+        for stream in streams:
+            stream.close()
+
+
+def iter_keypoints(
+    cameras: Sequence[FrameSource],
+    estimator: PoseEstimator,
+    *,
+    group: int | None = None,
+    max_frames: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> Iterator[CameraKeypoints]:
+    """Each camera's keypoints as soon as it is done, ``group`` cameras at a time.
+
+    A camera's result does not depend on which cameras share its group (each has its own track;
+    the model gives every sample of a batch what it gives it alone), so groups only trade memory
+    and how soon the first camera is done against batch size. Default group: the estimator's
+    ``max_batch``.
+    """
+    size = group or estimator.settings.max_batch
+    if size < 1:
+        raise InputError(f"group must be at least 1, got {size}")
+    for k in range(0, len(cameras), size):
+        yield from _estimate_group(estimator, cameras[k:k + size], max_frames, progress)
+
+
 def estimate_keypoints(
     inputs: Sequence[str | os.PathLike[str] | FrameSource],
     *,
     estimator: PoseEstimator | None = None,
-    model: str | os.PathLike[str] | None = None,
-    adapter: str = "auto",
-    bootstrap: str = "auto",
-    providers: Sequence[str] | None = None,
-    threads: int | None = 2,
+    settings: PoseSettings | None = None,
     max_frames: int | None = None,
     progress: Callable[[int], None] | None = None,
+    **overrides: Any,
 ) -> list[CameraKeypoints]:
     """Estimate the performer's BODY_25 keypoints in every frame of every camera.
 
@@ -251,9 +426,10 @@ def estimate_keypoints(
         Videos, image folders, or folders holding them (see
         :func:`~fvvgraph.detector.pose2d.sources.discover_sources`).
     estimator : PoseEstimator, optional
-        A ready estimator (then ``model`` … ``threads`` are ignored); reusing one saves loading.
-    model, adapter, bootstrap, providers, threads
-        See :class:`PoseEstimator`.
+        A ready estimator (then ``settings`` and the keywords are ignored); reusing one saves
+        loading.
+    settings : PoseSettings, optional
+        What to run; keywords (``model=``, ``precision=`` …) override its fields.
     max_frames : int, optional
         Stop after this many frames per camera.
     progress : callable, optional
@@ -271,29 +447,7 @@ def estimate_keypoints(
     if max_frames is not None and max_frames < 1:
         raise InputError(f"max_frames must be at least 1, got {max_frames}")
     cameras = discover_sources(inputs)
-    est = estimator or PoseEstimator(model, adapter=adapter, bootstrap=bootstrap,
-                                     providers=providers, threads=threads)
-    streams = [cam.frames(max_frames) for cam in cameras]
-    tracks = [Track() for _ in cameras]
-    points: list[list[np.ndarray]] = [[] for _ in cameras]
-    conf: list[list[np.ndarray]] = [[] for _ in cameras]
-    live = list(range(len(cameras)))
-    J = BODY_25.n_joints
-    while live:
-        frames = {n: next(streams[n], None) for n in live}
-        images = {n: im for n, im in frames.items() if im is not None}
-        live = list(images)
-        if not live:
-            break
-        dets = est.estimate_frame([images[n] for n in live], [tracks[n] for n in live])
-        for n, det in zip(live, dets, strict=True):
-            points[n].append(det.points if det is not None else np.full((J, 2), np.nan))
-            conf[n].append(det.confidence if det is not None else np.zeros(J))
-        if progress is not None:
-            progress(len(live))
-    out = []
-    for n, cam in enumerate(cameras):
-        if not points[n]:
-            raise input_error(cam.path, "no frames to read")
-        out.append(CameraKeypoints(cam.name, np.stack(points[n]), np.stack(conf[n]), cam))
-    return out
+    est = estimator or PoseEstimator(settings=settings, **overrides)
+    done = {c.name: c for c in iter_keypoints(cameras, est, max_frames=max_frames,
+                                              progress=progress)}
+    return [done[cam.name] for cam in cameras]

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -115,6 +115,8 @@ class ModelSession:
     def __init__(self, session: Any, path: Path) -> None:
         self.session = session
         self.path = path
+        #: Called with every batch before it is run (calibration records model inputs this way).
+        self.observers: list[Callable[[np.ndarray], None]] = []
         self.inputs = tuple(
             TensorInfo(i.name, _dims(i.shape), i.type) for i in session.get_inputs()
         )
@@ -150,6 +152,8 @@ class ModelSession:
         dict of str to (N, ...) ndarray.
         """
         x = np.ascontiguousarray(batch, dtype=np.float32)
+        for observe in self.observers:
+            observe(x)
         name = self.inputs[0].name
         if batched is None:
             batched = self.batch_dynamic or len(x) == 1
@@ -171,6 +175,18 @@ def open_session(
 ) -> ModelSession:
     """Open an ONNX model with the best available execution provider.
 
+    Session options, each set on purpose for these models (chains of convolutions over one image
+    size per call, run thousands of times):
+
+    - graph optimisation ``ORT_ENABLE_ALL`` (conv + activation fusion, NCHWc blocked layout);
+    - sequential execution, one inter-op thread: the models are single chains, nothing to overlap;
+    - ``threads`` intra-op threads, which do not spin once idle: on a machine shared with the video
+      decoding threads (and other jobs) a spinning pool steals the cores it waits for;
+    - the CPU memory arena on, its memory pattern planned per input shape: after the first call
+      at a size, a run allocates nothing;
+    - denormal floats flushed to zero (an int8 or a badly scaled model otherwise slows down on
+      near-zero activations; results differ from IEEE only below 1e-38).
+
     Parameters
     ----------
     model : path
@@ -179,8 +195,7 @@ def open_session(
         Execution providers to use (see :func:`choose_providers`); default: the best available.
     threads : int or None
         Intra-op threads of the CPU provider (2 suits a 2-core machine; more cores, more threads);
-        ``None`` lets onnxruntime choose (one per physical core). Inter-op parallelism stays off:
-        these models are a single chain of convolutions.
+        ``None`` lets onnxruntime choose (one per physical core).
 
     Raises
     ------
@@ -200,6 +215,10 @@ def open_session(
     options.inter_op_num_threads = 1
     if threads is not None:
         options.intra_op_num_threads = int(threads)
+    options.enable_cpu_mem_arena = True
+    options.enable_mem_pattern = True
+    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    options.add_session_config_entry("session.set_denormal_as_zero", "1")
     options.log_severity_level = 3  # onnxruntime's own warnings go to stderr otherwise
     chosen = choose_providers(providers)
     try:

@@ -7,8 +7,10 @@ A camera is named after its video's stem (``cam01.mp4`` → ``cam01``) or its im
 from __future__ import annotations
 
 import os
+import queue
 import re
-from collections.abc import Iterator, Sequence
+import threading
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -18,7 +20,14 @@ import numpy as np
 from fvvgraph.conventions import normalise_camera_name
 from fvvgraph.errors import InputError, input_error
 
-__all__ = ["IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "FrameSource", "discover_sources", "open_source"]
+__all__ = [
+    "IMAGE_SUFFIXES",
+    "VIDEO_SUFFIXES",
+    "FrameSource",
+    "discover_sources",
+    "open_source",
+    "prefetch",
+]
 
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg", ".ts")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
@@ -215,3 +224,54 @@ def discover_sources(
             )
         seen[key] = src
     return sources
+
+
+_END = object()
+
+
+def prefetch(frames: Iterator[np.ndarray], depth: int = 3) -> Generator[np.ndarray, None, None]:
+    """Run ``frames`` (a decoding iterator) ahead in a thread of its own, ``depth`` frames deep.
+
+    Video decoding (FFmpeg, which releases the GIL) then overlaps the model instead of waiting
+    for it. An error raised while decoding is raised here, at the frame it happened; closing this
+    generator early stops the thread and closes ``frames``.
+    """
+    out: queue.Queue[object] = queue.Queue(maxsize=max(1, depth))
+    stop = threading.Event()
+
+    def put(item: object) -> bool:
+        while not stop.is_set():
+            try:
+                out.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def work() -> None:
+        try:
+            for frame in frames:
+                if not put(frame):
+                    break
+            else:
+                put(_END)
+        except BaseException as exc:  # handed to the consumer, raised there
+            put(exc)
+        finally:
+            close = getattr(frames, "close", None)
+            if close is not None:
+                close()
+
+    thread = threading.Thread(target=work, name="fvvgraph-decode", daemon=True)
+    thread.start()
+    try:
+        while True:
+            item = out.get()
+            if item is _END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item  # type: ignore[misc]
+    finally:
+        stop.set()
+        thread.join()

@@ -70,3 +70,29 @@ def test_discover_capture_folders(tmp_path: Path, pose2sim_videos: Path) -> None
         discover_sources([tmp_path / "missing.mp4"])
     with pytest.raises(InputError, match="expected a video"):
         discover_sources([tmp_path / "videos" / "cam01.mp4", Path(__file__)])
+
+
+def test_prefetch_keeps_order_raises_where_decoding_failed_and_stops_early() -> None:
+    from fvvgraph.detector.pose2d import prefetch
+
+    closed: list[bool] = []
+
+    def frames(n: int, fail_at: int | None = None):  # type: ignore[no-untyped-def]
+        try:
+            for k in range(n):
+                if k == fail_at:
+                    raise InputError(f"cam.mp4: cannot decode frame {k}")
+                yield np.full((2, 2, 3), k, dtype=np.uint8)
+        finally:
+            closed.append(True)
+
+    assert [int(f[0, 0, 0]) for f in prefetch(frames(7), depth=2)] == list(range(7))
+    got = []
+    with pytest.raises(InputError, match="cannot decode frame 3"):
+        for f in prefetch(frames(7, fail_at=3)):
+            got.append(int(f[0, 0, 0]))
+    assert got == [0, 1, 2]
+    early = prefetch(frames(1000), depth=2)
+    assert int(next(early)[0, 0, 0]) == 0
+    early.close()  # the decoding thread stops and closes its source
+    assert closed == [True, True, True]
