@@ -45,10 +45,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--bootstrap", default="auto", choices=list(BOOTSTRAPS),
                    help="how a top-down model finds the performer with no track: the bundled "
                         "bottom-up model (paf, the default) or the whole image")
-    p.add_argument("--precision", default=DEFAULT_PRECISION, choices=["auto", *PRECISIONS],
+    p.add_argument("--precision", default=DEFAULT_PRECISION, choices=list(PRECISIONS),
                    help="int8: the model statically quantised at first use from its shipped "
-                        "calibration table (cached); auto: int8 when the model ships one, "
-                        f"else float32 (default {DEFAULT_PRECISION})")
+                        "calibration table (cached; faster, less accurate: see "
+                        f"benchmarks/bench_pose2d.py); default {DEFAULT_PRECISION}")
     p.add_argument("--input-size", default=None, metavar="WxH",
                    help="size of the crop around a tracked performer fed to a size-free model, "
                         f"multiples of 8 (default {DEFAULT_INPUT_SIZE[0]}x{DEFAULT_INPUT_SIZE[1]}; "

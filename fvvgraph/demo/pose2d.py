@@ -1,7 +1,7 @@
 """Demo step: the trial's camera videos → our own 2D keypoints (bundled ONNX model) → 3D.
 
-Runs the default settings (the bundled model, int8, tracked crops at the default size, the four
-cameras batched) on the first frames of the four Pose2Sim videos, triangulates that capture like
+Runs the default settings (the bundled model with symbolic axes, tracked crops at the default
+portrait size, the four cameras batched) on the first frames of the four Pose2Sim videos, triangulates that capture like
 the shipped OpenPose JSON, and reports how far the two 3D results lie apart and how fast it ran.
 """
 

@@ -71,9 +71,10 @@ def camera_key(source: FrameSource, settings: PoseSettings, model_sha256: str,
     video = source.path
     digest = sha256_file(video) if video.is_file() else _folder_digest(source.files)
     table = calibration_table(_resolve_model(settings.model))
+    uses_table = settings.precision == "int8" and table.is_file()
     return {"camera": source.name, "source": video.name, "source_sha256": digest,
             "max_frames": max_frames, "model_sha256": model_sha256,
-            "calibration_sha256": sha256_file(table) if table.is_file() else None,
+            "calibration_sha256": sha256_file(table) if uses_table else None,
             "settings": settings.results_key(), "recipe": DERIVE_RECIPE,
             "generator": f"fvvgraph {__version__}"}
 

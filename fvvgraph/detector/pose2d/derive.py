@@ -355,9 +355,21 @@ def _make(path: Path, expected: dict[str, Any], build: Any) -> dict[str, Any]:
     found = _manifest_ok(path, manifest_path, expected)
     if found is not None:
         return found
+    failed = path.with_suffix(".failed.json")
+    try:  # a derivation that failed its verification with these very inputs is not retried
+        refused = json.loads(failed.read_text(encoding="utf-8"))
+        if refused.get("made_from") == expected:
+            raise InputError(str(refused["reason"]))
+    except (OSError, ValueError, KeyError, AttributeError):
+        pass
     path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        verification = build(tmp)
+    try:
+        with atomic_path(path) as tmp:
+            verification = build(tmp)
+    except InputError as exc:
+        write_json(failed, {"format": "fvvgraph.derived-model-refused", "version": 1,
+                            "made_from": expected, "reason": str(exc)})
+        raise
     manifest = {
         "format": "fvvgraph.derived-model",
         "version": 1,

@@ -22,7 +22,7 @@ import numpy as np
 
 from fvvgraph.detector.pose2d.adapters import Detection, PoseAdapter, make_adapter
 from fvvgraph.detector.pose2d.crops import Crop
-from fvvgraph.detector.pose2d.derive import PRECISIONS, calibration_table, derive_model
+from fvvgraph.detector.pose2d.derive import PRECISIONS, derive_model
 from fvvgraph.detector.pose2d.session import open_session
 from fvvgraph.detector.pose2d.sources import FrameSource, discover_sources, prefetch
 from fvvgraph.detector.pose2d.tracking import Track, pick_performer
@@ -57,10 +57,10 @@ DEFAULT_MODEL = "tfpose_mobilenet_thin"
 #: How a top-down model finds the performer when it has no track: with the bundled bottom-up
 #: model ('paf'), or from the whole image padded square ('whole-image'); 'auto' is 'paf'.
 BOOTSTRAPS: tuple[str, ...] = ("auto", "paf", "whole-image")
-#: Precision by default: 'auto' is int8 for a model that ships an int8 calibration table (the
-#: default model does; ``benchmarks/bench_pose2d.py`` measures the speed/accuracy table that
-#: chose it), float32 for the others.
-DEFAULT_PRECISION = "auto"
+#: Precision by default. ``benchmarks/bench_pose2d.py`` measures the table that chose it: the
+#: int8 variant of the default model is faster but misses the accuracy figures (median px and
+#: cm to the shipped OpenPose keypoints), so it is there to ask for, not the default.
+DEFAULT_PRECISION = "float32"
 #: ``(width, height)`` of the crop around a tracked performer fed to a size-free bottom-up model,
 #: pixels; portrait, as a standing performer is. Chosen from the same table.
 DEFAULT_INPUT_SIZE: tuple[int, int] = (192, 256)
@@ -129,10 +129,9 @@ class PoseSettings:
         How to read the model; ``'auto'`` detects it from the model's inputs and outputs.
     bootstrap : {'auto', 'paf', 'whole-image'}
         How a top-down model finds the performer without a track (ignored for bottom-up models).
-    precision : {'auto', 'int8', 'float32'}
-        ``'int8'``: the model statically quantised from its shipped calibration table
-        (:mod:`~fvvgraph.detector.pose2d.derive`); ``'float32'``: the model's own weights;
-        ``'auto'``: int8 when the model ships a calibration table, else float32.
+    precision : {'float32', 'int8'}
+        ``'float32'``: the model's own weights; ``'int8'``: the model statically quantised from
+        its shipped calibration table (:mod:`~fvvgraph.detector.pose2d.derive`).
     input_size : (int, int) or None
         ``(width, height)`` of a tracked crop for a size-free bottom-up model, pixels (multiples
         of 8); ``None``: the model's own size. Whole-image passes always run at the model's own
@@ -159,9 +158,9 @@ class PoseSettings:
         if self.bootstrap not in BOOTSTRAPS:
             raise InputError(f"unknown bootstrap {self.bootstrap!r}; expected one of "
                              f"{list(BOOTSTRAPS)}")
-        if self.precision not in ("auto", *PRECISIONS):
+        if self.precision not in PRECISIONS:
             raise InputError(f"unknown precision {self.precision!r}; expected one of "
-                             f"{['auto', *PRECISIONS]}")
+                             f"{list(PRECISIONS)}")
         if self.max_batch < 1:
             raise InputError(f"max_batch must be at least 1, got {self.max_batch}")
         if self.input_size is not None:
@@ -186,8 +185,6 @@ def _open_model(path: Path, adapter: str, precision: str, settings: PoseSettings
                 input_size: tuple[int, int] | None) -> tuple[PoseAdapter, PoseAdapter | None, Path]:
     """The adapter for tracked crops, a whole-image adapter at the model's own size (bottom-up
     models), and the model file actually run."""
-    if precision == "auto":
-        precision = "int8" if calibration_table(path).is_file() else "float32"
     try:
         derived = derive_model(path, precision)
     except InputError:

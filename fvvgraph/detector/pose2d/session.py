@@ -183,9 +183,10 @@ def open_session(
     - ``threads`` intra-op threads, which do not spin once idle: on a machine shared with the video
       decoding threads (and other jobs) a spinning pool steals the cores it waits for;
     - the CPU memory arena on, its memory pattern planned per input shape: after the first call
-      at a size, a run allocates nothing;
-    - denormal floats flushed to zero (an int8 or a badly scaled model otherwise slows down on
-      near-zero activations; results differ from IEEE only below 1e-38).
+      at a size, a run allocates nothing.
+
+    Denormals are left as IEEE has them: flushing them to zero sets the calling thread's
+    floating-point state, which would change the caller's own numpy results.
 
     Parameters
     ----------
@@ -218,7 +219,6 @@ def open_session(
     options.enable_cpu_mem_arena = True
     options.enable_mem_pattern = True
     options.add_session_config_entry("session.intra_op.allow_spinning", "0")
-    options.add_session_config_entry("session.set_denormal_as_zero", "1")
     options.log_severity_level = 3  # onnxruntime's own warnings go to stderr otherwise
     chosen = choose_providers(providers)
     try:

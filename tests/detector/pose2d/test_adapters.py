@@ -95,8 +95,15 @@ def test_layouts_are_read_from_shapes() -> None:
     nhwc = _fake([_Arg("in", [1, 256, 256, 3])], [_Arg("lm", [1, 195]), _Arg("flag", [1, 1])])
     assert BlazePoseAdapter(nhwc).prepare(image, Crop((40.0, 50.0), 90.0, 90.0)).shape == (
         256, 256, 3)
-    with pytest.raises(InputError, match=r"custom\.onnx: input 'x': expected an image of fixed"):
-        PafAdapter(_fake([_Arg("x", [1, 3, "h", "w"])], [_Arg("o", [1, 57, 46, 54])]))
+    # Symbolic image axes (a size-free model) run at the size asked for, and need one.
+    free = _fake([_Arg("x", ["N", 3, "h", "w"])], [_Arg("o", ["N", 57, "gh", "gw"])])
+    assert PafAdapter(free, input_size=(192, 256)).input_size == (192, 256)
+    with pytest.raises(InputError, match=r"custom\.onnx: input 'x': the image size is symbolic"):
+        PafAdapter(free)
+    with pytest.raises(InputError, match=r"input size must be multiples of 8"):
+        PafAdapter(free, input_size=(190, 256))
+    with pytest.raises(InputError, match=r"input 'data': the model takes 368x368 images only"):
+        PafAdapter(split, input_size=(192, 256))
     with pytest.raises(InputError, match="expected a square image, got 320x256"):
         BlazePoseAdapter(_fake([_Arg("x", [1, 3, 256, 320])],
                                [_Arg("lm", [1, 195]), _Arg("flag", [1, 1])]))

@@ -73,13 +73,15 @@ def test_killed_run_resumes_without_redoing_finished_cameras(reference: Path,
     cmd = [sys.executable, "-c", "import sys; from fvvgraph.cli import main; "
            "sys.exit(main(sys.argv[1:]))", "pose2d", *map(str, videos), "--out", str(out),
            "--max-frames", str(FRAMES), "--max-batch", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    log = tmp_path / "stderr.txt"
+    with log.open("wb") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
     first = out / "pose2d-cameras" / "cam01.json"
     deadline = time.monotonic() + 300
     try:
         while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert first.exists(), proc.stderr.read().decode() if proc.stderr else ""
+        assert first.exists(), log.read_text()
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait()
