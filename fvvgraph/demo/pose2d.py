@@ -1,8 +1,9 @@
 """Demo step: the trial's camera videos → our own 2D keypoints (bundled ONNX model) → 3D.
 
 Runs the default settings (the bundled model with symbolic axes, tracked crops at the default
-portrait size, the four cameras batched) on the first frames of the four Pose2Sim videos, triangulates that capture like
-the shipped OpenPose JSON, and reports how far the two 3D results lie apart and how fast it ran.
+portrait size, the four cameras batched) on the first frames of the four Pose2Sim videos,
+triangulates that capture like the shipped OpenPose JSON, and reports how far the two 3D results
+lie apart and how fast it ran.
 """
 
 from __future__ import annotations
