@@ -63,7 +63,7 @@ BOOTSTRAPS: tuple[str, ...] = ("auto", "paf", "whole-image")
 DEFAULT_PRECISION = "float32"
 #: ``(width, height)`` of the crop around a tracked performer fed to a size-free bottom-up model,
 #: pixels; portrait, as a standing performer is. Chosen from the same table.
-DEFAULT_INPUT_SIZE: tuple[int, int] = (192, 256)
+DEFAULT_INPUT_SIZE: tuple[int, int] = (240, 320)
 #: Most crops per model call (memory grows with the batch; speed stops growing well before).
 DEFAULT_MAX_BATCH = 8
 
