@@ -55,7 +55,8 @@ def register(subparsers: Any) -> None:
                         "'native': the model's own size)")
     p.add_argument("--max-batch", type=int, default=DEFAULT_MAX_BATCH, metavar="N",
                    help=f"most crops per model call (default {DEFAULT_MAX_BATCH}); also the "
-                        "number of cameras estimated together, locally or per Dask task")
+                        "number of cameras estimated together in one process (a Dask task "
+                        "runs one camera)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the cameras as tasks on a Dask cluster (tcp://host:8786), each "
                         "worker with its own onnxruntime session; the videos must be at the "
