@@ -196,8 +196,10 @@ def main() -> int:
           "('same' = keypoints bit-identical to the batched run)")
     if default_px is not None:
         names = [BODY_25.joints[i] for i, _ in BODY_25.common_joints(BODY_25B)]
-        per_joint = ", ".join(f"{n} {np.nanmedian(default_px[:, :, j]):.1f}"
-                              for j, n in enumerate(names))
+        per_joint = ", ".join(
+            f"{n} {np.nanmedian(default_px[:, :, j]):.1f}"
+            if np.isfinite(default_px[:, :, j]).any() else f"{n} -"  # no feet in COCO-18
+            for j, n in enumerate(names))
         per_cam = ", ".join(f"cam0{c + 1} {np.nanmedian(default_px[c]):.1f}" for c in range(4))
         print(f"default, median px per camera: {per_cam}")
         print(f"default, median px per joint: {per_joint}")
