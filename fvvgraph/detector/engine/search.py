@@ -399,7 +399,8 @@ def warm_up() -> tuple[float, int]:
         complete = gen.normal(size=(48, 4, 3))
         masked = complete.copy()
         masked[5, 1] = np.nan
-        for frames, threshold in ((complete, "q0.5"), (masked, "1.0")):
+        # A quantile (no bound), an absolute threshold (the lower bounds run), missing joints.
+        for frames, threshold in ((complete, "q0.5"), (complete, "1.0"), (masked, "1.0")):
             layout = SkeletonLayout("warm-up", ("a", "b", "c", "d"), (-1, 0, 1, 2))
             clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
             run_engine([clip], "default", threshold=threshold, workers=1)
