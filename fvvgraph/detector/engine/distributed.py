@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-from fvvgraph.errors import InputError
+from fvvgraph._dask import dask_client, distributed_module
 
 __all__ = ["BATCH", "dask_runner"]
 
@@ -29,29 +29,15 @@ def dask_runner(scheduler: Any, *, batch: int = BATCH) -> Callable[..., Iterator
     ``scheduler`` is an address string (a client is opened and closed around each run) or a
     ``distributed.Client`` (left open). An unreachable address raises :class:`InputError`.
     """
-    try:
-        import distributed
-    except ImportError as exc:  # pragma: no cover - the extra is installed in the dev env
-        raise InputError("--scheduler needs Dask: pip install 'fvvgraph[scale]'") from exc
+    distributed_module()  # fail now, not at the first tile, without Dask
 
     def run(fn: Callable[[Any], Any], tiles: Sequence[Any]) -> Iterator[Any]:
-        own = isinstance(scheduler, str)
-        if own:
-            try:
-                client = distributed.Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise InputError(f"scheduler {scheduler!r}: cannot connect ({exc})") from exc
-        else:
-            client = scheduler
-        try:
+        with dask_client(scheduler) as client:
             [remote] = client.scatter([fn], broadcast=True)
             futures = [client.submit(_run_batch, remote, list(tiles[k:k + batch]), pure=False)
                        for k in range(0, len(tiles), batch)]
             for future in futures:
                 yield from future.result()
                 future.release()
-        finally:
-            if own:
-                client.close()
 
     return run

@@ -16,6 +16,7 @@ import threading
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+from fvvgraph._dask import dask_client, distributed_module
 from fvvgraph.detector.pose2d.run import (
     CameraKeypoints,
     PoseEstimator,
@@ -77,21 +78,10 @@ def dask_cameras(
         Dask is not installed, the scheduler cannot be reached, or a worker raised one (a bad
         video or model: the message names it).
     """
-    try:
-        import distributed
-    except ImportError as exc:  # pragma: no cover - the extra is installed in the dev env
-        raise InputError("--scheduler needs Dask: pip install 'fvvgraph[scale]'") from exc
+    distributed = distributed_module()
     if group < 1:
         raise InputError(f"group must be at least 1, got {group}")
-    own = isinstance(scheduler, str)
-    if own:
-        try:
-            client = distributed.Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"scheduler {scheduler!r}: cannot connect ({exc})") from exc
-    else:
-        client = scheduler
-    try:
+    with dask_client(scheduler) as client:
         futures = [
             client.submit(_run_group, settings, list(cameras[k:k + group]), max_frames,
                           pure=False, key=f"pose2d-{cameras[k].name}-{k}")
@@ -107,6 +97,4 @@ def dask_cameras(
             yield from found
         if seen is not None and len(providers) > 1:
             seen["providers"] = sorted({p for ps in providers for p in ps})
-    finally:
-        if own:
-            client.close()
+
