@@ -12,12 +12,11 @@ Calibrate on frames you will never evaluate on. The bundled tables come from the
 (80–99) of each of the four Pose2Sim balancing-trial videos; ``benchmarks/bench_pose2d.py``
 measures accuracy on frames 0–79 only::
 
-    python -m fvvgraph.detector.pose2d.calibrate --model tfpose_mobilenet_thin --frames 80:100
+    python -m fvvgraph.cli.calibrate_pose2d --model tfpose_mobilenet_thin --frames 80:100
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import tempfile
 from collections.abc import Sequence
@@ -160,35 +159,3 @@ def _input_name(path: Path) -> str:
     import onnx
 
     return str(onnx.load(str(path), load_external_data=False).graph.input[0].name)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("videos", nargs="*", help="calibration videos (default: the Pose2Sim "
-                        "balancing trial's four videos)")
-    parser.add_argument("--model", default=PoseSettings().model)
-    parser.add_argument("--frames", default="80:100", help="start:stop (default 80:100)")
-    parser.add_argument("--input-size", default=None, help="WxH of tracked crops")
-    parser.add_argument("--out", type=Path, default=None)
-    parser.add_argument("--float-nodes", action="append", default=[], metavar="PREFIX",
-                        help="leave nodes whose name starts with PREFIX in float (repeatable)")
-    args = parser.parse_args(argv)
-    videos = args.videos
-    if not videos:
-        from fvvgraph.samples import pose2sim_videos
-
-        videos = sorted(str(p) for p in pose2sim_videos().glob("cam0*.mp4"))
-    start, stop = (int(v) for v in args.frames.split(":"))
-    size = PoseSettings().input_size
-    if args.input_size:
-        w, h = (int(v) for v in args.input_size.lower().split("x"))
-        size = (w, h)
-    table = calibrate_model(videos, args.out, settings=PoseSettings(model=args.model,
-                                                                    input_size=size),
-                            frames=(start, stop), float_nodes=args.float_nodes)
-    print(table)  # noqa: T201 - a command-line tool's one line of output
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

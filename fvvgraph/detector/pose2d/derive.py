@@ -514,7 +514,7 @@ def derive_model(
         table = Path(calibration) if calibration is not None else calibration_table(src)
         if not table.is_file():
             raise input_error(table, "int8 calibration table not found (make one with "
-                              "python -m fvvgraph.detector.pose2d.calibrate)")
+                              "python -m fvvgraph.cli.calibrate_pose2d)")
         table_sha = sha256_file(table)
         int8_from = {**made_from, "calibration": table.name, "calibration_sha256": table_sha}
         path = folder / f"{src.stem}.{src_sha[:16]}.int8-{table_sha[:12]}.{tag}.onnx"
