@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@# Compile the match engine's kernels into numba's cache now, so the first detect is fast.
-	$(BIN)/python -c "from fvvgraph.detector.engine.search import warm_up; \
+	$(BIN)/python -c "from fvvgraph.detector.matching.engine.search import warm_up; \
 	  print('match engine kernels ready in %.1f s (%d compiled)' % warm_up())"
 	touch $(STAMP)
 

@@ -19,8 +19,8 @@ from typing import TypeVar
 
 import numpy as np
 
-from fvvgraph.detector.distance import frame_distances
-from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.detector.matching.distance import frame_distances
+from fvvgraph.io.mocap import read_bvh
 from fvvgraph.samples import mocap_takes
 
 T = TypeVar("T")

@@ -58,13 +58,13 @@ from typing import TypeVar
 import numpy as np
 
 from fvvgraph.clip import Clip, save_clip
-from fvvgraph.detector.distance import frame_distances, per_joint_mm
-from fvvgraph.detector.engine.library import MatchLibrary
-from fvvgraph.detector.engine.search import run_engine
-from fvvgraph.detector.matchpoints import Threshold, find_match_points, n_frame_pairs
-from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.detector.matching.distance import frame_distances, per_joint_mm
+from fvvgraph.detector.matching.engine.library import MatchLibrary
+from fvvgraph.detector.matching.engine.search import run_engine
+from fvvgraph.detector.matching.matchpoints import Threshold, find_match_points, n_frame_pairs
+from fvvgraph.detector.matching.temporal import temporal_filter
 from fvvgraph.detector.presets import get_preset
-from fvvgraph.detector.temporal import temporal_filter
+from fvvgraph.io.mocap import read_bvh
 from fvvgraph.samples import mocap_takes
 
 T = TypeVar("T")

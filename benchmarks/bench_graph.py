@@ -24,7 +24,7 @@ import tracemalloc
 import numpy as np
 
 from fvvgraph.graph.build import build_graph_arrays
-from fvvgraph.graph.model import ClipInfo
+from fvvgraph.graph.model import MatchedClip
 from fvvgraph.graph.prune import prune_graph
 
 LABELS = ("stand", "start", "walk", "stop", "turn")
@@ -32,7 +32,7 @@ LABELS = ("stand", "start", "walk", "stop", "turn")
 
 def synthetic(n_clips: int, frames: int, per_clip: int, seed: int = 0) -> tuple:
     rng = np.random.default_rng(seed)
-    clips = [ClipInfo(f"take{k // 10:03d}_{LABELS[k % 5]}_{k % 10:02d}", frames, 30.0,
+    clips = [MatchedClip(f"take{k // 10:03d}_{LABELS[k % 5]}_{k % 10:02d}", frames, 30.0,
                       (LABELS[k % 5],), joints=25) for k in range(n_clips)]
     m = n_clips * per_clip
     a = rng.integers(0, n_clips, m)
@@ -61,11 +61,11 @@ def real_takes() -> None:
     from pathlib import Path
 
     from fvvgraph.clip import save_clip
-    from fvvgraph.detector.engine import find_match_points_fast
-    from fvvgraph.detector.matchpoints import write_matches
-    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.detector.matching.engine import find_match_points_fast
+    from fvvgraph.detector.matching.matchpoints import write_matches
     from fvvgraph.detector.segment import segment_take
     from fvvgraph.graph import build_graph, graph_quality, load_clips
+    from fvvgraph.io.mocap import read_bvh
     from fvvgraph.samples import mocap_takes
 
     clips = [c for p in mocap_takes() for c in segment_take(read_bvh(p))]

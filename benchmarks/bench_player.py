@@ -28,13 +28,13 @@ import numpy as np
 from fvvgraph.clip import Clip
 from fvvgraph.graph.build import build_graph_arrays
 from fvvgraph.graph.controller import Controller
-from fvvgraph.graph.model import ClipInfo, MotionGraph
+from fvvgraph.graph.model import MatchedClip, MotionGraph
 from fvvgraph.graph.prune import prune_graph
 
 
 def real_graph(slices: int = 6, length: int = 240) -> tuple[MotionGraph, dict[str, Clip]]:
     """A ring graph over ``slices`` consecutive slices of the real take ``test.bvh``."""
-    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.io.mocap import read_clip_file
     from fvvgraph.samples import mocap_takes
 
     take = read_clip_file(mocap_takes()[0])
@@ -42,7 +42,7 @@ def real_graph(slices: int = 6, length: int = 240) -> tuple[MotionGraph, dict[st
     for k in range(slices):
         clip = take.slice(k * length, (k + 1) * length, name=f"slice_{k:02d}", labels=(f"s{k}",))
         clips[clip.name] = clip
-    infos = [ClipInfo(c.name, c.n_frames, c.fps, c.labels, joints=c.n_joints)
+    infos = [MatchedClip(c.name, c.n_frames, c.fps, c.labels, joints=c.n_joints)
              for c in clips.values()]
     n = len(infos)
     a = list(range(n)) + list(range(n))

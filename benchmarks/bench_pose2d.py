@@ -85,9 +85,9 @@ class Row:
 
 
 def _shipped() -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
-    from fvvgraph.detector.calibration import read_calibration
-    from fvvgraph.detector.keypoints import read_openpose_views
-    from fvvgraph.detector.triangulate import triangulate_points
+    from fvvgraph.detector.triangulation.triangulate import triangulate_points
+    from fvvgraph.io.calibration import read_calibration
+    from fvvgraph.io.keypoints import read_openpose_views
 
     demo = pose2sim_demo()
     cameras = read_calibration(demo / "calibration" / "Calib_qualisys.toml")
@@ -102,7 +102,7 @@ def _shipped() -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
 
 def _accuracy(cams: list, frames: tuple[int, int],  # type: ignore[type-arg]
               shipped: tuple) -> tuple[float, float, float, np.ndarray]:  # type: ignore[type-arg]
-    from fvvgraph.detector.triangulate import triangulate_points
+    from fvvgraph.detector.triangulation.triangulate import triangulate_points
 
     order, ref_pts, _, ref3d = shipped
     start, stop = frames

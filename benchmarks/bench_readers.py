@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fvvgraph.detector.calibration import read_calibration
-from fvvgraph.detector.keypoints import read_openpose_views
-from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.io.calibration import read_calibration
+from fvvgraph.io.keypoints import read_openpose_views
+from fvvgraph.io.mocap import read_bvh
 from fvvgraph.samples import mocap_takes, pose2sim_demo
 
 

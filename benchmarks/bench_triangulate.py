@@ -25,9 +25,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests/detector/_rigs.py
 
-from fvvgraph.detector.cameras import Camera
-from fvvgraph.detector.robust import triangulate_robust
-from fvvgraph.detector.triangulate import triangulate_points
+from fvvgraph.cameras import Camera
+from fvvgraph.detector.triangulation.robust.solve import triangulate_robust
+from fvvgraph.detector.triangulation.triangulate import triangulate_points
 from fvvgraph.skeleton import BODY_25
 from tests.detector._rigs import observe, performer, ring_rig
 

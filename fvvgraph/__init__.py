@@ -1,10 +1,12 @@
 """fvvgraph: motion graphs for free-viewpoint video characters, built from skeletons.
 
 The public API is imported lazily, so ``import fvvgraph`` is fast and needs no GL driver,
-onnxruntime or USD. Stages (each a subpackage): :mod:`fvvgraph.detector` (keypoints, cameras,
-triangulation, distances, match points), :mod:`fvvgraph.studio` (virtual capture studio),
-:mod:`fvvgraph.graph` (motion graph), :mod:`fvvgraph.player` (moderngl player),
-:mod:`fvvgraph.export` (USD, glTF, Godot).
+onnxruntime or USD. Beneath everything: :mod:`fvvgraph.skeleton`, :mod:`fvvgraph.clip` and
+:mod:`fvvgraph.cameras` (the camera model), and :mod:`fvvgraph.io` (the file formats). Stages
+(each a subpackage, in pipeline order): :mod:`fvvgraph.detector` (2D pose, triangulation,
+matching), :mod:`fvvgraph.graph` (motion graph), :mod:`fvvgraph.player` (moderngl player),
+:mod:`fvvgraph.export` (USD, glTF, Godot); then :mod:`fvvgraph.studio` (a virtual capture
+studio) and :mod:`fvvgraph.evaluation` (the paper's evaluation, which drives the studio).
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ _LAZY = {
     "GraphError": "fvvgraph.errors",
     "NoPathError": "fvvgraph.errors",
 }
-_SUBPACKAGES = ("detector", "studio", "graph", "player", "export", "conventions", "errors")
+_SUBPACKAGES = ("io", "detector", "graph", "player", "export", "studio", "evaluation",
+                "cameras", "conventions", "errors")
 
 __all__ = ["__version__", *sorted(_LAZY), *_SUBPACKAGES]
 

@@ -42,12 +42,16 @@ __all__ = [
     "METRES_PER_UNIT",
     "QUATERNION_ORDER",
     "UP_AXIS",
+    "UP_CHOICES",
     "UP_INDEX",
     "normalise_camera_name",
 ]
 
 #: The up axis, as USD and glTF want it stated.
 UP_AXIS = "Y"
+#: How a capture may state its calibration world's up axis (``"auto"``: estimated from the
+#: cameras); every reconstructed take is turned into fvvgraph's Y-up frame.
+UP_CHOICES = ("auto", "x", "y", "z", "-x", "-y", "-z")
 #: Index of the up axis in a position vector.
 UP_INDEX = 1
 #: Positions are metres.

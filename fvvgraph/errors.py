@@ -14,6 +14,10 @@ from collections.abc import Iterable
 from os import PathLike
 
 __all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_INTERNAL",
+    "EXIT_OK",
+    "EXIT_REQUIREMENT",
     "FormatVersionError",
     "FvvGraphError",
     "GLUnavailableError",
@@ -22,6 +26,16 @@ __all__ = [
     "NoPathError",
     "input_error",
 ]
+
+# The command line's exit statuses, distinct so that CI can tell a bad graph from a crash.
+#: Done.
+EXIT_OK = 0
+#: An internal error (a bug): the traceback is printed for the report.
+EXIT_INTERNAL = 1
+#: Bad input: the message names the file, the field and what was expected; nothing is written.
+EXIT_BAD_INPUT = 2
+#: A ``--require`` gate (``fvvgraph quality``) failed on a graph that was read correctly.
+EXIT_REQUIREMENT = 3
 
 
 class FvvGraphError(Exception):

@@ -80,7 +80,7 @@ for preset, build in {build!r}.items():
 
 # The takes themselves: forward kinematics and segmentation must not move with the CPU either.
 import hashlib
-from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.io.mocap import read_bvh
 from fvvgraph.detector.segment import segment_take
 
 read = {{}}
@@ -160,8 +160,8 @@ def demo_clips(mocap_takes: list[Path], tmp_path_factory: pytest.TempPathFactory
     """The demo's clips of the two real takes, saved as .npz (in the demo's order)."""
     from fvvgraph.clip import save_clip
     from fvvgraph.demo.mocap import select_clips
-    from fvvgraph.detector.mocap import read_bvh
     from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_bvh
 
     folder = tmp_path_factory.mktemp("dispatch") / "clips"
     segmented = [clip for path in mocap_takes for clip in segment_take(read_bvh(path))]

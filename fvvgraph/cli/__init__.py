@@ -15,7 +15,15 @@ import sys
 import traceback
 from collections.abc import Sequence
 
-from fvvgraph.errors import FvvGraphError, GLUnavailableError, InputError
+from fvvgraph.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_REQUIREMENT,
+    FvvGraphError,
+    GLUnavailableError,
+    InputError,
+)
 
 __all__ = ["main"]
 
@@ -45,6 +53,9 @@ def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:
         prog="fvvgraph",
         description="Motion graphs for free-viewpoint video, from skeletons, before "
         "reconstruction.",
+        epilog=f"exit status: {EXIT_OK} done, {EXIT_INTERNAL} internal error, {EXIT_BAD_INPUT} "
+        f"bad input (the message names the file and field), {EXIT_REQUIREMENT} a --require "
+        "gate failed",
     )
     parser.add_argument("--version", action="version", version=f"fvvgraph {__version__}")
     parser.add_argument(
@@ -76,13 +87,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:
-        return int(args.run(args) or 0)
+        return int(args.run(args) or EXIT_OK)
     except GLUnavailableError as exc:
         print(f"fvvgraph {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except (InputError, FvvGraphError) as exc:
         print(f"fvvgraph {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"fvvgraph {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -92,7 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"fvvgraph {args.command}: internal error (please report it with the traceback above)",
             file=sys.stderr,
         )
-        return 1
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

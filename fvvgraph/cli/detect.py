@@ -28,7 +28,7 @@ stored there, and writes the matches of the whole library.
 
 
 def _epilog() -> str:
-    from fvvgraph.detector.matchpoints import THRESHOLD_SYNTAX
+    from fvvgraph.detector.matching.matchpoints import THRESHOLD_SYNTAX
 
     lines = ["presets:"]
     for preset in PRESETS.values():
@@ -88,17 +88,17 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from fvvgraph.cli._progress import progress_callback
-    from fvvgraph.detector.distance import per_joint_mm
-    from fvvgraph.detector.matchpoints import (
+    from fvvgraph.detector.matching.distance import per_joint_mm
+    from fvvgraph.detector.matching.matchpoints import (
         Threshold,
         filtered_matrices,
         match_points_from_matrices,
         n_frame_pairs,
         write_matches,
     )
-    from fvvgraph.detector.mocap import read_clip_file
     from fvvgraph.detector.presets import get_preset
     from fvvgraph.errors import InputError
+    from fvvgraph.io.mocap import read_clip_file
     from fvvgraph.labels import default_label, read_labels
 
     preset = get_preset(args.preset)
@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             _heatmaps(args.heatmaps, clips, matrices, matchset)
         clip_paths = list(args.clips)
     else:
-        from fvvgraph.detector.engine.search import find_match_points_fast
+        from fvvgraph.detector.matching.engine.search import find_match_points_fast
 
         with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
             matchset = find_match_points_fast(clips, preset, window=args.window,
@@ -168,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
 def _library(args: argparse.Namespace, clips: list[Any], preset: Any,
              threshold: Any) -> tuple[Any, list[Any]]:
     from fvvgraph.cli._progress import progress_callback
-    from fvvgraph.detector.engine.library import MatchLibrary
+    from fvvgraph.detector.matching.engine.library import MatchLibrary
 
     if (args.library / "library.json").exists():
         library = MatchLibrary.open(args.library)

@@ -124,8 +124,8 @@ def _noise(value: str) -> tuple[float, dict[str, Any] | None]:
 
 def run(args: argparse.Namespace) -> int:
     from fvvgraph.cli._progress import progress_callback
-    from fvvgraph.detector.evaluate import EvaluationConfig, evaluate, mean_auc
     from fvvgraph.errors import InputError
+    from fvvgraph.evaluation.run import EvaluationConfig, evaluate, mean_auc
     from fvvgraph.report import PAPER_AUC, write_report
 
     if args.cameras < 2:

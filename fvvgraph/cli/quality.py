@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.errors import EXIT_REQUIREMENT
+
 __all__ = ["register", "run"]
 
 
@@ -69,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{failed} of {len(requirements)} requirement(s) failed:", file=sys.stderr)
         for line in failures:
             print(f"  {line}", file=sys.stderr)
-        return 3
+        return EXIT_REQUIREMENT
     if requirements:
         print(f"all {len(requirements)} requirement(s) hold")
     return 0

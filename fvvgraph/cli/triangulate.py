@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from fvvgraph.detector.capture import UP_CHOICES
-from fvvgraph.detector.triangulate import METHODS
+from fvvgraph.conventions import UP_CHOICES
+from fvvgraph.detector.triangulation.result import METHODS
 from fvvgraph.skeleton import BUILTIN_LAYOUTS
 
 __all__ = ["register", "run"]
@@ -31,7 +31,7 @@ take succeeds.
 
 
 def _default_method() -> str:
-    from fvvgraph.detector.pipeline import default_method
+    from fvvgraph.detector.triangulation.pipeline import default_method
 
     return default_method()
 
@@ -72,7 +72,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from fvvgraph.cli._progress import progress_callback
-    from fvvgraph.detector.pipeline import triangulate_capture, write_takes
+    from fvvgraph.detector.triangulation.pipeline import triangulate_capture, write_takes
     from fvvgraph.errors import InputError
 
     # option errors name the option as typed; the library checks the rest

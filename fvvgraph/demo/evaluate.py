@@ -10,8 +10,8 @@ __all__ = ["step"]
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``."""
-    from fvvgraph.detector.evaluate import EvaluationConfig, evaluate, mean_auc
-    from fvvgraph.report.evaluation import PAPER_AUC, write_report
+    from fvvgraph.evaluation.report import PAPER_AUC, write_report
+    from fvvgraph.evaluation.run import EvaluationConfig, evaluate, mean_auc
 
     config = EvaluationConfig()
     with progress("virtual studio", None) as advance:

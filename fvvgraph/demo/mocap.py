@@ -71,10 +71,14 @@ def run_mocap_step(
     """Fetch the real takes, segment them, detect match points, draw heatmaps and Table 2."""
     import numpy as np
 
-    from fvvgraph.detector.engine import find_match_points_fast
-    from fvvgraph.detector.matchpoints import filtered_matrices, matches_table, write_matches
-    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.detector.matching.engine import find_match_points_fast
+    from fvvgraph.detector.matching.matchpoints import (
+        filtered_matrices,
+        matches_table,
+        write_matches,
+    )
     from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_bvh
     from fvvgraph.plots import plot_score_heatmap
     from fvvgraph.samples import mocap_takes
 

@@ -22,9 +22,9 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
 
     from fvvgraph._io import read_json
     from fvvgraph.demo.pose2sim import POSE2SIM_FPS
-    from fvvgraph.detector.compare import joint_distances
-    from fvvgraph.detector.pipeline import triangulate_capture
     from fvvgraph.detector.pose2d.capture import estimate_capture
+    from fvvgraph.detector.triangulation.compare import joint_distances
+    from fvvgraph.detector.triangulation.pipeline import triangulate_capture
     from fvvgraph.samples import pose2sim_demo, pose2sim_videos
 
     videos = sorted(pose2sim_videos().glob("cam0*.mp4"))

@@ -16,9 +16,9 @@ POSE2SIM_FPS = 60.0
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
-    from fvvgraph.detector.compare import POSE2SIM_MARKER_NAMES, joint_distances
-    from fvvgraph.detector.pipeline import triangulate_capture, write_takes
-    from fvvgraph.detector.trc import read_trc
+    from fvvgraph.detector.triangulation.compare import POSE2SIM_MARKER_NAMES, joint_distances
+    from fvvgraph.detector.triangulation.pipeline import triangulate_capture, write_takes
+    from fvvgraph.io.trc import read_trc
     from fvvgraph.samples import pose2sim_demo
 
     trial = pose2sim_demo()

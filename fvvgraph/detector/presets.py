@@ -13,10 +13,24 @@ from typing import Any
 
 from fvvgraph.errors import InputError
 
-__all__ = ["MISSING_JOINTS", "PRESETS", "Preset", "get_preset"]
+__all__ = ["MISSING_JOINTS", "PRESETS", "TRANSLATIONS", "Preset", "check_translation", "get_preset"]
 
 #: Valid values of :attr:`Preset.missing_joints`.
 MISSING_JOINTS = ("rescale", "sum")
+
+
+#: Valid values of a preset's ``alignment``: the translation model of the yaw alignment
+#: (:mod:`fvvgraph.detector.matching.align`).
+TRANSLATIONS = ("centroid", "floor")
+
+
+def check_translation(translation: str) -> str:
+    """Return ``translation`` if it is one of :data:`TRANSLATIONS`, else raise listing them."""
+    if translation not in TRANSLATIONS:
+        raise InputError(
+            f"alignment: expected one of {list(TRANSLATIONS)}, got {translation!r}"
+        )
+    return translation
 
 
 @dataclass(frozen=True)
@@ -31,14 +45,16 @@ class Preset:
     confidence_cutoff : float
         2D joints with a lower confidence are ignored by triangulation.
     triangulation : {'paper', 'robust'}
-        Method of :func:`fvvgraph.detector.triangulate.triangulate_keypoints`.
+        Method of :func:`fvvgraph.detector.triangulation.triangulate.triangulate_keypoints`.
     alignment : {'centroid', 'floor'}
-        Translation model of the yaw-only Kabsch (:func:`fvvgraph.detector.align.yaw_align`).
+        Translation model of the yaw-only Kabsch
+        (:func:`fvvgraph.detector.matching.align.yaw_align`).
     window : int, frames
         Temporal filter half-width t: ``S_w(i, j)`` averages ``S_s(i-t, j-t) … S_s(i+t, j+t)``.
     threshold : str
-        Threshold spec (:class:`fvvgraph.detector.matchpoints.Threshold`): ``"1.2"`` metres summed
-        over joints, ``"45mm"`` mean millimetres per joint, ``"q0.05"`` / ``"5%"`` a quantile.
+        Threshold spec (:class:`fvvgraph.detector.matching.matchpoints.Threshold`): ``"1.2"`` metres
+        summed over joints, ``"45mm"`` mean millimetres per joint, ``"q0.05"`` / ``"5%"`` a
+        quantile.
     local_minima : bool
         Keep only cells that are minima of their 8-neighbourhood (ties kept).
     self_exclusion : int, frames
@@ -48,7 +64,7 @@ class Preset:
         by ``J / J_valid`` so scores stay comparable, ``"sum"`` does not.
     thinning : int, frames
         Minimum spacing of the match points kept per clip pair, so one dip gives one transition
-        (:mod:`fvvgraph.detector.thinning`); 0 keeps every match point.
+        (:mod:`fvvgraph.detector.matching.thinning`); 0 keeps every match point.
     """
 
     name: str
@@ -64,8 +80,6 @@ class Preset:
     thinning: int = 0
 
     def __post_init__(self) -> None:
-        from fvvgraph.detector.align import check_translation
-
         where = f"preset '{self.name}'"
         if not (0.0 <= self.confidence_cutoff <= 1.0):
             raise InputError(

@@ -1,11 +1,12 @@
-"""A proxy body for exports: one real capsule mesh per bone, each rigidly bound to one joint.
+"""The proxy body for exports: the player's capsules (:mod:`fvvgraph.proxy_body`), bound to joints.
 
-Game engines and many DCCs import only polygon meshes (no implicit capsules), so every bone of the
-:class:`~fvvgraph.export.rig.Rig` becomes a closed triangle capsule (made with trimesh) spanning
-the bone at rest, and all capsules are merged into one mesh. A capsule for the bone
+Game engines and many DCCs import only polygon meshes (no implicit capsules), so the body the
+preview draws — one closed capsule per bone, radius by the bone's joint names — is posed at the
+:class:`~fvvgraph.export.rig.Rig`'s rest and merged into one mesh. The capsule of the bone
 ``joint → child`` is bound with weight 1 to ``joint`` — the joint whose rotation aims the bone —
 so it follows the bone's direction; its length is the rest length (bone lengths of triangulated
-skeletons vary from frame to frame; the joints themselves are exact).
+skeletons vary from frame to frame; the joints themselves are exact, and the preview stretches
+its capsules to them).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 
 from fvvgraph.errors import InputError
 from fvvgraph.export.rig import Rig
+from fvvgraph.proxy_body import ProxyBody, bone_radius, capsule, pose_body
 
 __all__ = ["ProxyMesh", "proxy_mesh"]
 
@@ -42,21 +44,15 @@ class ProxyMesh:
     joints: np.ndarray
 
 
-def _radius(length: float, radius: float | None) -> float:
-    if radius is not None:
-        return radius
-    # thick enough to read as a limb, never a ball swallowing its neighbours
-    return float(np.clip(0.15 * length, 0.012, 0.06))
-
-
 def proxy_mesh(rig: Rig, *, radius: float | None = None, sections: int = 8) -> ProxyMesh:
-    """Capsules along every bone of ``rig`` at rest, merged into one rigidly bound mesh.
+    """The proxy body along every bone of ``rig`` at rest, merged into one rigidly bound mesh.
 
     Parameters
     ----------
     rig : Rig
     radius : float, metres, optional
-        Capsule radius; default 15 % of each bone's rest length, within [1.2, 6] cm.
+        One capsule radius for every bone; default the body's radius per bone
+        (:func:`~fvvgraph.proxy_body.bone_radius`).
     sections : int
         Segments around and along each cap (trimesh's ``count``), at least 3.
 
@@ -71,35 +67,28 @@ def proxy_mesh(rig: Rig, *, radius: float | None = None, sections: int = 8) -> P
         raise InputError(f"proxy: 'sections' must be at least 3, got {sections}")
     if radius is not None and not (np.isfinite(radius) and radius > 0):
         raise InputError(f"proxy: 'radius' must be a positive number of metres, got {radius!r}")
-    parts: list[trimesh.Trimesh] = []
-    owners: list[int] = []
     rest = rig.rest_positions
-    for parent, child in rig.bones():
-        axis = rest[child] - rest[parent]
-        length = float(np.linalg.norm(axis))
-        if length < 1e-3:
-            continue
-        capsule = trimesh.creation.capsule(height=length, radius=_radius(length, radius),
-                                           count=[sections, sections])
-        # trimesh's capsule lies along +Z centred on the origin: aim it along the bone
-        transform = trimesh.geometry.align_vectors([0.0, 0.0, 1.0], axis / length)
-        transform[:3, 3] = (rest[parent] + rest[child]) / 2.0
-        capsule.apply_transform(transform)
-        parts.append(capsule)
-        owners.append(parent)
-    if not parts:
-        for k in range(rig.n_joints):
-            sphere = trimesh.creation.icosphere(subdivisions=1, radius=radius or 0.03)
-            sphere.apply_translation(rest[k])
-            parts.append(sphere)
-            owners.append(k)
+    names = [rig.layout.joints[i] for i in rig.order]
+    bones = [(p, c) for p, c in rig.bones() if np.linalg.norm(rest[c] - rest[p]) >= 1e-3]
     vertices, faces, normals, joints = [], [], [], []
     base = 0
-    for mesh, owner in zip(parts, owners, strict=True):
-        vertices.append(np.asarray(mesh.vertices, dtype=np.float64))
-        faces.append(np.asarray(mesh.faces, dtype=np.int64) + base)
-        normals.append(np.asarray(mesh.vertex_normals, dtype=np.float64))
-        joints.append(np.full(len(mesh.vertices), owner, dtype=np.int64))
-        base += len(mesh.vertices)
+    if bones:
+        radii = [radius if radius is not None else bone_radius(names[p], names[c])
+                 for p, c in bones]
+        body = ProxyBody.from_capsules([capsule(float(r), sections) for r in radii],
+                                       np.asarray(radii))
+        starts = np.stack([rest[p] for p, _ in bones])
+        ends = np.stack([rest[c] for _, c in bones])
+        posed, posed_normals = pose_body(body, starts, ends)
+        owner = np.array([p for p, _ in bones], dtype=np.int64)[body.bone.astype(np.int64)]
+        return ProxyMesh(posed, body.faces.astype(np.int64), posed_normals, owner)
+    for k in range(rig.n_joints):
+        sphere = trimesh.creation.icosphere(subdivisions=1, radius=radius or 0.03)
+        sphere.apply_translation(rest[k])
+        vertices.append(np.asarray(sphere.vertices, dtype=np.float64))
+        faces.append(np.asarray(sphere.faces, dtype=np.int64) + base)
+        normals.append(np.asarray(sphere.vertex_normals, dtype=np.float64))
+        joints.append(np.full(len(sphere.vertices), k, dtype=np.int64))
+        base += len(sphere.vertices)
     return ProxyMesh(np.concatenate(vertices), np.concatenate(faces), np.concatenate(normals),
                      np.concatenate(joints))

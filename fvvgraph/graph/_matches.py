@@ -1,6 +1,6 @@
 """Match points as plain columns for the graph builder, read with the detector's reader.
 
-:func:`fvvgraph.detector.matchfile.read_matches` reads and checks ``matches.json`` v1; this module
+:func:`fvvgraph.io.matchfile.read_matches` reads and checks ``matches.json`` v1; this module
 turns its ``MatchSet`` into a :class:`MatchTable` (the graph's :class:`ClipInfo` plus arrays), so
 the builder's core stays independent of the detector's classes. Frames are checked against the
 clips by the builder.
@@ -55,6 +55,6 @@ def matchset_table(matchset: Any, source: str = "matches") -> MatchTable:
 
 def read_matches_table(path: str | os.PathLike[str]) -> MatchTable:
     """Read ``matches.json`` (format ``fvvgraph.matches`` v1) into a :class:`MatchTable`."""
-    from fvvgraph.detector.matchfile import read_matches
+    from fvvgraph.io.matchfile import read_matches
 
     return matchset_table(read_matches(path), str(path))

@@ -415,7 +415,7 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
     """The build with the cut check: every match point measured on the clips, cuts merged with
     moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`). Also
     returns every match point as measured, ``(a, i, b, j, jump_mm)``, for :func:`left_out`."""
-    from fvvgraph.detector.canonical import canonical_transforms
+    from fvvgraph.detector.matching.canonical import canonical_transforms
     from fvvgraph.graph.cutpoints import merge_cuts_measured
     from fvvgraph.graph.cuts import match_jump, match_jumps
 

@@ -135,7 +135,7 @@ def read_clip(path: str | os.PathLike[str], name: str | None = None) -> Clip:
         clip = load_clip(path)
     else:
         try:
-            from fvvgraph.detector.mocap import read_clip_file
+            from fvvgraph.io.mocap import read_clip_file
         except ImportError as exc:  # the mocap reader is a separate module
             raise InputError(f"{path}: cannot read {path.suffix} clips in this build") from exc
         clip = read_clip_file(os.fspath(path))

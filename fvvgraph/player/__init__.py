@@ -19,6 +19,7 @@ from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
     "Camera": "fvvgraph.player.scene",
+    "ViewCamera": "fvvgraph.player.scene",
     "Scene": "fvvgraph.player.scene",
     "make_scene": "fvvgraph.player.scene",
     "orbit_camera": "fvvgraph.player.scene",

@@ -18,6 +18,7 @@ from fvvgraph.player import _shaders
 from fvvgraph.player.geometry import grid_lines, proxy_mesh, sphere_mesh, stick_mesh
 from fvvgraph.player.hud import glyph_atlas, layout_text
 from fvvgraph.player.scene import Scene, bone_colours
+from fvvgraph.proxy_body import bone_frames
 from fvvgraph.skeleton import SkeletonLayout
 
 if TYPE_CHECKING:
@@ -56,11 +57,7 @@ def bone_matrices(joints: np.ndarray, bones: np.ndarray) -> np.ndarray:
     ok = np.isfinite(length) & (length > 1e-9)
     direction = np.zeros_like(axis)
     direction[ok] = axis[ok] / length[ok, None]
-    ref = np.where(np.abs(direction[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    u = np.cross(direction, ref)
-    u_norm = np.linalg.norm(u, axis=1, keepdims=True)
-    u = np.divide(u, u_norm, out=np.zeros_like(u), where=u_norm > 0)
-    w = np.cross(u, direction)
+    u, direction, w = bone_frames(direction)
     out = np.zeros((len(bones), 4, 4), dtype=np.float32)
     out[:, 0, :3] = u
     out[:, 1, :3] = direction

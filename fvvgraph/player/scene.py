@@ -1,8 +1,8 @@
 """Pure scene state for the player: what to draw and from where, with no OpenGL in sight.
 
 A :class:`Scene` holds one pose (world joint positions), the layout's bones and colours, a
-:class:`Camera` and the HUD's lines; the renderer turns it into an image. The camera's matrices
-and :meth:`Camera.project` are the ones the renderer uses, so tests can check where a joint
+:class:`ViewCamera` and the HUD's lines; the renderer turns it into an image. The camera's matrices
+and :meth:`ViewCamera.project` are the ones the renderer uses, so tests can check where a joint
 lands on screen.
 """
 
@@ -23,6 +23,7 @@ __all__ = [
     "SIDE_COLOURS",
     "Camera",
     "Scene",
+    "ViewCamera",
     "bone_colours",
     "joint_colours",
     "joint_side",
@@ -42,13 +43,13 @@ SIDE_COLOURS: dict[str, tuple[float, float, float]] = {
 
 
 @dataclass(frozen=True)
-class Camera:
+class ViewCamera:
     """A perspective camera looking at a point (OpenGL convention: it looks down its own -Z).
 
     Parameters
     ----------
     eye : (3,) float, metres
-        Camera position in the world.
+        Eye position in the world.
     target : (3,) float, metres
         Point it looks at.
     fov_y : float, degrees
@@ -137,8 +138,13 @@ class Camera:
         return uv
 
 
+
+#: The view camera's former name, kept so that ``fvvgraph.player.Camera`` goes on working; it is
+#: not the calibrated :class:`fvvgraph.cameras.Camera` of a capture.
+Camera = ViewCamera
+
 def orbit_camera(target: Sequence[float], azimuth: float, *, distance: float = 4.0,
-                 elevation: float = 0.25, fov_y: float = 45.0) -> Camera:
+                 elevation: float = 0.25, fov_y: float = 45.0) -> ViewCamera:
     """A camera on a circle around ``target``.
 
     Parameters
@@ -156,7 +162,7 @@ def orbit_camera(target: Sequence[float], azimuth: float, *, distance: float = 4
     horizontal = distance * math.cos(elevation)
     eye = (tx + horizontal * math.sin(azimuth), ty + distance * math.sin(elevation),
            tz + horizontal * math.cos(azimuth))
-    return Camera(eye=eye, target=(tx, ty, tz), fov_y=fov_y)
+    return ViewCamera(eye=eye, target=(tx, ty, tz), fov_y=fov_y)
 
 
 def joint_side(layout: SkeletonLayout, joint: int) -> str:
@@ -189,7 +195,7 @@ class Scene:
         World joint positions (Y up); NaN joints and the bones touching them are not drawn.
     layout : SkeletonLayout
         What the joints are and which bones join them.
-    camera : Camera
+    camera : ViewCamera
     mode : {'skeleton', 'proxy'}
         Joint spheres and bone sticks, or one lit capsule per bone.
     hud : tuple of str
@@ -203,7 +209,7 @@ class Scene:
 
     joints: np.ndarray
     layout: SkeletonLayout
-    camera: Camera
+    camera: ViewCamera
     mode: str = "skeleton"
     hud: tuple[str, ...] = ()
     grid_origin: tuple[float, float] = (0.0, 0.0)
@@ -240,7 +246,7 @@ class Scene:
                            (float(self.grid_origin[0]), float(self.grid_origin[1])))
 
 
-def make_scene(joints: np.ndarray, layout: SkeletonLayout, camera: Camera | None = None, *,
+def make_scene(joints: np.ndarray, layout: SkeletonLayout, camera: ViewCamera | None = None, *,
                mode: str = "skeleton", hud: Sequence[str] = ()) -> Scene:
     """A scene of one pose; without ``camera``, one at 4 m in front of the pose's centre.
 
@@ -248,7 +254,7 @@ def make_scene(joints: np.ndarray, layout: SkeletonLayout, camera: Camera | None
     ----------
     joints : (J, 3) float, metres
     layout : SkeletonLayout
-    camera : Camera, optional
+    camera : ViewCamera, optional
     mode : {'skeleton', 'proxy'}
     hud : sequence of str
     """

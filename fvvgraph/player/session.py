@@ -17,7 +17,7 @@ import numpy as np
 from fvvgraph.errors import InputError
 from fvvgraph.player.clock import Clock
 from fvvgraph.player.playback import Playback, check_playable, root_point
-from fvvgraph.player.scene import MODES, Camera, Scene, orbit_camera
+from fvvgraph.player.scene import MODES, Scene, ViewCamera, orbit_camera
 
 if TYPE_CHECKING:
     from fvvgraph.clip import Clip
@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
 __all__ = ["CAMERAS", "KEYS", "Player", "make_player"]
 
-#: Camera behaviours: follow the character at a fixed bearing, or circle it.
+#: ViewCamera behaviours: follow the character at a fixed bearing, or circle it.
 CAMERAS = ("follow", "orbit")
 
 #: Key names a :class:`Player` understands and what they do.
@@ -64,7 +64,7 @@ class Player:
     speed : float
         Playback speed, a multiple of real time.
     distance : float, metres
-        Camera distance from the character.
+        ViewCamera distance from the character.
     hud : bool
         Draw the HUD text.
     """
@@ -120,7 +120,7 @@ class Player:
                 self._target = self._target + alpha * (target - self._target)
         return self.scene(fps=fps)
 
-    def camera(self) -> Camera:
+    def camera(self) -> ViewCamera:
         """The camera for the frame on show."""
         azimuth = _FOLLOW_AZIMUTH
         if self.camera_mode == "orbit":

@@ -1,21 +1,22 @@
-"""Reports written from evaluations: ``metrics.json``, Table-1-style tables, figures."""
+"""Reports written from evaluations: ``metrics.json``, Table-1-style tables, figures.
+
+The code lives in :mod:`fvvgraph.evaluation` (its :mod:`~fvvgraph.evaluation.report` and
+:mod:`~fvvgraph.evaluation.published`); these names stay importable from here.
+"""
 
 from __future__ import annotations
 
-from fvvgraph.report.evaluation import (
-    PAPER_AUC,
-    PAPER_TABLE,
-    metrics_document,
-    table_html,
-    table_markdown,
-    write_report,
-)
+from fvvgraph._lazy import lazy_exports
 
-__all__ = [
-    "PAPER_AUC",
-    "PAPER_TABLE",
-    "metrics_document",
-    "table_html",
-    "table_markdown",
-    "write_report",
-]
+_LAZY = {
+    "PAPER_AUC": "fvvgraph.evaluation.published",
+    "PAPER_TABLE": "fvvgraph.evaluation.published",
+    "metrics_document": "fvvgraph.evaluation.report",
+    "table_html": "fvvgraph.evaluation.report",
+    "table_markdown": "fvvgraph.evaluation.report",
+    "write_report": "fvvgraph.evaluation.report",
+}
+
+__all__ = sorted(_LAZY)
+
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -8,7 +8,7 @@
       keypoints/<take>/<camera>/<take>_<camera>_<frame:012d>_keypoints.json   OpenPose JSON
 
 so the evaluation reads its detections back through
-:func:`fvvgraph.detector.capture.open_capture`, the same readers as a real shoot.
+:func:`fvvgraph.io.capture.open_capture`, the same readers as a real shoot.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from fvvgraph._io import atomic_write_text
-from fvvgraph.detector.cameras import Camera, CameraSet
-from fvvgraph.detector.keypoints import MultiViewKeypoints, write_openpose_camera
+from fvvgraph.cameras import Camera, CameraSet
 from fvvgraph.errors import InputError
+from fvvgraph.io.keypoints import MultiViewKeypoints, write_openpose_camera
 
 __all__ = ["write_capture"]
 
@@ -51,7 +51,7 @@ def write_capture(
     -------
     Path of the capture folder.
     """
-    from fvvgraph.detector.calibration import write_calibration_toml
+    from fvvgraph.io.calibration import write_calibration_toml
 
     root = Path(folder)
     cams = list(cameras.values()) if isinstance(cameras, CameraSet) else list(cameras)

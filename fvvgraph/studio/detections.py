@@ -31,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph.detector.cameras import Camera, CameraSet
-from fvvgraph.detector.keypoints import MultiViewKeypoints
+from fvvgraph.cameras import Camera, CameraSet
 from fvvgraph.errors import InputError
+from fvvgraph.io.keypoints import MultiViewKeypoints
 from fvvgraph.skeleton import BODY_25, SkeletonLayout
 from fvvgraph.studio.avatar import PERFORMER_HEIGHT
 from fvvgraph.studio.rig import DEFAULT_TARGET, apparent_height_px

@@ -86,7 +86,7 @@ class Motion:
 
 def load_takes(paths: Sequence[str] | None = None) -> list[Clip]:
     """The real walking takes (default: :func:`fvvgraph.samples.mocap_takes`) as clips."""
-    from fvvgraph.detector.bvh import read_bvh
+    from fvvgraph.io.bvh import read_bvh
 
     if paths is None:
         from fvvgraph.samples import mocap_takes

@@ -42,7 +42,7 @@ def measure_capture_noise(
     Parameters
     ----------
     path : path
-        A capture folder :func:`~fvvgraph.detector.capture.open_capture` reads (the Pose2Sim
+        A capture folder :func:`~fvvgraph.io.capture.open_capture` reads (the Pose2Sim
         demo: :func:`fvvgraph.samples.pose2sim_demo`).
     layout : str
         Keypoint layout of its JSON.
@@ -56,8 +56,8 @@ def measure_capture_noise(
     ``mean_reprojection_px``, ``median_residual_px``, ``zero_confidence_rate``,
     ``low_confidence_rate`` (below ``cutoff``), ``observations``.
     """
-    from fvvgraph.detector.capture import open_capture
-    from fvvgraph.detector.triangulate import triangulate_keypoints
+    from fvvgraph.detector.triangulation.triangulate import triangulate_keypoints
+    from fvvgraph.io.capture import open_capture
 
     capture = open_capture(path)
     if not capture.take_names:

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from fvvgraph.detector.cameras import Camera, CameraSet
+from fvvgraph.cameras import Camera, CameraSet
 from fvvgraph.errors import InputError
 
 __all__ = [
@@ -105,7 +105,7 @@ def cylinder_rig(
 
     Returns
     -------
-    CameraSet of N :class:`~fvvgraph.detector.cameras.Camera`, in azimuth order.
+    CameraSet of N :class:`~fvvgraph.cameras.Camera`, in azimuth order.
     """
     if int(n_cameras) != n_cameras or n_cameras < 2:
         raise InputError(f"cylinder_rig: 'n_cameras' must be an integer >= 2, got {n_cameras!r}")
@@ -144,8 +144,8 @@ def cylinder_rig(
 
 
 def load_rig(path: str | os.PathLike[str]) -> CameraSet:
-    """A real rig from a calibration file (a format :mod:`fvvgraph.detector.calibration` reads)."""
-    from fvvgraph.detector.calibration import read_calibration
+    """A real rig from a calibration file (a format :mod:`fvvgraph.io.calibration` reads)."""
+    from fvvgraph.io.calibration import read_calibration
 
     return read_calibration(path)
 

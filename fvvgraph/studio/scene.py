@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fvvgraph.cameras import CameraSet
 from fvvgraph.clip import Clip
-from fvvgraph.detector.cameras import CameraSet
-from fvvgraph.detector.keypoints import MultiViewKeypoints
+from fvvgraph.io.keypoints import MultiViewKeypoints
 from fvvgraph.studio.avatar import Avatar
 from fvvgraph.studio.detections import DetectionNoise, simulate_detections
 from fvvgraph.studio.skinning import landmark_positions, scale_positions, skin

@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from fvvgraph.detector.cameras import Camera, CameraSet
+from fvvgraph.cameras import Camera, CameraSet
 from fvvgraph.errors import InputError
 from fvvgraph.studio._raycast import first_hit, segment_sphere_overlap
 from fvvgraph.studio.avatar import Avatar

@@ -12,7 +12,7 @@ import pytest
 from fvvgraph._io import save_npz
 from fvvgraph.cli import main
 from fvvgraph.clip import Clip, save_clip
-from fvvgraph.detector.matchpoints import read_matches
+from fvvgraph.detector.matching.matchpoints import read_matches
 from fvvgraph.skeleton import SkeletonLayout
 
 LAYOUT = SkeletonLayout("test", tuple(f"j{k}" for k in range(5)), (-1, 0, 1, 2, 0))

@@ -10,8 +10,8 @@ import pytest
 
 from fvvgraph.cli import main
 from fvvgraph.clip import load_clip
-from fvvgraph.detector.calibration import write_calibration_toml
-from fvvgraph.detector.keypoints import MultiViewKeypoints, write_multiview
+from fvvgraph.io.calibration import write_calibration_toml
+from fvvgraph.io.keypoints import MultiViewKeypoints, write_multiview
 from fvvgraph.skeleton import BODY_25
 from tests.detector._rigs import observe, performer, ring_rig
 

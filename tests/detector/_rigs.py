@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fvvgraph.detector.cameras import Camera
+from fvvgraph.cameras import Camera
 from fvvgraph.skeleton import BODY_25, SkeletonLayout
 
 __all__ = ["Detections", "look_at_camera", "observe", "performer", "ring_rig"]

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.align import apply_yaw, yaw_align, yaw_align_frames, yaw_matrix
+from fvvgraph.detector.matching.align import apply_yaw, yaw_align, yaw_align_frames, yaw_matrix
 from fvvgraph.errors import InputError
 
 

@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
-from fvvgraph.detector.bvh import read_bvh, read_bvh_layout
 from fvvgraph.errors import InputError
+from fvvgraph.io.bvh import read_bvh, read_bvh_layout
 
 TINY = """HIERARCHY
 ROOT Hips
@@ -99,7 +99,7 @@ def test_auto_units_from_skeleton_size(tmp_path: Path, factor: float, expected: 
             f"OFFSET 0 0.1 0\n}}\n}}\n}}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0 0 0\n")
     path = tmp_path / "stick.bvh"
     path.write_text(text)
-    with caplog.at_level(logging.INFO, logger="fvvgraph.detector.bvh"):
+    with caplog.at_level(logging.INFO, logger="fvvgraph.io.bvh"):
         clip = read_bvh(path)
     assert f"units guessed as {expected}" in caplog.text
     assert_allclose(clip.positions[0, 1, 1], 1.7)

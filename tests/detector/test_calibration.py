@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.calibration import read_calibration, write_calibration_toml
-from fvvgraph.detector.cameras import Camera, rodrigues_to_matrix
+from fvvgraph.cameras import Camera, rodrigues_to_matrix
 from fvvgraph.errors import InputError
+from fvvgraph.io.calibration import read_calibration, write_calibration_toml
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pose2sim"
 TOML = DATA / "Calib_qualisys.toml"

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.align import yaw_align
-from fvvgraph.detector.canonical import (
+from fvvgraph.detector.matching.align import yaw_align
+from fvvgraph.detector.matching.canonical import (
     CanonicalScorer,
     canonical_atan2,
     canonical_transforms,
@@ -17,10 +17,10 @@ from fvvgraph.detector.canonical import (
     frame_extent,
     score_tolerance,
 )
-from fvvgraph.detector.distance import frame_distances, prepare_frames
-from fvvgraph.detector.engine.exact import ExactScorer
-from fvvgraph.detector.engine.features import frame_features
-from fvvgraph.detector.temporal import temporal_filter
+from fvvgraph.detector.matching.distance import frame_distances, prepare_frames
+from fvvgraph.detector.matching.engine.exact import ExactScorer
+from fvvgraph.detector.matching.engine.features import frame_features
+from fvvgraph.detector.matching.temporal import temporal_filter
 
 
 def _case(seed: int, fa: int, fb: int, missing: float) -> tuple[np.ndarray, np.ndarray]:
@@ -126,7 +126,7 @@ def test_transforms_are_yaw_align(alignment: str) -> None:
 
 @pytest.mark.parametrize("alignment", ["centroid", "floor"])
 def test_complete_frames_take_a_shortcut_to_the_same_bits(alignment: str) -> None:
-    from fvvgraph.detector.canonical import _transforms_general
+    from fvvgraph.detector.matching.canonical import _transforms_general
 
     a, b = _case(2, 20, 25, 0.0)
     rng = np.random.default_rng(2)

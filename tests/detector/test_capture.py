@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.calibration import read_calibration, write_calibration_toml
-from fvvgraph.detector.capture import open_capture
-from fvvgraph.detector.keypoints import MultiViewKeypoints, write_multiview
 from fvvgraph.errors import InputError
+from fvvgraph.io.calibration import read_calibration, write_calibration_toml
+from fvvgraph.io.capture import open_capture
+from fvvgraph.io.keypoints import MultiViewKeypoints, write_multiview
 from fvvgraph.skeleton import BODY_25B, COCO_17
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pose2sim"
@@ -59,7 +59,7 @@ def test_several_takes_and_labels(tmp_path: Path, cameras, rng: np.random.Genera
     }
     root = _studio(tmp_path / "studio", cameras, takes, multi=True)
     (root / "labels.toml").write_text('[clips]\nwalk_02 = ["walk", "loop"]\n')
-    with caplog.at_level(logging.WARNING, logger="fvvgraph.detector.capture"):
+    with caplog.at_level(logging.WARNING, logger="fvvgraph.io.capture"):
         capture = open_capture(root)
     assert capture.take_names == ["start_01", "walk_02"]
     assert list(capture.takes["walk_02"]) == ["cam_01", "cam_02", "cam_04"]
@@ -138,7 +138,7 @@ def test_unknown_capture_key_is_a_warning(tmp_path: Path, cameras, rng: np.rando
     root = _studio(tmp_path / "t", cameras, {"t": _views(rng, ("cam1", "cam2"), "t")},
                    multi=False)
     (root / "capture.toml").write_text("fsp = 25\n")
-    with caplog.at_level(logging.WARNING, logger="fvvgraph.detector.capture"):
+    with caplog.at_level(logging.WARNING, logger="fvvgraph.io.capture"):
         capture = open_capture(root)
     assert capture.fps == 30.0
     assert "ignoring unknown key(s) ['fsp']" in caplog.text

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fvvgraph.detector.decision import (
+from fvvgraph.detector.matching.decision import (
     border_minima,
     minimum_tests,
     round_scores,

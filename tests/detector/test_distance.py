@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.align import apply_yaw
-from fvvgraph.detector.distance import frame_distances, per_joint_mm
+from fvvgraph.detector.matching.align import apply_yaw
+from fvvgraph.detector.matching.distance import frame_distances, per_joint_mm
 from fvvgraph.detector.presets import get_preset
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
@@ -184,7 +184,7 @@ def test_per_joint_mm() -> None:
 @pytest.mark.network
 def test_real_walking_take(mocap_takes: list[Path]) -> None:
     """A real BVH take: agrees with the reference; walking repeats, so frames find close matches."""
-    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.io.mocap import read_bvh
 
     clip = read_bvh(mocap_takes[0])
     part = clip.positions[::4]  # every 4th frame of 7184: 1796 frames at 7.5 fps
@@ -208,7 +208,7 @@ def test_lazy_detector_exports() -> None:
     import fvvgraph.detector as detector
     from fvvgraph.detector import frame_distances as lazy_distances
     from fvvgraph.detector import temporal_filter as lazy_filter
-    from fvvgraph.detector.temporal import temporal_filter
+    from fvvgraph.detector.matching.temporal import temporal_filter
 
     assert lazy_distances is frame_distances and lazy_filter is temporal_filter
     assert set(detector.__all__) <= set(dir(detector))

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fvvgraph.detector.evaluate import EvaluationConfig, mean_auc, pair_aucs
 from fvvgraph.errors import InputError
+from fvvgraph.evaluation.run import EvaluationConfig, mean_auc, pair_aucs
 
 
 def test_mean_auc_self_and_all_pairs_skip_blanks():

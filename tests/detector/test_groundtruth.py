@@ -8,8 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.align import apply_yaw, yaw_align
-from fvvgraph.detector.groundtruth import (
+from fvvgraph.detector.matching.align import apply_yaw, yaw_align
+from fvvgraph.errors import InputError
+from fvvgraph.evaluation.groundtruth import (
     SIMILAR_BELOW,
     binary_classification,
     ground_truth_distances,
@@ -17,7 +18,6 @@ from fvvgraph.detector.groundtruth import (
     normalise,
     vertex_velocities,
 )
-from fvvgraph.errors import InputError
 
 
 def _wobbly(rng: np.random.Generator, frames: int = 6, vertices: int = 40) -> np.ndarray:
@@ -28,7 +28,8 @@ def _wobbly(rng: np.random.Generator, frames: int = 6, vertices: int = 40) -> np
 
 
 def _direct(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The definition, one pair at a time, with the skeleton aligner of fvvgraph.detector.align."""
+    """The definition, one pair at a time, with the skeleton aligner of
+    fvvgraph.detector.matching.align."""
     va, vb = vertex_velocities(a), vertex_velocities(b)
     out = np.empty((len(a), len(b)))
     for i in range(len(a)):

@@ -13,15 +13,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from fvvgraph.detector.calibration import read_calibration
-from fvvgraph.detector.keypoints import (
+from fvvgraph.errors import InputError
+from fvvgraph.io.calibration import read_calibration
+from fvvgraph.io.keypoints import (
     MultiViewKeypoints,
     read_openpose_camera,
     read_openpose_views,
     write_multiview,
     write_openpose_camera,
 )
-from fvvgraph.errors import InputError
 from fvvgraph.skeleton import BODY_25, BODY_25B, COCO_17, HALPE_26
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pose2sim"
@@ -125,14 +125,14 @@ def test_write_multiview_reads_back(tmp_path: Path, rng: np.random.Generator) ->
                          ids=["17-COCO", "25-BODY_25", "26-HALPE"])
 def test_layout_guessed_from_count(tmp_path: Path, J: int, expected, caplog) -> None:
     _write(tmp_path / "c" / "c.0000.json", [_person(J, (100, 100), 50)])
-    with caplog.at_level(logging.INFO, logger="fvvgraph.detector.keypoints"):
+    with caplog.at_level(logging.INFO, logger="fvvgraph.io.keypoints"):
         views = read_openpose_views({"c": tmp_path / "c"})
     assert views.layout is expected
     assert ("assuming layout BODY_25" in caplog.text) == (J == 25)
 
 
 def test_body25b_data_without_layout_warns(caplog) -> None:
-    with caplog.at_level(logging.WARNING, logger="fvvgraph.detector.keypoints"):
+    with caplog.at_level(logging.WARNING, logger="fvvgraph.io.keypoints"):
         views = read_openpose_views({"cam1": DATA / "cam1_json", "cam3": DATA / "cam3_json"})
     assert views.layout is BODY_25
     assert "look like BODY_25B" in caplog.text

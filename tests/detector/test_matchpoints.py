@@ -15,10 +15,10 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.align import apply_yaw
-from fvvgraph.detector.decision import SCORE_DECIMALS
-from fvvgraph.detector.distance import frame_distances
-from fvvgraph.detector.matchpoints import (
+from fvvgraph.detector.matching.align import apply_yaw
+from fvvgraph.detector.matching.decision import SCORE_DECIMALS
+from fvvgraph.detector.matching.distance import frame_distances
+from fvvgraph.detector.matching.matchpoints import (
     MatchSet,
     Threshold,
     candidate_mask,
@@ -362,7 +362,7 @@ def test_presets_are_complete() -> None:
 
 def test_clips_cut_from_one_take_do_not_match_their_own_continuity(rng) -> None:
     """Neighbours in a take meet at their shared boundary: that is the recording, not a match."""
-    from fvvgraph.detector.matchpoints import take_offset
+    from fvvgraph.detector.matching.matchpoints import take_offset
 
     steps = np.cumsum(rng.normal(scale=0.05, size=(60, 25, 3)), axis=0)
     from fvvgraph.skeleton import BODY_25

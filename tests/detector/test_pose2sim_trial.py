@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvvgraph.detector.capture import open_capture
-from fvvgraph.detector.keypoints import MultiViewKeypoints
-from fvvgraph.detector.trc import read_trc
-from fvvgraph.detector.triangulate import triangulate_keypoints
-from fvvgraph.detector.world import to_fvvgraph, world_transform
+from fvvgraph.detector.triangulation.triangulate import triangulate_keypoints
+from fvvgraph.detector.triangulation.world import to_fvvgraph, world_transform
+from fvvgraph.io.capture import open_capture
+from fvvgraph.io.keypoints import MultiViewKeypoints
+from fvvgraph.io.trc import read_trc
 from fvvgraph.skeleton import BODY_25B
 
 _TRC_NAMES = {"Neck": "UpperNeck", "Head": "HeadTop"}

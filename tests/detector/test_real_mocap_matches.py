@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from fvvgraph.demo.mocap import select_clips
-from fvvgraph.detector.matchpoints import find_match_points
-from fvvgraph.detector.mocap import read_bvh
+from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.detector.segment import segment_take
+from fvvgraph.io.mocap import read_bvh
 
 #: The best walk↔walk match must score at most this fraction of the best stand↔walk one. A walk
 #: repeats its poses every gait cycle (~1 s), so some pair of walking frames agrees to within a

@@ -8,12 +8,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from fvvgraph.detector.cameras import Camera, CameraSet
-from fvvgraph.detector.keypoints import MultiViewKeypoints
-from fvvgraph.detector.robust import REASONS, RobustTriangulation, triangulate_robust
-from fvvgraph.detector.robust_gate import GATE_SIGMAS, noise_gate
-from fvvgraph.detector.triangulate import triangulate_keypoints, triangulate_points
+from fvvgraph.cameras import Camera, CameraSet
+from fvvgraph.detector.triangulation.robust.gate import GATE_SIGMAS, noise_gate
+from fvvgraph.detector.triangulation.robust.solve import (
+    REASONS,
+    RobustTriangulation,
+    triangulate_robust,
+)
+from fvvgraph.detector.triangulation.triangulate import triangulate_keypoints, triangulate_points
 from fvvgraph.errors import InputError
+from fvvgraph.io.keypoints import MultiViewKeypoints
 from fvvgraph.skeleton import BODY_25
 from tests.detector._rigs import look_at_camera, observe, performer, ring_rig
 
@@ -138,7 +142,7 @@ def test_noise_gate_stays_in_bounds_and_scales_with_the_errors(seed, factor, n_c
 
 def test_studio_noise_sweep_robust_at_least_as_good_as_paper(mocap_takes):
     """The evaluation's noise sweep in small: a real walk, skinned, in the 50-camera studio."""
-    from fvvgraph.detector.bvh import read_bvh
+    from fvvgraph.io.bvh import read_bvh
     from fvvgraph.studio.avatar import build_avatar
     from fvvgraph.studio.detections import DetectionNoise, simulate_detections
     from fvvgraph.studio.noise import PAPER_NOISE_PX

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.roc import auc, pair_cells, roc_curve
 from fvvgraph.errors import InputError
+from fvvgraph.evaluation.roc import auc, pair_cells, roc_curve
 
 
 def _direct_auc(scores: np.ndarray, positive: np.ndarray) -> float:

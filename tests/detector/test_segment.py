@@ -105,7 +105,7 @@ def test_a_joint_missing_everywhere_is_refused() -> None:
 
 
 def test_real_takes_hold_every_kind(mocap_takes) -> None:
-    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.io.mocap import read_bvh
 
     for path in mocap_takes:
         take = read_bvh(path)

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.smoothing import fill_gaps, lowpass, nan_runs, smooth_clip
+from fvvgraph.detector.triangulation.smoothing import fill_gaps, lowpass, nan_runs, smooth_clip
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.temporal import temporal_filter
+from fvvgraph.detector.matching.temporal import temporal_filter
 from fvvgraph.errors import InputError
 
 

@@ -12,8 +12,8 @@ from hypothesis.extra.numpy import arrays
 from numpy.testing import assert_allclose, assert_array_equal
 
 from fvvgraph.clip import Clip, save_clip
-from fvvgraph.detector.mocap import read_clip_file, read_trc, write_trc
 from fvvgraph.errors import InputError
+from fvvgraph.io.mocap import read_clip_file, read_trc, write_trc
 from fvvgraph.skeleton import BODY_25, COCO_17, SkeletonLayout
 
 POSE2SIM_MARKERS = (

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,10 +10,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from fvvgraph.detector.cameras import Camera, CameraSet
-from fvvgraph.detector.keypoints import MultiViewKeypoints
-from fvvgraph.detector.triangulate import Triangulation, triangulate_keypoints, triangulate_points
+from fvvgraph.cameras import Camera, CameraSet
+from fvvgraph.detector.triangulation.triangulate import (
+    Triangulation,
+    triangulate_keypoints,
+    triangulate_points,
+)
 from fvvgraph.errors import InputError
+from fvvgraph.io.keypoints import MultiViewKeypoints
 from fvvgraph.skeleton import SkeletonLayout
 
 
@@ -213,15 +216,6 @@ def test_unknown_method_lists_methods(rng: np.random.Generator) -> None:
         triangulate_keypoints(kp, CameraSet(cams), method="dlt")
 
 
-def test_missing_robust_module_is_an_input_error(rng: np.random.Generator,
-                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    cams = _rig(4, rng)
-    kp, _ = _keypoints(rng, cams)
-    monkeypatch.setitem(sys.modules, "fvvgraph.detector.robust", None)
-    with pytest.raises(InputError, match=r"'robust' is not available.*\['paper'\]"):
-        triangulate_keypoints(kp, CameraSet(cams), method="robust")
-
-
 def test_camera_missing_from_calibration_raises(rng: np.random.Generator) -> None:
     cams = _rig(4, rng)
     kp, _ = _keypoints(rng, cams)
@@ -231,7 +225,7 @@ def test_camera_missing_from_calibration_raises(rng: np.random.Generator) -> Non
 
 def test_real_pose2sim_trial_agrees_with_its_reference(pose2sim_demo: Path) -> None:
     """Pose2Sim's balancing trial: our rays land within centimetres of Pose2Sim's own TRC."""
-    from fvvgraph.detector.capture import open_capture
+    from fvvgraph.io.capture import open_capture
 
     capture = open_capture(pose2sim_demo)
     keypoints = capture.read_take(capture.take_names[0], "BODY_25B")

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.cameras import Camera
-from fvvgraph.detector.robust import triangulate_robust
-from fvvgraph.detector.triangulate import triangulate_points
-from fvvgraph.detector.triangulation_report import (
+from fvvgraph.cameras import Camera
+from fvvgraph.detector.triangulation.robust.solve import triangulate_robust
+from fvvgraph.detector.triangulation.summary import (
     SUMMARY_FORMAT,
     reprojection_residuals,
     summarize_triangulation,
     write_summary,
 )
-from fvvgraph.detector.world import world_transform
+from fvvgraph.detector.triangulation.triangulate import triangulate_points
+from fvvgraph.detector.triangulation.world import world_transform
 from fvvgraph.skeleton import BODY_25
 from tests.detector._rigs import observe, performer, ring_rig
 

@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.cameras import Camera
-from fvvgraph.detector.world import UP_CHOICES, estimate_up, to_fvvgraph, world_transform
+from fvvgraph.cameras import Camera
+from fvvgraph.detector.triangulation.world import (
+    UP_CHOICES,
+    estimate_up,
+    to_fvvgraph,
+    world_transform,
+)
 from fvvgraph.errors import InputError
 from tests.detector._rigs import ring_rig
 

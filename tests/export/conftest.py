@@ -25,7 +25,7 @@ LENGTH = {"walk_a": 150, "walk_b": 120}
 
 @pytest.fixture(scope="session")
 def take(mocap_takes: list[Path]) -> Clip:
-    from fvvgraph.detector.bvh import read_bvh
+    from fvvgraph.io.bvh import read_bvh
 
     return read_bvh(mocap_takes[0])
 
@@ -39,8 +39,8 @@ def graph_clips(take: Clip) -> dict[str, Clip]:
 @pytest.fixture(scope="session")
 def triangulated(pose2sim_demo: Path) -> Clip:
     """The balancing trial triangulated (BODY_25B; bone lengths vary, ~10 % joints missing)."""
-    from fvvgraph.detector.capture import open_capture
-    from fvvgraph.detector.triangulate import triangulate_keypoints
+    from fvvgraph.detector.triangulation.triangulate import triangulate_keypoints
+    from fvvgraph.io.capture import open_capture
 
     capture = open_capture(pose2sim_demo)
     keypoints = capture.read_take(capture.take_names[0], layout="BODY_25B")
@@ -50,7 +50,7 @@ def triangulated(pose2sim_demo: Path) -> Clip:
 
 def _edge(clips: dict[str, Clip], u: tuple[str, int, int], v: tuple[str, int, int],
           blend: int) -> dict[str, object]:
-    from fvvgraph.detector.align import yaw_align
+    from fvvgraph.detector.matching.align import yaw_align
 
     src = clips[u[0]].positions[u[2] - 1]
     dst = clips[v[0]].positions[max(v[1] - 1, 0)]

@@ -10,6 +10,7 @@ from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
 from fvvgraph.export.proxy import proxy_mesh
 from fvvgraph.export.rig import make_rig
+from fvvgraph.proxy_body import bone_radius, pose_body, proxy_body
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -28,9 +29,10 @@ def test_one_closed_capsule_per_bone_around_its_bone(take: Clip) -> None:
     assert len(parts) == len(bones)
     assert all(part.is_watertight and part.volume > 0 for part in parts)
     # each capsule is bound to one joint, and all its vertices lie one radius from one of that
-    # joint's bones (its axis), the radius 15 % of the bone within [1.2, 6] cm
+    # joint's bones (its axis), the radius the proxy body gives that bone by its joints' names
     labels = trimesh.graph.connected_component_labels(whole.face_adjacency, len(mesh.faces))
     rest = rig.rest_positions
+    names = [rig.layout.joints[i] for i in rig.order]
     for label in np.unique(labels):
         vertices = np.unique(mesh.faces[labels == label])
         owner = np.unique(mesh.joints[vertices])
@@ -39,7 +41,7 @@ def test_one_closed_capsule_per_bone_around_its_bone(take: Clip) -> None:
         for p, c in bones:
             if p == owner[0]:
                 d = _segment_distance(mesh.vertices[vertices], rest[p], rest[c])
-                expected = np.clip(0.15 * np.linalg.norm(rest[c] - rest[p]), 0.012, 0.06)
+                expected = bone_radius(names[p], names[c])
                 fits.append(np.abs(d - expected).max())
         assert min(fits) < 1e-9
     assert np.allclose(np.linalg.norm(mesh.normals, axis=1), 1.0)
@@ -53,3 +55,18 @@ def test_bad_parameters_are_named(take: Clip, radius: float | None, sections: in
                                   message: str) -> None:
     with pytest.raises(InputError, match=message):
         proxy_mesh(make_rig(take.slice(0, 2)), radius=radius, sections=sections)
+
+
+def test_the_export_body_is_the_preview_body_at_rest(take: Clip) -> None:
+    """What a designer previews is what the engine receives: the player's capsules, posed at
+    the rig's rest, are the exported mesh's vertices."""
+    rig = make_rig(take.slice(0, 10))
+    exported = proxy_mesh(rig)
+    layout = take.layout
+    preview = proxy_body(layout)
+    rest = rig.to_layout(rig.rest_positions)
+    bones = np.asarray(layout.bones)
+    posed, _ = pose_body(preview, rest[bones[:, 0]], rest[bones[:, 1]])
+    assert exported.vertices.shape == posed.shape
+    ordered = lambda v: v[np.lexsort(np.round(v, 9).T)]  # noqa: E731
+    np.testing.assert_allclose(ordered(exported.vertices), ordered(posed), atol=1e-6)

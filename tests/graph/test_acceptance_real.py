@@ -14,9 +14,9 @@ pytestmark = [pytest.mark.network, pytest.mark.slow]
 
 @pytest.fixture(scope="module")
 def designer_graph(mocap_takes: list[Path]):
-    from fvvgraph.detector.engine import find_match_points_fast
-    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.detector.matching.engine import find_match_points_fast
     from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_clip_file
 
     clips = [c for p in mocap_takes[:2] for c in segment_take(read_clip_file(p))]
     matches = find_match_points_fast(clips, "default")
@@ -92,9 +92,9 @@ def test_a_take_split_with_one_clip_turned_and_moved_builds_one_scc(
     with them, so the graph is the same as without the move."""
     import networkx as nx
 
-    from fvvgraph.detector.engine import find_match_points_fast
-    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.detector.matching.engine import find_match_points_fast
     from fvvgraph.graph.roots import RootTransform
+    from fvvgraph.io.mocap import read_clip_file
 
     take = read_clip_file(mocap_takes[0])
     parts = [take.slice(k * 600, (k + 1) * 600, name=f"part_{k}").with_(

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.thinning import thinning_keep
+from fvvgraph.detector.matching.thinning import thinning_keep
 from fvvgraph.graph import build_graph_arrays
 from fvvgraph.graph.cutpoints import merge_cuts
 from fvvgraph.graph.cuts import match_jumps, measure_cuts

@@ -19,9 +19,9 @@ from fvvgraph.graph import (
 
 @pytest.fixture(scope="module")
 def real_graph(mocap_takes: list[Path]):
-    from fvvgraph.detector.matchpoints import find_match_points
-    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.detector.matching.matchpoints import find_match_points
     from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_clip_file
 
     take = read_clip_file(mocap_takes[0]).slice(0, 2400, name="test")  # the first 80 s
     clips = segment_take(take)

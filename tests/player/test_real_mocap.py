@@ -16,7 +16,7 @@ SIZE = (240, 180)
 
 @pytest.fixture(scope="module")
 def walking(mocap_takes: list[Path]) -> Clip:
-    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.io.mocap import read_clip_file
 
     return read_clip_file(mocap_takes[0]).slice(600, 660, name="walking")
 

@@ -8,11 +8,11 @@ from _figures import pose
 
 from fvvgraph.errors import InputError
 from fvvgraph.player.renderer import Renderer
-from fvvgraph.player.scene import Camera, Scene
+from fvvgraph.player.scene import Scene, ViewCamera
 from fvvgraph.skeleton import BODY_25, COCO_17, SkeletonLayout
 
 SIZE = (240, 180)
-CAMERA = Camera(eye=(0.8, 1.3, 3.6), target=(0.0, 1.0, 0.0))
+CAMERA = ViewCamera(eye=(0.8, 1.3, 3.6), target=(0.0, 1.0, 0.0))
 
 
 def _scene(joints: np.ndarray, mode: str = "skeleton", hud: tuple[str, ...] = (),
@@ -72,7 +72,7 @@ def test_proxy_capsules_cover_more_than_the_skeleton(renderer: Renderer) -> None
 
 
 def test_proxy_thigh_is_as_wide_as_its_capsule(renderer: Renderer) -> None:
-    camera = Camera(eye=(0.0, 0.8, 3.0), target=(0.0, 0.8, 0.0))
+    camera = ViewCamera(eye=(0.0, 0.8, 3.0), target=(0.0, 0.8, 0.0))
     joints = np.full((BODY_25.n_joints, 3), np.nan)
     joints[BODY_25.index("LHip")] = (0.0, 1.0, 0.0)
     joints[BODY_25.index("LKnee")] = (0.0, 0.55, 0.0)

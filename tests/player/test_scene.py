@@ -14,8 +14,8 @@ from numpy.testing import assert_allclose
 from fvvgraph.errors import InputError
 from fvvgraph.player.scene import (
     SIDE_COLOURS,
-    Camera,
     Scene,
+    ViewCamera,
     joint_colours,
     joint_side,
     make_scene,
@@ -25,14 +25,14 @@ from fvvgraph.skeleton import BODY_25, SkeletonLayout
 
 
 def test_target_projects_to_the_image_centre() -> None:
-    cam = Camera(eye=(1.0, 2.0, 5.0), target=(0.0, 1.0, 0.0))
+    cam = ViewCamera(eye=(1.0, 2.0, 5.0), target=(0.0, 1.0, 0.0))
     uv = cam.project(np.array([0.0, 1.0, 0.0]), (200, 100))
     assert_allclose(uv, [99.5, 49.5], atol=1e-9)
 
 
 def test_projection_axes_follow_the_conventions() -> None:
     """Seen from +Z, +X is to the right and +Y up (pixel y grows downwards)."""
-    cam = Camera(eye=(0.0, 1.0, 4.0), target=(0.0, 1.0, 0.0))
+    cam = ViewCamera(eye=(0.0, 1.0, 4.0), target=(0.0, 1.0, 0.0))
     centre, right, up = cam.project(np.array([[0, 1, 0], [0.5, 1, 0], [0, 1.5, 0]]), (100, 100))
     assert right[0] > centre[0] and right[1] == pytest.approx(centre[1])
     assert up[1] < centre[1] and up[0] == pytest.approx(centre[0])
@@ -55,7 +55,7 @@ def test_view_matrix_is_rigid_and_puts_the_eye_at_the_origin(azimuth: float, ele
 
 
 def test_camera_looking_straight_down_still_has_an_up() -> None:
-    view = Camera(eye=(0.0, 5.0, 0.0), target=(0.0, 0.0, 0.0)).view_matrix()
+    view = ViewCamera(eye=(0.0, 5.0, 0.0), target=(0.0, 0.0, 0.0)).view_matrix()
     assert np.isfinite(view).all()
 
 
@@ -67,7 +67,7 @@ def test_camera_looking_straight_down_still_has_an_up() -> None:
 ], ids=["same-point", "fov", "near-far", "nan"])
 def test_bad_cameras_are_refused(kwargs: dict, match: str) -> None:
     with pytest.raises(InputError, match=match):
-        Camera(**kwargs)
+        ViewCamera(**kwargs)
 
 
 def test_scene_checks_its_pose_and_mode() -> None:

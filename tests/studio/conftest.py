@@ -7,7 +7,7 @@ import pytest
 
 @pytest.fixture(scope="session")
 def take(mocap_takes):
-    from fvvgraph.detector.bvh import read_bvh
+    from fvvgraph.io.bvh import read_bvh
 
     return read_bvh(mocap_takes[0])
 

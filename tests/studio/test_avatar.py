@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fvvgraph.detector.align import apply_yaw
+from fvvgraph.detector.matching.align import apply_yaw
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import BODY_25, SkeletonLayout
 from fvvgraph.studio.avatar import PERFORMER_HEIGHT, build_avatar

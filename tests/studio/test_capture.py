@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from fvvgraph.detector.capture import open_capture
 from fvvgraph.errors import InputError
+from fvvgraph.io.capture import open_capture
 from fvvgraph.studio.capture import write_capture
 from fvvgraph.studio.detections import simulate_detections
 from fvvgraph.studio.rig import cylinder_rig

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fvvgraph.detector.cameras import Camera
+from fvvgraph.cameras import Camera
 from fvvgraph.skeleton import BODY_25
 from fvvgraph.studio._raycast import first_hit
 from fvvgraph.studio.rig import look_at

@@ -1,14 +1,7 @@
-"""A match-point engine for whole capture days: the direct path's results, tiled and pruned.
+"""The match-point engine's former address: it lives in :mod:`fvvgraph.detector.matching.engine`.
 
-:func:`find_match_points_fast` returns what :func:`fvvgraph.detector.matchpoints.find_match_points`
-returns, without computing or storing any pair's full matrix: a compiled kernel (numba, both
-cores) scores independent tiles, exact block lower bounds skip tiles that cannot matter, a
-quantile threshold comes from two exactly computed order statistics, and every decision closer
-than the kernel's rounding tolerance is settled with bit-identical scores. :class:`MatchLibrary`
-keeps per-frame features and match points on disk, so that adding a take on set computes only
-its new rows and columns; :func:`dask_runner` runs the same tiles on a Dask cluster.
-
-Names are imported lazily (``import fvvgraph`` stays light).
+Kept so that ``from fvvgraph.detector.engine import find_match_points_fast`` (and every other
+public name the engine had here) goes on working; new code imports from the new address.
 """
 
 from __future__ import annotations
@@ -16,17 +9,17 @@ from __future__ import annotations
 from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
-    "EngineResult": "search",
-    "EngineStats": "search",
-    "KERNELS": "search",
-    "find_match_points_fast": "search",
-    "run_engine": "search",
-    "FrameFeatures": "features",
-    "frame_features": "features",
-    "ExactScorer": "exact",
-    "block_lower_bound": "bounds",
-    "MatchLibrary": "library",
-    "dask_runner": "distributed",
+    "EngineResult": "fvvgraph.detector.matching.engine.search",
+    "EngineStats": "fvvgraph.detector.matching.engine.search",
+    "KERNELS": "fvvgraph.detector.matching.engine.search",
+    "find_match_points_fast": "fvvgraph.detector.matching.engine.search",
+    "run_engine": "fvvgraph.detector.matching.engine.search",
+    "FrameFeatures": "fvvgraph.detector.matching.engine.features",
+    "frame_features": "fvvgraph.detector.matching.engine.features",
+    "ExactScorer": "fvvgraph.detector.matching.engine.exact",
+    "block_lower_bound": "fvvgraph.detector.matching.engine.bounds",
+    "MatchLibrary": "fvvgraph.detector.matching.engine.library",
+    "dask_runner": "fvvgraph.detector.matching.engine.distributed",
 }
 
 __all__ = sorted(_LAZY)

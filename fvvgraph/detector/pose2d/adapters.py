@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from fvvgraph.detector.pose2d.layouts import LayoutMapping
     from fvvgraph.detector.pose2d.session import ModelSession, TensorInfo
 
-__all__ = ["ADAPTERS", "Detection", "PoseAdapter", "detect_adapter", "make_adapter"]
+__all__ = ["ADAPTERS", "AdapterBase", "Detection", "PoseAdapter"]
 
 #: Adapter names accepted by :func:`make_adapter` (besides ``'auto'``).
 ADAPTERS: tuple[str, ...] = ("paf", "blazepose")
@@ -155,45 +155,3 @@ def image_input(session: ModelSession, channels: int = 3, *,
         raise input_error(session.path, "the image size is symbolic: give the size to run at",
                           field=f"input '{info.name}'")
     return info, layout, int(size[1]), int(size[0])
-
-
-def detect_adapter(session: ModelSession, input_size: tuple[int, int] | None = None) -> str:
-    """The adapter name fitting a model's inputs and outputs (``input_size``: see make_adapter).
-
-    Raises
-    ------
-    InputError
-        No adapter fits; the message names the model and lists its inputs and outputs.
-    """
-    from fvvgraph.detector.pose2d.blazepose import BlazePoseAdapter
-    from fvvgraph.detector.pose2d.paf import PafAdapter
-
-    for cls in (PafAdapter, BlazePoseAdapter):
-        if cls.matches(session, input_size):
-            return cls.name
-    raise input_error(
-        session.path,
-        f"no adapter fits this model ({session.describe()}); expected heatmaps + part-affinity "
-        "fields (19 + 38 channels, COCO-18) or BlazePose landmarks (195 values) + presence",
-    )
-
-
-def make_adapter(session: ModelSession, adapter: str = "auto", *,
-                 input_size: tuple[int, int] | None = None) -> PoseAdapter:
-    """Wrap ``session`` in the adapter called ``adapter``, one of ``{'auto', 'paf', 'blazepose'}``.
-
-    ``'auto'`` detects it from the model's inputs and outputs. A named adapter whose model does not
-    fit raises :class:`InputError` naming the model and the tensor that does not fit.
-    ``input_size`` ``(width, height)`` is the size to run a model with symbolic image axes at.
-    """
-    from fvvgraph.detector.pose2d.blazepose import BlazePoseAdapter
-    from fvvgraph.detector.pose2d.paf import PafAdapter
-
-    name = adapter.strip().lower()
-    if name == "auto":
-        name = detect_adapter(session, input_size)
-    if name == "paf":
-        return PafAdapter(session, input_size=input_size)
-    if name == "blazepose":
-        return BlazePoseAdapter(session, input_size=input_size)
-    raise InputError(f"unknown adapter {adapter!r}; expected one of {['auto', *ADAPTERS]}")

@@ -30,7 +30,6 @@ from typing import Any
 import numpy as np
 
 from fvvgraph._io import atomic_write_bytes, atomic_write_text, sha256_file, write_json
-from fvvgraph.detector.keypoints import write_openpose_camera
 from fvvgraph.detector.pose2d.derive import DERIVE_RECIPE
 from fvvgraph.detector.pose2d.run import (
     CameraKeypoints,
@@ -41,6 +40,7 @@ from fvvgraph.detector.pose2d.run import (
 )
 from fvvgraph.detector.pose2d.sources import FrameSource, discover_sources
 from fvvgraph.errors import input_error
+from fvvgraph.io.keypoints import write_openpose_camera
 from fvvgraph.skeleton import BODY_25
 
 __all__ = [

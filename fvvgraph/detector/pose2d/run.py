@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph.detector.pose2d.adapters import Detection, PoseAdapter, make_adapter
+from fvvgraph.detector.pose2d.adapters import Detection, PoseAdapter
+from fvvgraph.detector.pose2d.choose import make_adapter
 from fvvgraph.detector.pose2d.crops import Crop
 from fvvgraph.detector.pose2d.derive import PRECISIONS, derive_model
 from fvvgraph.detector.pose2d.session import open_session

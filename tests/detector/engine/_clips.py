@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.matchfile import MatchSet
+from fvvgraph.io.matchfile import MatchSet
 from fvvgraph.skeleton import SkeletonLayout
 
 LAYOUT = SkeletonLayout("test6", tuple(f"j{k}" for k in range(6)), (-1, 0, 1, 2, 0, 4))

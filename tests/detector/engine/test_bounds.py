@@ -6,9 +6,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fvvgraph.detector.distance import frame_distances
-from fvvgraph.detector.engine.bounds import block_lower_bound
-from fvvgraph.detector.engine.features import frame_features
+from fvvgraph.detector.matching.distance import frame_distances
+from fvvgraph.detector.matching.engine.bounds import block_lower_bound
+from fvvgraph.detector.matching.engine.features import frame_features
 
 
 @settings(max_examples=60, deadline=None)

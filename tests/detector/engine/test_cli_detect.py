@@ -10,7 +10,7 @@ import pytest
 
 from fvvgraph.cli import main
 from fvvgraph.clip import save_clip
-from fvvgraph.detector.matchpoints import read_matches
+from fvvgraph.detector.matching.matchpoints import read_matches
 
 from ._clips import walk
 

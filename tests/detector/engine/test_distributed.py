@@ -7,8 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from fvvgraph.detector.engine.search import find_match_points_fast
-from fvvgraph.detector.matchpoints import find_match_points
+from fvvgraph.detector.matching.engine.search import find_match_points_fast
+from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.errors import InputError
 
 from ._clips import assert_same_matchset, walk

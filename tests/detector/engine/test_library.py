@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvvgraph.detector.engine import library
-from fvvgraph.detector.engine.library import MatchLibrary
-from fvvgraph.detector.matchpoints import find_match_points
+from fvvgraph.detector.matching.engine import library
+from fvvgraph.detector.matching.engine.library import MatchLibrary
+from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.errors import FormatVersionError, InputError
 from fvvgraph.skeleton import SkeletonLayout
 

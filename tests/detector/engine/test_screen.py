@@ -8,11 +8,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fvvgraph.detector.distance import frame_distances
-from fvvgraph.detector.engine.features import frame_features
-from fvvgraph.detector.engine.screen import screen_kernels, screen_tolerance
-from fvvgraph.detector.engine.tiles import PairJob, Settings, Tile, TileResult, process_tile
-from fvvgraph.detector.temporal import temporal_filter
+from fvvgraph.detector.matching.distance import frame_distances
+from fvvgraph.detector.matching.engine.features import frame_features
+from fvvgraph.detector.matching.engine.screen import screen_kernels, screen_tolerance
+from fvvgraph.detector.matching.engine.tiles import (
+    PairJob,
+    Settings,
+    Tile,
+    TileResult,
+    process_tile,
+)
+from fvvgraph.detector.matching.temporal import temporal_filter
 
 from ._clips import walk
 
@@ -21,7 +27,7 @@ pytest.importorskip("numba")
 
 @pytest.fixture(scope="module")
 def real_takes(mocap_takes):  # type: ignore[no-untyped-def]
-    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.io.mocap import read_bvh
 
     return [read_bvh(path) for path in mocap_takes]
 

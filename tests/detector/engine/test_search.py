@@ -10,9 +10,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.engine import search, tiles
-from fvvgraph.detector.engine.search import find_match_points_fast, run_engine
-from fvvgraph.detector.matchpoints import find_match_points
+from fvvgraph.detector.matching.engine import search, tiles
+from fvvgraph.detector.matching.engine.search import find_match_points_fast, run_engine
+from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.detector.presets import get_preset
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
@@ -147,8 +147,8 @@ def test_identical_on_the_demo_clips_of_the_real_takes(mocap_takes: list[object]
                                                        preset: str) -> None:
     """All pairs of the demo's clips (segmented real takes, 4 per label and take)."""
     from fvvgraph.demo.mocap import select_clips
-    from fvvgraph.detector.mocap import read_bvh
     from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_bvh
 
     segmented = [c for path in mocap_takes for c in segment_take(read_bvh(path))]  # type: ignore[arg-type]
     clips = select_clips(segmented, 4)
@@ -164,8 +164,8 @@ def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     """A turned and moved copy scores ~1e-15 along its diagonal: near-tied neighbours by the
     hundred, each settled canonically (the library benchmark's situation)."""
-    from fvvgraph.detector import decision
-    from fvvgraph.detector.mocap import read_bvh
+    from fvvgraph.detector.matching import decision
+    from fvvgraph.io.mocap import read_bvh
 
     # Two separate takes (not one timeline), as the benchmark's copies of whole takes are.
     take = read_bvh(mocap_takes[0]).slice(0, 400, name="take").with_(  # type: ignore[arg-type]

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fvvgraph.detector.engine.threshold import (
+from fvvgraph.detector.matching.engine.threshold import (
     band_order_statistic,
     quantile_from_order_statistics,
     quantile_interval,

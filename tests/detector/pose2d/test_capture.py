@@ -46,7 +46,7 @@ def test_write_capture_layout(tmp_path: Path, videos: list[Path], pose2sim_demo:
 
 
 def test_estimate_capture_reads_back(tmp_path: Path, videos: list[Path]) -> None:
-    from fvvgraph.detector.keypoints import read_openpose_camera
+    from fvvgraph.io.keypoints import read_openpose_camera
 
     out = estimate_capture(videos[:2], tmp_path / "cap", max_frames=2)
     pts, conf, numbers = read_openpose_camera(out / "keypoints" / "cam02", "BODY_25")

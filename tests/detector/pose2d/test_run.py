@@ -26,8 +26,8 @@ MODELS = ("tfpose_mobilenet_thin", "pose_landmark_lite")
 @pytest.fixture(scope="module")
 def shipped(pose2sim_demo: Path):  # type: ignore[no-untyped-def]
     """The shipped BODY_25B keypoints of the performer (``read_openpose_views``) and cameras."""
-    from fvvgraph.detector.calibration import read_calibration
-    from fvvgraph.detector.keypoints import read_openpose_views
+    from fvvgraph.io.calibration import read_calibration
+    from fvvgraph.io.keypoints import read_openpose_views
 
     cameras = read_calibration(pose2sim_demo / "calibration" / "Calib_qualisys.toml")
     folders = {f"cam0{c}": pose2sim_demo / "pose" / f"cam{c}_json" for c in range(1, 5)}
@@ -60,7 +60,7 @@ def test_close_to_the_shipped_openpose(model: str, estimates, shipped) -> None: 
 @pytest.mark.parametrize("model", MODELS, ids=["paf", "blazepose"])
 def test_triangulating_our_keypoints_lands_near_the_shipped(model: str, estimates,  # type: ignore[no-untyped-def]
                                                              shipped) -> None:
-    from fvvgraph.detector.triangulate import triangulate_points
+    from fvvgraph.detector.triangulation.triangulate import triangulate_points
 
     views, cameras = shipped
     order = cameras.ordered(list(views.camera_names))

@@ -1,0 +1,357 @@
+"""The single-precision screen's numba kernels, defined at module level so that numba's disk
+cache serves them to every new process.
+
+Imported only through :func:`fvvgraph.detector.matching.engine.screen.screen_kernels`; the module
+docstring of :mod:`fvvgraph.detector.matching.engine.screen` says what they compute and why.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from fvvgraph.detector.matching.engine._numba_kernels import cell_complete
+from fvvgraph.detector.matching.engine.screen_layout import PRUNED
+from fvvgraph.detector.matching.engine.screen_layout import SCREEN_CHUNK as _CHUNK
+
+# No approximate functions ('afn'): square roots stay correctly rounded, as the error budget
+# assumes; contraction and reassociation are inside it.
+_fast = numba.njit(nogil=True, cache=True, boundscheck=False,
+                   fastmath={"contract", "reassoc", "nsz", "arcp"})
+_jit = numba.njit(nogil=True, cache=True, boundscheck=False)
+
+
+@_fast
+def bound32(ra32, ya32, r0, r1, rb32, yb32, c0, c1, out):  # pragma: no cover
+    # Yaw-invariant lower bounds of the static scores of rows [r0, r1) x columns [c0, c1):
+    # sum_j max(|dr|, |dy|, (|dr| + |dy|) / sqrt 2) <= sum_j hypot(dr, dy) <= score, with
+    # r a joint's distance from the frame's vertical centroid axis and y its height (see
+    # bounds.py). No square root: a third of the cost of a score.
+    n_joints = ra32.shape[0]
+    nc = c1 - c0
+    rb = np.ascontiguousarray(rb32[:, c0:c1])
+    yb = np.ascontiguousarray(yb32[:, c0:c1])
+    acc = np.empty(nc, np.float32)
+    half = np.float32(0.70710677)  # rounds below 1/sqrt 2: the bound stays a bound
+    for i in range(r0, r1):
+        acc[:] = 0.0
+        for k in range(n_joints):
+            rak = ra32[k, i]
+            yak = ya32[k, i]
+            rbk = rb[k]
+            ybk = yb[k]
+            for j in range(nc):
+                dr = abs(rak - rbk[j])
+                dy = abs(yak - ybk[j])
+                acc[j] += max(max(dr, dy), (dr + dy) * half)
+        out[i - r0, :] = acc
+
+@_jit
+def needed(ring_lb, cutoff, r0, c0, ro, co, window, need):  # pragma: no cover
+    # Marks in need (rows of the static block from matrix frame r0, columns in chunks of
+    # _CHUNK from matrix frame c0) the chunks holding a window tap of a ring cell (matrix
+    # cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not exceed cutoff, and
+    # sets the others to PRUNED in ring_lb; returns how many were kept. Ring cells outside
+    # the matrix hold inf and are never kept. (Without local minima the block holds no
+    # taps of the ring's border, which is then unused.)
+    nr, n_chunks = need.shape
+    n_rows, n_cols = ring_lb.shape
+    before = np.zeros(n_cols + 1, np.int64)  # kept cells before each ring column
+    kept = 0
+    for a in range(n_rows):
+        row = ring_lb[a]
+        for b in range(n_cols):
+            v = row[b]
+            keep = v <= cutoff
+            if not keep and v != np.inf:
+                row[b] = PRUNED
+            before[b + 1] = before[b] + keep
+        if before[n_cols] == 0:
+            continue
+        kept += before[n_cols]
+        for s in range(-window, window + 1):
+            bi = a + ro + s - r0
+            if bi < 0 or bi >= nr:
+                continue
+            shift = co + s - c0  # ring column b is block column b + shift
+            for ch in range(n_chunks):
+                lo = min(max(ch * _CHUNK - shift, 0), n_cols)
+                hi = min(max((ch + 1) * _CHUNK - shift, 0), n_cols)
+                if before[hi] > before[lo]:
+                    need[bi, ch] = True
+    return kept
+
+@_fast
+def chunked(cb, cb32, nb):  # pragma: no cover
+    # A clip's frames laid out by chunks of _CHUNK: (chunks, J, _CHUNK) for x and z in
+    # double, x, y, z in single, and (chunks, _CHUNK) radius norms; zero padded (a padded
+    # column scores finite garbage that is never stored).
+    n_joints, nc = cb.shape[1], cb.shape[2]
+    n_chunks = (nc + _CHUNK - 1) // _CHUNK
+    x64 = np.zeros((n_chunks, n_joints, _CHUNK))
+    z64 = np.zeros((n_chunks, n_joints, _CHUNK))
+    x32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
+    y32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
+    z32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
+    norm = np.zeros((n_chunks, _CHUNK))
+    for j in range(nc):
+        ch = j // _CHUNK
+        m = j % _CHUNK
+        norm[ch, m] = nb[j]
+        for k in range(n_joints):
+            x64[ch, k, m] = cb[0, k, j]
+            z64[ch, k, m] = cb[2, k, j]
+            x32[ch, k, m] = cb32[0, k, j]
+            y32[ch, k, m] = cb32[1, k, j]
+            z32[ch, k, m] = cb32[2, k, j]
+    return x64, z64, x32, y32, z32, norm
+
+@_fast
+def block32(ca, ca32, na, r0, r1, cols, ch0, nc, need, out, degen):  # pragma: no cover
+    # Static scores of rows [r0, r1) x columns [ch0 * _CHUNK, ch0 * _CHUNK + nc) of the
+    # clip laid out by chunked() (cols) into out (float32), for the chunks
+    # need[i - r0, chunk - ch0] marks (others stay unwritten); returns how many cells are
+    # degenerate:
+    # degen marks cells whose yaw may be ill-conditioned: hypot(A, B) <= 1e-4 |r_a| |r_b|
+    # (na and the norms: the frames' radius norms), which holds wherever the double
+    # kernel's test hypot(A, B) <= 1e-4 sum r_a r_b does (Cauchy-Schwarz), and costs no
+    # sum per pair. A chunk's loops have a fixed length: they vectorise without remainder.
+    x64, z64, x32, y32, z32, norm = cols
+    n_joints = ca.shape[1]
+    n_chunks = need.shape[1]
+    n_degen = 0
+    big_a = np.empty(_CHUNK)
+    big_b = np.empty(_CHUNK)
+    cs = np.empty(_CHUNK, np.float32)
+    sn = np.empty(_CHUNK, np.float32)
+    acc = np.empty(_CHUNK, np.float32)
+    one = np.float32(1.0)
+    tiny = np.float32(1e-30)
+    for i in range(r0, r1):
+        nai = na[i]
+        for c in range(n_chunks):
+            if not need[i - r0, c]:
+                continue
+            ch = ch0 + c
+            big_a[:] = 0.0
+            big_b[:] = 0.0
+            bx = x64[ch]
+            bz = z64[ch]
+            for k in range(n_joints):
+                ax = ca[0, k, i]
+                az = ca[2, k, i]
+                for j in range(_CHUNK):
+                    big_a[j] += ax * bx[k, j] + az * bz[k, j]
+                    big_b[j] += ax * bz[k, j] - az * bx[k, j]
+            nbv = norm[ch]
+            for j in range(_CHUNK):
+                a32 = np.float32(big_a[j])
+                b32 = np.float32(big_b[j])
+                # Branch-free: A = B = 0 is degenerate (recomputed) unless every radius is
+                # 0, and then the yaw changes nothing.
+                inv = one / np.sqrt(max(a32 * a32 + b32 * b32, tiny))
+                cs[j] = a32 * inv
+                sn[j] = b32 * inv
+                acc[j] = 0.0
+            px = x32[ch]
+            py = y32[ch]
+            pz = z32[ch]
+            for k in range(n_joints):
+                ax = ca32[0, k, i]
+                ay = ca32[1, k, i]
+                az = ca32[2, k, i]
+                for j in range(_CHUNK):
+                    dx = ax - (cs[j] * px[k, j] + sn[j] * pz[k, j])
+                    dz = az - (cs[j] * pz[k, j] - sn[j] * px[k, j])
+                    dy = ay - py[k, j]
+                    acc[j] += np.sqrt(dx * dx + dy * dy + dz * dz)
+            base = c * _CHUNK
+            width = min(_CHUNK, nc - base)
+            row = out[i - r0]
+            drow = degen[i - r0]
+            for j in range(width):
+                row[base + j] = acc[j]
+                r2 = big_a[j] * big_a[j] + big_b[j] * big_b[j]
+                gg = nai * nbv[j]
+                bad = gg > 0.0 and r2 <= 1e-8 * gg * gg
+                drow[base + j] = bad
+                n_degen += bad
+    return n_degen
+
+@_fast
+def window32(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co):  # pragma: no cover
+    # Filtered scores of matrix cells [gi0, gi1) x [gj0, gj1) into ring[gi - ro, gj - co]
+    # from a block without NaN that starts at matrix frame (r0, c0) and holds every window
+    # tap inside the matrix. Rows are summed tap by tap over contiguous column runs.
+    nr, nc = static.shape
+    width = gj1 - gj0
+    total = np.empty(width, np.float32)
+    for gi in range(gi0, gi1):
+        total[:] = 0.0
+        s_lo = max(-window, r0 - gi)
+        s_hi = min(window, r0 + nr - 1 - gi)
+        for s in range(s_lo, s_hi + 1):
+            lo = max(gj0, c0 - s)
+            hi = min(gj1, c0 + nc - s)
+            # Views, so that the loops index from 0: numba then knows no index is negative
+            # (no wrap-around test) and the loop vectorises.
+            src = static[gi - r0 + s, lo - c0 + s:hi - c0 + s]
+            acc = total[lo - gj0:hi - gj0]
+            for k in range(hi - lo):
+                acc[k] += src[k]
+        dest = ring[gi - ro, gj0 - co:gj1 - co]
+        for k in range(width):
+            # Taps s in [s_lo, s_hi] whose column gj + s lies in the block.
+            gj = gj0 + k
+            count = min(s_hi, c0 + nc - 1 - gj) - max(s_lo, c0 - gj) + 1
+            if dest[k] != PRUNED:  # cells the bound ruled out keep their mark
+                dest[k] = total[k] / np.float32(count) if count > 0 else np.inf
+
+@_jit
+def candidate_runs(i, j0, j1, same, has_offset, offset, self_exclusion,
+                   runs):  # pragma: no cover
+    # The candidate columns of row i within [j0, j1) as up to two runs [lo, hi) in runs
+    # (a clip against itself: j - i > self_exclusion; two clips of one take:
+    # |i - (j + offset)| > self_exclusion); returns how many.
+    if same:
+        lo = max(j0, i + self_exclusion + 1)
+        runs[0, 0], runs[0, 1] = lo, max(lo, j1)
+        return 1
+    if has_offset:
+        # Excluded: i - offset - self_exclusion <= j <= i - offset + self_exclusion.
+        cut_lo, cut_hi = i - offset - self_exclusion, i - offset + self_exclusion + 1
+        runs[0, 0], runs[0, 1] = j0, max(j0, min(j1, cut_lo))
+        runs[1, 0], runs[1, 1] = min(j1, max(j0, cut_hi)), j1
+        return 2
+    runs[0, 0], runs[0, 1] = j0, j1
+    return 1
+
+@_fast
+def row_stats(values, low_cut, high_cut):  # pragma: no cover
+    # (finite cells, cells below low_cut, smallest value, any cell <= high_cut) of a run;
+    # branch-free, so that it vectorises (most rows hold nothing near the threshold).
+    n = 0
+    below = 0
+    smallest = np.float32(np.inf)
+    near = 0
+    for k in range(values.shape[0]):
+        v = values[k]
+        n += v != np.inf
+        below += v < low_cut
+        smallest = min(smallest, v)
+        near += v <= high_cut
+    return n, below, smallest, near > 0
+
+@_jit
+def screen(ring, i0, i1, j0, j1, same, has_offset, offset, self_exclusion, local_minima,
+           low, high, tol, cand_i, cand_j, cand_kind, ties):  # pragma: no cover
+    # The tile's tests at margin tol on screened values (ring: the tile plus a one-cell
+    # border). Records the cells to refine: kind bit 1 = band (may lie in [low, high]),
+    # 2 = may be a match, 4 = may be the tile's best; ties = the neighbours (bits 0-7 in
+    # _NEIGHBOURS order) a local-minimum test could not decide. Returns (candidates,
+    # certainly below low, cells recorded). Each run of candidate cells is summed
+    # branch-free first; only runs holding a cell near the band are walked cell by cell.
+    n_cand = n_below = n_rec = 0
+    best = np.inf
+    runs = np.empty((2, 2), np.int64)
+    low_cut = low - tol
+    high_cut = high + tol
+    for i in range(i0, i1):
+        row = ring[i - i0 + 1]
+        for r in range(candidate_runs(i, j0, j1, same, has_offset, offset, self_exclusion,
+                                      runs)):
+            lo, hi = runs[r, 0], runs[r, 1]
+            if hi <= lo:
+                continue
+            n, below, smallest, near = row_stats(row[lo - j0 + 1:hi - j0 + 1], low_cut,
+                                                 high_cut)
+            n_cand += n
+            n_below += below
+            best = min(best, smallest)
+            if not near:
+                continue
+            for j in range(lo, hi):
+                v = row[j - j0 + 1]
+                if v > high_cut or v == np.inf:
+                    continue
+                kind = 0 if v < low_cut else 1
+                tie = 0
+                maybe = True
+                if local_minima:
+                    bit = 0
+                    for di in range(-1, 2):
+                        for dj in range(-1, 2):
+                            if di == 0 and dj == 0:
+                                continue
+                            nb = ring[i - i0 + 1 + di, j - j0 + 1 + dj]
+                            if v > nb + 2 * tol:
+                                maybe = False
+                            elif v >= nb - 2 * tol:
+                                tie |= 1 << bit
+                            bit += 1
+                if maybe:
+                    kind |= 2
+                if kind:
+                    cand_i[n_rec] = i
+                    cand_j[n_rec] = j
+                    cand_kind[n_rec] = kind
+                    ties[n_rec] = tie if maybe else 0
+                    n_rec += 1
+    if n_cand and best < PRUNED:
+        limit = best + 2 * tol
+        for i in range(i0, i1):
+            row = ring[i - i0 + 1]
+            for r in range(candidate_runs(i, j0, j1, same, has_offset, offset,
+                                          self_exclusion, runs)):
+                for j in range(runs[r, 0], runs[r, 1]):
+                    if row[j - j0 + 1] <= limit:
+                        cand_i[n_rec] = i
+                        cand_j[n_rec] = j
+                        cand_kind[n_rec] = 4
+                        ties[n_rec] = 0
+                        n_rec += 1
+    return n_cand, n_below, n_rec
+
+@_jit
+def taps64(ca, ra, cb, rb, r0, c0, n_a, n_b, window, ii, jj, static, done,
+           degen):  # pragma: no cover
+    # Double-precision static scores of every window tap of matrix cells (ii[k], jj[k])
+    # inside the matrix, into static (a block starting at matrix frame (r0, c0)), each tap
+    # once (done marks those scored). degen marks ill-conditioned yaws, for the caller to
+    # rescore exactly; returns how many new taps are degenerate. The double kernel's
+    # formula, one cell at a time.
+    n_degen = 0
+    for m in range(ii.shape[0]):
+        for s in range(-window, window + 1):
+            i = ii[m] + s
+            j = jj[m] + s
+            if i < 0 or j < 0 or i >= n_a or j >= n_b:
+                continue
+            bi = i - r0
+            bj = j - c0
+            if done[bi, bj]:
+                continue
+            done[bi, bj] = True
+            total, bad = cell_complete(ca, ra, i, cb, rb, j)
+            if bad:
+                degen[bi, bj] = True
+                n_degen += 1
+            static[bi, bj] = total
+    return n_degen
+
+@_jit
+def means64(static, r0, c0, n_a, n_b, window, ii, jj, out):  # pragma: no cover
+    # Filtered scores of matrix cells (ii[k], jj[k]) from taps64's block; inf outside.
+    for m in range(ii.shape[0]):
+        if ii[m] < 0 or jj[m] < 0 or ii[m] >= n_a or jj[m] >= n_b:
+            out[m] = np.inf
+            continue
+        total = 0.0
+        count = 0
+        for s in range(-window, window + 1):
+            i = ii[m] + s
+            j = jj[m] + s
+            if 0 <= i < n_a and 0 <= j < n_b:
+                total += static[i - r0, j - c0]
+                count += 1
+        out[m] = total / count

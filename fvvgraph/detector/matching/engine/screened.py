@@ -1,0 +1,147 @@
+"""One tile of complete frames: bound, screen in float32, refine in float64.
+
+The kernels and the error budget are in :mod:`fvvgraph.detector.matching.engine.screen`; this module
+drives them for one tile and returns what
+:func:`~fvvgraph.detector.matching.engine.tiles.process_tile` returns for the double kernel: the
+same match and best cells with double-precision scores, and the threshold band with screened ones
+(within ``job.screen_tol``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fvvgraph.detector.matching.engine.exact import ExactScorer
+from fvvgraph.detector.matching.engine.features import FrameFeatures
+from fvvgraph.detector.matching.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
+from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK, screen_kernels
+
+__all__ = ["screened_tile"]
+
+
+def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: int,
+                   c1: int) -> TileResult:
+    """:func:`process_tile` for complete frames: screen in float32, refine in float64.
+
+    The screen's tests use ``job.screen_tol``; every cell they leave open is rescored in double
+    precision and tested again with ``job.tol``, so the result is the double kernel's.
+    """
+    kernels = screen_kernels()
+    fa, fb = job.fa, job.fb
+    static = np.empty((r1 - r0, c1 - c0), np.float32)
+    degenerate = np.zeros(static.shape, dtype=bool)
+    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf, np.float32)
+    ring_rows = (max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1))
+    ring_cols = (max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1))
+    # A cell above this can be neither in the band, nor a match, nor (see PairJob.skip_above)
+    # the pair's best; the margin covers the bound's and the screen's rounding.
+    cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
+    prune = bool(np.isfinite(cutoff))
+    need = np.full((static.shape[0], -(-static.shape[1] // SCREEN_CHUNK)), not prune)
+    if prune:
+        kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.radius32, fb.height32, c0, c1,
+                           static)
+        kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
+                            tile.i0 - 1, tile.j0 - 1)
+        kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window, need)
+    n_degenerate = kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
+                                      fb.chunks, c0 // SCREEN_CHUNK, c1 - c0, need, static,
+                                      degenerate)
+    exact = _LazyExact(fa, fb, s.rescale)
+    if n_degenerate:
+        bad = np.nonzero(degenerate)
+        static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
+    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, tile.i0 - 1,
+                        tile.j0 - 1)
+    size = 2 * tile.area
+    rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
+    kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
+    n_cand, n_below, n_rec = kernels["screen"](
+        ring, tile.i0, tile.i1, tile.j0, tile.j1, job.same, job.take_offset is not None,
+        job.take_offset or 0, s.self_exclusion, s.local_minima, s.low, s.high, job.screen_tol,
+        rec_i, rec_j, kind, ties)
+    res = TileResult(n_candidates=n_cand, n_below=n_below, exact_cells=n_degenerate)
+    if not n_rec:  # every cell ruled out or above the band, and none the pair's best
+        return res
+    rec_i, rec_j, kind, ties = rec_i[:n_rec], rec_j[:n_rec], kind[:n_rec], ties[:n_rec]
+    fbn = fb.n_frames
+    # Band: screened values (the quantile's resolution allows for job.screen_tol).
+    band = (kind & 1).astype(bool)
+    res.band_values = ring[rec_i[band] - tile.i0 + 1, rec_j[band] - tile.j0 + 1].astype(
+        np.float64)
+    res.band_cells = rec_i[band] * fbn + rec_j[band]
+    refine = (kind & 6).astype(bool)
+    rec_i, rec_j, kind, ties = rec_i[refine], rec_j[refine], kind[refine], ties[refine]
+    refiner = _Refiner(job, s, exact, r0, r1, c0, c1)
+    v = refiner.filtered(rec_i, rec_j)
+    flat = rec_i * fbn + rec_j
+    tol = job.tol
+    # Matches: below the band's top, and no certainly lower neighbour among the screen's ties.
+    maybe = ((kind & 2).astype(bool)) & (v <= s.high + tol)
+    # The neighbours still too close to tell in double precision (bit k: NEIGHBOURS[k]).
+    ties64 = np.zeros(v.shape, dtype=np.uint8)
+    if s.local_minima and ties[maybe].any():
+        for bit, (di, dj) in enumerate(NEIGHBOURS):
+            tied = maybe & ((ties >> bit) & 1).astype(bool)
+            if not tied.any():
+                continue
+            nb = refiner.filtered(rec_i[tied] + di, rec_j[tied] + dj)
+            centre = v[tied]
+            idx = np.flatnonzero(tied)
+            above = centre > nb + 2 * tol
+            ties64[idx[(centre >= nb - 2 * tol) & ~above]] |= np.uint8(1 << bit)
+            maybe[idx[above]] = False
+        ties64[~maybe] = 0
+    res.match_cells, res.match_values = flat[maybe], v[maybe]
+    res.match_ties = ties64[maybe]
+    best = kind == 4
+    if best.any():  # none when the bound ruled out every cell: all above the pair's best
+        res.best_value = float(v[best].min())
+        near = best & (v <= res.best_value + 2 * tol)
+        res.best_cells, res.best_values = flat[near], v[near]
+    res.exact_cells += refiner.n_exact
+    return res
+
+
+class _LazyExact:
+    """An :class:`ExactScorer` made on first use (most screened tiles never need one)."""
+
+    def __init__(self, fa: FrameFeatures, fb: FrameFeatures, rescale: bool) -> None:
+        self.fa, self.fb, self.rescale = fa, fb, rescale
+        self._scorer: ExactScorer | None = None
+
+    @property
+    def scorer(self) -> ExactScorer:
+        if self._scorer is None:
+            self._scorer = ExactScorer(self.fa, self.fb, rescale=self.rescale)
+        return self._scorer
+
+
+class _Refiner:
+    """Double-precision filtered scores of a screened tile's cells, each static cell once."""
+
+    def __init__(self, job: PairJob, s: Settings, exact: _LazyExact, r0: int, r1: int,
+                 c0: int, c1: int) -> None:
+        self.job, self.window, self.exact = job, s.window, exact
+        self.r0, self.c0 = r0, c0
+        self.static = np.empty((r1 - r0, c1 - c0))
+        self.done = np.zeros(self.static.shape, dtype=bool)
+        self.degenerate = np.zeros(self.static.shape, dtype=bool)
+        self.n_exact = 0
+
+    def filtered(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """Filtered scores of matrix cells ``(ii, jj)`` (inf outside the matrix)."""
+        fa, fb = self.job.fa, self.job.fb
+        kernels = screen_kernels()
+        ii, jj = np.ascontiguousarray(ii, np.int64), np.ascontiguousarray(jj, np.int64)
+        if kernels["taps64"](fa.coords, fa.radius, fb.coords, fb.radius, self.r0, self.c0,
+                             fa.n_frames, fb.n_frames, self.window, ii, jj, self.static,
+                             self.done, self.degenerate):
+            ri, rj = np.nonzero(self.degenerate)
+            self.static[ri, rj] = self.exact.scorer.static(ri + self.r0, rj + self.c0)
+            self.degenerate[ri, rj] = False
+            self.n_exact += int(ri.size)
+        out = np.empty(ii.size)
+        kernels["means64"](self.static, self.r0, self.c0, fa.n_frames, fb.n_frames,
+                           self.window, ii, jj, out)
+        return out

@@ -1,0 +1,393 @@
+"""The paper's evaluation (Section 5.1, Table 1, Figures 4–6) on real mocap in the virtual studio.
+
+:func:`evaluate` runs, in order:
+
+1. the paper's six kinds of motion cut from the real takes (:mod:`fvvgraph.studio.motions`);
+2. the skinned proxy avatar built on the first take's first frame (a T-pose) and scaled to
+   1.72 m; every clip staged in the rig, skinned and ray-cast for visibility
+   (:mod:`fvvgraph.studio.scene`);
+3. simulated OpenPose detections written as a capture folder (OpenPose JSON + calibration TOML)
+   and **read back with** :func:`fvvgraph.io.capture.open_capture`, as a real shoot;
+4. per preset: triangulation (the preset's method and confidence cutoff), static scores
+   (:func:`fvvgraph.detector.matching.distance.frame_distances`) and the temporal filter (the
+   preset's window);
+5. the temporal ground truth of every clip pair (:mod:`fvvgraph.evaluation.groundtruth`), each
+   pair's matrix normalised by its own maximum (``normalisation="pair"``; the AUCs under the global
+   normalisation are computed beside), similar below 0.3;
+6. AUC per clip pair (:mod:`fvvgraph.evaluation.roc`), its mean over the self pairs and over all
+   pairs (self pairs included, as the paper's 0.972 is), the window sweep t = 0..4 and the
+   AUC against 2D noise (detections simulated in memory for the sweep: same readers' arrays).
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fvvgraph.errors import InputError
+from fvvgraph.studio.noise import PAPER_NOISE_PX
+
+__all__ = ["Evaluation", "EvaluationConfig", "evaluate", "mean_auc", "pair_aucs"]
+
+log = logging.getLogger(__name__)
+
+Pair = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """Every parameter of an evaluation.
+
+    Parameters
+    ----------
+    presets : tuple of str
+        Detector presets evaluated (:func:`fvvgraph.detector.presets.get_preset`).
+    seed : int
+        Seeds the simulated detections (one stream per clip).
+    n_cameras : int
+        Cameras of the cylinder rig (ignored with ``rig``).
+    rig : str or None
+        A calibration file to use as the rig instead of the cylinder.
+    noise_px : float, pixels
+        2D noise at the rig's reference apparent height (default: measured on the Pose2Sim trial,
+        :data:`fvvgraph.studio.noise.PAPER_NOISE_PX`).
+    kinds : tuple of str
+        Motion kinds (:data:`fvvgraph.studio.motions.MOTION_KINDS`).
+    length_scale : float
+        Clip lengths are the paper's times this (tests use less than 1).
+    windows : tuple of int
+        Temporal windows of the sweep (Figure 5).
+    noise_levels : tuple of float or None
+        2D noise levels of the AUC-vs-noise sweep (default 0, ½, 1, 2 and 4 times ``noise_px``).
+    sweep_clip : str
+        Clip whose self-similarity the window sweep draws.
+    avatar_resolution : int
+        Capsule resolution of the avatar.
+    takes : tuple of str or None
+        BVH files of the mocap (default: the fetched sample takes).
+    normalisation : {'pair', 'global'}
+        Ground-truth normalisation (:func:`fvvgraph.evaluation.groundtruth.normalise`).
+    detection : dict
+        Other :class:`fvvgraph.studio.detections.DetectionNoise` fields (rates).
+    """
+
+    presets: tuple[str, ...] = ("paper", "default")
+    seed: int = 0
+    n_cameras: int = 50
+    rig: str | None = None
+    noise_px: float = PAPER_NOISE_PX
+    kinds: tuple[str, ...] = (
+        "walk_forward",
+        "start_walking",
+        "stop_walking",
+        "jump",
+        "turn_180",
+        "walk_arc",
+    )
+    length_scale: float = 1.0
+    windows: tuple[int, ...] = (0, 1, 2, 3, 4)
+    noise_levels: tuple[float, ...] | None = None
+    sweep_clip: str = "walk_forward"
+    avatar_resolution: int = 14
+    takes: tuple[str, ...] | None = None
+    normalisation: str = "pair"
+    detection: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from fvvgraph.detector.presets import get_preset
+
+        for name in self.presets:
+            get_preset(name)
+        if not self.presets:
+            raise InputError("evaluate: 'presets' must name at least one preset")
+        if not (self.noise_px >= 0):
+            raise InputError(f"evaluate: 'noise' must be >= 0 pixels, got {self.noise_px!r}")
+        if not (0 < self.length_scale <= 4):
+            raise InputError(
+                f"evaluate: 'length_scale' must be in (0, 4], got {self.length_scale!r}"
+            )
+        from fvvgraph.evaluation.groundtruth import NORMALISATIONS
+
+        if self.normalisation not in NORMALISATIONS:
+            raise InputError(
+                f"evaluate: 'normalisation' must be one of {list(NORMALISATIONS)}, "
+                f"got {self.normalisation!r}"
+            )
+        if any(int(w) != w or w < 0 for w in self.windows):
+            raise InputError(f"evaluate: 'windows' must be integers >= 0, got {self.windows!r}")
+
+    def noise_sweep(self) -> tuple[float, ...]:
+        """The noise levels of the sweep, pixels."""
+        if self.noise_levels is not None:
+            return tuple(float(x) for x in self.noise_levels)
+        base = self.noise_px if self.noise_px > 0 else 4.0
+        return tuple(round(f * base, 3) for f in (0.0, 0.5, 1.0, 2.0, 4.0))
+
+    def to_dict(self) -> dict[str, Any]:
+        from dataclasses import asdict
+
+        out = asdict(self)
+        out["noise_levels"] = list(self.noise_sweep())
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """What :func:`evaluate` measured (``pairs`` index ``clips``; ``a <= b``)."""
+
+    config: EvaluationConfig
+    clips: list[str]
+    frames: list[int]
+    motions: list[dict[str, Any]]
+    pairs: list[Pair]
+    ground_truth: dict[Pair, np.ndarray]  # normalised, (Fa, Fb)
+    gt_scale: dict[Pair, float]
+    static: dict[str, dict[Pair, np.ndarray]]  # preset -> pair -> S_s
+    scores: dict[str, dict[Pair, np.ndarray]]  # preset -> pair -> S_w (the preset's window)
+    auc: dict[str, dict[Pair, float | None]]
+    auc_other_normalisation: dict[str, dict[Pair, float | None]]
+    window_sweep: dict[str, list[dict[str, Any]]]
+    noise_sweep: dict[str, list[dict[str, Any]]]
+    triangulation: dict[str, dict[str, Any]]
+    studio: dict[str, Any]
+
+
+def pair_aucs(
+    ground_truth: dict[Pair, np.ndarray], scores: dict[Pair, np.ndarray]
+) -> dict[Pair, float | None]:
+    """AUC of each pair's scores against its binary ground truth (None where undefined)."""
+    from fvvgraph.evaluation.groundtruth import binary_classification
+    from fvvgraph.evaluation.roc import auc, pair_cells
+
+    out: dict[Pair, float | None] = {}
+    for (a, b), gt in ground_truth.items():
+        cells = pair_cells(gt.shape[0], gt.shape[1], a == b)
+        out[(a, b)] = auc(scores[(a, b)][cells], binary_classification(gt)[cells])
+    return out
+
+
+def mean_auc(aucs: dict[Pair, float | None], *, self_only: bool) -> float | None:
+    """Mean of the defined AUCs over the self pairs (``self_only``) or over all pairs."""
+    values = [v for (a, b), v in aucs.items() if v is not None and (a == b or not self_only)]
+    return float(np.mean(values)) if values else None
+
+
+def _scores(clips: Sequence[Any], pairs: Sequence[Pair], preset: Any) -> dict[Pair, np.ndarray]:
+    from fvvgraph.detector.matching.distance import frame_distances
+
+    return {
+        (a, b): frame_distances(clips[a], clips[a] if a == b else clips[b], preset)
+        for a, b in pairs
+    }
+
+
+def _triangulate(keypoints: Sequence[Any], cameras: Any, preset: Any) -> list[Any]:
+    from fvvgraph.detector.triangulation.triangulate import triangulate_keypoints
+
+    out = []
+    for kp in keypoints:
+        options: dict[str, Any] = {"cutoff": preset.confidence_cutoff}
+        if preset.triangulation == "robust":
+            options["layout"] = kp.layout  # its left/right twins: the swap test
+        clip, _ = triangulate_keypoints(
+            kp, cameras, method=preset.triangulation, name=kp.take, **options
+        )
+        out.append(clip)
+    return out
+
+
+def _joint_error_mm(clips: Sequence[Any], staged: Sequence[Any]) -> dict[str, Any]:
+    errors = np.concatenate(
+        [
+            np.linalg.norm(c.positions - s.landmarks, axis=-1).ravel()
+            for c, s in zip(clips, staged, strict=True)
+        ]
+    )
+    ok = np.isfinite(errors)
+    return {
+        "mean_joint_error_mm": round(float(errors[ok].mean()) * 1000, 3) if ok.any() else None,
+        "median_joint_error_mm": round(float(np.median(errors[ok])) * 1000, 3)
+        if ok.any()
+        else None,
+        "missing_joint_fraction": round(float(1 - ok.mean()), 6),
+    }
+
+
+def _round(value: float | None) -> float | None:
+    return None if value is None else round(float(value), 6)
+
+
+def evaluate(
+    config: EvaluationConfig | None = None,
+    *,
+    capture_dir: str | Path | None = None,
+    progress: Callable[[str, int], None] | None = None,
+) -> Evaluation:
+    """Run the virtual-studio evaluation (module docstring).
+
+    Parameters
+    ----------
+    config : EvaluationConfig, optional
+    capture_dir : path, optional
+        Where to write the simulated capture folder (kept); default a temporary folder.
+    progress : callable, optional
+        ``progress(stage, n)``: ``n`` steps of ``stage`` done (``"stage"`` counts frames).
+
+    Returns
+    -------
+    Evaluation
+    """
+    from fvvgraph.detector.matching.temporal import temporal_filter
+    from fvvgraph.detector.presets import get_preset
+    from fvvgraph.evaluation.groundtruth import ground_truth_distances, normalise
+    from fvvgraph.io.capture import open_capture
+    from fvvgraph.studio.avatar import build_avatar
+    from fvvgraph.studio.capture import write_capture
+    from fvvgraph.studio.detections import DetectionNoise, reference_height_px
+    from fvvgraph.studio.motions import PAPER_LENGTHS, cut_motions, find_motions, load_takes
+    from fvvgraph.studio.rig import cylinder_rig, load_rig
+    from fvvgraph.studio.scene import detect, stage_clips
+
+    cfg = config or EvaluationConfig()
+    tick = progress or (lambda stage, n: None)
+    takes = load_takes(list(cfg.takes) if cfg.takes else None)
+    lengths = {k: max(8, round(v * cfg.length_scale)) for k, v in PAPER_LENGTHS.items()}
+    motions = find_motions(takes, cfg.kinds, lengths=lengths)
+    if not motions:
+        raise InputError("evaluate: none of the motion kinds was found in the takes")
+    clips = cut_motions(takes, motions)
+    avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=cfg.avatar_resolution)
+    cameras = load_rig(cfg.rig) if cfg.rig else cylinder_rig(cfg.n_cameras)
+    staged = stage_clips(clips, avatar, cameras, progress=lambda n: tick("stage", n))
+    names = [s.name for s in staged]
+    pairs = [(a, b) for a in range(len(staged)) for b in range(a, len(staged))]
+
+    raw = {}
+    for a, b in pairs:
+        raw[(a, b)] = ground_truth_distances(staged[a].meshes, staged[b].meshes)
+        tick("ground truth", 1)
+    gt, gt_scale = normalise(raw, cfg.normalisation)
+    # the other normalisation, reported beside (never used to choose anything)
+    gt_other, _ = normalise(raw, "global" if cfg.normalisation == "pair" else "pair")
+
+    noise = DetectionNoise(sigma_px=cfg.noise_px, **cfg.detection)
+    detections = detect(staged, cameras, noise, cfg.seed)
+    with tempfile.TemporaryDirectory(prefix="fvvgraph-studio-") as tmp:
+        folder = Path(capture_dir) if capture_dir is not None else Path(tmp) / "capture"
+        write_capture(
+            folder, cameras, detections, fps=clips[0].fps, progress=lambda n: tick("capture", n)
+        )
+        capture = open_capture(folder)
+        read_back = [capture.read_take(name, layout="BODY_25") for name in names]
+        rig_read = capture.cameras
+
+    static: dict[str, dict[Pair, np.ndarray]] = {}
+    scores: dict[str, dict[Pair, np.ndarray]] = {}
+    aucs: dict[str, dict[Pair, float | None]] = {}
+    other: dict[str, dict[Pair, float | None]] = {}
+    windows: dict[str, list[dict[str, Any]]] = {}
+    tri_stats: dict[str, dict[str, Any]] = {}
+    sweep_index = names.index(cfg.sweep_clip) if cfg.sweep_clip in names else 0
+    for name in cfg.presets:
+        preset = get_preset(name)
+        tri = _triangulate(read_back, rig_read, preset)
+        tri_stats[name] = _joint_error_mm(tri, staged)
+        static[name] = _scores(tri, pairs, preset)
+        scores[name] = {p: temporal_filter(m, preset.window) for p, m in static[name].items()}
+        aucs[name] = pair_aucs(gt, scores[name])
+        other[name] = pair_aucs(gt_other, scores[name])
+        windows[name] = []
+        for t in cfg.windows:
+            filtered = {p: temporal_filter(m, t) for p, m in static[name].items()}
+            per_pair = pair_aucs(gt, filtered)
+            k = (sweep_index, sweep_index)
+            windows[name].append(
+                {
+                    "window": int(t),
+                    "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
+                    "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
+                    "sweep_clip_auc": _round(per_pair[k]),
+                    **_false_matches(filtered[k], gt[k]),
+                }
+            )
+        tick("preset", 1)
+
+    noise_rows: dict[str, list[dict[str, Any]]] = {name: [] for name in cfg.presets}
+    for level in cfg.noise_sweep():
+        kps = detect(staged, cameras, replace(noise, sigma_px=level), cfg.seed)
+        for name in cfg.presets:
+            preset = get_preset(name)
+            tri = _triangulate(kps, cameras, preset)
+            sw = {
+                p: temporal_filter(m, preset.window) for p, m in _scores(tri, pairs, preset).items()
+            }
+            per_pair = pair_aucs(gt, sw)
+            noise_rows[name].append(
+                {
+                    "noise_px": float(level),
+                    "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
+                    "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
+                    **_joint_error_mm(tri, staged),
+                }
+            )
+        tick("noise", 1)
+
+    studio = {
+        "avatar": {
+            "vertices": avatar.n_vertices,
+            "faces": avatar.n_faces,
+            "height_m": avatar.height,
+            "scale": round(avatar.scale, 6),
+            "bind_pose": f"{takes[0].name} frame 0",
+        },
+        "rig": {
+            "cameras": len(cameras),
+            "source": cfg.rig or "cylinder",
+            "reference_height_px": round(reference_height_px(cameras), 3),
+        },
+        "detection": noise.to_dict(),
+        "visible_fraction": round(
+            float(np.mean(np.concatenate([s.visible.ravel() for s in staged]))), 6
+        ),
+        "ground_truth_max": {
+            f"{names[a]}|{names[b]}": round(v, 9) for (a, b), v in gt_scale.items()
+        },
+    }
+    return Evaluation(
+        config=cfg,
+        clips=names,
+        frames=[s.clip.n_frames for s in staged],
+        motions=[m.to_dict() for m in motions],
+        pairs=pairs,
+        ground_truth=gt,
+        gt_scale=gt_scale,
+        static=static,
+        scores=scores,
+        auc=aucs,
+        auc_other_normalisation=other,
+        window_sweep=windows,
+        noise_sweep=noise_rows,
+        triangulation=tri_stats,
+        studio=studio,
+    )
+
+
+def _false_matches(scores: np.ndarray, gt: np.ndarray) -> dict[str, Any]:
+    """Opposite-phase matches of a self-similarity (the paper's Figure 5): among the ``n`` cells
+    the detector scores lowest, ``n`` being the number of similar cells, how many the ground
+    truth calls dissimilar."""
+    from fvvgraph.evaluation.groundtruth import binary_classification
+    from fvvgraph.evaluation.roc import pair_cells
+
+    cells = pair_cells(gt.shape[0], gt.shape[1], gt.shape[0] == gt.shape[1])
+    similar = binary_classification(gt)[cells]
+    s = np.where(np.isnan(scores[cells]), np.inf, scores[cells])
+    n = int(similar.sum())
+    lowest = np.argsort(s, kind="mergesort")[:n]
+    return {"similar_cells": n, "false_matches_at_n": int((~similar[lowest]).sum())}

@@ -1,0 +1,326 @@
+"""Match points as data (:class:`MatchSet`) and as ``matches.json`` (``fvvgraph.matches`` v1).
+
+The file layout is specified in ``docs/formats.md``; :func:`write_matches` writes exactly that and
+:func:`read_matches` refuses anything else with a message naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from fvvgraph._io import read_versioned_json, write_json_columns
+from fvvgraph.errors import InputError, input_error
+
+__all__ = [
+    "MATCHES_FORMAT",
+    "MATCHES_VERSION",
+    "MATCH_COLUMNS",
+    "BestMatch",
+    "MatchSet",
+    "MatchedClip",
+    "PairSummary",
+    "matches_table",
+    "read_matches",
+    "write_matches",
+]
+
+MATCHES_FORMAT = "fvvgraph.matches"
+MATCHES_VERSION = 1
+#: Columns of :attr:`MatchSet.matches`, in file order.
+MATCH_COLUMNS = ("a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")
+_INT_COLUMNS = ("a", "i", "b", "j")
+UNITS = {"score": "metres, summed over joints", "score_per_joint_mm": "millimetres per joint"}
+
+
+@dataclass(frozen=True)
+class MatchedClip:
+    """What a match file says about one compared clip (``path`` is absolute once read)."""
+
+    name: str
+    frames: int
+    fps: float
+    joints: int
+    layout: str
+    labels: tuple[str, ...] = ()
+    path: str | None = None
+    take: str = ""
+    take_start: int = 0
+
+
+@dataclass(frozen=True)
+class BestMatch:
+    """The lowest filtered score of a pair of clips (outside the trivial band)."""
+
+    i: int
+    j: int
+    score: float
+    score_per_joint_mm: float
+
+
+@dataclass(frozen=True)
+class PairSummary:
+    """One compared pair ``a <= b`` (clip indices), its match count and best cell."""
+
+    a: int
+    b: int
+    count: int
+    best: BestMatch | None
+
+
+@dataclass(frozen=True, eq=False)
+class MatchSet:
+    """Match points between clips, with everything needed to reproduce them.
+
+    Parameters
+    ----------
+    clips : tuple of MatchedClip
+    parameters : mapping
+        Every detector parameter (preset, window, alignment, threshold spec and metres …).
+    pairs : tuple of PairSummary
+        Every unordered pair ``a <= b``, including each clip with itself, ordered by ``(a, b)``.
+    matches : mapping of str to (M,) array
+        Columnar, ordered by ``(a, b, i, j)``: clip indices ``a``, ``b`` and frames ``i``, ``j``
+        (int64); ``score`` (float64, metres summed over joints); ``yaw`` (radians) and
+        ``offset_x``, ``offset_z`` (metres) of the floor transform carrying ``b[j]`` onto ``a[i]``.
+    """
+
+    clips: tuple[MatchedClip, ...]
+    parameters: Mapping[str, Any]
+    pairs: tuple[PairSummary, ...]
+    matches: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        cols = {}
+        for name in MATCH_COLUMNS:
+            dtype = np.int64 if name in _INT_COLUMNS else np.float64
+            arr = np.array(self.matches.get(name, ()), dtype=dtype).reshape(-1)
+            arr.flags.writeable = False
+            cols[name] = arr
+        sizes = {arr.size for arr in cols.values()}
+        if len(sizes) != 1:
+            raise InputError(f"MatchSet: match columns differ in length: {sorted(sizes)}")
+        n = len(self.clips)
+        for key in ("a", "b"):
+            if cols[key].size and (cols[key].min() < 0 or cols[key].max() >= n):
+                raise InputError(
+                    f"MatchSet: match column {key!r} refers to a clip outside [0, {n})"
+                )
+        object.__setattr__(self, "clips", tuple(self.clips))
+        object.__setattr__(self, "pairs", tuple(self.pairs))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+        object.__setattr__(self, "matches", MappingProxyType(cols))
+
+    @property
+    def n_matches(self) -> int:
+        """Number of match points M."""
+        return int(self.matches["a"].size)
+
+    @property
+    def clip_names(self) -> list[str]:
+        return [c.name for c in self.clips]
+
+    def pair(self, a: int, b: int) -> PairSummary:
+        """The summary of the unordered pair of clip indices ``a``, ``b``."""
+        lo, hi = min(a, b), max(a, b)
+        for p in self.pairs:
+            if (p.a, p.b) == (lo, hi):
+                return p
+        raise InputError(f"match set: no pair ({lo}, {hi}) among {len(self.pairs)} pairs")
+
+
+def _relative(path: str | os.PathLike[str], folder: Path) -> str:
+    target = Path(path).absolute()
+    try:
+        return Path(os.path.relpath(target, folder.absolute())).as_posix()
+    except ValueError:  # another drive: keep it absolute
+        return target.as_posix()
+
+
+def write_matches(
+    path: str | os.PathLike[str],
+    matchset: MatchSet,
+    clip_paths: Sequence[str | os.PathLike[str] | None] | Mapping[str, str | os.PathLike[str]],
+) -> Path:
+    """Write ``matchset`` as ``matches.json`` v1, atomically.
+
+    Parameters
+    ----------
+    path : path
+        The file to write.
+    matchset : MatchSet
+    clip_paths : sequence (one per clip, None if unknown) or mapping name -> path
+        Where each clip was read from; stored relative to the matches file's folder.
+    """
+    from fvvgraph import __version__
+
+    out = Path(path)
+    if isinstance(clip_paths, Mapping):
+        paths: list[Any] = [clip_paths.get(c.name) for c in matchset.clips]
+    else:
+        paths = list(clip_paths)
+        if len(paths) != len(matchset.clips):
+            raise InputError(
+                f"write_matches: {len(paths)} clip paths for {len(matchset.clips)} clips"
+            )
+    clips = []
+    for info, clip_path in zip(matchset.clips, paths, strict=True):
+        clips.append({
+            "name": info.name,
+            "path": None if clip_path is None else _relative(clip_path, out.parent),
+            "frames": info.frames, "fps": info.fps, "joints": info.joints,
+            "layout": info.layout, "labels": list(info.labels),
+            "take": info.take, "take_start": info.take_start,
+        })
+    pairs = []
+    for p in matchset.pairs:
+        best = None if p.best is None else {
+            "i": p.best.i, "j": p.best.j, "score": p.best.score,
+            "score_per_joint_mm": p.best.score_per_joint_mm,
+        }
+        pairs.append({"a": p.a, "b": p.b, "count": p.count, "best": best})
+    document = {
+        "format": MATCHES_FORMAT,
+        "version": MATCHES_VERSION,
+        "generator": f"fvvgraph {__version__}",
+        "parameters": _json_safe(dict(matchset.parameters)),
+        "units": UNITS,
+        "clips": clips,
+        "pairs": pairs,
+    }
+    return write_json_columns(out, document, "matches",
+                              {name: matchset.matches[name] for name in MATCH_COLUMNS})
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN and infinities become ``null`` (JSON has neither)."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, float | np.floating) and not np.isfinite(value):
+        return None
+    return value
+
+
+class _Reader:
+    """Field access that names the file and the field path in every error."""
+
+    def __init__(self, source: Path) -> None:
+        self.source = source
+
+    def get(self, obj: Any, key: str, types: type | tuple[type, ...], where: str,
+            *, optional: bool = False) -> Any:
+        if not isinstance(obj, dict):
+            raise input_error(self.source, "expected a JSON object", field=where)
+        if key not in obj:
+            if optional:
+                return None
+            raise input_error(self.source, "missing", field=f"{where}.{key}")
+        value = obj[key]
+        if value is None and optional:
+            return None
+        bad_bool = isinstance(value, bool) and bool not in (types if isinstance(types, tuple)
+                                                              else (types,))
+        if not isinstance(value, types) or bad_bool:
+            names = "/".join(t.__name__ for t in (types if isinstance(types, tuple) else (types,)))
+            raise input_error(self.source, f"expected {names}, got {value!r}",
+                              field=f"{where}.{key}")
+        return value
+
+
+def read_matches(path: str | os.PathLike[str]) -> MatchSet:
+    """Read a ``matches.json`` v1; clip paths come back absolute (resolved beside the file)."""
+    source = Path(path)
+    doc = read_versioned_json(source, "matches", (MATCHES_VERSION,))
+    r = _Reader(source)
+    num = (int, float)
+    parameters = r.get(doc, "parameters", dict, "matches")
+    clips = []
+    for k, c in enumerate(r.get(doc, "clips", list, "matches")):
+        where = f"clips[{k}]"
+        clip_path = r.get(c, "path", str, where, optional=True)
+        if clip_path is not None and not Path(clip_path).is_absolute():
+            clip_path = Path(os.path.normpath(source.parent.absolute() / clip_path)).as_posix()
+        labels = r.get(c, "labels", list, where)
+        if not all(isinstance(label, str) for label in labels):
+            raise input_error(source, "expected a list of strings", field=f"{where}.labels")
+        clips.append(MatchedClip(
+            name=r.get(c, "name", str, where), frames=r.get(c, "frames", int, where),
+            fps=float(r.get(c, "fps", num, where)), joints=r.get(c, "joints", int, where),
+            layout=r.get(c, "layout", str, where), labels=tuple(labels), path=clip_path,
+            take=r.get(c, "take", str, where, optional=True) or "",
+            take_start=r.get(c, "take_start", int, where, optional=True) or 0,
+        ))
+    n = len(clips)
+    pairs = []
+    for k, p in enumerate(r.get(doc, "pairs", list, "matches")):
+        where = f"pairs[{k}]"
+        a, b = r.get(p, "a", int, where), r.get(p, "b", int, where)
+        if not (0 <= a <= b < n):
+            raise input_error(source, f"expected clip indices 0 <= a <= b < {n}, got ({a}, {b})",
+                              field=where)
+        best_doc = r.get(p, "best", dict, where, optional=True)
+        best = None
+        if best_doc is not None:
+            wb = f"{where}.best"
+            best = BestMatch(
+                i=r.get(best_doc, "i", int, wb), j=r.get(best_doc, "j", int, wb),
+                score=float(r.get(best_doc, "score", num, wb)),
+                score_per_joint_mm=float(r.get(best_doc, "score_per_joint_mm", num, wb)),
+            )
+        pairs.append(PairSummary(a, b, r.get(p, "count", int, where), best))
+    mdoc = r.get(doc, "matches", dict, "matches")
+    columns: dict[str, np.ndarray] = {}
+    for name in MATCH_COLUMNS:
+        values = r.get(mdoc, name, list, "matches.matches")
+        kind: Any = int if name in _INT_COLUMNS else num
+        if not all(isinstance(v, kind) and not isinstance(v, bool) for v in values):
+            expected = "integers" if name in _INT_COLUMNS else "numbers"
+            raise input_error(source, f"expected a list of {expected}",
+                              field=f"matches.matches.{name}")
+        columns[name] = np.array(values, dtype=np.int64 if name in _INT_COLUMNS else np.float64)
+    lengths = {name: arr.size for name, arr in columns.items()}
+    if len(set(lengths.values())) != 1:
+        raise input_error(source, f"columns must have one length, got {lengths}",
+                          field="matches.matches")
+    for name in ("a", "b"):
+        if columns[name].size and (columns[name].min() < 0 or columns[name].max() >= n):
+            raise input_error(source, f"expected clip indices in [0, {n})",
+                              field=f"matches.matches.{name}")
+    return MatchSet(tuple(clips), parameters, tuple(pairs), columns)
+
+
+def _clip_index(matchset: MatchSet, clip: str | int) -> int:
+    names = matchset.clip_names
+    if isinstance(clip, int) and not isinstance(clip, bool) and 0 <= clip < len(names):
+        return clip
+    if isinstance(clip, str) and clip in names:
+        return names.index(clip)
+    raise InputError(f"matches table: no clip {clip!r}; clips are {names}")
+
+
+def matches_table(matchset: MatchSet, rows: Sequence[str | int],
+                  cols: Sequence[str | int]) -> str:
+    """A Markdown table of each pair's best score, like the paper's Table 2.
+
+    Each cell reads ``0.812 m (36.9 mm)``: the best filtered score in metres summed over joints
+    and as mean millimetres per joint; ``–`` where the pair has no finite score.
+    """
+    row_idx = [_clip_index(matchset, r) for r in rows]
+    col_idx = [_clip_index(matchset, c) for c in cols]
+    names = matchset.clip_names
+    lines = ["| clip | " + " | ".join(names[c] for c in col_idx) + " |",
+             "|---|" + "---|" * len(col_idx)]
+    for r in row_idx:
+        cells = []
+        for c in col_idx:
+            best = matchset.pair(r, c).best
+            cells.append("–" if best is None
+                         else f"{best.score:.3f} m ({best.score_per_joint_mm:.1f} mm)")
+        lines.append(f"| {names[r]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
