@@ -24,6 +24,7 @@ __all__ = [
     "CameraRig",
     "CameraSet",
     "distort_normalised",
+    "look_at",
     "matrix_to_rodrigues",
     "rodrigues_to_matrix",
     "undistort_normalised",
@@ -104,6 +105,35 @@ def matrix_to_rodrigues(R: np.ndarray) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     return Rotation.from_matrix(np.asarray(R, dtype=np.float64)).as_rotvec()
+
+
+def look_at(center: np.ndarray, target: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
+    """World→camera rotation of an OpenCV camera at ``center`` looking at ``target``.
+
+    Parameters
+    ----------
+    center, target : (3,) float, metres
+    up : (3,) float, optional
+        World up (default +Y); the camera's image y axis points along ``-up`` projected.
+
+    Returns
+    -------
+    (3, 3) float64 rotation ``R`` with rows the camera's x (right), y (down), z (forward) axes.
+    """
+    c = np.asarray(center, dtype=np.float64)
+    z = np.asarray(target, dtype=np.float64) - c
+    norm = np.linalg.norm(z)
+    if norm == 0:
+        raise InputError("look_at: 'target' must differ from 'center'")
+    z /= norm
+    u = np.array([0.0, 1.0, 0.0]) if up is None else np.asarray(up, dtype=np.float64)
+    # x = down x forward, y = forward x x: right, down, forward, a right-handed OpenCV frame
+    x = np.cross(-u, z)
+    if np.linalg.norm(x) < 1e-9:
+        raise InputError("look_at: the viewing direction is parallel to 'up'")
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return np.stack([x, y, z])
 
 
 @dataclass(frozen=True, eq=False)

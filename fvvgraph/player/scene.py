@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from fvvgraph.cameras import look_at
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -81,18 +82,20 @@ class ViewCamera:
         object.__setattr__(self, "target", target)
 
     def view_matrix(self) -> np.ndarray:
-        """``(4, 4) float64`` world → camera (row-major; ``x_cam = V @ [x, 1]``)."""
+        """``(4, 4) float64`` world → camera (row-major; ``x_cam = V @ [x, 1]``).
+
+        The rotation is the camera model's :func:`~fvvgraph.cameras.look_at` (OpenCV: x right,
+        y down, z forward) turned into OpenGL's (y up, looking down -z). Looking straight down
+        or up, any horizontal up will do.
+        """
         eye = np.asarray(self.eye)
         forward = np.asarray(self.target) - eye
         forward /= np.linalg.norm(forward)
         up = np.array([0.0, 1.0, 0.0])
-        if abs(forward @ up) > 0.999:  # looking straight down or up: any horizontal up will do
+        if abs(forward @ up) > 0.999:
             up = np.array([0.0, 0.0, -1.0])
-        right = np.cross(forward, up)
-        right /= np.linalg.norm(right)
-        true_up = np.cross(right, forward)
         view = np.eye(4)
-        view[0, :3], view[1, :3], view[2, :3] = right, true_up, -forward
+        view[:3, :3] = np.diag([1.0, -1.0, -1.0]) @ look_at(eye, self.target, up)
         view[:3, 3] = -view[:3, :3] @ eye
         return view
 

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from fvvgraph.cameras import Camera, CameraSet
+from fvvgraph.cameras import Camera, CameraSet, look_at
 from fvvgraph.errors import InputError
 
 __all__ = [
@@ -44,34 +44,6 @@ DEFAULT_RADIUS = 4.0
 DEFAULT_HEIGHTS = (0.5, 1.5, 2.5)
 #: Point every camera of a cylinder rig looks at, metres (the middle of a standing body).
 DEFAULT_TARGET = (0.0, 0.9, 0.0)
-
-
-def look_at(center: np.ndarray, target: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
-    """World→camera rotation of an OpenCV camera at ``center`` looking at ``target``.
-
-    Parameters
-    ----------
-    center, target : (3,) float, metres
-    up : (3,) float, optional
-        World up (default +Y); the camera's image y axis points along ``-up`` projected.
-
-    Returns
-    -------
-    (3, 3) float64 rotation ``R`` with rows the camera's x (right), y (down), z (forward) axes.
-    """
-    c = np.asarray(center, dtype=np.float64)
-    z = np.asarray(target, dtype=np.float64) - c
-    norm = np.linalg.norm(z)
-    if norm == 0:
-        raise InputError("look_at: 'target' must differ from 'center'")
-    z /= norm
-    u = np.array([0.0, 1.0, 0.0]) if up is None else np.asarray(up, dtype=np.float64)
-    x = np.cross(z, -u)
-    if np.linalg.norm(x) < 1e-9:
-        raise InputError("look_at: the viewing direction is parallel to 'up'")
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    return np.stack([x, y, z])
 
 
 def cylinder_rig(
