@@ -36,11 +36,12 @@ def test_look_at_is_an_upright_opencv_camera() -> None:
     np.testing.assert_allclose(R, np.diag([1.0, -1.0, -1.0]), atol=1e-15)
     assert np.isclose(np.linalg.det(R), 1.0)
     cam = Camera("c", np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 1]]), R, -R @ centre)
-    middle, right, above = cam.project(np.array([target, target + (0.5, 0, 0), target + (0, 0.5, 0)]))
+    offsets = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.5, 0.0]])
+    middle, right, above = cam.project(target + offsets)
     assert right[0] > middle[0] and np.isclose(right[1], middle[1])
     assert above[1] < middle[1] and np.isclose(above[0], middle[0])
     with pytest.raises(InputError, match="parallel to 'up'"):
-        look_at(centre, centre + (0, -1.0, 0))
+        look_at(centre, centre - np.array([0.0, 1.0, 0.0]))
 
 
 def test_undistortion_inverts_distortion() -> None:

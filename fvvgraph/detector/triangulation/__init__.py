@@ -21,6 +21,7 @@ _LAZY = {
     "Triangulation": "result",
     "triangulate_points": "paper",
     "triangulate_robust": "robust",
+    "RobustSettings": "robust",
     "RobustTriangulation": "robust",
     "triangulate_keypoints": "triangulate",
     "smooth_clip": "smoothing",

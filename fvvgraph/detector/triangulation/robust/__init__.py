@@ -14,4 +14,4 @@ from fvvgraph.detector.triangulation.robust.solve import (
     triangulate_robust,
 )
 
-__all__ = ["REASONS", "RobustTriangulation", "triangulate_robust"]
+__all__ = ["REASONS", "RobustSettings", "RobustTriangulation", "triangulate_robust"]

@@ -36,11 +36,13 @@ Degenerate input never raises or warns: the point is NaN and its reason counted
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +59,7 @@ from fvvgraph.detector.triangulation.robust.gate import loss_scale, noise_gate
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["REASONS", "RobustTriangulation", "triangulate_robust"]
+__all__ = ["REASONS", "RobustSettings", "RobustTriangulation", "triangulate_robust"]
 
 log = logging.getLogger(__name__)
 
@@ -130,8 +132,7 @@ def _as_cameras(cameras: Sequence[Camera] | Mapping[str, Camera]) -> list[Camera
     return list(cameras)
 
 
-def _check(points: np.ndarray, confidence: np.ndarray, cams: list[Camera],
-           options: dict[str, float]) -> None:
+def _check(points: np.ndarray, confidence: np.ndarray, cams: list[Camera]) -> None:
     if points.ndim != 4 or points.shape[3] != 2:
         raise InputError(
             f"triangulate_robust: 'points' must be (C, F, J, 2) pixels, got {points.shape}"
@@ -145,59 +146,19 @@ def _check(points: np.ndarray, confidence: np.ndarray, cams: list[Camera],
         raise InputError(
             f"triangulate_robust: {points.shape[0]} views of points but {len(cams)} cameras"
         )
-    if not 0.0 <= options["cutoff"] <= 1.0:
-        raise InputError(
-            f"triangulate_robust: 'cutoff' must be in [0, 1], got {options['cutoff']!r}"
-        )
-    for key in ("gate_fraction", "gate_ceiling_fraction", "min_parallax_deg"):
-        if not (np.isfinite(options[key]) and options[key] > 0):
-            raise InputError(
-                f"triangulate_robust: {key!r} must be a positive number, got {options[key]!r}"
-            )
-    for key in ("seeds", "iterations"):
-        if int(options[key]) != options[key] or options[key] < (2 if key == "seeds" else 1):
-            least = 2 if key == "seeds" else 1
-            raise InputError(
-                f"triangulate_robust: {key!r} must be an integer >= {least}, got {options[key]!r}"
-            )
 
 
-def triangulate_robust(
-    points: np.ndarray,
-    confidence: np.ndarray,
-    cameras: Sequence[Camera] | Mapping[str, Camera],
-    *,
-    cutoff: float = 0.2,
-    undistort: bool = True,
-    layout: SkeletonLayout | None = None,
-    gate_px: float | None = None,
-    gate_fraction: float = 0.02,
-    gate_ceiling_fraction: float = 0.2,
-    seeds: int = 10,
-    min_parallax_deg: float = 5.0,
-    iterations: int = 3,
-    loss_scale_px: float | None = None,
-    refine: bool = False,
-    workers: int | None = None,
-    progress: Callable[[int], None] | None = None,
-) -> RobustTriangulation:
-    """Triangulate every joint and frame robustly (consensus, swap test, weighted IRLS).
+@dataclass(frozen=True)
+class RobustSettings:
+    """The robust method's parameters, checked once (defaults as measured on real takes).
 
     Parameters
     ----------
-    points : (C, F, J, 2) float, pixels
-        2D joints per camera (raw, distorted pixels); NaN where missing.
-    confidence : (C, F, J) float in [0, 1]
-        Detector confidence: a weight, and observations below ``cutoff`` are ignored.
-    cameras : sequence of Camera (length C) or CameraSet in the order of ``points``
     cutoff : float
         Confidence below which an observation is ignored. Lower than the paper's 0.5 because
         observations are weighted by confidence and outliers are rejected by consensus.
     undistort : bool
         Remove lens distortion before casting rays.
-    layout : SkeletonLayout, optional
-        The joints' layout; its left/right twins (:attr:`SkeletonLayout.mirror`) enable the swap
-        test. Without it no swap is looked for.
     gate_px : float, optional, pixels
         A fixed inlier gate for every camera. By default the gate adapts to the take's 2D noise
         (:mod:`~fvvgraph.detector.triangulation.robust.gate`), between ``gate_fraction`` and
@@ -215,99 +176,200 @@ def triangulate_robust(
     iterations : int
         Reweighted least-squares passes.
     loss_scale_px : float, optional, pixels
-        Cauchy scale of the reweighting; default a quarter of each camera's gate, or three times the
-        take's noise if larger (:func:`~fvvgraph.detector.triangulation.robust.gate.loss_scale`);
-        with a fixed ``gate_px``, a quarter of it.
+        Cauchy scale of the reweighting; default a quarter of each camera's gate, or three
+        times the take's noise if larger
+        (:func:`~fvvgraph.detector.triangulation.robust.gate.loss_scale`); with a fixed
+        ``gate_px``, a quarter of it.
     refine : bool
         Finish with Levenberg–Marquardt on the reprojection error with the full camera model.
+    """
+
+    cutoff: float = 0.2
+    undistort: bool = True
+    gate_px: float | None = None
+    gate_fraction: float = 0.02
+    gate_ceiling_fraction: float = 0.2
+    seeds: int = 10
+    min_parallax_deg: float = 5.0
+    iterations: int = 3
+    loss_scale_px: float | None = None
+    refine: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.cutoff <= 1.0:
+            raise InputError(
+                f"triangulate_robust: 'cutoff' must be in [0, 1], got {self.cutoff!r}"
+            )
+        for key in ("gate_fraction", "gate_ceiling_fraction", "min_parallax_deg"):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(
+                    f"triangulate_robust: {key!r} must be a positive number, got {value!r}"
+                )
+        for key, least in (("seeds", 2), ("iterations", 1)):
+            value = getattr(self, key)
+            if int(value) != value or value < least:
+                raise InputError(
+                    f"triangulate_robust: {key!r} must be an integer >= {least}, got {value!r}"
+                )
+        for key in ("gate_px", "loss_scale_px"):
+            value = getattr(self, key)
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise InputError(
+                    f"triangulate_robust: {key!r} must be a positive number, got {value!r}"
+                )
+
+
+def triangulate_robust(
+    points: np.ndarray,
+    confidence: np.ndarray,
+    cameras: Sequence[Camera] | Mapping[str, Camera],
+    settings: RobustSettings | None = None,
+    *,
+    layout: SkeletonLayout | None = None,
+    workers: int | None = None,
+    progress: Callable[[int], None] | None = None,
+    **overrides: Any,
+) -> RobustTriangulation:
+    """Triangulate every joint and frame robustly (consensus, swap test, weighted IRLS).
+
+    Parameters
+    ----------
+    points : (C, F, J, 2) float, pixels
+        2D joints per camera (raw, distorted pixels); NaN where missing.
+    confidence : (C, F, J) float in [0, 1]
+        Detector confidence: a weight, and observations below ``cutoff`` are ignored.
+    cameras : sequence of Camera (length C) or CameraSet in the order of ``points``
+    settings : RobustSettings, optional
+        The method's parameters (default :class:`RobustSettings()`).
+    layout : SkeletonLayout, optional
+        The joints' layout; its left/right twins (:attr:`SkeletonLayout.mirror`) enable the swap
+        test. Without it no swap is looked for.
     workers : int, optional
         Threads working on blocks of frames (default: up to 2, the cores of a small machine).
         The result is the same for any number.
     progress : callable, optional
         Called with a number of frames as they progress: half of a block's frames once its
         consensus is found, the rest when it is finished (the calls add up to F).
+    **overrides
+        Fields of :class:`RobustSettings` to change (``cutoff=0.3``, ``refine=True``, ...).
 
     Returns
     -------
     RobustTriangulation
         NaN joints carry their reason in ``reasons``; no warning is raised for them.
     """
+    try:
+        opts = dataclasses.replace(settings or RobustSettings(), **overrides)
+    except TypeError:
+        known = [f.name for f in dataclasses.fields(RobustSettings)]
+        unknown = sorted(set(overrides) - set(known))
+        raise InputError(f"triangulate_robust: unknown option(s) {unknown}; expected some of "
+                         f"{known}") from None
     cams = _as_cameras(cameras)
     pts = np.asarray(points, dtype=np.float64)
     conf = np.asarray(confidence, dtype=np.float64)
-    _check(pts, conf, cams, {"cutoff": cutoff, "gate_fraction": gate_fraction,
-                             "gate_ceiling_fraction": gate_ceiling_fraction, "seeds": seeds,
-                             "iterations": iterations, "min_parallax_deg": min_parallax_deg})
-    C, F, J = pts.shape[:3]
+    _check(pts, conf, cams)
+    F, J = pts.shape[1:3]
     if layout is not None and layout.n_joints != J:
         raise InputError(
             f"triangulate_robust: layout '{layout.name}' has {layout.n_joints} joints, "
             f"points have {J}"
         )
-    for key, value in (("gate_px", gate_px), ("loss_scale_px", loss_scale_px)):
-        if value is not None and not (np.isfinite(value) and value > 0):
-            raise InputError(
-                f"triangulate_robust: {key!r} must be a positive number, got {value!r}"
-            )
     rig = CameraRig.from_cameras(cams)
-    floor = np.full(C, float(gate_px)) if gate_px is not None else gate_fraction * rig.image_size
-    mirror = layout.mirror if layout is not None else None
     n_workers = min(2, os.cpu_count() or 1) if workers is None else int(workers)
     if n_workers < 1:
         raise InputError(f"triangulate_robust: 'workers' must be >= 1, got {workers!r}")
 
     conf = np.where(np.isfinite(conf), conf, 0.0)
-    observed = (conf >= cutoff) & (conf > 0) & np.isfinite(pts).all(axis=-1)
-    out = {
-        "positions": np.full((F, J, 3), np.nan),
-        "has_pair": np.zeros((F, J), dtype=bool),
-        "reproj": np.full((F, J), np.nan),
-        "unc": np.full((F, J), np.nan),
-        "reasons": np.zeros((F, J), dtype=np.uint8),
-        "used": np.zeros((C, F, J), dtype=bool),
-        "swapped": np.zeros((C, F, J), dtype=bool),
-        "residual": np.full((C, F, J), np.nan),
-    }
-    block = max(1, _BLOCK_POINTS // max(J, 1))
-    starts = range(0, F, block)
-
-    def block_views(start: int) -> tuple[slice, Views]:
-        frames = slice(start, min(F, start + block))
-        return frames, views(pts[:, frames], conf[:, frames], observed[:, frames], rig,
-                              undistort=undistort)
-
-    def consensus(start: int) -> int:
-        frames, v = block_views(start)
-        consensus_block(v, rig, out, frames, gate=floor, seeds=seeds,
-                        min_parallax_deg=min_parallax_deg)
-        return (frames.stop - frames.start) // 2
-
-    def finish(start: int) -> int:
-        frames, v = block_views(start)
-        refine_block(v, rig, out, frames, gate=gate, scale=scale, noise=sigma, mirror=mirror,
-                     iterations=iterations, undistort=undistort, refine=refine)
-        return frames.stop - frames.start - (frames.stop - frames.start) // 2
-
+    observed = (conf >= opts.cutoff) & (conf > 0) & np.isfinite(pts).all(axis=-1)
+    take = _Take(pts, conf, observed, rig, opts, layout.mirror if layout is not None else None)
+    starts = range(0, F, take.block)
     # Every block's consensus comes first: the adaptive gate is a statistic of the whole take.
     # Blocks write disjoint frame ranges and numpy releases the GIL in its loops, so threads
     # scale on a multi-core machine and the result does not depend on the number of workers.
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
-        for done in pool.map(consensus, starts):
+        for done in pool.map(take.consensus, starts):
             if progress is not None and done:
                 progress(done)
-        ceiling = floor if gate_px is not None else gate_ceiling_fraction * rig.image_size
-        gate, sigma, noise = noise_gate(out["residual"], floor, ceiling, rig.image_size)
-        scale = (loss_scale(gate, sigma) if gate_px is None and loss_scale_px is None
-                 else gate / 4.0 if loss_scale_px is None else np.full(C, float(loss_scale_px)))
-        for done in pool.map(finish, starts):
+        gates = take.gates()
+        for done in pool.map(lambda start: take.finish(start, gates), starts):
             if progress is not None:
                 progress(done)
-    used = out["used"]
+    out, used = take.out, take.out["used"]
     log.debug("robust triangulation: %d of %d joints, %d swapped observations, gate %.1f px "
               "(median over cameras)", int(np.isfinite(out["positions"][..., 0]).sum()), F * J,
-              int(out["swapped"].sum()), float(np.median(gate)))
+              int(out["swapped"].sum()), float(np.median(gates.gate)))
     return RobustTriangulation(
         positions=out["positions"], n_cameras=used.sum(axis=0), reprojection_px=out["reproj"],
         used=used, uncertainty_m=out["unc"], swapped=out["swapped"], reasons=out["reasons"],
-        residual_px=out["residual"], observed=observed, gate_px=gate, noise_px=noise,
+        residual_px=out["residual"], observed=observed, gate_px=gates.gate,
+        noise_px=gates.noise,
     )
+
+
+@dataclass(frozen=True)
+class _Gates:
+    """The take's gates, once every consensus is known: per camera ``(C,)`` pixels."""
+
+    gate: np.ndarray
+    scale: np.ndarray
+    sigma: np.ndarray
+    noise: np.ndarray
+
+
+class _Take:
+    """One take's observations and output arrays, worked on a block of frames at a time."""
+
+    def __init__(self, pts: np.ndarray, conf: np.ndarray, observed: np.ndarray, rig: CameraRig,
+                 opts: RobustSettings, mirror: Sequence[int] | None) -> None:
+        C, F, J = pts.shape[:3]
+        self.pts, self.conf, self.observed, self.rig = pts, conf, observed, rig
+        self.opts, self.mirror = opts, mirror
+        self.block = max(1, _BLOCK_POINTS // max(J, 1))
+        self.floor = (np.full(C, float(opts.gate_px)) if opts.gate_px is not None
+                      else opts.gate_fraction * rig.image_size)
+        self.out = {
+            "positions": np.full((F, J, 3), np.nan),
+            "has_pair": np.zeros((F, J), dtype=bool),
+            "reproj": np.full((F, J), np.nan),
+            "unc": np.full((F, J), np.nan),
+            "reasons": np.zeros((F, J), dtype=np.uint8),
+            "used": np.zeros((C, F, J), dtype=bool),
+            "swapped": np.zeros((C, F, J), dtype=bool),
+            "residual": np.full((C, F, J), np.nan),
+        }
+
+    def _views(self, start: int) -> tuple[slice, Views]:
+        frames = slice(start, min(self.pts.shape[1], start + self.block))
+        return frames, views(self.pts[:, frames], self.conf[:, frames],
+                             self.observed[:, frames], self.rig, undistort=self.opts.undistort)
+
+    def consensus(self, start: int) -> int:
+        """Find the block's consensus; returns half its frames (for progress)."""
+        frames, v = self._views(start)
+        consensus_block(v, self.rig, self.out, frames, gate=self.floor, seeds=self.opts.seeds,
+                        min_parallax_deg=self.opts.min_parallax_deg)
+        return (frames.stop - frames.start) // 2
+
+    def gates(self) -> _Gates:
+        """The gates from every block's consensus residuals."""
+        opts, rig = self.opts, self.rig
+        ceiling = (self.floor if opts.gate_px is not None
+                   else opts.gate_ceiling_fraction * rig.image_size)
+        gate, sigma, noise = noise_gate(self.out["residual"], self.floor, ceiling, rig.image_size)
+        if opts.loss_scale_px is not None:
+            scale = np.full(rig.n_cameras, float(opts.loss_scale_px))
+        elif opts.gate_px is None:
+            scale = loss_scale(gate, sigma)
+        else:
+            scale = gate / 4.0
+        return _Gates(gate, scale, sigma, noise)
+
+    def finish(self, start: int, gates: _Gates) -> int:
+        """Swap test and refinement of the block; returns its remaining frames."""
+        frames, v = self._views(start)
+        refine_block(v, self.rig, self.out, frames, gate=gates.gate, scale=gates.scale,
+                     noise=gates.sigma, mirror=self.mirror, iterations=self.opts.iterations,
+                     undistort=self.opts.undistort, refine=self.opts.refine)
+        return frames.stop - frames.start - (frames.stop - frames.start) // 2
