@@ -95,7 +95,7 @@ class ViewCamera:
         if abs(forward @ up) > 0.999:
             up = np.array([0.0, 0.0, -1.0])
         view = np.eye(4)
-        view[:3, :3] = np.diag([1.0, -1.0, -1.0]) @ look_at(eye, self.target, up)
+        view[:3, :3] = np.diag([1.0, -1.0, -1.0]) @ look_at(eye, np.asarray(self.target), up)
         view[:3, 3] = -view[:3, :3] @ eye
         return view
 
