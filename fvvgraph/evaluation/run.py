@@ -223,6 +223,175 @@ def _round(value: float | None) -> float | None:
     return None if value is None else round(float(value), 6)
 
 
+@dataclass(frozen=True, eq=False)
+class _Studio:
+    """The staged motions: clips cut from the takes, posed on the avatar, seen by the rig."""
+
+    takes: list[Any]
+    motions: list[Any]
+    clips: list[Any]
+    avatar: Any
+    cameras: Any
+    staged: list[Any]
+
+    @property
+    def names(self) -> list[str]:
+        return [s.name for s in self.staged]
+
+    @property
+    def pairs(self) -> list[Pair]:
+        n = len(self.staged)
+        return [(a, b) for a in range(n) for b in range(a, n)]
+
+
+@dataclass(frozen=True, eq=False)
+class _PresetResult:
+    """One preset's part of an :class:`Evaluation`."""
+
+    static: dict[Pair, np.ndarray]
+    scores: dict[Pair, np.ndarray]
+    auc: dict[Pair, float | None]
+    auc_other: dict[Pair, float | None]
+    windows: list[dict[str, Any]]
+    triangulation: dict[str, Any]
+
+
+def _stage(cfg: EvaluationConfig, tick: Callable[[str, int], None]) -> _Studio:
+    from fvvgraph.studio.avatar import build_avatar
+    from fvvgraph.studio.motions import PAPER_LENGTHS, cut_motions, find_motions, load_takes
+    from fvvgraph.studio.rig import cylinder_rig, load_rig
+    from fvvgraph.studio.scene import stage_clips
+
+    takes = load_takes(list(cfg.takes) if cfg.takes else None)
+    lengths = {k: max(8, round(v * cfg.length_scale)) for k, v in PAPER_LENGTHS.items()}
+    motions = find_motions(takes, cfg.kinds, lengths=lengths)
+    if not motions:
+        raise InputError("evaluate: none of the motion kinds was found in the takes")
+    clips = cut_motions(takes, motions)
+    avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=cfg.avatar_resolution)
+    cameras = load_rig(cfg.rig) if cfg.rig else cylinder_rig(cfg.n_cameras)
+    staged = stage_clips(clips, avatar, cameras, progress=lambda n: tick("stage", n))
+    return _Studio(takes, motions, clips, avatar, cameras, staged)
+
+
+def _ground_truth(studio: _Studio, normalisation: str, tick: Callable[[str, int], None]
+                  ) -> tuple[dict[Pair, np.ndarray], dict[Pair, float], dict[Pair, np.ndarray]]:
+    """The normalised ground truth, its scale per pair, and the other normalisation's (reported
+    beside, never used to choose anything)."""
+    from fvvgraph.evaluation.groundtruth import ground_truth_distances, normalise
+
+    raw = {}
+    for a, b in studio.pairs:
+        raw[(a, b)] = ground_truth_distances(studio.staged[a].meshes, studio.staged[b].meshes)
+        tick("ground truth", 1)
+    gt, gt_scale = normalise(raw, normalisation)
+    gt_other, _ = normalise(raw, "global" if normalisation == "pair" else "pair")
+    return gt, gt_scale, gt_other
+
+
+def _read_back(studio: _Studio, detections: Any, capture_dir: str | Path | None,
+               tick: Callable[[str, int], None]) -> tuple[list[Any], Any]:
+    """Write the simulated capture folder and read it back as a user's capture would be."""
+    from fvvgraph.io.capture import open_capture
+    from fvvgraph.studio.capture import write_capture
+
+    with tempfile.TemporaryDirectory(prefix="fvvgraph-studio-") as tmp:
+        folder = Path(capture_dir) if capture_dir is not None else Path(tmp) / "capture"
+        write_capture(folder, studio.cameras, detections, fps=studio.clips[0].fps,
+                      progress=lambda n: tick("capture", n))
+        capture = open_capture(folder)
+        return [capture.read_take(name, layout="BODY_25") for name in studio.names], \
+            capture.cameras
+
+
+def _window_row(static: dict[Pair, np.ndarray], gt: dict[Pair, np.ndarray], window: int,
+                sweep: Pair) -> dict[str, Any]:
+    from fvvgraph.detector.matching.temporal import temporal_filter
+
+    filtered = {p: temporal_filter(m, window) for p, m in static.items()}
+    per_pair = pair_aucs(gt, filtered)
+    return {
+        "window": int(window),
+        "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
+        "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
+        "sweep_clip_auc": _round(per_pair[sweep]),
+        **_false_matches(filtered[sweep], gt[sweep]),
+    }
+
+
+def _evaluate_preset(name: str, keypoints: list[Any], cameras: Any, studio: _Studio,
+                     gt: dict[Pair, np.ndarray], gt_other: dict[Pair, np.ndarray],
+                     cfg: EvaluationConfig, sweep: Pair) -> _PresetResult:
+    from fvvgraph.detector.matching.temporal import temporal_filter
+    from fvvgraph.detector.presets import get_preset
+
+    preset = get_preset(name)
+    tri = _triangulate(keypoints, cameras, preset)
+    static = _scores(tri, studio.pairs, preset)
+    scores = {p: temporal_filter(m, preset.window) for p, m in static.items()}
+    return _PresetResult(
+        static=static, scores=scores, auc=pair_aucs(gt, scores),
+        auc_other=pair_aucs(gt_other, scores),
+        windows=[_window_row(static, gt, t, sweep) for t in cfg.windows],
+        triangulation=_joint_error_mm(tri, studio.staged),
+    )
+
+
+def _noise_sweep(studio: _Studio, noise: Any, gt: dict[Pair, np.ndarray], cfg: EvaluationConfig,
+                 tick: Callable[[str, int], None]) -> dict[str, list[dict[str, Any]]]:
+    """AUCs and joint errors per preset as the 2D noise grows (detections straight from the
+    studio: the capture folder round trip is tested once, in the main run)."""
+    from fvvgraph.detector.matching.temporal import temporal_filter
+    from fvvgraph.detector.presets import get_preset
+    from fvvgraph.studio.scene import detect
+
+    rows: dict[str, list[dict[str, Any]]] = {name: [] for name in cfg.presets}
+    for level in cfg.noise_sweep():
+        kps = detect(studio.staged, studio.cameras, replace(noise, sigma_px=level), cfg.seed)
+        for name in cfg.presets:
+            preset = get_preset(name)
+            tri = _triangulate(kps, studio.cameras, preset)
+            sw = {p: temporal_filter(m, preset.window)
+                  for p, m in _scores(tri, studio.pairs, preset).items()}
+            per_pair = pair_aucs(gt, sw)
+            rows[name].append({
+                "noise_px": float(level),
+                "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
+                "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
+                **_joint_error_mm(tri, studio.staged),
+            })
+        tick("noise", 1)
+    return rows
+
+
+def _studio_summary(studio: _Studio, noise: Any, cfg: EvaluationConfig,
+                    gt_scale: dict[Pair, float]) -> dict[str, Any]:
+    from fvvgraph.studio.detections import reference_height_px
+
+    names, avatar = studio.names, studio.avatar
+    return {
+        "avatar": {
+            "vertices": avatar.n_vertices,
+            "faces": avatar.n_faces,
+            "height_m": avatar.height,
+            "scale": round(avatar.scale, 6),
+            "bind_pose": f"{studio.takes[0].name} frame 0",
+        },
+        "rig": {
+            "cameras": len(studio.cameras),
+            "source": cfg.rig or "cylinder",
+            "reference_height_px": round(reference_height_px(studio.cameras), 3),
+        },
+        "detection": noise.to_dict(),
+        "visible_fraction": round(
+            float(np.mean(np.concatenate([s.visible.ravel() for s in studio.staged]))), 6
+        ),
+        "ground_truth_max": {
+            f"{names[a]}|{names[b]}": round(v, 9) for (a, b), v in gt_scale.items()
+        },
+    }
+
+
 def evaluate(
     config: EvaluationConfig | None = None,
     *,
@@ -243,138 +412,39 @@ def evaluate(
     -------
     Evaluation
     """
-    from fvvgraph.detector.matching.temporal import temporal_filter
-    from fvvgraph.detector.presets import get_preset
-    from fvvgraph.evaluation.groundtruth import ground_truth_distances, normalise
-    from fvvgraph.io.capture import open_capture
-    from fvvgraph.studio.avatar import build_avatar
-    from fvvgraph.studio.capture import write_capture
-    from fvvgraph.studio.detections import DetectionNoise, reference_height_px
-    from fvvgraph.studio.motions import PAPER_LENGTHS, cut_motions, find_motions, load_takes
-    from fvvgraph.studio.rig import cylinder_rig, load_rig
-    from fvvgraph.studio.scene import detect, stage_clips
+    from fvvgraph.studio.detections import DetectionNoise
+    from fvvgraph.studio.scene import detect
 
     cfg = config or EvaluationConfig()
     tick = progress or (lambda stage, n: None)
-    takes = load_takes(list(cfg.takes) if cfg.takes else None)
-    lengths = {k: max(8, round(v * cfg.length_scale)) for k, v in PAPER_LENGTHS.items()}
-    motions = find_motions(takes, cfg.kinds, lengths=lengths)
-    if not motions:
-        raise InputError("evaluate: none of the motion kinds was found in the takes")
-    clips = cut_motions(takes, motions)
-    avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=cfg.avatar_resolution)
-    cameras = load_rig(cfg.rig) if cfg.rig else cylinder_rig(cfg.n_cameras)
-    staged = stage_clips(clips, avatar, cameras, progress=lambda n: tick("stage", n))
-    names = [s.name for s in staged]
-    pairs = [(a, b) for a in range(len(staged)) for b in range(a, len(staged))]
-
-    raw = {}
-    for a, b in pairs:
-        raw[(a, b)] = ground_truth_distances(staged[a].meshes, staged[b].meshes)
-        tick("ground truth", 1)
-    gt, gt_scale = normalise(raw, cfg.normalisation)
-    # the other normalisation, reported beside (never used to choose anything)
-    gt_other, _ = normalise(raw, "global" if cfg.normalisation == "pair" else "pair")
-
+    studio = _stage(cfg, tick)
+    gt, gt_scale, gt_other = _ground_truth(studio, cfg.normalisation, tick)
     noise = DetectionNoise(sigma_px=cfg.noise_px, **cfg.detection)
-    detections = detect(staged, cameras, noise, cfg.seed)
-    with tempfile.TemporaryDirectory(prefix="fvvgraph-studio-") as tmp:
-        folder = Path(capture_dir) if capture_dir is not None else Path(tmp) / "capture"
-        write_capture(
-            folder, cameras, detections, fps=clips[0].fps, progress=lambda n: tick("capture", n)
-        )
-        capture = open_capture(folder)
-        read_back = [capture.read_take(name, layout="BODY_25") for name in names]
-        rig_read = capture.cameras
-
-    static: dict[str, dict[Pair, np.ndarray]] = {}
-    scores: dict[str, dict[Pair, np.ndarray]] = {}
-    aucs: dict[str, dict[Pair, float | None]] = {}
-    other: dict[str, dict[Pair, float | None]] = {}
-    windows: dict[str, list[dict[str, Any]]] = {}
-    tri_stats: dict[str, dict[str, Any]] = {}
+    detections = detect(studio.staged, studio.cameras, noise, cfg.seed)
+    read_back, rig_read = _read_back(studio, detections, capture_dir, tick)
+    names = studio.names
     sweep_index = names.index(cfg.sweep_clip) if cfg.sweep_clip in names else 0
+    results = {}
     for name in cfg.presets:
-        preset = get_preset(name)
-        tri = _triangulate(read_back, rig_read, preset)
-        tri_stats[name] = _joint_error_mm(tri, staged)
-        static[name] = _scores(tri, pairs, preset)
-        scores[name] = {p: temporal_filter(m, preset.window) for p, m in static[name].items()}
-        aucs[name] = pair_aucs(gt, scores[name])
-        other[name] = pair_aucs(gt_other, scores[name])
-        windows[name] = []
-        for t in cfg.windows:
-            filtered = {p: temporal_filter(m, t) for p, m in static[name].items()}
-            per_pair = pair_aucs(gt, filtered)
-            k = (sweep_index, sweep_index)
-            windows[name].append(
-                {
-                    "window": int(t),
-                    "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
-                    "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
-                    "sweep_clip_auc": _round(per_pair[k]),
-                    **_false_matches(filtered[k], gt[k]),
-                }
-            )
+        results[name] = _evaluate_preset(name, read_back, rig_read, studio, gt, gt_other, cfg,
+                                         (sweep_index, sweep_index))
         tick("preset", 1)
-
-    noise_rows: dict[str, list[dict[str, Any]]] = {name: [] for name in cfg.presets}
-    for level in cfg.noise_sweep():
-        kps = detect(staged, cameras, replace(noise, sigma_px=level), cfg.seed)
-        for name in cfg.presets:
-            preset = get_preset(name)
-            tri = _triangulate(kps, cameras, preset)
-            sw = {
-                p: temporal_filter(m, preset.window) for p, m in _scores(tri, pairs, preset).items()
-            }
-            per_pair = pair_aucs(gt, sw)
-            noise_rows[name].append(
-                {
-                    "noise_px": float(level),
-                    "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
-                    "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
-                    **_joint_error_mm(tri, staged),
-                }
-            )
-        tick("noise", 1)
-
-    studio = {
-        "avatar": {
-            "vertices": avatar.n_vertices,
-            "faces": avatar.n_faces,
-            "height_m": avatar.height,
-            "scale": round(avatar.scale, 6),
-            "bind_pose": f"{takes[0].name} frame 0",
-        },
-        "rig": {
-            "cameras": len(cameras),
-            "source": cfg.rig or "cylinder",
-            "reference_height_px": round(reference_height_px(cameras), 3),
-        },
-        "detection": noise.to_dict(),
-        "visible_fraction": round(
-            float(np.mean(np.concatenate([s.visible.ravel() for s in staged]))), 6
-        ),
-        "ground_truth_max": {
-            f"{names[a]}|{names[b]}": round(v, 9) for (a, b), v in gt_scale.items()
-        },
-    }
     return Evaluation(
         config=cfg,
         clips=names,
-        frames=[s.clip.n_frames for s in staged],
-        motions=[m.to_dict() for m in motions],
-        pairs=pairs,
+        frames=[s.clip.n_frames for s in studio.staged],
+        motions=[m.to_dict() for m in studio.motions],
+        pairs=studio.pairs,
         ground_truth=gt,
         gt_scale=gt_scale,
-        static=static,
-        scores=scores,
-        auc=aucs,
-        auc_other_normalisation=other,
-        window_sweep=windows,
-        noise_sweep=noise_rows,
-        triangulation=tri_stats,
-        studio=studio,
+        static={name: r.static for name, r in results.items()},
+        scores={name: r.scores for name, r in results.items()},
+        auc={name: r.auc for name, r in results.items()},
+        auc_other_normalisation={name: r.auc_other for name, r in results.items()},
+        window_sweep={name: r.windows for name, r in results.items()},
+        noise_sweep=_noise_sweep(studio, noise, gt, cfg, tick),
+        triangulation={name: r.triangulation for name, r in results.items()},
+        studio=_studio_summary(studio, noise, cfg, gt_scale),
     )
 
 
