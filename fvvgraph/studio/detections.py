@@ -1,8 +1,7 @@
 """Simulated 2D detections that behave like OpenPose on a studio's cameras.
 
-Each camera sees the avatar's BODY_25 landmarks (:mod:`fvvgraph.studio.avatar`) projected through
-its
-calibration, and reports them the way OpenPose does:
+Each camera sees the avatar's BODY_25 landmarks (:mod:`fvvgraph.studio.avatar`) projected
+through its calibration, and reports them the way OpenPose does:
 
 * **pixel noise**, isotropic Gaussian with ``sigma = sigma_px * (reference_px / apparent_px)``:
   ``sigma_px`` at the reference apparent height (the performer at the rig's centre), growing as the
@@ -15,8 +14,7 @@ calibration, and reports them the way OpenPose does:
 * **left/right swaps** of the whole body (OpenPose's typical back-view flip) at rate ``swap`` per
   camera and frame, with the confidences of the unswapped joints;
 * **gross outliers**: a joint placed anywhere in the performer's bounding box (grown by 20 %) at
-  rate
-  ``outlier``, with a confidence uniform in ``outlier_confidence``;
+  rate ``outlier``, with a confidence uniform in ``outlier_confidence``;
 * joints outside the image or behind the camera are not reported.
 
 Rates are probabilities per joint per camera per frame (swaps per camera per frame). Draws come
