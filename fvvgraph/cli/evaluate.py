@@ -14,10 +14,13 @@ _DESCRIPTION = """\
 Judge the detector by the paper's own measure (MacQuarrie & Steed 2020, Section 5.1): real mocap
 clips of the paper's six motions (walk forward, start, stop, jump, turn 180, walk arc) drive a
 skinned proxy avatar (1.72 m) inside a virtual ring of calibrated 2048x2048 cameras; simulated
-OpenPose detections (noise, confidences, occlusion from the avatar, dropouts, left/right swaps,
-outliers) are written as a capture folder and read back; each preset triangulates and scores
-them, and ROC/AUC are computed against the mesh ground truth (0.5 vertex position + 0.5 vertex
-velocity difference, normalised, similar below 0.3).
+OpenPose detections (2D errors with the structure measured on real OpenPose keypoints of the
+Pose2Sim trial: per joint and view bias and spread, correlated over time and along bones, left/
+right confusions; confidences, occlusion from the avatar, dropouts, outliers) are written as a
+capture folder and read back; each preset triangulates and scores them, and ROC/AUC (with 95 %
+bootstrap intervals over seeds and frames) are computed against the mesh ground truth (0.5
+vertex position + 0.5 vertex velocity difference, normalised over all the motions as the paper
+does, similar below 0.3).
 
 Writes OUT/metrics.json (every parameter, the seed, mean self-similarity and all-pairs AUC per
 preset), OUT/table1.md and .html, and figures: fig4_heatmaps.png, fig5_window_sweep.png,
@@ -89,9 +92,25 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--normalisation",
         choices=("pair", "global"),
-        default="pair",
-        help="ground-truth normalisation: each pair by its own maximum "
-        "(default) or all pairs by one",
+        default="global",
+        help="ground-truth normalisation: all pairs by one maximum (default, the paper's) or "
+        "each pair by its own",
+    )
+    parser.add_argument(
+        "--errors",
+        default="bundled",
+        metavar="MODEL|independent",
+        help="2D error model: 'bundled' (measured on real detections, default), a model file "
+        "(python -m fvvgraph.cli.fit_error_model) or 'independent' Gaussian noise",
+    )
+    parser.add_argument(
+        "--render",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also render the performer from N of the cameras and run the bundled pose model "
+        "on the images (the paper's pipeline) for walk forward, start and stop, and compare "
+        "its AUCs with simulated detections of the same subset (minutes per clip; default off)",
     )
     parser.add_argument(
         "--keep-capture",
@@ -140,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
         noise_levels=tuple(args.noise_levels) if args.noise_levels else None,
         length_scale=args.length_scale,
         normalisation=args.normalisation,
+        detection={"error_model": None if args.errors == "independent" else args.errors},
+        render=args.render,
     )
     if measured is not None:
         print(

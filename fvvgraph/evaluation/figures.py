@@ -5,7 +5,10 @@
 * ``fig5_window_sweep.png``: the sweep clip's self-similarity filtered with t = 0..4, normalised,
   and thresholded at 0.4 (the paper's Figure 5), with each window's AUC;
 * ``fig6_roc.png``: self-similarity ROC curves of every clip, one panel per preset (Figure 6);
-* ``auc_vs_noise.png``: mean AUCs against the 2D noise level.
+* ``auc_vs_noise.png``: mean AUCs against the 2D noise level;
+* ``errors2d_real_vs_simulated.png``: with the bundled 2D error model, the error sizes of the
+  real Pose2Sim detections and of the model's simulation of the same capture, per view, and
+  their correlations over time and along bones.
 
 Heatmaps are in frames (row = frame of the first clip), dark = similar, with colour bars.
 """
@@ -199,12 +202,45 @@ def _window_auc(ev: Evaluation, folder: Path) -> Path:
     return save_figure(fig, folder / "auc_vs_window.png")
 
 
+def _errors2d(check: dict[str, Any], folder: Path) -> Path:
+    views = check["views"]
+    fig = _figure(4.0 * (len(views) + 1), 3.6)
+    axes = fig.subplots(1, len(views) + 1, squeeze=False)[0]
+    for ax, (view, d) in zip(axes, views.items(), strict=False):
+        edges = 100 * np.asarray(d["histogram_edges"])
+        for key, colour in (("real", "tab:blue"), ("simulated", "tab:orange")):
+            counts = np.asarray(d[f"{key}_counts"], dtype=float)
+            ax.stairs(counts / max(counts.sum(), 1), edges, color=colour,
+                      label=f"{key} (median {100 * d[key][2]:.2f} %)")
+        ax.set_xlabel("2D error, % of the performer's apparent height")
+        ax.set_ylabel("share of observations")
+        ax.set_title(f"{view} views", fontsize=9)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    ax = axes[-1]
+    names = ["over time (1 frame)", "along a bone"]
+    real = [check["rho_time"]["real"], check["rho_bone"]["real"]]
+    sim = [check["rho_time"]["simulated"], check["rho_bone"]["simulated"]]
+    x = np.arange(2)
+    ax.bar(x - 0.18, real, 0.36, label="real", color="tab:blue")
+    ax.bar(x + 0.18, sim, 0.36, label="simulated", color="tab:orange")
+    ax.set_xticks(x, names, fontsize=8)
+    ax.set_ylabel("correlation of errors")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{check['source']}: real OpenPose against the model", fontsize=9)
+    ax.legend(fontsize=7)
+    return save_figure(fig, folder / "errors2d_real_vs_simulated.png")
+
+
 def write_figures(ev: Evaluation, folder: Path) -> list[Path]:
     """Write every figure of the report into ``folder`` and return their paths."""
-    return [
+    written = [
         _fig4(ev, folder),
         _fig5(ev, folder),
         _fig6(ev, folder),
         _noise(ev, folder),
         _window_auc(ev, folder),
     ]
+    if "error_model" in ev.studio:
+        written.append(_errors2d(ev.studio["error_model"], folder))
+    return written

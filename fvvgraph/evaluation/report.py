@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import html
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -43,8 +44,17 @@ def metrics_document(ev: Evaluation) -> dict[str, Any]:
             "self_auc_mean": _r(mean_auc(aucs, self_only=True)),
             "all_pairs_auc_mean": _r(mean_auc(aucs, self_only=False)),
             "defined_pairs": sum(v is not None for v in aucs.values()),
+            "defined_off_diagonal": sum(v is not None for (a, b), v in aucs.items() if a != b),
+            "mean_interval": {k: _interval(v) for k, v in
+                              ev.mean_interval.get(name, {}).items()},
             "pairs": [
-                {"a": ev.clips[a], "b": ev.clips[b], "auc": _r(v)} for (a, b), v in aucs.items()
+                {"a": ev.clips[a], "b": ev.clips[b], "auc": _r(v),
+                 "interval": _interval(ev.auc_interval.get(name, {}).get((a, b))),
+                 "paper": _paper_cell(ev.clips[a], ev.clips[b]),
+                 "difference": _difference(v, _paper_cell(ev.clips[a], ev.clips[b])),
+                 "nearest_ground_truth": _r(float(ev.ground_truth[(a, b)].min()))
+                 if a != b else None}
+                for (a, b), v in aucs.items()
             ],
             "other_normalisation": {
                 "normalisation": "global" if ev.config.normalisation == "pair" else "pair",
@@ -58,11 +68,12 @@ def metrics_document(ev: Evaluation) -> dict[str, Any]:
         }
     return {
         "format": "fvvgraph.evaluation",
-        "version": 1,
+        "version": 2,
         "seed": ev.config.seed,
         "parameters": ev.config.to_dict(),
         "paper": PAPER_AUC,
         "clips": [{"name": n, "frames": f} for n, f in zip(ev.clips, ev.frames, strict=True)],
+        "render_and_detect": ev.render or None,
         "motions": ev.motions,
         "studio": ev.studio,
         "presets": presets,
@@ -74,12 +85,66 @@ def metrics_document(ev: Evaluation) -> dict[str, Any]:
             "self_pair_cells": "upper triangle i < j (diagonal excluded)",
             "all_pairs_auc_mean": "mean over every defined pair, self pairs included",
             "auc": "Mann-Whitney, ties 1/2; detector score lower = more similar",
+            "interval": "95 % bootstrap over detection seeds and moving blocks of frames "
+            "(fvvgraph.evaluation.bootstrap)",
+            "difference": "ours minus the paper's Table 1 cell",
+            "nearest_ground_truth": "smallest normalised ground truth of a pair of different "
+            "clips: at or above 0.3 the pair has no similar cell and no AUC",
         },
     }
 
 
 def _cell(value: float | None) -> str:
     return "–" if value is None else f"{value:.3f}"
+
+
+def _interval(value: tuple[float, float] | None) -> list[float] | None:
+    return None if value is None else [round(float(value[0]), 6), round(float(value[1]), 6)]
+
+
+def _paper_cell(name_a: str, name_b: str) -> float | None:
+    """The paper's Table 1 value of a pair of kinds (None: blank or not in the table)."""
+    return PAPER_TABLE.get((name_a, name_b), PAPER_TABLE.get((name_b, name_a)))
+
+
+def _difference(ours: float | None, paper: float | None) -> float | None:
+    return None if ours is None or paper is None else round(ours - paper, 6)
+
+
+def _in_paper(name_a: str, name_b: str) -> bool:
+    return (name_a, name_b) in PAPER_TABLE or (name_b, name_a) in PAPER_TABLE
+
+
+def _lower_triangle(ev: Evaluation, cell: Callable[[int, int], str]) -> list[str]:
+    header = ["clip", *ev.clips]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for b, name_b in enumerate(ev.clips):
+        row = [name_b] + [cell(a, b) if a <= b else "" for a in range(len(ev.clips))]
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+def _coverage(ev: Evaluation, preset: str) -> list[str]:
+    """How many pairs of different clips have an AUC, against the paper, and why the others
+    are blank."""
+    aucs = ev.auc[preset]
+    ours = sum(v is not None for (a, b), v in aucs.items() if a != b)
+    pairs = sum(a != b for a, b in aucs)
+    paper = sum(v is not None for (ka, kb), v in PAPER_TABLE.items() if ka != kb)
+    lines = [f"Pairs of different clips with an AUC: **{ours} of {pairs}** (the paper: {paper} "
+             f"of 15)."]
+    blank = [(a, b) for (a, b), v in aucs.items() if a != b and v is None]
+    if blank:
+        lines.append("")
+        lines.append("Blank pairs, and the nearest their ground truth comes (similar below 0.3 "
+                     f"of the {ev.config.normalisation} maximum):")
+        lines.append("")
+        for a, b in blank:
+            gt = ev.ground_truth[(a, b)]
+            lines.append(f"- {ev.clips[a]}–{ev.clips[b]}: nearest {float(gt.min()):.3f}, so no "
+                         "similar cell" if float(gt.min()) >= 0.3 else
+                         f"- {ev.clips[a]}–{ev.clips[b]}: every cell similar")
+    return lines
 
 
 def _grid(ev: Evaluation, preset: str) -> list[list[str]]:
@@ -96,41 +161,86 @@ def _grid(ev: Evaluation, preset: str) -> list[list[str]]:
     return rows
 
 
+def _with_interval(value: float | None, interval: tuple[float, float] | None) -> str:
+    if value is None or interval is None:
+        return _cell(value)
+    return f"{value:.3f} [{interval[0]:.3f}, {interval[1]:.3f}]"
+
+
+def _preset_markdown(ev: Evaluation, preset: str) -> list[str]:
+    aucs, intervals = ev.auc[preset], ev.auc_interval.get(preset, {})
+    means = ev.mean_interval.get(preset, {})
+
+    def auc_cell(a: int, b: int) -> str:
+        return _with_interval(aucs[(a, b)], intervals.get((a, b)))
+
+    def difference_cell(a: int, b: int) -> str:
+        if not _in_paper(ev.clips[a], ev.clips[b]):
+            return "n/a"
+        d = _difference(aucs[(a, b)], _paper_cell(ev.clips[a], ev.clips[b]))
+        return "–" if d is None else f"{d:+.3f}"
+
+    self_mean = mean_auc(aucs, self_only=True)
+    all_mean = mean_auc(aucs, self_only=False)
+    return [
+        f"## preset `{preset}`",
+        "",
+        f"mean self-similarity AUC **{_with_interval(self_mean, means.get('self_auc_mean'))}** "
+        f"(paper {_PAPER_SELF}), mean all-pairs AUC "
+        f"**{_with_interval(all_mean, means.get('all_pairs_auc_mean'))}** (paper {_PAPER_ALL})",
+        "",
+        "AUC [95 % interval over detection seeds and frames]:",
+        "",
+        *_lower_triangle(ev, auc_cell),
+        "",
+        "Ours minus the paper's cell:",
+        "",
+        *_lower_triangle(ev, difference_cell),
+        "",
+        *_coverage(ev, preset),
+        "",
+    ]
+
+
+def _render_markdown(render: dict[str, Any]) -> list[str]:
+    lines = [
+        "## render and detect against simulated detections (one subset)",
+        "",
+        f"{len(render['cameras'])} cameras, clips {', '.join(render['clips'])} "
+        f"({render['frames']} frames); the bundled pose model found "
+        f"{100 * render['detected_fraction']:.1f} % of the joints in the rendered images.",
+        "",
+        "| preset | mode | self AUC | all-pairs AUC | mean joint error (mm) |",
+        "|---|---|---|---|---|",
+    ]
+    for preset, modes in render["presets"].items():
+        for mode, d in modes.items():
+            lines.append(f"| {preset} | {mode} | {_cell(d['self_auc_mean'])} | "
+                         f"{_cell(d['all_pairs_auc_mean'])} | {d['mean_joint_error_mm']} |")
+    return [*lines, ""]
+
+
 def table_markdown(ev: Evaluation) -> str:
-    """Table 1 per preset (lower triangle), with the paper's table and means for comparison."""
+    """Table 1 per preset (lower triangle) with 95 % intervals and the difference to the paper's
+    cells, the paper's own table, and which pairs are blank and why."""
     lines = ["# Area under ROC curves (temporal window: each preset's)", ""]
-    header = ["clip", *ev.clips]
     for preset in ev.auc:
-        self_mean = mean_auc(ev.auc[preset], self_only=True)
-        all_mean = mean_auc(ev.auc[preset], self_only=False)
-        lines += [
-            f"## preset `{preset}`",
-            "",
-            f"mean self-similarity AUC **{_cell(self_mean)}** (paper {_PAPER_SELF}), "
-            f"mean all-pairs AUC **{_cell(all_mean)}** (paper {_PAPER_ALL})",
-            "",
-            "| " + " | ".join(header) + " |",
-            "|" + "---|" * len(header),
-        ]
-        lines += ["| " + " | ".join(row) + " |" for row in _grid(ev, preset)]
-        lines.append("")
+        lines += _preset_markdown(ev, preset)
+
+    def paper_cell(a: int, b: int) -> str:
+        name_a, name_b = ev.clips[a], ev.clips[b]
+        return _cell(_paper_cell(name_a, name_b)) if _in_paper(name_a, name_b) else "n/a"
+
+    if ev.render:
+        lines += _render_markdown(ev.render)
     lines += [
         "## the paper's Table 1",
         "",
-        "| " + " | ".join(header) + " |",
-        "|" + "---|" * len(header),
-    ]
-    for b, name_b in enumerate(ev.clips):
-        row = [name_b]
-        for a, name_a in enumerate(ev.clips):
-            key = (name_b, name_a) if (name_b, name_a) in PAPER_TABLE else (name_a, name_b)
-            row.append(
-                "" if a > b else _cell(PAPER_TABLE.get(key)) if key in PAPER_TABLE else "n/a"
-            )
-        lines.append("| " + " | ".join(row) + " |")
-    lines += [
+        *_lower_triangle(ev, paper_cell),
         "",
-        "Blank (–): the ground truth of that pair has no similar or no dissimilar cell.",
+        "Blank (–): the ground truth of that pair has no similar or no dissimilar cell. "
+        f"Ground truth normalised over {ev.config.normalisation!r} "
+        "(the paper: over the frames across all animations).",
         "",
     ]
     return "\n".join(lines)

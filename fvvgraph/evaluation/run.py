@@ -74,7 +74,20 @@ class EvaluationConfig:
     normalisation : {'pair', 'global'}
         Ground-truth normalisation (:func:`fvvgraph.evaluation.groundtruth.normalise`).
     detection : dict
-        Other :class:`fvvgraph.studio.detections.DetectionNoise` fields (rates).
+        Other :class:`fvvgraph.studio.detections.DetectionNoise` fields (rates); by default
+        ``error_model="bundled"``: 2D errors with the structure measured on real detections
+        (:mod:`fvvgraph.studio.error_model`), not independent noise.
+    bootstrap_seeds : int
+        Detection seeds beside ``seed`` whose scores the AUC intervals draw on
+        (:mod:`fvvgraph.evaluation.bootstrap`).
+    bootstrap : int
+        Bootstrap replicates of the intervals (0: no intervals).
+    render : int
+        Render and detect (:mod:`fvvgraph.evaluation.render`) from this many of the rig's
+        cameras, evenly spread (0: not at all), for the clips ``render_kinds``, and compare the
+        AUCs with simulated detections of the same subset.
+    render_kinds : tuple of str
+        Clips of the render subset.
     """
 
     presets: tuple[str, ...] = ("paper", "default")
@@ -96,8 +109,12 @@ class EvaluationConfig:
     sweep_clip: str = "walk_forward"
     avatar_resolution: int = 14
     takes: tuple[str, ...] | None = None
-    normalisation: str = "pair"
-    detection: dict[str, Any] = field(default_factory=dict)
+    normalisation: str = "global"
+    detection: dict[str, Any] = field(default_factory=lambda: {"error_model": "bundled"})
+    bootstrap_seeds: int = 2
+    bootstrap: int = 200
+    render: int = 0
+    render_kinds: tuple[str, ...] = ("walk_forward", "start_walking", "stop_walking")
 
     def __post_init__(self) -> None:
         from fvvgraph.detector.presets import get_preset
@@ -119,6 +136,13 @@ class EvaluationConfig:
                 f"evaluate: 'normalisation' must be one of {list(NORMALISATIONS)}, "
                 f"got {self.normalisation!r}"
             )
+        if self.render == 1 or self.render < 0:
+            raise InputError(f"evaluate: 'render' must be 0 or at least 2 cameras, "
+                             f"got {self.render!r}")
+        for name in ("bootstrap_seeds", "bootstrap"):
+            value = getattr(self, name)
+            if int(value) != value or value < 0:
+                raise InputError(f"evaluate: {name!r} must be an integer >= 0, got {value!r}")
         if any(int(w) != w or w < 0 for w in self.windows):
             raise InputError(f"evaluate: 'windows' must be integers >= 0, got {self.windows!r}")
 
@@ -156,6 +180,13 @@ class Evaluation:
     noise_sweep: dict[str, list[dict[str, Any]]]
     triangulation: dict[str, dict[str, Any]]
     studio: dict[str, Any]
+    #: preset -> pair -> 95 % bootstrap interval of the AUC (None: not enough defined replicates)
+    auc_interval: dict[str, dict[Pair, tuple[float, float] | None]] = field(default_factory=dict)
+    #: preset -> {"self_auc_mean", "all_pairs_auc_mean"} -> 95 % interval
+    mean_interval: dict[str, dict[str, tuple[float, float] | None]] = field(
+        default_factory=dict)
+    #: the render-and-detect comparison (empty unless ``config.render``)
+    render: dict[str, Any] = field(default_factory=dict)
 
 
 def pair_aucs(
@@ -254,6 +285,8 @@ class _PresetResult:
     auc_other: dict[Pair, float | None]
     windows: list[dict[str, Any]]
     triangulation: dict[str, Any]
+    auc_interval: dict[Pair, tuple[float, float] | None]
+    mean_interval: dict[str, tuple[float, float] | None]
 
 
 def _stage(cfg: EvaluationConfig, tick: Callable[[str, int], None]) -> _Studio:
@@ -321,19 +354,30 @@ def _window_row(static: dict[Pair, np.ndarray], gt: dict[Pair, np.ndarray], wind
 
 def _evaluate_preset(name: str, keypoints: list[Any], cameras: Any, studio: _Studio,
                      gt: dict[Pair, np.ndarray], gt_other: dict[Pair, np.ndarray],
-                     cfg: EvaluationConfig, sweep: Pair) -> _PresetResult:
+                     cfg: EvaluationConfig, sweep: Pair, noise: Any) -> _PresetResult:
     from fvvgraph.detector.matching.temporal import temporal_filter
     from fvvgraph.detector.presets import get_preset
+    from fvvgraph.evaluation.bootstrap import auc_intervals
+    from fvvgraph.studio.scene import detect
 
     preset = get_preset(name)
     tri = _triangulate(keypoints, cameras, preset)
     static = _scores(tri, studio.pairs, preset)
     scores = {p: temporal_filter(m, preset.window) for p, m in static.items()}
+    by_seed = [scores]
+    for k in range(1, cfg.bootstrap_seeds + 1):
+        kps = detect(studio.staged, studio.cameras, noise, cfg.seed + k)
+        by_seed.append({p: temporal_filter(m, preset.window) for p, m in
+                        _scores(_triangulate(kps, studio.cameras, preset), studio.pairs,
+                                preset).items()})
+    per_pair, means = (auc_intervals(by_seed, gt, np.random.default_rng(cfg.seed),
+                                     cfg.bootstrap) if cfg.bootstrap else ({}, {}))
     return _PresetResult(
         static=static, scores=scores, auc=pair_aucs(gt, scores),
         auc_other=pair_aucs(gt_other, scores),
         windows=[_window_row(static, gt, t, sweep) for t in cfg.windows],
         triangulation=_joint_error_mm(tri, studio.staged),
+        auc_interval=per_pair, mean_interval=means,
     )
 
 
@@ -389,7 +433,17 @@ def _studio_summary(studio: _Studio, noise: Any, cfg: EvaluationConfig,
         "ground_truth_max": {
             f"{names[a]}|{names[b]}": round(v, 9) for (a, b), v in gt_scale.items()
         },
+        **({"error_model": _error_model_check()}
+           if cfg.detection.get("error_model") == "bundled" else {}),
     }
+
+
+def _error_model_check() -> dict[str, Any]:
+    """The bundled error model against the real detections it was fitted on (the figure)."""
+    from fvvgraph.samples import pose2sim_demo
+    from fvvgraph.studio.error_model import bundled_error_model, compare_with_capture
+
+    return compare_with_capture(bundled_error_model(), pose2sim_demo())
 
 
 def evaluate(
@@ -427,7 +481,7 @@ def evaluate(
     results = {}
     for name in cfg.presets:
         results[name] = _evaluate_preset(name, read_back, rig_read, studio, gt, gt_other, cfg,
-                                         (sweep_index, sweep_index))
+                                         (sweep_index, sweep_index), noise)
         tick("preset", 1)
     return Evaluation(
         config=cfg,
@@ -445,7 +499,65 @@ def evaluate(
         noise_sweep=_noise_sweep(studio, noise, gt, cfg, tick),
         triangulation={name: r.triangulation for name, r in results.items()},
         studio=_studio_summary(studio, noise, cfg, gt_scale),
+        auc_interval={name: r.auc_interval for name, r in results.items()},
+        mean_interval={name: r.mean_interval for name, r in results.items()},
+        render=_render_comparison(studio, gt, noise, cfg, tick) if cfg.render else {},
     )
+
+
+def _render_comparison(studio: _Studio, gt: dict[Pair, np.ndarray], noise: Any,
+                       cfg: EvaluationConfig, tick: Callable[[str, int], None]
+                       ) -> dict[str, Any]:
+    """AUCs of rendered-and-detected keypoints against simulated ones, on one subset of cameras
+    and clips (the same ground truth, the same triangulation and scores)."""
+    from fvvgraph.cameras import CameraSet
+    from fvvgraph.detector.matching.temporal import temporal_filter
+    from fvvgraph.detector.presets import get_preset
+    from fvvgraph.evaluation.render import render_and_detect
+    from fvvgraph.studio.detections import simulate_detections
+    from fvvgraph.studio.scene import clip_seeds
+
+    names = studio.names
+    chosen = [k for k, n in enumerate(names) if n in cfg.render_kinds]
+    if not chosen:
+        raise InputError(f"evaluate: none of the render clips {list(cfg.render_kinds)} was staged")
+    all_cams = list(studio.cameras.values())
+    picks = np.linspace(0, len(all_cams), cfg.render, endpoint=False).astype(int)
+    cams = CameraSet([all_cams[i] for i in picks], source="render subset")
+    staged = [studio.staged[k] for k in chosen]
+    rendered = render_and_detect(staged, cams, camera_names=cams.names,
+                                 progress=lambda n: tick("render", n))
+    seeds = clip_seeds(cfg.seed, len(studio.staged))
+    simulated = [simulate_detections(s.landmarks, cams, s.visible[picks], noise,
+                                     rng=np.random.default_rng(seeds[k]), take=s.name,
+                                     fps=s.clip.fps) for k, s in zip(chosen, staged, strict=True)]
+    index = {k: i for i, k in enumerate(chosen)}
+    pairs = [(a, b) for a in chosen for b in chosen if a <= b]
+    sub_gt = {p: gt[p] for p in pairs}
+    out: dict[str, Any] = {"cameras": cams.names, "clips": [names[k] for k in chosen],
+                           "frames": int(sum(s.clip.n_frames for s in staged)),
+                           "detected_fraction": round(float(np.mean(
+                               [(kp.confidence > 0).mean() for kp in rendered])), 6),
+                           "presets": {}}
+    for name in cfg.presets:
+        preset = get_preset(name)
+        per_mode = {}
+        for mode, keypoints in (("rendered", rendered), ("simulated", simulated)):
+            tri = _triangulate(keypoints, cams, preset)
+            full = [None] * len(studio.staged)
+            for k in chosen:
+                full[k] = tri[index[k]]
+            scores = {(a, b): temporal_filter(m, preset.window)
+                      for (a, b), m in _scores(full, pairs, preset).items()}
+            aucs = pair_aucs(sub_gt, scores)
+            per_mode[mode] = {
+                "self_auc_mean": _round(mean_auc(aucs, self_only=True)),
+                "all_pairs_auc_mean": _round(mean_auc(aucs, self_only=False)),
+                "pairs": {f"{names[a]}|{names[b]}": _round(v) for (a, b), v in aucs.items()},
+                **_joint_error_mm(tri, staged),
+            }
+        out["presets"][name] = per_mode
+    return out
 
 
 def _false_matches(scores: np.ndarray, gt: np.ndarray) -> dict[str, Any]:

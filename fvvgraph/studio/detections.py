@@ -17,12 +17,20 @@ through its calibration, and reports them the way OpenPose does:
   rate ``outlier``, with a confidence uniform in ``outlier_confidence``;
 * joints outside the image or behind the camera are not reported.
 
+With ``error_model`` (``"bundled"``, or a file written by
+:func:`~fvvgraph.studio.error_model.write_error_model`) the pixel noise is not independent: it is
+drawn from the 2D error model measured on real detections (:mod:`fvvgraph.studio.error_model`),
+with per-joint, per-view bias and spread, correlations along bones, over time and between
+cameras, and left/right confusions of single joint pairs by view; ``sigma_px`` then scales the
+model's spreads (the model as fitted at :data:`~fvvgraph.studio.noise.PAPER_NOISE_PX`).
+
 Rates are probabilities per joint per camera per frame (swaps per camera per frame). Draws come
 from one ``numpy.random.Generator`` in a fixed order, so the same seed gives the same detections.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -53,6 +61,8 @@ class DetectionNoise:
     dropout, swap, outlier, occluded_detect : float in [0, 1]
     occluded_sigma_factor : float >= 1
     occluded_confidence, outlier_confidence : (low, high) in [0, 1]
+    error_model : str or None
+        ``"bundled"``, a path to an error model file, or None for independent Gaussian noise.
     """
 
     sigma_px: float = 15.7
@@ -64,6 +74,7 @@ class DetectionNoise:
     occluded_sigma_factor: float = 3.0
     occluded_confidence: tuple[float, float] = (0.05, 0.6)
     outlier_confidence: tuple[float, float] = (0.2, 0.9)
+    error_model: str | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.sigma_px) and self.sigma_px >= 0):
@@ -92,6 +103,11 @@ class DetectionNoise:
                     f"got {(low, high)!r}"
                 )
             object.__setattr__(self, name, (float(low), float(high)))
+        if self.error_model not in (None, "bundled") and not os.path.isfile(str(self.error_model)):
+            raise InputError(
+                "detection noise: 'error_model' must be 'bundled', None or an error model file, "
+                f"got {self.error_model!r}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """Every parameter, JSON-ready."""
@@ -170,10 +186,15 @@ def simulate_detections(
     u_swap = gen.random((C, F))
 
     factor = np.where(vis, 1.0, params.occluded_sigma_factor)
-    err = gauss * (np.nan_to_num(sigma, nan=0.0)[..., None, None] * factor[..., None])
+    pair_swaps = None
+    if params.error_model is None:
+        err = gauss * (np.nan_to_num(sigma, nan=0.0)[..., None, None] * factor[..., None])
+        # OpenPose's confidence falls as its peak gets wider: the error in units of sigma
+        err_sigmas = np.linalg.norm(gauss, axis=-1)
+    else:
+        err, pair_swaps, err_sigmas = _model_errors(params, lms, cams, apparent, layout, gen)
+        err = err * factor[..., None]
     pts = true_px + err
-    # OpenPose's confidence falls as its peak gets wider: here with the error in units of sigma
-    err_sigmas = np.linalg.norm(gauss, axis=-1)
     conf_visible = np.clip(0.95 - 0.3 * u_conf - 0.05 * err_sigmas, 0.3, 0.98)
     lo, hi = params.occluded_confidence
     conf_occluded = lo + (hi - lo) * u_conf
@@ -193,6 +214,14 @@ def simulate_detections(
     conf = np.where(is_outlier, olo + (ohi - olo) * u_outlier_conf, conf)
     reported |= is_outlier
 
+    if pair_swaps is not None:
+        from fvvgraph.studio.error_model import left_right_pairs
+
+        for k, (a, b) in enumerate(left_right_pairs(layout)):
+            flip = pair_swaps[:, :, k]
+            pa, pb = pts[:, :, a].copy(), pts[:, :, b].copy()
+            pts[:, :, a] = np.where(flip[..., None], pb, pa)
+            pts[:, :, b] = np.where(flip[..., None], pa, pb)
     swapped = u_swap < params.swap
     if swapped.any():
         mirror = np.asarray(layout.mirror)
@@ -219,3 +248,24 @@ def simulate_detections(
         take=take,
         fps=fps,
     )
+
+
+def _model_errors(params: DetectionNoise, landmarks: np.ndarray, cameras: list[Camera],
+                  apparent: np.ndarray, layout: SkeletonLayout, rng: np.random.Generator
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixel errors ``(C, F, L, 2)``, pair swaps and errors in units of their spread, from the
+    error model of ``params`` (drawn after every other draw, so the rest of the stream is the
+    same with or without it)."""
+    from fvvgraph.studio.error_model import bundled_error_model, camera_views, read_error_model
+    from fvvgraph.studio.noise import PAPER_NOISE_PX
+
+    path = params.error_model
+    model = bundled_error_model() if path == "bundled" else read_error_model(str(path))
+    view = np.stack([camera_views(landmarks, layout, cam) for cam in cameras])
+    height = np.nan_to_num(apparent, nan=0.0)
+    errors, swaps = model.sample(view, height, layout, rng)
+    scale = params.sigma_px / PAPER_NOISE_PX
+    typical = float(np.median([xy for d in model.spread.values() for xy in d.values()]))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        in_spreads = np.linalg.norm(errors, axis=-1) / (typical * height[..., None])
+    return errors * scale, swaps, np.nan_to_num(in_spreads)

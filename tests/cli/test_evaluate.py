@@ -32,7 +32,7 @@ def test_report_files_and_metrics(report):
         "auc_vs_window.png",
     } <= names
     metrics = json.loads((report / "metrics.json").read_text())
-    assert metrics["format"] == "fvvgraph.evaluation" and metrics["version"] == 1
+    assert metrics["format"] == "fvvgraph.evaluation" and metrics["version"] == 2
     assert metrics["seed"] == 3 and metrics["parameters"]["n_cameras"] == 8
     for preset in ("paper", "default"):
         entry = metrics["presets"][preset]

@@ -1,0 +1,127 @@
+"""Render and detect: the paper's own pipeline on the virtual studio, for a subset of it.
+
+The paper rendered its animated character from each camera and ran OpenPose on the images. Here
+each staged clip's performer is drawn as the proxy body (:mod:`fvvgraph.proxy_body`, the capsules
+the player and the exports draw) from each chosen camera's exact viewpoint, offscreen through
+EGL, and the bundled ONNX pose model (:mod:`fvvgraph.detector.pose2d`) finds the 2D joints in the
+images, one track per camera as on a real capture. The keypoints come back in the calibrated
+camera's pixels, ready to triangulate and evaluate like the simulated ones.
+
+The proxy body is not the skinned avatar the ground truth is measured on (the renderer draws
+capsules); the pose model's errors on it are real errors of a real detector on rendered people,
+which is what this mode is for: to check the simulated error model against them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from fvvgraph.cameras import Camera, CameraSet
+from fvvgraph.errors import InputError
+from fvvgraph.io.keypoints import MultiViewKeypoints
+
+__all__ = ["render_and_detect", "view_camera_of"]
+
+
+def view_camera_of(camera: Camera, size: tuple[int, int]) -> tuple[Any, np.ndarray]:
+    """The player's camera seeing what ``camera`` sees, and the map back to its pixels.
+
+    Returns the :class:`~fvvgraph.player.scene.ViewCamera` and ``(2, 3)`` affine ``A`` taking a
+    rendered image's pixel ``(u, v, 1)`` to the calibrated camera's pixel. Needs an upright
+    camera (no roll: the player's look-at keeps +Y up), square pixels and no skew.
+    """
+    from fvvgraph.cameras import look_at
+    from fvvgraph.player.scene import ViewCamera
+
+    K = camera.K
+    if abs(K[0, 1]) > 1e-9 or abs(K[0, 0] - K[1, 1]) > 1e-6 * K[0, 0]:
+        raise InputError(f"render: camera '{camera.name}' needs square pixels and no skew")
+    forward = camera.R[2]
+    upright = look_at(camera.center, camera.center + forward)
+    if not np.allclose(upright, camera.R, atol=1e-6):
+        raise InputError(f"render: camera '{camera.name}' is rolled; the renderer keeps +Y up")
+    height = camera.size[1] if camera.size[1] > 0 else 2.0 * K[1, 2]
+    fov = float(np.degrees(2.0 * np.arctan(0.5 * height / K[1, 1])))
+    view = ViewCamera(eye=tuple(camera.center), target=tuple(camera.center + forward),
+                      fov_y=fov, near=0.05, far=100.0)
+    # both are pinholes with the same rotation and focal length: pixels map by scale and shift
+    probe = camera.center + forward * 4.0 + camera.R[0] * np.array([[-0.5], [0.5]]) \
+        + camera.R[1] * np.array([[0.3], [-0.4]])
+    rendered = view.project(probe, size)
+    calibrated = camera.project(probe, distort=False)
+    scale = (calibrated[1] - calibrated[0]) / (rendered[1] - rendered[0])
+    shift = calibrated[0] - scale * rendered[0]
+    return view, np.array([[scale[0], 0.0, shift[0]], [0.0, scale[1], shift[1]]])
+
+
+def render_and_detect(staged: Sequence[Any], cameras: CameraSet, *, camera_names: Sequence[str],
+                      scale: float = 0.5, estimator: Any = None,
+                      progress: Callable[[int], None] | None = None
+                      ) -> list[MultiViewKeypoints]:
+    """2D keypoints of ``staged`` clips found by the pose model in rendered images.
+
+    Parameters
+    ----------
+    staged : sequence of StagedClip
+    cameras : CameraSet
+        The studio's rig.
+    camera_names : sequence of str
+        The cameras to render from (a subset keeps it to minutes).
+    scale : float
+        Rendered image size over the camera's (0.5: 1024 px for the studio's 2048 px).
+    estimator : PoseEstimator, optional
+        Default the bundled model with its default settings.
+    progress : callable, optional
+        Called with 1 per clip frame done (all cameras).
+
+    Returns
+    -------
+    One MultiViewKeypoints per clip, BODY_25, in the calibrated cameras' pixels.
+    """
+    from fvvgraph.detector.pose2d.run import PoseEstimator
+    from fvvgraph.detector.pose2d.tracking import Track
+    from fvvgraph.player.context import create_context
+    from fvvgraph.player.renderer import Renderer
+    from fvvgraph.player.scene import make_scene
+    from fvvgraph.skeleton import BODY_25
+
+    if not 0.05 <= scale <= 1.0:
+        raise InputError(f"render: 'scale' must be in [0.05, 1], got {scale!r}")
+    cams = cameras.ordered(list(camera_names))
+    sizes = {(round(c.size[0] * scale), round(c.size[1] * scale)) for c in cams}
+    if len(sizes) != 1:
+        raise InputError("render: the cameras rendered from must share one image size")
+    size = sizes.pop()
+    views = [view_camera_of(c, size) for c in cams]
+    est = estimator or PoseEstimator()
+    out = []
+    context = create_context()
+    try:
+        with Renderer(context, size) as renderer:
+            for s in staged:
+                clip = s.clip
+                tracks = [Track() for _ in cams]
+                points = np.full((len(cams), clip.n_frames, BODY_25.n_joints, 2), np.nan)
+                confidence = np.zeros((len(cams), clip.n_frames, BODY_25.n_joints))
+                for f in range(clip.n_frames):
+                    images = [renderer.render(make_scene(clip.positions[f], clip.layout, view,
+                                                         mode="proxy"))
+                              for view, _ in views]
+                    for c, det in enumerate(est.estimate_frame(images, tracks)):
+                        if det is None:
+                            continue
+                        A = views[c][1]
+                        uv = det.points @ A[:, :2].T + A[:, 2]
+                        points[c, f] = np.where(np.isfinite(det.points), uv, np.nan)
+                        confidence[c, f] = det.confidence
+                    if progress is not None:
+                        progress(1)
+                out.append(MultiViewKeypoints(
+                    camera_names=tuple(c.name for c in cams), points=points,
+                    confidence=confidence, layout=BODY_25, take=s.name, fps=clip.fps))
+    finally:
+        context.release()
+    return out
