@@ -58,12 +58,13 @@ from fvvgraph.export.usd_walks import (
     author_clip_samples,
     author_walk_root,
     bake_flat,
+    blend_frame_weights,
     blend_frames,
     frame_runs,
     set_value_clips,
     walk_sources,
 )
-from fvvgraph.graph.frames import blend_weights, check_clips, walk_frames
+from fvvgraph.graph.frames import check_clips, walk_frames
 from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
@@ -383,7 +384,7 @@ def write_usd_library(
             _sample_layer(work / rel, rig, pos, table[nv["clip"]].fps, "blend",
                           source_clip=str(nv["clip"]),
                           source_frames=np.arange(int(nv["start"]), int(nv["start"]) + len(pos)),
-                          blend_weight=blend_weights(graph.edge(u, v).blend)[:len(pos)],
+                          blend_weight=blend_frame_weights(graph, u, v, len(pos)),
                           display=display, extra={"from": u, "to": v})
             tick(1)
         layers = [work / p for p in [*clip_rel.values(), *edge_rel.values()]]

@@ -5,10 +5,11 @@ data: ``/Character`` carries the walk's root transform (``xformOp:transform``, o
 frame: the accumulated floor transform of :func:`fvvgraph.graph.frames.walk_frames`), and
 ``/Character/Anim`` (plus ``/Character/Display`` and ``/Character/FVV`` when present) carry
 value-clip metadata whose ``times`` map each stage frame ``t`` to a frame of a clip layer, with a
-jump discontinuity at every cut. Inside a blend window after a cut, frames come from the edge's
-baked blend layer (``transitions/edge_<n>.usda``: the cross-fade of :meth:`WalkFrames.blended`,
-in the incoming clip's own space); blend frames no edge layer covers (a blend running past a
-short node) are baked into ``walks/<walk>_blend.usda``. FVV meshes are never blended: the
+jump discontinuity at every cut. In the frames a transition changes (its blend, then the foot
+lock's carry-on), frames come from the edge's baked layer (``transitions/edge_<n>.usda``: the
+edge's own transition as :meth:`WalkFrames.blended` shows it, in the incoming clip's own space);
+changed frames no edge layer covers (a cut taken while an earlier transition's frames were still
+on show) are baked into ``walks/<walk>_blend.usda``. FVV meshes are never blended: the
 ``FVV`` clip set follows the incoming clip's frames.
 
 Every clip-like layer carries ``fvvgraph:sourceClip`` (string), ``fvvgraph:sourceFrame`` (int,
@@ -28,13 +29,13 @@ import numpy as np
 from fvvgraph.clip import Clip
 from fvvgraph.export.rig import Rig, solve_pose
 from fvvgraph.export.usd_skel import ANIM, ROOT, author_animation, author_display
-from fvvgraph.graph.blend import blend_poses
 from fvvgraph.graph.frames import WalkFrames, blend_weights
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.roots import RootTransform
+from fvvgraph.graph.transition import edge_transition
 from fvvgraph.graph.walk import Walk
 
-__all__ = ["Run", "blend_frames", "frame_runs", "walk_sources"]
+__all__ = ["Run", "blend_frame_weights", "blend_frames", "frame_runs", "walk_sources"]
 
 
 @dataclass(frozen=True)
@@ -48,24 +49,26 @@ class Run:
 
 
 def blend_frames(graph: MotionGraph, u: str, v: str, clips: Mapping[str, Clip]) -> np.ndarray:
-    """``(b, J, 3)`` metres: the cross-faded frames after the cut ``u → v``, in ``v``'s clip space.
+    """``(n, J, 3)`` metres: the frames the cut ``u → v`` changes, in ``v``'s clip space.
 
-    ``b = min(blend, frames of v)``; frame ``m`` mixes ``v``'s frame ``v.start + m`` (weight
-    ``1 - w_m``) with ``u``'s frame ``u.stop + m`` (its last frame if past the end) carried into
-    ``v``'s space by the inverse edge transform (weight ``w_m``, :func:`blend_weights`), root-
-    aligned (:func:`fvvgraph.graph.blend.blend_poses`); a joint missing in ``u`` keeps ``v``'s
-    position. Equals :meth:`WalkFrames.blended` up to the walk's root transform (the blend
-    commutes with floor motions).
+    The edge's own transition (:func:`fvvgraph.graph.transition.edge_transition`: the
+    root-aligned cross-fade over the blend, planted feet locked over it and the foot lock's
+    carry-on), carried into ``v``'s space by the inverse edge transform. Equals
+    :meth:`WalkFrames.blended` up to the walk's root transform wherever the walk cut from a
+    frame played as captured (the blend and the lock commute with floor motions).
     """
     edge = graph.edge(u, v)
-    nu, nv = graph.nx.nodes[u], graph.nx.nodes[v]
-    src, dst = clips[nu["clip"]], clips[nv["clip"]]
-    b = min(edge.blend, int(nv["stop"]) - int(nv["start"]))
-    w = blend_weights(edge.blend)[:b]
-    target = dst.positions[int(nv["start"]):int(nv["start"]) + b]
-    frames = np.minimum(np.arange(int(nu["stop"]), int(nu["stop"]) + b), src.n_frames - 1)
-    source = RootTransform(edge.yaw, *edge.offset).inverse().apply(src.positions[frames])
-    return blend_poses(target, source, w, dst.layout)
+    seq = edge_transition(graph, u, v, clips)
+    return RootTransform(edge.yaw, *edge.offset).inverse().apply(seq.shown)
+
+
+def blend_frame_weights(graph: MotionGraph, u: str, v: str, frames: int) -> np.ndarray:
+    """``(frames,)``: the source's weight in each frame :func:`blend_frames` gives (0 past the
+    blend, where only the foot lock changes the target)."""
+    w = np.zeros(frames)
+    b = min(graph.edge(u, v).blend, frames)
+    w[:b] = blend_weights(graph.edge(u, v).blend)[:b]
+    return w
 
 
 def walk_sources(graph: MotionGraph, walk: Walk, frames: WalkFrames,
@@ -79,17 +82,20 @@ def walk_sources(graph: MotionGraph, walk: Walk, frames: WalkFrames,
     n = len(frames)
     out: list[tuple[str, int]] = []
     extra: list[int] = []
-    first_of_step = {int(s): int(np.argmax(frames.step == s)) for s in np.unique(frames.step)}
+    span_step = frames.span_step if frames.span_step is not None else np.full(n, -1)
+    span_index = frames.span_index if frames.span_index is not None else np.full(n, -1)
+    chained = (frames.span_chained if frames.span_chained is not None
+               else np.zeros(n, dtype=bool))
     for t in range(n):
-        k = int(frames.step[t])
         name = graph.clips[int(frames.clip[t])].name
-        if frames.blend_weight[t] <= 0.0:
+        k = int(span_step[t])
+        if k < 0:
             out.append((clip_layers[name], int(frames.frame[t])))
             continue
-        i = t - first_of_step[k]
-        key = (walk.nodes[k - 1], walk.nodes[k]) if k > 0 else ("", "")
-        if key in edge_layers and i < min(graph.edge(*key).blend, graph.node_frames(key[1])):
-            out.append((edge_layers[key], i))
+        key = (walk.nodes[k - 1], walk.nodes[k])
+        if key in edge_layers and not chained[t]:
+            # The walk shows the edge's own frames (as baked) when it cut from captured frames.
+            out.append((edge_layers[key], int(span_index[t])))
         else:
             out.append((extra_layer, len(extra)))
             extra.append(t)

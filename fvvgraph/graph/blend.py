@@ -7,13 +7,26 @@ limbs whenever the two poses face apart, so both poses are taken relative to the
 position and their facing; the local poses are mixed linearly, the root positions linearly and the
 facings along the shorter arc, and the mixed local pose is put back at the mixed root and facing.
 
-Because the same function draws the player's frames, bakes the exports' blends and is measured by
+Planted feet are then held where they stand (:func:`lock_feet`, after Kovar, Schreiner & Gleicher
+2002, "Footskate cleanup for motion capture editing"): a foot joint is planted in a clip frame
+when it is near that clip's floor and slow (:func:`foot_contacts`), and in a blended frame when
+the clips' plant flags, weighted like the poses, reach one half. Each planted stretch is pinned
+to one floor position, the leg reaching it by analytic two-bone IK (hip, knee, ankle; bone
+lengths kept, the knee in the plane it had), and the offset that pinning needs is eased away
+while the foot is in the air. So that a foot planted at the end of the blend is not let go on
+the ground, the correction carries on for up to :data:`FOOT_LOCK_SECONDS` into what the target plays on.
+:func:`lock_transition` does all of it for one cut (:mod:`fvvgraph.graph.transition` gathers its
+frames from the graph).
+
+Because the same functions draw the player's frames, bake the exports' blends and are measured by
 :mod:`fvvgraph.graph.cuts`, what ``fvvgraph quality`` reports is what a designer sees.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +34,25 @@ from fvvgraph.canonical_math import atan2, cos_sin
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["blend_poses", "blend_weights", "facing_yaw", "root_point"]
+if TYPE_CHECKING:
+    from fvvgraph.clip import Clip
+
+__all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "FOOT_LOCK_SECONDS", "FootChain",
+           "TransitionSequence", "blend_poses", "blend_weights", "facing_yaw", "foot_chains",
+           "foot_contacts", "lock_feet", "lock_transition", "root_point", "span_frames"]
+
+#: Joints whose ground contact is tracked, by layout naming (BVH, OpenPose, COCO).
+FOOT_JOINTS = ("LeftFoot", "LeftToe", "LeftToeBase", "RightFoot", "RightToe", "RightToeBase",
+               "LAnkle", "RAnkle", "LBigToe", "RBigToe", "LHeel", "RHeel", "LeftAnkle",
+               "RightAnkle")
+#: A planted foot joint is at most this far above its floor, metres.
+CONTACT_HEIGHT = 0.03
+#: … and moves slower than this horizontally, metres per second.
+CONTACT_SPEED = 0.3
+#: How long after the blend the foot lock carries on into what the target plays, seconds: about
+#: a stance at walking pace, so a foot planted when the blend ends is mostly let go in the air.
+#: On the two real takes the median sliding is flat between 0.4 and 1 s (1.57-1.73 cm).
+FOOT_LOCK_SECONDS = 0.6
 
 # Joint pairs (left, right) whose horizontal direction gives the facing, best first.
 _FACING_PAIRS = (("LHip", "RHip"), ("LeftUpLeg", "RightUpLeg"), ("LShoulder", "RShoulder"),
@@ -141,3 +172,327 @@ def blend_poses(incoming: np.ndarray, outgoing: np.ndarray, weight: np.ndarray |
               + ((1.0 - w)[..., None] * ra0 + w[..., None] * rb0)[..., None, :])
     mixed = np.where(aligned[..., None, None], rooted, plain)
     return np.where(np.isnan(b) | np.isnan(mixed), a, mixed)
+
+
+def foot_contacts(clip: Clip, *, height: float = CONTACT_HEIGHT,
+                  speed: float = CONTACT_SPEED) -> tuple[np.ndarray, np.ndarray]:
+    """Foot joints of ``clip`` and where they are planted.
+
+    Returns
+    -------
+    joints : (K,) int
+        Indices of the layout's foot joints (:data:`FOOT_JOINTS`; empty if it has none).
+    planted : (F, K) bool
+        Within ``height`` metres of the joint's floor (its lowest 2 % of heights in the clip) and
+        slower than ``speed`` m/s horizontally (central differences).
+    """
+    names = clip.layout.joints
+    joints = np.array([names.index(n) for n in FOOT_JOINTS if n in names], dtype=np.int64)
+    p = clip.positions[:, joints, :]
+    if clip.n_frames < 2 or not joints.size or not np.isfinite(p[..., 1]).any():
+        return joints, np.zeros((clip.n_frames, joints.size), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        floor = np.nanpercentile(p[..., 1], 2, axis=0)
+        v = np.gradient(p[..., [0, 2]], axis=0) * clip.fps
+        planted = (p[..., 1] <= floor + height) & (np.hypot(v[..., 0], v[..., 1]) < speed)
+    return joints, planted
+
+
+@dataclass(frozen=True)
+class FootChain:
+    """One leg for the foot lock: joint indices of the layout.
+
+    Attributes
+    ----------
+    hip, knee, ankle : int
+    foot : tuple of int
+        The ankle and every joint below it (toes, heel): moved rigidly with the ankle.
+    contacts : tuple of int
+        Positions in :func:`foot_contacts`' ``joints`` of this foot's tracked joints.
+    """
+
+    hip: int
+    knee: int
+    ankle: int
+    foot: tuple[int, ...]
+    contacts: tuple[int, ...]
+
+
+@lru_cache(maxsize=16)
+def foot_chains(layout: SkeletonLayout) -> tuple[FootChain, ...]:
+    """The legs of ``layout`` the foot lock can solve: each tracked foot joint
+    (:data:`FOOT_JOINTS`) whose parent is not one, with a knee and a hip above it."""
+    names = layout.joints
+    tracked = [layout.index(n) for n in FOOT_JOINTS if n in names]
+    parents = layout.parents
+    out = []
+    for ankle in tracked:
+        knee = parents[ankle]
+        if knee < 0 or knee in tracked or parents[knee] < 0:
+            continue
+        below = {ankle}
+        for j in layout.topological_order:
+            if parents[j] in below:
+                below.add(j)
+        foot = tuple(sorted(below))
+        contacts = tuple(k for k, j in enumerate(tracked) if j in below)
+        out.append(FootChain(parents[knee], knee, ankle, foot, contacts))
+    return tuple(out)
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _pin_offsets(raw: np.ndarray, planted: np.ndarray) -> np.ndarray:
+    """``(N, 2)`` horizontal offsets (x, z) pinning one joint where it is planted.
+
+    ``raw : (N, 3)`` the joint as shown; ``planted : (N,)``. Frames 0 and N-1 are fixed (offset
+    0). Each planted stretch is pinned where the joint is at its first frame — or at its last,
+    if it runs to the fixed last frame; one that runs from the first fixed frame to the last
+    cannot be pinned and is moved evenly from one end to the other. Between planted stretches
+    the offset eases (smoothstep) from one to the next, to 0 at the fixed ends.
+    """
+    n = raw.shape[0]
+    xz = raw[:, [0, 2]]
+    flags = planted & np.isfinite(xz).all(axis=-1)
+    off = np.zeros((n, 2))
+    held = flags.copy()
+    held[[0, -1]] = True
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], flags.astype(np.int8), [0]])))
+    for st, sp in zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True):
+        run = xz[st:sp]
+        if st == 0 and sp == n:
+            alpha = np.linspace(0.0, 1.0, sp - st)[:, None]
+            pin = (1.0 - alpha) * run[0] + alpha * run[-1]
+        elif sp == n:
+            pin = np.broadcast_to(run[-1], run.shape)
+        else:
+            pin = np.broadcast_to(run[0], run.shape)
+        off[st:sp] = pin - run
+    off[0] = off[-1] = 0.0
+    keys = np.flatnonzero(held)
+    for lo, hi in zip(keys[:-1].tolist(), keys[1:].tolist(), strict=True):
+        if hi - lo > 1:
+            t = _smoothstep((np.arange(lo + 1, hi) - lo) / (hi - lo))[:, None]
+            off[lo + 1:hi] = (1.0 - t) * off[lo] + t * off[hi]
+    return off
+
+
+def _rotate_onto(vectors: np.ndarray, old: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """``vectors (M, P, 3)`` turned by the smallest rotation taking direction ``old (M, 3)`` onto
+    ``new (M, 3)`` (Rodrigues)."""
+    a = old / np.maximum(np.linalg.norm(old, axis=-1), 1e-12)[:, None]
+    b = new / np.maximum(np.linalg.norm(new, axis=-1), 1e-12)[:, None]
+    axis = np.cross(a, b)
+    sin = np.linalg.norm(axis, axis=-1)
+    cos = np.sum(a * b, axis=-1)
+    k = axis / np.maximum(sin, 1e-12)[:, None]
+    kv = np.sum(k[:, None, :] * vectors, axis=-1)[..., None]
+    out = (vectors * cos[:, None, None] + np.cross(k[:, None, :], vectors) * sin[:, None, None]
+           + k[:, None, :] * kv * (1.0 - cos)[:, None, None])
+    return np.where((sin > 1e-12)[:, None, None], out, vectors)
+
+
+def _two_bone(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray,
+              target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Analytic two-bone IK, ``(M, 3)`` each: the knee and ankle reaching ``target`` from ``hip``
+    with the thigh and shin lengths of the given pose, the knee kept in the plane through hip,
+    target and its old position (the target is brought within reach when it is not)."""
+    l1 = np.linalg.norm(knee - hip, axis=-1)
+    l2 = np.linalg.norm(ankle - knee, axis=-1)
+    axis = target - hip
+    dist = np.linalg.norm(axis, axis=-1)
+    lo, hi = np.abs(l1 - l2) + 1e-6, l1 + l2 - 1e-6
+    reach = np.clip(dist, lo, np.maximum(hi, lo))
+    u = axis / np.maximum(dist, 1e-12)[:, None]
+    goal = hip + u * reach[:, None]
+    bend = knee - hip
+    pole = bend - np.sum(bend * u, axis=-1)[:, None] * u
+    pole_len = np.linalg.norm(pole, axis=-1)
+    pole = pole / np.maximum(pole_len, 1e-12)[:, None]
+    cos_hip = np.clip((l1 ** 2 + reach ** 2 - l2 ** 2) / np.maximum(2.0 * l1 * reach, 1e-12),
+                      -1.0, 1.0)
+    new_knee = hip + l1[:, None] * (cos_hip[:, None] * u
+                                    + np.sqrt(1.0 - cos_hip ** 2)[:, None] * pole)
+    # A straight leg has no plane to keep: leave its knee on the line.
+    new_knee = np.where((pole_len > 1e-9)[:, None], new_knee, hip + u * l1[:, None])
+    return new_knee, goal
+
+
+def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) -> np.ndarray:
+    """Pin planted feet in a shown sequence (see the module docstring).
+
+    Parameters
+    ----------
+    poses : (N, J, 3) float, metres
+        The frames as shown; the first and the last are kept as they are (they join frames
+        played unchanged).
+    planted : (N, K) bool
+        Per frame, the plant flags of :func:`foot_contacts`' ``joints``.
+    layout : SkeletonLayout
+
+    Returns
+    -------
+    (N, J, 3) float64, metres: each leg moved by two-bone IK so that its planted joints stay put
+    (a leg with a missing hip, knee or ankle in a frame is left as it is there).
+    """
+    out = np.array(poses, dtype=np.float64)
+    joints = np.array([layout.index(n) for n in FOOT_JOINTS if n in layout.joints],
+                      dtype=np.int64)
+    if out.shape[0] < 3 or planted.shape != (out.shape[0], joints.size):
+        if planted.shape != (out.shape[0], joints.size):
+            raise InputError(f"lock_feet: 'planted' must be ({out.shape[0]}, {joints.size}), "
+                             f"got {planted.shape}")
+        return out
+    index = {int(j): k for k, j in enumerate(joints.tolist())}
+    n = out.shape[0]
+    plans = []
+    for chain in foot_chains(layout):
+        toe = next((j for j in chain.foot if j != chain.ankle and j in index), None)
+        d_ankle = _pin_offsets(out[:, chain.ankle], planted[:, index[chain.ankle]])
+        d_toe = None if toe is None else _pin_offsets(out[:, toe], planted[:, index[toe]])
+        moved = np.hypot(d_ankle[:, 0], d_ankle[:, 1]) > 0.0
+        if d_toe is not None:
+            moved |= np.hypot(d_toe[:, 0], d_toe[:, 1]) > 0.0
+        legs = out[:, [chain.hip, chain.knee, *chain.foot]]
+        plans.append((chain, toe, d_ankle, d_toe, moved, np.isfinite(legs).all(axis=(1, 2))))
+    if not any(p[4].any() for p in plans):
+        return out
+    # Where a pinned foot is out of the leg's reach, the body is lowered just enough (eased in
+    # and out), as footskate cleanup moves the root rather than stretch the bones.
+    drop = np.zeros(n)
+    for chain, _, d_ankle, _, moved, ok in plans:
+        k = np.flatnonzero(moved & ok)
+        hip, knee, ankle = (out[k, j] for j in (chain.hip, chain.knee, chain.ankle))
+        reach = 0.999 * (np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee,
+                                                                              axis=-1))
+        target = ankle[:, [0, 2]] + d_ankle[k]
+        flat = np.hypot(*(target - hip[:, [0, 2]]).T)
+        high = hip[:, 1] - ankle[:, 1]
+        need = high - np.sqrt(np.maximum(reach ** 2 - flat ** 2, 0.0))
+        drop[k] = np.maximum(drop[k], need)
+    drop = np.maximum(drop, 0.0)
+    if drop.any():
+        width = 3
+        padded = np.pad(drop, width)
+        held = np.max(np.stack([padded[w:w + n] for w in range(2 * width + 1)]), axis=0)
+        kernel = np.array([1.0, 2.0, 3.0, 4.0, 3.0, 2.0, 1.0]) / 16.0
+        drop = np.convolve(np.pad(held, 3, mode="edge"), kernel, mode="valid")
+        drop[[0, -1]] = 0.0
+    for chain, toe, d_ankle, d_toe, moved, ok in plans:
+        move = np.flatnonzero((moved | (drop > 0.0)) & ok)
+        if not move.size:
+            continue
+        ankle = out[move, chain.ankle].copy()
+        toe_raw = None if toe is None else out[move, toe].copy()
+        rel = out[move][:, list(chain.foot)] - ankle[:, None, :]
+        hip = out[move, chain.hip] - drop[move, None] * np.array([0.0, 1.0, 0.0])
+        knee = out[move, chain.knee] - drop[move, None] * np.array([0.0, 1.0, 0.0])
+        target = ankle.copy()
+        target[:, [0, 2]] += d_ankle[move]
+        if toe is not None and d_toe is not None and toe_raw is not None:
+            # While the toe is down it is held exactly and the ankle kept a foot's length from
+            # it, as near its own pin as that allows (the heel rolls about the toe).
+            down = planted[move, index[toe]]
+            toe_pin = toe_raw.copy()
+            toe_pin[:, [0, 2]] += d_toe[move]
+            foot = np.linalg.norm(toe_raw - ankle, axis=-1)[:, None]
+            away = target - toe_pin
+            away /= np.maximum(np.linalg.norm(away, axis=-1), 1e-12)[:, None]
+            target = np.where(down[:, None], toe_pin + foot * away, target)
+        new_knee, new_ankle = _two_bone(hip, knee, ankle, target)
+        if toe is not None and d_toe is not None and toe_raw is not None:
+            # The foot turns about the ankle so the toe points at its own pin (length kept).
+            toe_goal = toe_raw.copy()
+            toe_goal[:, [0, 2]] += d_toe[move]
+            toe_goal[:, 1] += new_ankle[:, 1] - ankle[:, 1]
+            rel = _rotate_onto(rel, toe_raw - ankle, toe_goal - new_ankle)
+        out[move, chain.knee] = new_knee + drop[move, None] * np.array([0.0, 1.0, 0.0])
+        out[np.ix_(move, list(chain.foot))] = (new_ankle[:, None, :] + rel
+                                               + drop[move, None, None] * np.array([0.0, 1.0,
+                                                                                    0.0]))
+    # The whole body goes down by the drop; the legs were solved for it above.
+    out[..., 1] -= drop[:, None]
+    return out
+
+
+def span_frames(blend: int, fps: float, available: int) -> int:
+    """Frames after a cut that a transition shows changed: the blend, then the foot lock's
+    carry-on (:data:`FOOT_LOCK_SECONDS`) as far as ``available`` frames are played on."""
+    return max(int(blend), min(int(blend) + round(FOOT_LOCK_SECONDS * fps), int(available)))
+
+
+@dataclass(frozen=True, eq=False)
+class TransitionSequence:
+    """What is shown around one cut (N = frames + 2).
+
+    Attributes
+    ----------
+    poses : (N, J, 3) float64, metres
+        The source's last frame shown, the ``frames`` frames after the cut (blended, feet
+        locked), then the first frame played on unchanged.
+    planted : (N, K) bool
+        The plant flags the lock held, per foot joint of :func:`foot_contacts`.
+    blend : int
+        Frames of the cross-fade (the first ``blend`` after the cut).
+    """
+
+    poses: np.ndarray
+    planted: np.ndarray
+    blend: int
+
+    @property
+    def frames(self) -> int:
+        """Frames after the cut the transition changes."""
+        return int(self.poses.shape[0]) - 2
+
+    @property
+    def shown(self) -> np.ndarray:
+        """``(frames, J, 3)``: the frames after the cut as shown."""
+        return self.poses[1:-1]
+
+
+def lock_transition(before: np.ndarray, before_planted: np.ndarray, outgoing: np.ndarray,
+                    outgoing_planted: np.ndarray, incoming: np.ndarray,
+                    incoming_planted: np.ndarray, layout: SkeletonLayout) -> TransitionSequence:
+    """Blend and lock the feet across one cut, all poses in one space (metres).
+
+    Parameters
+    ----------
+    before : (J, 3)
+        The last frame shown before the cut; kept as it is.
+    before_planted : (K,) bool
+    outgoing : (B, J, 3)
+        What the source would have shown next, for the ``B`` frames of the blend.
+    outgoing_planted : (B, K) bool
+    incoming : (F + 1, J, 3), F >= B
+        What the target plays from the cut on; its last frame is kept as it is.
+    incoming_planted : (F + 1, K) bool
+    layout : SkeletonLayout
+
+    Returns
+    -------
+    TransitionSequence
+        The first ``B`` frames cross-fade (:func:`blend_poses`, weights :func:`blend_weights`),
+        planted where the weighted plant flags reach one half; then :func:`lock_feet` over all.
+    """
+    blend = int(outgoing.shape[0])
+    if incoming.shape[0] < blend + 1:
+        raise InputError(f"transition: {incoming.shape[0]} incoming frames cannot hold a blend "
+                         f"of {blend} and the frame after it")
+    w = blend_weights(blend)
+    mixed = blend_poses(incoming[:blend], outgoing, w, layout)
+    seq = np.concatenate([np.asarray(before, dtype=np.float64)[None], mixed, incoming[blend:]])
+    planted = np.concatenate([
+        np.asarray(before_planted, dtype=bool)[None],
+        (w[:, None] * outgoing_planted + (1.0 - w[:, None]) * incoming_planted[:blend]) >= 0.5,
+        np.asarray(incoming_planted[blend:], dtype=bool)])
+    if planted.shape[1]:
+        locked = lock_feet(seq, planted, layout)
+        # Frames the lock leaves as played need not be part of the transition.
+        changed = np.flatnonzero((locked != seq).any(axis=(1, 2)) & ~np.isnan(locked).all(
+            axis=(1, 2)))
+        end = max(blend, int(changed[-1]) if changed.size else 0) + 1
+        seq, planted = np.concatenate([locked[:end], seq[end:end + 1]]), planted[:end + 1]
+    return TransitionSequence(seq, planted, blend)

@@ -6,7 +6,7 @@
     ctl.request("walk")            # plans now; the cut happens at the end of the current node
     for _ in range(300):
         state = ctl.step()         # one FrameState per displayed frame
-        draw(state.positions_world, blend=(state.blend_positions_world, state.blend_weight))
+        draw(state.shown_world)    # or state.positions_world for hard cuts
 
 Behaviour at the end of each node (decided when the node is entered, or again on a request):
 
@@ -32,6 +32,7 @@ from fvvgraph.errors import GraphError, InputError
 from fvvgraph.graph.frames import blend_weights, check_clips
 from fvvgraph.graph.model import Edge, MotionGraph
 from fvvgraph.graph.roots import IDENTITY, RootTransform
+from fvvgraph.graph.transition import Contacts, Shown, TransitionSequence, walk_transition
 from fvvgraph.graph.walk import DwellPolicy, Planner, Walk, _rng, choose_successor
 
 __all__ = ["Controller", "FrameState"]
@@ -65,6 +66,12 @@ class FrameState:
     blend_weight : float in [0, 1)
         Weight of ``blend_positions_world`` (the outgoing clip) inside a blend window, else 0.
     blend_positions_world : (J, 3) float, metres, or None
+    shown_world : (J, 3) float, metres, or None
+        What a blending player shows: inside the frames a transition changes (its blend and
+        foot lock, :mod:`fvvgraph.graph.transition`) that transition's pose, else
+        ``positions_world``.
+    transition_frame : int
+        Frames since the cut inside the frames a transition changes; -1 elsewhere.
     """
 
     step: int
@@ -80,6 +87,8 @@ class FrameState:
     reached: bool
     blend_weight: float
     blend_positions_world: np.ndarray | None
+    shown_world: np.ndarray | None = None
+    transition_frame: int = -1
 
 
 class Controller:
@@ -153,6 +162,9 @@ class Controller:
         self._offset = 0
         self._world = start_transform
         self._blend: tuple[Clip, int, RootTransform, np.ndarray] | None = None
+        # The transition whose frames are on show, and the index of the next one to show.
+        self._span: tuple[TransitionSequence, int] | None = None
+        self._contacts = Contacts(self._clips)
         self._step = 0
         self._history = [self._node]
         self._next = self._decide()
@@ -227,19 +239,35 @@ class Controller:
             self._blend = (src, src_next + 1, src_world, w[1:]) if len(w) > 1 else None
         edge = self.graph.edge(self._node, self._next)
         length = int(data["stop"]) - int(data["start"])
+        positions = self._world.apply(clip.positions[frame])
+        shown, span_frame = positions, -1
+        on_show = self._span[0] if self._span is not None else None
+        if self._span is not None:
+            seq, m = self._span
+            shown, span_frame = seq.shown[m], m
+            self._span = (seq, m + 1) if m + 1 < seq.frames else None
         state = FrameState(
             step=self._step, node=self._node, clip=str(data["clip"]), frame=frame,
-            positions_world=self._world.apply(clip.positions[frame]), transform=self._world,
+            positions_world=positions, transform=self._world,
             next_node=self._next, next_transition=edge if edge.is_transition else None,
             frames_to_next=length - self._offset - 1, requested=self._requested,
             reached=self._requested is not None and self._requested in data["labels"],
-            blend_weight=weight, blend_positions_world=blend_pos)
+            blend_weight=weight, blend_positions_world=blend_pos, shown_world=shown,
+            transition_frame=span_frame)
         self._step += 1
         self._offset += 1
         if self._offset == length:
             if edge.is_transition:
                 self._blend = ((clip, int(data["stop"]), self._world, blend_weights(edge.blend))
                                if edge.blend > 0 else None)
+                before = None
+                if on_show is not None:  # cut while a transition's frames are on show:
+                    # blend from what was shown (poses[1 + m] is its frame m).
+                    before = Shown(on_show.poses[span_frame + 1:],
+                                   on_show.planted[span_frame + 1:])
+                nxt = walk_transition(self.graph, self._node, self._next, self._clips,
+                                      world=self._world, contacts=self._contacts, shown=before)
+                self._span = (nxt, 0) if nxt.frames > 0 else None
                 self._world = self._world.compose(RootTransform(edge.yaw, *edge.offset))
                 if self._restart_dwell:
                     self._dwelt = 0.0

@@ -16,15 +16,17 @@ frames):
     the ``n`` blended frames, then the target) minus the same peak of the source clip played on,
     metres per second squared: how hard the blend yanks the body.
 ``sliding_cm``
-    Foot sliding during the blend, centimetres: a foot joint is *planted* in a clip frame when it
-    is within ``contact_height`` of that clip's floor (the lowest 2 % of its heights) and moves
-    slower than ``contact_speed`` horizontally; in the blend it is planted where the clips' plant
-    flags, weighted like the poses, reach one half. The horizontal travel of the blended joint
-    between consecutive planted frames, from the last source frame to the first unblended target
-    frame, is summed; the worst foot joint counts.
+    Foot sliding over the transition as shown, centimetres: a foot joint is *planted* in a clip
+    frame when it is within ``CONTACT_HEIGHT`` of that clip's floor (the lowest 2 % of its
+    heights) and moves slower than ``CONTACT_SPEED`` horizontally; in the blend it is planted
+    where the clips' plant flags, weighted like the poses, reach one half. The horizontal travel
+    of the shown joint between consecutive planted frames, from the last source frame through
+    the blend and the foot lock's carry-on to the first target frame played unchanged, is
+    summed; the worst foot joint counts.
 
-The blend is :func:`fvvgraph.graph.blend.blend_poses` — the one the player shows and the exports
-bake. Past a clip's last frame the last velocity is carried on (source) or the last frame held.
+What is measured is :func:`fvvgraph.graph.blend.transition_sequence` — root-aligned blend and foot
+lock, the frames the player shows and the exports bake. Past a clip's last frame the source's
+last velocity is carried on for the jump, and the last frame held in the blend.
 """
 
 from __future__ import annotations
@@ -39,24 +41,16 @@ import numpy.typing as npt
 from fvvgraph.canonical_math import cos_sin, norm3, ordered_sum
 from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
-from fvvgraph.graph.blend import blend_poses, blend_weights
+from fvvgraph.graph.blend import (CONTACT_HEIGHT, CONTACT_SPEED, FOOT_JOINTS, TransitionSequence,
+                                  foot_contacts)
 from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
+from fvvgraph.graph.transition import Contacts, edge_transition
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
            "cut_columns", "cut_summary", "foot_contacts", "match_jump", "match_jumps",
            "measure_cuts",
            "reachable_only_through"]
-
-#: Joints whose ground contact is tracked, by layout naming (BVH, OpenPose, COCO).
-FOOT_JOINTS = ("LeftFoot", "LeftToe", "LeftToeBase", "RightFoot", "RightToe", "RightToeBase",
-               "LAnkle", "RAnkle", "LBigToe", "RBigToe", "LHeel", "RHeel", "LeftAnkle",
-               "RightAnkle")
-#: A planted foot joint is at most this far above its floor, metres.
-CONTACT_HEIGHT = 0.03
-#: … and moves slower than this horizontally, metres per second.
-CONTACT_SPEED = 0.3
-
 
 @dataclass(frozen=True, eq=False)
 class CutTable:
@@ -89,29 +83,6 @@ class CutTable:
         return {e: k for k, e in enumerate(zip(self.source, self.target, strict=True))}
 
 
-def foot_contacts(clip: Clip, *, height: float = CONTACT_HEIGHT,
-                  speed: float = CONTACT_SPEED) -> tuple[np.ndarray, np.ndarray]:
-    """Foot joints of ``clip`` and where they are planted.
-
-    Returns
-    -------
-    joints : (K,) int
-        Indices of the layout's foot joints (:data:`FOOT_JOINTS`; empty if it has none).
-    planted : (F, K) bool
-        Within ``height`` metres of the joint's floor (its lowest 2 % of heights in the clip) and
-        slower than ``speed`` m/s horizontally (central differences).
-    """
-    names = clip.layout.joints
-    joints = np.array([names.index(n) for n in FOOT_JOINTS if n in names], dtype=np.int64)
-    p = clip.positions[:, joints, :]
-    if clip.n_frames < 2 or not joints.size:
-        return joints, np.zeros((clip.n_frames, joints.size), dtype=bool)
-    floor = np.nanpercentile(p[..., 1], 2, axis=0)
-    v = np.gradient(p[..., [0, 2]], axis=0) * clip.fps
-    planted = (p[..., 1] <= floor + height) & (np.hypot(v[..., 0], v[..., 1]) < speed)
-    return joints, planted
-
-
 def _frames(positions: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """``positions[frames]``, carrying the last velocity on past the end."""
     last = positions.shape[0] - 1
@@ -131,41 +102,28 @@ def _acc_peak(seq: np.ndarray, fps: float) -> float:
     return float(np.nanmax(per_frame)) if per_frame.size else 0.0
 
 
-def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform, blend: int,
-                 feet_src: tuple[np.ndarray, np.ndarray],
-                 feet_dst: tuple[np.ndarray, np.ndarray]) -> tuple[float, float, float, float]:
-    layout = src.layout
+def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform,
+                 seq: TransitionSequence) -> tuple[float, float, float, float]:
     fps = src.fps
-    played_src = _frames(src.positions, np.arange(i - 1, i + blend + 3))  # A[i-1] … A[i+n+2]
+    played_src = _frames(src.positions, np.arange(i - 1, i + 2))           # A[i-1] … A[i+1]
     if i == 0:
         played_src[0] = played_src[1]
-    tgt_frames = np.minimum(np.arange(j1 - 1, j1 + blend + 2), dst.n_frames - 1)
-    tgt = transform.apply(dst.positions[tgt_frames])                     # B[j] … B[j+n+2]
-    nxt_src, first_tgt = played_src[2], tgt[1]
-    jump = float(_mean_distance(nxt_src, first_tgt)) * 1000.0
-    v_src = played_src[2] - played_src[1]
-    v_tgt = tgt[1] - tgt[0]
-    vel = float(_mean_distance(v_src, v_tgt)) * fps
-    w = blend_weights(blend)
-    mixed = blend_poses(tgt[1:1 + blend], played_src[2:2 + blend], w, layout)
-    # Played: A[i-1], A[i], the blend, then the target unblended for two frames.
-    shown = np.concatenate([played_src[:2], mixed, tgt[1 + blend:3 + blend]])
-    natural = played_src[:blend + 4]
+    tgt_frames = np.minimum(np.arange(j1 - 1, j1 + 1), dst.n_frames - 1)
+    tgt = transform.apply(dst.positions[tgt_frames])                     # B[j], B[j+1]
+    jump = float(_mean_distance(played_src[2], tgt[1])) * 1000.0
+    vel = float(_mean_distance(played_src[2] - played_src[1], tgt[1] - tgt[0])) * fps
+    # Played: A[i-1], then A[i], the frames the transition changes, the first one played on.
+    shown = np.concatenate([played_src[:1], seq.poses])
+    natural = _frames(src.positions, np.arange(i - 1, i + seq.frames + 2))
+    if i == 0:
+        natural[0] = natural[1]
     added = _acc_peak(shown, fps) - _acc_peak(natural, fps)
-
-    joints, planted_src = feet_src
-    if not joints.size:
+    if not seq.planted.shape[1]:
         return jump, vel, added, float("nan")
-    _, planted_dst = feet_dst
-    k_src = np.minimum(np.arange(i, i + blend + 2), src.n_frames - 1)
-    k_dst = np.minimum(np.arange(j1 - 1, j1 + blend + 1), dst.n_frames - 1)
-    # Weights of the source for: A[i] (1), the blend (w), the first unblended target frame (0).
-    ws = np.concatenate([[1.0], w, [0.0]])
-    flag = ws[:, None] * planted_src[k_src] + (1.0 - ws[:, None]) * planted_dst[k_dst]
-    planted = flag >= 0.5
-    feet = shown[1:blend + 3][:, joints, :]
+    joints = np.array([src.layout.index(n) for n in FOOT_JOINTS if n in src.layout.joints])
+    feet = seq.poses[:, joints, :]
     step = np.hypot(*(np.diff(feet[..., [0, 2]], axis=0).transpose(2, 0, 1)))
-    both = planted[1:] & planted[:-1]
+    both = seq.planted[1:] & seq.planted[:-1]  # the plant flags the lock held
     slide = np.where(both, step, 0.0).sum(axis=0)
     return jump, vel, added, float(np.max(slide)) * 100.0
 
@@ -193,8 +151,11 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
         edges = [(u, v) for u, v, k in graph.nx.edges(data="kind") if k == TRANSITION]
     g = graph.nx
     used = dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e)
-    table = check_clips(graph, clips, used)
-    contacts: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    given = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
+    # The clips the cuts play on into (by continuations), where given, are checked too.
+    used.update(dict.fromkeys(c for _, c in g.nodes(data="clip") if c in given))
+    table = check_clips(graph, given, used)
+    contacts = Contacts(table)
     out: list[tuple[float, float, float, float]] = []
     blends = []
     for u, v in edges:
@@ -202,13 +163,9 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
         if not edge.is_transition:
             raise InputError(f"measure_cuts: {u!r} -> {v!r} is not a transition")
         du, dv = g.nodes[u], g.nodes[v]
-        src, dst = table[du["clip"]], table[dv["clip"]]
-        for c in (src, dst):
-            if c.name not in contacts:
-                contacts[c.name] = foot_contacts(c)
-        out.append(_measure_one(src, int(du["stop"]) - 1, dst, int(dv["start"]),
-                                RootTransform(edge.yaw, *edge.offset), edge.blend,
-                                contacts[src.name], contacts[dst.name]))
+        seq = edge_transition(graph, u, v, table, contacts=contacts)
+        out.append(_measure_one(table[du["clip"]], int(du["stop"]) - 1, table[dv["clip"]],
+                                int(dv["start"]), RootTransform(edge.yaw, *edge.offset), seq))
         blends.append(edge.blend)
     arr = np.array(out, dtype=np.float64).reshape(-1, 4)
     return CutTable(tuple(u for u, _ in edges), tuple(v for _, v in edges),
@@ -361,3 +318,4 @@ def reachable_only_through(graph: MotionGraph, table: CutTable,
                                int(length[members].sum()), best and best[1], best and best[2],
                                best and best[0]))
     return out
+

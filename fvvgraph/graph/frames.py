@@ -4,8 +4,9 @@ Across a transition the walk's root transform is composed with the edge's (see
 :mod:`fvvgraph.graph.roots`), so the character continues where the previous clip left off.
 For ``blend`` frames after a cut, the frames the *source* clip would have played next are given
 too (in the source's world placement) with a weight falling linearly from ``B/(B+1)`` to
-``1/(B+1)``: a player may cross-fade (:meth:`WalkFrames.blended`, root-aligned as in
-:mod:`fvvgraph.graph.blend`) or simply cut.
+``1/(B+1)``; :meth:`WalkFrames.blended` gives what a blending player shows — the root-aligned
+cross-fade with planted feet locked (:mod:`fvvgraph.graph.transition`), over the blend and the
+foot lock's carry-on — and a cutting player shows ``positions``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from fvvgraph.errors import InputError
 from fvvgraph.graph.blend import blend_poses, blend_weights
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.roots import IDENTITY, RootTransform
+from fvvgraph.graph.transition import Contacts, Shown, TransitionSequence, walk_transition
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -53,6 +55,16 @@ class WalkFrames:
         Frame rate of the walk (its first clip's).
     layout : SkeletonLayout or None
         Joint layout of the clips (root-aligned blending needs it; None mixes joint by joint).
+    shown : (N, J, 3) float, metres, or None
+        What a blending player shows (:meth:`blended`); None: mixed from the blend columns.
+    span_step : (N,) int or None
+        For frames a transition changes (its blend and foot lock), the index into
+        ``walk.nodes`` of the node it cut to; -1 elsewhere.
+    span_index : (N,) int or None
+        Frames since that cut (0 at the first frame of the target); -1 elsewhere.
+    span_chained : (N,) bool or None
+        Whether that cut came while an earlier transition's frames were still on show (the
+        walk then blends from what it showed, so its frames differ from the edge's own).
     """
 
     clip: np.ndarray
@@ -64,14 +76,21 @@ class WalkFrames:
     blend_positions: np.ndarray
     fps: float
     layout: SkeletonLayout | None = None
+    shown: np.ndarray | None = None
+    span_step: np.ndarray | None = None
+    span_index: np.ndarray | None = None
+    span_chained: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.frame.shape[0])
 
     def blended(self) -> np.ndarray:
-        """``(N, J, 3)`` positions cross-faded inside blend windows, root-aligned
-        (:func:`~fvvgraph.graph.blend.blend_poses`; joint by joint without a layout). A joint
-        missing in either clip keeps the walk's own position."""
+        """``(N, J, 3)``: what a blending player shows — ``shown`` when the walk was played with
+        its clips' layout (root-aligned blends, feet locked: :mod:`fvvgraph.graph.transition`),
+        else cross-faded joint by joint inside blend windows (a joint missing in either clip
+        keeps the walk's own position)."""
+        if self.shown is not None:
+            return self.shown.copy()
         out = self.positions.copy()
         inside = self.blend_weight > 0
         if not inside.any():
@@ -160,7 +179,11 @@ def walk_frames(graph: MotionGraph, walk: Walk, clips: Mapping[str, Clip] | Sequ
     """
     check_walk(graph, walk)
     segments = walk_segments(graph, walk)
-    table = check_clips(graph, clips, (s[0] for s in segments))
+    given = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
+    table = check_clips(graph, given, (s[0] for s in segments))
+    # The clips a transition plays on into (by continuations), where given, for the foot lock.
+    table.update(check_clips(graph, given, (c for _, c in graph.nx.nodes(data="clip")
+                                            if c in given and c not in table)))
     n = sum(stop - st for _, st, stop in segments)
     first = table[segments[0][0]]
     n_joints = first.n_joints
@@ -171,9 +194,13 @@ def walk_frames(graph: MotionGraph, walk: Walk, clips: Mapping[str, Clip] | Sequ
     transform = np.empty((n, 3))
     weight = np.zeros(n)
     blend_pos = np.full((n, n_joints, 3), np.nan)
+    span_step = np.full(n, -1, dtype=np.int64)
+    span_index = np.full(n, -1, dtype=np.int64)
+    span_chained = np.zeros(n, dtype=bool)
     world = start
     # Active blend: (source clip, next source frame, source placement, weights left)
     blend: tuple[Clip, int, RootTransform, np.ndarray] | None = None
+    cuts: list[tuple[int, int, RootTransform]] = []  # (walk frame, step, source placement)
     t = 0
     for k, (name, st, sp) in enumerate(segments):
         clip = table[name]
@@ -183,6 +210,7 @@ def walk_frames(graph: MotionGraph, walk: Walk, clips: Mapping[str, Clip] | Sequ
                 prev_name = segments[k - 1][0]
                 blend = (table[prev_name], graph.nx.nodes[walk.nodes[k - 1]]["stop"], world,
                          blend_weights(edge.blend)) if edge.blend > 0 else None
+                cuts.append((t, k, world))
                 world = world.compose(RootTransform(edge.yaw, *edge.offset))
         m = sp - st
         sl = slice(t, t + m)
@@ -200,5 +228,23 @@ def walk_frames(graph: MotionGraph, walk: Walk, clips: Mapping[str, Clip] | Sequ
             weight[t:t + b] = w[:b]
             blend = (src, src_next + b, src_world, w[b:]) if b < len(w) else None
         t += m
+    shown = positions.copy()
+    if first.layout is not None:
+        contacts = Contacts(table)
+        active: tuple[int, TransitionSequence] | None = None
+        for t, k, src_world in cuts:
+            before: Shown | None = None
+            if active is not None and t - 1 < active[0] + active[1].frames:
+                t0, seq = active  # seq.poses[1 + m] is the walk's frame t0 + m
+                before = Shown(seq.poses[t - t0:], seq.planted[t - t0:])
+            seq = walk_transition(graph, walk.nodes[k - 1], walk.nodes[k], table,
+                                  world=src_world, contacts=contacts, shown=before)
+            m = min(seq.frames, n - t)
+            shown[t:t + m] = seq.shown[:m]
+            span_step[t:t + m] = k
+            span_index[t:t + m] = np.arange(m)
+            span_chained[t:t + m] = before is not None
+            active = (t, seq)
     return WalkFrames(clip_idx, frame, step, positions, transform, weight, blend_pos, first.fps,
-                      first.layout)
+                      first.layout, shown if first.layout is not None else None, span_step,
+                      span_index, span_chained)

@@ -5,8 +5,9 @@ decides what pose to show. At a transition it can
 
 * **cut** — show the target clip's frame at once (how FVV meshes will be sequenced), or
 * **blend** — for the transition's blend length, cross-fade from the frames the source clip would
-  have played to the target's, with *root alignment* (:func:`fvvgraph.graph.blend.blend_poses`,
-  the blend the exports bake and ``fvvgraph quality`` measures).
+  have played to the target's, with *root alignment*, and keep planted feet locked over the
+  blend and a little after (:mod:`fvvgraph.graph.transition`: the frames the exports bake and
+  ``fvvgraph quality`` measures).
 
 Root motion accumulates in the controller (each transition composes its floor transform).
 """
@@ -140,10 +141,9 @@ class Playback:
         return self._current
 
     def _play(self, state: FrameState) -> PlayedFrame:
-        outgoing = state.blend_positions_world
-        if self.transition == "blend" and outgoing is not None and state.blend_weight > 0:
-            pose = blend_poses(state.positions_world, outgoing, state.blend_weight, self.layout)
-            return PlayedFrame(state, pose, True)
+        if (self.transition == "blend" and state.shown_world is not None
+                and state.transition_frame >= 0):
+            return PlayedFrame(state, np.asarray(state.shown_world, dtype=np.float64), True)
         return PlayedFrame(state, np.asarray(state.positions_world, dtype=np.float64), False)
 
     def _after_frame(self) -> None:

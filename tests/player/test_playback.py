@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from fvvgraph.errors import GraphError, InputError
+from fvvgraph.graph.blend import FOOT_LOCK_SECONDS
 from fvvgraph.graph.model import ClipInfo, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.player.playback import blend_poses, check_playable, facing_yaw
@@ -102,9 +103,21 @@ def test_a_blend_frame_lies_between_the_two_poses() -> None:
     gap = np.linalg.norm(incoming - outgoing, axis=1).sum()
     assert np.linalg.norm(shown.positions - incoming, axis=1).sum() < gap
     assert np.linalg.norm(shown.positions - outgoing, axis=1).sum() < gap
-    # the blend fades out: a few frames on, the pose is the target's alone
-    player.update(1.0)
-    assert not player.playback.current.blending
+    # the blend fades out (the foot lock may carry on a little): wherever no transition changes
+    # a frame, the target is shown as captured
+    played = [player.playback.advance(1) for _ in range(90)]
+    plain = [f for f in played if f.state.transition_frame < 0]
+    assert plain and not any(f.blending for f in plain)
+    for f in plain:
+        assert_allclose(f.positions, f.state.positions_world)
+    carried = [f.state.transition_frame for f in played if f.state.transition_frame >= 0]
+    assert max(carried) < edge_frames_bound(graph)
+
+
+def edge_frames_bound(graph: MotionGraph) -> int:
+    """More frames than any transition of ``graph`` changes (its blend and the foot lock)."""
+    return max(d["blend"] for _, _, d in graph.nx.edges(data=True)) + round(
+        FOOT_LOCK_SECONDS * FPS) + 1
 
 
 def test_root_motion_accumulates_across_loops() -> None:
