@@ -69,16 +69,79 @@ def test_random_walk_dwells(designer_graph) -> None:
     assert 60.0 / max(cuts, 1) >= 1.5
 
 
-@pytest.mark.xfail(strict=True, reason="measured 30.0 s worst response (stand; 25.9 s stop): "
-                   "cuts of at most 30 mm per joint leave long walks with no way to a stop")
+@pytest.mark.xfail(strict=True, reason="measured 30.0 s worst response (stand; 25.9 s stop), and "
+                   "out of reach on these takes: a graph cutting at every frame pair whose cut "
+                   "jumps at most 30 mm per joint still leaves stand 20.2 s away (9.8 s at "
+                   "40 mm; test_no_graph_of_such_cuts_responds_within_3_s)")
 def test_worst_response_within_3_s(designer_graph) -> None:
     graph, _ = designer_graph
     report = graph_quality(graph)
     assert max(q.response_worst for q in report.labels) / report.fps <= 3.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured median 4.8 cm (0.9 cm in the clips played "
-                   "on): the blend does not lock planted feet")
+def _cuts_within(positions: np.ndarray, limit_mm: float, rows: int = 32,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame pair ``(i, j)`` of one take whose cut ``i -> j + 1`` jumps at most
+    ``limit_mm`` per joint: ``A[i + 1]`` against ``T(B[j + 1])``, ``T`` the yaw-only Kabsch fit
+    of frame ``j`` onto frame ``i`` with centroid offset on the floor (the build's cut check,
+    written out densely in plain numpy)."""
+    f = positions.shape[0] - 1  # the last frame has no next frame to compare
+    centre = positions.mean(axis=1)
+    q = positions - centre[:, None, :]
+    src, dst = [], []
+    for s in range(0, f, rows):
+        e = min(f, s + rows)
+        p = q[s:e]
+        c = np.einsum("ak,bk->ab", p[..., 0], q[:f, :, 0]) + np.einsum(
+            "ak,bk->ab", p[..., 2], q[:f, :, 2])
+        sn = np.einsum("ak,bk->ab", p[..., 0], q[:f, :, 2]) - np.einsum(
+            "ak,bk->ab", p[..., 2], q[:f, :, 0])
+        yaw = np.arctan2(sn, c)
+        cy, sy = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
+        nb = positions[1:f + 1] - centre[:f, None, :]  # B[j + 1] about B[j]'s centroid
+        mx = cy * nb[None, ..., 0] + sy * nb[None, ..., 2] + centre[s:e, None, None, 0]
+        mz = -sy * nb[None, ..., 0] + cy * nb[None, ..., 2] + centre[s:e, None, None, 2]
+        na = positions[s + 1:e + 1][:, None]
+        jump = np.sqrt((na[..., 0] - mx) ** 2 + (na[..., 1] - positions[None, 1:f + 1, :, 1]) ** 2
+                       + (na[..., 2] - mz) ** 2).mean(axis=-1) * 1000.0
+        i, j = np.nonzero(jump <= limit_mm)
+        # Cuts within the detector's self-exclusion (10 frames) only replay or skip a moment of
+        # the same motion: no match point is ever made there.
+        far = np.abs(i + s - j) > 10
+        src.append(i[far] + s)
+        dst.append(j[far])
+    return np.concatenate(src), np.concatenate(dst)
+
+
+def test_no_graph_of_such_cuts_responds_within_3_s(mocap_takes: list[Path]) -> None:
+    """The bound behind the 3 s response: take ``test`` (the part the graph keeps), every frame
+    a node, every frame pair more than 10 frames apart whose cut jumps at most 30 mm per joint a
+    transition, no shortest node, no thinning — the most responsive graph such cuts allow. Some
+    frame still needs more than 3 s to reach a ``stand``, because the take's walks differ in
+    style from one another and reach a stop only through their own ends."""
+    from scipy.sparse import csr_array
+    from scipy.sparse.csgraph import dijkstra
+
+    from fvvgraph.detector.mocap import read_clip_file
+    from fvvgraph.detector.segment import segment_take
+
+    take = read_clip_file(mocap_takes[0])
+    labels = np.empty(take.n_frames, dtype=object)
+    for clip in segment_take(take):
+        labels[clip.take_start:clip.take_start + clip.n_frames] = clip.labels[0]
+    i, j = _cuts_within(take.positions, 30.0)
+    n = take.n_frames
+    ok = j + 1 < n
+    src = np.concatenate([np.arange(n - 1), i[ok]])
+    dst = np.concatenate([np.arange(1, n), j[ok] + 1])
+    frames = csr_array((np.ones(len(src)), (src, dst)), shape=(n, n))
+    stand = np.flatnonzero(labels == "stand")
+    # frames from each frame to the nearest stand frame, one frame per step or cut
+    to_stand = dijkstra(frames.T, directed=True, indices=stand, min_only=True)
+    worst_s = float(to_stand.max()) / take.fps
+    assert np.isfinite(worst_s) and worst_s > 3.0
+
+
 def test_foot_sliding_median_within_2_cm(designer_graph) -> None:
     graph, clips = designer_graph
     report = graph_quality(graph, clips=clips)
