@@ -12,11 +12,12 @@ Planted feet are then held where they stand (:func:`lock_feet`, after Kovar, Sch
 when it is near that clip's floor and slow (:func:`foot_contacts`), and in a blended frame when
 the clips' plant flags, weighted like the poses, reach one half. Each planted stretch is pinned
 to one floor position, the leg reaching it by analytic two-bone IK (hip, knee, ankle; bone
-lengths kept, the knee in the plane it had), and the offset that pinning needs is eased away
-while the foot is in the air. So that a foot planted at the end of the blend is not let go on
-the ground, the correction carries on for up to :data:`FOOT_LOCK_SECONDS` into what the target plays on.
-:func:`lock_transition` does all of it for one cut (:mod:`fvvgraph.graph.transition` gathers its
-frames from the graph).
+lengths kept, the knee in the plane it had; while the toe is down it is held and the heel rolls
+about it), the body lowered just enough where a pinned foot is out of the leg's reach, and the
+offset that pinning needs is eased away while the foot is in the air. So that a foot planted
+when the blend ends is not let go on the ground, the lock carries on for up to
+:data:`FOOT_LOCK_SECONDS` into what the target plays on. :func:`lock_transition` does all of it
+for one cut; :mod:`fvvgraph.graph.transition` gathers its frames from the graph.
 
 Because the same functions draw the player's frames, bake the exports' blends and are measured by
 :mod:`fvvgraph.graph.cuts`, what ``fvvgraph quality`` reports is what a designer sees.
@@ -30,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fvvgraph.canonical_math import atan2, cos_sin
+from fvvgraph.canonical_math import atan2, cos_sin, norm3
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -194,7 +195,8 @@ def foot_contacts(clip: Clip, *, height: float = CONTACT_HEIGHT,
     with np.errstate(invalid="ignore"):
         floor = np.nanpercentile(p[..., 1], 2, axis=0)
         v = np.gradient(p[..., [0, 2]], axis=0) * clip.fps
-        planted = (p[..., 1] <= floor + height) & (np.hypot(v[..., 0], v[..., 1]) < speed)
+        flat = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
+        planted = (p[..., 1] <= floor + height) & (flat < speed)
     return joints, planted
 
 
@@ -240,6 +242,12 @@ def foot_chains(layout: SkeletonLayout) -> tuple[FootChain, ...]:
     return tuple(out)
 
 
+def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a . b`` over the last axis of ``(..., 3)`` vectors, x + y + z in that order (the lock's
+    arithmetic is canonical like the blend's: exported frames must not move with the CPU)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
 def _smoothstep(x: np.ndarray) -> np.ndarray:
     return x * x * (3.0 - 2.0 * x)
 
@@ -282,13 +290,13 @@ def _pin_offsets(raw: np.ndarray, planted: np.ndarray) -> np.ndarray:
 def _rotate_onto(vectors: np.ndarray, old: np.ndarray, new: np.ndarray) -> np.ndarray:
     """``vectors (M, P, 3)`` turned by the smallest rotation taking direction ``old (M, 3)`` onto
     ``new (M, 3)`` (Rodrigues)."""
-    a = old / np.maximum(np.linalg.norm(old, axis=-1), 1e-12)[:, None]
-    b = new / np.maximum(np.linalg.norm(new, axis=-1), 1e-12)[:, None]
+    a = old / np.maximum(norm3(old), 1e-12)[:, None]
+    b = new / np.maximum(norm3(new), 1e-12)[:, None]
     axis = np.cross(a, b)
-    sin = np.linalg.norm(axis, axis=-1)
-    cos = np.sum(a * b, axis=-1)
+    sin = norm3(axis)
+    cos = _dot3(a, b)
     k = axis / np.maximum(sin, 1e-12)[:, None]
-    kv = np.sum(k[:, None, :] * vectors, axis=-1)[..., None]
+    kv = _dot3(k[:, None, :], vectors)[..., None]
     out = (vectors * cos[:, None, None] + np.cross(k[:, None, :], vectors) * sin[:, None, None]
            + k[:, None, :] * kv * (1.0 - cos)[:, None, None])
     return np.where((sin > 1e-12)[:, None, None], out, vectors)
@@ -299,17 +307,17 @@ def _two_bone(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray,
     """Analytic two-bone IK, ``(M, 3)`` each: the knee and ankle reaching ``target`` from ``hip``
     with the thigh and shin lengths of the given pose, the knee kept in the plane through hip,
     target and its old position (the target is brought within reach when it is not)."""
-    l1 = np.linalg.norm(knee - hip, axis=-1)
-    l2 = np.linalg.norm(ankle - knee, axis=-1)
+    l1 = norm3(knee - hip)
+    l2 = norm3(ankle - knee)
     axis = target - hip
-    dist = np.linalg.norm(axis, axis=-1)
+    dist = norm3(axis)
     lo, hi = np.abs(l1 - l2) + 1e-6, l1 + l2 - 1e-6
     reach = np.clip(dist, lo, np.maximum(hi, lo))
     u = axis / np.maximum(dist, 1e-12)[:, None]
     goal = hip + u * reach[:, None]
     bend = knee - hip
-    pole = bend - np.sum(bend * u, axis=-1)[:, None] * u
-    pole_len = np.linalg.norm(pole, axis=-1)
+    pole = bend - _dot3(bend, u)[:, None] * u
+    pole_len = norm3(pole)
     pole = pole / np.maximum(pole_len, 1e-12)[:, None]
     cos_hip = np.clip((l1 ** 2 + reach ** 2 - l2 ** 2) / np.maximum(2.0 * l1 * reach, 1e-12),
                       -1.0, 1.0)
@@ -352,9 +360,9 @@ def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) ->
         toe = next((j for j in chain.foot if j != chain.ankle and j in index), None)
         d_ankle = _pin_offsets(out[:, chain.ankle], planted[:, index[chain.ankle]])
         d_toe = None if toe is None else _pin_offsets(out[:, toe], planted[:, index[toe]])
-        moved = np.hypot(d_ankle[:, 0], d_ankle[:, 1]) > 0.0
+        moved = (d_ankle != 0.0).any(axis=1)
         if d_toe is not None:
-            moved |= np.hypot(d_toe[:, 0], d_toe[:, 1]) > 0.0
+            moved |= (d_toe != 0.0).any(axis=1)
         legs = out[:, [chain.hip, chain.knee, *chain.foot]]
         plans.append((chain, toe, d_ankle, d_toe, moved, np.isfinite(legs).all(axis=(1, 2))))
     if not any(p[4].any() for p in plans):
@@ -365,10 +373,10 @@ def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) ->
     for chain, _, d_ankle, _, moved, ok in plans:
         k = np.flatnonzero(moved & ok)
         hip, knee, ankle = (out[k, j] for j in (chain.hip, chain.knee, chain.ankle))
-        reach = 0.999 * (np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee,
-                                                                              axis=-1))
+        reach = 0.999 * (norm3(knee - hip) + norm3(ankle - knee))
         target = ankle[:, [0, 2]] + d_ankle[k]
-        flat = np.hypot(*(target - hip[:, [0, 2]]).T)
+        gap = target - hip[:, [0, 2]]
+        flat = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
         high = hip[:, 1] - ankle[:, 1]
         need = high - np.sqrt(np.maximum(reach ** 2 - flat ** 2, 0.0))
         drop[k] = np.maximum(drop[k], need)
@@ -377,43 +385,43 @@ def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) ->
         width = 3
         padded = np.pad(drop, width)
         held = np.max(np.stack([padded[w:w + n] for w in range(2 * width + 1)]), axis=0)
-        kernel = np.array([1.0, 2.0, 3.0, 4.0, 3.0, 2.0, 1.0]) / 16.0
-        drop = np.convolve(np.pad(held, 3, mode="edge"), kernel, mode="valid")
+        # A triangular smoothing, summed in a fixed order (no CPU-dispatched dot product).
+        edge = np.pad(held, 3, mode="edge")
+        drop = np.zeros(n)
+        for w, tap in enumerate((1.0, 2.0, 3.0, 4.0, 3.0, 2.0, 1.0)):
+            drop = drop + (tap / 16.0) * edge[w:w + n]
         drop[[0, -1]] = 0.0
+    raw = out.copy()
+    out[..., 1] -= drop[:, None]  # the whole body; each leg is solved from its lowered hip
     for chain, toe, d_ankle, d_toe, moved, ok in plans:
         move = np.flatnonzero((moved | (drop > 0.0)) & ok)
         if not move.size:
             continue
-        ankle = out[move, chain.ankle].copy()
-        toe_raw = None if toe is None else out[move, toe].copy()
-        rel = out[move][:, list(chain.foot)] - ankle[:, None, :]
-        hip = out[move, chain.hip] - drop[move, None] * np.array([0.0, 1.0, 0.0])
-        knee = out[move, chain.knee] - drop[move, None] * np.array([0.0, 1.0, 0.0])
+        foot_joints = np.array(chain.foot, dtype=np.int64)
+        ankle = raw[move, chain.ankle]  # where the foot was, at its own height
+        rel = raw[move][:, foot_joints] - ankle[:, None, :]
         target = ankle.copy()
         target[:, [0, 2]] += d_ankle[move]
-        if toe is not None and d_toe is not None and toe_raw is not None:
+        if toe is not None and d_toe is not None:
             # While the toe is down it is held exactly and the ankle kept a foot's length from
             # it, as near its own pin as that allows (the heel rolls about the toe).
+            toe_raw = raw[move, toe]
             down = planted[move, index[toe]]
             toe_pin = toe_raw.copy()
             toe_pin[:, [0, 2]] += d_toe[move]
-            foot = np.linalg.norm(toe_raw - ankle, axis=-1)[:, None]
+            length = norm3(toe_raw - ankle)[:, None]
             away = target - toe_pin
-            away /= np.maximum(np.linalg.norm(away, axis=-1), 1e-12)[:, None]
-            target = np.where(down[:, None], toe_pin + foot * away, target)
-        new_knee, new_ankle = _two_bone(hip, knee, ankle, target)
-        if toe is not None and d_toe is not None and toe_raw is not None:
+            away /= np.maximum(norm3(away), 1e-12)[:, None]
+            target = np.where(down[:, None], toe_pin + length * away, target)
+        new_knee, new_ankle = _two_bone(out[move, chain.hip], out[move, chain.knee],
+                                        out[move, chain.ankle], target)
+        if toe is not None and d_toe is not None:
             # The foot turns about the ankle so the toe points at its own pin (length kept).
-            toe_goal = toe_raw.copy()
-            toe_goal[:, [0, 2]] += d_toe[move]
+            toe_goal = toe_pin.copy()
             toe_goal[:, 1] += new_ankle[:, 1] - ankle[:, 1]
             rel = _rotate_onto(rel, toe_raw - ankle, toe_goal - new_ankle)
-        out[move, chain.knee] = new_knee + drop[move, None] * np.array([0.0, 1.0, 0.0])
-        out[np.ix_(move, list(chain.foot))] = (new_ankle[:, None, :] + rel
-                                               + drop[move, None, None] * np.array([0.0, 1.0,
-                                                                                    0.0]))
-    # The whole body goes down by the drop; the legs were solved for it above.
-    out[..., 1] -= drop[:, None]
+        out[move, chain.knee] = new_knee
+        out[np.ix_(move, foot_joints)] = new_ankle[:, None, :] + rel
     return out
 
 

@@ -41,8 +41,13 @@ import numpy.typing as npt
 from fvvgraph.canonical_math import cos_sin, norm3, ordered_sum
 from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError
-from fvvgraph.graph.blend import (CONTACT_HEIGHT, CONTACT_SPEED, FOOT_JOINTS, TransitionSequence,
-                                  foot_contacts)
+from fvvgraph.graph.blend import (
+    CONTACT_HEIGHT,
+    CONTACT_SPEED,
+    FOOT_JOINTS,
+    TransitionSequence,
+    foot_contacts,
+)
 from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.transition import Contacts, edge_transition

@@ -18,8 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from fvvgraph.clip import Clip
-from fvvgraph.graph.blend import (FOOT_LOCK_SECONDS, TransitionSequence, foot_contacts,
-                                  lock_transition, span_frames)
+from fvvgraph.graph.blend import (
+    FOOT_LOCK_SECONDS,
+    TransitionSequence,
+    foot_contacts,
+    lock_transition,
+    span_frames,
+)
 from fvvgraph.graph.model import CONTINUATION, MotionGraph
 from fvvgraph.graph.roots import IDENTITY, RootTransform
 

@@ -10,8 +10,15 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from fvvgraph.clip import Clip
-from fvvgraph.graph.blend import (FOOT_LOCK_SECONDS, _two_bone, blend_poses, blend_weights,
-                                  foot_chains, foot_contacts, lock_feet)
+from fvvgraph.graph.blend import (
+    FOOT_LOCK_SECONDS,
+    _two_bone,
+    blend_poses,
+    blend_weights,
+    foot_chains,
+    foot_contacts,
+    lock_feet,
+)
 from fvvgraph.graph.build import build_graph_arrays
 from fvvgraph.graph.controller import Controller
 from fvvgraph.graph.cuts import measure_cuts
