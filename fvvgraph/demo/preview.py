@@ -1,7 +1,8 @@
 """Demo step: render the demo's goal walk offscreen (EGL), as a video and stills.
 
 The video plays the walk the graph step planned (stand → start → walk → turn → stop, each held),
-node by node with root-aligned blends at its transitions, from its first frame to its last.
+node by node with root-aligned blends (planted feet locked) at its transitions, from its first
+frame to its last.
 """
 
 from __future__ import annotations
