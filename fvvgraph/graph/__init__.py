@@ -12,8 +12,10 @@ Modules: :mod:`~fvvgraph.graph.model` (``MotionGraph``), :mod:`~fvvgraph.graph.b
 :mod:`~fvvgraph.graph.prune`, :mod:`~fvvgraph.graph.walk`, :mod:`~fvvgraph.graph.frames`,
 :mod:`~fvvgraph.graph.controller`, :mod:`~fvvgraph.graph.roots`, :mod:`~fvvgraph.graph.quality`,
 :mod:`~fvvgraph.graph.budget`, :mod:`~fvvgraph.graph.io`, :mod:`~fvvgraph.graph.picture`,
-:mod:`~fvvgraph.graph.blend` (the root-aligned blend), :mod:`~fvvgraph.graph.cuts` (transitions
-measured at the cut), :mod:`~fvvgraph.graph.cutpoints` (no node shorter than a minimum).
+:mod:`~fvvgraph.graph.blend` (the root-aligned blend and the foot lock),
+:mod:`~fvvgraph.graph.transition` (the frames a cut shows), :mod:`~fvvgraph.graph.cuts`
+(transitions measured at the cut), :mod:`~fvvgraph.graph.cutpoints` (no node shorter than a
+minimum).
 Names are imported lazily.
 """
 
@@ -42,6 +44,8 @@ _LAZY = {
     "write_walk": "io",
     "draw_graph": "picture",
     "CutTable": "cuts", "measure_cuts": "cuts", "blend_poses": "blend",
+    "foot_contacts": "blend", "lock_feet": "blend",
+    "edge_transition": "transition", "walk_transition": "transition",
 }
 
 __all__ = sorted(_LAZY)
