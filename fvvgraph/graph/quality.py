@@ -129,7 +129,7 @@ class QualityReport:
             for key, name, unit in (("jump_mm", "jump", "mm per joint"),
                                     ("velocity_jump", "velocity jump", "m/s per joint"),
                                     ("added_acceleration", "added acceleration", "m/s^2"),
-                                    ("sliding_cm", "foot sliding in the blend", "cm")):
+                                    ("sliding_cm", "foot sliding (blend, lock)", "cm")):
                 fig = self.cuts[key]
                 vals = " / ".join("-" if fig[k] is None else f"{fig[k]:.3g}"
                                   for k in ("min", "median", "p95", "max"))
