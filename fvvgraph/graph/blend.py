@@ -11,12 +11,13 @@ Planted feet are then held where they stand (:func:`lock_feet`, after Kovar, Sch
 2002, "Footskate cleanup for motion capture editing"): a foot joint is planted in a clip frame
 when it is near that clip's floor and slow (:func:`foot_contacts`), and in a blended frame when
 the clips' plant flags, weighted like the poses, reach one half. Each planted stretch is pinned
-to one floor position, the leg reaching it by analytic two-bone IK (hip, knee, ankle; bone
-lengths kept, the knee in the plane it had; while the toe is down it is held and the heel rolls
-about it), the body lowered just enough where a pinned foot is out of the leg's reach, and the
-offset that pinning needs is eased away while the foot is in the air. So that a foot planted
-when the blend ends is not let go on the ground, the lock carries on for up to
-:data:`FOOT_LOCK_SECONDS` into what the target plays on. :func:`lock_transition` does all of it
+to one floor position, the leg reaching it by analytic two-bone IK (hip, knee, ankle; the bone
+lengths of the target as captured, which the cross-fade alone would shorten a little; the knee
+in the plane it had; while the toe is down it is held and the heel rolls about it), the body
+lowered just enough where a pinned foot is out of the leg's reach, and the offset that pinning
+needs is eased away while the foot is in the air. So that a foot planted when the blend ends is
+not let go on the ground, the lock carries on for up to :data:`FOOT_LOCK_SECONDS` into what the
+target plays on. :func:`lock_transition` does all of it
 for one cut; :mod:`fvvgraph.graph.transition` gathers its frames from the graph.
 
 Because the same functions draw the player's frames, bake the exports' blends and are measured by
@@ -302,13 +303,16 @@ def _rotate_onto(vectors: np.ndarray, old: np.ndarray, new: np.ndarray) -> np.nd
     return np.where((sin > 1e-12)[:, None, None], out, vectors)
 
 
-def _two_bone(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray,
-              target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _two_bone(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np.ndarray,
+              lengths: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Analytic two-bone IK, ``(M, 3)`` each: the knee and ankle reaching ``target`` from ``hip``
-    with the thigh and shin lengths of the given pose, the knee kept in the plane through hip,
-    target and its old position (the target is brought within reach when it is not)."""
-    l1 = norm3(knee - hip)
-    l2 = norm3(ankle - knee)
+    with the thigh and shin ``lengths`` (metres; default: the given pose's), the knee kept in the
+    plane through hip, target and its old position (the target is brought within reach when it
+    is not)."""
+    if lengths is None:
+        l1, l2 = norm3(knee - hip), norm3(ankle - knee)
+    else:
+        l1, l2 = np.full(hip.shape[0], lengths[0]), np.full(hip.shape[0], lengths[1])
     axis = target - hip
     dist = norm3(axis)
     lo, hi = np.abs(l1 - l2) + 1e-6, l1 + l2 - 1e-6
@@ -342,8 +346,9 @@ def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) ->
 
     Returns
     -------
-    (N, J, 3) float64, metres: each leg moved by two-bone IK so that its planted joints stay put
-    (a leg with a missing hip, knee or ankle in a frame is left as it is there).
+    (N, J, 3) float64, metres: between the two ends, each leg solved by two-bone IK so that its
+    planted joints stay put, with the thigh and shin lengths of the last frame (a leg with a
+    missing hip, knee or foot joint in a frame is left as it is there).
     """
     out = np.array(poses, dtype=np.float64)
     joints = np.array([layout.index(n) for n in FOOT_JOINTS if n in layout.joints],
@@ -364,16 +369,22 @@ def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) ->
         if d_toe is not None:
             moved |= (d_toe != 0.0).any(axis=1)
         legs = out[:, [chain.hip, chain.knee, *chain.foot]]
-        plans.append((chain, toe, d_ankle, d_toe, moved, np.isfinite(legs).all(axis=(1, 2))))
-    if not any(p[4].any() for p in plans):
-        return out
+        ok = np.asarray(np.isfinite(legs).all(axis=(1, 2)), dtype=bool)
+        # The leg keeps the bone lengths of the frame played on unchanged after the sequence
+        # (a cross-fade of two poses shortens limbs a little; the solved legs do not).
+        end = out[-1]
+        sizes = (float(norm3(end[chain.knee] - end[chain.hip])),
+                 float(norm3(end[chain.ankle] - end[chain.knee])))
+        lengths = sizes if ok[-1] else None
+        plans.append((chain, toe, d_ankle, d_toe, moved, ok, lengths))
     # Where a pinned foot is out of the leg's reach, the body is lowered just enough (eased in
     # and out), as footskate cleanup moves the root rather than stretch the bones.
     drop = np.zeros(n)
-    for chain, _, d_ankle, _, moved, ok in plans:
+    for chain, _, d_ankle, _, moved, ok, lengths in plans:
         k = np.flatnonzero(moved & ok)
         hip, knee, ankle = (out[k, j] for j in (chain.hip, chain.knee, chain.ankle))
-        reach = 0.999 * (norm3(knee - hip) + norm3(ankle - knee))
+        reach = 0.999 * (norm3(knee - hip) + norm3(ankle - knee) if lengths is None
+                         else np.full(k.size, lengths[0] + lengths[1]))
         target = ankle[:, [0, 2]] + d_ankle[k]
         gap = target - hip[:, [0, 2]]
         flat = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
@@ -393,8 +404,10 @@ def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) ->
         drop[[0, -1]] = 0.0
     raw = out.copy()
     out[..., 1] -= drop[:, None]  # the whole body; each leg is solved from its lowered hip
-    for chain, toe, d_ankle, d_toe, moved, ok in plans:
-        move = np.flatnonzero((moved | (drop > 0.0)) & ok)
+    inside = np.ones(n, dtype=bool)
+    inside[[0, -1]] = False  # the two ends join frames played unchanged
+    for chain, toe, d_ankle, d_toe, _, ok, lengths in plans:
+        move = np.flatnonzero(inside & ok)
         if not move.size:
             continue
         foot_joints = np.array(chain.foot, dtype=np.int64)
@@ -414,7 +427,7 @@ def lock_feet(poses: np.ndarray, planted: np.ndarray, layout: SkeletonLayout) ->
             away /= np.maximum(norm3(away), 1e-12)[:, None]
             target = np.where(down[:, None], toe_pin + length * away, target)
         new_knee, new_ankle = _two_bone(out[move, chain.hip], out[move, chain.knee],
-                                        out[move, chain.ankle], target)
+                                        out[move, chain.ankle], target, lengths)
         if toe is not None and d_toe is not None:
             # The foot turns about the ankle so the toe points at its own pin (length kept).
             toe_goal = toe_pin.copy()
