@@ -122,8 +122,8 @@ def test_no_graph_of_such_cuts_responds_within_3_s(mocap_takes: list[Path]) -> N
     from scipy.sparse import csr_array
     from scipy.sparse.csgraph import dijkstra
 
-    from fvvgraph.detector.mocap import read_clip_file
     from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_clip_file
 
     take = read_clip_file(mocap_takes[0])
     labels = np.empty(take.n_frames, dtype=object)
