@@ -28,9 +28,11 @@ split (:func:`build_graph_arrays` is the split alone):
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import networkx as nx
@@ -38,10 +40,12 @@ import numpy as np
 
 from fvvgraph.canonical_math import cos_sin
 from fvvgraph.errors import InputError
+from fvvgraph.graph._matches import MatchTable
 from fvvgraph.graph.model import CONTINUATION, TRANSITION, ClipInfo, MotionGraph, node_id
 
 __all__ = ["DEFAULT_BLEND_SECONDS", "DEFAULT_MAX_JUMP_MM", "DEFAULT_MIN_NODE_SECONDS",
-           "build_graph", "build_graph_arrays", "left_out", "take_neighbours"]
+           "BuildSettings", "build_graph", "build_graph_arrays", "build_graph_table", "left_out",
+           "take_neighbours"]
 
 log = logging.getLogger(__name__)
 
@@ -61,46 +65,50 @@ DEFAULT_MIN_NODE_SECONDS = 0.3
 DEFAULT_MAX_JUMP_MM = 30.0
 
 
-def _column(values: Any, name: str, n: int | None, source: str, *, integer: bool) -> np.ndarray:
-    arr = np.asarray(values)
-    if arr.ndim != 1:
-        raise InputError(f"{source}: 'matches.{name}' must be a flat list, got shape {arr.shape}")
-    if n is not None and arr.shape[0] != n:
-        raise InputError(f"{source}: 'matches.{name}' has {arr.shape[0]} entries, expected {n} "
-                         "(one per match point, like 'matches.a')")
-    if integer:
-        integral = arr.dtype.kind == "f" and bool(np.all(np.isfinite(arr) & (arr == np.round(arr))))
-        if arr.size and arr.dtype.kind not in "iu" and not integral:
-            raise InputError(f"{source}: 'matches.{name}' must hold integers, got {arr.dtype}")
-        return arr.astype(np.int64)
-    out = arr.astype(np.float64)
-    bad = np.flatnonzero(~np.isfinite(out))
-    if bad.size:
-        raise InputError(f"{source}: 'matches.{name}'[{bad[0]}] must be a finite number, "
-                         f"got {out[bad[0]]}")
-    return out
-
-
-def _check_frames(clip_idx: np.ndarray, frame: np.ndarray, frames: np.ndarray,
-                  clips: Sequence[ClipInfo], cname: str, fname: str, source: str) -> None:
-    bad = np.flatnonzero((clip_idx < 0) | (clip_idx >= len(clips)))
-    if bad.size:
-        raise InputError(f"{source}: 'matches.{cname}'[{bad[0]}] refers to clip "
-                         f"{clip_idx[bad[0]]}, but there are {len(clips)} clips "
-                         f"(0..{len(clips) - 1})")
-    bad = np.flatnonzero((frame < 0) | (frame >= frames[clip_idx]))
-    if bad.size:
-        k = bad[0]
-        clip = clips[clip_idx[k]]
-        raise InputError(f"{source}: 'matches.{fname}'[{k}]: frame {frame[k]} is outside clip "
-                         f"'{clip.name}' (frames 0..{clip.frames - 1})")
-
-
 def take_neighbours(clips: Sequence[ClipInfo]) -> list[tuple[int, int]]:
     """Clip index pairs ``(p, q)`` where ``q`` starts in the same take right where ``p`` ends."""
     starts = {(c.take, c.take_start): k for k, c in enumerate(clips) if c.take}
     return [(k, starts[(c.take, c.take_start + c.frames)]) for k, c in enumerate(clips)
             if c.take and (c.take, c.take_start + c.frames) in starts]
+
+
+@dataclass(frozen=True)
+class BuildSettings:
+    """How a motion graph is built from match points (checked once, here).
+
+    Parameters
+    ----------
+    max_cost : float or None, metres
+        Drop matches scoring above this (None keeps every match given).
+    blend_seconds : float, seconds
+        Cross-fade after each cut, capped by the source frames left after the cut.
+    min_node_seconds : float, seconds
+        No node shorter than this (rounded to each clip's frames): match points that would cut a
+        clip closer are merged, cheapest first (:func:`~fvvgraph.graph.cutpoints.merge_cuts`);
+        0 keeps every match point.
+    max_jump_mm : float or None, millimetres per joint
+        The cut check: drop match points jumping more at the cut (None: no check).
+    """
+
+    max_cost: float | None = None
+    blend_seconds: float = DEFAULT_BLEND_SECONDS
+    min_node_seconds: float = 0.0
+    max_jump_mm: float | None = None
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.blend_seconds) or self.blend_seconds < 0:
+            raise InputError(
+                f"blend_seconds must be a non-negative number, got {self.blend_seconds!r}")
+        if not np.isfinite(self.min_node_seconds) or self.min_node_seconds < 0:
+            raise InputError(
+                f"min_node_seconds must be a non-negative number, got {self.min_node_seconds!r}")
+        if self.max_cost is not None and not (np.isfinite(self.max_cost) and self.max_cost >= 0):
+            raise InputError(
+                f"max_cost must be a non-negative number of metres, got {self.max_cost!r}")
+        if self.max_jump_mm is not None and not (np.isfinite(self.max_jump_mm)
+                                                 and self.max_jump_mm > 0):
+            raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
+                             f"got {self.max_jump_mm!r}")
 
 
 def build_graph_arrays(
@@ -126,19 +134,11 @@ def build_graph_arrays(
         Filtered match score (lower is better); becomes the transition's ``cost``.
     yaw : (M,) float, radians; offset_x, offset_z : (M,) float, metres
         Floor transform carrying ``b[j]`` onto ``a[i]``.
-    max_cost : float or None, metres
-        Drop matches scoring above this (None keeps every match given).
-    blend_seconds : float, seconds
-        Cross-fade after each cut, capped by the source frames left after the cut.
-    min_node_seconds : float, seconds
-        No node shorter than this (rounded to each clip's frames): match points that would cut a
-        clip closer are merged, cheapest first (:func:`~fvvgraph.graph.cutpoints.merge_cuts`);
-        0 (this low-level builder's default) keeps every match point; :func:`build_graph`
-        applies :data:`DEFAULT_MIN_NODE_SECONDS`.
+    max_cost, blend_seconds, min_node_seconds, max_jump_mm
+        As :class:`BuildSettings` (``min_node_seconds`` 0 by default here: every match point
+        kept; :func:`build_graph` applies :data:`DEFAULT_MIN_NODE_SECONDS`).
     jump_mm : (M,) float, millimetres per joint, optional
         Each match point's jump at the cut (:func:`~fvvgraph.graph.cuts.match_jumps`).
-    max_jump_mm : float or None, millimetres per joint
-        The cut check: drop match points jumping more (needs ``jump_mm``; None: no check).
     source : str
         Name used in error messages (the matches file).
     detector_parameters : mapping, optional
@@ -151,43 +151,28 @@ def build_graph_arrays(
     MotionGraph
         Not pruned: run :func:`fvvgraph.graph.prune.prune_graph` next.
     """
-    clips = tuple(clips)
-    if not clips:
-        raise InputError(f"{source}: 'clips' is empty; a graph needs at least one clip")
-    if not np.isfinite(blend_seconds) or blend_seconds < 0:
-        raise InputError(f"blend_seconds must be a non-negative number, got {blend_seconds!r}")
-    if not np.isfinite(min_node_seconds) or min_node_seconds < 0:
-        raise InputError(
-            f"min_node_seconds must be a non-negative number, got {min_node_seconds!r}")
-    if max_cost is not None and not (np.isfinite(max_cost) and max_cost >= 0):
-        raise InputError(f"max_cost must be a non-negative number of metres, got {max_cost!r}")
-    a = _column(a, "a", None, source, integer=True)
-    m = a.shape[0]
-    i = _column(i, "i", m, source, integer=True)
-    b = _column(b, "b", m, source, integer=True)
-    j = _column(j, "j", m, source, integer=True)
-    score = _column(score, "score", m, source, integer=False)
-    yaw = _column(yaw, "yaw", m, source, integer=False)
-    ox = _column(offset_x, "offset_x", m, source, integer=False)
-    oz = _column(offset_z, "offset_z", m, source, integer=False)
-    frames = np.array([c.frames for c in clips], dtype=np.int64)
-    fps = np.array([c.fps for c in clips])
-    _check_frames(a, i, frames, clips, "a", "i", source)
-    _check_frames(b, j, frames, clips, "b", "j", source)
-    same = np.flatnonzero((a == b) & (i == j))
-    if same.size:
-        k = same[0]
-        raise InputError(f"{source}: 'matches'[{k}]: clip '{clips[a[k]].name}' matched with itself "
-                         f"at the same frame {i[k]}")
-    bad = np.flatnonzero(score < 0)
-    if bad.size:
-        raise InputError(f"{source}: 'matches.score'[{bad[0]}] must be >= 0, got {score[bad[0]]}")
+    settings = BuildSettings(max_cost=max_cost, blend_seconds=blend_seconds,
+                             min_node_seconds=min_node_seconds, max_jump_mm=max_jump_mm)
+    table = MatchTable(tuple(clips), a, i, b, j, score, yaw, offset_x, offset_z,
+                       parameters=dict(detector_parameters or {}), source=source)
+    return build_graph_table(table, settings, jump_mm=jump_mm, progress=progress)
 
-    keep = np.ones(m, dtype=bool) if max_cost is None else score <= max_cost
-    if max_jump_mm is not None:
-        if not (np.isfinite(max_jump_mm) and max_jump_mm > 0):
-            raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
-                             f"got {max_jump_mm!r}")
+
+def build_graph_table(table: MatchTable, settings: BuildSettings | None = None, *,
+                      jump_mm: Any = None,
+                      progress: Callable[[int], None] | None = None) -> MotionGraph:
+    """:func:`build_graph_arrays` of a :class:`~fvvgraph.graph._matches.MatchTable`.
+
+    ``jump_mm (M,)``: each match point's jump at the cut, needed by ``settings.max_jump_mm``.
+    """
+    settings = settings or BuildSettings()
+    if not table.clips:
+        raise InputError(f"{table.source}: 'clips' is empty; a graph needs at least one clip")
+    table = table.checked()
+    m = len(table)
+    keep = (np.ones(m, dtype=bool) if settings.max_cost is None
+            else table.score <= settings.max_cost)
+    if settings.max_jump_mm is not None:
         if jump_mm is None:
             raise InputError("max_jump_mm needs each match point's jump_mm (measured on the "
                              "clips); pass max_jump_mm=None to build without the cut check")
@@ -195,61 +180,135 @@ def build_graph_arrays(
         if jumps.shape != (m,):
             raise InputError(f"jump_mm must have one entry per match point ({m}), got shape "
                              f"{jumps.shape}")
-        keep &= jumps <= max_jump_mm  # NaN (no joint to compare) fails the check
+        keep &= jumps <= settings.max_jump_mm  # NaN (no joint to compare) fails the check
     checked = int(keep.sum())
-    a, i, b, j, score, yaw, ox, oz = (x[keep] for x in (a, i, b, j, score, yaw, ox, oz))
+    table = table.select(keep)
     from fvvgraph.graph.cutpoints import merge_cuts
 
-    min_frames = np.round(min_node_seconds * fps).astype(np.int64)
-    merged = merge_cuts(frames, a, i, b, j, score, min_frames)
-    a, i, b, j, score, yaw, ox, oz = (x[merged] for x in (a, i, b, j, score, yaw, ox, oz))
-    # Both directions of every match: forward carries b onto a with T, reverse with T⁻¹ (in
-    # canonical arithmetic: graph.json must not depend on the CPU's cos and sin kernels).
-    c, s = cos_sin(yaw)
-    src_clip = np.concatenate([a, b])
-    src_end = np.concatenate([i + 1, j + 1])
-    dst_clip = np.concatenate([b, a])
-    dst_start = np.concatenate([j + 1, i + 1])
-    e_cost = np.concatenate([score, score])
-    e_yaw = np.concatenate([yaw, -yaw])
-    e_ox = np.concatenate([ox, -(c * ox - s * oz)])
-    e_oz = np.concatenate([oz, -(s * ox + c * oz)])
-    valid = dst_start < frames[dst_clip]
-    src_clip, src_end, dst_clip, dst_start, e_cost, e_yaw, e_ox, e_oz = (
-        x[valid] for x in (src_clip, src_end, dst_clip, dst_start, e_cost, e_yaw, e_ox, e_oz))
+    frames = np.array([c.frames for c in table.clips], dtype=np.int64)
+    fps = np.array([c.fps for c in table.clips])
+    min_frames = np.round(settings.min_node_seconds * fps).astype(np.int64)
+    merged = merge_cuts(frames, table.a, table.i, table.b, table.j, table.score, min_frames)
+    table = table.select(merged)
+    edges = _Edges.both_directions(table, frames)
     if progress:
         progress(1)
+    nodes = _Nodes.cut(frames, edges)
+    edges = edges.between_nodes(nodes)
+    if progress:
+        progress(1)
+    g = _assemble(table.clips, frames, nodes, edges, settings.blend_seconds, fps)
+    if progress:
+        progress(1)
+    parameters: dict[str, Any] = {
+        "build": {"source": os.path.basename(table.source), "max_cost": settings.max_cost,
+                  "blend_seconds": float(settings.blend_seconds),
+                  "min_node_seconds": float(settings.min_node_seconds),
+                  "max_jump_mm": (None if settings.max_jump_mm is None
+                                  else float(settings.max_jump_mm)),
+                  "matches": int(m), "matches_checked": checked,
+                  "matches_used": int(merged.sum()),
+                  "cut": "plays source frame i, then target j+1"},
+    }
+    if table.parameters:
+        parameters["detector"] = dict(table.parameters)
+    log.debug("built %d nodes, %d edges from %d matches", g.number_of_nodes(),
+              g.number_of_edges(), m)
+    return MotionGraph(g, table.clips, parameters)
 
-    # Cut points as keys clip_offset + frame, so one sorted array holds every clip's boundaries.
-    base = np.concatenate([[0], np.cumsum(frames + 1)[:-1]])
-    ends = base + frames
-    keys = np.unique(np.concatenate([base, ends, base[src_clip] + src_end,
-                                     base[dst_clip] + dst_start]))
-    is_end = np.isin(keys, ends)
-    starts_k = keys[:-1][~is_end[:-1]]
-    stops_k = keys[1:][~is_end[:-1]]
-    node_clip = np.searchsorted(base, starts_k, side="right") - 1
-    node_start = starts_k - base[node_clip]
-    node_stop = stops_k - base[node_clip]
-    u = np.searchsorted(stops_k, base[src_clip] + src_end)
-    v = np.searchsorted(starts_k, base[dst_clip] + dst_start)
-    # One edge per node pair: the cheapest match wins (ties: the first in match order).
-    order = np.lexsort((np.arange(len(u)), e_cost, v, u))
-    u, v = u[order], v[order]
-    first = np.ones(len(u), dtype=bool)
-    first[1:] = (u[1:] != u[:-1]) | (v[1:] != v[:-1])
-    sel = order[first]
-    u, v = u[first], v[first]
-    e_cost, e_yaw, e_ox, e_oz = e_cost[sel], e_yaw[sel], e_ox[sel], e_oz[sel]
-    src_c, src_e = src_clip[sel], src_end[sel]
-    blend = np.minimum(np.round(blend_seconds * fps[src_c]).astype(np.int64), frames[src_c] - src_e)
+
+@dataclass(frozen=True, eq=False)
+class _Edges:
+    """Directed transitions as columns: play ``src_clip`` up to ``src_end``, continue with
+    ``dst_clip`` from ``dst_start``, the target moved by ``(yaw, ox, oz)``."""
+
+    src_clip: np.ndarray
+    src_end: np.ndarray
+    dst_clip: np.ndarray
+    dst_start: np.ndarray
+    cost: np.ndarray
+    yaw: np.ndarray
+    ox: np.ndarray
+    oz: np.ndarray
+    u: np.ndarray | None = None  # source node index, once cut into nodes
+    v: np.ndarray | None = None  # target node index
+
+    def select(self, keep: np.ndarray) -> _Edges:
+        picked: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self)}
+        out: dict[str, Any] = {k: None if v is None else v[keep] for k, v in picked.items()}
+        return _Edges(**out)
+
+    @classmethod
+    def both_directions(cls, table: MatchTable, frames: np.ndarray) -> _Edges:
+        """Both directions of every match: forward carries b onto a with T, reverse with T⁻¹
+        (in canonical arithmetic: graph.json must not depend on the CPU's cos and sin
+        kernels); a direction whose target frame is past its clip's end is dropped."""
+        a, i, b, j = table.a, table.i, table.b, table.j
+        ox, oz = table.offset_x, table.offset_z
+        c, s = cos_sin(table.yaw)
+        edges = cls(
+            src_clip=np.concatenate([a, b]), src_end=np.concatenate([i + 1, j + 1]),
+            dst_clip=np.concatenate([b, a]), dst_start=np.concatenate([j + 1, i + 1]),
+            cost=np.concatenate([table.score, table.score]),
+            yaw=np.concatenate([table.yaw, -table.yaw]),
+            ox=np.concatenate([ox, -(c * ox - s * oz)]),
+            oz=np.concatenate([oz, -(s * ox + c * oz)]))
+        return edges.select(edges.dst_start < frames[edges.dst_clip])
+
+    def between_nodes(self, nodes: _Nodes) -> _Edges:
+        """The edges as node pairs, one per pair: the cheapest match wins (ties: the first in
+        match order)."""
+        u = np.searchsorted(nodes.stops_k, nodes.base[self.src_clip] + self.src_end)
+        v = np.searchsorted(nodes.starts_k, nodes.base[self.dst_clip] + self.dst_start)
+        order = np.lexsort((np.arange(len(u)), self.cost, v, u))
+        u, v = u[order], v[order]
+        first = np.ones(len(u), dtype=bool)
+        first[1:] = (u[1:] != u[:-1]) | (v[1:] != v[:-1])
+        picked = self.select(order[first])
+        return dataclasses.replace(picked, u=u[first], v=v[first])
+
+
+@dataclass(frozen=True, eq=False)
+class _Nodes:
+    """Nodes ``[start, stop)`` of the clips, cut at every transition's source end and target
+    start; cut points are keys ``base[clip] + frame`` so one sorted array holds every clip."""
+
+    base: np.ndarray     # (C,) key of each clip's frame 0
+    ends: np.ndarray     # (C,) key of each clip's end
+    starts_k: np.ndarray
+    stops_k: np.ndarray
+    clip: np.ndarray
+    start: np.ndarray
+    stop: np.ndarray
+
+    @classmethod
+    def cut(cls, frames: np.ndarray, edges: _Edges) -> _Nodes:
+        base = np.concatenate([[0], np.cumsum(frames + 1)[:-1]])
+        ends = base + frames
+        keys = np.unique(np.concatenate([base, ends, base[edges.src_clip] + edges.src_end,
+                                         base[edges.dst_clip] + edges.dst_start]))
+        is_end = np.isin(keys, ends)
+        starts_k = keys[:-1][~is_end[:-1]]
+        stops_k = keys[1:][~is_end[:-1]]
+        clip = np.searchsorted(base, starts_k, side="right") - 1
+        return cls(base, ends, starts_k, stops_k, clip, starts_k - base[clip],
+                   stops_k - base[clip])
+
+
+def _assemble(clips: Sequence[ClipInfo], frames: np.ndarray, nodes: _Nodes, edges: _Edges,
+              blend_seconds: float, fps: np.ndarray) -> nx.DiGraph:
+    """The networkx graph: nodes, continuations (within a clip, and between clips cut back to
+    back from one take) and transitions, added in a fixed order."""
+    assert edges.u is not None and edges.v is not None
+    src_c, src_e = edges.src_clip, edges.src_end
+    blend = np.minimum(np.round(blend_seconds * fps[src_c]).astype(np.int64),
+                       frames[src_c] - src_e)
     joints = np.array([cl.joints for cl in clips], dtype=np.float64)
-    per_joint = np.where(joints[src_c] > 0, e_cost / np.maximum(joints[src_c], 1) * 1000.0, np.nan)
-    if progress:
-        progress(1)
-
+    per_joint = np.where(joints[src_c] > 0,
+                         edges.cost / np.maximum(joints[src_c], 1) * 1000.0, np.nan)
     g = nx.DiGraph()
     names = [cl.name for cl in clips]
+    node_clip, node_start, node_stop = nodes.clip, nodes.start, nodes.stop
     ids = [node_id(names[cl], st, sp) for cl, st, sp in
            zip(node_clip.tolist(), node_start.tolist(), node_stop.tolist(), strict=True)]
     g.add_nodes_from(
@@ -260,10 +319,10 @@ def build_graph_arrays(
     # Clips cut from one take back to back also continue into each other (same coordinates).
     take_u, take_v = [], []
     for p, q in take_neighbours(clips):
-        take_u.append(np.searchsorted(stops_k, ends[p]))
-        take_v.append(np.searchsorted(starts_k, base[q]))
-    all_u = np.concatenate([cont, np.array(take_u, dtype=np.int64), u])
-    all_v = np.concatenate([cont + 1, np.array(take_v, dtype=np.int64), v])
+        take_u.append(np.searchsorted(nodes.stops_k, nodes.ends[p]))
+        take_v.append(np.searchsorted(nodes.starts_k, nodes.base[q]))
+    all_u = np.concatenate([cont, np.array(take_u, dtype=np.int64), edges.u])
+    all_v = np.concatenate([cont + 1, np.array(take_v, dtype=np.int64), edges.v])
     n_cont = len(cont) + len(take_u)
     for k in np.lexsort((all_v, all_u)).tolist():
         if k < n_cont:
@@ -272,25 +331,10 @@ def build_graph_arrays(
         else:
             t = k - n_cont
             pj = float(per_joint[t])
-            g.add_edge(ids[all_u[k]], ids[all_v[k]], kind=TRANSITION, cost=float(e_cost[t]),
-                       cost_per_joint_mm=None if np.isnan(pj) else pj, yaw=float(e_yaw[t]),
-                       offset=(float(e_ox[t]), float(e_oz[t])), blend=int(blend[t]))
-    if progress:
-        progress(1)
-    parameters: dict[str, Any] = {
-        "build": {"source": os.path.basename(source), "max_cost": max_cost,
-                  "blend_seconds": float(blend_seconds),
-                  "min_node_seconds": float(min_node_seconds),
-                  "max_jump_mm": None if max_jump_mm is None else float(max_jump_mm),
-                  "matches": int(m), "matches_checked": checked,
-                  "matches_used": int(merged.sum()),
-                  "cut": "plays source frame i, then target j+1"},
-    }
-    if detector_parameters:
-        parameters["detector"] = dict(detector_parameters)
-    log.debug("built %d nodes, %d edges from %d matches", g.number_of_nodes(),
-              g.number_of_edges(), m)
-    return MotionGraph(g, clips, parameters)
+            g.add_edge(ids[all_u[k]], ids[all_v[k]], kind=TRANSITION, cost=float(edges.cost[t]),
+                       cost_per_joint_mm=None if np.isnan(pj) else pj, yaw=float(edges.yaw[t]),
+                       offset=(float(edges.ox[t]), float(edges.oz[t])), blend=int(blend[t]))
+    return g
 
 
 def build_graph(
@@ -322,7 +366,7 @@ def build_graph(
         that cannot be read raises :class:`InputError`; ``max_jump_mm=None`` skips the check).
     """
     from fvvgraph.graph._labels import apply_labels
-    from fvvgraph.graph._matches import MatchTable, matchset_table, read_matches_table
+    from fvvgraph.graph._matches import matchset_table, read_matches_table
     from fvvgraph.graph.prune import prune_graph
 
     if isinstance(matches, MatchTable):
@@ -331,17 +375,13 @@ def build_graph(
         table = read_matches_table(matches)
     else:
         table = matchset_table(matches)
-    infos = apply_labels(table.clips, labels)
+    table = dataclasses.replace(table, clips=tuple(apply_labels(table.clips, labels)))
+    settings = BuildSettings(max_cost=max_cost, blend_seconds=blend_seconds,
+                             min_node_seconds=min_node_seconds, max_jump_mm=max_jump_mm)
     if max_jump_mm is None:
-        graph = build_graph_arrays(
-            infos, table.a, table.i, table.b, table.j, table.score, table.yaw, table.offset_x,
-            table.offset_z, max_cost=max_cost, blend_seconds=blend_seconds,
-            min_node_seconds=min_node_seconds, source=table.source,
-            detector_parameters=table.parameters, progress=progress)
+        graph = build_graph_table(table, settings, progress=progress)
     else:
-        graph, measured = _build_checked(
-            infos, table, clips, max_cost=max_cost, blend_seconds=blend_seconds,
-            min_node_seconds=min_node_seconds, max_jump_mm=max_jump_mm, progress=progress)
+        graph, measured = _build_checked(table, clips, settings, progress)
     if prune is None:
         return graph
     pruned = prune_graph(graph, prune, labels=required_labels)
@@ -408,9 +448,8 @@ def left_out(graph: MotionGraph, a: np.ndarray, i: np.ndarray, b: np.ndarray, j:
     return out
 
 
-def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
-                   max_cost: float | None, blend_seconds: float, min_node_seconds: float,
-                   max_jump_mm: float, progress: Callable[[int], None] | None,
+def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
+                   progress: Callable[[int], None] | None,
                    ) -> tuple[MotionGraph, tuple[np.ndarray, ...]]:
     """The build with the cut check: every match point measured on the clips, cuts merged with
     moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`). Also
@@ -419,34 +458,16 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
     from fvvgraph.graph.cutpoints import merge_cuts_measured
     from fvvgraph.graph.cuts import match_jump, match_jumps
 
-    if not (np.isfinite(max_jump_mm) and max_jump_mm > 0):
-        raise InputError(f"max_jump_mm must be a positive number of millimetres per joint, "
-                         f"got {max_jump_mm!r}")
-    if not np.isfinite(min_node_seconds) or min_node_seconds < 0:
-        raise InputError(
-            f"min_node_seconds must be a non-negative number, got {min_node_seconds!r}")
-    positions = _clip_positions(infos, table, clips)
-    cols = {k: np.array(getattr(table, k)) for k in
-            ("a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")}
-    # Checked here as the array builder checks them, before the clips are indexed with them.
-    m = cols["a"].shape[0]
-    a = cols["a"] = _column(cols["a"], "a", None, table.source, integer=True)
-    b = cols["b"] = _column(cols["b"], "b", m, table.source, integer=True)
-    cols["i"] = _column(cols["i"], "i", m, table.source, integer=True)
-    cols["j"] = _column(cols["j"], "j", m, table.source, integer=True)
-    for name in ("score", "yaw", "offset_x", "offset_z"):
-        cols[name] = _column(cols[name], name, m, table.source, integer=False)
-    frames = np.array([c.frames for c in infos], dtype=np.int64)
-    _check_frames(a, cols["i"], frames, infos, "a", "i", table.source)
-    _check_frames(b, cols["j"], frames, infos, "b", "j", table.source)
-    if max_cost is not None:
-        if not (np.isfinite(max_cost) and max_cost >= 0):
-            raise InputError(f"max_cost must be a non-negative number of metres, got "
-                             f"{max_cost!r}")
-        cols = {k: v[cols["score"] <= max_cost] for k, v in cols.items()}
-        a, b = cols["a"], cols["b"]
-    jumps = match_jumps(positions, a, cols["i"], b, cols["j"], cols["yaw"], cols["offset_x"],
-                        cols["offset_z"])
+    assert settings.max_jump_mm is not None
+    positions = _clip_positions(table.clips, table, clips)
+    # Checked before the clips are indexed with them.
+    checked = table.checked()
+    m = len(checked)
+    if settings.max_cost is not None:
+        checked = checked.select(checked.score <= settings.max_cost)
+    a, b = checked.a, checked.b
+    jumps = match_jumps(positions, a, checked.i, b, checked.j, checked.yaw, checked.offset_x,
+                        checked.offset_z)
     alignment = str(table.parameters.get("alignment", "centroid"))
 
     def remeasure(k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
@@ -457,25 +478,25 @@ def _build_checked(infos: Sequence[ClipInfo], table: Any, clips: Any, *,
         y, ox, oz = float(yaw[0]), float(offset[0, 0]), float(offset[0, 2])
         return match_jump(pa, pb, i2, j2, y, ox, oz), y, ox, oz
 
-    fps = np.array([c.fps for c in infos])
-    min_frames = np.round(min_node_seconds * fps).astype(np.int64)
+    frames = np.array([c.frames for c in table.clips], dtype=np.int64)
+    fps = np.array([c.fps for c in table.clips])
+    min_frames = np.round(settings.min_node_seconds * fps).astype(np.int64)
     keep, new_i, new_j, moved = merge_cuts_measured(
-        frames, a, cols["i"], b, cols["j"], jumps, min_frames, max_jump_mm, remeasure)
-    measured = (a.copy(), cols["i"].copy(), b.copy(), cols["j"].copy(), jumps.copy())
-    cols["i"], cols["j"] = new_i, new_j
-    for k, (yaw, ox, oz) in moved.items():
-        cols["yaw"][k], cols["offset_x"][k], cols["offset_z"][k] = yaw, ox, oz
+        frames, a, checked.i, b, checked.j, jumps, min_frames, settings.max_jump_mm, remeasure)
+    measured = (a.copy(), checked.i.copy(), b.copy(), checked.j.copy(), jumps.copy())
+    yaw, ox, oz = checked.yaw.copy(), checked.offset_x.copy(), checked.offset_z.copy()
+    for k, (y, x, z) in moved.items():
+        yaw[k], ox[k], oz[k] = y, x, z
         jumps[k] = remeasure(k, int(new_i[k]), int(new_j[k]))[0]
-    cols = {k: v[keep] for k, v in cols.items()}
-    graph = build_graph_arrays(
-        infos, cols["a"], cols["i"], cols["b"], cols["j"], cols["score"], cols["yaw"],
-        cols["offset_x"], cols["offset_z"], blend_seconds=blend_seconds, min_node_seconds=0.0,
-        jump_mm=jumps[keep], max_jump_mm=max_jump_mm, source=table.source,
-        detector_parameters=table.parameters, progress=progress)
+    merged = checked.with_columns(i=new_i, j=new_j, yaw=yaw, offset_x=ox,
+                                  offset_z=oz).select(keep)
+    graph = build_graph_table(
+        merged, dataclasses.replace(settings, max_cost=None, min_node_seconds=0.0),
+        jump_mm=jumps[keep], progress=progress)
     graph.parameters["build"].update(
-        max_cost=max_cost, min_node_seconds=float(min_node_seconds), matches=int(m),
-        matches_passing=int(np.sum(jumps <= max_jump_mm)), matches_used=int(keep.sum()),
-        matches_moved=len(moved))
+        max_cost=settings.max_cost, min_node_seconds=float(settings.min_node_seconds),
+        matches=int(m), matches_passing=int(np.sum(jumps <= settings.max_jump_mm)),
+        matches_used=int(keep.sum()), matches_moved=len(moved))
     return graph, measured
 
 
