@@ -21,62 +21,126 @@ _jit = numba.njit(nogil=True, cache=True, boundscheck=False)
 
 
 @_fast
-def bound32(ra32, ya32, r0, r1, rb32, yb32, c0, c1, out):  # pragma: no cover
-    # Yaw-invariant lower bounds of the static scores of rows [r0, r1) x columns [c0, c1):
+def bound32(ra32, ya32, r0, r1, cols, ch0, nc, need, out):  # pragma: no cover
+    # Yaw-invariant lower bounds of the static scores of rows [r0, r1) x columns
+    # [ch0 * _CHUNK, ch0 * _CHUNK + nc), for the chunks need[i - r0, chunk - ch0] marks
+    # (others stay unwritten), from the clip laid out by chunks (cols: bound_chunks):
     # sum_j max(|dr|, |dy|, (|dr| + |dy|) / sqrt 2) <= sum_j hypot(dr, dy) <= score, with
     # r a joint's distance from the frame's vertical centroid axis and y its height (see
     # bounds.py). No square root: a third of the cost of a score.
     n_joints = ra32.shape[0]
-    nc = c1 - c0
-    rb = np.ascontiguousarray(rb32[:, c0:c1])
-    yb = np.ascontiguousarray(yb32[:, c0:c1])
-    acc = np.empty(nc, np.float32)
+    n_chunks = need.shape[1]
+    acc = np.empty(_CHUNK, np.float32)
     half = np.float32(0.70710677)  # rounds below 1/sqrt 2: the bound stays a bound
     for i in range(r0, r1):
+        for c in range(n_chunks):
+            if not need[i - r0, c]:
+                continue
+            rb = cols[0, ch0 + c]
+            yb = cols[1, ch0 + c]
+            acc[:] = 0.0
+            for k in range(n_joints):
+                rak = ra32[k, i]
+                yak = ya32[k, i]
+                for j in range(_CHUNK):
+                    dr = abs(rak - rb[k, j])
+                    dy = abs(yak - yb[k, j])
+                    acc[j] += max(max(dr, dy), (dr + dy) * half)
+            base = c * _CHUNK
+            row = out[i - r0]
+            for j in range(min(_CHUNK, nc - base)):
+                row[base + j] = acc[j]
+
+@_fast
+def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, gj0, gj1,
+                pivot, slope, ring, ro, co):  # pragma: no cover
+    # The pivot bound (bounds.py) of matrix cells [gi0, gi1) x [gj0, gj1) into
+    # ring[gi - ro, gj - co]: D on the pivot pairs around them (float32 sums, made smaller
+    # by 2**-16 of themselves, which covers their rounding), then for each cell the best of
+    # its four pivot pairs less its frames' distances to them. -inf where no bound is taken.
+    taps, n_joints = grid_a.shape[1], grid_a.shape[2]
+    a0 = gi0 // pivot
+    na = (gi1 - 1) // pivot + 2 - a0
+    b0 = gj0 // pivot
+    nb = (gj1 - 1) // pivot + 2 - b0
+    grid = np.empty((na, nb), np.float32)
+    acc = np.empty(nb, np.float32)
+    scale = np.float32((1.0 - 2.0**-16) / taps)
+    for a in range(na):
         acc[:] = 0.0
-        for k in range(n_joints):
-            rak = ra32[k, i]
-            yak = ya32[k, i]
-            rbk = rb[k]
-            ybk = yb[k]
-            for j in range(nc):
-                dr = abs(rak - rbk[j])
-                dy = abs(yak - ybk[j])
-                acc[j] += max(max(dr, dy), (dr + dy) * half)
-        out[i - r0, :] = acc
+        for s in range(taps):
+            for k in range(n_joints):
+                xr = grid_a[0, s, k, a0 + a]
+                xy = grid_a[1, s, k, a0 + a]
+                rr = grid_b[0, s, k, b0:b0 + nb]
+                yy = grid_b[1, s, k, b0:b0 + nb]
+                for b in range(nb):
+                    dr = abs(xr - rr[b])
+                    dy = abs(xy - yy[b])
+                    acc[b] += max(max(dr, dy), (dr + dy) * slope)
+        ok = usable_a[a0 + a]
+        for b in range(nb):
+            grid[a, b] = acc[b] * scale if ok and usable_b[b0 + b] else -np.inf
+    width = gj1 - gj0
+    # Per pivot row, the better of the two column pivots around each column.
+    best = np.empty((na, width), np.float32)
+    lo_b = radii_b[0, gj0:gj1]
+    hi_b = radii_b[1, gj0:gj1]
+    for a in range(na):
+        for x in range(width):
+            b = (gj0 + x) // pivot - b0
+            best[a, x] = max(grid[a, b] - lo_b[x], grid[a, b + 1] - hi_b[x])
+    for gi in range(gi0, gi1):
+        a = gi // pivot - a0
+        lo = radii_a[0, gi]
+        hi = radii_a[1, gi]
+        below = best[a]
+        above = best[a + 1]
+        dest = ring[gi - ro, gj0 - co:gj1 - co]
+        for x in range(width):
+            dest[x] = max(below[x] - lo, above[x] - hi)
 
 @_jit
-def needed(ring_lb, cutoff, r0, c0, ro, co, window, need):  # pragma: no cover
+def needed(ring_lb, cutoff, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
     # Marks in need (rows of the static block from matrix frame r0, columns in chunks of
     # _CHUNK from matrix frame c0) the chunks holding a window tap of a ring cell (matrix
-    # cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not exceed cutoff, and
-    # sets the others to PRUNED in ring_lb; returns how many were kept. Ring cells outside
-    # the matrix hold inf and are never kept. (Without local minima the block holds no
-    # taps of the ring's border, which is then unused.)
+    # cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not exceed cutoff, sets
+    # the others to PRUNED in ring_lb, and marks in blocks (ring rows x ring columns in
+    # blocks of _CHUNK) the blocks holding a kept cell; returns how many were kept. Ring
+    # cells outside the matrix hold inf and are never kept. (Without local minima the block
+    # holds no taps of the ring's border, which is then unused.)
     nr, n_chunks = need.shape
     n_rows, n_cols = ring_lb.shape
-    before = np.zeros(n_cols + 1, np.int64)  # kept cells before each ring column
+    n_blocks = blocks.shape[1]
     kept = 0
     for a in range(n_rows):
         row = ring_lb[a]
-        for b in range(n_cols):
-            v = row[b]
-            keep = v <= cutoff
-            if not keep and v != np.inf:
-                row[b] = PRUNED
-            before[b + 1] = before[b] + keep
-        if before[n_cols] == 0:
-            continue
-        kept += before[n_cols]
-        for s in range(-window, window + 1):
-            bi = a + ro + s - r0
-            if bi < 0 or bi >= nr:
+        for blk in range(n_blocks):
+            lo = blk * _CHUNK
+            hi = min(n_cols, lo + _CHUNK)
+            count = 0
+            first = hi
+            last = -1
+            # Branch-free, so that it vectorises (most blocks keep nothing).
+            for b in range(lo, hi):
+                v = row[b]
+                keep = v <= cutoff
+                row[b] = v if keep or v == np.inf else PRUNED
+                count += keep
+                first = min(first, b if keep else hi)
+                last = max(last, b if keep else -1)
+            blocks[a, blk] = count > 0
+            if count == 0:
                 continue
-            shift = co + s - c0  # ring column b is block column b + shift
-            for ch in range(n_chunks):
-                lo = min(max(ch * _CHUNK - shift, 0), n_cols)
-                hi = min(max((ch + 1) * _CHUNK - shift, 0), n_cols)
-                if before[hi] > before[lo]:
+            kept += count
+            for s in range(-window, window + 1):
+                bi = a + ro + s - r0
+                if bi < 0 or bi >= nr:
+                    continue
+                shift = co + s - c0  # ring column b is block column b + shift
+                x0 = max(first + shift, 0)
+                x1 = min(last + shift, n_chunks * _CHUNK - 1)
+                for ch in range(x0 // _CHUNK, x1 // _CHUNK + 1):
                     need[bi, ch] = True
     return kept
 
@@ -178,33 +242,53 @@ def block32(ca, ca32, na, r0, r1, cols, ch0, nc, need, out, degen):  # pragma: n
     return n_degen
 
 @_fast
-def window32(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co):  # pragma: no cover
+def window32(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co,
+             blocks):  # pragma: no cover
     # Filtered scores of matrix cells [gi0, gi1) x [gj0, gj1) into ring[gi - ro, gj - co]
     # from a block without NaN that starts at matrix frame (r0, c0) and holds every window
-    # tap inside the matrix. Rows are summed tap by tap over contiguous column runs.
+    # tap inside the matrix, for the ring blocks (rows x columns in blocks of _CHUNK) that
+    # blocks marks; cells marked PRUNED keep their mark. Rows are summed tap by tap over
+    # contiguous column runs.
     nr, nc = static.shape
-    width = gj1 - gj0
-    total = np.empty(width, np.float32)
+    n_blocks = blocks.shape[1]
+    total = np.empty(gj1 - gj0, np.float32)
     for gi in range(gi0, gi1):
-        total[:] = 0.0
+        marks = blocks[gi - ro]
         s_lo = max(-window, r0 - gi)
         s_hi = min(window, r0 + nr - 1 - gi)
-        for s in range(s_lo, s_hi + 1):
-            lo = max(gj0, c0 - s)
-            hi = min(gj1, c0 + nc - s)
-            # Views, so that the loops index from 0: numba then knows no index is negative
-            # (no wrap-around test) and the loop vectorises.
-            src = static[gi - r0 + s, lo - c0 + s:hi - c0 + s]
-            acc = total[lo - gj0:hi - gj0]
-            for k in range(hi - lo):
-                acc[k] += src[k]
-        dest = ring[gi - ro, gj0 - co:gj1 - co]
-        for k in range(width):
-            # Taps s in [s_lo, s_hi] whose column gj + s lies in the block.
-            gj = gj0 + k
-            count = min(s_hi, c0 + nc - 1 - gj) - max(s_lo, c0 - gj) + 1
-            if dest[k] != PRUNED:  # cells the bound ruled out keep their mark
-                dest[k] = total[k] / np.float32(count) if count > 0 else np.inf
+        blk = 0
+        while blk < n_blocks:
+            if not marks[blk]:
+                blk += 1
+                continue
+            end = blk + 1
+            while end < n_blocks and marks[end]:
+                end += 1
+            # Matrix columns of ring blocks [blk, end).
+            ga = max(gj0, co + blk * _CHUNK)
+            gb = min(gj1, co + end * _CHUNK)
+            blk = end
+            if gb <= ga:
+                continue
+            width = gb - ga
+            acc0 = total[:width]
+            acc0[:] = 0.0
+            for s in range(s_lo, s_hi + 1):
+                lo = max(ga, c0 - s)
+                hi = min(gb, c0 + nc - s)
+                # Views, so that the loops index from 0: numba then knows no index is
+                # negative (no wrap-around test) and the loop vectorises.
+                src = static[gi - r0 + s, lo - c0 + s:hi - c0 + s]
+                acc = acc0[lo - ga:hi - ga]
+                for k in range(hi - lo):
+                    acc[k] += src[k]
+            dest = ring[gi - ro, ga - co:gb - co]
+            for k in range(width):
+                # Taps s in [s_lo, s_hi] whose column gj + s lies in the block.
+                gj = ga + k
+                count = min(s_hi, c0 + nc - 1 - gj) - max(s_lo, c0 - gj) + 1
+                if dest[k] != PRUNED:  # cells the bound ruled out keep their mark
+                    dest[k] = acc0[k] / np.float32(count) if count > 0 else np.inf
 
 @_jit
 def candidate_runs(i, j0, j1, same, has_offset, offset, self_exclusion,
@@ -243,9 +327,10 @@ def row_stats(values, low_cut, high_cut):  # pragma: no cover
 
 @_jit
 def screen(ring, i0, i1, j0, j1, same, has_offset, offset, self_exclusion, local_minima,
-           low, high, tol, cand_i, cand_j, cand_kind, ties):  # pragma: no cover
+           low, high, tol, blocks, cand_i, cand_j, cand_kind, ties):  # pragma: no cover
     # The tile's tests at margin tol on screened values (ring: the tile plus a one-cell
-    # border). Records the cells to refine: kind bit 1 = band (may lie in [low, high]),
+    # border; ring blocks of _CHUNK columns that blocks does not mark hold only PRUNED
+    # cells). Records the cells to refine: kind bit 1 = band (may lie in [low, high]),
     # 2 = may be a match, 4 = may be the tile's best; ties = the neighbours (bits 0-7 in
     # _NEIGHBOURS order) a local-minimum test could not decide. Returns (candidates,
     # certainly below low, cells recorded). Each run of candidate cells is summed
@@ -255,18 +340,33 @@ def screen(ring, i0, i1, j0, j1, same, has_offset, offset, self_exclusion, local
     runs = np.empty((2, 2), np.int64)
     low_cut = low - tol
     high_cut = high + tol
+    n_blocks = blocks.shape[1]
     for i in range(i0, i1):
         row = ring[i - i0 + 1]
+        marks = blocks[i - i0 + 1]
         for r in range(candidate_runs(i, j0, j1, same, has_offset, offset, self_exclusion,
                                       runs)):
             lo, hi = runs[r, 0], runs[r, 1]
             if hi <= lo:
                 continue
-            n, below, smallest, near = row_stats(row[lo - j0 + 1:hi - j0 + 1], low_cut,
-                                                 high_cut)
-            n_cand += n
-            n_below += below
-            best = min(best, smallest)
+            # Ring columns x = j - j0 + 1, walked block by block: unmarked blocks are
+            # counted (every cell PRUNED: finite, above everything).
+            x = lo - j0 + 1
+            x_end = hi - j0 + 1
+            near = False
+            while x < x_end:
+                blk = x // _CHUNK
+                stop = min(x_end, (blk + 1) * _CHUNK)
+                if blk < n_blocks and marks[blk]:
+                    n, below, smallest, close = row_stats(row[x:stop], low_cut, high_cut)
+                    n_cand += n
+                    n_below += below
+                    best = min(best, smallest)
+                    near = near or close
+                else:
+                    n_cand += stop - x
+                    best = min(best, PRUNED)
+                x = stop
             if not near:
                 continue
             for j in range(lo, hi):

@@ -27,18 +27,138 @@ default preset's 2.1355 m threshold, it rules out 82% of the filtered cells (the
 distance is 1.42 times the bound, median), which leaves 25% of the static cells to score.
 Per cell it costs a quarter of a score; per block, as here, almost nothing, which is why whole
 tiles are tried first.
+
+**Pivot bounds.** Most cells of a long library lie far above an absolute threshold of a few
+centimetres per joint, yet the block bound rules out few blocks (every block of a walk holds
+every phase of the gait). The per-cell bound is a metric: with ``u_i = (r_i, y_i)`` a frame's
+cylindrical coordinates and ``h(dr, dy) = max(|dr|, |dy|, c (|dr| + |dy|))`` (``c`` just
+below ``1/sqrt 2``; a maximum of seminorms is a norm, and ``h <= hypot``),
+``d(u, v) = sum_j h(u_j - v_j)`` satisfies the triangle inequality, and so does its temporal
+mean over the window, ``D(i, j) = mean_s d(u_{i+s}, v_{j+s})`` (a sum of metrics on the
+stacked window), which lower-bounds every filtered score whose window lies inside the matrix.
+So for any *pivot* frames ``p`` of clip a and ``q`` of clip b::
+
+    S_w(i, j) >= D(i, j) >= D(p, q) - D_a(i, p) - D_b(j, q)
+
+where ``D_a(i, p)`` is the same mean distance between two windows of clip a itself. The
+engine takes pivots every :data:`PIVOT` frames, computes ``D`` on the grid of pivot pairs only
+(a 64th of the cells) and each frame's distances to the pivots just below and above it once per
+clip (:func:`pivot_features`), and bounds every cell by the best of its four surrounding pivot
+pairs at three operations a cell. On 2000 frames of the real takes at the default preset's
+40 mm per joint this rules out 73 to 94% of the cells (the per-cell bound 82 to 99.9%); whole
+tiles it rules out are never given the per-cell bound, and the others only where their windows
+need it.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
 from fvvgraph.detector.engine.features import FrameFeatures
 
-__all__ = ["block_lower_bound"]
+__all__ = ["PIVOT", "PIVOT_SLOPE", "PivotFeatures", "block_lower_bound", "pivot_features",
+           "pivot_lower_bound"]
 
 # Rounding of the bound itself (a few operations per joint) stays far below this margin.
 _SAFETY = 1.0 - 1e-12
+#: Frames between pivots (see the module docstring): the pivot grid costs ``1 / PIVOT**2`` of
+#: a per-cell bound.
+PIVOT = 8
+#: ``c`` of the per-joint norm ``h``: the largest float32 below ``1/sqrt 2`` (so ``h <= hypot``
+#: in both precisions).
+PIVOT_SLOPE = float(np.nextafter(np.float32(np.sqrt(0.5)), np.float32(0)))
+
+
+class PivotFeatures(NamedTuple):
+    """A clip's pivots for temporal window ``t`` (see the module docstring).
+
+    Attributes
+    ----------
+    grid : (2, 2t + 1, J, P) float32, metres
+        ``r`` and ``y`` of every joint in each window tap of pivot frames ``0, PIVOT, ...``
+        (``P = (F - 1) // PIVOT + 2``, so that every frame has a pivot above it).
+    usable : (P,) bool
+        Pivots whose window lies inside the clip.
+    radii : (2, F) float32, metres
+        ``D(i, p)`` to the pivot at or below frame ``i`` and to the next one, rounded up; inf
+        where either window leaves the clip (no bound is taken from it).
+    """
+
+    grid: np.ndarray
+    usable: np.ndarray
+    radii: np.ndarray
+
+
+def _norm(dr: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    dr, dy = np.abs(dr), np.abs(dy)
+    return np.maximum(np.maximum(dr, dy), (dr + dy) * PIVOT_SLOPE)
+
+
+def pivot_features(f: FrameFeatures, window: int) -> PivotFeatures:
+    """A clip's pivots for temporal window ``window`` (see :class:`PivotFeatures`).
+
+    Cached on ``f`` per window; linear in the frames (``2 (2t + 1) J`` norms a frame).
+    """
+    key = ("pivots", int(window))
+    if key not in f.derived:
+        f.derived[key] = _pivot_features(f, int(window))
+    return f.derived[key]  # type: ignore[no-any-return]
+
+
+def _pivot_features(f: FrameFeatures, t: int) -> PivotFeatures:
+    n = f.n_frames
+    r, y = f.radius, f.height
+    n_piv = (n - 1) // PIVOT + 2
+    frames = np.arange(n_piv) * PIVOT
+    usable = (frames >= t) & (frames < n - t)
+    taps = np.arange(-t, t + 1)
+    at = np.clip(frames[None, :] + taps[:, None], 0, n - 1)  # (taps, P)
+    grid = np.stack([r[:, at].transpose(1, 0, 2), y[:, at].transpose(1, 0, 2)])
+    i = np.arange(n)
+    radii = np.full((2, n), np.inf)
+    inside = (i >= t) & (i < n - t)
+    for side in (0, 1):
+        p = (i // PIVOT + side) * PIVOT
+        ok = inside & (p >= t) & (p < n - t)
+        total = np.zeros(n)
+        for s in taps:
+            a, b = np.clip(i + s, 0, n - 1), np.clip(p + s, 0, n - 1)
+            total += _norm(r[:, a] - r[:, b], y[:, a] - y[:, b]).sum(axis=0)
+        # Rounded up (the radii are subtracted): far more than the sums' rounding.
+        radii[side, ok] = total[ok] / taps.size * (1 + 2.0**-20) + 1e-12
+    radii32 = radii.astype(np.float32)
+    radii32 = np.where(radii32 < radii, np.nextafter(radii32, np.float32(np.inf)), radii32)
+    out = PivotFeatures(np.ascontiguousarray(grid, dtype=np.float32), usable,
+                        np.ascontiguousarray(radii32, dtype=np.float32))
+    for arr in out:
+        arr.flags.writeable = False
+    return out
+
+
+def pivot_lower_bound(fa: FrameFeatures, fb: FrameFeatures, window: int) -> np.ndarray:
+    """``(Fa, Fb)`` the pivot bound of every cell in numpy (-inf where none is taken).
+
+    The reference of the compiled kernel ``pivot_bound`` (for tests, on small clips): the best
+    of the four pivot pairs around each cell, with the grid's ``D`` made smaller by ``2**-16``
+    of itself as the float32 kernel does (a margin for its sums).
+    """
+    pa, pb = pivot_features(fa, window), pivot_features(fb, window)
+    ga, gb = pa.grid.astype(np.float64), pb.grid.astype(np.float64)
+    d = _norm(ga[0][:, :, :, None] - gb[0][:, :, None, :],
+              ga[1][:, :, :, None] - gb[1][:, :, None, :]).sum(axis=(0, 1))
+    d = d / (2 * window + 1) * (1 - 2.0**-16)
+    d[~pa.usable] = -np.inf
+    d[:, ~pb.usable] = -np.inf
+    ia, ib = np.arange(fa.n_frames) // PIVOT, np.arange(fb.n_frames) // PIVOT
+    best = np.full((fa.n_frames, fb.n_frames), -np.inf)
+    ra, rb = pa.radii.astype(np.float64), pb.radii.astype(np.float64)
+    for sa in (0, 1):
+        for sb in (0, 1):
+            best = np.maximum(best, d[np.ix_(ia + sa, ib + sb)] - ra[sa][:, None]
+                              - rb[sb][None, :])
+    return best
 
 
 def block_lower_bound(fa: FrameFeatures, r0: int, r1: int, fb: FrameFeatures, c0: int,

@@ -50,6 +50,9 @@ class FrameFeatures:
         ``radius`` and :attr:`height` in single precision, for the screen's lower bounds.
     complete : (F,) bool
         Frames with every joint.
+    derived : dict
+        Arrays derived for one run's parameters, made on first use and kept with the clip
+        (:func:`fvvgraph.detector.engine.bounds.pivot_features`, per temporal window).
     """
 
     coords: np.ndarray
@@ -62,6 +65,7 @@ class FrameFeatures:
     radius32: np.ndarray = field(init=False, repr=False)
     height32: np.ndarray = field(init=False, repr=False)
     complete: np.ndarray = field(init=False, repr=False)
+    derived: dict[Any, Any] = field(init=False, repr=False)
     _missing_before: np.ndarray = field(init=False, repr=False)
     _extent: float = field(init=False, repr=False)
 
@@ -94,6 +98,7 @@ class FrameFeatures:
         object.__setattr__(self, "valid", valid)
         object.__setattr__(self, "radius", radius)
         object.__setattr__(self, "complete", complete)
+        object.__setattr__(self, "derived", {})
         object.__setattr__(self, "_missing_before",
                            np.concatenate([[0], np.cumsum(~complete)]).astype(np.int64))
         norms = np.sqrt((coords**2).sum(axis=0)).sum(axis=0)
@@ -120,6 +125,21 @@ class FrameFeatures:
         from fvvgraph.detector.engine.screen import screen_kernels
 
         return tuple(screen_kernels()["chunked"](self.coords, self.coords32, self.radius_norm))
+
+    @functools.cached_property
+    def bound_chunks(self) -> np.ndarray:
+        """``(2, chunks, J, SCREEN_CHUNK) float32``: :attr:`radius32` and :attr:`height32` laid
+        out by column chunks (zero padded), for the screen's per-cell bound."""
+        from fvvgraph.detector.engine.screen import SCREEN_CHUNK
+
+        n = self.n_frames
+        width = -(-n // SCREEN_CHUNK) * SCREEN_CHUNK
+        both = np.zeros((2, self.n_joints, width), np.float32)
+        both[0, :, :n], both[1, :, :n] = self.radius32, self.height32
+        out = np.ascontiguousarray(
+            both.reshape(2, self.n_joints, -1, SCREEN_CHUNK).transpose(0, 2, 1, 3))
+        out.flags.writeable = False
+        return out
 
     def all_complete(self, start: int, stop: int) -> bool:
         """Whether every frame of ``[start, stop)`` has every joint (O(1): tiles ask often)."""

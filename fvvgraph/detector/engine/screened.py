@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvvgraph.detector.engine.bounds import PIVOT, PIVOT_SLOPE, pivot_features
 from fvvgraph.detector.engine.exact import ExactScorer
 from fvvgraph.detector.engine.features import FrameFeatures
 from fvvgraph.detector.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
@@ -37,12 +38,30 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
     prune = bool(np.isfinite(cutoff))
     need = np.full((static.shape[0], -(-static.shape[1] // SCREEN_CHUNK)), not prune)
+    # Ring blocks (rows x SCREEN_CHUNK columns) holding a cell the bounds did not rule out.
+    blocks = np.full((ring.shape[0], -(-ring.shape[1] // SCREEN_CHUNK)), True)
+    ring_origin = (tile.i0 - 1, tile.j0 - 1)
     if prune:
-        kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.radius32, fb.height32, c0, c1,
-                           static)
-        kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
-                            tile.i0 - 1, tile.j0 - 1)
-        kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window, need)
+        # Pivot bounds first (a few operations a cell), then the per-cell bound on the
+        # static cells that the windows of the cells they leave need; each marks what it
+        # rules out PRUNED in the ring, which later steps keep.
+        pa, pb = pivot_features(fa, s.window), pivot_features(fb, s.window)
+        kernels["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable, pb.radii,
+                               *ring_rows, *ring_cols, PIVOT, PIVOT_SLOPE, ring, *ring_origin)
+        coarse = np.zeros_like(need)
+        kept = 0
+        if kernels["needed"](ring, cutoff, r0, c0, *ring_origin, s.window, coarse, blocks):
+            kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.bound_chunks,
+                               c0 // SCREEN_CHUNK, c1 - c0, coarse, static)
+            kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
+                                *ring_origin, blocks)
+            kept = kernels["needed"](ring, cutoff, r0, c0, *ring_origin, s.window, need,
+                                     blocks)
+        if not kept:  # every cell above the cutoff: the tile cannot matter (see PairJob)
+            ii = np.arange(tile.i0, tile.i1)[:, None]
+            jj = np.arange(tile.j0, tile.j1)[None, :]
+            return TileResult(n_candidates=int(np.count_nonzero(np.broadcast_to(
+                job.candidate(ii, jj, s.self_exclusion), (ii.size, jj.size)))), skipped=True)
     n_degenerate = kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
                                       fb.chunks, c0 // SCREEN_CHUNK, c1 - c0, need, static,
                                       degenerate)
@@ -50,15 +69,15 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     if n_degenerate:
         bad = np.nonzero(degenerate)
         static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
-    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, tile.i0 - 1,
-                        tile.j0 - 1)
+    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, *ring_origin,
+                        blocks)
     size = 2 * tile.area
     rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
     kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
     n_cand, n_below, n_rec = kernels["screen"](
         ring, tile.i0, tile.i1, tile.j0, tile.j1, job.same, job.take_offset is not None,
         job.take_offset or 0, s.self_exclusion, s.local_minima, s.low, s.high, job.screen_tol,
-        rec_i, rec_j, kind, ties)
+        blocks, rec_i, rec_j, kind, ties)
     res = TileResult(n_candidates=n_cand, n_below=n_below, exact_cells=n_degenerate)
     if not n_rec:  # every cell ruled out or above the band, and none the pair's best
         return res
