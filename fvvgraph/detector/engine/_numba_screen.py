@@ -101,38 +101,45 @@ def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, 
             dest[x] = max(below[x] - lo, above[x] - hi)
 
 @_jit
-def needed(ring_lb, cutoff, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
+def needed(ring_lb, cutoff32, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
     # Marks in need (rows of the static block from matrix frame r0, columns in chunks of
     # _CHUNK from matrix frame c0) the chunks holding a window tap of a ring cell (matrix
-    # cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not exceed cutoff, sets
-    # the others to PRUNED in ring_lb, and marks in blocks (ring rows x ring columns in
-    # blocks of _CHUNK) the blocks holding a kept cell; returns how many were kept. Ring
-    # cells outside the matrix hold inf and are never kept. (Without local minima the block
-    # holds no taps of the ring's border, which is then unused.)
+    # cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not exceed cutoff32 (a
+    # float32, so that the test vectorises: the caller rounds the cutoff down), sets the
+    # others to PRUNED in ring_lb, and marks in blocks (ring rows x ring columns in blocks of
+    # _CHUNK) the blocks holding a kept cell; returns how many were kept. Ring cells outside
+    # the matrix hold inf and are never kept. (Without local minima the block holds no taps
+    # of the ring's border, which is then unused.)
     nr, n_chunks = need.shape
     n_rows, n_cols = ring_lb.shape
     n_blocks = blocks.shape[1]
+    pruned = np.float32(PRUNED)
+    inf = np.float32(np.inf)
+    flags = np.empty(n_cols, np.bool_)
     kept = 0
     for a in range(n_rows):
         row = ring_lb[a]
+        count = 0
+        for b in range(n_cols):  # branch-free: most rows keep little or nothing
+            v = row[b]
+            keep = v <= cutoff32
+            flags[b] = keep
+            row[b] = v if (keep or v == inf) else pruned
+            count += int(keep)
+        if count == 0:
+            blocks[a, :] = False
+            continue
+        kept += count
         for blk in range(n_blocks):
-            lo = blk * _CHUNK
-            hi = min(n_cols, lo + _CHUNK)
-            count = 0
-            first = hi
+            first = n_cols
             last = -1
-            # Branch-free, so that it vectorises (most blocks keep nothing).
-            for b in range(lo, hi):
-                v = row[b]
-                keep = v <= cutoff
-                row[b] = v if keep or v == np.inf else PRUNED
-                count += keep
-                first = min(first, b if keep else hi)
-                last = max(last, b if keep else -1)
-            blocks[a, blk] = count > 0
-            if count == 0:
+            for b in range(blk * _CHUNK, min(n_cols, (blk + 1) * _CHUNK)):
+                if flags[b]:
+                    first = min(first, b)
+                    last = b
+            blocks[a, blk] = last >= 0
+            if last < 0:
                 continue
-            kept += count
             for s in range(-window, window + 1):
                 bi = a + ro + s - r0
                 if bi < 0 or bi >= nr:

@@ -104,7 +104,7 @@ def pivot_features(f: FrameFeatures, window: int) -> PivotFeatures:
     key = ("pivots", int(window))
     if key not in f.derived:
         f.derived[key] = _pivot_features(f, int(window))
-    return f.derived[key]  # type: ignore[no-any-return]
+    return f.derived[key]
 
 
 def _pivot_features(f: FrameFeatures, t: int) -> PivotFeatures:

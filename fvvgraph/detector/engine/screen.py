@@ -4,11 +4,14 @@ Almost every cell of a tile only needs to be known to be *above* the threshold b
 pair's best; few need a precise score. So a tile whose frames all have every joint is scored in
 three steps:
 
-0. **Bound** (float32, no square root): the yaw-invariant lower bound of :mod:`~.bounds` per
-   static cell, averaged over the temporal window like the scores; a filtered cell whose bound
-   exceeds ``max(high, skip_above)`` by the margin cannot matter and is marked ``PRUNED``, and
-   only the static cells that the others' windows need are scored (when at least half the
-   ring is ruled out; otherwise the whole block is, which is then cheaper).
+0. **Bound** (float32, no square root): first the pivot bound of :mod:`~.bounds` (a few
+   operations a cell, from a grid of pivot pairs), then, on the static cells that the windows
+   of the cells it leaves need (in chunks of :data:`SCREEN_CHUNK` columns), the yaw-invariant
+   per-cell bound, averaged over the temporal window like the scores. A filtered cell whose
+   bound exceeds ``max(high, skip_above)`` by the margin cannot matter and is marked
+   ``PRUNED``; a tile with nothing left is done, and otherwise only the static cells that the
+   others' windows need are scored, and later steps (window, screen) visit only the blocks of
+   :data:`SCREEN_CHUNK` columns that hold a cell left.
 1. **Screen** (float32, :func:`screen_kernels`): the yaw moments ``A, B`` are summed in double
    precision from the double coordinates (their rounding sets the yaw, and single-precision sums
    would err by ``~50 u g / r`` radians, 30 times the rest of the error budget), then each joint
@@ -64,4 +67,5 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
     from fvvgraph.detector.engine import _numba_screen as k
 
     return {name: getattr(k, name) for name in (
-        "chunked", "block32", "bound32", "pivot_bound", "needed", "window32", "screen", "taps64", "means64")}
+        "chunked", "block32", "bound32", "pivot_bound", "needed", "window32", "screen",
+        "taps64", "means64")}

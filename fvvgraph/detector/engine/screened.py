@@ -16,7 +16,7 @@ from fvvgraph.detector.engine.features import FrameFeatures
 from fvvgraph.detector.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
 from fvvgraph.detector.engine.screen import SCREEN_CHUNK, screen_kernels
 
-__all__ = ["screened_tile"]
+__all__ = ["candidate_count", "screened_tile"]
 
 
 def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: int,
@@ -37,6 +37,10 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     # the pair's best; the margin covers the bound's and the screen's rounding.
     cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
     prune = bool(np.isfinite(cutoff))
+    # The largest float32 at most the cutoff: a float32 bound passes the one test iff the other.
+    cut32 = np.float32(cutoff)
+    if cut32 > cutoff:
+        cut32 = np.nextafter(cut32, np.float32(-np.inf))
     need = np.full((static.shape[0], -(-static.shape[1] // SCREEN_CHUNK)), not prune)
     # Ring blocks (rows x SCREEN_CHUNK columns) holding a cell the bounds did not rule out.
     blocks = np.full((ring.shape[0], -(-ring.shape[1] // SCREEN_CHUNK)), True)
@@ -50,18 +54,16 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
                                *ring_rows, *ring_cols, PIVOT, PIVOT_SLOPE, ring, *ring_origin)
         coarse = np.zeros_like(need)
         kept = 0
-        if kernels["needed"](ring, cutoff, r0, c0, *ring_origin, s.window, coarse, blocks):
+        if kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, coarse, blocks):
             kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.bound_chunks,
                                c0 // SCREEN_CHUNK, c1 - c0, coarse, static)
             kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
                                 *ring_origin, blocks)
-            kept = kernels["needed"](ring, cutoff, r0, c0, *ring_origin, s.window, need,
+            kept = kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, need,
                                      blocks)
         if not kept:  # every cell above the cutoff: the tile cannot matter (see PairJob)
-            ii = np.arange(tile.i0, tile.i1)[:, None]
-            jj = np.arange(tile.j0, tile.j1)[None, :]
-            return TileResult(n_candidates=int(np.count_nonzero(np.broadcast_to(
-                job.candidate(ii, jj, s.self_exclusion), (ii.size, jj.size)))), skipped=True)
+            return TileResult(n_candidates=candidate_count(job, tile, s.self_exclusion),
+                              skipped=True)
     n_degenerate = kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
                                       fb.chunks, c0 // SCREEN_CHUNK, c1 - c0, need, static,
                                       degenerate)
@@ -119,6 +121,21 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
         res.best_cells, res.best_values = flat[near], v[near]
     res.exact_cells += refiner.n_exact
     return res
+
+
+def candidate_count(job: PairJob, tile: Tile, self_exclusion: int) -> int:
+    """How many cells of the tile are candidates (all of them finite: complete frames), one
+    row at a time (:meth:`PairJob.candidate`, without a cell-sized array)."""
+    i = np.arange(tile.i0, tile.i1)
+    if job.same:  # j - i > self_exclusion
+        return int(np.clip(tile.j1 - np.maximum(tile.j0, i + self_exclusion + 1), 0, None).sum())
+    width = tile.j1 - tile.j0
+    if job.take_offset is None:
+        return width * i.size
+    # Excluded: i - offset - self_exclusion <= j <= i - offset + self_exclusion.
+    lo = np.maximum(tile.j0, i - job.take_offset - self_exclusion)
+    hi = np.minimum(tile.j1, i - job.take_offset + self_exclusion + 1)
+    return int(width * i.size - np.clip(hi - lo, 0, None).sum())
 
 
 class _LazyExact:

@@ -38,3 +38,79 @@ def test_bound_is_tight_for_distinct_poses() -> None:
     scores = frame_distances(a, b)
     assert block_lower_bound(fa, 0, 20, fb, 0, 20) > 0.5 * scores.min()
     assert block_lower_bound(fa, 0, 0, fb, 0, 20) == 0.0
+
+
+def _filtered(a: np.ndarray, b: np.ndarray, alignment: str, window: int) -> np.ndarray:
+    from fvvgraph.detector.temporal import temporal_filter
+
+    return temporal_filter(frame_distances(a, b, alignment=alignment), window)
+
+
+def _full_windows(n_a: int, n_b: int, window: int) -> np.ndarray:
+    """Cells whose temporal window lies inside the matrix (the only ones a pivot bounds)."""
+    ia, ib = np.arange(n_a), np.arange(n_b)
+    return (((ia >= window) & (ia < n_a - window))[:, None]
+            & ((ib >= window) & (ib < n_b - window))[None, :])
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), alignment=st.sampled_from(["centroid", "floor"]),
+       window=st.integers(0, 3), frames=st.tuples(st.integers(1, 40), st.integers(1, 40)),
+       speed=st.sampled_from([0.0, 0.01, 0.3, 3.0]), yaw=st.floats(-3.2, 3.2))
+def test_pivot_bound_is_below_every_filtered_score(seed: int, alignment: str, window: int,
+                                                   frames: tuple[int, int], speed: float,
+                                                   yaw: float) -> None:
+    """Still poses (radii 0), slow and wild motion, clips shorter than a window, any yaw and
+    floor move: the pivot bound never exceeds a filtered score, and takes none where a window
+    leaves the matrix."""
+    from fvvgraph.detector.engine.bounds import pivot_lower_bound
+
+    rng = np.random.default_rng(seed)
+    base = rng.normal(size=(1, 7, 3))
+    a = base + np.cumsum(rng.normal(size=(frames[0], 7, 3)) * speed, axis=0)
+    b = base * 1.2 + np.cumsum(rng.normal(size=(frames[1], 7, 3)) * speed, axis=0)
+    c, s = np.cos(yaw), np.sin(yaw)
+    b = b @ np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]]) + [4.0, 0.3, -2.0]
+    fa, fb = frame_features(a, alignment), frame_features(b, alignment)
+    bound = pivot_lower_bound(fa, fb, window)
+    scores = _filtered(a, b, alignment, window)
+    assert (bound <= scores).all()
+    assert (bound[~_full_windows(*scores.shape, window)] == -np.inf).all()
+
+
+def test_pivot_bound_on_the_real_takes(mocap_takes: list[object]) -> None:
+    """Below every filtered score of two real takes, in numpy and in the compiled kernel, and
+    strong where it is meant to work: it rules out most cells at 40 mm per joint."""
+    from fvvgraph.detector.engine.bounds import (
+        PIVOT,
+        PIVOT_SLOPE,
+        pivot_features,
+        pivot_lower_bound,
+    )
+    from fvvgraph.detector.engine.screen import screen_kernels
+    from fvvgraph.detector.mocap import read_bvh
+
+    a, b = (read_bvh(path).positions for path in mocap_takes[:2])  # type: ignore[arg-type]
+    a, b = a[1000:1400], b[500:850]
+    fa, fb = frame_features(a), frame_features(b)
+    scores = _filtered(a, b, "centroid", 2)
+    bound = pivot_lower_bound(fa, fb, 2)
+    assert (bound <= scores).all()
+    cut = 0.040 * a.shape[1]
+    full = _full_windows(*scores.shape, 2)
+    assert (bound[full] > cut).mean() > 0.5
+    # The kernel on an offset block of the matrix (pivots not aligned to the block's corner).
+    pa, pb = pivot_features(fa, 2), pivot_features(fb, 2)
+    gi0, gi1, gj0, gj1 = 13, 390, 5, 347
+    ring = np.full((gi1 - gi0 + 4, gj1 - gj0 + 2), np.inf, np.float32)
+    screen_kernels()["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable,
+                                    pb.radii, gi0, gi1, gj0, gj1, PIVOT, PIVOT_SLOPE, ring,
+                                    gi0 - 2, gj0 - 1)
+    kernel = ring[2:-2, 1:-1].astype(np.float64)
+    assert (ring[:2] == np.inf).all() and (ring[:, 0] == np.inf).all()
+    part = scores[gi0:gi1, gj0:gj1]
+    assert (kernel <= part).all()
+    reference = bound[gi0:gi1, gj0:gj1]
+    finite = np.isfinite(reference)
+    assert (np.isfinite(kernel) == finite).all()
+    np.testing.assert_allclose(kernel[finite], reference[finite], rtol=1e-5, atol=1e-5)

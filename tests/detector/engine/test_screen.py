@@ -121,3 +121,20 @@ def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(rng: np.random.Genera
                      low=0.5, high=0.5)
         tile = Tile(0, 0, 120, 0, 120)
         _compare(process_tile(double, tile, s), process_tile(screened, tile, s), screened, s)
+
+
+@pytest.mark.parametrize("same, offset", [(True, None), (False, None), (False, 7),
+                                          (False, -30), (False, 55)])
+def test_candidate_count_counts_what_candidate_marks(same: bool, offset: int | None) -> None:
+    """The count of a tile the bounds rule out whole, row by row, equals the cell mask's."""
+    from fvvgraph.detector.engine.screened import candidate_count
+
+    rng = np.random.default_rng(0)
+    fa = frame_features(rng.normal(size=(50, 4, 3)))
+    fb = fa if same else frame_features(rng.normal(size=(60, 4, 3)))
+    job = PairJob.make(0, 0 if same else 1, fa, fb, "numba", offset)
+    for tile in (Tile(0, 0, 50, 0, fb.n_frames), Tile(0, 10, 33, 5, 41), Tile(0, 40, 50, 0, 12)):
+        ii = np.arange(tile.i0, tile.i1)[:, None]
+        jj = np.arange(tile.j0, tile.j1)[None, :]
+        mask = np.broadcast_to(job.candidate(ii, jj, 10), (ii.size, jj.size))
+        assert candidate_count(job, tile, 10) == int(np.count_nonzero(mask))

@@ -224,3 +224,20 @@ def test_warm_up_readies_the_kernels_once(rng: np.random.Generator) -> None:
     assert search.warm_up() == (0.0, 0)
     stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
     assert stats.warmup_seconds == 0.0 and stats.compiled == 0
+
+
+def test_identical_on_the_real_takes_at_40mm(mocap_takes: list[object],
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The default preset's absolute threshold on real takes: the pivot and per-cell bounds
+    rule out most cells and whole tiles (some tiles on the edge of the matrix, pivots not at
+    tile corners), and the result is the direct path's."""
+    from fvvgraph.detector.mocap import read_bvh
+
+    monkeypatch.setattr(tiles, "TILE", 200)
+    a, b = (read_bvh(path) for path in mocap_takes[:2])  # type: ignore[arg-type]
+    clips = [a.slice(900, 1800, name="a"), b.slice(300, 1003, name="b")]
+    direct = find_match_points(clips, "default")
+    fast = run_engine(clips, "default", kernel="numba")
+    assert direct.parameters["threshold"]["spec"] == "40mm" and direct.n_matches > 20
+    assert fast.stats.tiles_skipped > 0
+    assert_same_matchset(direct, fast.matchset)
