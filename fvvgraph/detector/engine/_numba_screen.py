@@ -101,6 +101,27 @@ def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, 
             dest[x] = max(below[x] - lo, above[x] - hi)
 
 @_jit
+def pivot_radii(radius, height, window, pivot, slope, out):  # pragma: no cover
+    # out[side, i]: the pivot distance D(i, p) (bounds.py) of frame i to the pivot at or
+    # below it (side 0) and to the next one (side 1), in double; inf where either window
+    # leaves the clip.
+    n_joints, n = radius.shape
+    taps = 2 * window + 1
+    for i in range(n):
+        for side in range(2):
+            p = (i // pivot + side) * pivot
+            if i < window or i >= n - window or p < window or p >= n - window:
+                out[side, i] = np.inf
+                continue
+            total = 0.0
+            for s in range(-window, window + 1):
+                for k in range(n_joints):
+                    dr = abs(radius[k, i + s] - radius[k, p + s])
+                    dy = abs(height[k, i + s] - height[k, p + s])
+                    total += max(max(dr, dy), (dr + dy) * slope)
+            out[side, i] = total / taps
+
+@_jit
 def needed(ring_lb, cutoff32, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
     # Marks in need (rows of the static block from matrix frame r0, columns in chunks of
     # _CHUNK from matrix frame c0) the chunks holding a window tap of a ring cell (matrix

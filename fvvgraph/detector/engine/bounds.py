@@ -57,6 +57,7 @@ from typing import NamedTuple
 import numpy as np
 
 from fvvgraph.detector.engine.features import FrameFeatures
+from fvvgraph.detector.engine.screen import screen_kernels
 
 __all__ = ["PIVOT", "PIVOT_SLOPE", "PivotFeatures", "block_lower_bound", "pivot_features",
            "pivot_lower_bound"]
@@ -99,7 +100,8 @@ def _norm(dr: np.ndarray, dy: np.ndarray) -> np.ndarray:
 def pivot_features(f: FrameFeatures, window: int) -> PivotFeatures:
     """A clip's pivots for temporal window ``window`` (see :class:`PivotFeatures`).
 
-    Cached on ``f`` per window; linear in the frames (``2 (2t + 1) J`` norms a frame).
+    Cached on ``f`` per window; linear in the frames (``2 (2t + 1) J`` norms a frame, in the
+    compiled kernel ``pivot_radii``: numba is needed, as for the screen that uses them).
     """
     key = ("pivots", int(window))
     if key not in f.derived:
@@ -116,18 +118,11 @@ def _pivot_features(f: FrameFeatures, t: int) -> PivotFeatures:
     taps = np.arange(-t, t + 1)
     at = np.clip(frames[None, :] + taps[:, None], 0, n - 1)  # (taps, P)
     grid = np.stack([r[:, at].transpose(1, 0, 2), y[:, at].transpose(1, 0, 2)])
-    i = np.arange(n)
-    radii = np.full((2, n), np.inf)
-    inside = (i >= t) & (i < n - t)
-    for side in (0, 1):
-        p = (i // PIVOT + side) * PIVOT
-        ok = inside & (p >= t) & (p < n - t)
-        total = np.zeros(n)
-        for s in taps:
-            a, b = np.clip(i + s, 0, n - 1), np.clip(p + s, 0, n - 1)
-            total += _norm(r[:, a] - r[:, b], y[:, a] - y[:, b]).sum(axis=0)
-        # Rounded up (the radii are subtracted): far more than the sums' rounding.
-        radii[side, ok] = total[ok] / taps.size * (1 + 2.0**-20) + 1e-12
+    radii = np.empty((2, n))
+    screen_kernels()["pivot_radii"](f.radius, np.ascontiguousarray(f.height), t, PIVOT,
+                                    PIVOT_SLOPE, radii)
+    # Rounded up (the radii are subtracted): far more than the sums' rounding.
+    radii = np.where(np.isfinite(radii), radii * (1 + 2.0**-20) + 1e-12, np.inf)
     radii32 = radii.astype(np.float32)
     radii32 = np.where(radii32 < radii, np.nextafter(radii32, np.float32(np.inf)), radii32)
     out = PivotFeatures(np.ascontiguousarray(grid, dtype=np.float32), usable,

@@ -53,8 +53,8 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
         kernels["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable, pb.radii,
                                *ring_rows, *ring_cols, PIVOT, PIVOT_SLOPE, ring, *ring_origin)
         coarse = np.zeros_like(need)
-        kept = 0
-        if kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, coarse, blocks):
+        kept = kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, coarse, blocks)
+        if kept:
             kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.bound_chunks,
                                c0 // SCREEN_CHUNK, c1 - c0, coarse, static)
             kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,

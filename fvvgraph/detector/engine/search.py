@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from fvvgraph.clip import Clip
+from fvvgraph.detector.engine.bounds import PIVOT, PIVOT_SLOPE, pivot_features
 from fvvgraph.detector.engine.decide import Accumulator, build_matchset, resolve_quantile
 from fvvgraph.detector.engine.features import FrameFeatures, frame_features
 from fvvgraph.detector.engine.kernel import numba_available
@@ -75,6 +76,11 @@ DIRECT_PAIRS = 4_000_000
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
 _PROBES = 256
+# Pairs with at most this many pivot pairs get a guided probe before the pass (_guide): a 10 s
+# take against a stored take of up to 4 min (39 x 900 pivots: the probe costs about a third of
+# the pair's pass, a rerun all of it), not two long takes, where few pairs lack a match and
+# probing all would cost more than rerunning those.
+_GUIDED_PIVOTS = 50_000
 _SAMPLE_CHUNK = 16_384
 _Z = 6.0
 
@@ -178,14 +184,44 @@ def _random_cells(job: PairJob, count: int, self_exclusion: int,
 
 
 def _probe(job: PairJob, s: Settings, gen: np.random.Generator) -> PairJob:
-    """The pair's job with ``skip_above``: the lowest score of a few of its cells."""
+    """The pair's job with ``skip_above``: the lowest score of a few of its cells.
+
+    The cells are drawn at random and, with the compiled kernels, also taken where the pivot
+    grid (:mod:`~.bounds`) says the poses are closest: a probe near the pair's best makes
+    ``skip_above`` tight, so the bounds rule out almost all of the pair when it is run again.
+    """
     area = _candidate_area(job, s.self_exclusion)
     if area == 0 or s.kernel == "numpy":
         return job
     ii, jj = _random_cells(job, min(_PROBES, area), s.self_exclusion, gen)
-    values = filtered_cells(job, ii, jj, s)
+    gi, gj = _guided_cells(job, s)
+    values = filtered_cells(job, np.concatenate([ii, gi]), np.concatenate([jj, gj]), s)
     finite = values[np.isfinite(values)]
     return replace(job, skip_above=float(finite.min()) + job.tol) if finite.size else job
+
+
+def _guided_cells(job: PairJob, s: Settings) -> tuple[np.ndarray, np.ndarray]:
+    """Up to :data:`_PROBES` candidate cells at the pivot pairs whose frames' cylindrical
+    coordinates are closest (``d(u_p, v_q)`` of :mod:`~.bounds`, the window's centre only: a
+    heuristic choice of cells, whose scores are then computed, so any choice is right)."""
+    pa, pb = pivot_features(job.fa, s.window), pivot_features(job.fb, s.window)
+    centre = pa.grid.shape[1] // 2
+    ra, ya = pa.grid[0, centre], pa.grid[1, centre]  # (J, P)
+    rb, yb = pb.grid[0, centre], pb.grid[1, centre]
+    rows = []
+    step = max(1, 4_000_000 // max(1, rb.size))
+    for k in range(0, ra.shape[1], step):
+        dr = np.abs(ra[:, k:k + step, None] - rb[:, None, :])
+        dy = np.abs(ya[:, k:k + step, None] - yb[:, None, :])
+        rows.append(np.maximum(np.maximum(dr, dy), (dr + dy) * PIVOT_SLOPE).sum(axis=0))
+    d = np.concatenate(rows)
+    d[~pa.usable] = np.inf
+    d[:, ~pb.usable] = np.inf
+    ii, jj = np.divmod(np.argsort(d, axis=None, kind="stable"), d.shape[1])
+    ii, jj = ii * PIVOT, jj * PIVOT
+    ok = (ii < job.fa.n_frames) & (jj < job.fb.n_frames)
+    ok &= job.candidate(ii, jj, s.self_exclusion)
+    return ii[ok][:_PROBES], jj[ok][:_PROBES]
 
 
 def _sample(jobs: list[PairJob], areas: np.ndarray, size: int, s: Settings,
@@ -295,6 +331,9 @@ def run_engine(
         size = int(min(2_000_000, max(20_000, areas.sum() // 1000)))
         sample = _sample(jobs, areas, size, base, gen, int(workers))
         low, high = quantile_interval(sample, thr.value, z=z)
+    if thr.kind != "quantile":
+        guide = replace(base, low=low, high=high)
+        jobs = [_guide(job, guide) for job in jobs]
     run = runner or _thread_runner(int(workers))
     passes = 0
     while True:
@@ -336,15 +375,17 @@ def _settle_best(acc: Accumulator, jobs: list[PairJob], s: Settings, run: Runner
                  gen: np.random.Generator) -> int:
     """Rescore, for their best cell only, the pairs whose best the pass may have missed.
 
-    The pass ruled out cells above the band's top ``s.high``, so a pair's best is certain when
-    a tile found a score at most ``s.high``; any other pair's tiles run again with
-    ``skip_above`` from a probe (an upper bound of the pair's best) and only their best cells
-    replace the pass's. Returns the number of pairs rescored.
+    The pass ruled out cells above ``max(s.high, skip_above)``, so a pair's best is certain
+    when a tile found a score at most ``s.high``, or when its ``skip_above`` was an upper
+    bound of its best (a probe's: see :func:`_guide`); any other pair's tiles run again with
+    ``skip_above`` from a probe and only their best cells replace the pass's. Returns the
+    number of pairs rescored.
     """
     again = []
     for k, job in enumerate(jobs):
         found = min((r.best_value for r in acc.best[k]), default=np.inf)
-        if not found + job.tol <= s.high and _candidate_area(job, s.self_exclusion) > 0:
+        if (job.skip_above == -np.inf and not found + job.tol <= s.high
+                and _candidate_area(job, s.self_exclusion) > 0):
             again.append(k)
     if not again:
         return 0
@@ -359,6 +400,25 @@ def _settle_best(acc: Accumulator, jobs: list[PairJob], s: Settings, run: Runner
     for k in again:
         acc.best[k] = best[k]
     return len(again)
+
+
+def _guide(job: PairJob, s: Settings) -> PairJob:
+    """A pair of small pivot grid (an on-set take against the library) with ``skip_above``
+    from a guided probe when that probe found no score at most ``s.high``: the pass then finds
+    the pair's best itself, at a cutoff just above ``s.high``, instead of running the pair's
+    tiles again afterwards. Other pairs, and the ``numpy`` kernel, keep ``skip_above``."""
+    if s.kernel == "numpy" or not np.isfinite(s.high) or not (
+            job.fa.complete.all() and job.fb.complete.all()):
+        return job
+    pivots = ((job.fa.n_frames - 1) // PIVOT + 2) * ((job.fb.n_frames - 1) // PIVOT + 2)
+    if pivots > _GUIDED_PIVOTS or _candidate_area(job, s.self_exclusion) == 0:
+        return job
+    ii, jj = _guided_cells(job, s)
+    values = filtered_cells(job, ii, jj, s)
+    finite = values[np.isfinite(values)]
+    if not finite.size or finite.min() <= s.high:
+        return job
+    return replace(job, skip_above=float(finite.min()) + job.tol)
 
 
 class _TileFn:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -114,3 +115,30 @@ def test_pivot_bound_on_the_real_takes(mocap_takes: list[object]) -> None:
     finite = np.isfinite(reference)
     assert (np.isfinite(kernel) == finite).all()
     np.testing.assert_allclose(kernel[finite], reference[finite], rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("window", [0, 2])
+def test_pivot_radii_are_the_window_distances_to_the_pivots(window: int) -> None:
+    """Each frame's distance to the pivots below and above it, as the module defines it,
+    rounded up; inf where a window leaves the clip."""
+    from fvvgraph.detector.engine.bounds import PIVOT, PIVOT_SLOPE, pivot_features
+
+    x = np.random.default_rng(5).normal(size=(37, 5, 3))
+    f = frame_features(x)
+    radii = pivot_features(f, window).radii
+    r, y = f.radius, f.height
+
+    def d(i: int, p: int) -> float:
+        dr = np.abs(r[:, i] - r[:, p])
+        dy = np.abs(y[:, i] - y[:, p])
+        return float(np.maximum(np.maximum(dr, dy), (dr + dy) * PIVOT_SLOPE).sum())
+
+    n = f.n_frames
+    for i in range(n):
+        for side in (0, 1):
+            p = (i // PIVOT + side) * PIVOT
+            if min(i, p) < window or max(i, p) >= n - window:
+                assert radii[side, i] == np.inf
+                continue
+            want = np.mean([d(i + s, p + s) for s in range(-window, window + 1)])
+            assert want <= radii[side, i] <= want * (1 + 1e-5) + 1e-9

@@ -241,3 +241,16 @@ def test_identical_on_the_real_takes_at_40mm(mocap_takes: list[object],
     assert direct.parameters["threshold"]["spec"] == "40mm" and direct.n_matches > 20
     assert fast.stats.tiles_skipped > 0
     assert_same_matchset(direct, fast.matchset)
+
+
+def test_a_short_take_without_matches_finds_its_best_in_the_pass(
+        rng: np.random.Generator) -> None:
+    """A take with no cell below the threshold against the others (an on-set add): a guided
+    probe bounds its best before the pass, so no pair runs again, and every best is the
+    direct path's."""
+    clips = [walk(rng, 260, "a"), walk(rng, 200, "b"), walk(rng, 60, "take")]
+    direct = find_match_points(clips, "default", threshold="2mm")
+    fast = run_engine(clips, "default", threshold="2mm", kernel="numba")
+    assert any(p.count == 0 and p.best is not None for p in direct.pairs)
+    assert fast.stats.best_reruns == 0
+    assert_same_matchset(direct, fast.matchset)
