@@ -123,7 +123,9 @@ def write_json_columns(path: PathLike, document: Mapping[str, Any], key: str,
         array = np.asarray(values)
         if array.dtype.kind == "f" and not np.isfinite(array).all():
             raise ValueError(f"{key}.{name}: JSON has no NaN or infinity")
-        text = ",".join(map(repr if array.dtype.kind == "f" else str, array.tolist()))
+        # The list's own repr formats every element in C (floats as repr: the shortest text
+        # that reads back the same double); ", " occurs in no number.
+        text = repr(array.tolist())[1:-1].replace(", ", ",")
         lines.append(f"  {json.dumps(str(name))}: [{text}]")
     body = ",\n".join(lines)
     inner = f"{{\n{body}\n }}" if lines else "{}"

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.engine.bounds import PIVOT, PIVOT_SLOPE, pivot_features
+from fvvgraph.detector.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.engine.decide import Accumulator, build_matchset, resolve_quantile
 from fvvgraph.detector.engine.features import FrameFeatures, frame_features
 from fvvgraph.detector.engine.kernel import numba_available
@@ -62,7 +62,7 @@ from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["DIRECT_PAIRS", "KERNELS", "EngineResult", "EngineStats", "check_clips",
+__all__ = ["DIRECT_PAIRS", "KERNELS", "WARM_PARTS", "EngineResult", "EngineStats", "check_clips",
            "find_match_points_fast", "run_engine", "warm_up"]
 
 log = logging.getLogger(__name__)
@@ -202,26 +202,24 @@ def _probe(job: PairJob, s: Settings, gen: np.random.Generator) -> PairJob:
 
 def _guided_cells(job: PairJob, s: Settings) -> tuple[np.ndarray, np.ndarray]:
     """Up to :data:`_PROBES` candidate cells at the pivot pairs whose frames' cylindrical
-    coordinates are closest (``d(u_p, v_q)`` of :mod:`~.bounds`, the window's centre only: a
-    heuristic choice of cells, whose scores are then computed, so any choice is right)."""
+    coordinates (:mod:`~.bounds`, the window's centre) are closest in squared distance, from
+    one matrix product: a heuristic choice of cells, whose scores are then computed, so any
+    choice (whatever the BLAS's rounding) gives the same result."""
     pa, pb = pivot_features(job.fa, s.window), pivot_features(job.fb, s.window)
     centre = pa.grid.shape[1] // 2
-    ra, ya = pa.grid[0, centre], pa.grid[1, centre]  # (J, P)
-    rb, yb = pb.grid[0, centre], pb.grid[1, centre]
-    rows = []
-    step = max(1, 4_000_000 // max(1, rb.size))
-    for k in range(0, ra.shape[1], step):
-        dr = np.abs(ra[:, k:k + step, None] - rb[:, None, :])
-        dy = np.abs(ya[:, k:k + step, None] - yb[:, None, :])
-        rows.append(np.maximum(np.maximum(dr, dy), (dr + dy) * PIVOT_SLOPE).sum(axis=0))
-    d = np.concatenate(rows)
+    ua = pa.grid[:, centre].reshape(-1, pa.grid.shape[3]).T.astype(np.float64)  # (P, 2J)
+    ub = pb.grid[:, centre].reshape(-1, pb.grid.shape[3]).T.astype(np.float64)
+    d = (ua * ua).sum(axis=1)[:, None] + (ub * ub).sum(axis=1)[None, :] - 2.0 * (ua @ ub.T)
     d[~pa.usable] = np.inf
     d[:, ~pb.usable] = np.inf
-    ii, jj = np.divmod(np.argsort(d, axis=None, kind="stable"), d.shape[1])
+    ii, jj = np.divmod(np.arange(d.size), d.shape[1])
     ii, jj = ii * PIVOT, jj * PIVOT
-    ok = (ii < job.fa.n_frames) & (jj < job.fb.n_frames)
+    ok = (ii < job.fa.n_frames) & (jj < job.fb.n_frames) & np.isfinite(d.ravel())
     ok &= job.candidate(ii, jj, s.self_exclusion)
-    return ii[ok][:_PROBES], jj[ok][:_PROBES]
+    flat = np.flatnonzero(ok)
+    if flat.size > _PROBES:
+        flat = flat[np.argpartition(d.ravel()[flat], _PROBES)[:_PROBES]]
+    return ii[flat], jj[flat]
 
 
 def _sample(jobs: list[PairJob], areas: np.ndarray, size: int, s: Settings,
@@ -296,7 +294,11 @@ def run_engine(
     kern = _kernel(kernel)
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
-    warmup = warm_up() if kern == "numba" else (0.0, 0)
+    # Only the kernels the run needs: clips of complete frames never take the double path.
+    complete = (all(bool(f.complete.all()) for f in features) if features is not None
+                else not any(np.isnan(c.positions).any() for c in clips))
+    warmup = warm_up(("complete",) if complete else WARM_PARTS) if kern == "numba" \
+        else (0.0, 0)
     if warmup[0] > 0:
         log.info("compiled kernels ready in %.2f s (%s)", warmup[0],
                  f"{warmup[1]} compiled: first run on this machine or version"
@@ -432,20 +434,30 @@ class _TileFn:
 
 
 _WARM = threading.RLock()
-_warmed = _warming = False
+#: The kinds of frames whose kernels this process has readied (see :func:`warm_up`).
+_warmed: set[str] = set()
+_warming = False
+#: What :func:`warm_up` can ready: the kernels of frames with every joint (the screen, the
+#: bounds, probes), and those of frames with missing joints (the double path).
+WARM_PARTS = ("complete", "masked")
 
 
-def warm_up() -> tuple[float, int]:
-    """Make the compiled kernels ready in this process: ``(seconds, kernels compiled)``.
+def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
+    """Make the compiled kernels of ``parts`` ready in this process: ``(seconds, compiled)``.
 
-    Runs the engine once on two tiny clips (complete frames, and frames with missing joints),
-    which loads every kernel a run uses from numba's disk cache, or compiles those it does not
-    hold. ``(0.0, 0)`` once done in this process.
+    Runs the engine on a tiny clip of each kind (:data:`WARM_PARTS`), which loads the kernels
+    such a run uses from numba's disk cache, or compiles those it does not hold; a run of
+    complete clips needs only the first. ``(0.0, 0)`` for parts done before in this process.
     """
-    global _warmed, _warming
+    global _warming
     with _WARM:
-        if _warmed:
+        todo = [part for part in parts if part not in _warmed]
+        if _warming or not todo:
             return 0.0, 0
+        unknown = set(todo) - set(WARM_PARTS)
+        if unknown:
+            raise InputError(f"warm_up: expected parts among {list(WARM_PARTS)}, "
+                             f"got {sorted(unknown)}")
         from fvvgraph.detector.engine import _numba_kernels, _numba_screen
 
         def misses() -> int:
@@ -454,21 +466,25 @@ def warm_up() -> tuple[float, int]:
                        for d in vars(m).values() if hasattr(d, "stats"))
 
         start, before = time.perf_counter(), misses()
-        _warmed = _warming = True  # the runs below must not warm up again
-        gen = np.random.default_rng(0)
-        complete = gen.normal(size=(48, 4, 3))
-        masked = complete.copy()
-        masked[5, 1] = np.nan
-        # A quantile (no bound), an absolute threshold (the lower bounds run), missing joints.
-        for frames, threshold in ((complete, "q0.5"), (complete, "1.0"), (masked, "1.0")):
+        _warming = True  # the runs below must not warm up again
+        try:
+            gen = np.random.default_rng(0)
+            complete = gen.normal(size=(48, 4, 3))
+            masked = complete.copy()
+            masked[5, 1] = np.nan
             layout = SkeletonLayout("warm-up", ("a", "b", "c", "d"), (-1, 0, 1, 2))
-            clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
-            run_engine([clip], "default", threshold=threshold, workers=1)
-            features = frame_features(clip)
-            # Probes and samples score scattered cells (big runs only, so not above).
-            filtered_cells(PairJob.make(0, 0, features, features, "numba"), np.array([0, 3]),
-                           np.array([20, 30]), _SETTINGS)
-        _warming = False
+            for part in todo:
+                frames = complete if part == "complete" else masked
+                clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
+                # An absolute threshold: the bounds, the screen, the guided probe.
+                run_engine([clip], "default", threshold="1.0", workers=1)
+                features = frame_features(clip)
+                # Probes and samples score scattered cells (big runs only, so not above).
+                filtered_cells(PairJob.make(0, 0, features, features, "numba"),
+                               np.array([0, 3]), np.array([20, 30]), _SETTINGS)
+                _warmed.add(part)
+        finally:
+            _warming = False
         return time.perf_counter() - start, misses() - before
 
 

@@ -214,7 +214,7 @@ def test_small_work_takes_the_direct_path_to_the_same_result(
         rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
     clips = [walk(rng, 60, "a"), walk(rng, 50, "b", missing=0.05)]
     engine = find_match_points_fast(clips, "default", kernel="numba")
-    monkeypatch.setattr(search, "_warmed", False)
+    monkeypatch.setattr(search, "_warmed", set())
     monkeypatch.setattr(search, "run_engine", None)  # the engine must not run
     assert_same_matchset(engine, find_match_points_fast(clips, "default"))
 
