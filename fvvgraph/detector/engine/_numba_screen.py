@@ -101,27 +101,6 @@ def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, 
             dest[x] = max(below[x] - lo, above[x] - hi)
 
 @_jit
-def pivot_radii(radius, height, window, pivot, slope, out):  # pragma: no cover
-    # out[side, i]: the pivot distance D(i, p) (bounds.py) of frame i to the pivot at or
-    # below it (side 0) and to the next one (side 1), in double; inf where either window
-    # leaves the clip.
-    n_joints, n = radius.shape
-    taps = 2 * window + 1
-    for i in range(n):
-        for side in range(2):
-            p = (i // pivot + side) * pivot
-            if i < window or i >= n - window or p < window or p >= n - window:
-                out[side, i] = np.inf
-                continue
-            total = 0.0
-            for s in range(-window, window + 1):
-                for k in range(n_joints):
-                    dr = abs(radius[k, i + s] - radius[k, p + s])
-                    dy = abs(height[k, i + s] - height[k, p + s])
-                    total += max(max(dr, dy), (dr + dy) * slope)
-            out[side, i] = total / taps
-
-@_jit
 def needed(ring_lb, cutoff32, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
     # Marks in need (rows of the static block from matrix frame r0, columns in chunks of
     # _CHUNK from matrix frame c0) the chunks holding a window tap of a ring cell (matrix
@@ -173,34 +152,9 @@ def needed(ring_lb, cutoff32, r0, c0, ro, co, window, need, blocks):  # pragma: 
     return kept
 
 @_fast
-def chunked(cb, cb32, nb):  # pragma: no cover
-    # A clip's frames laid out by chunks of _CHUNK: (chunks, J, _CHUNK) for x and z in
-    # double, x, y, z in single, and (chunks, _CHUNK) radius norms; zero padded (a padded
-    # column scores finite garbage that is never stored).
-    n_joints, nc = cb.shape[1], cb.shape[2]
-    n_chunks = (nc + _CHUNK - 1) // _CHUNK
-    x64 = np.zeros((n_chunks, n_joints, _CHUNK))
-    z64 = np.zeros((n_chunks, n_joints, _CHUNK))
-    x32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
-    y32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
-    z32 = np.zeros((n_chunks, n_joints, _CHUNK), np.float32)
-    norm = np.zeros((n_chunks, _CHUNK))
-    for j in range(nc):
-        ch = j // _CHUNK
-        m = j % _CHUNK
-        norm[ch, m] = nb[j]
-        for k in range(n_joints):
-            x64[ch, k, m] = cb[0, k, j]
-            z64[ch, k, m] = cb[2, k, j]
-            x32[ch, k, m] = cb32[0, k, j]
-            y32[ch, k, m] = cb32[1, k, j]
-            z32[ch, k, m] = cb32[2, k, j]
-    return x64, z64, x32, y32, z32, norm
-
-@_fast
 def block32(ca, ca32, na, r0, r1, cols, ch0, nc, need, out, degen):  # pragma: no cover
     # Static scores of rows [r0, r1) x columns [ch0 * _CHUNK, ch0 * _CHUNK + nc) of the
-    # clip laid out by chunked() (cols) into out (float32), for the chunks
+    # clip laid out by chunks (cols: FrameFeatures.chunks) into out (float32), for the chunks
     # need[i - r0, chunk - ch0] marks (others stay unwritten); returns how many cells are
     # degenerate:
     # degen marks cells whose yaw may be ill-conditioned: hypot(A, B) <= 1e-4 |r_a| |r_b|

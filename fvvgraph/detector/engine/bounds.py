@@ -57,7 +57,7 @@ from typing import NamedTuple
 import numpy as np
 
 from fvvgraph.detector.engine.features import FrameFeatures
-from fvvgraph.detector.engine.screen import screen_kernels
+from fvvgraph.errors import InputError
 
 __all__ = ["PIVOT", "PIVOT_SLOPE", "PivotFeatures", "block_lower_bound", "pivot_features",
            "pivot_lower_bound"]
@@ -97,19 +97,22 @@ def _norm(dr: np.ndarray, dy: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(dr, dy), (dr + dy) * PIVOT_SLOPE)
 
 
-def pivot_features(f: FrameFeatures, window: int) -> PivotFeatures:
+def pivot_features(f: FrameFeatures, window: int,
+                   radii: np.ndarray | None = None) -> PivotFeatures:
     """A clip's pivots for temporal window ``window`` (see :class:`PivotFeatures`).
 
-    Cached on ``f`` per window; linear in the frames (``2 (2t + 1) J`` norms a frame, in the
-    compiled kernel ``pivot_radii``: numba is needed, as for the screen that uses them).
+    Cached on ``f`` per window; linear in the frames (``2 (2t + 1) J`` norms a frame, half a
+    second for an hour of frames). ``radii`` gives :attr:`PivotFeatures.radii` as stored
+    before (the on-set library keeps them with each take's features), instead of computing
+    them.
     """
     key = ("pivots", int(window))
     if key not in f.derived:
-        f.derived[key] = _pivot_features(f, int(window))
+        f.derived[key] = _pivot_features(f, int(window), radii)
     return f.derived[key]
 
 
-def _pivot_features(f: FrameFeatures, t: int) -> PivotFeatures:
+def _pivot_features(f: FrameFeatures, t: int, stored: np.ndarray | None) -> PivotFeatures:
     n = f.n_frames
     r, y = f.radius, f.height
     n_piv = (n - 1) // PIVOT + 2
@@ -118,18 +121,55 @@ def _pivot_features(f: FrameFeatures, t: int) -> PivotFeatures:
     taps = np.arange(-t, t + 1)
     at = np.clip(frames[None, :] + taps[:, None], 0, n - 1)  # (taps, P)
     grid = np.stack([r[:, at].transpose(1, 0, 2), y[:, at].transpose(1, 0, 2)])
-    radii = np.empty((2, n))
-    screen_kernels()["pivot_radii"](f.radius, np.ascontiguousarray(f.height), t, PIVOT,
-                                    PIVOT_SLOPE, radii)
-    # Rounded up (the radii are subtracted): far more than the sums' rounding.
-    radii = np.where(np.isfinite(radii), radii * (1 + 2.0**-20) + 1e-12, np.inf)
-    radii32 = radii.astype(np.float32)
-    radii32 = np.where(radii32 < radii, np.nextafter(radii32, np.float32(np.inf)), radii32)
+    if stored is not None:
+        radii32 = np.asarray(stored, dtype=np.float32)
+        if radii32.shape != (2, n):
+            raise InputError(f"pivot radii: expected shape (2, {n}), got {radii32.shape}")
+    else:
+        radii = _pivot_radii(r, y, t)
+        # Rounded up (the radii are subtracted): far more than the sums' rounding.
+        radii = np.where(np.isfinite(radii), radii * (1 + 2.0**-20) + 1e-12, np.inf)
+        radii32 = radii.astype(np.float32)
+        radii32 = np.where(radii32 < radii, np.nextafter(radii32, np.float32(np.inf)),
+                           radii32)
     out = PivotFeatures(np.ascontiguousarray(grid, dtype=np.float32), usable,
                         np.ascontiguousarray(radii32, dtype=np.float32))
     for arr in out:
         arr.flags.writeable = False
     return out
+
+
+def _pivot_radii(r: np.ndarray, y: np.ndarray, t: int) -> np.ndarray:
+    """``(2, F)``: each frame's ``D`` to the pivot at or below it and to the next one (the
+    caller rounds up); inf where either window leaves the clip. Strided views of
+    the padded clip, one block of :data:`PIVOT` frames per pivot, a few thousand frames at a
+    time (so that the temporaries stay in cache)."""
+    n_joints, n = r.shape
+    blocks = -(-n // PIVOT)
+    span = blocks * PIVOT
+    # Frame f at padded column f + t; the padding never reaches a finite radius.
+    padded = np.zeros((2, n_joints, span + PIVOT + 2 * t))
+    padded[0, :, t:t + n], padded[1, :, t:t + n] = r, y
+    total = np.zeros((2, blocks, PIVOT))
+    step = 256  # blocks at a time
+    for b0 in range(0, blocks, step):
+        nb = min(step, blocks - b0)
+        for s in range(-t, t + 1):
+            lo = t + s + b0 * PIVOT  # frame m * PIVOT + q + s at t + s + m * PIVOT + q
+            frames = padded[:, :, lo:lo + nb * PIVOT].reshape(2, n_joints, nb, PIVOT)
+            for side in (0, 1):
+                start = lo + side * PIVOT
+                pivot = padded[:, :, start:start + nb * PIVOT:PIVOT][:, :, :, None]
+                total[side, b0:b0 + nb] += _norm(frames[0] - pivot[0],
+                                                 frames[1] - pivot[1]).sum(axis=0)
+    mean = total.reshape(2, span)[:, :n].astype(np.float64) / (2 * t + 1)
+    i = np.arange(n)
+    radii = np.full((2, n), np.inf)
+    for side in (0, 1):
+        p = (i // PIVOT + side) * PIVOT
+        ok = (i >= t) & (i < n - t) & (p >= t) & (p < n - t)
+        radii[side, ok] = mean[side, ok]
+    return radii
 
 
 def pivot_lower_bound(fa: FrameFeatures, fb: FrameFeatures, window: int) -> np.ndarray:

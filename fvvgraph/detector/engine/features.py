@@ -119,25 +119,34 @@ class FrameFeatures:
         return np.asarray(self.coords[1])
 
     @functools.cached_property
-    def chunks(self) -> tuple[Any, ...]:
-        """The frames laid out by column chunks for the screen's kernel (made on first use;
-        :func:`fvvgraph.detector.engine.screen.screen_kernels`, ``chunked``)."""
-        from fvvgraph.detector.engine.screen import screen_kernels
+    def chunks(self) -> tuple[np.ndarray, ...]:
+        """The frames laid out by column chunks for the screen's kernel ``block32`` (made on
+        first use): ``(chunks, J, SCREEN_CHUNK)`` x and z in double, x, y, z in single, and
+        ``(chunks, SCREEN_CHUNK)`` radius norms; zero padded (a padded column scores finite
+        garbage that is never stored)."""
+        x64, z64 = (self._by_chunks(self.coords[k]) for k in (0, 2))
+        x32, y32, z32 = (self._by_chunks(self.coords32[k]) for k in range(3))
+        norm = self._by_chunks(self.radius_norm[None, :])[:, 0]
+        out = (x64, z64, x32, y32, z32, np.ascontiguousarray(norm))
+        for arr in out:
+            arr.flags.writeable = False
+        return out
 
-        return tuple(screen_kernels()["chunked"](self.coords, self.coords32, self.radius_norm))
+    def _by_chunks(self, values: np.ndarray) -> np.ndarray:
+        """``(J, F)`` values as ``(chunks, J, SCREEN_CHUNK)``, zero padded."""
+        from fvvgraph.detector.engine.screen import SCREEN_CHUNK
+
+        width = -(-self.n_frames // SCREEN_CHUNK) * SCREEN_CHUNK
+        padded = np.zeros((values.shape[0], width), values.dtype)
+        padded[:, :self.n_frames] = values
+        return np.ascontiguousarray(
+            padded.reshape(values.shape[0], -1, SCREEN_CHUNK).transpose(1, 0, 2))
 
     @functools.cached_property
     def bound_chunks(self) -> np.ndarray:
         """``(2, chunks, J, SCREEN_CHUNK) float32``: :attr:`radius32` and :attr:`height32` laid
         out by column chunks (zero padded), for the screen's per-cell bound."""
-        from fvvgraph.detector.engine.screen import SCREEN_CHUNK
-
-        n = self.n_frames
-        width = -(-n // SCREEN_CHUNK) * SCREEN_CHUNK
-        both = np.zeros((2, self.n_joints, width), np.float32)
-        both[0, :, :n], both[1, :, :n] = self.radius32, self.height32
-        out = np.ascontiguousarray(
-            both.reshape(2, self.n_joints, -1, SCREEN_CHUNK).transpose(0, 2, 1, 3))
+        out = np.stack([self._by_chunks(self.radius32), self._by_chunks(self.height32)])
         out.flags.writeable = False
         return out
 

@@ -6,7 +6,8 @@ and against itself — reusing the stored features, and streams the new match po
     LIBRARY/
       library.json              format fvvgraph.library v1: parameters, clips (the commit point)
       clips/0003.npz            each take as a clip file (fvvgraph.clip v1)
-      features/0003.npz         its features (format fvvgraph.features v1)
+      features/0003.npz         its features (format fvvgraph.features v2; since pivots were
+                                added also the engine's pivot radii for the library's window)
       matches/0003.npz          match points of the pairs (a, 3), a <= 3 (fvvgraph.library-matches)
 
 Files are written atomically, ``library.json`` last: a failed add leaves the library as it was.
@@ -31,6 +32,7 @@ import numpy as np
 
 from fvvgraph._io import check_format, load_npz, read_json, save_npz, write_json
 from fvvgraph.clip import Clip, load_clip, save_clip
+from fvvgraph.detector.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.engine.features import FrameFeatures, frame_features
 from fvvgraph.detector.engine.search import run_engine
 from fvvgraph.detector.matchfile import MATCH_COLUMNS, BestMatch, ClipInfo, MatchSet, PairSummary
@@ -153,8 +155,13 @@ class MatchLibrary:
         path = self.folder / entry["features"]
         data = load_npz(path)
         meta = _check_meta(path, data, _FEATURES)
-        return FrameFeatures(data["coords"], data["valid"], meta["alignment"],
-                             tuple(meta["joints"]))
+        features = FrameFeatures(data["coords"], data["valid"], meta["alignment"],
+                                 tuple(meta["joints"]))
+        # The engine's pivot radii for the library's window, if stored (an optional field:
+        # written since it was added, computed again for takes stored before).
+        if "pivot_radii" in data and meta.get("pivot") == [PIVOT, self.window]:
+            pivot_features(features, self.window, data["pivot_radii"])
+        return features
 
     def _read_stored(self) -> tuple[list[Clip], list[FrameFeatures]]:
         """The stored takes and features, reading from disk only those not held yet."""
@@ -213,8 +220,10 @@ class MatchLibrary:
             # when the library is opened; zlib took 10% of a library build.
             save_clip(clip, self.folder / entry["clip"], compress=False)
             save_npz(self.folder / entry["features"], {
-                "meta": _meta(_FEATURES, alignment=feat.alignment, joints=list(feat.joints)),
-                "coords": feat.coords, "valid": feat.valid}, compress=False)
+                "meta": _meta(_FEATURES, alignment=feat.alignment, joints=list(feat.joints),
+                              pivot=[PIVOT, self.window]),
+                "coords": feat.coords, "valid": feat.valid,
+                "pivot_radii": pivot_features(feat, self.window).radii}, compress=False)
             self._save_matches(self.folder / entry["matches"], result.matchset, k)
             doc["clips"].append(entry)
         doc["parameters"]["metres"] = result.matchset.parameters["threshold"]["metres"]

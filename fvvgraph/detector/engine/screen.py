@@ -67,5 +67,5 @@ def screen_kernels() -> dict[str, Callable[..., Any]]:
     from fvvgraph.detector.engine import _numba_screen as k
 
     return {name: getattr(k, name) for name in (
-        "chunked", "block32", "bound32", "pivot_bound", "pivot_radii", "needed", "window32",
-        "screen", "taps64", "means64")}
+        "block32", "bound32", "pivot_bound", "needed", "window32", "screen", "taps64",
+        "means64")}

@@ -93,3 +93,28 @@ def test_a_later_add_reads_back_nothing_it_holds(tmp_path: Path, rng: np.random.
     # The held takes are what reading them back gives: the same result, clip paths too.
     assert [c.path for c in kept.clips[:2]] == [str(p) for p in lib.clip_paths()[:2]]
     assert_same_matchset(fresh, kept)
+
+
+def test_stored_pivot_radii_are_read_back_not_recomputed(
+        tmp_path: Path, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A take's pivot radii are stored with its features and read back as computed; a store
+    without them (an older library) has them computed, with the same result."""
+    from fvvgraph.detector.engine import bounds
+
+    lib = MatchLibrary.create(tmp_path / "lib", "default", threshold="0.3")
+    lib.add([walk(rng, 90, "a"), walk(rng, 70, "b")])
+    computed = [bounds._pivot_features(f, lib.window, None).radii for f in lib.features()]
+    monkeypatch.setattr(bounds, "_pivot_radii", None)  # must not be called
+    again = MatchLibrary.open(tmp_path / "lib")
+    for f, want in zip(again.features(), computed, strict=True):
+        np.testing.assert_array_equal(f.derived[("pivots", lib.window)].radii, want)
+    monkeypatch.undo()
+    for entry in again._doc["clips"]:  # an older take: no radii stored
+        path = tmp_path / "lib" / entry["features"]
+        data = dict(np.load(path))
+        del data["pivot_radii"]
+        np.savez(path, **data)
+    older = MatchLibrary.open(tmp_path / "lib")
+    for f, want in zip(older.features(), computed, strict=True):
+        assert ("pivots", lib.window) not in f.derived
+        np.testing.assert_array_equal(bounds.pivot_features(f, lib.window).radii, want)
