@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             _heatmaps(args.heatmaps, clips, matrices, matchset)
         clip_paths = list(args.clips)
     else:
-        from fvvgraph.detector.engine.search import find_match_points_fast
+        from fvvgraph.detector.engine.dispatch import find_match_points_fast
 
         with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
             matchset = find_match_points_fast(clips, preset, window=args.window,

@@ -19,7 +19,7 @@ _LAZY = {
     "EngineResult": "search",
     "EngineStats": "search",
     "KERNELS": "search",
-    "find_match_points_fast": "search",
+    "find_match_points_fast": "dispatch",
     "run_engine": "search",
     "FrameFeatures": "features",
     "frame_features": "features",

@@ -31,13 +31,13 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
 from fvvgraph.clip import Clip
 from fvvgraph.detector.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.engine.decide import Accumulator, build_matchset, resolve_quantile
+from fvvgraph.detector.engine.dispatch import DIRECT_PAIRS, find_match_points_fast
 from fvvgraph.detector.engine.features import FrameFeatures, frame_features
 from fvvgraph.detector.engine.kernel import numba_available
 from fvvgraph.detector.engine.threshold import quantile_interval
@@ -54,8 +54,6 @@ from fvvgraph.detector.matchfile import MatchSet
 from fvvgraph.detector.matchpoints import (
     Threshold,
     clip_pairs,
-    find_match_points,
-    n_frame_pairs,
     take_offset,
 )
 from fvvgraph.detector.presets import Preset, get_preset
@@ -69,10 +67,6 @@ log = logging.getLogger(__name__)
 
 #: Valid values of ``kernel``.
 KERNELS = ("auto", "numba", "numpy")
-#: Frame pairs up to which ``kernel="auto"`` takes the direct path in a process whose compiled
-#: kernels are not ready yet: it scores ~3.4 M pairs/s, and readying the kernels (importing
-#: numba, loading them from its cache) costs ~1.5 s, in which the engine would do the rest.
-DIRECT_PAIRS = 4_000_000
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
 _PROBES = 256
@@ -507,53 +501,3 @@ def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:
             done += shares[k]
         shares[idx[-1]] += total - done
     return shares
-
-
-def find_match_points_fast(
-    clips: Sequence[Clip],
-    preset: str | Preset = "paper",
-    *,
-    window: int | None = None,
-    threshold: str | float | Threshold | None = None,
-    progress: Callable[[int], None] | None = None,
-    workers: int = 2,
-    kernel: str = "auto",
-    scheduler: Any = None,
-) -> MatchSet:
-    """The match points of :func:`~fvvgraph.detector.matchpoints.find_match_points`, fast.
-
-    Parameters
-    ----------
-    clips, preset, window, threshold
-        As for :func:`~fvvgraph.detector.matchpoints.find_match_points`.
-    progress : callable, optional
-        Called with frame pairs covered (``n_frame_pairs(clips)`` in all).
-    workers : int
-        Threads scoring tiles (default 2: this machine's cores).
-    kernel : {'auto', 'numba', 'numpy'}
-        ``'auto'``: the compiled kernel if numba is installed, else the engine's numpy path;
-        and below :data:`DIRECT_PAIRS` frame pairs, while this process has not readied the
-        compiled kernels, the direct path
-        (:func:`~fvvgraph.detector.matchpoints.find_match_points`), which is done by then.
-    scheduler : str or distributed.Client, optional
-        A Dask scheduler address (``tcp://host:port``) or client: tiles run on its workers.
-
-    Returns
-    -------
-    MatchSet
-        Equal to the direct path's (see the module docstring for score tolerances).
-    """
-    if scheduler is None and kernel == "auto" and not _warmed and \
-            n_frame_pairs(clips) <= DIRECT_PAIRS:
-        # Small work: the direct path is done before the compiled kernels would be ready (the
-        # same result by construction, see fvvgraph.detector.decision).
-        log.info("%d frame pairs: the direct path", n_frame_pairs(clips))
-        return find_match_points(clips, preset, window=window, threshold=threshold,
-                                 progress=progress)
-    runner = None
-    if scheduler is not None:
-        from fvvgraph.detector.engine.distributed import dask_runner
-
-        runner = dask_runner(scheduler)
-    return run_engine(clips, preset, window=window, threshold=threshold, progress=progress,
-                      workers=workers, kernel=kernel, runner=runner).matchset

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -254,3 +255,22 @@ def test_a_short_take_without_matches_finds_its_best_in_the_pass(
     assert any(p.count == 0 and p.best is not None for p in direct.pairs)
     assert fast.stats.best_reruns == 0
     assert_same_matchset(direct, fast.matchset)
+
+
+def test_small_work_imports_neither_the_engine_nor_numba() -> None:
+    """A short clip in a fresh process: the direct path, without paying for the engine's
+    imports (what ``fvvgraph detect`` on one short take pays)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from fvvgraph.detector.engine import find_match_points_fast\n"
+        "from tests.detector.engine._clips import walk\n"
+        "find_match_points_fast([walk(np.random.default_rng(0), 80, 'a')], 'default')\n"
+        "print(sorted(m for m in ('fvvgraph.detector.engine.search', 'numba')"
+        " if m in sys.modules))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, cwd=str(Path(__file__).parents[3]))
+    assert done.stdout.strip() == "[]"

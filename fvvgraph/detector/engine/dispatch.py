@@ -1,0 +1,86 @@
+"""Which path a match-point run takes: the engine, or the direct path for small work.
+
+:func:`find_match_points_fast` is the engine's entry point for users (the command line, the
+demo): it imports the engine (:mod:`~fvvgraph.detector.engine.search`) only when the engine
+runs, so that a short clip, which the direct path has done before the compiled kernels would
+even be ready, pays for neither.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from fvvgraph.clip import Clip
+from fvvgraph.detector.matchfile import MatchSet
+from fvvgraph.detector.matchpoints import Threshold, find_match_points, n_frame_pairs
+from fvvgraph.detector.presets import Preset
+
+__all__ = ["DIRECT_PAIRS", "find_match_points_fast"]
+
+log = logging.getLogger(__name__)
+
+#: Frame pairs up to which ``kernel="auto"`` takes the direct path in a process whose compiled
+#: kernels are not ready yet: it scores ~3.4 M pairs/s, and readying the kernels (importing
+#: numba, loading them from its cache) costs ~1.5 s, in which the engine would do the rest.
+DIRECT_PAIRS = 4_000_000
+
+
+def _kernels_ready() -> bool:
+    """Whether this process has readied compiled kernels (then the engine is the faster)."""
+    search = sys.modules.get("fvvgraph.detector.engine.search")
+    return bool(search is not None and search._warmed)
+
+
+def find_match_points_fast(
+    clips: Sequence[Clip],
+    preset: str | Preset = "paper",
+    *,
+    window: int | None = None,
+    threshold: str | float | Threshold | None = None,
+    progress: Callable[[int], None] | None = None,
+    workers: int = 2,
+    kernel: str = "auto",
+    scheduler: Any = None,
+) -> MatchSet:
+    """The match points of :func:`~fvvgraph.detector.matchpoints.find_match_points`, fast.
+
+    Parameters
+    ----------
+    clips, preset, window, threshold
+        As for :func:`~fvvgraph.detector.matchpoints.find_match_points`.
+    progress : callable, optional
+        Called with frame pairs covered (``n_frame_pairs(clips)`` in all).
+    workers : int
+        Threads scoring tiles (default 2: this machine's cores).
+    kernel : {'auto', 'numba', 'numpy'}
+        ``'auto'``: the compiled kernel if numba is installed, else the engine's numpy path;
+        and below :data:`DIRECT_PAIRS` frame pairs, while this process has not readied the
+        compiled kernels, the direct path
+        (:func:`~fvvgraph.detector.matchpoints.find_match_points`), which is done by then.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (``tcp://host:port``) or client: tiles run on its workers.
+
+    Returns
+    -------
+    MatchSet
+        Equal to the direct path's (see the module docstring for score tolerances).
+    """
+    if scheduler is None and kernel == "auto" and not _kernels_ready() and \
+            n_frame_pairs(clips) <= DIRECT_PAIRS:
+        # Small work: the direct path is done before the compiled kernels would be ready (the
+        # same result by construction, see fvvgraph.detector.decision).
+        log.info("%d frame pairs: the direct path", n_frame_pairs(clips))
+        return find_match_points(clips, preset, window=window, threshold=threshold,
+                                 progress=progress)
+    from fvvgraph.detector.engine import search
+
+    runner = None
+    if scheduler is not None:
+        from fvvgraph.detector.engine.distributed import dask_runner
+
+        runner = dask_runner(scheduler)
+    return search.run_engine(clips, preset, window=window, threshold=threshold, progress=progress,
+                      workers=workers, kernel=kernel, runner=runner).matchset
