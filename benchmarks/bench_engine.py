@@ -16,16 +16,18 @@ Prints, in one run:
    are identical;
 3. a library of ``--hour-frames`` frames (108,000 = one hour at 30 fps) made of copies of the
    two takes turned about the vertical and moved on the floor — the score is invariant to
-   both, so this is the same motion in volume — built with the on-set library at the absolute
-   threshold the default preset's quantile gave on the two takes; and the same at 1/8 and 1/4
-   of the size, to show how peak memory grows;
+   both, so this is the same motion in volume — built with the on-set library at the default
+   preset's absolute threshold (40 mm per joint; ``--threshold`` to change it); and the same at
+   1/8 and 1/4 of the size, to show how time and peak memory grow;
 4. the incremental cost of adding one 10 s take to the hour library (on set: the library
    object holds the takes it stored), and of one more after opening the library afresh;
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
    matches.json included) on the two takes — the first run on a machine (numba's cache
    empty: every kernel compiled) and the next one (kernels loaded from the cache), with the
-   warm-up each reports — on one short 455-frame clip beside ``--exact-dense``, and adding a
-   10 s take to the hour library with ``--library`` (one process per take, as on set).
+   warm-up each reports — on one short 455-frame clip beside ``--exact-dense`` (alternated,
+   medians of five), and adding a 10 s take to the hour library with ``--library`` (one
+   process per take, as on set; median of five takes). Each line ends with the machine's
+   1-minute load average: other work slows every figure alike.
 
 The two-takes figure is set against fairmotion's motion graph, 241 s for the same 11,129
 frames, as measured by the issue's author on this machine (fairmotion is not installed here).
@@ -73,6 +75,8 @@ FAIRMOTION_S = 241.0
 # The references and the two-takes runs are repeated and the best time kept for each, alike:
 # this machine's two cores vary by 15% or more from run to run.
 REPEATS = 3
+# Fresh processes per short command (section 5), alternated and reported as medians.
+SHORT_REPEATS = 5
 
 
 _PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -176,28 +180,44 @@ def _warmup_line(log: str) -> str:
     return lines[0] if lines else "no compiled kernels used"
 
 
+def _load() -> str:
+    return f"load {os.getloadavg()[0]:.1f}"
+
+
 def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
                    ref_rate: float) -> None:
     paths = [str(p) for p in mocap_takes()]
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba-cache")}
-    print("\n5. fvvgraph detect as a user runs it (fresh process each, wall clock, -v):")
+    print("\n5. fvvgraph detect as a user runs it (fresh process each, wall clock, -v; the "
+          "1-minute load average after each):")
     for label in ("first run on this machine (numba's cache empty)",
                   "next run (kernels from numba's cache)", "and again"):
         seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], env)
         print(f"   two takes, {label}: {seconds:.2f} s = {pairs / seconds / 1e6:.1f} M pairs/s "
-              f"= {pairs / seconds / ref_rate:.1f}x the plain numpy path; {_warmup_line(log)}")
+              f"= {pairs / seconds / ref_rate:.1f}x the plain numpy path; {_warmup_line(log)}; "
+              f"{_load()}")
     short = save_clip(takes[0].slice(1000, 1455, name="short"), tmp / "short.npz")
-    for extra in ([], ["--exact-dense"]):
-        runs = [_command(["detect", str(short), "--out", str(tmp / "s.json"), *extra], env)[0]
-                for _ in range(REPEATS)]
-        print(f"   one 455-frame clip{' --exact-dense' if extra else ''}: {min(runs):.2f} s "
-              f"(best of {REPEATS}: {', '.join(f'{r:.2f}' for r in runs)})")
-    take = save_clip(_turned(takes[1], 97, 300).with_(name="onset_take_3"),
-                     tmp / "onset_take_3.npz")
-    seconds, log = _command(["detect", str(take), "--library", str(library), "--out",
-                             str(tmp / "lib.json")], env)
-    print(f"   adding a 10 s take to the hour library (reads the library, writes the matches of "
-          f"all of it): {seconds:.2f} s; {_warmup_line(log)}")
+    # Alternated, so that both see the same load; medians.
+    runs: dict[str, list[float]] = {"": [], "--exact-dense": []}
+    for _ in range(SHORT_REPEATS):
+        for extra in runs:
+            runs[extra].append(_command(["detect", str(short), "--out", str(tmp / "s.json"),
+                                         *([extra] if extra else [])], env)[0])
+    for extra, times in runs.items():
+        print(f"   one 455-frame clip{' ' + extra if extra else ''}: median "
+              f"{np.median(times):.2f} s ({', '.join(f'{r:.2f}' for r in times)}); {_load()}")
+    ratio = np.median(runs[""]) / np.median(runs["--exact-dense"])
+    print(f"   default / --exact-dense: {ratio:.2f} (medians; at most 1 is the target)")
+    adds = []
+    for k in range(SHORT_REPEATS):
+        take = save_clip(_turned(takes[1], 90 + k, 300).with_(name=f"onset_take_{k + 3}"),
+                         tmp / f"onset_take_{k + 3}.npz")
+        seconds, log = _command(["detect", str(take), "--library", str(library), "--out",
+                                 str(tmp / "lib.json")], env)
+        adds.append(seconds)
+    print(f"   adding a 10 s take to the hour library (one process per take, as on set; reads "
+          f"the library, writes the matches of all of it): median {np.median(adds):.2f} s "
+          f"({', '.join(f'{r:.2f}' for r in adds)}); {_warmup_line(log)}; {_load()}")
 
 
 def main() -> None:
@@ -282,18 +302,19 @@ def main() -> None:
             print(f"   {size:7,} frames ({size / 30 / 60:5.1f} min, {len(clips)} clips, "
                   f"{cells / 1e9:.2f} G frame pairs): {seconds:7.1f} s = "
                   f"{cells / seconds / 1e6:5.1f} M pairs/s ({cells / seconds / ref_rate:4.1f}x); "
-                  f"peak RSS {peak:6.0f} MiB (+{rise:5.0f}); {ms.n_matches:,} match points")
+                  f"peak RSS {peak:6.0f} MiB (+{rise:5.0f}); {ms.n_matches:,} match points; "
+                  f"{_load()}")
         assert lib is not None
         extra = _turned(takes[1], 99, 300).with_(name="onset_take")
         _, seconds, peak, rise = _measured(lambda: lib.add(extra))
         print(f"\n4. adding one 10 s take (300 frames) to the {sizes[-1]:,}-frame library: "
               f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f}) (the library object "
-              "that built it, holding the stored takes)")
+              f"that built it, holding the stored takes); {_load()}")
         again = MatchLibrary.open(lib.folder)
         second = _turned(takes[0], 98, 300).with_(name="onset_take_2")
         _, seconds, peak, rise = _measured(lambda: again.add(second))
         print(f"   another 10 s take, library freshly opened (reads every stored take first): "
-              f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f})")
+              f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f}); {_load()}")
         _user_commands(tmp, takes, lib.folder, pairs, ref_rate)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
