@@ -1,6 +1,7 @@
 """The engine's entry point: every pair of clips, tiled, both cores, exactly the direct result.
 
-:func:`find_match_points_fast` returns the :class:`~fvvgraph.detector.matchfile.MatchSet` that
+:func:`find_match_points_fast` (:mod:`~.dispatch`, which takes the direct path for small work)
+returns the :class:`~fvvgraph.detector.matchfile.MatchSet` that
 :func:`fvvgraph.detector.matchpoints.find_match_points` returns for the same arguments — the
 same match points in the same order, the same pair counts and best cells, the same threshold
 (bit for bit, also for a quantile) — without ever holding a pair's full matrix:
@@ -10,11 +11,14 @@ same match points in the same order, the same pair counts and best cells, the sa
    (:mod:`~fvvgraph.detector.engine.threshold`);
 3. one pass over independent tiles (:mod:`~.tiles`) on a pool of threads (the compiled kernels
    release the GIL) or on a Dask cluster (:mod:`~.distributed`). Tiles of complete frames are
-   screened in single precision after a per-cell lower bound has ruled out what lies above the
-   threshold interval, and what they report is refined in double (:mod:`~.screen`); exact block
-   bounds skip whole tiles (:mod:`~.bounds`);
+   screened in single precision after pivot and per-cell lower bounds have ruled out what
+   lies above the threshold interval, and what they report is refined in double
+   (:mod:`~.screen`); exact block bounds skip whole tiles (:mod:`~.bounds`);
 4. a pair whose best cell lies above the interval (the pass ruled it out) has its tiles run
-   again for that cell alone, bounded by a probe of its scores (:func:`_settle_best`);
+   again for that cell alone, bounded by a probe of its scores (:func:`_settle_best`); with an
+   absolute threshold, a pair of small pivot grid (a short take against the others) is probed
+   where its poses are closest before the pass, which then finds its best itself
+   (:func:`_guide`);
 5. the threshold from two order statistics, and every decision the kernels' tolerance leaves
    open settled with bit-identical scores (:mod:`~.exact`); see :mod:`~.decide`.
 
