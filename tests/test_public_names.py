@@ -95,7 +95,7 @@ def test_moved_names_are_the_same_objects() -> None:
     from fvvgraph.detector import Camera as DetectorCamera
     from fvvgraph.detector import triangulate_robust
     from fvvgraph.detector.engine import find_match_points_fast
-    from fvvgraph.detector.matching.engine.search import find_match_points_fast as moved
+    from fvvgraph.detector.matching.engine.dispatch import find_match_points_fast as moved
     from fvvgraph.detector.triangulation.robust.solve import triangulate_robust as robust
     from fvvgraph.evaluation.published import PAPER_TABLE
     from fvvgraph.report import PAPER_TABLE as REPORTED

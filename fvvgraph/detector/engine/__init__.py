@@ -12,7 +12,7 @@ _LAZY = {
     "EngineResult": "fvvgraph.detector.matching.engine.search",
     "EngineStats": "fvvgraph.detector.matching.engine.search",
     "KERNELS": "fvvgraph.detector.matching.engine.search",
-    "find_match_points_fast": "fvvgraph.detector.matching.engine.search",
+    "find_match_points_fast": "fvvgraph.detector.matching.engine.dispatch",
     "run_engine": "fvvgraph.detector.matching.engine.search",
     "FrameFeatures": "fvvgraph.detector.matching.engine.features",
     "frame_features": "fvvgraph.detector.matching.engine.features",

@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from fvvgraph.detector.matching.engine.search import find_match_points_fast
+from fvvgraph.detector.matching.engine.dispatch import find_match_points_fast
 from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.errors import InputError
 

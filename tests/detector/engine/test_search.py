@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +12,8 @@ from hypothesis import strategies as st
 
 from fvvgraph.clip import Clip
 from fvvgraph.detector.matching.engine import search, tiles
-from fvvgraph.detector.matching.engine.search import find_match_points_fast, run_engine
+from fvvgraph.detector.matching.engine.dispatch import find_match_points_fast
+from fvvgraph.detector.matching.engine.search import run_engine
 from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.detector.presets import get_preset
 from fvvgraph.errors import InputError
@@ -214,7 +216,7 @@ def test_small_work_takes_the_direct_path_to_the_same_result(
         rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
     clips = [walk(rng, 60, "a"), walk(rng, 50, "b", missing=0.05)]
     engine = find_match_points_fast(clips, "default", kernel="numba")
-    monkeypatch.setattr(search, "_warmed", False)
+    monkeypatch.setattr(search, "_warmed", set())
     monkeypatch.setattr(search, "run_engine", None)  # the engine must not run
     assert_same_matchset(engine, find_match_points_fast(clips, "default"))
 
@@ -224,3 +226,52 @@ def test_warm_up_readies_the_kernels_once(rng: np.random.Generator) -> None:
     assert search.warm_up() == (0.0, 0)
     stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
     assert stats.warmup_seconds == 0.0 and stats.compiled == 0
+
+
+def test_identical_on_the_real_takes_at_40mm(mocap_takes: list[object],
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The default preset's absolute threshold on real takes: the pivot and per-cell bounds
+    rule out most cells and whole tiles (some tiles on the edge of the matrix, pivots not at
+    tile corners), and the result is the direct path's."""
+    from fvvgraph.io.mocap import read_bvh
+
+    monkeypatch.setattr(tiles, "TILE", 200)
+    a, b = (read_bvh(path) for path in mocap_takes[:2])  # type: ignore[arg-type]
+    clips = [a.slice(900, 1800, name="a"), b.slice(300, 1003, name="b")]
+    direct = find_match_points(clips, "default")
+    fast = run_engine(clips, "default", kernel="numba")
+    assert direct.parameters["threshold"]["spec"] == "40mm" and direct.n_matches > 20
+    assert fast.stats.tiles_skipped > 0
+    assert_same_matchset(direct, fast.matchset)
+
+
+def test_a_short_take_without_matches_finds_its_best_in_the_pass(
+        rng: np.random.Generator) -> None:
+    """A take with no cell below the threshold against the others (an on-set add): a guided
+    probe bounds its best before the pass, so no pair runs again, and every best is the
+    direct path's."""
+    clips = [walk(rng, 260, "a"), walk(rng, 200, "b"), walk(rng, 60, "take")]
+    direct = find_match_points(clips, "default", threshold="2mm")
+    fast = run_engine(clips, "default", threshold="2mm", kernel="numba")
+    assert any(p.count == 0 and p.best is not None for p in direct.pairs)
+    assert fast.stats.best_reruns == 0
+    assert_same_matchset(direct, fast.matchset)
+
+
+def test_small_work_imports_neither_the_engine_nor_numba() -> None:
+    """A short clip in a fresh process: the direct path, without paying for the engine's
+    imports (what ``fvvgraph detect`` on one short take pays)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from fvvgraph.detector.matching.engine import find_match_points_fast\n"
+        "from tests.detector.engine._clips import walk\n"
+        "find_match_points_fast([walk(np.random.default_rng(0), 80, 'a')], 'default')\n"
+        "print(sorted(m for m in ('fvvgraph.detector.matching.engine.search', 'numba')"
+        " if m in sys.modules))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, cwd=str(Path(__file__).parents[3]))
+    assert done.stdout.strip() == "[]"

@@ -51,6 +51,9 @@ class FrameFeatures:
         ``radius`` and :attr:`height` in single precision, for the screen's lower bounds.
     complete : (F,) bool
         Frames with every joint.
+    derived : dict
+        Arrays derived for one run's parameters, made on first use and kept with the clip
+        (:func:`fvvgraph.detector.matching.engine.bounds.pivot_features`, per temporal window).
     """
 
     coords: np.ndarray
@@ -63,6 +66,7 @@ class FrameFeatures:
     radius32: np.ndarray = field(init=False, repr=False)
     height32: np.ndarray = field(init=False, repr=False)
     complete: np.ndarray = field(init=False, repr=False)
+    derived: dict[Any, Any] = field(init=False, repr=False)
     _missing_before: np.ndarray = field(init=False, repr=False)
     _extent: float = field(init=False, repr=False)
 
@@ -95,6 +99,7 @@ class FrameFeatures:
         object.__setattr__(self, "valid", valid)
         object.__setattr__(self, "radius", radius)
         object.__setattr__(self, "complete", complete)
+        object.__setattr__(self, "derived", {})
         object.__setattr__(self, "_missing_before",
                            np.concatenate([[0], np.cumsum(~complete)]).astype(np.int64))
         norms = np.sqrt((coords**2).sum(axis=0)).sum(axis=0)
@@ -115,12 +120,36 @@ class FrameFeatures:
         return np.asarray(self.coords[1])
 
     @functools.cached_property
-    def chunks(self) -> tuple[Any, ...]:
-        """The frames laid out by column chunks for the screen's kernel (made on first use;
-        :func:`fvvgraph.detector.matching.engine.screen.screen_kernels`, ``chunked``)."""
-        from fvvgraph.detector.matching.engine.screen import screen_kernels
+    def chunks(self) -> tuple[np.ndarray, ...]:
+        """The frames laid out by column chunks for the screen's kernel ``block32`` (made on
+        first use): ``(chunks, J, SCREEN_CHUNK)`` x and z in double, x, y, z in single, and
+        ``(chunks, SCREEN_CHUNK)`` radius norms; zero padded (a padded column scores finite
+        garbage that is never stored)."""
+        x64, z64 = (self._by_chunks(self.coords[k]) for k in (0, 2))
+        x32, y32, z32 = (self._by_chunks(self.coords32[k]) for k in range(3))
+        norm = self._by_chunks(self.radius_norm[None, :])[:, 0]
+        out = (x64, z64, x32, y32, z32, np.ascontiguousarray(norm))
+        for arr in out:
+            arr.flags.writeable = False
+        return out
 
-        return tuple(screen_kernels()["chunked"](self.coords, self.coords32, self.radius_norm))
+    def _by_chunks(self, values: np.ndarray) -> np.ndarray:
+        """``(J, F)`` values as ``(chunks, J, SCREEN_CHUNK)``, zero padded."""
+        from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK
+
+        width = -(-self.n_frames // SCREEN_CHUNK) * SCREEN_CHUNK
+        padded = np.zeros((values.shape[0], width), values.dtype)
+        padded[:, :self.n_frames] = values
+        return np.ascontiguousarray(
+            padded.reshape(values.shape[0], -1, SCREEN_CHUNK).transpose(1, 0, 2))
+
+    @functools.cached_property
+    def bound_chunks(self) -> np.ndarray:
+        """``(2, chunks, J, SCREEN_CHUNK) float32``: :attr:`radius32` and :attr:`height32` laid
+        out by column chunks (zero padded), for the screen's per-cell bound."""
+        out = np.stack([self._by_chunks(self.radius32), self._by_chunks(self.height32)])
+        out.flags.writeable = False
+        return out
 
     def all_complete(self, start: int, stop: int) -> bool:
         """Whether every frame of ``[start, stop)`` has every joint (O(1): tiles ask often)."""

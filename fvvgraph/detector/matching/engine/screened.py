@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvvgraph.detector.matching.engine.bounds import PIVOT, PIVOT_SLOPE, pivot_features
 from fvvgraph.detector.matching.engine.exact import ExactScorer
 from fvvgraph.detector.matching.engine.features import FrameFeatures
 from fvvgraph.detector.matching.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
 from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK, screen_kernels
 
-__all__ = ["screened_tile"]
+__all__ = ["candidate_count", "screened_tile"]
 
 
 def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: int,
@@ -37,13 +38,33 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     # the pair's best; the margin covers the bound's and the screen's rounding.
     cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
     prune = bool(np.isfinite(cutoff))
+    # The largest float32 at most the cutoff: a float32 bound passes the one test iff the other.
+    cut32 = np.float32(cutoff)
+    if cut32 > cutoff:
+        cut32 = np.nextafter(cut32, np.float32(-np.inf))
     need = np.full((static.shape[0], -(-static.shape[1] // SCREEN_CHUNK)), not prune)
+    # Ring blocks (rows x SCREEN_CHUNK columns) holding a cell the bounds did not rule out.
+    blocks = np.full((ring.shape[0], -(-ring.shape[1] // SCREEN_CHUNK)), True)
+    ring_origin = (tile.i0 - 1, tile.j0 - 1)
     if prune:
-        kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.radius32, fb.height32, c0, c1,
-                           static)
-        kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
-                            tile.i0 - 1, tile.j0 - 1)
-        kernels["needed"](ring, cutoff, r0, c0, tile.i0 - 1, tile.j0 - 1, s.window, need)
+        # Pivot bounds first (a few operations a cell), then the per-cell bound on the
+        # static cells that the windows of the cells they leave need; each marks what it
+        # rules out PRUNED in the ring, which later steps keep.
+        pa, pb = pivot_features(fa, s.window), pivot_features(fb, s.window)
+        kernels["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable, pb.radii,
+                               *ring_rows, *ring_cols, PIVOT, PIVOT_SLOPE, ring, *ring_origin)
+        coarse = np.zeros_like(need)
+        kept = kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, coarse, blocks)
+        if kept:
+            kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.bound_chunks,
+                               c0 // SCREEN_CHUNK, c1 - c0, coarse, static)
+            kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
+                                *ring_origin, blocks)
+            kept = kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, need,
+                                     blocks)
+        if not kept:  # every cell above the cutoff: the tile cannot matter (see PairJob)
+            return TileResult(n_candidates=candidate_count(job, tile, s.self_exclusion),
+                              skipped=True)
     n_degenerate = kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
                                       fb.chunks, c0 // SCREEN_CHUNK, c1 - c0, need, static,
                                       degenerate)
@@ -51,15 +72,15 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     if n_degenerate:
         bad = np.nonzero(degenerate)
         static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
-    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, tile.i0 - 1,
-                        tile.j0 - 1)
+    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, *ring_origin,
+                        blocks)
     size = 2 * tile.area
     rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
     kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
     n_cand, n_below, n_rec = kernels["screen"](
         ring, tile.i0, tile.i1, tile.j0, tile.j1, job.same, job.take_offset is not None,
         job.take_offset or 0, s.self_exclusion, s.local_minima, s.low, s.high, job.screen_tol,
-        rec_i, rec_j, kind, ties)
+        blocks, rec_i, rec_j, kind, ties)
     res = TileResult(n_candidates=n_cand, n_below=n_below, exact_cells=n_degenerate)
     if not n_rec:  # every cell ruled out or above the band, and none the pair's best
         return res
@@ -101,6 +122,21 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
         res.best_cells, res.best_values = flat[near], v[near]
     res.exact_cells += refiner.n_exact
     return res
+
+
+def candidate_count(job: PairJob, tile: Tile, self_exclusion: int) -> int:
+    """How many cells of the tile are candidates (all of them finite: complete frames), one
+    row at a time (:meth:`PairJob.candidate`, without a cell-sized array)."""
+    i = np.arange(tile.i0, tile.i1)
+    if job.same:  # j - i > self_exclusion
+        return int(np.clip(tile.j1 - np.maximum(tile.j0, i + self_exclusion + 1), 0, None).sum())
+    width = tile.j1 - tile.j0
+    if job.take_offset is None:
+        return width * i.size
+    # Excluded: i - offset - self_exclusion <= j <= i - offset + self_exclusion.
+    lo = np.maximum(tile.j0, i - job.take_offset - self_exclusion)
+    hi = np.minimum(tile.j1, i - job.take_offset + self_exclusion + 1)
+    return int(width * i.size - np.clip(hi - lo, 0, None).sum())
 
 
 class _LazyExact:

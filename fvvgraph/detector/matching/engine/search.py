@@ -1,6 +1,7 @@
 """The engine's entry point: every pair of clips, tiled, both cores, exactly the direct result.
 
-:func:`find_match_points_fast` returns the :class:`~fvvgraph.io.matchfile.MatchSet` that
+:func:`find_match_points_fast` (:mod:`~.dispatch`, which takes the direct path for small work)
+returns the :class:`~fvvgraph.io.matchfile.MatchSet` that
 :func:`fvvgraph.detector.matching.matchpoints.find_match_points` returns for the same arguments —
 the same match points in the same order, the same pair counts and best cells, the same threshold
 (bit for bit, also for a quantile) — without ever holding a pair's full matrix:
@@ -10,11 +11,14 @@ the same match points in the same order, the same pair counts and best cells, th
    (:mod:`~fvvgraph.detector.matching.engine.threshold`);
 3. one pass over independent tiles (:mod:`~.tiles`) on a pool of threads (the compiled kernels
    release the GIL) or on a Dask cluster (:mod:`~.distributed`). Tiles of complete frames are
-   screened in single precision after a per-cell lower bound has ruled out what lies above the
-   threshold interval, and what they report is refined in double (:mod:`~.screen`); exact block
-   bounds skip whole tiles (:mod:`~.bounds`);
+   screened in single precision after pivot and per-cell lower bounds have ruled out what
+   lies above the threshold interval, and what they report is refined in double
+   (:mod:`~.screen`); exact block bounds skip whole tiles (:mod:`~.bounds`);
 4. a pair whose best cell lies above the interval (the pass ruled it out) has its tiles run
-   again for that cell alone, bounded by a probe of its scores (:func:`_settle_best`);
+   again for that cell alone, bounded by a probe of its scores (:func:`_settle_best`); with an
+   absolute threshold, a pair of small pivot grid (a short take against the others) is probed
+   where its poses are closest before the pass, which then finds its best itself
+   (:func:`_guide`);
 5. the threshold from two order statistics, and every decision the kernels' tolerance leaves
    open settled with bit-identical scores (:mod:`~.exact`); see :mod:`~.decide`.
 
@@ -31,11 +35,11 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
 from fvvgraph.clip import Clip
+from fvvgraph.detector.matching.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.matching.engine.decide import Accumulator, build_matchset, resolve_quantile
 from fvvgraph.detector.matching.engine.features import FrameFeatures, frame_features
 from fvvgraph.detector.matching.engine.kernel import numba_available
@@ -52,8 +56,6 @@ from fvvgraph.detector.matching.engine.tiles import (
 from fvvgraph.detector.matching.matchpoints import (
     Threshold,
     clip_pairs,
-    find_match_points,
-    n_frame_pairs,
     take_offset,
 )
 from fvvgraph.detector.presets import Preset, get_preset
@@ -61,20 +63,21 @@ from fvvgraph.errors import InputError
 from fvvgraph.io.matchfile import MatchSet
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["DIRECT_PAIRS", "KERNELS", "EngineResult", "EngineStats", "check_clips",
-           "find_match_points_fast", "run_engine", "warm_up"]
+__all__ = ["KERNELS", "WARM_PARTS", "EngineResult", "EngineStats", "check_clips", "run_engine",
+           "warm_up"]
 
 log = logging.getLogger(__name__)
 
 #: Valid values of ``kernel``.
 KERNELS = ("auto", "numba", "numpy")
-#: Frame pairs up to which ``kernel="auto"`` takes the direct path in a process whose compiled
-#: kernels are not ready yet: it scores ~3.4 M pairs/s, and readying the kernels (importing
-#: numba, loading them from its cache) costs ~1.5 s, in which the engine would do the rest.
-DIRECT_PAIRS = 4_000_000
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
 _PROBES = 256
+# Pairs with at most this many pivot pairs get a guided probe before the pass (_guide): a 10 s
+# take against a stored take of up to 4 min (39 x 900 pivots: the probe costs about a third of
+# the pair's pass, a rerun all of it), not two long takes, where few pairs lack a match and
+# probing all would cost more than rerunning those.
+_GUIDED_PIVOTS = 50_000
 _SAMPLE_CHUNK = 16_384
 _Z = 6.0
 
@@ -178,14 +181,42 @@ def _random_cells(job: PairJob, count: int, self_exclusion: int,
 
 
 def _probe(job: PairJob, s: Settings, gen: np.random.Generator) -> PairJob:
-    """The pair's job with ``skip_above``: the lowest score of a few of its cells."""
+    """The pair's job with ``skip_above``: the lowest score of a few of its cells.
+
+    The cells are drawn at random and, with the compiled kernels, also taken where the pivot
+    grid (:mod:`~.bounds`) says the poses are closest: a probe near the pair's best makes
+    ``skip_above`` tight, so the bounds rule out almost all of the pair when it is run again.
+    """
     area = _candidate_area(job, s.self_exclusion)
     if area == 0 or s.kernel == "numpy":
         return job
     ii, jj = _random_cells(job, min(_PROBES, area), s.self_exclusion, gen)
-    values = filtered_cells(job, ii, jj, s)
+    gi, gj = _guided_cells(job, s)
+    values = filtered_cells(job, np.concatenate([ii, gi]), np.concatenate([jj, gj]), s)
     finite = values[np.isfinite(values)]
     return replace(job, skip_above=float(finite.min()) + job.tol) if finite.size else job
+
+
+def _guided_cells(job: PairJob, s: Settings) -> tuple[np.ndarray, np.ndarray]:
+    """Up to :data:`_PROBES` candidate cells at the pivot pairs whose frames' cylindrical
+    coordinates (:mod:`~.bounds`, the window's centre) are closest in squared distance, from
+    one matrix product: a heuristic choice of cells, whose scores are then computed, so any
+    choice (whatever the BLAS's rounding) gives the same result."""
+    pa, pb = pivot_features(job.fa, s.window), pivot_features(job.fb, s.window)
+    centre = pa.grid.shape[1] // 2
+    ua = pa.grid[:, centre].reshape(-1, pa.grid.shape[3]).T.astype(np.float64)  # (P, 2J)
+    ub = pb.grid[:, centre].reshape(-1, pb.grid.shape[3]).T.astype(np.float64)
+    d = (ua * ua).sum(axis=1)[:, None] + (ub * ub).sum(axis=1)[None, :] - 2.0 * (ua @ ub.T)
+    d[~pa.usable] = np.inf
+    d[:, ~pb.usable] = np.inf
+    ii, jj = np.divmod(np.arange(d.size), d.shape[1])
+    ii, jj = ii * PIVOT, jj * PIVOT
+    ok = (ii < job.fa.n_frames) & (jj < job.fb.n_frames) & np.isfinite(d.ravel())
+    ok &= job.candidate(ii, jj, s.self_exclusion)
+    flat = np.flatnonzero(ok)
+    if flat.size > _PROBES:
+        flat = flat[np.argpartition(d.ravel()[flat], _PROBES)[:_PROBES]]
+    return ii[flat], jj[flat]
 
 
 def _sample(jobs: list[PairJob], areas: np.ndarray, size: int, s: Settings,
@@ -246,13 +277,12 @@ def run_engine(
 ) -> EngineResult:
     """:func:`find_match_points_fast` with its statistics.
 
-    ``runner`` maps the tile function over tiles in order (default: a pool of ``workers``
-    threads); ``features`` reuses per-clip features (one per clip, the preset's alignment);
-    ``pairs`` compares only those ``(a, b)``, ``a <= b`` (the result's ``pairs`` and matches
-    cover just them: the on-set path of
-    :class:`~fvvgraph.detector.matching.engine.library.MatchLibrary`; a quantile is then taken over
-    those pairs only). ``rng`` seeds the threshold sample and the probes, which change the work
-    done, never the result.
+    ``runner`` maps the tile function over tiles in order (default: a pool of ``workers`` threads);
+    ``features`` reuses per-clip features (one per clip, the preset's alignment); ``pairs`` compares
+    only those ``(a, b)``, ``a <= b`` (the result's ``pairs`` and matches cover just them: the
+    on-set path of :class:`~fvvgraph.detector.matching.engine.library.MatchLibrary`; a quantile is
+    then taken over those pairs only). ``rng`` seeds the threshold sample and the probes, which
+    change the work done, never the result.
     """
     clips = check_clips(clips)
     p = get_preset(preset)
@@ -261,7 +291,11 @@ def run_engine(
     kern = _kernel(kernel)
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
-    warmup = warm_up() if kern == "numba" else (0.0, 0)
+    # Only the kernels the run needs: clips of complete frames never take the double path.
+    complete = (all(bool(f.complete.all()) for f in features) if features is not None
+                else not any(np.isnan(c.positions).any() for c in clips))
+    warmup = warm_up(("complete",) if complete else WARM_PARTS) if kern == "numba" \
+        else (0.0, 0)
     if warmup[0] > 0:
         log.info("compiled kernels ready in %.2f s (%s)", warmup[0],
                  f"{warmup[1]} compiled: first run on this machine or version"
@@ -296,6 +330,9 @@ def run_engine(
         size = int(min(2_000_000, max(20_000, areas.sum() // 1000)))
         sample = _sample(jobs, areas, size, base, gen, int(workers))
         low, high = quantile_interval(sample, thr.value, z=z)
+    if thr.kind != "quantile":
+        guide = replace(base, low=low, high=high)
+        jobs = [_guide(job, guide) for job in jobs]
     run = runner or _thread_runner(int(workers))
     passes = 0
     while True:
@@ -337,15 +374,17 @@ def _settle_best(acc: Accumulator, jobs: list[PairJob], s: Settings, run: Runner
                  gen: np.random.Generator) -> int:
     """Rescore, for their best cell only, the pairs whose best the pass may have missed.
 
-    The pass ruled out cells above the band's top ``s.high``, so a pair's best is certain when
-    a tile found a score at most ``s.high``; any other pair's tiles run again with
-    ``skip_above`` from a probe (an upper bound of the pair's best) and only their best cells
-    replace the pass's. Returns the number of pairs rescored.
+    The pass ruled out cells above ``max(s.high, skip_above)``, so a pair's best is certain
+    when a tile found a score at most ``s.high``, or when its ``skip_above`` was an upper
+    bound of its best (a probe's: see :func:`_guide`); any other pair's tiles run again with
+    ``skip_above`` from a probe and only their best cells replace the pass's. Returns the
+    number of pairs rescored.
     """
     again = []
     for k, job in enumerate(jobs):
         found = min((r.best_value for r in acc.best[k]), default=np.inf)
-        if not found + job.tol <= s.high and _candidate_area(job, s.self_exclusion) > 0:
+        if (job.skip_above == -np.inf and not found + job.tol <= s.high
+                and _candidate_area(job, s.self_exclusion) > 0):
             again.append(k)
     if not again:
         return 0
@@ -362,6 +401,25 @@ def _settle_best(acc: Accumulator, jobs: list[PairJob], s: Settings, run: Runner
     return len(again)
 
 
+def _guide(job: PairJob, s: Settings) -> PairJob:
+    """A pair of small pivot grid (an on-set take against the library) with ``skip_above``
+    from a guided probe when that probe found no score at most ``s.high``: the pass then finds
+    the pair's best itself, at a cutoff just above ``s.high``, instead of running the pair's
+    tiles again afterwards. Other pairs, and the ``numpy`` kernel, keep ``skip_above``."""
+    if s.kernel == "numpy" or not np.isfinite(s.high) or not (
+            job.fa.complete.all() and job.fb.complete.all()):
+        return job
+    pivots = ((job.fa.n_frames - 1) // PIVOT + 2) * ((job.fb.n_frames - 1) // PIVOT + 2)
+    if pivots > _GUIDED_PIVOTS or _candidate_area(job, s.self_exclusion) == 0:
+        return job
+    ii, jj = _guided_cells(job, s)
+    values = filtered_cells(job, ii, jj, s)
+    finite = values[np.isfinite(values)]
+    if not finite.size or finite.min() <= s.high:
+        return job
+    return replace(job, skip_above=float(finite.min()) + job.tol)
+
+
 class _TileFn:
     """``process_tile`` bound to the jobs and settings (a picklable callable for Dask)."""
 
@@ -373,20 +431,30 @@ class _TileFn:
 
 
 _WARM = threading.RLock()
-_warmed = _warming = False
+#: The kinds of frames whose kernels this process has readied (see :func:`warm_up`).
+_warmed: set[str] = set()
+_warming = False
+#: What :func:`warm_up` can ready: the kernels of frames with every joint (the screen, the
+#: bounds, probes), and those of frames with missing joints (the double path).
+WARM_PARTS = ("complete", "masked")
 
 
-def warm_up() -> tuple[float, int]:
-    """Make the compiled kernels ready in this process: ``(seconds, kernels compiled)``.
+def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
+    """Make the compiled kernels of ``parts`` ready in this process: ``(seconds, compiled)``.
 
-    Runs the engine once on two tiny clips (complete frames, and frames with missing joints),
-    which loads every kernel a run uses from numba's disk cache, or compiles those it does not
-    hold. ``(0.0, 0)`` once done in this process.
+    Runs the engine on a tiny clip of each kind (:data:`WARM_PARTS`), which loads the kernels
+    such a run uses from numba's disk cache, or compiles those it does not hold; a run of
+    complete clips needs only the first. ``(0.0, 0)`` for parts done before in this process.
     """
-    global _warmed, _warming
+    global _warming
     with _WARM:
-        if _warmed:
+        todo = [part for part in parts if part not in _warmed]
+        if _warming or not todo:
             return 0.0, 0
+        unknown = set(todo) - set(WARM_PARTS)
+        if unknown:
+            raise InputError(f"warm_up: expected parts among {list(WARM_PARTS)}, "
+                             f"got {sorted(unknown)}")
         from fvvgraph.detector.matching.engine import _numba_kernels, _numba_screen
 
         def misses() -> int:
@@ -395,21 +463,25 @@ def warm_up() -> tuple[float, int]:
                        for d in vars(m).values() if hasattr(d, "stats"))
 
         start, before = time.perf_counter(), misses()
-        _warmed = _warming = True  # the runs below must not warm up again
-        gen = np.random.default_rng(0)
-        complete = gen.normal(size=(48, 4, 3))
-        masked = complete.copy()
-        masked[5, 1] = np.nan
-        # A quantile (no bound), an absolute threshold (the lower bounds run), missing joints.
-        for frames, threshold in ((complete, "q0.5"), (complete, "1.0"), (masked, "1.0")):
+        _warming = True  # the runs below must not warm up again
+        try:
+            gen = np.random.default_rng(0)
+            complete = gen.normal(size=(48, 4, 3))
+            masked = complete.copy()
+            masked[5, 1] = np.nan
             layout = SkeletonLayout("warm-up", ("a", "b", "c", "d"), (-1, 0, 1, 2))
-            clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
-            run_engine([clip], "default", threshold=threshold, workers=1)
-            features = frame_features(clip)
-            # Probes and samples score scattered cells (big runs only, so not above).
-            filtered_cells(PairJob.make(0, 0, features, features, "numba"), np.array([0, 3]),
-                           np.array([20, 30]), _SETTINGS)
-        _warming = False
+            for part in todo:
+                frames = complete if part == "complete" else masked
+                clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
+                # An absolute threshold: the bounds, the screen, the guided probe.
+                run_engine([clip], "default", threshold="1.0", workers=1)
+                features = frame_features(clip)
+                # Probes and samples score scattered cells (big runs only, so not above).
+                filtered_cells(PairJob.make(0, 0, features, features, "numba"),
+                               np.array([0, 3]), np.array([20, 30]), _SETTINGS)
+                _warmed.add(part)
+        finally:
+            _warming = False
         return time.perf_counter() - start, misses() - before
 
 
@@ -432,53 +504,3 @@ def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:
             done += shares[k]
         shares[idx[-1]] += total - done
     return shares
-
-
-def find_match_points_fast(
-    clips: Sequence[Clip],
-    preset: str | Preset = "paper",
-    *,
-    window: int | None = None,
-    threshold: str | float | Threshold | None = None,
-    progress: Callable[[int], None] | None = None,
-    workers: int = 2,
-    kernel: str = "auto",
-    scheduler: Any = None,
-) -> MatchSet:
-    """The match points of :func:`~fvvgraph.detector.matching.matchpoints.find_match_points`, fast.
-
-    Parameters
-    ----------
-    clips, preset, window, threshold
-        As for :func:`~fvvgraph.detector.matching.matchpoints.find_match_points`.
-    progress : callable, optional
-        Called with frame pairs covered (``n_frame_pairs(clips)`` in all).
-    workers : int
-        Threads scoring tiles (default 2).
-    kernel : {'auto', 'numba', 'numpy'}
-        ``'auto'``: the compiled kernel if numba is installed, else the engine's numpy path;
-        and below :data:`DIRECT_PAIRS` frame pairs, while this process has not readied the
-        compiled kernels, the direct path
-        (:func:`~fvvgraph.detector.matching.matchpoints.find_match_points`), which is done by then.
-    scheduler : str or distributed.Client, optional
-        A Dask scheduler address (``tcp://host:port``) or client: tiles run on its workers.
-
-    Returns
-    -------
-    MatchSet
-        Equal to the direct path's (see the module docstring for score tolerances).
-    """
-    if scheduler is None and kernel == "auto" and not _warmed and \
-            n_frame_pairs(clips) <= DIRECT_PAIRS:
-        # Small work: the direct path is done before the compiled kernels would be ready (the
-        # same result by construction, see fvvgraph.detector.matching.decision).
-        log.info("%d frame pairs: the direct path", n_frame_pairs(clips))
-        return find_match_points(clips, preset, window=window, threshold=threshold,
-                                 progress=progress)
-    runner = None
-    if scheduler is not None:
-        from fvvgraph.detector.matching.engine.distributed import dask_runner
-
-        runner = dask_runner(scheduler)
-    return run_engine(clips, preset, window=window, threshold=threshold, progress=progress,
-                      workers=workers, kernel=kernel, runner=runner).matchset
