@@ -135,7 +135,7 @@ class FrameFeatures:
 
     def _by_chunks(self, values: np.ndarray) -> np.ndarray:
         """``(J, F)`` values as ``(chunks, J, SCREEN_CHUNK)``, zero padded."""
-        from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK
+        from fvvgraph.detector.matching.engine.screen_layout import SCREEN_CHUNK
 
         width = -(-self.n_frames // SCREEN_CHUNK) * SCREEN_CHUNK
         padded = np.zeros((values.shape[0], width), values.dtype)
