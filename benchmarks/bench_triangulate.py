@@ -29,7 +29,7 @@ from fvvgraph.cameras import Camera
 from fvvgraph.detector.triangulation.robust.solve import triangulate_robust
 from fvvgraph.detector.triangulation.triangulate import triangulate_points
 from fvvgraph.skeleton import BODY_25
-from tests.detector._rigs import observe, performer, ring_rig
+from tests.detector.triangulation._rigs import observe, performer, ring_rig
 
 
 def plain_dlt(points: np.ndarray, cameras: list[Camera]) -> np.ndarray:

@@ -13,7 +13,7 @@ from fvvgraph.clip import load_clip
 from fvvgraph.io.calibration import write_calibration_toml
 from fvvgraph.io.keypoints import MultiViewKeypoints, write_multiview
 from fvvgraph.skeleton import BODY_25
-from tests.detector._rigs import observe, performer, ring_rig
+from tests.detector.triangulation._rigs import observe, performer, ring_rig
 
 FRAMES = 20
 

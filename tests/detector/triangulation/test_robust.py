@@ -19,7 +19,7 @@ from fvvgraph.detector.triangulation.triangulate import triangulate_keypoints, t
 from fvvgraph.errors import InputError
 from fvvgraph.io.keypoints import MultiViewKeypoints
 from fvvgraph.skeleton import BODY_25
-from tests.detector._rigs import look_at_camera, observe, performer, ring_rig
+from tests.detector.triangulation._rigs import look_at_camera, observe, performer, ring_rig
 
 
 @pytest.fixture(scope="module")

@@ -146,7 +146,7 @@ def test_read_clip_file_dispatches(tmp_path: Path, rng: np.random.Generator) -> 
 
 
 def test_read_clip_file_bvh(tmp_path: Path) -> None:
-    from tests.detector.test_bvh import TINY  # the hand-worked file
+    from tests.io.test_bvh import TINY  # the hand-worked file
 
     path = tmp_path / "tiny.bvh"
     path.write_text(TINY)

@@ -14,7 +14,7 @@ from fvvgraph.detector.triangulation.world import (
     world_transform,
 )
 from fvvgraph.errors import InputError
-from tests.detector._rigs import ring_rig
+from tests.detector.triangulation._rigs import ring_rig
 
 AXES = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1], "-x": [-1, 0, 0], "-y": [0, -1, 0],
         "-z": [0, 0, -1]}

@@ -19,7 +19,7 @@ from fvvgraph.detector.triangulation.summary import (
 from fvvgraph.detector.triangulation.triangulate import triangulate_points
 from fvvgraph.detector.triangulation.world import world_transform
 from fvvgraph.skeleton import BODY_25
-from tests.detector._rigs import observe, performer, ring_rig
+from tests.detector.triangulation._rigs import observe, performer, ring_rig
 
 BAD = 7
 

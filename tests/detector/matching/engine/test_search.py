@@ -268,10 +268,10 @@ def test_small_work_imports_neither_the_engine_nor_numba() -> None:
         "import sys\n"
         "import numpy as np\n"
         "from fvvgraph.detector.matching.engine import find_match_points_fast\n"
-        "from tests.detector.engine._clips import walk\n"
+        "from tests.detector.matching.engine._clips import walk\n"
         "find_match_points_fast([walk(np.random.default_rng(0), 80, 'a')], 'default')\n"
         "print(sorted(m for m in ('fvvgraph.detector.matching.engine.search', 'numba')"
         " if m in sys.modules))\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True, cwd=str(Path(__file__).parents[3]))
+                          check=True, cwd=str(Path(__file__).parents[4]))
     assert done.stdout.strip() == "[]"
