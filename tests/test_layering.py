@@ -34,6 +34,9 @@ LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     (("fvvgraph.detector.pose2d",),),
     (("fvvgraph.detector.triangulation",),),
     (("fvvgraph.detector.matching",),),
+    # the engine's data (per-frame features, the screen's layout) below its kernels and passes
+    (("fvvgraph.detector.matching.engine.features",
+      "fvvgraph.detector.matching.engine.screen_layout"),),
     (("fvvgraph.detector.matching.engine", "fvvgraph.detector.engine"),),
     (("fvvgraph.graph",),),
     (("fvvgraph.player",), ("fvvgraph.export",)),
@@ -221,6 +224,10 @@ MUTATIONS = {
     "the camera model imports a file reader": (
         "cameras.py", "from fvvgraph.io.calibration import read_calibration\n",
         "cameras imports fvvgraph.io.calibration, a later layer"),
+    "the engine's data imports its kernels": (
+        "detector/matching/engine/features.py",
+        "def _f():\n    from fvvgraph.detector.matching.engine.screen import screen_kernels\n",
+        "features imports fvvgraph.detector.matching.engine.screen, a later layer"),
     "a lazy table exports a name from a later layer": (
         "io/__init__.py", "_LAZY = {'walk': 'fvvgraph.graph.walk'}\n",
         "fvvgraph.io imports fvvgraph.graph.walk, a later layer"),

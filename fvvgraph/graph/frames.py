@@ -145,19 +145,13 @@ def load_clips(graph: MotionGraph, names: Iterable[str] | None = None) -> dict[s
 
 
 def read_clip(path: str | os.PathLike[str], name: str | None = None) -> Clip:
-    """Read one clip file (``.npz``; ``.bvh``/``.trc`` through the detector's reader), renamed
-    to ``name`` if given."""
-    path = Path(path)
-    if path.suffix.lower() == ".npz":
-        from fvvgraph.clip import load_clip
+    """Read one clip file (``.npz``, ``.bvh`` or ``.trc``: :mod:`fvvgraph.io`), renamed to
+    ``name`` if given."""
+    from fvvgraph.clip import load_clip
+    from fvvgraph.io.mocap import read_clip_file
 
-        clip = load_clip(path)
-    else:
-        try:
-            from fvvgraph.io.mocap import read_clip_file
-        except ImportError as exc:  # the mocap reader is a separate module
-            raise InputError(f"{path}: cannot read {path.suffix} clips in this build") from exc
-        clip = read_clip_file(os.fspath(path))
+    path = Path(path)
+    clip = load_clip(path) if path.suffix.lower() == ".npz" else read_clip_file(os.fspath(path))
     if name is not None and clip.name != name:
         clip = clip.with_(name=name)
     return clip
