@@ -18,6 +18,7 @@ __all__ = [
     "FvvGraphError",
     "GLUnavailableError",
     "GraphError",
+    "InfeasiblePlanError",
     "InputError",
     "NoPathError",
     "input_error",
@@ -42,6 +43,11 @@ class GraphError(FvvGraphError):
 
 class NoPathError(GraphError):
     """No path leads from a node to the requested label or node."""
+
+
+class InfeasiblePlanError(InputError):
+    """No reconstruction plan meets the constraints; the message names the constraint and what
+    would make it feasible (CLI exit status 2, nothing written)."""
 
 
 class GLUnavailableError(FvvGraphError):

@@ -30,6 +30,7 @@ COMMANDS = (
     "walk",
     "play",
     "quality",
+    "plan",
     "budget",
     "export",
     "evaluate",

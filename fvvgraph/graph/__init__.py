@@ -13,7 +13,8 @@ Modules: :mod:`~fvvgraph.graph.model` (``MotionGraph``), :mod:`~fvvgraph.graph.b
 :mod:`~fvvgraph.graph.controller`, :mod:`~fvvgraph.graph.roots`, :mod:`~fvvgraph.graph.quality`,
 :mod:`~fvvgraph.graph.budget`, :mod:`~fvvgraph.graph.io`, :mod:`~fvvgraph.graph.picture`,
 :mod:`~fvvgraph.graph.blend` (the root-aligned blend), :mod:`~fvvgraph.graph.cuts` (transitions
-measured at the cut), :mod:`~fvvgraph.graph.cutpoints` (no node shorter than a minimum).
+measured at the cut), :mod:`~fvvgraph.graph.cutpoints` (no node shorter than a minimum),
+:mod:`~fvvgraph.graph.planning` (the reconstruction plan: ``plan(graph, labels, ...)``).
 Names are imported lazily.
 """
 
@@ -42,6 +43,8 @@ _LAZY = {
     "write_walk": "io",
     "draw_graph": "picture",
     "CutTable": "cuts", "measure_cuts": "cuts", "blend_poses": "blend",
+    "Plan": "planning.solve", "PlanConstraints": "planning.constraints",
+    "plan": "planning.solve", "read_plan": "planning.files", "write_plan": "planning.files",
 }
 
 __all__ = sorted(_LAZY)

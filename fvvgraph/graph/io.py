@@ -24,7 +24,7 @@ from fvvgraph.graph.prune import PruneReport
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
 
 __all__ = ["GRAPH_FORMAT", "WALK_FORMAT", "graph_document", "load_schema", "read_graph",
-           "read_walk", "write_graph", "write_walk"]
+           "read_walk", "validate_document", "write_graph", "write_walk"]
 
 GRAPH_FORMAT = "fvvgraph.graph"
 WALK_FORMAT = "fvvgraph.walk"
@@ -40,16 +40,17 @@ _UNITS = {
 
 @cache
 def load_schema(kind: str) -> dict[str, Any]:
-    """The JSON Schema of ``'graph'`` or ``'walk'`` files."""
-    if kind not in ("graph", "walk"):
-        raise InputError(f"schema kind must be 'graph' or 'walk', got {kind!r}")
+    """The JSON Schema of ``'graph'``, ``'walk'`` or ``'plan'`` files."""
+    if kind not in ("graph", "walk", "plan"):
+        raise InputError(f"schema kind must be 'graph', 'walk' or 'plan', got {kind!r}")
     text = resources.files("fvvgraph.graph").joinpath(f"schema/{kind}.schema.json").read_text(
         encoding="utf-8")
     schema: dict[str, Any] = json.loads(text)
     return schema
 
 
-def _validate(document: Any, kind: str, source: str | os.PathLike[str]) -> None:
+def validate_document(document: Any, kind: str, source: str | os.PathLike[str]) -> None:
+    """Raise :class:`InputError` naming the first field of ``document`` its schema refuses."""
     import jsonschema
 
     validator = jsonschema.Draft202012Validator(load_schema(kind))
@@ -143,7 +144,7 @@ def read_graph(path: str | os.PathLike[str]) -> MotionGraph:
     p = Path(path)
     doc = read_json(p)
     check_format(doc, p, "graph")
-    _validate(doc, "graph", p)
+    validate_document(doc, "graph", p)
     _check_graph(doc, str(p))
     clips = [ClipInfo(c["name"], c["frames"], c["fps"], tuple(c["labels"]),
                       str((p.parent / c["path"]).resolve()) if c["path"] else "", c["joints"],
@@ -192,7 +193,7 @@ def read_walk(path: str | os.PathLike[str], graph: MotionGraph | None = None) ->
     p = Path(path)
     doc = read_json(p)
     check_format(doc, p, "walk")
-    _validate(doc, "walk", p)
+    validate_document(doc, "walk", p)
     nodes = tuple(s["node"] for s in doc["steps"])
     walk = Walk(nodes, doc["kind"], doc["parameters"], doc["frames"])
     if graph is not None:
