@@ -16,7 +16,8 @@
 
 ``library.usda`` prims (all attributes custom, namespace ``fvvgraph:``):
 
-``/Library/Graph/Nodes/node_<k>``
+``/Library/Graph/Nodes/node_<k>`` (typeless prims, like the transitions: data a DCC does not
+turn into scene objects)
     ``id`` (string, the graph's node id), ``clip`` (string), ``start``, ``stop`` (int, clip
     frames, half-open), ``labels`` (string[]), ``clipLayer`` (asset).
 ``/Library/Graph/Transitions/edge_<k>``
@@ -170,10 +171,12 @@ def _graph_prims(stage: Any, graph: MotionGraph, clip_paths: Mapping[str, str],
 
     # A graph of a day's takes has tens of thousands of transitions: author the specs directly in
     # the layer, in one change block, instead of recomposing the stage after every attribute.
+    # Node and transition prims are typeless: data, not scene objects, so a DCC importing the
+    # library (Blender makes an empty of every Scope or Xform) does not turn a graph of tens of
+    # thousands of transitions into as many objects.
     def scope(path: str) -> Any:
         spec = Sdf.CreatePrimInLayer(layer, path)
         spec.specifier = Sdf.SpecifierDef
-        spec.typeName = "Scope"
         return spec
 
     def attr(spec: Any, name: str, kind: Any, value: Any) -> None:
