@@ -286,10 +286,15 @@ def fixpoint(n: int, src: np.ndarray, dst: np.ndarray, length: np.ndarray,
 
 def make_problem(graph: MotionGraph, constraints: PlanConstraints,
                  clips: Any = None) -> PlanProblem:
-    """The candidates of ``graph`` under ``constraints`` (unknown labels raise
-    :class:`InputError` listing the graph's labels)."""
-    for lab in constraints.labels:
-        graph.check_label(lab)
+    """The candidates of ``graph`` under ``constraints`` (a label no node carries raises
+    :class:`~fvvgraph.errors.InfeasiblePlanError` listing the graph's labels)."""
+    from fvvgraph.errors import InfeasiblePlanError
+
+    missing = [lab for lab in constraints.labels if lab not in graph.labels]
+    if missing:
+        raise InfeasiblePlanError(
+            f"label {', '.join(map(repr, missing))}: no node of the graph carries it (the "
+            f"graph's labels are {list(graph.labels)}): capture it, or plan without it")
     max_jump = (constraints.max_jump_mm if constraints.max_jump_mm is not None
                 else default_max_jump(graph.parameters))
     handles = constraints.handles
