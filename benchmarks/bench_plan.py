@@ -1,0 +1,139 @@
+"""Benchmark: the reconstruction plan on the two real takes and on one hour of footage.
+
+    python benchmarks/bench_plan.py [--hour-frames 108000] [--time-limit 300]
+
+1. The two takes segmented into labelled clips, matched (default preset) and built twice: with
+   the default cut check (30 mm) and keeping cuts up to the default preset's 40 mm threshold.
+   Each is planned with labels stand/start/walk/turn/stop, 2 s of each, response 3 s, the
+   graph's own jump limit: the seconds, the peak resident memory, the frames planned, the
+   solver's status and gap. The reference run in the same process is ``graph_quality`` of the
+   same graph (what a user runs on a graph anyway): the plan's time is printed as a multiple of
+   it.
+2. One hour of footage as the engine benchmark builds its library: copies of the takes, turned
+   and moved on the floor (the same motion, more of it), here of the *segmented* clips so the
+   labels survive; matched with the engine, built with the 40 mm cut check, planned with the
+   same constraints within ``--time-limit``: the plan's frames, the MILP's lower bound and
+   gap, seconds and peak memory of the planning step (detection and build are printed apart).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import threading
+import time
+from collections.abc import Callable
+from typing import TypeVar
+
+import numpy as np
+
+from fvvgraph.clip import Clip
+from fvvgraph.detector.engine import find_match_points_fast
+from fvvgraph.detector.mocap import read_clip_file
+from fvvgraph.detector.segment import segment_take
+from fvvgraph.errors import InfeasiblePlanError
+from fvvgraph.graph import build_graph, graph_quality, matchset_table, plan
+from fvvgraph.samples import mocap_takes
+
+T = TypeVar("T")
+LABELS = ("stand", "start", "walk", "turn", "stop")
+
+
+def _rss_now() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _measured(fn: Callable[[], T]) -> tuple[T | Exception, float, float]:
+    """Result (or the exception raised), seconds, peak resident MiB while it ran."""
+    peak = [_rss_now()]
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.wait(0.01):
+            peak[0] = max(peak[0], _rss_now())
+
+    watcher = threading.Thread(target=sample, daemon=True)
+    watcher.start()
+    start = time.perf_counter()
+    try:
+        out: T | Exception = fn()
+    except InfeasiblePlanError as exc:
+        out = exc
+    finally:
+        seconds = time.perf_counter() - start
+        done.set()
+        watcher.join()
+    return out, seconds, max(peak[0], _rss_now())
+
+
+def _turned(clip: Clip, k: int) -> Clip:
+    """Copy ``k`` of a clip turned by a yaw and moved on the floor, as a take of its own."""
+    yaw = 0.7 * k + 0.3
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    pos = clip.positions @ rot.T + [1.5 * k, 0.0, -0.8 * k]
+    take = f"{clip.take or clip.name}_copy{k:02d}"
+    return clip.with_(positions=pos, name=f"{clip.name}_copy{k:02d}", take=take, extras={})
+
+
+def _report(name: str, graph, clips, time_limit: float) -> None:  # type: ignore[no-untyped-def]
+    _, t_ref, _ = _measured(lambda: graph_quality(graph, clips=clips))
+    result, seconds, peak = _measured(lambda: plan(
+        graph, LABELS, min_label=2.0, response=3.0, clips=clips, time_limit=time_limit))
+    print(f"   {name}: {graph.nx.number_of_nodes():,} nodes, {graph.n_transitions:,} "
+          f"transitions, {graph.captured_frames:,} captured frames")
+    if isinstance(result, Exception):
+        print(f"      no plan ({seconds:.1f} s = {seconds / t_ref:.1f}x graph_quality's "
+              f"{t_ref:.1f} s; peak RSS {peak:.0f} MiB): {result}")
+        return
+    s = result.solver
+    print(f"      plan: {result.frames:,} frames ({100 * result.share:.2f}% of captured), "
+          f"{result.budget.cost.saving_factor:.1f}x cheaper; {s.method} {s.status}, lower bound "
+          f"{s.lower_bound_frames:,.0f} frames, gap {100 * s.gap:.2f}%; {s.candidates:,} "
+          f"candidates, {s.rounds} solve(s), {s.cuts} cuts")
+    print(f"      {seconds:.1f} s = {seconds / t_ref:.1f}x graph_quality's {t_ref:.1f} s (the "
+          f"reference, same process); peak RSS {peak:.0f} MiB")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hour-frames", type=int, default=108_000)
+    parser.add_argument("--time-limit", type=float, default=300.0)
+    args = parser.parse_args()
+    print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start")
+    clips = [c for p in mocap_takes()[:2] for c in segment_take(read_clip_file(p))]
+    table = {c.name: c for c in clips}
+    matches = find_match_points_fast(clips, "default")
+    print("1. the two real takes:")
+    for jump in (30.0, 40.0):
+        graph = build_graph(matchset_table(matches), clips=clips, prune="labels",
+                            max_jump_mm=jump)
+        _report(f"cut check {jump:g} mm", graph, table, args.time_limit)
+
+    copies, have, k = [], 0, 0
+    while have < args.hour_frames:
+        for c in clips:
+            if have >= args.hour_frames:
+                break
+            copies.append(_turned(c, k))
+            have += c.n_frames
+        k += 1
+    print(f"\n2. one hour: {have:,} frames in {len(copies):,} clips ({k} copies of the takes, "
+          "turned and moved)")
+    hour, t_detect, peak_d = _measured(lambda: find_match_points_fast(copies, "default"))
+    assert not isinstance(hour, Exception)
+    print(f"   matched in {t_detect:.0f} s (peak RSS {peak_d:.0f} MiB): "
+          f"{hour.n_matches:,} match points")
+    graph, t_build, peak_b = _measured(lambda: build_graph(
+        matchset_table(hour), clips=copies, prune="labels", max_jump_mm=40.0))
+    assert not isinstance(graph, Exception)
+    print(f"   built in {t_build:.0f} s (peak RSS {peak_b:.0f} MiB)")
+    _report("cut check 40 mm", graph, {c.name: c for c in copies}, args.time_limit)
+    print(f"\npeak resident memory of the process: "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
