@@ -9,10 +9,10 @@ from typing import Any
 __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
-The frames the graph (or the given walks, or a plan from `fvvgraph plan`) plays, per take, widened by handles for blending and
-merged; their seconds; and the paper's cost model: reconstruction per minute of content used,
-plus 2D pose estimation over every captured frame on the render farm, against reconstructing
-everything captured.
+The frames the graph (or the given walks, or a plan from `fvvgraph plan`) plays, per take,
+widened by handles for blending and merged; their seconds; and the paper's cost model:
+reconstruction per minute of content used, plus 2D pose estimation over every captured frame
+on the render farm, against reconstructing everything captured.
 """
 
 

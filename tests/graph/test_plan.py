@@ -234,7 +234,7 @@ def test_command_writes_a_plan_other_commands_read(graph_file: Path, tmp_path: P
     assert code == 0
     assert sorted(p.name for p in out.iterdir()) == ["graph.json", "plan.json", "summary.txt",
                                                     "timeline.png"]
-    doc, planned = read_plan(out)
+    doc, _ = read_plan(out)
     assert doc["frames"] == 80 and doc["solver"]["status"] == "optimal"
     assert all(c["holds"] for c in doc["checks"])
     capsys.readouterr()
@@ -296,7 +296,7 @@ def test_plan_json_refuses_a_wrong_field(graph_file: Path, tmp_path: Path) -> No
     doc = json.loads((out / "plan.json").read_text())
     doc["frames"] = -1
     (out / "plan.json").write_text(json.dumps(doc))
-    with pytest.raises(InputError, match="plan.json: 'frames'"):
+    with pytest.raises(InputError, match=r"plan\.json: 'frames'"):
         read_plan(out)
 
 

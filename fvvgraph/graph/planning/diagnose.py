@@ -13,6 +13,7 @@ still exclude one, which the solver reports).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -29,7 +30,13 @@ def _alive(whole: WholeGraph, max_jump: float, hold: int, response: float,
     return mask
 
 
-def _least(values: list[float], ok) -> float | None:  # type: ignore[no-untyped-def]
+def _feasible(whole: WholeGraph, max_jump: float, hold: int, response: float,
+              has: tuple[np.ndarray, ...] | None = None) -> bool:
+    """Whether candidates exist under these limits."""
+    return bool(_alive(whole, max_jump, hold, response, has).any())
+
+
+def _least(values: Sequence[float], ok: Callable[[float], bool]) -> float | None:
     """The smallest of sorted ``values`` with ``ok(value)`` true (monotone), or None."""
     lo, hi = 0, len(values)
     if hi == 0 or not ok(values[-1]):
@@ -71,47 +78,47 @@ def diagnose(problem: PlanProblem) -> str:
     jump = float(c.max_jump_mm or 0.0)
     hold, response = problem.hold, problem.response
     free = math.inf
-    if not _alive(whole, free, 0, free).any():
+    if not _feasible(whole, free, 0, free):
         missing = _labels_joined(whole, free, labels)
         return (f"no strongly connected part of the graph holds every asked label, even with "
                 f"every transition of the graph: {', '.join(map(repr, missing))} cannot be "
                 f"joined to the rest; capture more takes, or plan without them")
-    if not _alive(whole, jump, 0, free).any():
+    if not _feasible(whole, jump, 0, free):
         missing = _labels_joined(whole, jump, labels)
         jumps = sorted({float(x) for x in whole.jump.tolist() if x > jump})
-        best = _least(jumps, lambda j: _alive(whole, j, 0, free).any())
+        best = _least(jumps, lambda j: _feasible(whole, j, 0, free))
         what = " and ".join(map(repr, missing)) or "the asked labels"
         tail = (f": best {best:.1f} mm (--max-jump {math.ceil(best * 10) / 10:g}mm would be "
                 f"feasible)" if best is not None else "")
         return (f"{what} {'is' if len(missing) == 1 else 'are'} reachable only through "
                 f"transitions above {jump:g} mm per joint{tail}")
-    if not _alive(whole, jump, hold, free).any():
+    if not _feasible(whole, jump, hold, free):
         # The most of each label one strongly connected part offers.
         cap = int(whole.length.sum())
-        most = _least(list(range(cap, -1, -1))[::-1],
-                      lambda h: not _alive(whole, jump, int(h) + 1, free).any())
+        most = _least([float(h) for h in range(cap + 1)],
+                      lambda h: not _feasible(whole, jump, int(h) + 1, free))
         worst = [lab for lab, h in zip(labels, whole.has, strict=True)
-                 if not _alive(whole, jump, hold, free, (h,)).any()] or list(labels)
+                 if not _feasible(whole, jump, hold, free, (h,))] or list(labels)
         most_s = (most or 0) / fps
         return (f"label {', '.join(map(repr, worst))}: no strongly connected part of the graph "
                 f"holds {c.min_label_seconds:g} s of it; the most any plan can hold of every "
                 f"label is {most_s:.2f} s (--min-label {math.floor(most_s * 100) / 100:g}s "
                 f"would be feasible)")
-    if not _alive(whole, jump, hold, response).any():
+    if not _feasible(whole, jump, hold, response):
         cap = int(whole.length.sum())
         least = _least([float(r) for r in range(cap + 1)],
-                       lambda r: _alive(whole, jump, hold, r).any())
+                       lambda r: _feasible(whole, jump, hold, r))
         alone = [lab for lab, h in zip(labels, whole.has, strict=True)
-                 if not _alive(whole, jump, hold, response, (h,)).any()]
+                 if not _feasible(whole, jump, hold, response, (h,))]
         which = (f"no plan reaches {' or '.join(map(repr, alone))} within "
                  f"{c.response_seconds:g} s from everywhere" if alone else
                  f"no plan reaches every asked label within {c.response_seconds:g} s from "
                  f"everywhere")
         fastest = (least or 0.0) / fps
         more = ""
-        if np.any(whole.jump > jump) and _alive(whole, free, hold, response).any():
+        if np.any(whole.jump > jump) and _feasible(whole, free, hold, response):
             jumps = sorted({float(x) for x in whole.jump.tolist() if x > jump})
-            best = _least(jumps, lambda j: _alive(whole, j, hold, response).any())
+            best = _least(jumps, lambda j: _feasible(whole, j, hold, response))
             if best is not None:
                 more = f", or --max-jump {math.ceil(best * 10) / 10:g}mm"
         return (f"response: {which}; the fastest response any plan can give to every label "

@@ -49,8 +49,9 @@ def plan_document(plan: Plan, folder: str | os.PathLike[str], *,
                         "max_jump_mm": c.max_jump_mm,
                         "jump_measure": plan.graph.parameters["plan"]["jump_measure"],
                         "budget": c.budget, "rates": asdict(c.rates), "handles": c.handles},
-        "takes": [{k: t[k] for k in ("take", "fps", "captured_frames", "frames", "seconds",
-                                      "ranges")} for t in b["takes"]],  # type: ignore[index]
+        "takes": [{"take": t.take, "fps": t.fps, "captured_frames": t.captured_frames,
+                   "frames": t.frames, "seconds": t.seconds, "ranges": [list(r) for r in t.ranges]}
+                  for t in plan.budget.takes],
         "nodes": list(plan.nodes),
         "captured_frames": plan.budget.captured_frames, "frames": plan.frames,
         "share": plan.share, "cost": b["cost"],

@@ -36,6 +36,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,14 +80,14 @@ class _Rows:
     def add(self, cols: list[int] | np.ndarray, vals: list[float] | np.ndarray, lo: float,
             hi: float) -> None:
         k = len(self.lo)
-        cols = np.asarray(cols, dtype=np.int64)
-        self.r += [k] * len(cols)
-        self.c += cols.tolist()
+        index = np.asarray(cols, dtype=np.int64)
+        self.r += [k] * len(index)
+        self.c += index.tolist()
         self.v += np.asarray(vals, dtype=np.float64).tolist()
         self.lo.append(lo)
         self.hi.append(hi)
 
-    def matrix(self, n_vars: int):  # type: ignore[no-untyped-def]
+    def matrix(self, n_vars: int) -> Any:
         from scipy.optimize import LinearConstraint
         from scipy.sparse import csr_array
 
@@ -182,8 +183,8 @@ def _pointer_rows(problem: PlanProblem, has: np.ndarray, worst: np.ndarray, node
     return nxt
 
 
-def _model(problem: PlanProblem, path_cap: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Rows, int, int,
-                                          float]:
+def _model(problem: PlanProblem, path_cap: int) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, _Rows, int, int, float]:
     """Objective, integrality, upper bounds, rows; where ``z`` starts; how many ``x``; the
     largest tie-break a plan can carry (seconds)."""
     n = problem.n
@@ -191,7 +192,6 @@ def _model(problem: PlanProblem, path_cap: int) -> tuple[np.ndarray, np.ndarray,
     k = len(pieces.frames)
     e = len(problem.src)
     length = problem.length.astype(np.float64)
-    r = float(problem.response)
     x0, y0, z0 = 0, n, n + k
     nxt = z0 + e
     rows = _Rows()
@@ -204,25 +204,27 @@ def _model(problem: PlanProblem, path_cap: int) -> tuple[np.ndarray, np.ndarray,
         rows.add([z0 + ee, x0 + u], [1.0, -1.0], -math.inf, 0.0)
         rows.add([z0 + ee, x0 + v], [1.0, -1.0], -math.inf, 0.0)
     # Every planned node has a way in and a way out (the cheapest connectivity rows).
-    for u in range(n):
-        for ends in (problem.src, problem.dst):
-            edges = np.flatnonzero(ends == u)
+    for ends in (problem.src, problem.dst):
+        order = np.argsort(ends, kind="stable")
+        bounds = np.searchsorted(ends[order], np.arange(n + 1))
+        for u in range(n):
+            edges = order[bounds[u]:bounds[u + 1]]
             rows.add(np.concatenate([z0 + edges, [x0 + u]]),
                      np.concatenate([np.ones(len(edges)), [-1.0]]), 0.0, math.inf)
-    for lab, has in problem.has.items():
+    for has in problem.has.values():
         cols = np.flatnonzero(has)
         rows.add(x0 + cols, length[cols], float(problem.hold), math.inf)
         worst = response_frames(n, problem.src, problem.dst, problem.length, has)
         fast = _response_paths(problem, has, worst, path_cap)
         for u, paths in fast.items():
             # x[u] <= sum q[path], q[path] <= x[v] for v on it: one way planned whole.
-            cols = list(range(nxt, nxt + len(paths)))
+            q_cols = list(range(nxt, nxt + len(paths)))
             nxt += len(paths)
             cost.append(np.zeros(len(paths)))
             integ.append(np.zeros(len(paths)))
             upper.append(np.ones(len(paths)))
-            rows.add([*cols, x0 + u], [1.0] * len(cols) + [-1.0], 0.0, math.inf)
-            for col, path in zip(cols, paths, strict=True):
+            rows.add([*q_cols, x0 + int(u)], [1.0] * len(q_cols) + [-1.0], 0.0, math.inf)
+            for col, path in zip(q_cols, paths, strict=True):
                 for v in path:
                     rows.add([col, x0 + v], [1.0, -1.0], -math.inf, 0.0)
         slow = [u for u in np.flatnonzero(~has).tolist() if u not in fast]
