@@ -3,9 +3,11 @@
 1. Start from a feasible set: a strongly connected part of the candidates, run through the
    candidates' fixpoint (:func:`~fvvgraph.graph.planning.problem.fixpoint`) on its own until it is
    one component that holds every constraint (the cheapest such part).
-2. Drop nodes, largest saving first: without the node, the fixpoint removes whatever can no
-   longer respond or stay connected; the result is kept when it is still one feasible component
-   and cheaper. Passes repeat until none saves anything.
+2. Drop whole takes, then whole clips, then single nodes, largest saving first: without them,
+   the fixpoint removes whatever can no longer respond or stay connected; the result is kept
+   when it is still one feasible component and cheaper. Passes over the nodes repeat until
+   none saves anything. (Takes and clips first: a day of footage repeats itself, and one
+   trial that drops a take saves what hundreds of single-node trials would.)
 
 Every set it keeps is feasible (the fixpoint only keeps nodes meeting every constraint, and one
 component is strongly connected), so the plan is valid; how far from optimal it is, the MILP's
@@ -64,6 +66,20 @@ def shrink_plan(problem: PlanProblem, *, time_limit: float = 60.0,
     if chosen is None:
         return None
     pieces = problem.pieces
+    graph = problem.graph
+    takes = np.array([graph.clips[c].take_name for c in problem.clip.tolist()], dtype=object)
+    for key in (takes, problem.clip):
+        for value in sorted(set(key.tolist()), key=str):
+            if time.perf_counter() - started >= time_limit:
+                break
+            group = (key == value) & chosen
+            if not group.any() or group.sum() == chosen.sum():
+                continue
+            core = feasible_core(problem, chosen & ~group)
+            if core is not None and pieces.seconds_of(core) < pieces.seconds_of(chosen) - 1e-12:
+                chosen = core
+            if progress is not None:
+                progress(1)
     improved = True
     while improved and time.perf_counter() - started < time_limit:
         improved = False
