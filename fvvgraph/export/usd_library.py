@@ -6,7 +6,8 @@
     rig.usda                  /Character: SkelRoot, Skeleton, Anim (joints only), Proxy mesh
                               (+ Display prims, + an empty FVV Mesh when meshes are exported)
     clips/<clip>.usda         one layer per source clip: references ../rig.usda and holds the
-                              clip's animation samples at time codes 0…F-1 (see usd_skel)
+                              clip's animation samples at time codes 0…F-1 (see usd_skel);
+                              ``.usdc`` (binary crate) when large (:data:`LARGE_LAYER_SAMPLES`)
     clips/manifest*.usda      value-clip manifests (which attributes the clips provide)
     transitions/edge_<n>.usda baked cross-fade frames of the transitions the walks take
                               (``blends="all"``: of every transition with blend > 0)
@@ -69,7 +70,12 @@ from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
 
-__all__ = ["BLEND_MODES", "UsdLibrary", "write_usd_library"]
+__all__ = ["BLEND_MODES", "LARGE_LAYER_SAMPLES", "UsdLibrary", "write_usd_library"]
+
+#: Joint samples (frames x joints) above which a clip layer is written as binary ``.usdc``: as
+#: text a sample costs about 90 bytes, so this is a layer of about half a megabyte; crate files
+#: are several times smaller and load without parsing.
+LARGE_LAYER_SAMPLES = 6000
 
 #: Which transitions get baked blend layers (:func:`write_usd_library`'s ``blends``).
 BLEND_MODES = ("walks", "all")
@@ -361,7 +367,9 @@ def write_usd_library(
     rig = make_rig([table[n] for n in used])
     fps = table[used[0]].fps
     safe = engine_names(used)
-    clip_rel = {n: f"clips/{safe[n]}.usda" for n in used}
+    clip_rel = {n: f"clips/{safe[n]}.usd"
+                   + ("c" if table[n].n_frames * table[n].n_joints > LARGE_LAYER_SAMPLES else "a")
+                for n in used}
     taken = {edge for w in walks.values() for edge in zip(w.nodes[:-1], w.nodes[1:], strict=True)}
     edges = [(u, v) for u, v, d in graph.nx.edges(data=True)
              if d["kind"] == TRANSITION and int(d["blend"]) > 0
