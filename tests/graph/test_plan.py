@@ -308,8 +308,6 @@ def test_same_inputs_same_bytes(graph_file: Path, tmp_path: Path) -> None:
         out = tmp_path / f"plan{k}"
         assert main(["plan", str(graph_file), "--labels", "stand", "walk", "--min-label",
                      "0.5s", "--response", "1s", "--no-clips", "--out", str(out)]) == 0
-        doc = json.loads((out / "plan.json").read_text())
-        doc["solver"].pop("seconds")
-        docs.append((doc, (out / "graph.json").read_bytes()))
+        docs.append(b"".join((out / name).read_bytes()
+                             for name in ("plan.json", "graph.json", "summary.txt")))
     assert docs[0] == docs[1]
-    assert np.isfinite(docs[0][0]["cost"]["total"])

@@ -60,7 +60,9 @@ def plan_document(plan: Plan, folder: str | os.PathLike[str], *,
                     "command": plan.quality_command("graph.json")},
         "in_a_row_seconds": {k: None if math.isinf(v) else v
                              for k, v in plan.in_a_row_seconds.items()},
-        "solver": {**asdict(plan.solver), "removed": dict(plan.solver.removed)},
+        # No timings: the same graph and constraints give the same bytes on any machine.
+        "solver": {**{k: v for k, v in asdict(plan.solver).items() if k != "seconds"},
+                   "removed": dict(plan.solver.removed)},
     }
     if library is not None:
         doc["library"] = library
@@ -120,7 +122,8 @@ def write_plan(plan: Plan, out: str | os.PathLike[str], *,
     doc = plan_document(plan, folder, graph_path=graph_path, library=library)
     validate_document(doc, "plan", folder / "plan.json")
     graph_doc = graph_document(plan.graph, folder)
-    summary = plan.format() + "\n" + f"check again: {plan.quality_command('graph.json')}\n"
+    summary = (plan.format(timing=False) + "\n"
+               + f"check again: {plan.quality_command('graph.json')}\n")
     if library is not None and library.get("report"):
         summary += "\non set:\n" + library["report"] + "\n"
     fig = draw_plan_timeline(plan, source=source)

@@ -101,7 +101,8 @@ class Plan:
         return ("fvvgraph quality " + graph_path + f" --jump-limit {jump:g} "
                 + " ".join(f"--require '{r}'" for r in self.requirements))
 
-    def format(self) -> str:
+    def format(self, *, timing: bool = True) -> str:
+        """The plan for people (``timing=False``: without the solver's seconds, for files)."""
         b = self.budget
         s = self.solver
         ranges = sum(len(t.ranges) for t in b.takes)
@@ -122,7 +123,8 @@ class Plan:
                          for k, v in self.in_a_row_seconds.items())
         lines.append(f"longest a walk shows each label in a row: {rows}")
         bound = (f"lower bound {s.lower_bound_frames:,.0f} frames, gap {100 * s.gap:.2f}%")
-        lines.append(f"solver: {s.method}, {s.status}, {bound}; {s.seconds:.1f} s, "
+        took = f"{s.seconds:.1f} s, " if timing else ""
+        lines.append(f"solver: {s.method}, {s.status}, {bound}; {took}"
                      f"{s.rounds} solve(s), {s.cuts} connectivity cuts; {s.candidates} of "
                      f"{s.graph_nodes} nodes could be planned")
         return "\n".join(lines)
