@@ -277,7 +277,10 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
         used = "heuristic"
         chosen = shrink_plan(problem, time_limit=left / 2, progress=progress)
         left = time_limit - (time.perf_counter() - started)
-        bound = solve_milp(problem, time_limit=max(left, 1.0), progress=progress)
+        # Beyond the exact range, pointer rows only: a weaker relaxation, built in seconds.
+        cap = 0 if problem.n > AUTO_MILP_NODES else 200
+        bound = solve_milp(problem, time_limit=max(left, 1.0), path_cap=cap,
+                           progress=progress)
         lower = bound.lower_bound
         stats = (bound.rounds, bound.cuts, bound.variables, bound.rows)
         if bound.chosen is not None and (chosen is None or problem.pieces.seconds_of(
@@ -316,7 +319,8 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
     checks, reqs = _checks(problem, planned, clips, budget_)
     frames = budget_.used_frames
     fps = problem.fps
-    lower_frames = min(float(frames), math.ceil(lower * fps - 1e-6)) if lower > 0 else 0.0
+    lower_frames = min(float(frames), max(_label_bound(problem),
+                                          math.ceil(lower * fps - 1e-6) if lower > 0 else 0.0))
     gap = (frames - lower_frames) / frames if frames else 0.0
     if status == "optimal":
         gap = max(0.0, gap)
@@ -330,6 +334,16 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
         raise RuntimeError(f"the plan failed its own verification ({failed}): a bug in the "
                            "planner, please report it")
     return result_plan
+
+
+def _label_bound(problem: PlanProblem) -> float:
+    """Frames every plan reconstructs at least: the label minimum of each asked label, summed
+    when no node carries two asked labels (else the largest one)."""
+    has = np.array(list(problem.has.values()))
+    if has.size == 0:
+        return 0.0
+    disjoint = bool(np.all(has.sum(axis=0) <= 1))
+    return float(problem.hold * (len(has) if disjoint else 1))
 
 
 def _budget_check(problem: PlanProblem, chosen: np.ndarray) -> str | None:
