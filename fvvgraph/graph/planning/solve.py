@@ -22,7 +22,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from fvvgraph.errors import InfeasiblePlanError, InputError
+from fvvgraph.errors import GraphError, InfeasiblePlanError, InputError
 from fvvgraph.graph.budget import Budget, CostRates, frame_budget
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.planning.constraints import PlanConstraints
@@ -298,6 +298,10 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
             used = "heuristic"
             chosen = shrink_plan(problem, time_limit=max(1.0, time_limit / 4), progress=progress)
             status = "heuristic"
+    if chosen is None and status == "time limit":
+        raise GraphError(f"plan: the exact solver found no plan within {time_limit:g} s "
+                         f"({problem.n} candidate nodes); allow more time (--time-limit) or "
+                         "use --method auto or heuristic")
     if chosen is None and constraints.budget is not None:
         # Perhaps only the budget is in the way: find the cheapest plan without it.
         free = replace(problem, constraints=replace(problem.constraints, budget=None))
