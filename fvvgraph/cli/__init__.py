@@ -38,6 +38,7 @@ COMMANDS = (
     "walk",
     "play",
     "quality",
+    "plan",
     "budget",
     "export",
     "evaluate",

@@ -15,7 +15,8 @@ Modules: :mod:`~fvvgraph.graph.model` (``MotionGraph``), :mod:`~fvvgraph.graph.b
 :mod:`~fvvgraph.graph.blend` (the root-aligned blend and the foot lock),
 :mod:`~fvvgraph.graph.transition` (the frames a cut shows), :mod:`~fvvgraph.graph.cuts`
 (transitions measured at the cut), :mod:`~fvvgraph.graph.cutpoints` (no node shorter than a
-minimum).
+minimum), :mod:`~fvvgraph.graph.planning` (the reconstruction plan: ``plan(graph, labels,
+...)``).
 Names are imported lazily.
 """
 
@@ -46,6 +47,8 @@ _LAZY = {
     "CutTable": "cuts", "measure_cuts": "cuts", "blend_poses": "blend",
     "foot_contacts": "blend", "lock_feet": "blend",
     "edge_transition": "transition", "walk_transition": "transition",
+    "Plan": "planning.solve", "PlanConstraints": "planning.constraints",
+    "plan": "planning.solve", "read_plan": "planning.files", "write_plan": "planning.files",
 }
 
 __all__ = sorted(_LAZY)
