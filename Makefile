@@ -5,8 +5,12 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 OUT    ?= out/demo
 STAMP  := $(VENV)/.installed
+# Blender as a Python module, in a venv of its own (bpy pins its own numpy): the tests open the
+# exported USD in it the way a DCC user does.
+BPY_VENV ?= .bpy-venv
+BPY    := $(BPY_VENV)/bin/python
 
-.PHONY: demo test test-fast test-dispatch samples bench lint venv clean
+.PHONY: demo test test-fast test-dispatch samples bench lint venv bpy clean
 
 venv: $(STAMP)
 
@@ -19,6 +23,13 @@ $(STAMP): pyproject.toml
 	  print('match engine kernels ready in %.1f s (%d compiled)' % warm_up())"
 	touch $(STAMP)
 
+bpy: $(BPY_VENV)/.installed
+
+$(BPY_VENV)/.installed:
+	$(PYTHON) -m venv $(BPY_VENV)
+	$(BPY) -m pip install --quiet bpy==4.2.0
+	touch $@
+
 demo: $(STAMP)
 	$(BIN)/fvvgraph demo --out $(OUT)
 
@@ -28,15 +39,15 @@ samples: $(STAMP)
 
 # Headless tests; the windowed smoke test runs under Xvfb when xvfb-run is present. The samples the
 # selected tests need are fetched first; offline with nothing cached, pytest stops at once saying so.
-test: $(STAMP)
-	$(BIN)/python -m pytest -m "not window"
+test: $(STAMP) bpy
+	FVVGRAPH_BPY_PYTHON=$(abspath $(BPY)) $(BIN)/python -m pytest -m "not window"
 	@if command -v xvfb-run >/dev/null 2>&1; then \
 	  xvfb-run -a -s "-screen 0 1280x720x24" $(BIN)/python -m pytest -m window; \
 	else echo "xvfb-run not found: windowed smoke test skipped"; fi
 
 # For iterating: no sample data, nothing slow, no window; runs offline.
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m "not network and not slow and not window" -q
+	$(BIN)/python -m pytest -m "not network and not slow and not window and not blender" -q
 
 # The same matches.json, graph.json and walk.json under narrowed CPU dispatch (numpy SIMD, numba
 # target, OpenBLAS kernel) and from both detector paths; also part of `make test`.
@@ -51,4 +62,4 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(BPY_VENV) out .pytest_cache .mypy_cache .ruff_cache

@@ -46,7 +46,8 @@ def _rss_now() -> float:
 
 
 def _measured(fn: Callable[[], T]) -> tuple[T | Exception, float, float]:
-    """Result (or the exception raised), seconds, peak resident MiB while it ran."""
+    """Result (or the exception raised), seconds, peak resident MiB while it ran (the process's,
+    so it includes what was resident before; :func:`_report` prints the step's own share)."""
     peak = [_rss_now()]
     done = threading.Event()
 
@@ -80,6 +81,7 @@ def _turned(clip: Clip, k: int) -> Clip:
 
 def _report(name: str, graph, clips, time_limit: float) -> None:  # type: ignore[no-untyped-def]
     _, t_ref, _ = _measured(lambda: graph_quality(graph, clips=clips))
+    before = _rss_now()
     result, seconds, peak = _measured(lambda: plan(
         graph, LABELS, min_label=2.0, response=3.0, clips=clips, time_limit=time_limit))
     print(f"   {name}: {graph.nx.number_of_nodes():,} nodes, {graph.n_transitions:,} "
@@ -94,7 +96,8 @@ def _report(name: str, graph, clips, time_limit: float) -> None:  # type: ignore
           f"{s.lower_bound_frames:,.0f} frames, gap {100 * s.gap:.2f}%; {s.candidates:,} "
           f"candidates, {s.rounds} solve(s), {s.cuts} cuts")
     print(f"      {seconds:.1f} s = {seconds / t_ref:.1f}x graph_quality's {t_ref:.1f} s (the "
-          f"reference, same process); peak RSS {peak:.0f} MiB")
+          f"reference, same process); peak RSS {peak:.0f} MiB, of which the plan's own "
+          f"{peak - before:.0f} MiB above the {before:.0f} MiB resident before it")
 
 
 def main() -> None:

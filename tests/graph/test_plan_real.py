@@ -14,8 +14,10 @@ import pytest
 pytestmark = [pytest.mark.network, pytest.mark.slow]
 
 LABELS = ["stand", "start", "walk", "turn", "stop"]
-#: Blender's Python module (bpy 4.2) lives in a venv of its own; FVVGRAPH_BPY_PYTHON names it.
-BPY_PYTHON = Path(os.environ.get("FVVGRAPH_BPY_PYTHON", "/work/bpy-venv/bin/python"))
+#: Blender's Python module (bpy 4.2) lives in a venv of its own (``make bpy`` makes
+#: ``.bpy-venv``); FVVGRAPH_BPY_PYTHON names it (``make test`` sets it).
+BPY_PYTHON = Path(os.environ.get("FVVGRAPH_BPY_PYTHON",
+                                 Path(__file__).resolve().parents[2] / ".bpy-venv/bin/python"))
 
 
 def _fvvgraph(*args: str | Path, code: int = 0) -> subprocess.CompletedProcess[str]:
@@ -113,6 +115,7 @@ print("RESULT" + json.dumps({"objects": len(bpy.data.objects), "armatures": len(
 """
 
 
+@pytest.mark.blender
 def test_planned_usd_library_opens_in_blender_with_the_clips_joints(
         planned_usd: Path, planned: Path, tmp_path: Path) -> None:
     import numpy as np
@@ -121,9 +124,9 @@ def test_planned_usd_library_opens_in_blender_with_the_clips_joints(
     from fvvgraph.graph.frames import read_clip
     from fvvgraph.graph.io import read_graph
 
-    if not BPY_PYTHON.exists():
-        pytest.skip(f"no Blender Python at {BPY_PYTHON} (python3 -m venv; pip install "
-                    "bpy==4.2.0; or set FVVGRAPH_BPY_PYTHON)")
+    if not BPY_PYTHON.exists():  # a failure with the way out, never a silent skip
+        pytest.fail(f"no Blender Python at {BPY_PYTHON}: run `make bpy` (or set "
+                    "FVVGRAPH_BPY_PYTHON), or deselect with -m 'not blender'")
     script = tmp_path / "count.py"
     script.write_text(_BLENDER_SCRIPT)
     frame = 5
