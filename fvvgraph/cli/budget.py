@@ -17,9 +17,8 @@ on the render farm, against reconstructing everything captured.
 
 
 def register(subparsers: Any) -> None:
-    from fvvgraph.graph.budget import CostRates
+    from fvvgraph.cli._rates import add_rate_arguments
 
-    d = CostRates()
     parser = subparsers.add_parser(
         "budget", help="frames to reconstruct and what they cost",
         description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -30,18 +29,7 @@ def register(subparsers: Any) -> None:
                         help="budget only what these walks play (repeatable)")
     parser.add_argument("--handles", type=int, metavar="FRAMES",
                         help="frames added each side of each range (default: longest blend)")
-    parser.add_argument("--per-minute", type=float, default=d.per_minute_reconstruction,
-                        help="reconstruction price per minute of content (default: %(default)s)")
-    parser.add_argument("--farm-per-minute", type=float, default=d.render_farm_per_minute,
-                        help="render farm price per minute (default: %(default)s)")
-    parser.add_argument("--pose-fps", type=float, default=d.pose_fps_per_gpu,
-                        help="2D pose estimation frames per second per node "
-                             "(default: %(default)s)")
-    parser.add_argument("--render-nodes", type=int, default=d.render_nodes,
-                        help="render farm nodes (default: %(default)s)")
-    parser.add_argument("--cameras", type=int, default=d.cameras,
-                        help="camera streams (default: %(default)s)")
-    parser.add_argument("--currency", default=d.currency, help="(default: %(default)s)")
+    add_rate_arguments(parser)
     parser.add_argument("--json", type=Path, metavar="PATH",
                         help="also write the budget as JSON (format fvvgraph.budget v1)")
     parser.set_defaults(run=run)
@@ -49,11 +37,11 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from fvvgraph._io import write_json
+    from fvvgraph.cli._rates import rates_from
     from fvvgraph.graph.budget import CostRates, frame_budget
     from fvvgraph.graph.io import read_graph, read_walk
 
-    rates = CostRates(args.per_minute, args.farm_per_minute, args.pose_fps, args.render_nodes,
-                      args.cameras, args.currency)
+    rates = rates_from(args)
     handles = args.handles
     if _is_plan(args.graph):
         from fvvgraph.graph.planning import read_plan
@@ -61,8 +49,7 @@ def run(args: argparse.Namespace) -> int:
         doc, graph = read_plan(args.graph)
         if handles is None:
             handles = doc["constraints"]["handles"]
-        if not _rates_given(args):
-            rates = CostRates(**doc["constraints"]["rates"])
+        rates = rates_from(args, CostRates(**doc["constraints"]["rates"]))
     else:
         graph = read_graph(args.graph)
     walks = [read_walk(p, graph) for p in args.walk] if args.walk else None
@@ -82,13 +69,3 @@ def _is_plan(path: Path) -> bool:
         return True
     doc = read_json(path)
     return isinstance(doc, dict) and doc.get("format") == "fvvgraph.plan"
-
-
-def _rates_given(args: argparse.Namespace) -> bool:
-    from fvvgraph.graph.budget import CostRates
-
-    d = CostRates()
-    return (args.per_minute, args.farm_per_minute, args.pose_fps, args.render_nodes,
-            args.cameras, args.currency) != (d.per_minute_reconstruction,
-                                             d.render_farm_per_minute, d.pose_fps_per_gpu,
-                                             d.render_nodes, d.cameras, d.currency)

@@ -28,9 +28,8 @@ take added (labels newly covered, frames the plan now takes from it, money saved
 
 
 def register(subparsers: Any) -> None:
-    from fvvgraph.graph.budget import CostRates
+    from fvvgraph.cli._rates import add_rate_arguments
 
-    d = CostRates()
     parser = subparsers.add_parser(
         "plan", help="the cheapest frames to reconstruct that keep the character whole",
         description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -55,18 +54,7 @@ def register(subparsers: Any) -> None:
                         help="for the whole search (default: %(default)s)")
     parser.add_argument("--no-clips", action="store_true",
                         help="judge transitions by the detector's score, not at the cut")
-    parser.add_argument("--per-minute", type=float, default=d.per_minute_reconstruction,
-                        help="reconstruction price per minute (default: %(default)s)")
-    parser.add_argument("--farm-per-minute", type=float, default=d.render_farm_per_minute,
-                        help="render farm price per minute (default: %(default)s)")
-    parser.add_argument("--pose-fps", type=float, default=d.pose_fps_per_gpu,
-                        help="pose estimation frames per second per node (default: "
-                             "%(default)s)")
-    parser.add_argument("--render-nodes", type=int, default=d.render_nodes,
-                        help="render farm nodes (default: %(default)s)")
-    parser.add_argument("--cameras", type=int, default=d.cameras,
-                        help="camera streams (default: %(default)s)")
-    parser.add_argument("--currency", default=d.currency, help="(default: %(default)s)")
+    add_rate_arguments(parser)
     parser.add_argument("--library", type=Path, metavar="DIR",
                         help="on set: keep the plan's history here and report what the newest "
                              "take changed")
@@ -79,8 +67,8 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from fvvgraph.cli._progress import progress_callback
+    from fvvgraph.cli._rates import rates_from
     from fvvgraph.errors import InfeasiblePlanError
-    from fvvgraph.graph.budget import CostRates
     from fvvgraph.graph.frames import load_clips
     from fvvgraph.graph.io import read_graph
     from fvvgraph.graph.planning import (
@@ -96,8 +84,7 @@ def run(args: argparse.Namespace) -> int:
     response = parse_seconds(args.response, "--response")
     max_jump = None if args.max_jump is None else parse_millimetres(args.max_jump, "--max-jump")
     budget = None if args.budget is None else parse_money(args.budget, "--budget")
-    rates = CostRates(args.per_minute, args.farm_per_minute, args.pose_fps, args.render_nodes,
-                      args.cameras, args.currency)
+    rates = rates_from(args)
     graph = read_graph(args.graph)
     clips = None if args.no_clips else load_clips(graph)
     try:
