@@ -26,7 +26,8 @@ def add_rate_arguments(parser: argparse.ArgumentParser) -> None:
 
     d = CostRates()
     for option, name, kind, what in _OPTIONS:
-        parser.add_argument(option, type=kind, default=None, dest=name,
+        metavar = {float: "X", int: "N", str: "SYMBOL"}[kind]
+        parser.add_argument(option, type=kind, default=None, dest=name, metavar=metavar,
                             help=f"{what} (default: {getattr(d, name)})")
 
 
