@@ -37,6 +37,7 @@ Parameters are written to a versioned JSON file with their provenance
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -141,6 +142,12 @@ class ErrorSample:
     view: np.ndarray
     ray_offset: np.ndarray
     layout: SkeletonLayout
+
+    def camera_offsets(self) -> np.ndarray:
+        """``(C, 2)`` each camera's median error over its joints and frames (swaps left out):
+        common to every joint, it is the calibration's error, not the detector's."""
+        clean = np.where(self.swapped[..., None], np.nan, self.relative)
+        return np.asarray(np.nanmedian(clean.reshape(clean.shape[0], -1, 2), axis=1))
 
 
 def measure_errors(points: np.ndarray, confidence: np.ndarray, cameras: list[Camera],
@@ -353,9 +360,7 @@ def fit_error_model(sample: ErrorSample, provenance: dict[str, Any] | None = Non
     """Fit an :class:`ErrorModel` to measured errors (module docstring)."""
     rel, layout = sample.relative, sample.layout
     C, F, J = rel.shape[:3]
-    # A camera's error common to every joint and frame is its calibration's, not the detector's
-    camera_offsets = np.nanmedian(
-        np.where(sample.swapped[..., None], np.nan, rel).reshape(C, -1, 2), axis=1)
+    camera_offsets = sample.camera_offsets()
     rel = rel - camera_offsets[:, None, None, :]
     view = np.broadcast_to(sample.view[..., None], (C, F, J))
     pairs = left_right_pairs(layout)
@@ -493,9 +498,8 @@ def _joint_view_stats(sample: ErrorSample) -> dict[tuple[str, str], tuple[np.nda
     """Median ``(2,)`` of the relative errors per joint and view, and the median distance from
     it (at least 30 observations), each camera's common offset removed (as
     :func:`fit_error_model` does)."""
-    C = sample.relative.shape[0]
     clean = np.where(sample.swapped[..., None], np.nan, sample.relative)
-    clean = clean - np.nanmedian(clean.reshape(C, -1, 2), axis=1)[:, None, None, :]
+    clean = clean - sample.camera_offsets()[:, None, None, :]
     view = sample.view
     out = {}
     for j, name in enumerate(sample.layout.joints):
@@ -559,9 +563,7 @@ def compare_with_capture(model: ErrorModel, path: str | os.PathLike[str], *,
     edges = np.linspace(0.0, 0.1, 41)
 
     def sizes(sample: ErrorSample, view: int) -> np.ndarray:
-        C = sample.relative.shape[0]
-        clean = np.where(sample.swapped[..., None], np.nan, sample.relative)
-        offsets = np.nanmedian(clean.reshape(C, -1, 2), axis=1)
+        offsets = sample.camera_offsets()
         mag = np.linalg.norm(sample.relative - offsets[:, None, None], axis=-1)[:, :, joints]
         sel = np.broadcast_to(sample.view[..., None], mag.shape) == view
         return mag[sel & np.isfinite(mag)]
@@ -615,6 +617,8 @@ def read_error_model(path: str | os.PathLike[str]) -> ErrorModel:
                       provenance=dict(doc.get("provenance", {})), **rhos)
 
 
+@functools.cache
 def bundled_error_model() -> ErrorModel:
-    """The model fitted on the Pose2Sim balancing trial (shipped with fvvgraph)."""
+    """The model fitted on the Pose2Sim balancing trial (shipped with fvvgraph; read once a
+    process, as every simulated clip and seed draws from it)."""
     return read_error_model(BUNDLED_ERROR_MODEL)

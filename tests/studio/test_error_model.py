@@ -59,8 +59,7 @@ def test_simulated_errors_reproduce_the_real_ones(pose2sim_demo: Path) -> None:
     joints = [BODY_25B.joints.index(name) for name in model.spread]
 
     def sizes(sample, view):  # type: ignore[no-untyped-def]
-        C = sample.relative.shape[0]
-        offsets = np.nanmedian(sample.relative.reshape(C, -1, 2), axis=1)
+        offsets = sample.camera_offsets()
         mag = np.linalg.norm(sample.relative - offsets[:, None, None], axis=-1)[:, :, joints]
         sel = np.broadcast_to(sample.view[..., None], mag.shape) == view
         x = mag[sel & np.isfinite(mag)]
