@@ -17,9 +17,11 @@ def register(subparsers: Any) -> None:
         BOOTSTRAPS,
         BUNDLED_MODELS,
         DEFAULT_INPUT_SIZE,
+        DEFAULT_LANES,
         DEFAULT_MAX_BATCH,
         DEFAULT_MODEL,
         DEFAULT_PRECISION,
+        DEFAULT_THREADS,
     )
 
     p = subparsers.add_parser(
@@ -63,8 +65,17 @@ def register(subparsers: Any) -> None:
                         "same path on the workers")
     p.add_argument("--calibration", type=Path, default=None, metavar="FILE",
                    help="calibration copied unchanged into the capture (ready to triangulate)")
-    p.add_argument("--threads", type=int, default=2,
-                   help="intra-op CPU threads of onnxruntime (default 2; 0: onnxruntime chooses)")
+    p.add_argument("--threads", type=int, default=DEFAULT_THREADS,
+                   help=f"intra-op CPU threads of each onnxruntime call (default "
+                        f"{DEFAULT_THREADS}; 0: onnxruntime chooses)")
+    p.add_argument("--lanes", type=int, default=DEFAULT_LANES, metavar="N",
+                   help=f"camera groups estimated at once in one process, sharing the model "
+                        f"(default {DEFAULT_LANES}: with one thread each, one per core of a "
+                        "2-core machine); the keypoints do not depend on it")
+    p.add_argument("--ieee-denormals", action="store_true",
+                   help="run the model with IEEE denormal floats instead of flushing them to "
+                        "zero (about a quarter slower on x86-64; on the sample trial the "
+                        "keypoints are the same bits)")
     p.add_argument("--provider", action="append", default=None, metavar="NAME",
                    help="onnxruntime execution provider (repeatable, e.g. cuda); "
                         "default: the best available")
@@ -105,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
         model=args.model or PoseSettings().model, adapter=args.adapter, bootstrap=args.bootstrap,
         precision=args.precision, threads=args.threads or None,
         providers=tuple(args.provider) if args.provider else None, max_batch=args.max_batch,
-        **fields,  # type: ignore[arg-type]
+        lanes=args.lanes,
+        flush_denormals=not args.ieee_denormals, **fields,  # type: ignore[arg-type]
     )
     sources = discover_sources(args.inputs)
     frames = [s.n_frames for s in sources]

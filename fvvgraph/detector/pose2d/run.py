@@ -11,8 +11,11 @@ capture folder is :func:`fvvgraph.detector.pose2d.capture.estimate_capture`.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import queue
+import threading
 from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -34,9 +37,11 @@ __all__ = [
     "BOOTSTRAPS",
     "BUNDLED_MODELS",
     "DEFAULT_INPUT_SIZE",
+    "DEFAULT_LANES",
     "DEFAULT_MAX_BATCH",
     "DEFAULT_MODEL",
     "DEFAULT_PRECISION",
+    "DEFAULT_THREADS",
     "CameraKeypoints",
     "PoseEstimator",
     "PoseSettings",
@@ -67,6 +72,10 @@ DEFAULT_PRECISION = "float32"
 DEFAULT_INPUT_SIZE: tuple[int, int] = (240, 320)
 #: Most crops per model call (memory grows with the batch; speed stops growing well before).
 DEFAULT_MAX_BATCH = 8
+#: Camera groups estimated at once (see :class:`PoseSettings`), and the intra-op threads of
+#: each model call by default: together one thread per core of a 2-core machine.
+DEFAULT_LANES = 2
+DEFAULT_THREADS = 1
 
 
 def bundled_model(name: str = DEFAULT_MODEL) -> Path:
@@ -143,6 +152,18 @@ class PoseSettings:
         onnxruntime execution providers; ``None``: the best available.
     max_batch : int
         Most crops per model call.
+    lanes : int
+        Camera groups estimated at once, each in a thread of its own, all sharing the one model
+        session (onnxruntime runs concurrent calls safely). Two lanes of single-threaded model
+        calls keep both cores of a 2-core machine busier than one lane of two-threaded calls:
+        the model's layers are too small to split well across threads, and one lane's cropping
+        and decoding overlaps the other's model call (``benchmarks/bench_pose2d.py`` measures
+        both).
+    flush_denormals : bool
+        Run model calls with denormal floats flushed to zero (x86-64; see
+        :mod:`~fvvgraph.detector.pose2d.denormals`): about a quarter faster on real images. On
+        the trial's frames the keypoints are the same bits as with IEEE arithmetic; as nothing
+        guarantees that for every model and image, it counts as a setting that decides them.
     """
 
     model: str = DEFAULT_MODEL
@@ -150,10 +171,12 @@ class PoseSettings:
     bootstrap: str = "auto"
     precision: str = DEFAULT_PRECISION
     input_size: tuple[int, int] | None = DEFAULT_INPUT_SIZE
-    threads: int | None = 2
+    threads: int | None = DEFAULT_THREADS
     providers: tuple[str, ...] | None = field(default=None)
 
     max_batch: int = DEFAULT_MAX_BATCH
+    lanes: int = DEFAULT_LANES
+    flush_denormals: bool = True
 
     def __post_init__(self) -> None:
         if self.bootstrap not in BOOTSTRAPS:
@@ -164,6 +187,8 @@ class PoseSettings:
                              f"{list(PRECISIONS)}")
         if self.max_batch < 1:
             raise InputError(f"max_batch must be at least 1, got {self.max_batch}")
+        if self.lanes < 1:
+            raise InputError(f"lanes must be at least 1, got {self.lanes}")
         if self.input_size is not None:
             size = tuple(int(v) for v in self.input_size)
             if len(size) != 2 or size[0] % 8 or size[1] % 8 or min(size) < 32:
@@ -174,9 +199,10 @@ class PoseSettings:
             object.__setattr__(self, "providers", tuple(self.providers))
 
     def results_key(self) -> dict[str, Any]:
-        """The settings that change the keypoints (threads, providers and batch do not on CPU)."""
+        """The settings that change the keypoints (threads, providers, batch and lanes do not on
+        CPU)."""
         key = asdict(self)
-        for speed_only in ("threads", "providers", "max_batch"):
+        for speed_only in ("threads", "providers", "max_batch", "lanes"):
             key.pop(speed_only)
         key["input_size"] = list(self.input_size) if self.input_size else None
         return key
@@ -194,9 +220,11 @@ def _open_model(path: Path, adapter: str, precision: str, settings: PoseSettings
         # A model whose rewritten axes do not reproduce it bit for bit is run as exported,
         # one sample per call.
         log.warning("%s: running with its fixed batch of 1", path.name)
-        session = open_session(path, providers=settings.providers, threads=settings.threads)
+        session = open_session(path, providers=settings.providers, threads=settings.threads,
+                               flush_denormals=settings.flush_denormals)
         return make_adapter(session, adapter), None, path
-    session = open_session(derived.path, providers=settings.providers, threads=settings.threads)
+    session = open_session(derived.path, providers=settings.providers, threads=settings.threads,
+                           flush_denormals=settings.flush_denormals)
     size = (input_size or derived.native_size) if derived.size_free else None
     tracked = make_adapter(session, adapter, input_size=size)
     whole = None
@@ -212,7 +240,8 @@ class PoseEstimator:
     ----------
     settings : PoseSettings, optional
         What to run (default :class:`PoseSettings()`); the keywords below override its fields.
-    model, adapter, bootstrap, precision, input_size, providers, threads, max_batch
+    model, adapter, bootstrap, precision, input_size, providers, threads, max_batch, lanes, \
+    flush_denormals
         See :class:`PoseSettings`.
     batched : bool, optional
         Run the crops of a frame in one call (needs a dynamic batch axis) or one by one;
@@ -390,21 +419,106 @@ def iter_keypoints(
     estimator: PoseEstimator,
     *,
     group: int | None = None,
+    lanes: int | None = None,
     max_frames: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> Iterator[CameraKeypoints]:
-    """Each camera's keypoints as soon as it is done, ``group`` cameras at a time.
+    """Each camera's keypoints as soon as it is done, ``group`` cameras at a time in each of
+    ``lanes`` threads.
 
-    A camera's result does not depend on which cameras share its group (each has its own track;
-    the model gives every sample of a batch what it gives it alone), so groups only trade memory
-    and how soon the first camera is done against batch size. Default group: the estimator's
-    ``max_batch``.
+    A camera's result does not depend on which cameras share its group, nor on the lanes (each
+    camera has its own track; the model gives every sample of a batch what it gives it alone, on
+    any thread), so groups and lanes only trade memory and how soon the first camera is done
+    against speed. Default lanes: the estimator's ``lanes``; default group: the estimator's
+    ``max_batch``, or fewer so that every lane has cameras.
     """
-    size = group or estimator.settings.max_batch
+    n_lanes = lanes or estimator.settings.lanes
+    if n_lanes < 1:
+        raise InputError(f"lanes must be at least 1, got {n_lanes}")
+    size = group or min(estimator.settings.max_batch, -(-len(cameras) // n_lanes) or 1)
     if size < 1:
         raise InputError(f"group must be at least 1, got {size}")
-    for k in range(0, len(cameras), size):
-        yield from _estimate_group(estimator, cameras[k:k + size], max_frames, progress)
+    groups = [cameras[k:k + size] for k in range(0, len(cameras), size)]
+    if n_lanes == 1 or len(groups) == 1:
+        for cams in groups:
+            yield from _estimate_group(estimator, cams, max_frames, progress)
+        return
+    yield from _run_lanes(estimator, groups, min(n_lanes, len(groups)), max_frames, progress)
+
+
+def _run_lanes(estimator: PoseEstimator, groups: list[Sequence[FrameSource]], n_lanes: int,
+               max_frames: int | None, progress: Callable[[int], None] | None
+               ) -> Iterator[CameraKeypoints]:
+    """Groups estimated by ``n_lanes`` threads; each camera yielded (on the caller's thread) as
+    it is done. The first error stops the other lanes before their next frame and is raised."""
+    done: queue.Queue[tuple[str, Any]] = queue.Queue(maxsize=2 * n_lanes)
+    todo: queue.Queue[Sequence[FrameSource]] = queue.Queue()
+    for cams in groups:
+        todo.put(cams)
+    stop = threading.Event()
+    lock = threading.Lock()
+
+    def counted(n: int) -> None:
+        if stop.is_set():
+            raise _Stopped
+        if progress is not None:
+            with lock:
+                progress(n)
+
+    def lane() -> None:
+        try:
+            while not stop.is_set():
+                try:
+                    cams = todo.get_nowait()
+                except queue.Empty:
+                    return
+                for cam in _estimate_group(estimator, cams, max_frames, counted):
+                    _put(done, ("camera", cam), stop)
+        except _Stopped:
+            pass
+        except BaseException as exc:  # handed to the caller, who raises it
+            stop.set()
+            _put(done, ("error", exc), None)
+        finally:
+            _put(done, ("lane done", None), None)
+
+    threads = [threading.Thread(target=lane, name=f"pose2d-lane-{k}", daemon=True)
+               for k in range(n_lanes)]
+    for t in threads:
+        t.start()
+    running = n_lanes
+    try:
+        while running:
+            kind, value = done.get()
+            if kind == "camera":
+                yield value
+            elif kind == "error":
+                raise value
+            else:
+                running -= 1
+    finally:
+        stop.set()
+        while any(t.is_alive() for t in threads):  # let lanes blocked on a full queue finish
+            with contextlib.suppress(queue.Empty):
+                done.get(timeout=0.05)
+        for t in threads:
+            t.join()
+
+
+class _Stopped(Exception):
+    """Raised inside a lane when another lane failed or the caller stopped reading."""
+
+
+def _put(q: queue.Queue[tuple[str, Any]], item: tuple[str, Any],
+         stop: threading.Event | None) -> None:
+    """Put without blocking forever: a lane gives up once ``stop`` is set."""
+    while True:
+        try:
+            q.put(item, timeout=0.05)
+            return
+        except queue.Full:
+            if stop is not None and stop.is_set():
+                raise _Stopped from None
 
 
 def estimate_keypoints(

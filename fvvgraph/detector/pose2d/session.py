@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from fvvgraph.detector.pose2d.denormals import denormals_flushed, flush_supported
 from fvvgraph.errors import InputError, input_error
 
 __all__ = [
@@ -112,9 +114,12 @@ class ModelSession:
     call when the model's batch axis is dynamic, else one sample at a time.
     """
 
-    def __init__(self, session: Any, path: Path) -> None:
+    def __init__(self, session: Any, path: Path, *, flush_denormals: bool = False) -> None:
         self.session = session
         self.path = path
+        #: Whether calls run with denormal floats flushed to zero (see
+        #: :mod:`~fvvgraph.detector.pose2d.denormals`).
+        self.flush_denormals = flush_denormals
         #: Called with every batch before it is run (calibration records model inputs this way).
         self.observers: list[Callable[[np.ndarray], None]] = []
         self.inputs = tuple(
@@ -158,9 +163,11 @@ class ModelSession:
         if batched is None:
             batched = self.batch_dynamic or len(x) == 1
         if batched:
-            values = self.session.run(None, {name: x})
+            with denormals_flushed(self.flush_denormals):
+                values = self.session.run(None, {name: x})
             return {t.name: np.asarray(v) for t, v in zip(self.outputs, values, strict=True)}
-        parts = [self.session.run(None, {name: x[i: i + 1]}) for i in range(len(x))]
+        with denormals_flushed(self.flush_denormals):
+            parts = [self.session.run(None, {name: x[i: i + 1]}) for i in range(len(x))]
         return {
             t.name: np.concatenate([np.asarray(p[k]) for p in parts])
             for k, t in enumerate(self.outputs)
@@ -172,6 +179,7 @@ def open_session(
     *,
     providers: Sequence[str] | None = None,
     threads: int | None = 2,
+    flush_denormals: bool = True,
 ) -> ModelSession:
     """Open an ONNX model with the best available execution provider.
 
@@ -185,8 +193,9 @@ def open_session(
     - the CPU memory arena on, its memory pattern planned per input shape: after the first call
       at a size, a run allocates nothing.
 
-    Denormals are left as IEEE has them: flushing them to zero sets the calling thread's
-    floating-point state, which would change the caller's own numpy results.
+    - denormal floats flushed to zero inside each call, on the calling thread and the pool
+      threads alike, and nowhere else (:mod:`~fvvgraph.detector.pose2d.denormals`): about a
+      quarter of the time of a call on real images is otherwise spent on them.
 
     Parameters
     ----------
@@ -197,6 +206,8 @@ def open_session(
     threads : int or None
         Intra-op threads of the CPU provider (2 suits a 2-core machine; more cores, more threads);
         ``None`` lets onnxruntime choose (one per physical core).
+    flush_denormals : bool
+        Flush denormal floats to zero during calls (default); False runs with IEEE denormals.
 
     Raises
     ------
@@ -220,14 +231,34 @@ def open_session(
     options.enable_mem_pattern = True
     options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     options.log_severity_level = 3  # onnxruntime's own warnings go to stderr otherwise
+    flush = flush_denormals and flush_supported()
+    if flush:  # the intra-op pool threads flush too
+        options.add_session_config_entry("session.set_denormal_as_zero", "1")
     chosen = choose_providers(providers)
-    try:
-        session = ort.InferenceSession(str(path), sess_options=options, providers=chosen)
-    except Exception as exc:  # onnxruntime raises its own untyped errors for a bad file
+    opened: dict[str, Any] = {}
+
+    def create() -> None:
+        try:
+            opened["session"] = ort.InferenceSession(str(path), sess_options=options,
+                                                     providers=chosen)
+        except Exception as exc:  # onnxruntime raises its own untyped errors for a bad file
+            opened["error"] = exc
+
+    if flush:
+        # onnxruntime also flushes, for good, the thread that opens the first session of a
+        # process with that option: open it on a thread of its own, which then ends.
+        opener = threading.Thread(target=create, name="onnxruntime-open")
+        opener.start()
+        opener.join()
+    else:
+        create()
+    if "error" in opened:
+        exc = opened["error"]
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise input_error(path, f"not an ONNX model onnxruntime can load ({first})") from exc
+    session = opened["session"]
     log.info("opened %s with %s", path.name, session.get_providers())
-    return ModelSession(session, path)
+    return ModelSession(session, path, flush_denormals=flush)
 
 
 def output_by_size(session: ModelSession, size: int) -> TensorInfo | None:

@@ -124,3 +124,46 @@ def test_bad_options_are_named() -> None:
         bundled_model("openpose")
     with pytest.raises(InputError, match="max_frames must be at least 1"):
         estimate_keypoints([Path(__file__)], max_frames=0)
+
+
+def test_lanes_and_threads_do_not_change_the_keypoints(estimates, videos: list[Path]) -> None:  # type: ignore[no-untyped-def]
+    """Two lanes of single-threaded calls give the bytes one lane of two-threaded calls gives."""
+    one_lane = PoseEstimator("tfpose_mobilenet_thin", threads=2, lanes=1)
+    for cams in (estimate_keypoints(videos, estimator=one_lane, max_frames=FRAMES),
+                 estimate_keypoints(videos, max_frames=FRAMES, threads=1, lanes=4)):
+        for ours, ref in zip(cams, estimates["tfpose_mobilenet_thin"], strict=True):
+            assert ours.name == ref.name
+            assert np.array_equal(ours.points, ref.points, equal_nan=True)
+            assert np.array_equal(ours.confidence, ref.confidence)
+
+
+def test_a_failing_lane_stops_the_run_with_its_error(tmp_path: Path, estimators, first_frames,  # type: ignore[no-untyped-def]
+                                                     write_png) -> None:
+    from fvvgraph.detector.pose2d import discover_sources, iter_keypoints
+
+    good = tmp_path / "cam01"
+    good.mkdir()
+    for n in range(2):
+        write_png(good / f"frame_{n:04d}.png", first_frames[0])
+    broken = tmp_path / "cam02"
+    broken.mkdir()
+    (broken / "frame_0000.png").write_bytes(b"not a png")
+    est = estimators["tfpose_mobilenet_thin"]
+    with pytest.raises(InputError, match="cam02"):
+        list(iter_keypoints(discover_sources([good, broken]), est, lanes=2))
+    # a caller that stops reading early leaves no lane running
+    import threading
+
+    other = tmp_path / "cam03"
+    other.mkdir()
+    for n in range(2):
+        write_png(other / f"frame_{n:04d}.png", first_frames[1])
+    stream = iter_keypoints(discover_sources([good, other]), est, group=1, lanes=2)
+    next(stream)
+    stream.close()
+    assert not [t for t in threading.enumerate() if t.name.startswith("pose2d-lane")]
+
+
+def test_lanes_must_be_positive() -> None:
+    with pytest.raises(InputError, match="lanes must be at least 1, got 0"):
+        PoseEstimator(lanes=0)
