@@ -34,7 +34,12 @@ measures it again from the fetched trial.
 
 def register(subparsers: Any) -> None:
     from fvvgraph.detector.presets import PRESETS
+    from fvvgraph.studio.detections import DetectionNoise
     from fvvgraph.studio.noise import PAPER_NOISE_PX
+    from fvvgraph.studio.secondary import SECONDARY_KINDS
+
+    OUTLIER_RATE = DetectionNoise.outlier
+    OUTLIER_CONFIDENCE = DetectionNoise.outlier_confidence
 
     parser = subparsers.add_parser(
         "evaluate",
@@ -104,6 +109,24 @@ def register(subparsers: Any) -> None:
         "(python -m fvvgraph.cli.fit_error_model) or 'independent' Gaussian noise",
     )
     parser.add_argument(
+        "--outliers",
+        type=float,
+        default=None,
+        metavar="RATE",
+        help="rate of gross 2D outliers (a joint anywhere in the performer's box, with a "
+        f"confidence of {OUTLIER_CONFIDENCE[0]:g}-{OUTLIER_CONFIDENCE[1]:g}) on top of the "
+        f"error model (default {OUTLIER_RATE:g}; 0.2 is the stress test of robust "
+        "triangulation)",
+    )
+    parser.add_argument(
+        "--secondary",
+        default=None,
+        metavar="|".join(SECONDARY_KINDS),
+        help="secondary motion on the avatar: 'skirt' hangs a spring-lagged skirt from the hips "
+        "that moves the ground-truth mesh but not the skeleton (the paper's future work); "
+        "default none",
+    )
+    parser.add_argument(
         "--render",
         type=int,
         default=0,
@@ -149,6 +172,13 @@ def run(args: argparse.Namespace) -> int:
 
     if args.cameras < 2:
         raise InputError(f"--cameras: expected an integer >= 2, got {args.cameras}")
+    from fvvgraph.studio.secondary import SECONDARY_KINDS
+
+    if args.secondary is not None and args.secondary not in SECONDARY_KINDS:
+        raise InputError(f"--secondary: expected one of {', '.join(SECONDARY_KINDS)}, got "
+                         f"{args.secondary!r}")
+    if args.outliers is not None and not 0.0 <= args.outliers <= 1.0:
+        raise InputError(f"--outliers: expected a rate in [0, 1], got {args.outliers}")
     noise, measured = _noise(args.noise)
     config = EvaluationConfig(
         presets=tuple(args.preset or ("paper", "default")),
@@ -159,8 +189,10 @@ def run(args: argparse.Namespace) -> int:
         noise_levels=tuple(args.noise_levels) if args.noise_levels else None,
         length_scale=args.length_scale,
         normalisation=args.normalisation,
-        detection={"error_model": None if args.errors == "independent" else args.errors},
+        detection={"error_model": None if args.errors == "independent" else args.errors,
+                   **({"outlier": args.outliers} if args.outliers is not None else {})},
         render=args.render,
+        secondary=args.secondary,
     )
     if measured is not None:
         print(

@@ -224,6 +224,15 @@ def table_markdown(ev: Evaluation) -> str:
     """Table 1 per preset (lower triangle) with 95 % intervals and the difference to the paper's
     cells, the paper's own table, and which pairs are blank and why."""
     lines = ["# Area under ROC curves (temporal window: each preset's)", ""]
+    detection = ev.studio.get("detection", {})
+    setup = [f"2D errors: {detection.get('error_model') or 'independent'} model, gross outliers "
+             f"at {100 * float(detection.get('outlier', 0.0)):g} %"]
+    secondary = ev.studio.get("secondary")
+    if secondary:
+        setup.append(f"secondary motion: a spring-lagged {secondary['kind']} of "
+                     f"{secondary['vertices']} vertices on the ground-truth mesh (the skeleton "
+                     "and the detections do not move with it)")
+    lines += ["; ".join(setup) + ".", ""]
     for preset in ev.auc:
         lines += _preset_markdown(ev, preset)
 

@@ -88,6 +88,9 @@ class EvaluationConfig:
         AUCs with simulated detections of the same subset.
     render_kinds : tuple of str
         Clips of the render subset.
+    secondary : {'skirt'} or None
+        Secondary motion added to the ground-truth mesh (:mod:`fvvgraph.studio.secondary`): a
+        spring-lagged skirt that moves the mesh but not the skeleton the detections come from.
     """
 
     presets: tuple[str, ...] = ("paper", "default")
@@ -115,9 +118,15 @@ class EvaluationConfig:
     bootstrap: int = 200
     render: int = 0
     render_kinds: tuple[str, ...] = ("walk_forward", "start_walking", "stop_walking")
+    secondary: str | None = None
 
     def __post_init__(self) -> None:
         from fvvgraph.detector.presets import get_preset
+        from fvvgraph.studio.secondary import SECONDARY_KINDS
+
+        if self.secondary is not None and self.secondary not in SECONDARY_KINDS:
+            raise InputError(f"evaluate: 'secondary' must be one of {list(SECONDARY_KINDS)} or "
+                             f"None, got {self.secondary!r}")
 
         for name in self.presets:
             get_preset(name)
@@ -304,7 +313,20 @@ def _stage(cfg: EvaluationConfig, tick: Callable[[str, int], None]) -> _Studio:
     avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=cfg.avatar_resolution)
     cameras = load_rig(cfg.rig) if cfg.rig else cylinder_rig(cfg.n_cameras)
     staged = stage_clips(clips, avatar, cameras, progress=lambda n: tick("stage", n))
+    if cfg.secondary == "skirt":
+        staged = [_with_skirt(s, avatar) for s in staged]
     return _Studio(takes, motions, clips, avatar, cameras, staged)
+
+
+def _with_skirt(staged: Any, avatar: Any) -> Any:
+    """The staged clip with the skirt's vertices appended to its ground-truth mesh."""
+    from fvvgraph.studio.scene import StagedClip
+    from fvvgraph.studio.secondary import skirt_vertices
+
+    clip = staged.clip  # already scaled and centred
+    skirt = skirt_vertices(avatar, clip.positions, clip.fps)
+    return StagedClip(clip, np.concatenate([staged.meshes, skirt], axis=1), staged.landmarks,
+                      staged.visible)
 
 
 def _ground_truth(studio: _Studio, normalisation: str, tick: Callable[[str, int], None]
@@ -430,12 +452,21 @@ def _studio_summary(studio: _Studio, noise: Any, cfg: EvaluationConfig,
         "visible_fraction": round(
             float(np.mean(np.concatenate([s.visible.ravel() for s in studio.staged]))), 6
         ),
+        **({"secondary": _secondary_summary(avatar)} if cfg.secondary == "skirt" else {}),
         "ground_truth_max": {
             f"{names[a]}|{names[b]}": round(v, 9) for (a, b), v in gt_scale.items()
         },
         **({"error_model": _error_model_check()}
            if cfg.detection.get("error_model") == "bundled" else {}),
     }
+
+
+def _secondary_summary(avatar: Any) -> dict[str, Any]:
+    from fvvgraph.studio.secondary import Skirt, skirt_rest_vertices
+
+    rest, ring = skirt_rest_vertices(avatar)
+    return {**Skirt().to_dict(), "vertices": int(rest.shape[0]),
+            "effect": "ground-truth mesh only; the skeleton and the detections are unchanged"}
 
 
 def _error_model_check() -> dict[str, Any]:

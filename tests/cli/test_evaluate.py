@@ -50,8 +50,27 @@ def test_same_seed_same_metrics(report, tmp_path):
     assert (tmp_path / "metrics.json").read_bytes() == (report / "metrics.json").read_bytes()
 
 
+@pytest.mark.slow
+def test_a_skirt_moves_the_ground_truth_not_the_detections(report, tmp_path):
+    """Secondary motion and gross outliers are options of the same run: the skirt changes the
+    ground truth (its maxima) and leaves the skeleton-only scores' inputs alone."""
+    assert main(["evaluate", "--out", str(tmp_path), *_SMALL, "--seed", "3",
+                 "--secondary", "skirt", "--outliers", "0.2"]) == 0
+    plain = json.loads((report / "metrics.json").read_text())
+    skirt = json.loads((tmp_path / "metrics.json").read_text())
+    assert skirt["parameters"]["secondary"] == "skirt"
+    studio = skirt["studio"]
+    assert studio["secondary"]["kind"] == "skirt" and studio["secondary"]["vertices"] > 0
+    assert studio["detection"]["outlier"] == 0.2
+    assert studio["ground_truth_max"] != plain["studio"]["ground_truth_max"]
+    assert studio["avatar"] == plain["studio"]["avatar"]
+    text = (tmp_path / "table1.md").read_text()
+    assert "spring-lagged skirt" in text and "gross outliers at 20 %" in text
+
+
 @pytest.mark.parametrize(
-    "args", [["--noise", "loud"], ["--cameras", "1"]], ids=["noise-word", "one-camera"]
+    "args", [["--noise", "loud"], ["--cameras", "1"], ["--outliers", "1.5"],
+             ["--secondary", "cape"]], ids=["noise-word", "one-camera", "outliers", "secondary"]
 )
 def test_bad_input_exits_2(tmp_path, capsys, args):
     assert main(["evaluate", "--out", str(tmp_path), *args]) == 2

@@ -26,8 +26,9 @@ def test_pair_aucs_use_the_upper_triangle_of_self_pairs():
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"presets": ("nope",)}, {"noise_px": -1.0}, {"normalisation": "clip"}, {"windows": (-1,)}],
-    ids=["preset", "noise", "normalisation", "window"],
+    [{"presets": ("nope",)}, {"noise_px": -1.0}, {"normalisation": "clip"}, {"windows": (-1,)},
+     {"secondary": "cape"}],
+    ids=["preset", "noise", "normalisation", "window", "secondary"],
 )
 def test_bad_configuration_raises(kwargs):
     with pytest.raises(InputError):
