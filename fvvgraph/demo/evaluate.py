@@ -8,22 +8,41 @@ from typing import Any
 __all__ = ["step"]
 
 
+#: The stress run beside the default one: a spring-lagged skirt on the ground-truth mesh and 20 %
+#: gross 2D outliers on top of the error model, on shorter clips and fewer cameras to stay brief
+#: (``fvvgraph evaluate --secondary skirt --outliers 0.2`` runs it at full size).
+STRESS = {"secondary": "skirt", "outlier": 0.2, "length_scale": 0.5, "n_cameras": 24}
+
+
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
-    """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``."""
+    """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``, then the stress
+    run (:data:`STRESS`) into ``out/evaluate/stress``."""
     from fvvgraph.evaluation.report import PAPER_AUC, write_report
-    from fvvgraph.evaluation.run import EvaluationConfig, evaluate, mean_auc
+    from fvvgraph.evaluation.run import EvaluationConfig, evaluate
 
     config = EvaluationConfig()
     with progress("virtual studio", None) as advance:
         evaluation = evaluate(config, progress=lambda stage, n: advance(n))
     folder = out / "evaluate"
     written = write_report(evaluation, folder)
-    means = {
-        preset: {"self_similarity": mean_auc(aucs, self_only=True),
-                 "all_pairs": mean_auc(aucs, self_only=False)}
-        for preset, aucs in evaluation.auc.items()
-    }
+    stress_config = EvaluationConfig(
+        secondary=STRESS["secondary"], length_scale=STRESS["length_scale"],
+        n_cameras=STRESS["n_cameras"],
+        detection={"error_model": "bundled", "outlier": STRESS["outlier"]})
+    with progress("virtual studio: skirt, 20 % outliers", None) as advance:
+        stressed = evaluate(stress_config, progress=lambda stage, n: advance(n))
+    write_report(stressed, folder / "stress")
     return {"report": str(folder), "files": [p.name for p in written],
-            "mean_auc": means,
+            "mean_auc": _means(evaluation),
             "paper": {"self_similarity": PAPER_AUC["self_auc_mean"],
-                      "all_pairs": PAPER_AUC["all_pairs_auc_mean"]}}
+                      "all_pairs": PAPER_AUC["all_pairs_auc_mean"]},
+            "stress": {**STRESS, "report": str(folder / "stress"),
+                       "mean_auc": _means(stressed)}}
+
+
+def _means(evaluation: Any) -> dict[str, dict[str, float | None]]:
+    from fvvgraph.evaluation.run import mean_auc
+
+    return {preset: {"self_similarity": mean_auc(aucs, self_only=True),
+                     "all_pairs": mean_auc(aucs, self_only=False)}
+            for preset, aucs in evaluation.auc.items()}

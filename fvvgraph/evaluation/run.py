@@ -464,7 +464,7 @@ def _studio_summary(studio: _Studio, noise: Any, cfg: EvaluationConfig,
 def _secondary_summary(avatar: Any) -> dict[str, Any]:
     from fvvgraph.studio.secondary import Skirt, skirt_rest_vertices
 
-    rest, ring = skirt_rest_vertices(avatar)
+    rest, _ = skirt_rest_vertices(avatar)
     return {**Skirt().to_dict(), "vertices": int(rest.shape[0]),
             "effect": "ground-truth mesh only; the skeleton and the detections are unchanged"}
 

@@ -152,7 +152,8 @@ def skirt_vertices(avatar: Avatar, positions: np.ndarray, fps: float,
     local = rest - avatar.bind_positions[h]
     # where a skirt sewn rigidly to the hips would be: Q (x - bind) + p, written out per
     # component so that no BLAS kernel decides the bits
-    target = (Q[:, None, :, 0] * local[None, :, 0, None] + Q[:, None, :, 1] * local[None, :, 1, None]
+    target = (Q[:, None, :, 0] * local[None, :, 0, None]
+              + Q[:, None, :, 1] * local[None, :, 1, None]
               + Q[:, None, :, 2] * local[None, :, 2, None]) + pos[:, h][:, None, :]
     F = target.shape[0]
     omega = 2.0 * np.pi * skirt.frequency / np.maximum(ring, 1)  # (S,) rad/s
