@@ -11,7 +11,8 @@ __all__ = ["step"]
 #: The stress run beside the default one: a spring-lagged skirt on the ground-truth mesh and 20 %
 #: gross 2D outliers on top of the error model, on shorter clips and fewer cameras to stay brief
 #: (``fvvgraph evaluate --secondary skirt --outliers 0.2`` runs it at full size).
-STRESS = {"secondary": "skirt", "outlier": 0.2, "length_scale": 0.5, "n_cameras": 24}
+STRESS: dict[str, Any] = {"secondary": "skirt", "outlier": 0.2, "length_scale": 0.5,
+                          "n_cameras": 24}
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
