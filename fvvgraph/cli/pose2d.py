@@ -71,7 +71,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--lanes", type=int, default=DEFAULT_LANES, metavar="N",
                    help=f"camera groups estimated at once in one process, sharing the model "
                         f"(default {DEFAULT_LANES}: with one thread each, one per core of a "
-                        "2-core machine); the keypoints do not depend on it")
+                        "2-core machine; a single camera runs in one lane, so give it "
+                        "--threads 2); the keypoints do not depend on it")
     p.add_argument("--ieee-denormals", action="store_true",
                    help="run the model with IEEE denormal floats instead of flushing them to "
                         "zero (about a quarter slower on x86-64; on the sample trial the "

@@ -432,7 +432,7 @@ def iter_keypoints(
     against speed. Default lanes: the estimator's ``lanes``; default group: the estimator's
     ``max_batch``, or fewer so that every lane has cameras.
     """
-    n_lanes = lanes or estimator.settings.lanes
+    n_lanes = estimator.settings.lanes if lanes is None else lanes
     if n_lanes < 1:
         raise InputError(f"lanes must be at least 1, got {n_lanes}")
     size = group or min(estimator.settings.max_batch, -(-len(cameras) // n_lanes) or 1)
