@@ -455,7 +455,7 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
         if unknown:
             raise InputError(f"warm_up: expected parts among {list(WARM_PARTS)}, "
                              f"got {sorted(unknown)}")
-        from fvvgraph.detector.matching.engine import _numba_kernels, _numba_screen
+        from fvvgraph.detector.matching.engine import _compile, _numba_kernels, _numba_screen
 
         def misses() -> int:
             return sum(sum(d.stats.cache_misses.values())
@@ -465,6 +465,10 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
         start, before = time.perf_counter(), misses()
         _warming = True  # the runs below must not warm up again
         try:
+            # A first run on this machine: the kernels missing from numba's cache compiled on
+            # every core first (the runs below then load them).
+            in_children = _compile.compile_missing(
+                [name for part in todo for name in _compile.PART_KERNELS[part]])
             gen = np.random.default_rng(0)
             complete = gen.normal(size=(48, 4, 3))
             masked = complete.copy()
@@ -482,7 +486,7 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
                 _warmed.add(part)
         finally:
             _warming = False
-        return time.perf_counter() - start, misses() - before
+        return time.perf_counter() - start, misses() - before + in_children
 
 
 _SETTINGS = Settings(window=2, self_exclusion=10, local_minima=True, rescale=True, floor=False,

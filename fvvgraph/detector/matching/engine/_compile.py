@@ -1,0 +1,197 @@
+"""Compiling the numba kernels on a machine's first run, on every core.
+
+A first run (numba's disk cache empty, or made by another numba, CPU or version of the kernels)
+compiles 13 kernels, one after the other in one process: about 8.7 s on this project's 2-core
+reference machine, most of a first ``fvvgraph detect``. numba compiles a kernel for the argument
+types of its first call; the engine calls each with one set of types, listed in
+:data:`KERNEL_SIGNATURES` (a test holds the list to what the engine really calls). Knowing them,
+:func:`compile_missing` compiles the kernels missing from the cache in up to ``os.cpu_count()``
+processes at once: this one and children (``python -m`` this module) that each compile their
+share into numba's on-disk cache, from which this process then loads it. Nothing but numba's own
+cache passes between the processes, and a kernel compiles to the same machine code whichever
+process compiles it (same numba, same CPU target, same environment: the children inherit it,
+``NUMBA_CPU_NAME`` and ``NUMBA_CACHE_DIR`` included). A child that fails costs only time: what it
+did not write to the cache is compiled here when first called.
+
+Imported only once numba is known to be installed (by :func:`.search.warm_up`).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from numba import types
+
+__all__ = ["KERNEL_SIGNATURES", "PART_KERNELS", "compile_kernels", "compile_missing",
+           "kernel", "missing_kernels"]
+
+log = logging.getLogger(__name__)
+
+_MODULE = "fvvgraph.detector.matching.engine."
+f8, f4, i8, b1, u1 = types.float64, types.float32, types.int64, types.boolean, types.uint8
+
+
+def ro(dtype: Any, ndim: int) -> types.Array:
+    """A read-only C-contiguous array type (the engine's features are read-only)."""
+    return types.Array(dtype, ndim, "C", readonly=True)
+
+
+def rw(dtype: Any, ndim: int) -> types.Array:
+    """A writable C-contiguous array type."""
+    return types.Array(dtype, ndim, "C")
+
+
+#: Each kernel the engine calls from Python: its module (under the engine) and the one
+#: signature it is called with. Kernels only other kernels call (``cell_masked``,
+#: ``cell_complete``, ``candidate_runs``, ``row_stats``) are compiled into their callers.
+KERNEL_SIGNATURES: dict[str, tuple[str, tuple[Any, ...]]] = {
+    "block_masked": ("_numba_kernels", (ro(f8, 3), ro(b1, 2), ro(f8, 2), i8, i8, ro(f8, 3),
+                                        ro(b1, 2), ro(f8, 2), i8, i8, b1, b1, rw(f8, 2),
+                                        rw(b1, 2))),
+    "cells": ("_numba_kernels", (ro(f8, 3), ro(b1, 2), ro(f8, 2), rw(i8, 1), ro(f8, 3), ro(b1, 2),
+                                 ro(f8, 2), rw(i8, 1), b1, b1, rw(f8, 1), rw(b1, 1))),
+    "cells_complete": ("_numba_kernels", (ro(f8, 3), ro(f8, 2), rw(i8, 1), ro(f8, 3), ro(f8, 2),
+                                          rw(i8, 1), rw(f8, 1), rw(b1, 1))),
+    "ring_filter": ("_numba_kernels", (rw(f8, 2), i8, i8, i8, i8, i8, i8, i8, rw(f8, 2), i8, i8)),
+    "scan": ("_numba_kernels", (rw(f8, 2), i8, i8, i8, i8, i8, b1, b1, i8, i8, b1, f8, f8, f8,
+                                rw(f8, 1), rw(i8, 1), rw(i8, 1), rw(f8, 1), rw(u1, 1), rw(i8, 1),
+                                rw(f8, 1))),
+    "bound32": ("_numba_screen", (ro(f4, 2), ro(f4, 2), i8, i8, ro(f4, 4), i8, i8, rw(b1, 2),
+                                  rw(f4, 2))),
+    "pivot_bound": ("_numba_screen", (ro(f4, 4), ro(b1, 1), ro(f4, 2), ro(f4, 4), ro(b1, 1),
+                                      ro(f4, 2), i8, i8, i8, i8, i8, f8, rw(f4, 2), i8, i8)),
+    "needed": ("_numba_screen", (rw(f4, 2), f4, i8, i8, i8, i8, i8, rw(b1, 2), rw(b1, 2))),
+    "block32": ("_numba_screen", (ro(f8, 3), ro(f4, 3), ro(f8, 1), i8, i8,
+                                  types.Tuple((ro(f8, 3), ro(f8, 3), ro(f4, 3), ro(f4, 3),
+                                               ro(f4, 3), ro(f8, 2))),
+                                  i8, i8, rw(b1, 2), rw(f4, 2), rw(b1, 2))),
+    "window32": ("_numba_screen", (rw(f4, 2), i8, i8, i8, i8, i8, i8, i8, rw(f4, 2), i8, i8,
+                                   rw(b1, 2))),
+    "screen": ("_numba_screen", (rw(f4, 2), i8, i8, i8, i8, b1, b1, i8, i8, b1, f8, f8, f8,
+                                 rw(b1, 2), rw(i8, 1), rw(i8, 1), rw(u1, 1), rw(u1, 1))),
+    "taps64": ("_numba_screen", (ro(f8, 3), ro(f8, 2), ro(f8, 3), ro(f8, 2), i8, i8, i8, i8, i8,
+                                 rw(i8, 1), rw(i8, 1), rw(f8, 2), rw(b1, 2), rw(b1, 2))),
+    "means64": ("_numba_screen", (rw(f8, 2), i8, i8, i8, i8, i8, rw(i8, 1), rw(i8, 1),
+                                  rw(f8, 1))),
+}
+
+#: The kernels a run on clips of each kind calls (the parts of :func:`.search.warm_up`):
+#: frames with every joint take the single-precision screen; frames with missing joints
+#: also the double-precision masked path.
+PART_KERNELS: dict[str, tuple[str, ...]] = {
+    "complete": ("cells_complete", "bound32", "pivot_bound", "needed", "block32", "window32",
+                 "screen", "taps64", "means64"),
+    "masked": ("block_masked", "cells", "ring_filter", "scan"),
+}
+
+#: Seconds each kernel took to compile on the reference machine (quiet, one core): only to
+#: share the work out evenly.
+_COMPILE_SECONDS = {
+    "block_masked": 0.6, "cells": 0.5, "cells_complete": 0.4, "ring_filter": 0.4, "scan": 0.8,
+    "bound32": 0.5, "pivot_bound": 0.9, "needed": 0.6, "block32": 1.3, "window32": 0.5,
+    "screen": 1.1, "taps64": 0.6, "means64": 0.3,
+}
+
+
+def kernel(name: str) -> Any:
+    """The numba dispatcher of kernel ``name``."""
+    import importlib
+
+    module, _ = KERNEL_SIGNATURES[name]
+    return getattr(importlib.import_module(_MODULE + module), name)
+
+
+def missing_kernels(names: Iterable[str]) -> list[str]:
+    """Those of ``names`` this process has not compiled or loaded and numba's disk cache
+    does not hold for this machine (reads only the cache's small index files)."""
+    out = []
+    for name in names:
+        d = kernel(name)
+        sig = KERNEL_SIGNATURES[name][1]
+        if sig in d.overloads:
+            continue
+        cache = d._cache  # numba's cache of this dispatcher (a NullCache if disabled)
+        impl = getattr(cache, "_impl", None)
+        if impl is None:
+            out.append(name)
+            continue
+        key = cache._index_key(sig, d.targetctx.codegen())
+        if key not in cache._cache_file._load_index():
+            out.append(name)
+    return out
+
+
+def compile_kernels(names: Iterable[str]) -> None:
+    """Compile (or load from the cache) kernels ``names`` for their signatures."""
+    for name in names:
+        kernel(name).compile(KERNEL_SIGNATURES[name][1])
+
+
+def _shares(names: Sequence[str], n: int) -> list[list[str]]:
+    """``names`` in ``n`` groups of about equal compile time (longest first, each to the
+    least loaded group); deterministic."""
+    groups: list[list[str]] = [[] for _ in range(n)]
+    loads = [0.0] * n
+    for name in sorted(names, key=lambda x: (-_COMPILE_SECONDS.get(x, 1.0), x)):
+        k = loads.index(min(loads))
+        groups[k].append(name)
+        loads[k] += _COMPILE_SECONDS.get(name, 1.0)
+    return [g for g in groups if g]
+
+
+def compile_missing(names: Iterable[str], processes: int | None = None) -> int:
+    """Compile the kernels of ``names`` that the disk cache lacks, in up to ``processes``
+    processes at once (default: the machine's cores); returns how many the children compiled.
+
+    This process compiles one share (counted in numba's own statistics of its dispatchers) and
+    waits for the children's; each child's kernels are then in the cache, loaded by this process
+    when first called. Without a disk cache (numba's caching disabled) nothing is done here.
+    """
+    todo = missing_kernels(names)
+    if not todo or not all(hasattr(kernel(name)._cache, "_impl") for name in todo):
+        return 0
+    n = max(1, min(processes or os.cpu_count() or 1, len(todo)))
+    shares = _shares(todo, n)
+    started = time.perf_counter()
+    children = [subprocess.Popen([sys.executable, "-m", __name__, *share],
+                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.PIPE)
+                for share in shares[1:]]
+    in_children = 0
+    try:
+        compile_kernels(shares[0])
+    finally:
+        for child, share in zip(children, shares[1:], strict=True):
+            _, err = child.communicate()
+            if child.returncode == 0:
+                in_children += len(share)
+            else:
+                # Not fatal: what the child left out is compiled here when first called.
+                last = err.decode(errors="replace").strip().splitlines()[-1:]
+                log.warning("compiling kernels %s in a child process failed (status %d): %s",
+                            ", ".join(share), child.returncode, " ".join(last))
+    log.info("compiling %d kernels missing from numba's cache: %.2f s in %d processes",
+             len(todo), time.perf_counter() - started, len(shares))
+    return in_children
+
+
+def main(argv: Sequence[str]) -> int:
+    """``python -m fvvgraph.detector.matching.engine._compile KERNEL...``: compile those
+    kernels into numba's disk cache."""
+    unknown = [name for name in argv if name not in KERNEL_SIGNATURES]
+    if unknown:
+        print(f"unknown kernels {unknown}; expected among {sorted(KERNEL_SIGNATURES)}",
+              file=sys.stderr)
+        return 2
+    compile_kernels(argv)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,79 @@
+"""The first run's kernel compilation on every core: the signature table holds the engine to
+what it really calls, and a child process fills numba's disk cache for this one."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("numba")
+
+from fvvgraph.detector.matching.engine import _compile, _numba_kernels, _numba_screen, search
+
+#: Kernels only other kernels call: compiled into their callers, never from Python.
+CALLEES = {"cell_masked", "cell_complete", "candidate_runs", "row_stats"}
+
+
+def test_the_table_lists_every_kernel_with_the_signature_the_engine_calls() -> None:
+    search.warm_up()  # every part: each kernel called (or loaded) for the types the engine uses
+    dispatchers = {name: d for m in (_numba_kernels, _numba_screen)
+                   for name, d in vars(m).items()
+                   if hasattr(d, "signatures") and d.py_func.__module__ == m.__name__}
+    called = {name for name, d in dispatchers.items() if d.signatures} - CALLEES
+    assert called == set(_compile.KERNEL_SIGNATURES)
+    for name, (module, signature) in _compile.KERNEL_SIGNATURES.items():
+        d = dispatchers[name]
+        assert d.py_func.__module__.endswith(module)
+        assert d.signatures == [signature], name
+    assert sorted(n for part in _compile.PART_KERNELS.values() for n in part) == \
+        sorted(_compile.KERNEL_SIGNATURES)
+    # Unused in the table's kernels: block_complete (the screen does its work).
+    assert set(dispatchers) - called - CALLEES <= {"block_complete"}
+    assert _compile.missing_kernels(_compile.KERNEL_SIGNATURES) == []
+
+
+def test_shares_are_balanced_and_cover_each_kernel_once() -> None:
+    names = list(_compile.KERNEL_SIGNATURES)
+    shares = _compile._shares(names, 2)
+    assert sorted(n for s in shares for n in s) == sorted(names)
+    loads = [sum(_compile._COMPILE_SECONDS[n] for n in s) for s in shares]
+    assert max(loads) - min(loads) <= max(_compile._COMPILE_SECONDS.values())
+    assert _compile._shares(names[:1], 2) == [names[:1]]
+
+
+def _run(code: str, cache: Path) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=False)
+
+
+def test_a_child_compiles_into_the_cache_another_process_loads(tmp_path: Path) -> None:
+    check = ("from fvvgraph.detector.matching.engine import _compile as c; "
+             "print(c.missing_kernels(['means64', 'needed']))")
+    assert _run(check, tmp_path).stdout.split() == ["['means64',", "'needed']"]
+    done = subprocess.run([sys.executable, "-m", _compile.__name__, "means64"],
+                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert _run(check, tmp_path).stdout.split() == ["['needed']"]
+
+
+def test_compile_missing_shares_the_work_with_a_child(tmp_path: Path) -> None:
+    code = ("import logging; logging.basicConfig(level=logging.INFO); "
+            "from fvvgraph.detector.matching.engine import _compile as c; "
+            "print(c.compile_missing(['means64', 'needed'], processes=2)); "
+            "print(c.missing_kernels(['means64', 'needed'])); "
+            "print(c.compile_missing(['means64', 'needed'], processes=2))")
+    done = _run(code, tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[:3] == ["1", "[]", "0"]
+    assert "compiling 2 kernels missing from numba's cache" in done.stderr
+    assert "in 2 processes" in done.stderr
+
+
+def test_unknown_kernels_are_refused() -> None:
+    assert _compile.main(["no_such_kernel"]) == 2
