@@ -186,8 +186,8 @@ def main(argv: Sequence[str]) -> int:
     kernels into numba's disk cache."""
     unknown = [name for name in argv if name not in KERNEL_SIGNATURES]
     if unknown:
-        print(f"unknown kernels {unknown}; expected among {sorted(KERNEL_SIGNATURES)}",
-              file=sys.stderr)
+        sys.stderr.write(f"unknown kernels {unknown}; expected among "
+                         f"{sorted(KERNEL_SIGNATURES)}\n")
         return 2
     compile_kernels(argv)
     return 0
