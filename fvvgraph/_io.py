@@ -6,9 +6,12 @@ import contextlib
 import functools
 import hashlib
 import json
+import math
 import os
+import struct
 import tempfile
 import tomllib
+import zipfile
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any
@@ -204,16 +207,65 @@ def save_npz(path: PathLike, arrays: Mapping[str, np.ndarray], *, compress: bool
     return Path(path)
 
 
-def load_npz(path: PathLike) -> dict[str, np.ndarray]:
-    """Read every array of an ``.npz`` file, refusing pickled content."""
+def load_npz(path: PathLike, *, mmap: bool = False) -> dict[str, np.ndarray]:
+    """Read every array of an ``.npz`` file, refusing pickled content.
+
+    ``mmap=True`` maps the large arrays of an uncompressed ``.npz`` (``save_npz(...,
+    compress=False)``) read-only from the file instead of copying them into memory, so that a
+    working store read at every start (the on-set library's takes and features) costs no reading
+    until the pages are used. The zip's CRC of a mapped array is not checked then (the file is
+    not read); compressed members and small arrays are read as usual.
+    """
     p = Path(path)
     try:
+        if mmap:
+            return _map_npz(p)
         with np.load(p, allow_pickle=False) as data:
             return {key: data[key] for key in data.files}
     except FileNotFoundError as exc:
         raise input_error(p, "file not found") from exc
-    except (OSError, ValueError, EOFError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise input_error(p, f"not a readable .npz file ({exc})") from exc
+
+
+#: Arrays at least this large are mapped by ``load_npz(..., mmap=True)``; smaller ones are read.
+_MAP_BYTES = 1 << 16
+
+
+def _map_npz(p: Path) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    with zipfile.ZipFile(p) as zf, open(p, "rb") as fh:
+        for info in zf.infolist():
+            key = info.filename.removesuffix(".npy")
+            if info.compress_type != zipfile.ZIP_STORED:
+                with zf.open(info) as member:
+                    out[key] = np.lib.format.read_array(member, allow_pickle=False)
+                continue
+            # The member's bytes follow its local header (30 bytes, its name and extra field).
+            fh.seek(info.header_offset)
+            local = fh.read(30)
+            if len(local) != 30 or local[:4] != b"PK\x03\x04":
+                raise ValueError(f"member {info.filename!r}: bad local header")
+            name_len, extra_len = struct.unpack("<HH", local[26:30])
+            fh.seek(info.header_offset + 30 + name_len + extra_len)
+            version = np.lib.format.read_magic(fh)
+            shape, fortran, dtype = (np.lib.format.read_array_header_1_0(fh) if version == (1, 0)
+                                     else np.lib.format.read_array_header_2_0(fh))
+            if dtype.hasobject:
+                raise ValueError(f"member {info.filename!r}: object arrays would need pickle")
+            count = math.prod(shape)
+            nbytes = count * dtype.itemsize
+            if nbytes < _MAP_BYTES:
+                data = fh.read(nbytes)
+                if len(data) != nbytes:
+                    raise ValueError(f"member {info.filename!r}: truncated")
+                array = np.frombuffer(data, dtype=dtype, count=count).reshape(
+                    shape, order="F" if fortran else "C").copy()
+            else:
+                array = np.asarray(np.memmap(p, dtype=dtype, mode="r", offset=fh.tell(),
+                                             shape=shape, order="F" if fortran else "C"))
+            out[key] = array
+    return out
 
 
 def open_text(path: PathLike, opener: Callable[..., IO[str]] = open) -> IO[str]:

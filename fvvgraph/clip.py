@@ -189,9 +189,13 @@ def save_clip(clip: Clip, path: str | os.PathLike[str], *, compress: bool = True
     return save_npz(path, arrays, compress=compress)
 
 
-def load_clip(path: str | os.PathLike[str]) -> Clip:
-    """Read a clip written by :func:`save_clip`; a foreign or newer file raises a clear error."""
-    data = load_npz(path)
+def load_clip(path: str | os.PathLike[str], *, mmap: bool = False) -> Clip:
+    """Read a clip written by :func:`save_clip`; a foreign or newer file raises a clear error.
+
+    ``mmap=True``: an uncompressed file's arrays are mapped read-only, not read (see
+    :func:`fvvgraph._io.load_npz`), for working stores such as the on-set library.
+    """
+    data = load_npz(path, mmap=mmap)
     if "meta" not in data:
         raise input_error(path, "missing; not an fvvgraph clip file", field="'meta'")
     try:

@@ -90,3 +90,28 @@ def test_columns_are_written_as_the_json_encoder_would_read_them(tmp_path: Path)
         write_json_columns(tmp_path / "c.json", document, "matches",
                            {"score": np.array([np.nan])})
     assert not (tmp_path / "c.json").exists()
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_load_npz_maps_what_it_would_read(tmp_path: Path, compress: bool) -> None:
+    arrays = {"big": np.arange(30_000, dtype=np.float64).reshape(100, 300),
+              "fortran": np.asfortranarray(np.ones((200, 50), np.float32)),
+              "small": np.array([1, 2, 3], np.int64), "text": np.array('{"a": 1}'),
+              "flags": np.zeros((300, 300), bool)}
+    path = save_npz(tmp_path / "a.npz", arrays, compress=compress)
+    mapped = load_npz(path, mmap=True)
+    assert mapped.keys() == arrays.keys()
+    for key, value in arrays.items():
+        np.testing.assert_array_equal(mapped[key], value)
+        assert mapped[key].dtype == value.dtype and mapped[key].shape == value.shape
+    assert str(mapped["text"]) == '{"a": 1}'
+    if not compress:  # mapped: read-only views of the file, never written through
+        assert not mapped["big"].flags.writeable and not mapped["flags"].flags.writeable
+    with pytest.raises(InputError, match=r"not a readable \.npz"):
+        load_npz(_truncated(path, tmp_path), mmap=True)
+
+
+def _truncated(path: Path, folder: Path) -> Path:
+    out = folder / "cut.npz"
+    out.write_bytes(path.read_bytes()[:100])
+    return out

@@ -23,7 +23,9 @@ matrix in memory); it finds exactly the match points of the direct computation, 
 --exact-dense runs instead (every pair's full matrix, for checking). --heatmaps draws every
 cell of every pair, so it implies --exact-dense. --library DIR adds the clips to an on-set
 library (created on first use; needs an absolute --threshold), comparing them with every take
-stored there, and writes the matches of the whole library.
+stored there, and writes the matches of the whole library: as matches.json v2, which names the
+library's per-take match files instead of printing every match point again after each take
+(--self-contained writes v1, the columns inline).
 """
 
 
@@ -75,6 +77,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--library", type=Path, metavar="DIR",
                         help="add the clips to the on-set library in DIR (created if missing) "
                              "and write the matches of the whole library")
+    parser.add_argument("--self-contained", action="store_true",
+                        help="with --library: write matches.json v1, the match columns inline, "
+                             "instead of v2 naming the library's match files")
     parser.add_argument("--labels", type=Path, metavar="LABELS_TOML",
                         help="labels.toml giving each clip its labels")
     parser.set_defaults(run=run)
@@ -123,11 +128,15 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise InputError(f"--workers: expected an integer >= 1, got {args.workers}")
     dense = args.exact_dense or args.heatmaps is not None
+    if args.self_contained and args.library is None:
+        raise InputError("--self-contained: only with --library (other matches files are "
+                         "self-contained)")
+    column_files = None
     if args.library is not None:
         if dense or args.scheduler is not None:
             raise InputError("--library: cannot be combined with --exact-dense, --heatmaps "
                              "or --scheduler")
-        matchset, clip_paths = _library(args, clips, preset, threshold)
+        matchset, clip_paths, column_files = _library(args, clips, preset, threshold)
     elif dense:
         with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
             matrices = list(filtered_matrices(clips, preset, window=args.window,
@@ -145,7 +154,8 @@ def run(args: argparse.Namespace) -> int:
                                               threshold=threshold, progress=advance,
                                               workers=args.workers, scheduler=args.scheduler)
         clip_paths = list(args.clips)
-    write_matches(args.out, matchset, clip_paths)
+    write_matches(args.out, matchset, clip_paths,
+                  column_files=None if args.self_contained else column_files)
     infos = matchset.clips
     n_joints = infos[0].joints
     cut = float(matchset.parameters["threshold"]["metres"])
@@ -166,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _library(args: argparse.Namespace, clips: list[Any], preset: Any,
-             threshold: Any) -> tuple[Any, list[Any]]:
+             threshold: Any) -> tuple[Any, list[Any], list[Any]]:
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.detector.matching.engine.library import MatchLibrary
 
@@ -184,7 +194,7 @@ def _library(args: argparse.Namespace, clips: list[Any], preset: Any,
     total = sum(c.n_frames * (stored + c.n_frames) for c in clips)
     with progress_callback("detect", total=total) as advance:
         library.add(clips, workers=args.workers, progress=advance)
-    return library.matchset(), library.clip_paths()
+    return library.matchset(), library.clip_paths(), library.match_files()
 
 
 def _heatmaps(folder: Path, clips: list[Any], matrices: list[Any], matchset: Any) -> None:

@@ -1,11 +1,18 @@
-"""Match points as data (:class:`MatchSet`) and as ``matches.json`` (``fvvgraph.matches`` v1).
+"""Match points as data (:class:`MatchSet`) and as ``matches.json`` (``fvvgraph.matches``).
 
-The file layout is specified in ``docs/formats.md``; :func:`write_matches` writes exactly that and
-:func:`read_matches` refuses anything else with a message naming the file and the field.
+The file layout is specified in ``docs/formats.md``. Version 1 holds the match columns inline;
+version 2 (written with ``column_files``) names ``.npz`` files that hold them, with each file's
+row count and sha256, so that an on-set library's matches file is written without printing
+hundreds of thousands of numbers again after every take (the library's per-take files are
+written once and never change). :func:`write_matches` writes exactly that and
+:func:`read_matches` reads both versions, refusing anything else with a message naming the file
+and the field.
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -15,12 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import read_versioned_json, write_json_columns
+from fvvgraph._io import read_versioned_json, write_json, write_json_columns
 from fvvgraph.errors import InputError, input_error
 
 __all__ = [
     "MATCHES_FORMAT",
     "MATCHES_VERSION",
+    "MATCHES_VERSION_FILES",
     "MATCH_COLUMNS",
     "BestMatch",
     "MatchSet",
@@ -33,6 +41,8 @@ __all__ = [
 
 MATCHES_FORMAT = "fvvgraph.matches"
 MATCHES_VERSION = 1
+#: The version that names column files instead of holding the columns (see the module docstring).
+MATCHES_VERSION_FILES = 2
 #: Columns of :attr:`MatchSet.matches`, in file order.
 MATCH_COLUMNS = ("a", "i", "b", "j", "score", "yaw", "offset_x", "offset_z")
 _INT_COLUMNS = ("a", "i", "b", "j")
@@ -147,8 +157,10 @@ def write_matches(
     path: str | os.PathLike[str],
     matchset: MatchSet,
     clip_paths: Sequence[str | os.PathLike[str] | None] | Mapping[str, str | os.PathLike[str]],
+    *,
+    column_files: Sequence[str | os.PathLike[str]] | None = None,
 ) -> Path:
-    """Write ``matchset`` as ``matches.json`` v1, atomically.
+    """Write ``matchset`` as ``matches.json``, atomically: version 1, or 2 with ``column_files``.
 
     Parameters
     ----------
@@ -157,6 +169,13 @@ def write_matches(
     matchset : MatchSet
     clip_paths : sequence (one per clip, None if unknown) or mapping name -> path
         Where each clip was read from; stored relative to the matches file's folder.
+    column_files : sequence of paths, optional
+        ``.npz`` files that together hold ``matchset``'s match columns (:data:`MATCH_COLUMNS`,
+        any row order; other arrays in them are ignored), e.g. an on-set library's per-take
+        files: version 2 names them (relative to the matches file, with their row counts and
+        sha256) instead of holding the columns. They must hold exactly ``matchset``'s match
+        points, which is checked; they must not change afterwards (the reader checks their
+        sha256).
     """
     from fvvgraph import __version__
 
@@ -187,15 +206,75 @@ def write_matches(
         pairs.append({"a": p.a, "b": p.b, "count": p.count, "best": best})
     document = {
         "format": MATCHES_FORMAT,
-        "version": MATCHES_VERSION,
+        "version": MATCHES_VERSION if column_files is None else MATCHES_VERSION_FILES,
         "generator": f"fvvgraph {__version__}",
         "parameters": _json_safe(dict(matchset.parameters)),
         "units": UNITS,
         "clips": clips,
         "pairs": pairs,
     }
-    return write_json_columns(out, document, "matches",
-                              {name: matchset.matches[name] for name in MATCH_COLUMNS})
+    if column_files is None:
+        return write_json_columns(out, document, "matches",
+                                  {name: matchset.matches[name] for name in MATCH_COLUMNS})
+    files = []
+    parts = []
+    for file in column_files:
+        source = Path(file)
+        columns, digest = _read_column_file(source, None, None)
+        parts.append(columns)
+        files.append({"path": _relative(source, out.parent), "rows": int(columns["a"].size),
+                      "sha256": digest})
+    held = _sorted_columns(parts)
+    if not all(np.array_equal(held[name], matchset.matches[name]) for name in MATCH_COLUMNS):
+        raise InputError(f"write_matches: the column files hold {held['a'].size} match points, "
+                         f"not the match set's {matchset.n_matches}")
+    document["matches"] = {"files": files}
+    return write_json(out, document)
+
+
+def _read_column_file(source: Path, rows: int | None,
+                      sha256: str | None) -> tuple[dict[str, np.ndarray], str]:
+    """The match columns of one column file and its sha256 (checked against ``sha256`` and
+    ``rows`` when given); errors name the file."""
+    try:
+        data = source.read_bytes()
+    except FileNotFoundError as exc:
+        raise input_error(source, "column file not found") from exc
+    except OSError as exc:
+        raise input_error(source, f"cannot read ({exc.strerror or exc})") from exc
+    digest = hashlib.sha256(data).hexdigest()
+    if sha256 is not None and digest != sha256:
+        raise input_error(source, "the file changed since the matches file named it "
+                                  f"(sha256 {digest}, expected {sha256})", field="sha256")
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            missing = [name for name in MATCH_COLUMNS if name not in npz.files]
+            if missing:
+                raise input_error(source, f"missing match columns {missing}")
+            columns = {name: npz[name] for name in MATCH_COLUMNS}
+    except (OSError, ValueError, EOFError) as exc:
+        raise input_error(source, f"not a readable .npz file ({exc})") from exc
+    sizes = {name: arr.shape for name, arr in columns.items()}
+    if len(set(sizes.values())) != 1 or columns["a"].ndim != 1:
+        raise input_error(source, f"expected columns of one length, got shapes {sizes}")
+    for name, arr in columns.items():
+        kind = "i" if name in _INT_COLUMNS else "f"
+        if arr.dtype.kind != kind:
+            raise input_error(source, f"expected {'integers' if kind == 'i' else 'floats'}, "
+                                      f"got {arr.dtype}", field=name)
+    if rows is not None and columns["a"].size != rows:
+        raise input_error(source, f"expected {rows} rows, got {columns['a'].size}",
+                          field="rows")
+    return columns, digest
+
+
+def _sorted_columns(parts: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Column files' rows together, in a match set's order ``(a, b, i, j)``."""
+    cols = {name: np.concatenate([p[name] for p in parts]) if parts
+            else np.empty(0, np.int64 if name in _INT_COLUMNS else np.float64)
+            for name in MATCH_COLUMNS}
+    order = np.lexsort((cols["j"], cols["i"], cols["b"], cols["a"]))
+    return {name: v[order] for name, v in cols.items()}
 
 
 def _json_safe(value: Any) -> Any:
@@ -234,9 +313,10 @@ class _Reader:
 
 
 def read_matches(path: str | os.PathLike[str]) -> MatchSet:
-    """Read a ``matches.json`` v1; clip paths come back absolute (resolved beside the file)."""
+    """Read a ``matches.json`` (version 1, or 2 and the column files it names); clip paths come
+    back absolute (resolved beside the file)."""
     source = Path(path)
-    doc = read_versioned_json(source, "matches", (MATCHES_VERSION,))
+    doc = read_versioned_json(source, "matches", (MATCHES_VERSION, MATCHES_VERSION_FILES))
     r = _Reader(source)
     num = (int, float)
     parameters = r.get(doc, "parameters", dict, "matches")
@@ -275,15 +355,19 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
             )
         pairs.append(PairSummary(a, b, r.get(p, "count", int, where), best))
     mdoc = r.get(doc, "matches", dict, "matches")
-    columns: dict[str, np.ndarray] = {}
-    for name in MATCH_COLUMNS:
-        values = r.get(mdoc, name, list, "matches.matches")
-        kind: Any = int if name in _INT_COLUMNS else num
-        if not all(isinstance(v, kind) and not isinstance(v, bool) for v in values):
-            expected = "integers" if name in _INT_COLUMNS else "numbers"
-            raise input_error(source, f"expected a list of {expected}",
-                              field=f"matches.matches.{name}")
-        columns[name] = np.array(values, dtype=np.int64 if name in _INT_COLUMNS else np.float64)
+    if doc["version"] == MATCHES_VERSION_FILES:
+        columns = _read_column_files(r, mdoc, source)
+    else:
+        columns = {}
+        for name in MATCH_COLUMNS:
+            values = r.get(mdoc, name, list, "matches.matches")
+            kind: Any = int if name in _INT_COLUMNS else num
+            if not all(isinstance(v, kind) and not isinstance(v, bool) for v in values):
+                expected = "integers" if name in _INT_COLUMNS else "numbers"
+                raise input_error(source, f"expected a list of {expected}",
+                                  field=f"matches.matches.{name}")
+            columns[name] = np.array(values,
+                                     dtype=np.int64 if name in _INT_COLUMNS else np.float64)
     lengths = {name: arr.size for name, arr in columns.items()}
     if len(set(lengths.values())) != 1:
         raise input_error(source, f"columns must have one length, got {lengths}",
@@ -292,7 +376,34 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
         if columns[name].size and (columns[name].min() < 0 or columns[name].max() >= n):
             raise input_error(source, f"expected clip indices in [0, {n})",
                               field=f"matches.matches.{name}")
+    if doc["version"] == MATCHES_VERSION_FILES:
+        # The files must hold what the pairs say they do (a file of another library or take
+        # with the right sha256 cannot slip in unnoticed).
+        keys, counts = np.unique(columns["a"] * n + columns["b"], return_counts=True)
+        held = dict(zip(keys.tolist(), counts.tolist(), strict=True))
+        for p in pairs:
+            count = held.pop(p.a * n + p.b, 0)
+            if count != p.count:
+                raise input_error(source, f"pair ({p.a}, {p.b}): 'count' {p.count}, but the "
+                                          f"column files hold {count}", field="pairs")
+        if held:
+            a, b = divmod(next(iter(held)), n)
+            raise input_error(source, f"the column files hold match points of pair ({a}, {b}), "
+                                      "which 'pairs' does not list", field="matches.files")
     return MatchSet(tuple(clips), parameters, tuple(pairs), columns)
+
+
+def _read_column_files(r: _Reader, mdoc: dict[str, Any], source: Path) -> dict[str, np.ndarray]:
+    """The columns of a version 2 file: its column files' rows in ``(a, b, i, j)`` order."""
+    parts = []
+    for k, entry in enumerate(r.get(mdoc, "files", list, "matches.matches")):
+        where = f"matches.files[{k}]"
+        rel = r.get(entry, "path", str, where)
+        rows = r.get(entry, "rows", int, where)
+        digest = r.get(entry, "sha256", str, where)
+        target = Path(rel) if Path(rel).is_absolute() else source.parent.absolute() / rel
+        parts.append(_read_column_file(Path(os.path.normpath(target)), rows, digest)[0])
+    return _sorted_columns(parts)
 
 
 def _clip_index(matchset: MatchSet, clip: str | int) -> int:

@@ -135,6 +135,12 @@ class MatchLibrary:
         """The stored takes' clip files."""
         return [self.folder / c["clip"] for c in self._doc["clips"]]
 
+    def match_files(self) -> list[Path]:
+        """The stored takes' match files (``matches/NNNN.npz``, written once by the add that
+        stored the take): together the columns of :meth:`matchset`, which a ``matches.json``
+        of version 2 names instead of holding them (see :mod:`fvvgraph.io.matchfile`)."""
+        return [self.folder / c["matches"] for c in self._doc["clips"]]
+
     @property
     def window(self) -> int:
         return int(self._doc["parameters"]["window"])
@@ -153,7 +159,7 @@ class MatchLibrary:
 
     def _load_features(self, entry: dict[str, Any]) -> FrameFeatures:
         path = self.folder / entry["features"]
-        data = load_npz(path)
+        data = load_npz(path, mmap=True)
         meta = _check_meta(path, data, _FEATURES)
         features = FrameFeatures(data["coords"], data["valid"], meta["alignment"],
                                  tuple(meta["joints"]))
@@ -167,7 +173,9 @@ class MatchLibrary:
         """The stored takes and features, reading from disk only those not held yet."""
         clips, feats = self._stored
         rest = self._doc["clips"][len(clips):]
-        clips = clips + [load_clip(self.folder / c["clip"]) for c in rest]
+        # Mapped, not read: the engine touches a stored take's features where its tiles need
+        # them, and its positions only for checks.
+        clips = clips + [load_clip(self.folder / c["clip"], mmap=True) for c in rest]
         feats = feats + [self._load_features(c) for c in rest]
         self._stored = (clips, feats)
         return list(clips), list(feats)
