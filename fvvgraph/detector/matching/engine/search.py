@@ -61,7 +61,6 @@ from fvvgraph.detector.matching.matchpoints import (
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import InputError
 from fvvgraph.io.matchfile import MatchSet
-from fvvgraph.skeleton import SkeletonLayout
 
 __all__ = ["KERNELS", "WARM_PARTS", "EngineResult", "EngineStats", "check_clips", "run_engine",
            "warm_up"]
@@ -442,9 +441,12 @@ WARM_PARTS = ("complete", "masked")
 def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
     """Make the compiled kernels of ``parts`` ready in this process: ``(seconds, compiled)``.
 
-    Runs the engine on a tiny clip of each kind (:data:`WARM_PARTS`), which loads the kernels
-    such a run uses from numba's disk cache, or compiles those it does not hold; a run of
-    complete clips needs only the first. ``(0.0, 0)`` for parts done before in this process.
+    Loads the kernels a run on clips of each kind (:data:`WARM_PARTS`) calls, for the types it
+    calls them with (:data:`._compile.PART_KERNELS`, :data:`._compile.KERNEL_SIGNATURES`), from
+    numba's disk cache; those it does not hold are compiled first, on every core
+    (:func:`._compile.compile_missing`). A run of complete clips needs only the first part.
+    ``(0.0, 0)`` for parts done before in this process; another thread's warm-up in progress is
+    waited for.
     """
     global _warming
     with _WARM:
@@ -463,34 +465,17 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
                        for d in vars(m).values() if hasattr(d, "stats"))
 
         start, before = time.perf_counter(), misses()
-        _warming = True  # the runs below must not warm up again
+        _warming = True
         try:
+            names = [name for part in todo for name in _compile.PART_KERNELS[part]]
             # A first run on this machine: the kernels missing from numba's cache compiled on
-            # every core first (the runs below then load them).
-            in_children = _compile.compile_missing(
-                [name for part in todo for name in _compile.PART_KERNELS[part]])
-            gen = np.random.default_rng(0)
-            complete = gen.normal(size=(48, 4, 3))
-            masked = complete.copy()
-            masked[5, 1] = np.nan
-            layout = SkeletonLayout("warm-up", ("a", "b", "c", "d"), (-1, 0, 1, 2))
-            for part in todo:
-                frames = complete if part == "complete" else masked
-                clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
-                # An absolute threshold: the bounds, the screen, the guided probe.
-                run_engine([clip], "default", threshold="1.0", workers=1)
-                features = frame_features(clip)
-                # Probes and samples score scattered cells (big runs only, so not above).
-                filtered_cells(PairJob.make(0, 0, features, features, "numba"),
-                               np.array([0, 3]), np.array([20, 30]), _SETTINGS)
-                _warmed.add(part)
+            # every core first; then all are loaded from it.
+            in_children = _compile.compile_missing(names)
+            _compile.compile_kernels(names)
+            _warmed.update(todo)
         finally:
             _warming = False
         return time.perf_counter() - start, misses() - before + in_children
-
-
-_SETTINGS = Settings(window=2, self_exclusion=10, local_minima=True, rescale=True, floor=False,
-                     low=-np.inf, high=np.inf, kernel="numba")
 
 
 def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:

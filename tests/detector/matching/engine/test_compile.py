@@ -8,18 +8,43 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("numba")
 
+from fvvgraph.clip import Clip
 from fvvgraph.detector.matching.engine import _compile, _numba_kernels, _numba_screen, search
+from fvvgraph.detector.matching.engine.features import frame_features
+from fvvgraph.detector.matching.engine.tiles import PairJob, Settings, filtered_cells
+from fvvgraph.skeleton import SkeletonLayout
 
 #: Kernels only other kernels call: compiled into their callers, never from Python.
 CALLEES = {"cell_masked", "cell_complete", "candidate_runs", "row_stats"}
 
 
+def _run_every_kernel() -> None:
+    """Tiny engine runs that call every kernel: clips of complete frames and with a missing
+    joint, an absolute threshold (the bounds, the screen, the guided probe), and scattered
+    cells (probes and samples, which only big runs take)."""
+    gen = np.random.default_rng(0)
+    complete = gen.normal(size=(48, 4, 3))
+    masked = complete.copy()
+    masked[5, 1] = np.nan
+    layout = SkeletonLayout("warm-up", ("a", "b", "c", "d"), (-1, 0, 1, 2))
+    settings = Settings(window=2, self_exclusion=10, local_minima=True, rescale=True,
+                        floor=False, low=-np.inf, high=np.inf, kernel="numba")
+    for frames in (complete, masked):
+        clip = Clip(frames, np.ones(frames.shape[:2]), 30.0, "warm-up", layout)
+        search.run_engine([clip], "default", threshold="1.0", workers=1, kernel="numba")
+        features = frame_features(clip)
+        filtered_cells(PairJob.make(0, 0, features, features, "numba"),
+                       np.array([0, 3]), np.array([20, 30]), settings)
+
+
 def test_the_table_lists_every_kernel_with_the_signature_the_engine_calls() -> None:
-    search.warm_up()  # every part: each kernel called (or loaded) for the types the engine uses
+    search.warm_up()
+    _run_every_kernel()  # a kernel called with other types than the table's gets a second one
     dispatchers = {name: d for m in (_numba_kernels, _numba_screen)
                    for name, d in vars(m).items()
                    if hasattr(d, "signatures") and d.py_func.__module__ == m.__name__}
