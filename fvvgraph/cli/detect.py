@@ -112,6 +112,15 @@ def run(args: argparse.Namespace) -> int:
     if args.window is not None and args.window < 0:
         raise InputError(f"--window: expected an integer >= 0 (frames), got {args.window}")
     table = read_labels(args.labels) if args.labels is not None else None
+    dense = args.exact_dense or args.heatmaps is not None
+    if args.workers < 1:
+        raise InputError(f"--workers: expected an integer >= 1, got {args.workers}")
+    if args.self_contained and args.library is None:
+        raise InputError("--self-contained: only with --library (other matches files are "
+                         "self-contained)")
+    if args.library is not None and (dense or args.scheduler is not None):
+        raise InputError("--library: cannot be combined with --exact-dense, --heatmaps "
+                         "or --scheduler")
     clips = []
     for path in args.clips:
         clip = read_clip_file(path)
@@ -125,17 +134,8 @@ def run(args: argparse.Namespace) -> int:
         listed = "; ".join(f"'{n}' from {', '.join(paths)}" for n, paths in dupes.items())
         raise InputError(f"clip names must be unique, repeated: {listed}")
 
-    if args.workers < 1:
-        raise InputError(f"--workers: expected an integer >= 1, got {args.workers}")
-    dense = args.exact_dense or args.heatmaps is not None
-    if args.self_contained and args.library is None:
-        raise InputError("--self-contained: only with --library (other matches files are "
-                         "self-contained)")
     column_files = None
     if args.library is not None:
-        if dense or args.scheduler is not None:
-            raise InputError("--library: cannot be combined with --exact-dense, --heatmaps "
-                             "or --scheduler")
         matchset, clip_paths, column_files = _library(args, clips, preset, threshold)
     elif dense:
         with progress_callback("detect", total=n_frame_pairs(clips)) as advance:
