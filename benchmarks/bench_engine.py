@@ -23,11 +23,11 @@ Prints, in one run:
    object holds the takes it stored), and of one more after opening the library afresh;
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
    matches.json included) on the two takes — the first run on a machine (numba's cache
-   empty: every kernel compiled) and the next one (kernels loaded from the cache), with the
-   warm-up each reports — on one short 455-frame clip beside ``--exact-dense`` (alternated,
-   medians of five), and adding a 10 s take to the hour library with ``--library`` (one
-   process per take, as on set; median of five takes). Each line ends with the machine's
-   1-minute load average: other work slows every figure alike.
+   empty: every kernel compiled, on every core) and the next one (kernels loaded from the
+   cache), with the warm-up and the compilation each reports — on one short 455-frame clip
+   beside ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
+   library with ``--library`` (one process per take, as on set; median of five takes). Each
+   line ends with the machine's 1-minute load average: other work slows every figure alike.
 
 The two-takes figure is set against fairmotion's motion graph, 241 s for the same 11,129
 frames, as measured by the issue's author on this machine (fairmotion is not installed here).
@@ -176,8 +176,11 @@ def _command(words: list[str], env: dict[str, str]) -> tuple[float, str]:
 
 
 def _warmup_line(log: str) -> str:
-    lines = [line.split(": ", 1)[1] for line in log.splitlines() if "kernels ready" in line]
-    return lines[0] if lines else "no compiled kernels used"
+    """What the command logged about its kernels: ready in how long, and on a first run the
+    compilation of those missing from the cache (how long, in how many processes)."""
+    said = [line.split(": ", 1)[1] for line in log.splitlines()
+            if "kernels ready" in line or "missing from numba's cache" in line]
+    return "; ".join(said) if said else "no compiled kernels used"
 
 
 def _load() -> str:
@@ -216,7 +219,8 @@ def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
                                  str(tmp / "lib.json")], env)
         adds.append(seconds)
     print(f"   adding a 10 s take to the hour library (one process per take, as on set; reads "
-          f"the library, writes the matches of all of it): median {np.median(adds):.2f} s "
+          f"the library, writes the matches file of all of it, v2: naming the library's "
+          f"per-take match files): median {np.median(adds):.2f} s "
           f"({', '.join(f'{r:.2f}' for r in adds)}); {_warmup_line(log)}; {_load()}")
 
 
