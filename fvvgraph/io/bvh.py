@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fvvgraph.canonical_math import cos_sin_degrees, matmul3
+from fvvgraph.canonical_math import cos_sin_degrees
 from fvvgraph.clip import Clip
 from fvvgraph.errors import input_error
 from fvvgraph.skeleton import SkeletonLayout
@@ -233,54 +233,67 @@ def _fps(frame_time: float, text: str) -> float:
     return exact
 
 
-def _axis_rotation(axis: str, degrees: np.ndarray) -> np.ndarray:
-    """``(F, 3, 3)`` rotations by ``degrees (F,)`` about the X, Y or Z axis."""
-    c, s = cos_sin_degrees(degrees)
-    out = np.zeros((degrees.size, 3, 3))
+def _axis_rotation(axis: str, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``(3, 3, F)`` rotations about the X, Y or Z axis of cosines ``c`` and sines ``s (F,)``."""
+    out = np.zeros((3, 3, c.size))
     a = _AXES[axis]
     b, d = (a + 1) % 3, (a + 2) % 3
-    out[:, a, a] = 1.0
-    out[:, b, b] = c
-    out[:, d, d] = c
-    out[:, b, d] = -s
-    out[:, d, b] = s
+    out[a, a] = 1.0
+    out[b, b] = c
+    out[d, d] = c
+    out[b, d] = -s
+    out[d, b] = s
     return out
+
+
+def _matmul3_last(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for 3x3 matrices laid out ``(3, 3, F)`` (``b`` also vectors ``(3, F)``): the
+    arithmetic of :func:`fvvgraph.canonical_math.matmul3` (each entry ``a_i0 b_0j + a_i1 b_1j
+    + a_i2 b_2j`` in that order, one ufunc call per step), on contiguous rows of frames, which
+    numpy runs several times faster than the frames-first layout's strided broadcasts."""
+    if b.ndim == 2:
+        return a[:, 0] * b[0] + a[:, 1] * b[1] + a[:, 2] * b[2]
+    return a[:, 0, None] * b[None, 0] + a[:, 1, None] * b[None, 1] + a[:, 2, None] * b[None, 2]
 
 
 def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray:
     """``(F, n_joints, 3)`` world positions (file units) of every joint and End Site.
 
     Canonical arithmetic (:mod:`fvvgraph.canonical_math`): the same positions on every machine,
-    so that everything computed from a take is too.
+    so that everything computed from a take is too. The frames are the last axis while it
+    runs (see :func:`_matmul3_last`); every value is the one the frames-first products give.
     """
     F = values.shape[0]
     n = len(hierarchy.joints)
-    positions = np.empty((F, n, 3))
-    rotations = np.empty((F, n, 3, 3))
+    positions = np.empty((n, 3, F))
+    rotations = np.empty((n, 3, 3, F))
+    angle_cols = [joint.column + k for joint in hierarchy.joints
+                  for k, channel in enumerate(joint.channels) if channel[1:] != "position"]
+    # Every angle's cosine and sine in one elementwise pass (the same bits as one at a time).
+    cos_all, sin_all = cos_sin_degrees(np.ascontiguousarray(values[:, angle_cols].T))
+    trig = {col: k for k, col in enumerate(angle_cols)}
+    identity = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, F))
     for j, joint in enumerate(hierarchy.joints):
-        local_t = np.broadcast_to(joint.offset, (F, 3)).copy()
-        axes, angle_cols = "", []
-        for k, channel in enumerate(joint.channels):
-            axis, kind = channel[0], channel[1:]
-            if kind == "position":
-                local_t[:, _AXES[axis]] = values[:, joint.column + k]
-            else:
-                axes += axis
-                angle_cols.append(joint.column + k)
-        # rotations compose in declared order: R = R_first @ R_second @ ... (intrinsic)
+        local_t = np.empty((3, F))
+        local_t[:] = np.asarray(joint.offset, dtype=np.float64)[:, None]
         local_r: np.ndarray | None = None
-        for axis, col in zip(axes, angle_cols, strict=True):
-            turn = _axis_rotation(axis, values[:, col])
-            local_r = turn if local_r is None else matmul3(local_r, turn)
+        # rotations compose in declared order: R = R_first @ R_second @ ... (intrinsic)
+        for k, channel in enumerate(joint.channels):
+            axis, kind, col = channel[0], channel[1:], joint.column + k
+            if kind == "position":
+                local_t[_AXES[axis]] = values[:, col]
+                continue
+            turn = _axis_rotation(axis, cos_all[trig[col]], sin_all[trig[col]])
+            local_r = turn if local_r is None else _matmul3_last(local_r, turn)
         if joint.parent < 0:
-            positions[:, j] = local_t
-            rotations[:, j] = np.eye(3) if local_r is None else local_r
+            positions[j] = local_t
+            rotations[j] = identity if local_r is None else local_r
         else:
-            parent_r = rotations[:, joint.parent]
-            positions[:, j] = positions[:, joint.parent] + matmul3(parent_r,
-                                                                   local_t[..., None])[..., 0]
-            rotations[:, j] = parent_r if local_r is None else matmul3(parent_r, local_r)
-    return positions
+            parent_r = rotations[joint.parent]
+            positions[j] = positions[joint.parent] + _matmul3_last(parent_r, local_t)
+            rotations[j] = parent_r if local_r is None else _matmul3_last(parent_r, local_r)
+    # Frames first again, C-contiguous (reductions downstream depend on the memory layout).
+    return np.ascontiguousarray(positions.transpose(2, 0, 1))
 
 
 def _guess_units(path: Path, positions: np.ndarray) -> str:
