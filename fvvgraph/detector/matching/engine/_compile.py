@@ -114,8 +114,8 @@ def missing_kernels(names: Iterable[str]) -> list[str]:
     for name in names:
         d = kernel(name)
         sig = KERNEL_SIGNATURES[name][1]
-        if sig in d.overloads:
-            continue
+        if not hasattr(d, "overloads") or sig in d.overloads:
+            continue  # plain Python (NUMBA_DISABLE_JIT), or ready in this process
         cache = d._cache  # numba's cache of this dispatcher (a NullCache if disabled)
         impl = getattr(cache, "_impl", None)
         if impl is None:
@@ -130,7 +130,9 @@ def missing_kernels(names: Iterable[str]) -> list[str]:
 def compile_kernels(names: Iterable[str]) -> None:
     """Compile (or load from the cache) kernels ``names`` for their signatures."""
     for name in names:
-        kernel(name).compile(KERNEL_SIGNATURES[name][1])
+        d = kernel(name)
+        if hasattr(d, "compile"):  # not with NUMBA_DISABLE_JIT (the kernels run as Python)
+            d.compile(KERNEL_SIGNATURES[name][1])
 
 
 def _shares(names: Sequence[str], n: int) -> list[list[str]]:
