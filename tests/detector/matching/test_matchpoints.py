@@ -303,7 +303,7 @@ def _corrupt(tmp_path: Path, rng: np.random.Generator, change: Callable[[Any], o
 @pytest.mark.parametrize(
     ("change", "error", "message"),
     [
-        (lambda d: d.update(version=2), FormatVersionError, "'version'.*got 2"),
+        (lambda d: d.update(version=3), FormatVersionError, "'version'.*got 3"),
         (lambda d: d.update(format="fvvgraph.graph"), FormatVersionError, "'format'"),
         (lambda d: d["clips"][0].pop("frames"), InputError, r"clips\[0\]\.frames: missing"),
         (lambda d: d["matches"]["i"].__setitem__(0, "x"), InputError,
