@@ -194,7 +194,8 @@ def _library(args: argparse.Namespace, clips: list[Any], preset: Any,
     total = sum(c.n_frames * (stored + c.n_frames) for c in clips)
     with progress_callback("detect", total=total) as advance:
         library.add(clips, workers=args.workers, progress=advance)
-    return library.matchset(), library.clip_paths(), library.match_files()
+    matchset, files = library.matchset_and_files()
+    return matchset, library.clip_paths(), files
 
 
 def _heatmaps(folder: Path, clips: list[Any], matrices: list[Any], matchset: Any) -> None:

@@ -31,10 +31,12 @@ __all__ = [
     "MATCHES_VERSION_FILES",
     "MATCH_COLUMNS",
     "BestMatch",
+    "ColumnFile",
     "MatchSet",
     "MatchedClip",
     "PairSummary",
     "matches_table",
+    "read_column_file",
     "read_matches",
     "write_matches",
 ]
@@ -62,6 +64,16 @@ class MatchedClip:
     path: str | None = None
     take: str = ""
     take_start: int = 0
+
+
+@dataclass(frozen=True)
+class ColumnFile:
+    """A file holding match columns, as a ``matches.json`` of version 2 names it: its path,
+    number of match points and sha256 (of the file's bytes, as read)."""
+
+    path: Path
+    rows: int
+    sha256: str
 
 
 @dataclass(frozen=True)
@@ -158,7 +170,7 @@ def write_matches(
     matchset: MatchSet,
     clip_paths: Sequence[str | os.PathLike[str] | None] | Mapping[str, str | os.PathLike[str]],
     *,
-    column_files: Sequence[str | os.PathLike[str]] | None = None,
+    column_files: Sequence[str | os.PathLike[str] | ColumnFile] | None = None,
 ) -> Path:
     """Write ``matchset`` as ``matches.json``, atomically: version 1, or 2 with ``column_files``.
 
@@ -169,13 +181,14 @@ def write_matches(
     matchset : MatchSet
     clip_paths : sequence (one per clip, None if unknown) or mapping name -> path
         Where each clip was read from; stored relative to the matches file's folder.
-    column_files : sequence of paths, optional
+    column_files : sequence of paths or ColumnFile, optional
         ``.npz`` files that together hold ``matchset``'s match columns (:data:`MATCH_COLUMNS`,
         any row order; other arrays in them are ignored), e.g. an on-set library's per-take
         files: version 2 names them (relative to the matches file, with their row counts and
-        sha256) instead of holding the columns. They must hold exactly ``matchset``'s match
-        points, which is checked; they must not change afterwards (the reader checks their
-        sha256).
+        sha256) instead of holding the columns. A path is read here and its rows checked against
+        ``matchset``; a :class:`ColumnFile` is what the caller read (:func:`read_column_file`:
+        ``matchset`` made from those very bytes), of which only the total count is checked.
+        The files must not change afterwards (the reader checks their sha256).
     """
     from fvvgraph import __version__
 
@@ -216,24 +229,42 @@ def write_matches(
     if column_files is None:
         return write_json_columns(out, document, "matches",
                                   {name: matchset.matches[name] for name in MATCH_COLUMNS})
-    files = []
+    entries: list[ColumnFile] = []
     parts = []
     for file in column_files:
-        source = Path(file)
-        columns, digest = _read_column_file(source, None, None)
-        parts.append(columns)
-        files.append({"path": _relative(source, out.parent), "rows": int(columns["a"].size),
-                      "sha256": digest})
-    held = _sorted_columns(parts)
-    if not all(np.array_equal(held[name], matchset.matches[name]) for name in MATCH_COLUMNS):
-        raise InputError(f"write_matches: the column files hold {held['a'].size} match points, "
-                         f"not the match set's {matchset.n_matches}")
+        if isinstance(file, ColumnFile):
+            entries.append(file)
+        else:
+            columns, entry = read_column_file(file)
+            parts.append(columns)
+            entries.append(entry)
+    files = [{"path": _relative(e.path, out.parent), "rows": e.rows, "sha256": e.sha256}
+             for e in entries]
+    rows = sum(e.rows for e in entries)
+    if rows != matchset.n_matches:
+        raise InputError(f"write_matches: the column files hold {rows} match points, not the "
+                         f"match set's {matchset.n_matches}")
+    if parts and len(parts) == len(entries):
+        held = _sorted_columns(parts)
+        if not all(np.array_equal(held[name], matchset.matches[name]) for name in MATCH_COLUMNS):
+            raise InputError("write_matches: the column files hold other match points than "
+                             "the match set")
     document["matches"] = {"files": files}
     return write_json(out, document)
 
 
-def _read_column_file(source: Path, rows: int | None,
-                      sha256: str | None) -> tuple[dict[str, np.ndarray], str]:
+def read_column_file(path: str | os.PathLike[str], *, also: Sequence[str] = ()
+                     ) -> tuple[dict[str, np.ndarray], ColumnFile]:
+    """The match columns of an ``.npz`` column file (see :func:`write_matches`), with the
+    arrays named in ``also`` if present, and what a ``matches.json`` of version 2 says of it
+    (read once: the columns and the sha256 come from the same bytes); errors name the file."""
+    source = Path(path)
+    columns, digest = _read_column_file(source, None, None, also)
+    return columns, ColumnFile(source, int(columns["a"].size), digest)
+
+
+def _read_column_file(source: Path, rows: int | None, sha256: str | None,
+                      also: Sequence[str] = ()) -> tuple[dict[str, np.ndarray], str]:
     """The match columns of one column file and its sha256 (checked against ``sha256`` and
     ``rows`` when given); errors name the file."""
     try:
@@ -252,6 +283,7 @@ def _read_column_file(source: Path, rows: int | None,
             if missing:
                 raise input_error(source, f"missing match columns {missing}")
             columns = {name: npz[name] for name in MATCH_COLUMNS}
+            others = {name: npz[name] for name in also if name in npz.files}
     except (OSError, ValueError, EOFError) as exc:
         raise input_error(source, f"not a readable .npz file ({exc})") from exc
     sizes = {name: arr.shape for name, arr in columns.items()}
@@ -265,7 +297,7 @@ def _read_column_file(source: Path, rows: int | None,
     if rows is not None and columns["a"].size != rows:
         raise input_error(source, f"expected {rows} rows, got {columns['a'].size}",
                           field="rows")
-    return columns, digest
+    return {**columns, **others}, digest
 
 
 def _sorted_columns(parts: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 from pathlib import Path
@@ -14,9 +15,11 @@ from fvvgraph.errors import InputError
 from fvvgraph.io.matchfile import (
     MATCH_COLUMNS,
     BestMatch,
+    ColumnFile,
     MatchedClip,
     MatchSet,
     PairSummary,
+    read_column_file,
     read_matches,
     write_matches,
 )
@@ -89,3 +92,17 @@ def test_version_2_refuses_files_that_do_not_match(tmp_path: Path, damage: str) 
     out.write_text(json.dumps(doc))
     with pytest.raises(InputError, match=re.escape(expected[damage])):
         read_matches(out)
+
+
+def test_column_files_read_by_the_caller_are_named_alike(tmp_path: Path) -> None:
+    ms = _matchset()
+    parts = _parts(tmp_path, ms)
+    read = [read_column_file(p, also=("other",)) for p in parts]
+    assert read[0][1] == ColumnFile(parts[0], 3, hashlib.sha256(parts[0].read_bytes()).hexdigest())
+    np.testing.assert_array_equal(read[0][0]["other"], np.arange(3))
+    by_path = write_matches(tmp_path / "p.json", ms, [None, None], column_files=parts)
+    by_entry = write_matches(tmp_path / "e.json", ms, [None, None],
+                             column_files=[file for _, file in read])
+    assert by_path.read_bytes() == by_entry.read_bytes()
+    with pytest.raises(InputError, match="hold 3 match points, not the match set's 4"):
+        write_matches(tmp_path / "x.json", ms, [None, None], column_files=[read[0][1]])

@@ -38,7 +38,15 @@ from fvvgraph.detector.matching.engine.search import run_engine
 from fvvgraph.detector.matching.matchpoints import Threshold
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import FormatVersionError, InputError, input_error
-from fvvgraph.io.matchfile import MATCH_COLUMNS, BestMatch, MatchedClip, MatchSet, PairSummary
+from fvvgraph.io.matchfile import (
+    MATCH_COLUMNS,
+    BestMatch,
+    ColumnFile,
+    MatchedClip,
+    MatchSet,
+    PairSummary,
+    read_column_file,
+)
 
 __all__ = ["LIBRARY_FORMAT", "LIBRARY_VERSION", "MatchLibrary"]
 
@@ -48,6 +56,8 @@ LIBRARY_FORMAT = "fvvgraph.library"
 LIBRARY_VERSION = 2
 _FEATURES = ("fvvgraph.features", 2)
 _MATCHES = ("fvvgraph.library-matches", 2)
+#: What a match file holds besides the match columns: its meta and the pairs' summaries.
+_MATCH_FIELDS = ("meta", "pair_a", "pair_count", "best_ij", "best_score", "best_mm")
 
 
 def _meta(kind: tuple[str, int], **fields: Any) -> np.ndarray:
@@ -262,6 +272,12 @@ class MatchLibrary:
 
     def matchset(self) -> MatchSet:
         """All match points of the library, as :func:`find_match_points` would give them."""
+        return self.matchset_and_files()[0]
+
+    def matchset_and_files(self) -> tuple[MatchSet, list[ColumnFile]]:
+        """:meth:`matchset`, and the match files it was read from as a ``matches.json`` of
+        version 2 names them (each file read once: :func:`~fvvgraph.io.matchfile.write_matches`
+        takes these without reading the files again)."""
         joints = len(self._doc["layout"]["joints"]) if self._doc["layout"] else 0
         infos = tuple(MatchedClip(c["name"], int(c["frames"]), float(c["fps"]), joints, c["layout"],
                                tuple(c["labels"]), c["source"], c["take"], int(c["take_start"]))
@@ -269,9 +285,10 @@ class MatchLibrary:
         pairs: list[PairSummary] = []
         columns: dict[str, list[np.ndarray]] = {name: [] for name in MATCH_COLUMNS}
         parameters: dict[str, Any] = {}
+        files: list[ColumnFile] = []
         for b, entry in enumerate(self._doc["clips"]):
             path = self.folder / entry["matches"]
-            data = load_npz(path)
+            data, file = read_column_file(path, also=_MATCH_FIELDS)
             parameters = _check_meta(path, data, _MATCHES)["parameters"]
             for k, a in enumerate(data["pair_a"].tolist()):
                 i, j = data["best_ij"][k].tolist()
@@ -280,9 +297,10 @@ class MatchLibrary:
                 pairs.append(PairSummary(a, b, int(data["pair_count"][k]), best))
             for name in MATCH_COLUMNS:
                 columns[name].append(data[name])
+            files.append(file)
         cols = {name: np.concatenate(v) if v else np.empty(0) for name, v in columns.items()}
         order = np.lexsort((cols["j"], cols["i"], cols["b"], cols["a"])) if cols["a"].size \
             else np.empty(0, np.int64)
         pairs.sort(key=lambda p: (p.a, p.b))
         return MatchSet(infos, parameters, tuple(pairs),
-                        {name: v[order] for name, v in cols.items()})
+                        {name: v[order] for name, v in cols.items()}), files
