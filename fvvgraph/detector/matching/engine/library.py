@@ -38,7 +38,15 @@ from fvvgraph.detector.matching.engine.search import run_engine
 from fvvgraph.detector.matching.matchpoints import Threshold
 from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import FormatVersionError, InputError, input_error
-from fvvgraph.io.matchfile import MATCH_COLUMNS, BestMatch, MatchedClip, MatchSet, PairSummary
+from fvvgraph.io.matchfile import (
+    MATCH_COLUMNS,
+    BestMatch,
+    ColumnFile,
+    MatchedClip,
+    MatchSet,
+    PairSummary,
+    read_column_file,
+)
 
 __all__ = ["LIBRARY_FORMAT", "LIBRARY_VERSION", "MatchLibrary"]
 
@@ -48,6 +56,8 @@ LIBRARY_FORMAT = "fvvgraph.library"
 LIBRARY_VERSION = 2
 _FEATURES = ("fvvgraph.features", 2)
 _MATCHES = ("fvvgraph.library-matches", 2)
+#: What a match file holds besides the match columns: its meta and the pairs' summaries.
+_MATCH_FIELDS = ("meta", "pair_a", "pair_count", "best_ij", "best_score", "best_mm")
 
 
 def _meta(kind: tuple[str, int], **fields: Any) -> np.ndarray:
@@ -135,6 +145,12 @@ class MatchLibrary:
         """The stored takes' clip files."""
         return [self.folder / c["clip"] for c in self._doc["clips"]]
 
+    def match_files(self) -> list[Path]:
+        """The stored takes' match files (``matches/NNNN.npz``, written once by the add that
+        stored the take): together the columns of :meth:`matchset`, which a ``matches.json``
+        of version 2 names instead of holding them (see :mod:`fvvgraph.io.matchfile`)."""
+        return [self.folder / c["matches"] for c in self._doc["clips"]]
+
     @property
     def window(self) -> int:
         return int(self._doc["parameters"]["window"])
@@ -153,7 +169,7 @@ class MatchLibrary:
 
     def _load_features(self, entry: dict[str, Any]) -> FrameFeatures:
         path = self.folder / entry["features"]
-        data = load_npz(path)
+        data = load_npz(path, mmap=True)
         meta = _check_meta(path, data, _FEATURES)
         features = FrameFeatures(data["coords"], data["valid"], meta["alignment"],
                                  tuple(meta["joints"]))
@@ -167,7 +183,9 @@ class MatchLibrary:
         """The stored takes and features, reading from disk only those not held yet."""
         clips, feats = self._stored
         rest = self._doc["clips"][len(clips):]
-        clips = clips + [load_clip(self.folder / c["clip"]) for c in rest]
+        # Mapped, not read: the engine touches a stored take's features where its tiles need
+        # them, and its positions only for checks.
+        clips = clips + [load_clip(self.folder / c["clip"], mmap=True) for c in rest]
         feats = feats + [self._load_features(c) for c in rest]
         self._stored = (clips, feats)
         return list(clips), list(feats)
@@ -254,6 +272,12 @@ class MatchLibrary:
 
     def matchset(self) -> MatchSet:
         """All match points of the library, as :func:`find_match_points` would give them."""
+        return self.matchset_and_files()[0]
+
+    def matchset_and_files(self) -> tuple[MatchSet, list[ColumnFile]]:
+        """:meth:`matchset`, and the match files it was read from as a ``matches.json`` of
+        version 2 names them (each file read once: :func:`~fvvgraph.io.matchfile.write_matches`
+        takes these without reading the files again)."""
         joints = len(self._doc["layout"]["joints"]) if self._doc["layout"] else 0
         infos = tuple(MatchedClip(c["name"], int(c["frames"]), float(c["fps"]), joints, c["layout"],
                                tuple(c["labels"]), c["source"], c["take"], int(c["take_start"]))
@@ -261,9 +285,10 @@ class MatchLibrary:
         pairs: list[PairSummary] = []
         columns: dict[str, list[np.ndarray]] = {name: [] for name in MATCH_COLUMNS}
         parameters: dict[str, Any] = {}
+        files: list[ColumnFile] = []
         for b, entry in enumerate(self._doc["clips"]):
             path = self.folder / entry["matches"]
-            data = load_npz(path)
+            data, file = read_column_file(path, also=_MATCH_FIELDS)
             parameters = _check_meta(path, data, _MATCHES)["parameters"]
             for k, a in enumerate(data["pair_a"].tolist()):
                 i, j = data["best_ij"][k].tolist()
@@ -272,9 +297,10 @@ class MatchLibrary:
                 pairs.append(PairSummary(a, b, int(data["pair_count"][k]), best))
             for name in MATCH_COLUMNS:
                 columns[name].append(data[name])
+            files.append(file)
         cols = {name: np.concatenate(v) if v else np.empty(0) for name, v in columns.items()}
         order = np.lexsort((cols["j"], cols["i"], cols["b"], cols["a"])) if cols["a"].size \
             else np.empty(0, np.int64)
         pairs.sort(key=lambda p: (p.a, p.b))
         return MatchSet(infos, parameters, tuple(pairs),
-                        {name: v[order] for name, v in cols.items()})
+                        {name: v[order] for name, v in cols.items()}), files
