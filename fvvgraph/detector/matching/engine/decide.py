@@ -25,11 +25,10 @@ from fvvgraph.detector.matching.decision import (
     quantile_from_order_statistics,
     quantile_ranks,
     round_scores,
-    settle_best,
     settle_matches,
 )
 from fvvgraph.detector.matching.distance import per_joint_mm
-from fvvgraph.detector.matching.engine.exact import ExactScorer
+from fvvgraph.detector.matching.engine.exact import ExactScorer, LibraryScorer
 from fvvgraph.detector.matching.engine.tiles import PairJob, Settings, TileResult, filtered_cells
 from fvvgraph.detector.matching.matchpoints import Threshold, add_pair_columns, assemble_match_set
 from fvvgraph.detector.presets import Preset
@@ -134,19 +133,54 @@ def resolve_quantile(acc: Accumulator, q: float) -> float | None:
     return quantile_from_order_statistics(n, q, found.__getitem__)
 
 
-def _best(acc: Accumulator, pair: int, n_joints: int) -> BestMatch | None:
-    results = acc.best[pair]
-    if not results:
-        return None
-    job = acc.jobs[pair]
-    cells = np.concatenate([r.best_cells for r in results])
-    values = np.concatenate([r.best_values for r in results])
-    found = settle_best(cells, values, job.tol, lambda c: acc.exact(pair, c))
-    if found is None:
-        return None
-    score = float(np.round(found[1], SCORE_DECIMALS))
-    bi, bj = divmod(found[0], job.fb.n_frames)
-    return BestMatch(bi, bj, score, float(per_joint_mm(score, n_joints)))
+def _bests(acc: Accumulator, n_joints: int) -> list[BestMatch | None]:
+    """Every pair's best cell, as :func:`~fvvgraph.detector.matching.decision.settle_best`
+    chooses it, the candidates of all pairs scored canonically in one
+    :class:`~fvvgraph.detector.matching.engine.exact.LibraryScorer` call (a pair's own
+    scorer would cost more than its one or two cells, a million times over)."""
+    out: list[BestMatch | None] = [None] * len(acc.jobs)
+    cells_of, values_of, owners = [], [], []
+    for k, results in enumerate(acc.best):
+        for r in results:
+            cells_of.append(r.best_cells)
+            values_of.append(r.best_values)
+            owners.append(k)
+    if not cells_of:
+        return out
+    sizes = np.array([c.size for c in cells_of], np.int64)
+    pair = np.repeat(np.array(owners, np.int64), sizes)
+    cells = np.concatenate(cells_of).astype(np.int64)
+    values = np.concatenate(values_of).astype(np.float64)
+    finite = np.isfinite(values)
+    pair, cells, values = pair[finite], cells[finite], values[finite]
+    # Candidates within 2 tol of their pair's lowest fast value, each cell once.
+    lowest = np.full(len(acc.jobs), np.inf)
+    np.minimum.at(lowest, pair, values)
+    tol = np.array([j.tol for j in acc.jobs])
+    near = values <= lowest[pair] + 2 * tol[pair]
+    pair, cells = pair[near], cells[near]
+    order = np.lexsort((cells, pair))
+    pair, cells = pair[order], cells[order]
+    first = np.ones(pair.size, dtype=bool)
+    first[1:] = (pair[1:] != pair[:-1]) | (cells[1:] != cells[:-1])
+    pair, cells = pair[first], cells[first]
+    used = np.unique(pair)
+    index = np.searchsorted(used, pair)
+    scorer = LibraryScorer([(acc.jobs[k].fa, acc.jobs[k].fb) for k in used.tolist()],
+                           rescale=acc.s.rescale)
+    fb = scorer.cols[index]
+    canonical = scorer.filtered(index, cells // fb, cells % fb, acc.s.window)
+    ok = np.isfinite(canonical)
+    pair, cells, canonical, fb = pair[ok], cells[ok], canonical[ok], fb[ok]
+    # The lowest canonical value of each pair, the first cell in (i, j) order on ties.
+    order = np.lexsort((cells, canonical, pair))
+    head = order[np.unique(pair[order], return_index=True)[1]]
+    for k, cell, value, width in zip(pair[head].tolist(), cells[head].tolist(),
+                                     canonical[head].tolist(), fb[head].tolist(), strict=True):
+        score = float(np.round(value, SCORE_DECIMALS))
+        bi, bj = divmod(cell, width)
+        out[k] = BestMatch(bi, bj, score, float(per_joint_mm(score, n_joints)))
+    return out
 
 
 def _matches(acc: Accumulator, pair: int, cut: float,
@@ -201,11 +235,16 @@ def build_matchset(clips: list[Clip], p: Preset, window: int, thr: Threshold, cu
     n_joints = clips[0].n_joints
     columns: dict[str, list[np.ndarray]] = {k: [] for k in MATCH_COLUMNS}
     pairs = []
+    bests = _bests(acc, n_joints)
+    # Typed empty columns first: pairs without match points add nothing.
+    none = np.empty(0, np.int64)
+    add_pair_columns(columns, 0, 0, none, none, np.empty(0), np.empty(0), np.empty((0, 3)))
     for k, job in enumerate(acc.jobs):
         a, b = job.a, job.b
         cells, scores = _matches(acc, k, cut, p.local_minima)
-        ii, jj = cells // job.fb.n_frames, cells % job.fb.n_frames
-        yaw, offset = _transforms(clips[a], clips[b], ii, jj, p.alignment, workers)
-        add_pair_columns(columns, a, b, ii, jj, scores, yaw, offset)
-        pairs.append(PairSummary(a, b, int(ii.size), _best(acc, k, n_joints)))
+        if cells.size:
+            ii, jj = cells // job.fb.n_frames, cells % job.fb.n_frames
+            yaw, offset = _transforms(clips[a], clips[b], ii, jj, p.alignment, workers)
+            add_pair_columns(columns, a, b, ii, jj, scores, yaw, offset)
+        pairs.append(PairSummary(a, b, int(cells.size), bests[k]))
     return assemble_match_set(clips, p, window, thr, cut, pairs, columns)

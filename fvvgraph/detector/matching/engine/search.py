@@ -78,6 +78,11 @@ _PROBES = 256
 # the pair's pass, a rerun all of it), not two long takes, where few pairs lack a match and
 # probing all would cost more than rerunning those.
 _GUIDED_PIVOTS = 50_000
+# Pairs of at most this many cells (two clips of a few seconds, as a segmented library holds by
+# the thousand) are screened whole with an absolute threshold: the pass finds their best
+# itself, and screening every cell of one costs less than a probe's Python glue (10 minutes of
+# segmented clips, 6,786 such pairs, one core: 9.5 s of CPU against 12.3 s with probes).
+_WHOLE_CELLS = 40_000
 _SAMPLE_CHUNK = 16_384
 _Z = 6.0
 
@@ -405,10 +410,14 @@ def _guide(job: PairJob, s: Settings) -> PairJob:
     """A pair of small pivot grid (an on-set take against the library) with ``skip_above``
     from a guided probe when that probe found no score at most ``s.high``: the pass then finds
     the pair's best itself, at a cutoff just above ``s.high``, instead of running the pair's
-    tiles again afterwards. Other pairs, and the ``numpy`` kernel, keep ``skip_above``."""
+    tiles again afterwards; a pair of at most :data:`_WHOLE_CELLS` cells with ``skip_above``
+    inf (screened whole, no probe). Other pairs, and the ``numpy`` kernel, keep
+    ``skip_above``."""
     if s.kernel == "numpy" or not np.isfinite(s.high) or not (
             job.fa.complete.all() and job.fb.complete.all()):
         return job
+    if job.fa.n_frames * job.fb.n_frames <= _WHOLE_CELLS:
+        return replace(job, skip_above=np.inf)
     pivots = ((job.fa.n_frames - 1) // PIVOT + 2) * ((job.fb.n_frames - 1) // PIVOT + 2)
     if pivots > _GUIDED_PIVOTS or _candidate_area(job, s.self_exclusion) == 0:
         return job
