@@ -454,9 +454,8 @@ def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
     """The build with the cut check: every match point measured on the clips, cuts merged with
     moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`). Also
     returns every match point as measured, ``(a, i, b, j, jump_mm)``, for :func:`left_out`."""
-    from fvvgraph.detector.matching.canonical import canonical_transforms
     from fvvgraph.graph.cutpoints import merge_cuts_measured
-    from fvvgraph.graph.cuts import match_jump, match_jumps
+    from fvvgraph.graph.cuts import match_jumps
 
     assert settings.max_jump_mm is not None
     positions = _clip_positions(table.clips, table, clips)
@@ -469,20 +468,13 @@ def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
     jumps = match_jumps(positions, a, checked.i, b, checked.j, checked.yaw, checked.offset_x,
                         checked.offset_z)
     alignment = str(table.parameters.get("alignment", "centroid"))
-
-    def remeasure(k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
-        pa, pb = positions[a[k]], positions[b[k]]
-        # Canonical, like the detector's: the refitted transform is written to graph.json.
-        yaw, offset = canonical_transforms(pa, pb, np.array([i2]), np.array([j2]),
-                                           floor=alignment == "floor")
-        y, ox, oz = float(yaw[0]), float(offset[0, 0]), float(offset[0, 2])
-        return match_jump(pa, pb, i2, j2, y, ox, oz), y, ox, oz
-
+    remeasure = _Remeasure(positions, a, b, floor=alignment == "floor")
     frames = np.array([c.frames for c in table.clips], dtype=np.int64)
     fps = np.array([c.fps for c in table.clips])
     min_frames = np.round(settings.min_node_seconds * fps).astype(np.int64)
     keep, new_i, new_j, moved = merge_cuts_measured(
-        frames, a, checked.i, b, checked.j, jumps, min_frames, settings.max_jump_mm, remeasure)
+        frames, a, checked.i, b, checked.j, jumps, min_frames, settings.max_jump_mm, remeasure,
+        prefetch=remeasure.prefetch)
     measured = (a.copy(), checked.i.copy(), b.copy(), checked.j.copy(), jumps.copy())
     yaw, ox, oz = checked.yaw.copy(), checked.offset_x.copy(), checked.offset_z.copy()
     for k, (y, x, z) in moved.items():
@@ -498,6 +490,46 @@ def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
         matches=int(m), matches_passing=int(np.sum(jumps <= settings.max_jump_mm)),
         matches_used=int(keep.sum()), matches_moved=len(moved))
     return graph, measured
+
+
+class _Remeasure:
+    """A moved match point's floor transform fitted again and its jump at the cut,
+    ``(k, i', j') -> (jump_mm, yaw, offset_x, offset_z)``, canonically (the refitted transform
+    is written to graph.json), remembered; :meth:`prefetch` measures many at once (each value
+    elementwise, so the bits one call gives: an hour of segmented clips asks for a hundred
+    thousand moves, one numpy pass each otherwise)."""
+
+    def __init__(self, positions: Sequence[np.ndarray], a: np.ndarray, b: np.ndarray, *,
+                 floor: bool) -> None:
+        self.frames = np.concatenate([np.asarray(p, dtype=np.float64) for p in positions])
+        self.count = np.array([len(p) for p in positions], dtype=np.int64)
+        self.start = np.concatenate([[0], np.cumsum(self.count)[:-1]]).astype(np.int64)
+        self.a, self.b, self.floor = a, b, floor
+        self.known: dict[tuple[int, int, int], tuple[float, float, float, float]] = {}
+
+    def prefetch(self, asked: list[tuple[int, int, int]]) -> None:
+        from fvvgraph.detector.matching.canonical import canonical_transforms
+        from fvvgraph.graph.cuts import library_jumps
+
+        todo = [key for key in dict.fromkeys(asked) if key not in self.known]
+        if not todo:
+            return
+        k, i2, j2 = (np.array(col, dtype=np.int64) for col in zip(*todo, strict=True))
+        ca, cb = self.a[k], self.b[k]
+        yaw, offset = canonical_transforms(self.frames, self.frames, self.start[ca] + i2,
+                                           self.start[cb] + j2, floor=self.floor)
+        jumps = library_jumps(self.frames, self.start, self.count, ca, i2, cb, j2, yaw,
+                              offset[:, 0], offset[:, 2])
+        for key, jump, y, ox, oz in zip(todo, jumps.tolist(), yaw.tolist(),
+                                        offset[:, 0].tolist(), offset[:, 2].tolist(),
+                                        strict=True):
+            self.known[key] = (jump, y, ox, oz)
+
+    def __call__(self, k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
+        key = (int(k), int(i2), int(j2))
+        if key not in self.known:
+            self.prefetch([key])
+        return self.known[key]
 
 
 def _clip_positions(infos: Sequence[ClipInfo], table: Any, clips: Any) -> list[np.ndarray]:

@@ -92,12 +92,15 @@ def merge_cuts(frames: np.ndarray, a: np.ndarray, i: np.ndarray, b: np.ndarray, 
 
 # Decimals of millimetres to which merging compares jumps.
 _JUMP_DECIMALS = 6
+# Match points whose likely moves are measured at once (merge_cuts_measured's prefetch).
+_WINDOW = 1024
 
 
 def merge_cuts_measured(
     frames: np.ndarray, a: np.ndarray, i: np.ndarray, b: np.ndarray, j: np.ndarray,
     jump_mm: np.ndarray, min_frames: int | np.ndarray, limit_mm: float,
     remeasure: Callable[[int, int, int], tuple[float, float, float, float]],
+    prefetch: Callable[[list[tuple[int, int, int]]], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[float, float, float]]]:
     """:func:`merge_cuts` with the clips at hand: a match point too close to a kept cut is
     moved onto it when the moved cut, measured again, still jumps at most ``limit_mm``.
@@ -121,6 +124,11 @@ def merge_cuts_measured(
     limit_mm : float
         Moved cuts must jump at most this.
     remeasure : callable ``(k, i', j') -> (jump_mm, yaw, offset_x, offset_z)``
+        A pure function of its arguments.
+    prefetch : callable ``([(k, i', j'), ...]) -> None``, optional
+        Told, before each run of :data:`_WINDOW` match points, the moves ``remeasure`` will
+        probably be asked for (those the cuts kept so far allow), so that it can measure them
+        all at once; what it is then asked is decided as without it.
 
     Returns
     -------
@@ -150,42 +158,70 @@ def merge_cuts_measured(
             return False
         return _clear(cuts[ak], ca, spacing[ak]) and _clear(cuts[bk], cb, spacing[bk])
 
-    def near(clip: int, c: int) -> list[int]:
+    def near(clip: int, c: int, kept: list[int] | None = None) -> list[int]:
         """Shifts putting ``c`` on a kept cut closer than the spacing, or just clear of it."""
         sp = spacing[clip]
-        lo = bisect.bisect_left(cuts[clip], c - sp + 1)
-        hi = bisect.bisect_right(cuts[clip], c + sp - 1)
-        out = {x - c + off for x in cuts[clip][lo:hi] for off in (0, -sp, sp)}
+        kept = cuts[clip] if kept is None else kept
+        lo = bisect.bisect_left(kept, c - sp + 1)
+        hi = bisect.bisect_right(kept, c + sp - 1)
+        out = {x - c + off for x in kept[lo:hi] for off in (0, -sp, sp)}
         return sorted(d for d in out if 0 < abs(d) < 2 * sp)
 
-    for k in order.tolist():
-        if not jumps[k] <= limit_mm:
-            continue
-        ak, bk, ca, cb = int(a[k]), int(b[k]), int(i[k]) + 1, int(j[k]) + 1
-        chosen: tuple[int, int] | None = (0, 0) if fits(ak, bk, ca, cb) else None
-        if chosen is None and max(spacing[ak], spacing[bk]) > 1:
-            da, db = near(ak, ca), near(bk, cb)
-            ways = {(d, 0) for d in da} | {(0, d) for d in db} | {(d, d) for d in da + db}
-            ways |= {(x, y) for x in da for y in db}
-            best: tuple[float, int, int] | None = None
-            for x, y in sorted(ways, key=lambda w: (abs(w[0]) + abs(w[1]), w)):
-                if not fits(ak, bk, ca + x, cb + y):
-                    continue
-                jump, yaw, ox, oz = remeasure(k, ca + x - 1, cb + y - 1)
-                jump = round(jump, _JUMP_DECIMALS)
-                if jump <= limit_mm and (best is None or jump < best[0]):
-                    best = (jump, x, y)
-                    moved[k] = (yaw, ox, oz)
-            if best is not None:
-                chosen = (best[1], best[2])
-        if chosen is None:
-            moved.pop(k, None)
-            continue
-        x, y = chosen
-        for clip, c in ((ak, ca + x), (bk, cb + y)):
-            pos = bisect.bisect_left(cuts[clip], c)
-            if pos == len(cuts[clip]) or cuts[clip][pos] != c:
-                cuts[clip].insert(pos, c)
-        keep[k] = True
-        new_i[k], new_j[k] = ca + x - 1, cb + y - 1
+    def ways(ak: int, bk: int, ca: int, cb: int,
+             kept: dict[int, list[int]] | None = None) -> list[tuple[int, int]]:
+        """Moves of a match point's cuts onto (or just clear of) kept cuts that fit, fewest
+        frames first; ``kept`` (per clip, sorted) instead of the cuts kept so far."""
+        da = near(ak, ca, None if kept is None else kept.get(ak))
+        db = near(bk, cb, None if kept is None else kept.get(bk))
+        out = {(d, 0) for d in da} | {(0, d) for d in db} | {(d, d) for d in da + db}
+        out |= {(x, y) for x in da for y in db}
+        return [w for w in sorted(out, key=lambda w: (abs(w[0]) + abs(w[1]), w))
+                if fits(ak, bk, ca + w[0], cb + w[1])]
+
+    def ends(k: int) -> tuple[int, int, int, int]:
+        return int(a[k]), int(b[k]), int(i[k]) + 1, int(j[k]) + 1
+
+    visit = [k for k in order.tolist() if jumps[k] <= limit_mm]
+    for w0 in range(0, len(visit), _WINDOW):
+        run = visit[w0:w0 + _WINDOW]
+        if prefetch is not None:
+            # The cuts this run may keep as they are join the cuts kept so far; a move that
+            # does not fit now never will (cuts are only added), so the moves asked for later
+            # are among these but for those landing on cuts moved within the run.
+            maybe: dict[int, set[int]] = {}
+            for k in run:
+                ak, bk, ca, cb = ends(k)
+                maybe.setdefault(ak, set(cuts[ak])).add(ca)
+                maybe.setdefault(bk, set(cuts[bk])).add(cb)
+            kept = {clip: sorted(c) for clip, c in maybe.items()}
+            asked = []
+            for k in run:
+                ak, bk, ca, cb = ends(k)
+                if not fits(ak, bk, ca, cb) and max(spacing[ak], spacing[bk]) > 1:
+                    asked += [(k, ca + x - 1, cb + y - 1)
+                              for x, y in ways(ak, bk, ca, cb, kept)]
+            prefetch(asked)
+        for k in run:
+            ak, bk, ca, cb = ends(k)
+            chosen: tuple[int, int] | None = (0, 0) if fits(ak, bk, ca, cb) else None
+            if chosen is None and max(spacing[ak], spacing[bk]) > 1:
+                best: tuple[float, int, int] | None = None
+                for x, y in ways(ak, bk, ca, cb):
+                    jump, yaw, ox, oz = remeasure(k, ca + x - 1, cb + y - 1)
+                    jump = round(jump, _JUMP_DECIMALS)
+                    if jump <= limit_mm and (best is None or jump < best[0]):
+                        best = (jump, x, y)
+                        moved[k] = (yaw, ox, oz)
+                if best is not None:
+                    chosen = (best[1], best[2])
+            if chosen is None:
+                moved.pop(k, None)
+                continue
+            x, y = chosen
+            for clip, c in ((ak, ca + x), (bk, cb + y)):
+                pos = bisect.bisect_left(cuts[clip], c)
+                if pos == len(cuts[clip]) or cuts[clip][pos] != c:
+                    cuts[clip].insert(pos, c)
+            keep[k] = True
+            new_i[k], new_j[k] = ca + x - 1, cb + y - 1
     return keep, new_i, new_j, moved

@@ -53,9 +53,8 @@ from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.transition import Contacts, edge_transition
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
-           "cut_columns", "cut_summary", "foot_contacts", "match_jump", "match_jumps",
-           "measure_cuts",
-           "reachable_only_through"]
+           "cut_columns", "cut_summary", "foot_contacts", "library_jumps", "match_jump",
+           "match_jumps", "measure_cuts", "reachable_only_through"]
 
 @dataclass(frozen=True, eq=False)
 class CutTable:
@@ -231,6 +230,49 @@ def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayL
             moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[k, None]
             out[k] = _mean_distance(pa, moved) * 1000.0
     return out
+
+
+def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: np.ndarray,
+                  i: np.ndarray, b: np.ndarray, j: np.ndarray, yaw: np.ndarray,
+                  offset_x: np.ndarray, offset_z: np.ndarray) -> np.ndarray:
+    """:func:`match_jump` of many match points at once, each the bits of its own call.
+
+    Parameters
+    ----------
+    frames : (F, J, 3) float, metres
+        Every clip's positions one after the other.
+    start, count : (C,) int
+        Where each clip starts in ``frames``, and its frames.
+    a, i, b, j : (M,) int
+        Clip indices and frames of each match point.
+    yaw, offset_x, offset_z : (M,) float, radians and metres
+
+    Returns
+    -------
+    (M,) float, millimetres per joint (NaN where every joint is missing).
+    """
+    a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+
+    def played(clip: np.ndarray, f: np.ndarray) -> np.ndarray:
+        # _frames of one point: the last velocity carried on only past the clip's end.
+        last = count[clip] - 1
+        inside = np.minimum(f, last)
+        out = frames[start[clip] + inside].copy()
+        beyond = f - inside
+        on = np.flatnonzero((last >= 1) & (beyond > 0))
+        if on.size:
+            end = start[clip[on]] + last[on]
+            out[on] += beyond[on][:, None, None] * (frames[end] - frames[end - 1])
+        return out
+
+    pa, pb = played(a, i + 1), played(b, j + 1)
+    c, s = cos_sin(np.asarray(yaw, dtype=np.float64))
+    c, s = c[:, None], s[:, None]
+    moved = np.empty_like(pb)
+    moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + np.asarray(offset_x, np.float64)[:, None]
+    moved[..., 1] = pb[..., 1]
+    moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + np.asarray(offset_z, np.float64)[:, None]
+    return np.asarray(_mean_distance(pa, moved) * 1000.0)
 
 
 def _mean_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:

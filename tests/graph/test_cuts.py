@@ -192,3 +192,62 @@ def test_a_take_the_cut_check_leaves_out_is_named_with_its_best_cut(make_walking
     assert left["best"]["jump_mm"] == pytest.approx(jumps.min(), abs=0.01)
     report = graph_quality(g, clips={"a": ca, "b": cb})
     assert "take other (120 frames) is not in the graph" in report.format()
+
+
+def test_measuring_moves_ahead_changes_no_decision() -> None:
+    """merge_cuts_measured asks remeasure the same moves, and keeps the same cuts, whether or
+    not it is told to prefetch (how much of what it asks was prefetched is a matter of speed,
+    measured by the build on real matches, not here)."""
+    from fvvgraph.graph.cutpoints import merge_cuts_measured
+
+    gen = np.random.default_rng(3)
+    frames = np.array([120, 90, 150, 60])
+    m = 400
+    a, b = gen.integers(0, 4, m), gen.integers(0, 4, m)
+    i = np.minimum(gen.integers(0, 150, m), frames[a] - 1)
+    j = np.minimum(gen.integers(0, 150, m), frames[b] - 1)
+    jumps = gen.uniform(0.0, 50.0, m)
+
+    def remeasure(k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
+        # A pure function of its arguments, as the build's is.
+        value = (k * 7919 + i2 * 104729 + j2 * 1299709) % 1000 / 20.0
+        return value, 0.1 * k, 0.0, 0.0
+
+    asked: list[tuple[int, int, int]] = []
+    fetched: set[tuple[int, int, int]] = set()
+
+    def counted(k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
+        asked.append((k, i2, j2))
+        return remeasure(k, i2, j2)
+
+    plain = merge_cuts_measured(frames, a, i, b, j, jumps, 9, 40.0, counted)
+    plain_asked = list(asked)
+    asked.clear()
+    ahead = merge_cuts_measured(frames, a, i, b, j, jumps, 9, 40.0, counted,
+                                prefetch=lambda keys: fetched.update(keys))
+    for x, y in zip(plain[:3], ahead[:3], strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert plain[3] == ahead[3]
+    assert asked == plain_asked and plain_asked
+    assert fetched & set(asked)
+
+
+def test_library_jumps_are_each_match_jumps_own(make_walking_clip) -> None:
+    """The jumps of many match points at once over clips laid end to end are, bit for bit,
+    those of one match_jumps call per point (past a clip's end too)."""
+    from fvvgraph.graph.cuts import library_jumps
+
+    clips = [make_walking_clip(f"c{s}", n, yaw=0.4 * s, phase=3.0 * s)
+             for s, n in enumerate((40, 25, 60))]
+    positions = [c.positions for c in clips]
+    count = np.array([len(p) for p in positions])
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    gen = np.random.default_rng(1)
+    a, b = gen.integers(0, 3, 200), gen.integers(0, 3, 200)
+    i, j = gen.integers(0, count[a]), gen.integers(0, count[b])
+    i[:5] = count[a[:5]] - 1  # the cut after the last frame
+    yaw, ox, oz = gen.uniform(-3, 3, 200), gen.normal(size=200), gen.normal(size=200)
+    together = library_jumps(np.concatenate(positions), start, count, a, i, b, j, yaw, ox, oz)
+    one_by_one = [match_jumps(positions, [a[k]], [i[k]], [b[k]], [j[k]], [yaw[k]], [ox[k]],
+                              [oz[k]])[0] for k in range(200)]
+    np.testing.assert_array_equal(together, one_by_one)
