@@ -50,14 +50,75 @@ def load_schema(kind: str) -> dict[str, Any]:
 
 
 def validate_document(document: Any, kind: str, source: str | os.PathLike[str]) -> None:
-    """Raise :class:`InputError` naming the first field of ``document`` its schema refuses."""
+    """Raise :class:`InputError` naming the first field of ``document`` its schema refuses.
+
+    A graph's nodes and edges (hundreds of thousands in an hour of footage, where the general
+    validator took 96% of reading the file) are checked by a structural test of each item that
+    accepts only what the schema accepts; an item it does not accept, and the rest of the
+    document, go to the schema itself, so errors are the schema's, word for word.
+    """
+    if kind == "graph" and isinstance(document, dict) and all(
+            isinstance(document.get(key), list) for key in _ITEMS):
+        _schema_errors({**document, **{key: [] for key in _ITEMS}}, kind, source)
+        for key, fits in _ITEMS.items():
+            for k, item in enumerate(document[key]):
+                if not fits(item):
+                    # The schema's own message, for this item alone, at its index.
+                    alone = {**document, **{other: [] for other in _ITEMS}, key: [item]}
+                    _schema_errors(alone, kind, source, index=(key, k))
+        return
+    _schema_errors(document, kind, source)
+
+
+def _schema_errors(document: Any, kind: str, source: str | os.PathLike[str],
+                   index: tuple[str, int] | None = None) -> None:
     import jsonschema
 
     validator = jsonschema.Draft202012Validator(load_schema(kind))
     error = jsonschema.exceptions.best_match(validator.iter_errors(document))
     if error is not None:
-        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path)
+        path = list(error.absolute_path)
+        if index is not None and path[:2] == [index[0], 0]:
+            path[1] = index[1]
+        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in path)
         raise InputError(f"{source}: '{where.lstrip('.') or '(top level)'}': {error.message}")
+
+
+def _number(x: Any) -> bool:
+    return type(x) is float or type(x) is int
+
+
+def _strings(x: Any) -> bool:
+    return type(x) is list and all(type(v) is str for v in x)
+
+
+_NODE_KEYS = frozenset(("id", "clip", "start", "stop", "labels"))
+_EDGE_KEYS = frozenset(("source", "target", "kind", "cost", "cost_per_joint_mm", "yaw",
+                        "offset", "blend"))
+
+
+def _node_fits(n: Any) -> bool:
+    """Whether a node is one the graph schema accepts (False: ask the schema)."""
+    return (type(n) is dict and n.keys() == _NODE_KEYS and type(n["id"]) is str and n["id"] != ""
+            and type(n["clip"]) is str and type(n["start"]) is int and n["start"] >= 0
+            and type(n["stop"]) is int and n["stop"] >= 1 and _strings(n["labels"]))
+
+
+def _edge_fits(e: Any) -> bool:
+    """Whether an edge is one the graph schema accepts (False: ask the schema)."""
+    if not (type(e) is dict and e.keys() == _EDGE_KEYS):
+        return False
+    per_joint, offset = e["cost_per_joint_mm"], e["offset"]
+    return (type(e["source"]) is str and type(e["target"]) is str
+            and e["kind"] in ("continuation", "transition") and type(e["kind"]) is str
+            and _number(e["cost"]) and e["cost"] >= 0
+            and (per_joint is None or (_number(per_joint) and per_joint >= 0))
+            and _number(e["yaw"]) and type(offset) is list and len(offset) == 2
+            and _number(offset[0]) and _number(offset[1])
+            and type(e["blend"]) is int and e["blend"] >= 0)
+
+
+_ITEMS = {"nodes": _node_fits, "edges": _edge_fits}
 
 
 def _generator() -> str:

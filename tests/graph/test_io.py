@@ -87,3 +87,50 @@ def test_schemas_ship_with_the_package() -> None:
         assert schema["properties"]["format"]["const"] == f"fvvgraph.{kind}"
     with pytest.raises(InputError, match="schema kind"):
         load_schema("matches")
+
+
+_ITEM_CHANGES = {
+    "node-extra-field": lambda d: d["nodes"][-1].update(colour="red"),
+    "node-id-empty": lambda d: d["nodes"][-1].update(id=""),
+    "node-start-negative": lambda d: d["nodes"][-1].update(start=-1),
+    "node-stop-text": lambda d: d["nodes"][-1].update(stop="9"),
+    "node-stop-true": lambda d: d["nodes"][-1].update(stop=True),
+    "node-labels-number": lambda d: d["nodes"][-1].update(labels=[3]),
+    "node-not-object": lambda d: d["nodes"].append([1, 2]),
+    "edge-missing-yaw": lambda d: d["edges"][-1].pop("yaw"),
+    "edge-cost-negative": lambda d: d["edges"][-1].update(cost=-0.5),
+    "edge-cost-null": lambda d: d["edges"][-1].update(cost=None),
+    "edge-per-joint-text": lambda d: d["edges"][-1].update(cost_per_joint_mm="4"),
+    "edge-offset-short": lambda d: d["edges"][-1].update(offset=[0.0]),
+    "edge-offset-text": lambda d: d["edges"][-1].update(offset=[0.0, "x"]),
+    "edge-blend-float": lambda d: d["edges"][-1].update(blend=2.5),
+    "edge-kind-number": lambda d: d["edges"][-1].update(kind=1),
+}
+
+
+@pytest.mark.parametrize("change", _ITEM_CHANGES.values(), ids=_ITEM_CHANGES.keys())
+def test_a_bad_node_or_edge_is_named_as_the_schema_names_it(three_clips: MotionGraph,
+                                                             tmp_path: Path, change) -> None:
+    """Nodes and edges are checked structurally (fast) and, where that check refuses one, by
+    the schema: the error (InputError, exit status 2) is the schema's own, at the item's index."""
+    import jsonschema
+
+    path = write_graph(prune_graph(three_clips), tmp_path / "graph.json")
+    _edit(path, change)
+    doc = json.loads(path.read_text())
+    error = jsonschema.exceptions.best_match(
+        jsonschema.Draft202012Validator(load_schema("graph")).iter_errors(doc))
+    assert error is not None
+    where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path)
+    with pytest.raises(InputError) as raised:
+        read_graph(path)
+    assert str(raised.value) == f"{path}: '{where.lstrip('.')}': {error.message}"
+
+
+def test_what_the_schema_allows_the_fast_check_allows(three_clips: MotionGraph,
+                                                      tmp_path: Path) -> None:
+    """Values the structural check does not take itself (an integral float, NaN) are left to
+    the schema, which accepts them as before."""
+    path = write_graph(prune_graph(three_clips), tmp_path / "graph.json")
+    _edit(path, lambda d: (d["edges"][-1].update(blend=2.0, cost=float("nan"))))
+    read_graph(path)
