@@ -53,7 +53,7 @@ from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.transition import Contacts, edge_transition
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
-           "cut_columns", "cut_summary", "foot_contacts", "library_jumps", "match_jump",
+           "cut_columns", "cut_jumps", "cut_summary", "foot_contacts", "library_jumps", "match_jump",
            "match_jumps", "measure_cuts", "reachable_only_through"]
 
 @dataclass(frozen=True, eq=False)
@@ -175,6 +175,45 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     return CutTable(tuple(u for u, _ in edges), tuple(v for _, v in edges),
                     np.array(blends, dtype=np.int64), arr[:, 0], arr[:, 1], arr[:, 2],
                     arr[:, 3])
+
+
+def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
+              edges: Sequence[tuple[str, str]] | None = None) -> np.ndarray:
+    """The ``jump_mm`` column of :func:`measure_cuts` alone, the same bits, without playing
+    the transitions (their blends and foot locks, which the other columns need and which cost
+    17 ms a transition: minutes for the graph of an hour of segmented clips).
+
+    Parameters and the clips checked are :func:`measure_cuts`'s; returns ``(E,) float``,
+    millimetres per joint, one per edge in ``edges`` order.
+    """
+    from fvvgraph.graph.frames import check_clips
+
+    if edges is None:
+        edges = [(u, v) for u, v, k in graph.nx.edges(data="kind") if k == TRANSITION]
+    g = graph.nx
+    used = dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e)
+    given = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
+    used.update(dict.fromkeys(c for _, c in g.nodes(data="clip") if c in given))
+    table = check_clips(graph, given, used)
+    names = list(dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e))
+    if not edges:
+        return np.empty(0)
+    index = {name: k for k, name in enumerate(names)}
+    positions = [np.asarray(table[name].positions, dtype=np.float64) for name in names]
+    count = np.array([len(p) for p in positions], dtype=np.int64)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+    a, i, b, j = (np.empty(len(edges), np.int64) for _ in range(4))
+    yaw, ox, oz = (np.empty(len(edges)) for _ in range(3))
+    for k, (u, v) in enumerate(edges):
+        d = g.edges[u, v]
+        if d["kind"] != TRANSITION:
+            raise InputError(f"cut_jumps: {u!r} -> {v!r} is not a transition")
+        du, dv = g.nodes[u], g.nodes[v]
+        # Played: the source's frame stop (its last frame is stop - 1), the target's start.
+        a[k], i[k] = index[du["clip"]], int(du["stop"]) - 1
+        b[k], j[k] = index[dv["clip"]], int(dv["start"]) - 1
+        yaw[k], ox[k], oz[k] = float(d["yaw"]), float(d["offset"][0]), float(d["offset"][1])
+    return library_jumps(np.concatenate(positions), start, count, a, i, b, j, yaw, ox, oz)
 
 
 def cut_columns(table: CutTable) -> dict[str, Any]:

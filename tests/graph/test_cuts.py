@@ -251,3 +251,23 @@ def test_library_jumps_are_each_match_jumps_own(make_walking_clip) -> None:
     one_by_one = [match_jumps(positions, [a[k]], [i[k]], [b[k]], [j[k]], [yaw[k]], [ox[k]],
                               [oz[k]])[0] for k in range(200)]
     np.testing.assert_array_equal(together, one_by_one)
+
+
+def test_the_plan_s_jumps_are_measure_cuts_own(make_walking_clip) -> None:
+    """cut_jumps (the planner's: no transition played) gives the bits of measure_cuts's
+    jump_mm, the column the plan's verification reads, on cuts into the last frame too."""
+    from fvvgraph.graph.cuts import cut_jumps
+
+    clips = {n: make_walking_clip(n, f, yaw=0.3 * k, offset=(0.5 * k, -0.2 * k), phase=2.0 * k,
+                                  labels=("walk",))
+             for k, (n, f) in enumerate((("a", 90), ("b", 70), ("c", 50)))}
+    infos = [ClipInfo(n, c.n_frames, 30.0, ("walk",), joints=c.n_joints)
+             for n, c in clips.items()]
+    a, i, b, j = [0, 0, 1, 2, 1], [40, 89, 20, 10, 69], [1, 2, 2, 0, 0], [45, 30, 49, 60, 5]
+    g = build_graph_arrays(infos, a, i, b, j, [0.1] * 5, [0.2, -1.0, 2.5, 0.7, -2.9],
+                           [0.1, 0.3, -0.4, 1.0, 0.0], [0.2, -0.5, 0.0, 0.3, 1.1])
+    edges = [(u, v) for u, v, k in g.nx.edges(data="kind") if k == "transition"]
+    # Some cut plays on past its source clip's last frame (its velocity carried on).
+    assert any(g.nx.nodes[u]["stop"] == clips[g.nx.nodes[u]["clip"]].n_frames for u, _ in edges)
+    np.testing.assert_array_equal(cut_jumps(g, clips, edges),
+                                  measure_cuts(g, clips, edges).jump_mm)

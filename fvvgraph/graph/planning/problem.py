@@ -110,14 +110,11 @@ def transition_jumps(graph: MotionGraph, clips: Any) -> tuple[np.ndarray, str]:
     jumps = np.zeros(len(arrays.src))
     edges = list(graph.nx.edges(data=True))
     if clips is not None:
-        from fvvgraph.graph.cuts import measure_cuts
+        from fvvgraph.graph.cuts import cut_jumps
 
-        table = measure_cuts(graph, clips)
-        got = {(a, b): float(j) for a, b, j in
-               zip(table.source, table.target, table.jump_mm.tolist(), strict=True)}
-        for k, (u, v, d) in enumerate(edges):
-            if d["kind"] == "transition":
-                jumps[k] = got[(u, v)]
+        cuts = [(k, (u, v)) for k, (u, v, d) in enumerate(edges) if d["kind"] == "transition"]
+        if cuts:
+            jumps[[k for k, _ in cuts]] = cut_jumps(graph, clips, [e for _, e in cuts])
         return jumps, "cut"
     for k, (u, v, d) in enumerate(edges):
         if d["kind"] != "transition":
