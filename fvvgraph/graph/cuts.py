@@ -53,8 +53,8 @@ from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.transition import Contacts, edge_transition
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
-           "cut_columns", "cut_jumps", "cut_summary", "foot_contacts", "library_jumps", "match_jump",
-           "match_jumps", "measure_cuts", "reachable_only_through"]
+           "cut_columns", "cut_jumps", "cut_summary", "foot_contacts", "library_jumps",
+           "match_jump", "match_jumps", "measure_cuts", "reachable_only_through"]
 
 @dataclass(frozen=True, eq=False)
 class CutTable:
