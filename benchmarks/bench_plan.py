@@ -1,6 +1,6 @@
 """Benchmark: the reconstruction plan on the two real takes and on one hour of footage.
 
-    python benchmarks/bench_plan.py [--hour-frames 108000] [--time-limit 300]
+    python benchmarks/bench_plan.py [--hour-frames 108000] [--time-limit 300] [--hour-dir DIR]
 
 1. The two takes segmented into labelled clips, matched (default preset) and built twice: with
    the default cut check (30 mm) and keeping cuts up to the default preset's 40 mm threshold.
@@ -11,28 +11,40 @@
    it.
 2. One hour of footage as the engine benchmark builds its library: copies of the takes, turned
    and moved on the floor (the same motion, more of it), here of the *segmented* clips so the
-   labels survive; matched with the engine, built with the 40 mm cut check, planned with the
-   same constraints within ``--time-limit``: the plan's frames, the MILP's lower bound and
-   gap, seconds and peak memory of the planning step (detection and build are printed apart).
+   labels survive, written as clip files; matched with the engine and built with the 40 mm cut
+   check in this process (their seconds printed apart), written as matches.json and
+   graph.json; then planned the way a user meets it: ``fvvgraph plan graph.json --labels ...
+   --time-limit`` in a fresh process, whose wall time (imports, reading the graph and clips,
+   pre-processing, search, verification and writing included) and peak resident memory (its
+   own, from ``wait4``) are printed with the plan's frames, lower bound, what gives it, and the
+   gap. ``--hour-dir DIR`` keeps the written hour there, and a DIR holding a graph.json from
+   an earlier run is planned again without matching and building.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
+import subprocess
+import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import TypeVar
 
 import numpy as np
 
-from fvvgraph.clip import Clip
+from fvvgraph.clip import Clip, save_clip
 from fvvgraph.detector.matching.engine import find_match_points_fast
 from fvvgraph.detector.segment import segment_take
 from fvvgraph.errors import InfeasiblePlanError
 from fvvgraph.graph import build_graph, graph_quality, matchset_table, plan
+from fvvgraph.graph.io import write_graph
+from fvvgraph.io.matchfile import write_matches
 from fvvgraph.io.mocap import read_clip_file
 from fvvgraph.samples import mocap_takes
 
@@ -93,7 +105,8 @@ def _report(name: str, graph, clips, time_limit: float) -> None:  # type: ignore
     s = result.solver
     print(f"      plan: {result.frames:,} frames ({100 * result.share:.2f}% of captured), "
           f"{result.budget.cost.saving_factor:.1f}x cheaper; {s.method} {s.status}, lower bound "
-          f"{s.lower_bound_frames:,.0f} frames, gap {100 * s.gap:.2f}%; {s.candidates:,} "
+          f"{s.lower_bound_frames:,.0f} frames ({s.lower_bound_by}), gap {100 * s.gap:.2f}%; "
+          f"{s.candidates:,} "
           f"candidates, {s.rounds} solve(s), {s.cuts} cuts")
     print(f"      {seconds:.1f} s = {seconds / t_ref:.1f}x graph_quality's {t_ref:.1f} s (the "
           f"reference, same process); peak RSS {peak:.0f} MiB, of which the plan's own "
@@ -104,6 +117,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hour-frames", type=int, default=108_000)
     parser.add_argument("--time-limit", type=float, default=300.0)
+    parser.add_argument("--hour-dir", type=Path, help="keep the written hour here (and plan "
+                        "a graph.json found there without matching and building again)")
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start")
     clips = [c for p in mocap_takes()[:2] for c in segment_take(read_clip_file(p))]
@@ -125,17 +140,63 @@ def main() -> None:
         k += 1
     print(f"\n2. one hour: {have:,} frames in {len(copies):,} clips ({k} copies of the takes, "
           "turned and moved)")
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = Path(args.hour_dir or scratch)
+        graph_path = folder / "graph.json"
+        if graph_path.exists():
+            print(f"   planning {graph_path} as written by an earlier run")
+        else:
+            _write_hour(copies, folder)
+        _plan_command(graph_path, folder / "plan", args.time_limit)
+    print(f"\npeak resident memory of the benchmark's own process: "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+def _write_hour(copies: list[Clip], folder: Path) -> None:
+    """Clip files, matches.json (the engine) and graph.json (the 40 mm cut check) of the hour."""
+    (folder / "clips").mkdir(parents=True, exist_ok=True)
+    paths = [save_clip(c, folder / "clips" / f"{c.name}.npz") for c in copies]
     hour, t_detect, peak_d = _measured(lambda: find_match_points_fast(copies, "default"))
     assert not isinstance(hour, Exception)
-    print(f"   matched in {t_detect:.0f} s (peak RSS {peak_d:.0f} MiB): "
-          f"{hour.n_matches:,} match points")
+    print(f"   matched in {t_detect:.0f} s (peak RSS {peak_d:.0f} MiB; load average "
+          f"{os.getloadavg()[0]:.1f}): {hour.n_matches:,} match points")
+    write_matches(folder / "matches.json", hour, paths)
     graph, t_build, peak_b = _measured(lambda: build_graph(
-        matchset_table(hour), clips=copies, prune="labels", max_jump_mm=40.0))
+        folder / "matches.json", prune="labels", max_jump_mm=40.0))
     assert not isinstance(graph, Exception)
-    print(f"   built in {t_build:.0f} s (peak RSS {peak_b:.0f} MiB)")
-    _report("cut check 40 mm", graph, {c.name: c for c in copies}, args.time_limit)
-    print(f"\npeak resident memory of the process: "
-          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+    print(f"   built in {t_build:.0f} s (peak RSS {peak_b:.0f} MiB; load average "
+          f"{os.getloadavg()[0]:.1f}): {graph.nx.number_of_nodes():,} nodes, "
+          f"{graph.n_transitions:,} transitions")
+    write_graph(graph, folder / "graph.json")
+
+
+def _plan_command(graph_path: Path, out: Path, time_limit: float) -> None:
+    """``fvvgraph plan`` on ``graph_path`` in a fresh process: its wall time and own peak RSS."""
+    command = [sys.executable, "-m", "fvvgraph", "plan", str(graph_path), "--labels", *LABELS,
+               "--min-label", "2s", "--response", "3s", "--time-limit", f"{time_limit:g}",
+               "--out", str(out)]
+    load = os.getloadavg()[0]
+    start = time.perf_counter()
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    assert child.stdout is not None
+    output = child.stdout.read().decode()
+    _, status, usage = os.wait4(child.pid, 0)
+    child.returncode = os.waitstatus_to_exitcode(status)
+    seconds = time.perf_counter() - start
+    print(f"   fvvgraph plan --time-limit {time_limit:g} (a fresh process): {seconds:.1f} s wall, "
+          f"peak RSS {usage.ru_maxrss / 1024:.0f} MiB (its own); exit {child.returncode}; "
+          f"load average {load:.1f} at start, {os.getloadavg()[0]:.1f} at end")
+    if child.returncode != 0:
+        print("      " + output.strip().replace("\n", "\n      "))
+        return
+    doc = json.loads((out / "plan.json").read_text())
+    s = doc["solver"]
+    print(f"      plan: {doc['frames']:,} frames ({100 * doc['share']:.2f}% of captured); "
+          f"{s['method']} {s['status']}, lower bound {s['lower_bound_frames']:,.0f} frames "
+          f"({s.get('lower_bound_by', 'label minimum')}), gap {100 * s['gap']:.2f}%; "
+          f"{s['candidates']:,} of {s['graph_nodes']:,} nodes could be planned")
+    print(f"      within 5 min: {'yes' if seconds <= 300 else 'NO'}; within 2 GB: "
+          f"{'yes' if usage.ru_maxrss * 1024 <= 2 * 2**30 else 'NO'}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,8 @@ Choose the cheapest frame ranges to reconstruct (handles included, priced by the
 rates) whose motion graph is strongly connected, holds at least --min-label of every asked
 label, reaches any asked label from anywhere within --response, and uses only transitions
 jumping at most --max-jump at the cut. Solved exactly as a mixed-integer program (HiGHS) where
-it fits in --time-limit, else by a heuristic with the program's lower bound and the gap.
+it fits in --time-limit (the whole command's), else by a heuristic with a lower bound (the
+program's LP relaxation or its dual bound after branching) and the gap.
 
 Writes into --out: plan.json (format fvvgraph.plan v1: per take the ranges, the cost, every
 constraint and whether it holds, the solver's status and gap), graph.json (the planned graph:
@@ -51,7 +52,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--method", choices=("auto", "milp", "heuristic"), default="auto",
                         help="auto: exact where it fits, else heuristic (default: %(default)s)")
     parser.add_argument("--time-limit", type=float, default=300.0, metavar="SECONDS",
-                        help="for the whole search (default: %(default)s)")
+                        help="for the whole command: reading the graph and its clips, the "
+                             "search, verifying and writing the plan (default: %(default)s)")
     parser.add_argument("--no-clips", action="store_true",
                         help="judge transitions by the detector's score, not at the cut")
     add_rate_arguments(parser)
@@ -63,8 +65,15 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(run=run)
 
 
+# Seconds (at most a tenth of --time-limit) kept for writing the plan's files after plan().
+_WRITING = 10.0
+
+
 def run(args: argparse.Namespace) -> int:
     import sys
+    import time
+
+    started = time.perf_counter()
 
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.cli._rates import rates_from
@@ -85,14 +94,26 @@ def run(args: argparse.Namespace) -> int:
     max_jump = None if args.max_jump is None else parse_millimetres(args.max_jump, "--max-jump")
     budget = None if args.budget is None else parse_money(args.budget, "--budget")
     rates = rates_from(args)
+    if not args.time_limit > 0:
+        from fvvgraph.errors import InputError
+
+        raise InputError(f"--time-limit: expected seconds > 0, got {args.time_limit:g}")
     graph = read_graph(args.graph)
     clips = None if args.no_clips else load_clips(graph)
+    # What reading took, and what writing will, come out of the search's time.
+    search = (args.time_limit - min(_WRITING, 0.1 * args.time_limit)
+              - (time.perf_counter() - started))
+    if search <= 0:
+        from fvvgraph.errors import InputError
+
+        raise InputError(f"--time-limit: {args.time_limit:g} s are spent reading "
+                         f"{args.graph} and its clips; allow more")
     try:
         with progress_callback("plan") as advance:
             result = plan(graph, args.labels, min_label=min_label, response=response,
                           max_jump_mm=max_jump, budget=budget, rates=rates,
                           handles=args.handles, clips=clips, method=args.method,
-                          time_limit=args.time_limit, source=str(args.graph),
+                          time_limit=search, source=str(args.graph),
                           progress=advance)
     except InfeasiblePlanError as exc:
         if args.library is not None:

@@ -42,7 +42,7 @@ import numpy as np
 
 from fvvgraph.graph.planning.problem import PlanProblem, response_frames
 
-__all__ = ["MilpResult", "solve_milp"]
+__all__ = ["MilpResult", "lp_bound", "solve_milp"]
 
 log = logging.getLogger(__name__)
 
@@ -263,6 +263,28 @@ def _components(problem: PlanProblem, chosen: np.ndarray) -> list[np.ndarray]:
     _, comp = connected_components(csr_array((np.ones(len(s)), (s, t)), shape=(n, n)),
                                    directed=True, connection="strong")
     return [np.flatnonzero(chosen & (comp == c)) for c in np.unique(comp[chosen]).tolist()]
+
+
+def lp_bound(problem: PlanProblem, *, time_limit: float = 60.0, path_cap: int = 200) -> float:
+    """A lower bound (seconds) on every plan's cost: the optimum of the MILP's LP relaxation.
+
+    The model of :func:`solve_milp` with every integrality dropped and no connectivity cut is
+    a relaxation of the plan problem, so its optimum (less the tie-break's largest share)
+    bounds every plan from below; one LP solve, in far less time than branching takes on a
+    large graph. 0 when HiGHS does not finish it within ``time_limit``.
+    """
+    from scipy.optimize import Bounds, milp
+
+    if problem.n == 0:
+        return 0.0
+    c, _, upper, rows, _, _, tie = _model(problem, path_cap)
+    res = milp(c, integrality=np.zeros(len(c)), bounds=Bounds(np.zeros(len(c)), upper),
+               constraints=rows.matrix(len(c)),
+               options={"time_limit": max(time_limit, 0.1), "disp": False})
+    if res.status != 0 or res.fun is None or not np.isfinite(res.fun):
+        return 0.0
+    # HiGHS's optimum is feasible to its tolerance: a little below is still a bound.
+    return max(0.0, float(res.fun) - tie - 1e-6 * max(1.0, abs(float(res.fun))))
 
 
 def solve_milp(problem: PlanProblem, *, time_limit: float = 300.0, path_cap: int = 200,

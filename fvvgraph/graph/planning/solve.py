@@ -28,7 +28,7 @@ from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.planning.constraints import PlanConstraints
 from fvvgraph.graph.planning.problem import PlanProblem, hold_frames, make_problem
 
-__all__ = ["METHODS", "Check", "Plan", "SolverReport", "plan", "planned_graph",
+__all__ = ["BOUNDS", "METHODS", "Check", "Plan", "SolverReport", "plan", "planned_graph",
            "quality_requirements"]
 
 log = logging.getLogger(__name__)
@@ -38,6 +38,8 @@ METHODS = ("auto", "milp", "heuristic")
 #: Candidates above which ``method='auto'`` goes straight to the heuristic (the MILP's bound is
 #: still computed within the time left).
 AUTO_MILP_NODES = 3000
+# Seconds of the time limit (at most a tenth of it) kept for measuring the plan on its graph.
+_RESERVE = 15.0
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,15 @@ class SolverReport:
     candidate_edges: int
     graph_nodes: int
     removed: Mapping[str, int]
+    #: What gives ``lower_bound_frames`` (:data:`BOUNDS`).
+    lower_bound_by: str = "label minimum"
+
+
+#: Where a plan's lower bound comes from, weakest first: the asked labels' frames alone; the LP
+#: relaxation of the MILP (every integrality dropped, no connectivity cuts: a relaxation, so
+#: its optimum bounds every plan); HiGHS's dual bound of the MILP after branching within the
+#: time given; the exact solver's optimum.
+BOUNDS = ("label minimum", "lp relaxation", "milp dual bound", "optimal plan")
 
 
 @dataclass(frozen=True)
@@ -122,7 +133,8 @@ class Plan:
         rows = ", ".join(f"{k} {'for ever' if math.isinf(v) else f'{v:.1f} s'}"
                          for k, v in self.in_a_row_seconds.items())
         lines.append(f"longest a walk shows each label in a row: {rows}")
-        bound = (f"lower bound {s.lower_bound_frames:,.0f} frames, gap {100 * s.gap:.2f}%")
+        bound = (f"lower bound {s.lower_bound_frames:,.0f} frames ({s.lower_bound_by}), gap "
+                 f"{100 * s.gap:.2f}%")
         took = f"{s.seconds:.1f} s, " if timing else ""
         lines.append(f"solver: {s.method}, {s.status}, {bound}; {took}"
                      f"{s.rounds} solve(s), {s.cuts} connectivity cuts; {s.candidates} of "
@@ -257,6 +269,12 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise InputError(f"plan: 'time_limit' must be > 0 seconds, got {time_limit!r}")
     started = time.perf_counter()
+    # Measuring the plan on its graph comes after the search, within the same time.
+    deadline = started + time_limit - min(_RESERVE, 0.1 * time_limit)
+
+    def left() -> float:
+        return deadline - time.perf_counter()
+
     constraints = PlanConstraints(tuple(labels), min_label, response, max_jump_mm, budget,
                                   rates or CostRates(), handles)
     problem = make_problem(graph, constraints, clips)
@@ -265,23 +283,27 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
 
         raise InfeasiblePlanError(diagnose(problem))
     from fvvgraph.graph.planning.heuristic import shrink_plan
-    from fvvgraph.graph.planning.milp import solve_milp
+    from fvvgraph.graph.planning.milp import lp_bound, solve_milp
 
-    left = time_limit - (time.perf_counter() - started)
     chosen = None
     status = "time limit"
-    lower = 0.0
+    lower, lower_by = 0.0, BOUNDS[0]
     stats = (0, 0, 0, 0)
     used = "milp"
     if method == "heuristic" or (method == "auto" and problem.n > AUTO_MILP_NODES):
         used = "heuristic"
-        chosen = shrink_plan(problem, time_limit=left / 2, progress=progress)
-        left = time_limit - (time.perf_counter() - started)
         # Beyond the exact range, pointer rows only: a weaker relaxation, built in seconds.
         cap = 0 if problem.n > AUTO_MILP_NODES else 200
-        bound = solve_milp(problem, time_limit=max(left, 1.0), path_cap=cap,
+        # The LP relaxation first (a bound however the MILP fares), then the plan, then
+        # branching for a better bound in the time left.
+        relaxed = lp_bound(problem, time_limit=max(left() / 4, 1.0), path_cap=cap)
+        if relaxed > 0:
+            lower, lower_by = relaxed, BOUNDS[1]
+        chosen = shrink_plan(problem, time_limit=max(left() / 2, 1.0), progress=progress)
+        bound = solve_milp(problem, time_limit=max(left(), 1.0), path_cap=cap,
                            progress=progress)
-        lower = bound.lower_bound
+        if bound.lower_bound > lower:
+            lower, lower_by = bound.lower_bound, BOUNDS[2]
         stats = (bound.rounds, bound.cuts, bound.variables, bound.rows)
         if bound.chosen is not None and (chosen is None or problem.pieces.seconds_of(
                 bound.chosen) <= problem.pieces.seconds_of(chosen)):
@@ -290,13 +312,21 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
         if bound.status == "infeasible":
             chosen = None
     else:
-        result = solve_milp(problem, time_limit=left, progress=progress)
+        # The exact solver first, leaving the heuristic a share of the time should it not
+        # finish (--method milp: all of it).
+        share = 1.0 if method == "milp" else 0.75
+        result = solve_milp(problem, time_limit=max(left() * share, 1.0), progress=progress)
         lower = result.lower_bound
+        lower_by = BOUNDS[3] if result.status == "optimal" else BOUNDS[2]
         stats = (result.rounds, result.cuts, result.variables, result.rows)
         chosen, status = result.chosen, result.status
         if result.status == "time limit" and method == "auto":
             used = "heuristic"
-            chosen = shrink_plan(problem, time_limit=max(1.0, time_limit / 4), progress=progress)
+            if lower <= 0:
+                relaxed = lp_bound(problem, time_limit=max(left() / 4, 1.0))
+                if relaxed > 0:
+                    lower, lower_by = relaxed, BOUNDS[1]
+            chosen = shrink_plan(problem, time_limit=max(1.0, left()), progress=progress)
             status = "heuristic"
     if chosen is None and status == "time limit":
         raise GraphError(f"plan: the exact solver found no plan within {time_limit:g} s "
@@ -323,14 +353,17 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
     checks, reqs = _checks(problem, planned, clips, budget_)
     frames = budget_.used_frames
     fps = problem.fps
-    lower_frames = min(float(frames), max(_label_bound(problem),
-                                          math.ceil(lower * fps - 1e-6) if lower > 0 else 0.0))
+    solved = math.ceil(lower * fps - 1e-6) if lower > 0 else 0.0
+    if solved <= _label_bound(problem):
+        lower_by = BOUNDS[0]
+    lower_frames = min(float(frames), max(_label_bound(problem), solved))
     gap = (frames - lower_frames) / frames if frames else 0.0
     if status == "optimal":
         gap = max(0.0, gap)
     report = SolverReport(used if status != "optimal" else "milp", status, frames, lower_frames,
                           gap, time.perf_counter() - started, *stats, problem.n,
-                          len(problem.src), graph.nx.number_of_nodes(), dict(problem.removed))
+                          len(problem.src), graph.nx.number_of_nodes(), dict(problem.removed),
+                          lower_by)
     result_plan = Plan(problem.constraints, planned, tuple(planned.nx.nodes), budget_, checks,
                        reqs, _in_a_row(problem, chosen), report)
     if not result_plan.holds:
