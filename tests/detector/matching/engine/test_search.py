@@ -161,6 +161,33 @@ def test_identical_on_the_demo_clips_of_the_real_takes(mocap_takes: list[object]
     assert_same_matchset(direct, fast.matchset)
 
 
+def test_identical_on_a_library_of_many_small_clips(mocap_takes: list[object]) -> None:
+    """A segmented library, as the hour benchmark's: a few seconds a clip, the real takes'
+    clips and turned, moved copies of them, a thousand pairs and more, most of them screened
+    whole and every pair's best settled in one canonical call (the default preset's absolute
+    threshold); and a quantile over the same pairs."""
+    from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_bvh
+
+    segmented = [c for path in mocap_takes for c in segment_take(read_bvh(path))]  # type: ignore[arg-type]
+    clips = list(segmented[:30])
+    for k, clip in enumerate(segmented[:22]):
+        yaw = 0.7 * k + 0.3
+        rot = np.array([[np.cos(yaw), 0.0, np.sin(yaw)], [0.0, 1.0, 0.0],
+                        [-np.sin(yaw), 0.0, np.cos(yaw)]])
+        clips.append(clip.with_(positions=clip.positions @ rot.T + [1.5 * k, 0.0, -0.8 * k],
+                                name=f"{clip.name}_copy", take=f"{clip.take}_copy", extras={}))
+    sizes = np.array([c.n_frames for c in clips])
+    small = np.multiply.outer(sizes, sizes)[np.triu_indices(len(clips))] <= search._WHOLE_CELLS
+    assert small.sum() > 1000
+    direct = find_match_points(clips, "default")
+    fast = run_engine(clips, "default")
+    assert direct.n_matches > 100 and all(p.best is not None for p in direct.pairs)
+    assert_same_matchset(direct, fast.matchset)
+    assert_same_matchset(find_match_points(clips, "default", threshold="q0.01"),
+                         run_engine(clips, "default", threshold="q0.01").matchset)
+
+
 @pytest.mark.network
 def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
