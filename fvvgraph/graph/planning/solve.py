@@ -322,10 +322,10 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
         chosen, status = result.chosen, result.status
         if result.status == "time limit" and method == "auto":
             used = "heuristic"
-            if lower <= 0:
-                relaxed = lp_bound(problem, time_limit=max(left() / 4, 1.0))
-                if relaxed > 0:
-                    lower, lower_by = relaxed, BOUNDS[1]
+            # HiGHS may stop before its dual bound passes the LP relaxation's.
+            relaxed = lp_bound(problem, time_limit=max(left() / 4, 1.0))
+            if relaxed > lower:
+                lower, lower_by = relaxed, BOUNDS[1]
             chosen = shrink_plan(problem, time_limit=max(1.0, left()), progress=progress)
             status = "heuristic"
     if chosen is None and status == "time limit":
