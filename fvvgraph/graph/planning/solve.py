@@ -315,17 +315,19 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
         # The exact solver first, leaving the heuristic a share of the time should it not
         # finish (--method milp: all of it).
         share = 1.0 if method == "milp" else 0.75
+        # The LP relaxation first: HiGHS, stopped by the time limit, may report a dual bound
+        # below it (an hour's 520 candidates: none at all after 200 s; the LP alone: 27 s).
+        relaxed = lp_bound(problem, time_limit=max(left() / 3, 1.0)) if method == "auto" \
+            else 0.0
         result = solve_milp(problem, time_limit=max(left() * share, 1.0), progress=progress)
         lower = result.lower_bound
         lower_by = BOUNDS[3] if result.status == "optimal" else BOUNDS[2]
+        if relaxed > lower and result.status != "optimal":
+            lower, lower_by = relaxed, BOUNDS[1]
         stats = (result.rounds, result.cuts, result.variables, result.rows)
         chosen, status = result.chosen, result.status
         if result.status == "time limit" and method == "auto":
             used = "heuristic"
-            # HiGHS may stop before its dual bound passes the LP relaxation's.
-            relaxed = lp_bound(problem, time_limit=max(left() / 4, 1.0))
-            if relaxed > lower:
-                lower, lower_by = relaxed, BOUNDS[1]
             chosen = shrink_plan(problem, time_limit=max(1.0, left()), progress=progress)
             status = "heuristic"
     if chosen is None and status == "time limit":
