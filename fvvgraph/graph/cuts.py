@@ -53,9 +53,8 @@ from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.transition import Contacts, edge_transition
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
-           "cut_columns", "cut_summary", "foot_contacts", "match_jump", "match_jumps",
-           "measure_cuts",
-           "reachable_only_through"]
+           "cut_columns", "cut_jumps", "cut_summary", "foot_contacts", "library_jumps",
+           "match_jump", "match_jumps", "measure_cuts", "reachable_only_through"]
 
 @dataclass(frozen=True, eq=False)
 class CutTable:
@@ -178,6 +177,45 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
                     arr[:, 3])
 
 
+def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
+              edges: Sequence[tuple[str, str]] | None = None) -> np.ndarray:
+    """The ``jump_mm`` column of :func:`measure_cuts` alone, the same bits, without playing
+    the transitions (their blends and foot locks, which the other columns need and which cost
+    17 ms a transition: minutes for the graph of an hour of segmented clips).
+
+    Parameters and the clips checked are :func:`measure_cuts`'s; returns ``(E,) float``,
+    millimetres per joint, one per edge in ``edges`` order.
+    """
+    from fvvgraph.graph.frames import check_clips
+
+    if edges is None:
+        edges = [(u, v) for u, v, k in graph.nx.edges(data="kind") if k == TRANSITION]
+    g = graph.nx
+    used = dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e)
+    given = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
+    used.update(dict.fromkeys(c for _, c in g.nodes(data="clip") if c in given))
+    table = check_clips(graph, given, used)
+    names = list(dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e))
+    if not edges:
+        return np.empty(0)
+    index = {name: k for k, name in enumerate(names)}
+    positions = [np.asarray(table[name].positions, dtype=np.float64) for name in names]
+    count = np.array([len(p) for p in positions], dtype=np.int64)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+    a, i, b, j = (np.empty(len(edges), np.int64) for _ in range(4))
+    yaw, ox, oz = (np.empty(len(edges)) for _ in range(3))
+    for k, (u, v) in enumerate(edges):
+        d = g.edges[u, v]
+        if d["kind"] != TRANSITION:
+            raise InputError(f"cut_jumps: {u!r} -> {v!r} is not a transition")
+        du, dv = g.nodes[u], g.nodes[v]
+        # Played: the source's frame stop (its last frame is stop - 1), the target's start.
+        a[k], i[k] = index[du["clip"]], int(du["stop"]) - 1
+        b[k], j[k] = index[dv["clip"]], int(dv["start"]) - 1
+        yaw[k], ox[k], oz[k] = float(d["yaw"]), float(d["offset"][0]), float(d["offset"][1])
+    return library_jumps(np.concatenate(positions), start, count, a, i, b, j, yaw, ox, oz)
+
+
 def cut_columns(table: CutTable) -> dict[str, Any]:
     """JSON-ready columns of ``table``."""
     def col(x: np.ndarray) -> list[float | None]:
@@ -231,6 +269,49 @@ def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayL
             moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[k, None]
             out[k] = _mean_distance(pa, moved) * 1000.0
     return out
+
+
+def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: np.ndarray,
+                  i: np.ndarray, b: np.ndarray, j: np.ndarray, yaw: np.ndarray,
+                  offset_x: np.ndarray, offset_z: np.ndarray) -> np.ndarray:
+    """:func:`match_jump` of many match points at once, each the bits of its own call.
+
+    Parameters
+    ----------
+    frames : (F, J, 3) float, metres
+        Every clip's positions one after the other.
+    start, count : (C,) int
+        Where each clip starts in ``frames``, and its frames.
+    a, i, b, j : (M,) int
+        Clip indices and frames of each match point.
+    yaw, offset_x, offset_z : (M,) float, radians and metres
+
+    Returns
+    -------
+    (M,) float, millimetres per joint (NaN where every joint is missing).
+    """
+    a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+
+    def played(clip: np.ndarray, f: np.ndarray) -> np.ndarray:
+        # _frames of one point: the last velocity carried on only past the clip's end.
+        last = count[clip] - 1
+        inside = np.minimum(f, last)
+        out = frames[start[clip] + inside].copy()
+        beyond = f - inside
+        on = np.flatnonzero((last >= 1) & (beyond > 0))
+        if on.size:
+            end = start[clip[on]] + last[on]
+            out[on] += beyond[on][:, None, None] * (frames[end] - frames[end - 1])
+        return out
+
+    pa, pb = played(a, i + 1), played(b, j + 1)
+    c, s = cos_sin(np.asarray(yaw, dtype=np.float64))
+    c, s = c[:, None], s[:, None]
+    moved = np.empty_like(pb)
+    moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + np.asarray(offset_x, np.float64)[:, None]
+    moved[..., 1] = pb[..., 1]
+    moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + np.asarray(offset_z, np.float64)[:, None]
+    return np.asarray(_mean_distance(pa, moved) * 1000.0)
 
 
 def _mean_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
