@@ -191,8 +191,9 @@ def _plan_command(graph_path: Path, out: Path, time_limit: float) -> None:
         return
     doc = json.loads((out / "plan.json").read_text())
     s = doc["solver"]
+    how = s["method"] if s["status"] == s["method"] else f"{s['method']} ({s['status']})"
     print(f"      plan: {doc['frames']:,} frames ({100 * doc['share']:.2f}% of captured); "
-          f"{s['method']} {s['status']}, lower bound {s['lower_bound_frames']:,.0f} frames "
+          f"by the {how}, lower bound {s['lower_bound_frames']:,.0f} frames "
           f"({s.get('lower_bound_by', 'label minimum')}), gap {100 * s['gap']:.2f}%; "
           f"{s['candidates']:,} of {s['graph_nodes']:,} nodes could be planned")
     print(f"      within 5 min: {'yes' if seconds <= 300 else 'NO'}; within 2 GB: "
