@@ -132,6 +132,23 @@ def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform
     return jump, vel, added, float(np.max(slide)) * 100.0
 
 
+def _checked(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
+             edges: Sequence[tuple[str, str]] | None
+             ) -> tuple[Sequence[tuple[str, str]], Mapping[str, Clip]]:
+    """The edges to measure (default: every transition) and the clips they use, checked
+    against the graph's clip table."""
+    from fvvgraph.graph.frames import check_clips
+
+    if edges is None:
+        edges = [(u, v) for u, v, k in graph.nx.edges(data="kind") if k == TRANSITION]
+    g = graph.nx
+    used = dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e)
+    given = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
+    # The clips the cuts play on into (by continuations), where given, are checked too.
+    used.update(dict.fromkeys(c for _, c in g.nodes(data="clip") if c in given))
+    return edges, check_clips(graph, given, used)
+
+
 def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
                  edges: Sequence[tuple[str, str]] | None = None) -> CutTable:
     """Measure the transitions of ``graph`` (or only ``edges``) on their clips.
@@ -149,16 +166,8 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     -------
     CutTable
     """
-    from fvvgraph.graph.frames import check_clips
-
-    if edges is None:
-        edges = [(u, v) for u, v, k in graph.nx.edges(data="kind") if k == TRANSITION]
+    edges, table = _checked(graph, clips, edges)
     g = graph.nx
-    used = dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e)
-    given = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
-    # The clips the cuts play on into (by continuations), where given, are checked too.
-    used.update(dict.fromkeys(c for _, c in g.nodes(data="clip") if c in given))
-    table = check_clips(graph, given, used)
     contacts = Contacts(table)
     out: list[tuple[float, float, float, float]] = []
     blends = []
@@ -186,15 +195,8 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     Parameters and the clips checked are :func:`measure_cuts`'s; returns ``(E,) float``,
     millimetres per joint, one per edge in ``edges`` order.
     """
-    from fvvgraph.graph.frames import check_clips
-
-    if edges is None:
-        edges = [(u, v) for u, v, k in graph.nx.edges(data="kind") if k == TRANSITION]
+    edges, table = _checked(graph, clips, edges)
     g = graph.nx
-    used = dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e)
-    given = dict(clips) if isinstance(clips, Mapping) else {c.name: c for c in clips}
-    used.update(dict.fromkeys(c for _, c in g.nodes(data="clip") if c in given))
-    table = check_clips(graph, given, used)
     names = list(dict.fromkeys(g.nodes[n]["clip"] for e in edges for n in e))
     if not edges:
         return np.empty(0)

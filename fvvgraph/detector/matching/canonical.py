@@ -38,6 +38,7 @@ __all__ = [
     "centre_frames",
     "frame_extent",
     "score_tolerance",
+    "tap_mean",
 ]
 
 #: A pair needs this many joints present in both frames to be scored at all.
@@ -191,17 +192,25 @@ class CanonicalScorer:
             flat = wi[inside] * fb + wj[inside]
             uniq, inverse = np.unique(flat, return_inverse=True)
             values[inside] = self.static(uniq // fb, uniq % fb)[inverse]
-        finite = ~np.isnan(values)
-        total = np.where(finite[0], values[0], 0.0)
-        for row in range(1, sh.shape[0]):
-            total = np.where(finite[row], total + values[row], total)
-        count = ordered_sum(finite.astype(np.float64))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(count > 0, total / count, np.nan)
+        return tap_mean(values)
 
     def filtered(self, ii: np.ndarray, jj: np.ndarray, window: int) -> np.ndarray:
         """``S_w`` of the cells ``(ii[k], jj[k])`` with half-width ``window``: ``(n,)``."""
         return self.taps(ii, jj, np.arange(-int(window), int(window) + 1))
+
+
+def tap_mean(values: np.ndarray) -> np.ndarray:
+    """Mean of the finite taps of each cell, ``values (m, n)`` with NaN for a tap outside the
+    matrix or on a missing frame: summed in tap order, so every caller gets the same bits;
+    NaN where no tap is finite."""
+    finite = ~np.isnan(values)
+    total = np.where(finite[0], values[0], 0.0)
+    for row in range(1, values.shape[0]):
+        total = np.where(finite[row], total + values[row], total)
+    count = ordered_sum(finite.astype(np.float64))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        result: np.ndarray = np.where(count > 0, total / count, np.nan)
+    return result
 
 
 def canonical_atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:

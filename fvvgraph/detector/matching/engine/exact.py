@@ -14,8 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from fvvgraph.canonical_math import ordered_sum
-from fvvgraph.detector.matching.canonical import CanonicalScorer
+from fvvgraph.detector.matching.canonical import CanonicalScorer, tap_mean
 from fvvgraph.detector.matching.engine.features import FrameFeatures
 
 __all__ = ["ExactScorer", "LibraryScorer"]
@@ -102,11 +101,4 @@ class LibraryScorer:
             uniq, inverse = np.unique(gi * self.n_frames + gj, return_inverse=True)
             values[inside] = self._scorer.static(uniq // self.n_frames,
                                                  uniq % self.n_frames)[inverse]
-        # The taps summed as CanonicalScorer.taps sums them.
-        finite = ~np.isnan(values)
-        total = np.where(finite[0], values[0], 0.0)
-        for row in range(1, shifts.shape[0]):
-            total = np.where(finite[row], total + values[row], total)
-        count = ordered_sum(finite.astype(np.float64))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(count > 0, total / count, np.nan)
+        return tap_mean(values)
