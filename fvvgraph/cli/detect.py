@@ -90,21 +90,11 @@ def _safe(name: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from fvvgraph.cli._progress import progress_callback
-    from fvvgraph.detector.matching.distance import per_joint_mm
-    from fvvgraph.detector.matching.matchpoints import (
-        Threshold,
-        filtered_matrices,
-        match_points_from_matrices,
-        n_frame_pairs,
-        write_matches,
-    )
+    from fvvgraph.detector.matching.engine import search
+    from fvvgraph.detector.matching.matchpoints import Threshold
     from fvvgraph.detector.presets import get_preset
     from fvvgraph.errors import InputError
-    from fvvgraph.io.mocap import read_clip_file
-    from fvvgraph.labels import default_label, read_labels
+    from fvvgraph.labels import read_labels
 
     preset = get_preset(args.preset)
     threshold = Threshold.parse(args.threshold if args.threshold is not None
@@ -121,12 +111,44 @@ def run(args: argparse.Namespace) -> int:
     if args.library is not None and (dense or args.scheduler is not None):
         raise InputError("--library: cannot be combined with --exact-dense, --heatmaps "
                          "or --scheduler")
+    # The engine's compiled kernels are readied on a thread of their own while the inputs are
+    # read, once the work is known to be the engine's: always with a library, else as soon as
+    # the clips read so far hold more frame pairs than the direct path takes.
+    engine = not dense and args.scheduler is None
+    if engine and args.library is not None:
+        search.warm_up_beside()
+    try:
+        return _detect(args, preset, threshold, table, dense, engine)
+    finally:
+        search.wait_beside()
+
+
+def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, dense: bool,
+            engine: bool) -> int:
+    import numpy as np
+
+    from fvvgraph.cli._progress import progress_callback
+    from fvvgraph.detector.matching.distance import per_joint_mm
+    from fvvgraph.detector.matching.engine import search
+    from fvvgraph.detector.matching.engine.dispatch import DIRECT_PAIRS
+    from fvvgraph.detector.matching.matchpoints import (
+        filtered_matrices,
+        match_points_from_matrices,
+        n_frame_pairs,
+        write_matches,
+    )
+    from fvvgraph.errors import InputError
+    from fvvgraph.io.mocap import read_clip_file
+    from fvvgraph.labels import default_label
+
     clips = []
     for path in args.clips:
         clip = read_clip_file(path)
         explicit = table.explicit_labels(clip.name) if table is not None else ()
         labels = explicit or clip.labels or (default_label(clip.name),)
         clips.append(clip.with_(labels=tuple(labels)))
+        if engine and n_frame_pairs(clips) > DIRECT_PAIRS:
+            search.warm_up_beside()
     counts = Counter(c.name for c in clips)
     dupes = {n: [str(p) for p, c in zip(args.clips, clips, strict=True) if c.name == n]
              for n, k in counts.items() if k > 1}

@@ -133,6 +133,14 @@ def _coverage(ev: Evaluation, preset: str) -> list[str]:
     paper = sum(v is not None for (ka, kb), v in PAPER_TABLE.items() if ka != kb)
     lines = [f"Pairs of different clips with an AUC: **{ours} of {pairs}** (the paper: {paper} "
              f"of 15)."]
+    stand_ins = [name for name in ev.clips if not _in_paper(name, name)]
+    if stand_ins:
+        lines.append("")
+        lines.append(f"Not the paper's motion, so never compared with its cells (n/a): "
+                     f"{', '.join(f'`{n}`' for n in stand_ins)} (`turn_90`: a walking quarter "
+                     "turn standing in for the paper's half turn, as the takes' only half turns "
+                     "within its 24 frames are pivots on the spot; see "
+                     "`fvvgraph.studio.motions`).")
     blank = [(a, b) for (a, b), v in aucs.items() if a != b and v is None]
     if blank:
         lines.append("")

@@ -111,10 +111,14 @@ def camera_views(positions: np.ndarray, layout: SkeletonLayout, camera: Camera) 
 
 
 def _apparent_height(pixels: np.ndarray) -> np.ndarray:
-    """``(F,)`` apparent stature (pixels) from reprojected joints ``(F, J, 2)``."""
+    """``(F,)`` apparent stature (pixels) from reprojected joints ``(F, J, 2)``; NaN for a frame
+    that gives no scale (fewer than two reference joints, or all at one height): its errors
+    are not measured."""
     ys = pixels[..., 1]
-    with np.errstate(invalid="ignore"):
-        extent = np.nanmax(ys, axis=1) - np.nanmin(ys, axis=1)
+    extent = np.full(ys.shape[0], np.nan)
+    some = np.isfinite(ys).sum(axis=1) >= 2
+    extent[some] = np.nanmax(ys[some], axis=1) - np.nanmin(ys[some], axis=1)
+    extent[~(extent > 0)] = np.nan
     return extent / KEYPOINT_EXTENT_FRACTION
 
 

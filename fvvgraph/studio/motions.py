@@ -19,7 +19,13 @@ windows of the paper's lengths, from the root's floor speed ``s`` (m/s) and the 
     floor (its 5th-percentile lowest-foot height) for 3 frames or more; the highest flight.
 ``turn_180``
     the window whose total turn is closest to 180 degrees (at least 135); if the takes have none,
-    ``turn_90`` instead: closest to 90 degrees (at least 60).
+    ``turn_90`` instead: closest to 90 degrees (at least 60), walking (``s >= 0.6``) in every
+    frame, as the takes' turns are made. When poses are shared (below), the
+    90-degree turns compete with the 180-degree ones: the paper's 24-frame turn shares poses
+    with walking (its Table 1 has AUCs against walking, starting and stopping), while in real
+    takes a half turn within 0.8 s is a pivot on the spot, sharing few. The clip keeps the name
+    of what it holds (``turn_90``), so it is never compared with the paper's turn as if it were
+    one.
 ``walk_arc``
     ``s >= 0.6`` and ``|r| >= 15`` with one sign in every frame, total turn 60–200 degrees; the
     steadiest (least variance of ``r``). The paper's "walking in a circle".
@@ -149,7 +155,10 @@ def _search(kind: str, clip: Clip,
     if kind in ("turn_180", "turn_90"):
         goal, least = (180.0, 135.0) if kind == "turn_180" else (90.0, 60.0)
         miss = np.abs(np.abs(turned) - goal)
-        return _candidates(miss, (np.abs(turned) >= least) & upright, turned)
+        ok = (np.abs(turned) >= least) & upright
+        if kind == "turn_90":
+            ok &= sw.min(axis=1) >= _WALK
+        return _candidates(miss, ok, turned)
     if kind == "walk_arc":
         same_sign = (rw.min(axis=1) >= 15) | (rw.max(axis=1) <= -15)
         ok = (
@@ -268,6 +277,7 @@ def _find_one(takes: Sequence[Clip], kind: str, sizes: Mapping[str, int],
     """The window of ``kind`` overlapping none of ``others`` and, with ``share_poses``, sharing
     most poses with them (else the rule's best)."""
     chosen = cut_motions(takes, others) if share_poses and others else []
+    found: list[tuple[tuple[float, float, int, int, float], str]] = []
     for name in ([kind, "turn_90"] if kind == "turn_180" else [kind]):
         width = int(sizes[name])
         if width < 3:
@@ -290,9 +300,15 @@ def _find_one(takes: Sequence[Clip], kind: str, sizes: Mapping[str, int],
             if best is None or hit[:2] < best[:2]:
                 best = hit
         if best is not None:
-            _, _, t, start, measure = best
-            return Motion(name, t, takes[t].name, start, start + width, measure)
-    return None
+            found.append((best, name))
+            if not chosen:  # the rule's own order: a 180-degree turn if the takes hold one
+                break
+    if not found:
+        return None
+    # Sharing poses, a 90-degree turn competes with the 180-degree ones on equal terms (the
+    # earlier kind winning a tie): see the module docstring.
+    (_, _, t, start, measure), name = min(found, key=lambda hit: hit[0][0])
+    return Motion(name, t, takes[t].name, start, start + int(sizes[name]), measure)
 
 
 def cut_motions(takes: Sequence[Clip], motions: Sequence[Motion]) -> list[Clip]:

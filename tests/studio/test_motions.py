@@ -7,6 +7,8 @@ import pytest
 
 from fvvgraph.detector.segment import root_motion
 from fvvgraph.errors import InputError
+from fvvgraph.evaluation.groundtruth import binary_classification, ground_truth_distances, normalise
+from fvvgraph.studio.avatar import build_avatar
 from fvvgraph.studio.motions import (
     MOTION_KINDS,
     PAPER_LENGTHS,
@@ -14,6 +16,7 @@ from fvvgraph.studio.motions import (
     find_motions,
     load_takes,
 )
+from fvvgraph.studio.skinning import scale_positions, skin
 
 
 @pytest.fixture(scope="module")
@@ -27,9 +30,32 @@ def motions(takes):
 
 
 def test_all_six_kinds_are_found_with_the_papers_lengths(motions):
-    assert [m.kind for m in motions] == list(MOTION_KINDS)
+    # These takes' one half turn within 0.8 s is a pivot on the spot: a walking quarter turn,
+    # sharing poses with the other clips, stands in and says so by its name.
+    assert [m.kind for m in motions] == [
+        "turn_90" if k == "turn_180" else k for k in MOTION_KINDS]
     for m in motions:
         assert m.stop - m.start == PAPER_LENGTHS[m.kind]
+
+
+def test_without_sharing_poses_the_half_turn_is_kept(takes):
+    (turn,) = find_motions(takes, ("turn_180",), share_poses=False)
+    assert turn.kind == "turn_180" and abs(turn.measure) >= 135
+
+
+@pytest.mark.slow
+def test_most_pairs_of_different_clips_have_similar_and_dissimilar_frames(takes, motions):
+    """The paper's Table 1 coverage, from the ground truth alone: at least 10 of the 15 pairs of
+    different clips hold frames similar (normalised ground truth < 0.3) and frames not."""
+    clips = cut_motions(takes, motions)
+    avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=8)
+    meshes = [skin(avatar, scale_positions(c.positions, avatar.scale)) for c in clips]
+    raw = {(a, b): ground_truth_distances(meshes[a], meshes[b])
+           for a in range(len(clips)) for b in range(a, len(clips))}
+    gt, _ = normalise(raw, "global")
+    defined = [(a, b) for (a, b), g in gt.items()
+               if a != b and 0 < binary_classification(g).sum() < g.size]
+    assert len(defined) >= 10, [(clips[a].name, clips[b].name) for a, b in defined]
 
 
 def test_clips_obey_their_rules(takes, motions):
@@ -48,8 +74,9 @@ def test_clips_obey_their_rules(takes, motions):
     assert speed[:15].max() < 0.15 and speed[-15:].min() >= 0.6
     speed, _ = window("stop_walking")
     assert speed[:15].min() >= 0.6 and speed[-15:].max() < 0.15
-    turn = next(m for m in motions if m.kind == "turn_180")
-    assert abs(turn.measure) >= 135
+    turn = next(m for m in motions if m.kind == "turn_90")
+    speed, _ = window("turn_90")
+    assert abs(turn.measure) >= 60 and speed.min() >= 0.6  # a turn while walking
     arc = next(m for m in motions if m.kind == "walk_arc")
     assert 60 <= abs(arc.measure) <= 200
     jump = clips["jump"]

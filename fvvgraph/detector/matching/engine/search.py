@@ -29,12 +29,14 @@ score, the threshold and the match points' transforms are the direct path's bit 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -63,7 +65,7 @@ from fvvgraph.errors import InputError
 from fvvgraph.io.matchfile import MatchSet
 
 __all__ = ["KERNELS", "WARM_PARTS", "EngineResult", "EngineStats", "check_clips", "run_engine",
-           "warm_up"]
+           "wait_beside", "warm_up", "warm_up_beside"]
 
 log = logging.getLogger(__name__)
 
@@ -104,7 +106,8 @@ class EngineStats:
     best_reruns: int = 0
     #: Seconds this run spent making the compiled kernels ready (0 once a process has them):
     #: loading them from numba's disk cache, or compiling the ``compiled`` ones not found there
-    #: (the first run on a machine, or after an upgrade).
+    #: (the first run on a machine, or after an upgrade); after :func:`warm_up_beside`, the part
+    #: of that work the run waited for.
     warmup_seconds: float = 0.0
     compiled: int = 0
 
@@ -298,12 +301,8 @@ def run_engine(
     # Only the kernels the run needs: clips of complete frames never take the double path.
     complete = (all(bool(f.complete.all()) for f in features) if features is not None
                 else not any(np.isnan(c.positions).any() for c in clips))
-    warmup = warm_up(("complete",) if complete else WARM_PARTS) if kern == "numba" \
+    warmup = _warm_up_for_run(("complete",) if complete else WARM_PARTS) if kern == "numba" \
         else (0.0, 0)
-    if warmup[0] > 0:
-        log.info("compiled kernels ready in %.2f s (%s)", warmup[0],
-                 f"{warmup[1]} compiled: first run on this machine or version"
-                 if warmup[1] else "loaded from numba's cache")
     started = time.perf_counter()
     gen = np.random.default_rng(rng)
     if features is None:
@@ -485,6 +484,63 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
         finally:
             _warming = False
         return time.perf_counter() - start, misses() - before + in_children
+
+
+_beside: dict[str, Any] = {}
+
+
+def warm_up_beside(parts: Iterable[str] = ("complete",)) -> None:
+    """Begin :func:`warm_up` of ``parts`` on a thread of its own and return at once.
+
+    In a fresh process numba's fixed cost (importing it and the implementations its cached
+    kernels link against, then loading them: about a second on this project's reference
+    machine) would otherwise come after the caller has read its inputs; begun first, it runs
+    while they are read. The engine's own warm-up waits for it and logs what it took. Nothing
+    is done if one was begun before in this process; without numba the thread just ends. A
+    failure is not reported here: the engine's warm-up then repeats the work and raises.
+    """
+    parts = tuple(parts)
+    with _WARM:
+        if "thread" in _beside or all(part in _warmed for part in parts):
+            return
+
+        def work() -> None:
+            with contextlib.suppress(Exception):
+                if numba_available():
+                    _beside["result"] = warm_up(parts)
+
+        thread = threading.Thread(target=work, name="fvvgraph-warm-up", daemon=True)
+        _beside["thread"] = thread
+        thread.start()
+
+
+def wait_beside() -> None:
+    """Wait for a warm-up :func:`warm_up_beside` began (a command does before it exits, so that
+    the interpreter never shuts down under a thread loading compiled code)."""
+    thread = _beside.get("thread")
+    if thread is not None:
+        thread.join()
+
+
+def _warm_up_for_run(parts: tuple[str, ...]) -> tuple[float, int]:
+    """:func:`warm_up` for a run, logged: ``(seconds the run waited, kernels compiled)``."""
+    start = time.perf_counter()
+    seconds, compiled = warm_up(parts)
+    waited = time.perf_counter() - start
+    beside = _beside.pop("result", None)
+    if seconds > 0:
+        log.info("compiled kernels ready in %.2f s (%s)", seconds, _how(compiled))
+        return seconds, compiled
+    if beside is not None and beside[0] > 0:
+        log.info("compiled kernels ready in %.2f s (%s), begun beside reading the inputs: "
+                 "%.2f s of it waited for", beside[0], _how(beside[1]), waited)
+        return waited, beside[1]
+    return 0.0, 0
+
+
+def _how(compiled: int) -> str:
+    return (f"{compiled} compiled: first run on this machine or version" if compiled
+            else "loaded from numba's cache")
 
 
 def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import replace
 from pathlib import Path
 
@@ -253,6 +254,23 @@ def test_warm_up_readies_the_kernels_once(rng: np.random.Generator) -> None:
     assert search.warm_up() == (0.0, 0)
     stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
     assert stats.warmup_seconds == 0.0 and stats.compiled == 0
+
+
+def test_a_warm_up_begun_beside_is_waited_for_and_logged(
+        rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch,
+        caplog: pytest.LogCaptureFixture) -> None:
+    monkeypatch.setattr(search, "_warmed", set())
+    monkeypatch.setattr(search, "_beside", {})
+    search.warm_up_beside()
+    search.warm_up_beside()  # once per process: the second call starts nothing
+    thread = search._beside["thread"]
+    search.wait_beside()
+    assert not thread.is_alive() and search._warmed == {"complete"}
+    with caplog.at_level(logging.INFO, logger=search.__name__):
+        stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
+    assert "begun beside reading the inputs" in caplog.text
+    assert stats.compiled == 0 and 0.0 <= stats.warmup_seconds < 0.5  # it was done already
+    assert "result" not in search._beside  # logged once
 
 
 def test_identical_on_the_real_takes_at_40mm(mocap_takes: list[object],
