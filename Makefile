@@ -18,6 +18,9 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@# Byte-compiled now, as an installed wheel is: a process that may not write bytecode
+	@# (PYTHONDONTWRITEBYTECODE) would otherwise compile every module it imports, every run.
+	$(BIN)/python -m compileall -q fvvgraph > /dev/null
 	@# Compile the match engine's kernels into numba's cache now, so the first detect is fast.
 	$(BIN)/python -c "from fvvgraph.detector.matching.engine.search import warm_up; \
 	  print('match engine kernels ready in %.1f s (%d compiled)' % warm_up())"

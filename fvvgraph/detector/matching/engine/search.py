@@ -505,9 +505,12 @@ def warm_up_beside(parts: Iterable[str] = ("complete",)) -> None:
             return
 
         def work() -> None:
+            start = time.perf_counter()  # numba's import included: the run waits for it too
             with contextlib.suppress(Exception):
                 if numba_available():
-                    _beside["result"] = warm_up(parts)
+                    seconds, compiled = warm_up(parts)
+                    if seconds > 0:
+                        _beside["result"] = (time.perf_counter() - start, compiled)
 
         thread = threading.Thread(target=work, name="fvvgraph-warm-up", daemon=True)
         _beside["thread"] = thread
