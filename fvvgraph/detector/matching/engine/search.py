@@ -508,9 +508,10 @@ def warm_up_beside(parts: Iterable[str] = ("complete",)) -> None:
             start = time.perf_counter()  # numba's import included: the run waits for it too
             with contextlib.suppress(Exception):
                 if numba_available():
-                    seconds, compiled = warm_up(parts)
-                    if seconds > 0:
-                        _beside["result"] = (time.perf_counter() - start, compiled)
+                    with _WARM:  # the result is kept before a waiting run can look for it
+                        seconds, compiled = warm_up(parts)
+                        if seconds > 0:
+                            _beside["result"] = (time.perf_counter() - start, compiled)
 
         thread = threading.Thread(target=work, name="fvvgraph-warm-up", daemon=True)
         _beside["thread"] = thread
