@@ -90,7 +90,6 @@ def _safe(name: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fvvgraph.detector.matching.engine import search
     from fvvgraph.detector.matching.matchpoints import Threshold
     from fvvgraph.detector.presets import get_preset
     from fvvgraph.errors import InputError
@@ -115,7 +114,11 @@ def run(args: argparse.Namespace) -> int:
     # read, once the work is known to be the engine's: always with a library, else as soon as
     # the clips read so far hold more frame pairs than the direct path takes.
     engine = not dense and args.scheduler is None
-    if engine and args.library is not None:
+    if not engine:
+        return _detect(args, preset, threshold, table, dense, engine)
+    from fvvgraph.detector.matching.engine import search
+
+    if args.library is not None:
         search.warm_up_beside()
     try:
         return _detect(args, preset, threshold, table, dense, engine)
@@ -129,7 +132,6 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
 
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.detector.matching.distance import per_joint_mm
-    from fvvgraph.detector.matching.engine import search
     from fvvgraph.detector.matching.engine.dispatch import DIRECT_PAIRS
     from fvvgraph.detector.matching.matchpoints import (
         filtered_matrices,
@@ -148,6 +150,8 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
         labels = explicit or clip.labels or (default_label(clip.name),)
         clips.append(clip.with_(labels=tuple(labels)))
         if engine and n_frame_pairs(clips) > DIRECT_PAIRS:
+            from fvvgraph.detector.matching.engine import search
+
             search.warm_up_beside()
     counts = Counter(c.name for c in clips)
     dupes = {n: [str(p) for p, c in zip(args.clips, clips, strict=True) if c.name == n]

@@ -124,6 +124,11 @@ def _lower_triangle(ev: Evaluation, cell: Callable[[int, int], str]) -> list[str
     return lines
 
 
+#: Why a clip stands in for one of the paper's motions (:mod:`fvvgraph.studio.motions`).
+_STAND_INS = {"turn_90": "a walking quarter turn standing in for the paper's half turn, as the "
+                         "takes' only half turns within its 24 frames are pivots on the spot"}
+
+
 def _coverage(ev: Evaluation, preset: str) -> list[str]:
     """How many pairs of different clips have an AUC, against the paper, and why the others
     are blank."""
@@ -133,14 +138,12 @@ def _coverage(ev: Evaluation, preset: str) -> list[str]:
     paper = sum(v is not None for (ka, kb), v in PAPER_TABLE.items() if ka != kb)
     lines = [f"Pairs of different clips with an AUC: **{ours} of {pairs}** (the paper: {paper} "
              f"of 15)."]
-    stand_ins = [name for name in ev.clips if not _in_paper(name, name)]
-    if stand_ins:
-        lines.append("")
-        lines.append(f"Not the paper's motion, so never compared with its cells (n/a): "
-                     f"{', '.join(f'`{n}`' for n in stand_ins)} (`turn_90`: a walking quarter "
-                     "turn standing in for the paper's half turn, as the takes' only half turns "
-                     "within its 24 frames are pivots on the spot; see "
-                     "`fvvgraph.studio.motions`).")
+    for name in ev.clips:
+        if not _in_paper(name, name):
+            lines.append("")
+            why = _STAND_INS.get(name, "see fvvgraph.studio.motions")
+            lines.append(f"`{name}` is not the paper's motion, so its cells are never compared "
+                         f"with the paper's (n/a): {why}.")
     blank = [(a, b) for (a, b), v in aucs.items() if a != b and v is None]
     if blank:
         lines.append("")

@@ -151,12 +151,14 @@ class Budget:
         lines = [f"reconstruct {self.used_frames} of {self.captured_frames} captured frames "
                  f"({self.used_seconds:.1f} s of {self.captured_seconds:.1f} s; {self.source}, "
                  f"handles of {self.handles} frames)"]
-        for t in self.takes:
-            if t.ranges:
-                spans = ", ".join(f"{a}-{b}" for a, b in t.ranges)
-                lines.append(f"  {t.take}: {t.frames} frames ({t.seconds:.1f} s): {spans}")
+        lines += self.range_lines()
         lines.append(self.cost.format())
         return "\n".join(lines)
+
+    def range_lines(self) -> list[str]:
+        """A line per take with frames to reconstruct: how many, and their ranges."""
+        return [f"  {t.take}: {t.frames} frames ({t.seconds:.1f} s): "
+                + ", ".join(f"{a}-{b}" for a, b in t.ranges) for t in self.takes if t.ranges]
 
 
 def _merge(ranges: list[tuple[int, int]]) -> tuple[tuple[int, int], ...]:

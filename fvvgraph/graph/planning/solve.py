@@ -121,10 +121,7 @@ class Plan:
                  f"({100 * self.share:.1f}%; {b.used_seconds:.1f} s of {b.captured_seconds:.1f} "
                  f"s) in {len(self.nodes)} nodes, {ranges} ranges (handles of {b.handles} "
                  f"frames)"]
-        for t in b.takes:
-            if t.ranges:
-                spans = ", ".join(f"{a}-{z}" for a, z in t.ranges)
-                lines.append(f"  {t.take}: {t.frames} frames ({t.seconds:.1f} s): {spans}")
+        lines += b.range_lines()
         lines.append(b.cost.format())
         lines.append("constraints, measured on the planned graph:")
         for c in self.checks:
