@@ -70,76 +70,95 @@ def test_random_walk_dwells(designer_graph) -> None:
 
 
 @pytest.mark.xfail(strict=True, reason="measured 30.0 s worst response (stand; 25.9 s stop), and "
-                   "out of reach on these takes: a graph cutting at every frame pair whose cut "
-                   "jumps at most 30 mm per joint still leaves stand 20.2 s away (9.8 s at "
-                   "40 mm; test_no_graph_of_such_cuts_responds_within_3_s)")
+                   "out of reach on these takes: even a graph cutting at every frame pair whose "
+                   "cut jumps at most 40 mm per joint lets only 51.6 % of the frames reach every "
+                   "label within 3 s, against the 60 % the graph must keep "
+                   "(test_no_graph_of_such_cuts_keeps_60_percent_within_3_s)")
 def test_worst_response_within_3_s(designer_graph) -> None:
     graph, _ = designer_graph
     report = graph_quality(graph)
     assert max(q.response_worst for q in report.labels) / report.fps <= 3.0
 
 
-def _cuts_within(positions: np.ndarray, limit_mm: float, rows: int = 32,
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Every frame pair ``(i, j)`` of one take whose cut ``i -> j + 1`` jumps at most
-    ``limit_mm`` per joint: ``A[i + 1]`` against ``T(B[j + 1])``, ``T`` the yaw-only Kabsch fit
-    of frame ``j`` onto frame ``i`` with centroid offset on the floor (the build's cut check,
-    written out densely in plain numpy)."""
-    f = positions.shape[0] - 1  # the last frame has no next frame to compare
-    centre = positions.mean(axis=1)
-    q = positions - centre[:, None, :]
+def _cuts_between(a: np.ndarray, b: np.ndarray, limit_mm: float, *, same: bool,
+                  rows: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame pair ``(i, j)`` whose cut ``A[i] -> B[j + 1]`` jumps at most ``limit_mm`` per
+    joint: ``A[i + 1]`` against ``T(B[j + 1])``, ``T`` the yaw-only Kabsch fit of ``B[j]`` onto
+    ``A[i]`` with centroid offset on the floor (the build's cut check, written out densely in
+    plain numpy). ``same``: ``a`` and ``b`` are one take."""
+    fa, fb = a.shape[0] - 1, b.shape[0] - 1  # a last frame has no next frame to compare
+    ca, cb = a.mean(axis=1), b.mean(axis=1)
+    qa, qb = a - ca[:, None, :], b[:fb] - cb[:fb, None, :]
+    nb = b[1:fb + 1] - cb[:fb, None, :]  # B[j + 1] about B[j]'s centroid
     src, dst = [], []
-    for s in range(0, f, rows):
-        e = min(f, s + rows)
-        p = q[s:e]
-        c = np.einsum("ak,bk->ab", p[..., 0], q[:f, :, 0]) + np.einsum(
-            "ak,bk->ab", p[..., 2], q[:f, :, 2])
-        sn = np.einsum("ak,bk->ab", p[..., 0], q[:f, :, 2]) - np.einsum(
-            "ak,bk->ab", p[..., 2], q[:f, :, 0])
+    for s in range(0, fa, rows):
+        e = min(fa, s + rows)
+        p = qa[s:e]
+        c = np.einsum("ak,bk->ab", p[..., 0], qb[..., 0]) + np.einsum(
+            "ak,bk->ab", p[..., 2], qb[..., 2])
+        sn = np.einsum("ak,bk->ab", p[..., 0], qb[..., 2]) - np.einsum(
+            "ak,bk->ab", p[..., 2], qb[..., 0])
         yaw = np.arctan2(sn, c)
         cy, sy = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
-        nb = positions[1:f + 1] - centre[:f, None, :]  # B[j + 1] about B[j]'s centroid
-        mx = cy * nb[None, ..., 0] + sy * nb[None, ..., 2] + centre[s:e, None, None, 0]
-        mz = -sy * nb[None, ..., 0] + cy * nb[None, ..., 2] + centre[s:e, None, None, 2]
-        na = positions[s + 1:e + 1][:, None]
-        jump = np.sqrt((na[..., 0] - mx) ** 2 + (na[..., 1] - positions[None, 1:f + 1, :, 1]) ** 2
+        mx = cy * nb[None, ..., 0] + sy * nb[None, ..., 2] + ca[s:e, None, None, 0]
+        mz = -sy * nb[None, ..., 0] + cy * nb[None, ..., 2] + ca[s:e, None, None, 2]
+        na = a[s + 1:e + 1][:, None]
+        jump = np.sqrt((na[..., 0] - mx) ** 2 + (na[..., 1] - b[None, 1:fb + 1, :, 1]) ** 2
                        + (na[..., 2] - mz) ** 2).mean(axis=-1) * 1000.0
         i, j = np.nonzero(jump <= limit_mm)
-        # Cuts within the detector's self-exclusion (10 frames) only replay or skip a moment of
-        # the same motion: no match point is ever made there.
-        far = np.abs(i + s - j) > 10
-        src.append(i[far] + s)
-        dst.append(j[far])
+        i = i + s
+        if same:
+            # The detector makes no match point within its self-exclusion (10 take frames, the
+            # presets' default, across the clips of one take too): such cuts only replay or
+            # skip a moment of the same motion.
+            far = np.abs(i - j) > 10
+            i, j = i[far], j[far]
+        src.append(i)
+        dst.append(j)
     return np.concatenate(src), np.concatenate(dst)
 
 
-def test_no_graph_of_such_cuts_responds_within_3_s(mocap_takes: list[Path]) -> None:
-    """The bound behind the 3 s response: take ``test`` (the part the graph keeps), every frame
-    a node, every frame pair more than 10 frames apart whose cut jumps at most 30 mm per joint a
-    transition, no shortest node, no thinning — the most responsive graph such cuts allow. Some
-    frame still needs more than 3 s to reach a ``stand``, because the take's walks differ in
-    style from one another and reach a stop only through their own ends."""
+def test_no_graph_of_such_cuts_keeps_60_percent_within_3_s(mocap_takes: list[Path]) -> None:
+    """The bound behind the 3 s response. Both takes, every frame a node, every frame pair the
+    detector may match (within a take more than 10 frames apart, and across the takes) whose
+    cut jumps at most 40 mm per joint a transition — the cap on any transition — with no shortest node and no
+    thinning: the most responsive graph such cuts allow. Pruning only removes frames and
+    transitions, which never shortens a way to a label, so a graph of such cuts can keep with a
+    3 s response only frames that respond within 3 s here. Fewer than 60 % of the frames do:
+    the takes' walks differ in style from one another and reach a stop only through their own
+    ends."""
     from scipy.sparse import csr_array
     from scipy.sparse.csgraph import dijkstra
 
     from fvvgraph.detector.segment import segment_take
     from fvvgraph.io.mocap import read_clip_file
 
-    take = read_clip_file(mocap_takes[0])
-    labels = np.empty(take.n_frames, dtype=object)
-    for clip in segment_take(take):
-        labels[clip.take_start:clip.take_start + clip.n_frames] = clip.labels[0]
-    i, j = _cuts_within(take.positions, 30.0)
-    n = take.n_frames
-    ok = j + 1 < n
-    src = np.concatenate([np.arange(n - 1), i[ok]])
-    dst = np.concatenate([np.arange(1, n), j[ok] + 1])
-    frames = csr_array((np.ones(len(src)), (src, dst)), shape=(n, n))
-    stand = np.flatnonzero(labels == "stand")
-    # frames from each frame to the nearest stand frame, one frame per step or cut
-    to_stand = dijkstra(frames.T, directed=True, indices=stand, min_only=True)
-    worst_s = float(to_stand.max()) / take.fps
-    assert np.isfinite(worst_s) and worst_s > 3.0
+    takes = [read_clip_file(p) for p in mocap_takes[:2]]
+    first = np.cumsum([0] + [t.n_frames for t in takes])
+    n = int(first[-1])
+    labels = np.empty(n, dtype=object)
+    for k, take in enumerate(takes):
+        for clip in segment_take(take):
+            at = first[k] + clip.take_start
+            labels[at:at + clip.n_frames] = clip.labels[0]
+    src = [np.arange(first[k], first[k + 1] - 1) for k in range(len(takes))]
+    dst = [np.arange(first[k] + 1, first[k + 1]) for k in range(len(takes))]
+    for ka, ta in enumerate(takes):
+        for kb, tb in enumerate(takes):
+            i, j = _cuts_between(ta.positions, tb.positions, 40.0, same=ka == kb)
+            src.append(i + first[ka])
+            dst.append(j + 1 + first[kb])
+    s, d = np.concatenate(src), np.concatenate(dst)
+    frames = csr_array((np.ones(len(s)), (s, d)), shape=(n, n))
+    # frames from each frame to the nearest frame of each label, one frame per step or cut
+    worst = np.zeros(n)
+    for label in sorted(set(labels.tolist())):
+        seeds = np.flatnonzero(labels == label)
+        worst = np.maximum(worst, dijkstra(frames.T, directed=True, indices=seeds,
+                                           min_only=True))
+    within = float(np.mean(worst <= 3.0 * takes[0].fps))
+    assert set(labels.tolist()) == {"stand", "start", "walk", "turn", "stop"}
+    assert 0.3 < within < 0.6, within  # measured 0.516
 
 
 def test_foot_sliding_median_within_2_cm(designer_graph) -> None:
