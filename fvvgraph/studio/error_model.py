@@ -10,15 +10,19 @@ with the same structure.
 triangulated from the *other* cameras only (leave one camera out, the paper's ray intersection),
 reprojected into it: the reference never contains the detection it judges. Each error is divided
 by the performer's apparent height in that camera and frame (the extent of the reprojected
-reference joints over :data:`~fvvgraph.studio.noise.KEYPOINT_EXTENT_FRACTION`), so it carries to
-any rig. Each observation has a *view*: the angle between the performer's facing (the normal of
-the hips' line and the spine, from the reference) and the direction to the camera —
+reference joints over :data:`~fvvgraph.studio.noise.KEYPOINT_EXTENT_FRACTION`, taken from the
+frames that show the whole body and carried to the others by the performer's depth), so it
+carries to any rig. Each observation has a *view*: the angle between the performer's facing (the
+normal of the hips' line and the spine, from the reference) and the direction to the camera —
 ``front`` below 60°, ``back`` above 120°, ``side`` between. Measured:
 
 * per joint and view: the bias (median error, image x and y) and the spread (1.4826 × the median
   absolute deviation per coordinate, so gross errors do not inflate it);
 * per view: the rate at which a left/right pair of joints is seen the wrong way round (each
-  detection closer to its twin's reference than to its own);
+  detection closer to its twin's reference than to its own), and the rate of each pair by view
+  (a pose model confuses eyes and ears far more often than hips and ankles, and a confused ankle
+  moves far more); how long a confusion lasts: the chance that a pair seen the wrong way round
+  is still so in the next frame;
 * the correlation of errors along a bone (parent and child joint, same camera and frame), over
   time (lag one frame, same camera and joint) and between cameras (same joint and frame, errors
   expressed in 3D as offsets of the ray at the reference point, pairs of cameras less than 90°
@@ -28,7 +32,9 @@ the hips' line and the spine, from the reference) and the direction to the camer
 spread of the joint and view, correlated along the kinematic tree (``e_child = rho_bone e_parent
 + sqrt(1 - rho_bone²) z``), over time (first-order autoregressive with ``rho_time``) and, between
 cameras, through a shared 3D offset of weight ``rho_camera``; left/right pairs are swapped at the
-measured rate of the view.
+measured rate of their pair and view (of the view where a pair was never seen), as a two-state
+chain over frames that holds a swap with the measured persistence (independent frames for a
+model that measured none).
 
 Parameters are written to a versioned JSON file with their provenance
 (:func:`write_error_model`, :func:`read_error_model`); the one fitted on the trial ships as
@@ -64,6 +70,7 @@ __all__ = [
     "fit_capture_error_model",
     "fit_error_model",
     "measure_errors",
+    "pair_name",
     "read_error_model",
     "simulate_points",
     "simulated_sample",
@@ -120,6 +127,36 @@ def _apparent_height(pixels: np.ndarray) -> np.ndarray:
     extent[some] = np.nanmax(ys[some], axis=1) - np.nanmin(ys[some], axis=1)
     extent[~(extent > 0)] = np.nan
     return extent / KEYPOINT_EXTENT_FRACTION
+
+
+#: Frames whose reference holds at least this share of the take's joints set a camera's scale.
+_WHOLE_BODY = 0.8
+
+
+def _steady_height(reference: np.ndarray, camera: Camera) -> np.ndarray:
+    """``(F,)`` apparent stature (pixels) of the performer in ``camera``, steady over frames.
+
+    The extent of the reprojected joints (:func:`_apparent_height`) is a stature only when the
+    whole body is there: a detector that misses the legs in some frames would shrink it there,
+    and every error of those frames would grow by the same factor. So the stature times the
+    depth — constant for a body of constant size — is taken as the median over the frames that
+    hold most joints (:data:`_WHOLE_BODY`), and divided by each frame's depth (of the joints'
+    centroid). Frames with no reference joint are NaN; without a whole-body frame, the extent
+    of each frame is used as it is."""
+    projected = camera.project(reference)
+    extent = _apparent_height(projected)
+    present = np.isfinite(reference).all(axis=-1)
+    count = present.sum(axis=1)
+    centroid = np.where(present[..., None], reference, 0.0).sum(axis=1) / np.maximum(
+        count, 1)[:, None]
+    depth = np.where(count > 0, centroid @ camera.R[2] + camera.t[2], np.nan)
+    whole = (count >= _WHOLE_BODY * max(int(present.any(axis=0).sum()), 1)) & np.isfinite(
+        extent) & (depth > 0)
+    if not whole.any():
+        return extent
+    size = float(np.median(extent[whole] * depth[whole]))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(depth > 0, size / depth, np.nan)
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,7 +235,7 @@ def measure_errors(points: np.ndarray, confidence: np.ndarray, cameras: list[Cam
         else:
             ref = reference
         projected = cam.project(ref)
-        height = _apparent_height(projected)
+        height = _steady_height(full, cam)
         seen = (confidence[c] >= cutoff) & np.isfinite(points[c]).all(axis=-1)
         err = np.where(seen[..., None], points[c] - projected, np.nan)
         relative[c] = err / height[:, None, None]
@@ -246,6 +283,12 @@ class ErrorModel:
         Correlations along a bone, over one frame, and between cameras.
     provenance : dict
         What it was fitted on and how.
+    swap_pairs : dict pair -> view -> float
+        The swap rate of each left/right pair (named ``"LHip|RHip"``, left joint first) by
+        view; pairs it lacks take ``swap_rate``.
+    swap_persistence : float, optional
+        Probability that a swapped pair is still swapped in the next frame (None: frames drawn
+        independently).
     """
 
     bias: dict[str, dict[str, tuple[float, float]]]
@@ -255,6 +298,17 @@ class ErrorModel:
     rho_time: float
     rho_camera: float
     provenance: dict[str, Any] = field(default_factory=dict)
+    swap_pairs: dict[str, dict[str, float]] = field(default_factory=dict)
+    swap_persistence: float | None = None
+
+    def pair_rates(self, layout: SkeletonLayout) -> np.ndarray:
+        """``(P, 3 views)`` swap rate of each of ``layout``'s left/right pairs."""
+        names = layout.joints
+        out = np.empty((len(left_right_pairs(layout)), len(VIEWS)))
+        for k, (a, b) in enumerate(left_right_pairs(layout)):
+            rates = self.swap_pairs.get(pair_name(names[a], names[b]), self.swap_rate)
+            out[k] = [rates[v] for v in VIEWS]
+        return out
 
     def _table(self, table: dict[str, dict[str, tuple[float, float]]],
                layout: SkeletonLayout) -> np.ndarray:
@@ -305,9 +359,20 @@ class ErrorModel:
                 z[:, :, j] = rb * z[:, :, parent[j]] + np.sqrt(1.0 - rb * rb) * z[:, :, j]
         rel = np.moveaxis(bias, 0, 2) + np.moveaxis(spread, 0, 2) * z
         errors = rel * height_px[..., None, None]
-        pairs = left_right_pairs(layout)
-        rate = np.array([self.swap_rate[name] for name in VIEWS])[v]
-        swap = rng.random((C, F, len(pairs))) < rate[..., None]
+        rate = np.moveaxis(self.pair_rates(layout)[:, v], 0, -1)  # (C, F, P)
+        draw = rng.random(rate.shape)
+        if self.swap_persistence is None:
+            return errors, draw < rate
+        # A two-state chain per camera and pair whose share of swapped frames stays ``rate``:
+        # a swap holds with probability ``a``, begins with ``(1 - a) rate / (1 - rate)``.
+        hold = float(np.clip(self.swap_persistence, 0.0, 1.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            begin = np.clip(np.where(rate < 1.0, (1.0 - hold) * rate / (1.0 - rate), 1.0),
+                            0.0, 1.0)
+        swap = np.empty(rate.shape, dtype=bool)
+        swap[:, 0] = draw[:, 0] < rate[:, 0]
+        for f in range(1, F):
+            swap[:, f] = draw[:, f] < np.where(swap[:, f - 1], hold, begin[:, f])
         return errors, swap
 
     def to_dict(self) -> dict[str, Any]:
@@ -319,12 +384,20 @@ class ErrorModel:
             "spread": {j: {v: list(xy) for v, xy in d.items()} for j, d in self.spread.items()},
             "swap_rate": self.swap_rate, "rho_bone": self.rho_bone, "rho_time": self.rho_time,
             "rho_camera": self.rho_camera, "provenance": self.provenance,
+            **({"swap_pairs": self.swap_pairs} if self.swap_pairs else {}),
+            **({"swap_persistence": self.swap_persistence}
+               if self.swap_persistence is not None else {}),
         }
 
 
 def left_right_pairs(layout: SkeletonLayout) -> list[tuple[int, int]]:
     """``(left, right)`` joint pairs of ``layout`` (its mirror), each once."""
     return [(j, int(m)) for j, m in enumerate(layout.mirror) if m > j]
+
+
+def pair_name(a: str, b: str) -> str:
+    """A left/right pair's name in a model file: ``"LHip|RHip"``, whichever order given."""
+    return "|".join(sorted((a, b)))
 
 
 def _parents(layout: SkeletonLayout) -> np.ndarray:
@@ -389,10 +462,26 @@ def fit_error_model(sample: ErrorSample, provenance: dict[str, Any] | None = Non
             mad = _MAD * np.median(np.abs(x - med), axis=0)
             bias[name][v] = (round(float(med[0]), 6), round(float(med[1]), 6))
             spread[name][v] = (round(float(mad[0]), 6), round(float(mad[1]), 6))
+    seen = np.isfinite(rel).all(axis=-1)
     swap_rate = {}
     for k, v in enumerate(VIEWS):
-        sel = (view == k) & paired[None, None] & np.isfinite(rel).all(axis=-1)
+        sel = (view == k) & paired[None, None] & seen
         swap_rate[v] = round(float(sample.swapped[sel].mean()) if sel.any() else 0.0, 6)
+    swap_pairs: dict[str, dict[str, float]] = {}
+    held, swapped_then = 0, 0
+    for a, b in pairs:
+        both = seen[..., a] & seen[..., b]  # (C, F): the pair judged in that frame
+        pair_swapped = sample.swapped[..., a] & both
+        rates = {}
+        for k, v in enumerate(VIEWS):
+            sel = both & (sample.view == k)
+            # too few observations: the view's rate over every pair
+            rates[v] = (round(float(pair_swapped[sel].mean()), 6) if sel.sum() >= 10
+                        else swap_rate[v])
+        swap_pairs[pair_name(layout.joints[a], layout.joints[b])] = rates
+        then = pair_swapped[:, :-1] & both[:, 1:]
+        swapped_then += int(then.sum())
+        held += int((then & pair_swapped[:, 1:]).sum())
     centred = _robust_centre(clean.reshape(C, F * J, 2)).reshape(C, F, J, 2)
     parent = _parents(layout)
     bone = [_pearson(centred[:, :, j], centred[:, :, parent[j]]) for j in range(J)
@@ -407,7 +496,9 @@ def fit_error_model(sample: ErrorSample, provenance: dict[str, Any] | None = Non
             if value is not None:
                 camera.append(value)
     return ErrorModel(
-        bias=bias, spread=spread, swap_rate=swap_rate,
+        bias=bias, spread=spread, swap_rate=swap_rate, swap_pairs=swap_pairs,
+        # persistence needs swaps seen twice over: with fewer, frames are drawn independently
+        swap_persistence=round(held / swapped_then, 6) if swapped_then >= 10 else None,
         rho_bone=round(float(np.median([b for b in bone if b is not None])) if bone else 0.0, 6),
         rho_time=round(time or 0.0, 6),
         rho_camera=round(max(0.0, float(np.median(camera))) if camera else 0.0, 6),
@@ -429,7 +520,7 @@ def simulate_points(model: ErrorModel, reference: np.ndarray, cameras: list[Came
     """
     projected = np.stack([cam.project(reference) for cam in cameras])
     view = np.stack([camera_views(reference, layout, cam) for cam in cameras])
-    height = np.stack([_apparent_height(p) for p in projected])
+    height = np.stack([_steady_height(reference, cam) for cam in cameras])
     errors, swap = model.sample(view, np.nan_to_num(height), layout, rng)
     points = projected + errors
     for k, (a, b) in enumerate(left_right_pairs(layout)):
@@ -441,7 +532,7 @@ def simulate_points(model: ErrorModel, reference: np.ndarray, cameras: list[Came
 
 
 def calibrate_error_model(model: ErrorModel, sample: ErrorSample, reference: np.ndarray,
-                          cameras: list[Camera], confidence: np.ndarray, *, rounds: int = 4,
+                          cameras: list[Camera], confidence: np.ndarray, *, rounds: int = 8,
                           seed: int = 0) -> ErrorModel:
     """Correct ``model`` so that errors it simulates, *measured the same way* (leave one camera
     out), match the measured ones (indirect inference): the leave-one-out reference has errors
@@ -472,7 +563,8 @@ def calibrate_error_model(model: ErrorModel, sample: ErrorSample, reference: np.
                 spread[j][v] = (round(float(s0[0]), 6), round(float(s0[1]), 6))
         model = ErrorModel(bias, spread, model.swap_rate, model.rho_bone, round(rho_time, 6),
                            model.rho_camera, {**model.provenance,
-                                              "calibration_rounds": r + 1})
+                                              "calibration_rounds": r + 1},
+                           model.swap_pairs, model.swap_persistence)
     return model
 
 
@@ -615,10 +707,18 @@ def read_error_model(path: str | os.PathLike[str]) -> ErrorModel:
                     raise InputError(f"{where}: '{key}.{j}' must have the views {list(VIEWS)}")
         swap = {v: float(doc["swap_rate"][v]) for v in VIEWS}
         rhos = {k: float(doc[k]) for k in ("rho_bone", "rho_time", "rho_camera")}
+        # optional: files fitted before per-pair rates and persistence were measured
+        swap_pairs = {str(p): {v: float(d[v]) for v in VIEWS}
+                      for p, d in doc.get("swap_pairs", {}).items()}
+        persistence = doc.get("swap_persistence")
+        persistence = None if persistence is None else float(persistence)
+        if persistence is not None and not 0.0 <= persistence <= 1.0:
+            raise InputError(f"{where}: 'swap_persistence' must be in [0, 1], got {persistence}")
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise InputError(f"{where}: malformed error model ({exc!r})") from None
     return ErrorModel(bias=tables["bias"], spread=tables["spread"], swap_rate=swap,
-                      provenance=dict(doc.get("provenance", {})), **rhos)
+                      provenance=dict(doc.get("provenance", {})), swap_pairs=swap_pairs,
+                      swap_persistence=persistence, **rhos)
 
 
 @functools.cache

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -115,6 +116,60 @@ def test_sampled_errors_have_the_model_structure() -> None:
     assert bone == pytest.approx(0.6, abs=0.1)
     assert swaps[:2].mean() == 0.0 and swaps[2].mean() == pytest.approx(0.5, abs=0.05)
     assert list(view_of(np.array([10.0, 90.0, 170.0]))) == [0, 1, 2]
+
+
+def test_swaps_last_as_long_as_measured_and_strike_their_own_pairs() -> None:
+    """Per-pair rates: only the pair given a rate swaps, at that rate, in its view; with a
+    persistence, a swap holds into the next frame that often, and the share of swapped frames
+    stays the rate; a file round trip keeps both."""
+    from fvvgraph.studio.error_model import left_right_pairs, pair_name
+
+    names = BODY_25.joints
+    ears = pair_name("REar", "LEar")
+    model = ErrorModel(
+        bias={"LWrist": dict.fromkeys(VIEWS, (0.0, 0.0))},
+        spread={"LWrist": dict.fromkeys(VIEWS, (0.01, 0.01))},
+        swap_rate=dict.fromkeys(VIEWS, 0.0), rho_bone=0.0, rho_time=0.0, rho_camera=0.0,
+        swap_pairs={ears: {"front": 0.1, "side": 0.3, "back": 0.0}}, swap_persistence=0.9)
+    C, F = 4, 20000
+    view = np.zeros((C, F), dtype=np.int64)
+    view[1] = 1
+    _, swaps = model.sample(view, np.full((C, F), 500.0), BODY_25, np.random.default_rng(3))
+    k = [pair_name(names[a], names[b]) for a, b in left_right_pairs(BODY_25)].index(ears)
+    others = np.delete(swaps, k, axis=2)
+    assert not others.any()
+    ear = swaps[..., k]
+    assert ear[0].mean() == pytest.approx(0.1, abs=0.02)
+    assert ear[1].mean() == pytest.approx(0.3, abs=0.04)
+    held = (ear[:, 1:] & ear[:, :-1]).sum() / ear[:, :-1].sum()
+    assert held == pytest.approx(0.9, abs=0.02)
+    # independent frames hold a swap only as often as they start one
+    loose = ErrorModel(model.bias, model.spread, model.swap_rate, 0.0, 0.0, 0.0,
+                       swap_pairs=model.swap_pairs)
+    _, swaps = loose.sample(view, np.full((C, F), 500.0), BODY_25, np.random.default_rng(3))
+    ear = swaps[0, :, k]
+    assert (ear[1:] & ear[:-1]).sum() / ear[:-1].sum() == pytest.approx(0.1, abs=0.03)
+
+
+def test_a_model_file_keeps_pair_rates_and_persistence(tmp_path: Path) -> None:
+    model = ErrorModel(
+        bias={"LWrist": dict.fromkeys(VIEWS, (0.0, 0.0))},
+        spread={"LWrist": dict.fromkeys(VIEWS, (0.01, 0.01))},
+        swap_rate=dict.fromkeys(VIEWS, 0.05), rho_bone=0.1, rho_time=0.2, rho_camera=0.0,
+        swap_pairs={"LEar|REar": dict.fromkeys(VIEWS, 0.2)}, swap_persistence=0.75)
+    back = read_error_model(write_error_model(model, tmp_path / "m.json"))
+    assert back.swap_pairs == model.swap_pairs and back.swap_persistence == 0.75
+    # a file from before these were measured: every pair at its view's rate, frames independent
+    doc = model.to_dict()
+    del doc["swap_pairs"], doc["swap_persistence"]
+    (tmp_path / "old.json").write_text(json.dumps(doc))
+    old = read_error_model(tmp_path / "old.json")
+    assert old.swap_pairs == {} and old.swap_persistence is None
+    assert (old.pair_rates(BODY_25) == 0.05).all()
+    doc["swap_persistence"] = 1.5
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="swap_persistence"):
+        read_error_model(tmp_path / "bad.json")
 
 
 def test_the_studio_draws_correlated_errors_with_the_model() -> None:
