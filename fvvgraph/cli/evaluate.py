@@ -32,6 +32,10 @@ measures it again from the fetched trial.
 """
 
 
+#: Cameras ``--render`` draws from when it is given no number: the default subset.
+RENDER_CAMERAS = 8
+
+
 def register(subparsers: Any) -> None:
     from fvvgraph.detector.presets import PRESETS
     from fvvgraph.studio.detections import DetectionNoise
@@ -129,11 +133,14 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--render",
         type=int,
+        nargs="?",
+        const=RENDER_CAMERAS,
         default=0,
         metavar="N",
-        help="also render the performer from N of the cameras and run the bundled pose model "
-        "on the images (the paper's pipeline) for walk forward, start and stop, and compare "
-        "its AUCs with simulated detections of the same subset (minutes per clip; default off)",
+        help="also render the performer (the skinned avatar, clothed) from N of the cameras "
+        f"(default {RENDER_CAMERAS}, evenly spread) and run the bundled pose model on the "
+        "images (the paper's pipeline) for walk forward, start and stop, and compare its AUCs "
+        "with simulated detections of the same subset (minutes; default off)",
     )
     parser.add_argument(
         "--keep-capture",

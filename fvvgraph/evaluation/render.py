@@ -1,15 +1,17 @@
 """Render and detect: the paper's own pipeline on the virtual studio, for a subset of it.
 
 The paper rendered its animated character from each camera and ran OpenPose on the images. Here
-each staged clip's performer is drawn as the proxy body (:mod:`fvvgraph.proxy_body`, the capsules
-the player and the exports draw) from each chosen camera's exact viewpoint, offscreen through
-EGL, and the bundled ONNX pose model (:mod:`fvvgraph.detector.pose2d`) finds the 2D joints in the
-images, one track per camera as on a real capture. The keypoints come back in the calibrated
-camera's pixels, ready to triangulate and evaluate like the simulated ones.
+each staged clip's skinned avatar — the very mesh the ground truth is measured on — is drawn in
+clothes (:data:`fvvgraph.studio.avatar.CLOTHING`) against a plain studio backdrop from each chosen
+camera's exact viewpoint, offscreen through EGL, and the bundled ONNX pose model
+(:mod:`fvvgraph.detector.pose2d`) finds the 2D joints in the images, one track per camera as on a
+real capture. The keypoints come back in the calibrated camera's pixels, ready to triangulate and
+evaluate like the simulated ones: the pose model's errors on them are real errors of a real
+detector on a rendered person, which is what this mode is for — to check the simulated error
+model against them.
 
-The proxy body is not the skinned avatar the ground truth is measured on (the renderer draws
-capsules); the pose model's errors on it are real errors of a real detector on rendered people,
-which is what this mode is for: to check the simulated error model against them.
+Secondary motion (a skirt's vertices appended to the ground truth) is not drawn: the avatar's
+faces cover its own vertices only.
 """
 
 from __future__ import annotations
@@ -23,7 +25,10 @@ from fvvgraph.cameras import Camera, CameraSet
 from fvvgraph.errors import InputError
 from fvvgraph.io.keypoints import MultiViewKeypoints
 
-__all__ = ["render_and_detect", "view_camera_of"]
+__all__ = ["STUDIO_BACKDROP", "render_and_detect", "view_camera_of"]
+
+#: The backdrop the performer is rendered against, RGB in [0, 1]: a capture volume's neutral grey.
+STUDIO_BACKDROP = (0.6, 0.6, 0.6)
 
 
 def view_camera_of(camera: Camera, size: tuple[int, int]) -> tuple[Any, np.ndarray]:
@@ -57,8 +62,8 @@ def view_camera_of(camera: Camera, size: tuple[int, int]) -> tuple[Any, np.ndarr
     return view, np.array([[scale[0], 0.0, shift[0]], [0.0, scale[1], shift[1]]])
 
 
-def render_and_detect(staged: Sequence[Any], cameras: CameraSet, *, camera_names: Sequence[str],
-                      scale: float = 0.5, estimator: Any = None,
+def render_and_detect(staged: Sequence[Any], cameras: CameraSet, avatar: Any, *,
+                      camera_names: Sequence[str], scale: float = 0.5, estimator: Any = None,
                       progress: Callable[[int], None] | None = None
                       ) -> list[MultiViewKeypoints]:
     """2D keypoints of ``staged`` clips found by the pose model in rendered images.
@@ -68,6 +73,8 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, *, camera_names
     staged : sequence of StagedClip
     cameras : CameraSet
         The studio's rig.
+    avatar : Avatar
+        The avatar the clips were staged with (its faces and body pieces).
     camera_names : sequence of str
         The cameras to render from (a subset keeps it to minutes).
     scale : float
@@ -85,8 +92,9 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, *, camera_names
     from fvvgraph.detector.pose2d.tracking import Track
     from fvvgraph.player.context import create_context
     from fvvgraph.player.renderer import Renderer
-    from fvvgraph.player.scene import make_scene
+    from fvvgraph.player.scene import BodyMesh, make_scene
     from fvvgraph.skeleton import BODY_25
+    from fvvgraph.studio.avatar import clothing_colours
 
     if not 0.05 <= scale <= 1.0:
         raise InputError(f"render: 'scale' must be in [0.05, 1], got {scale!r}")
@@ -97,6 +105,9 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, *, camera_names
     size = sizes.pop()
     views = [view_camera_of(c, size) for c in cams]
     est = estimator or PoseEstimator()
+    colours = clothing_colours(avatar)
+    faces = avatar.faces
+    n_vertices = avatar.n_vertices
     out = []
     context = create_context()
     try:
@@ -106,9 +117,15 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, *, camera_names
                 tracks = [Track() for _ in cams]
                 points = np.full((len(cams), clip.n_frames, BODY_25.n_joints, 2), np.nan)
                 confidence = np.zeros((len(cams), clip.n_frames, BODY_25.n_joints))
+                if s.meshes.shape[1] < n_vertices:
+                    raise InputError(f"render: clip '{s.name}' was not staged with this avatar "
+                                     f"({s.meshes.shape[1]} vertices, the avatar has "
+                                     f"{n_vertices})")
                 for f in range(clip.n_frames):
+                    body = BodyMesh(s.meshes[f, :n_vertices], faces, colours)
                     images = [renderer.render(make_scene(clip.positions[f], clip.layout, view,
-                                                         mode="proxy"))
+                                                         mode="mesh", body=body,
+                                                         backdrop=STUDIO_BACKDROP))
                               for view, _ in views]
                     for c, det in enumerate(est.estimate_frame(images, tracks)):
                         if det is None:

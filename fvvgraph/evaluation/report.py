@@ -221,14 +221,24 @@ def _render_markdown(render: dict[str, Any]) -> list[str]:
         f"({render['frames']} frames); the bundled pose model found "
         f"{100 * render['detected_fraction']:.1f} % of the joints in the rendered images.",
         "",
-        "| preset | mode | self AUC | all-pairs AUC | mean joint error (mm) |",
-        "|---|---|---|---|---|",
+        "| preset | mode | self AUC | all-pairs AUC | median joint error (mm) | joints missing "
+        "| left/right pairs swapped |",
+        "|---|---|---|---|---|---|---|",
     ]
+
+    def share(x: float | None) -> str:
+        return "—" if x is None else f"{100 * x:.1f} %"
+
     for preset, modes in render["presets"].items():
         for mode, d in modes.items():
             lines.append(f"| {preset} | {mode} | {_cell(d['self_auc_mean'])} | "
-                         f"{_cell(d['all_pairs_auc_mean'])} | {d['mean_joint_error_mm']} |")
-    return [*lines, ""]
+                         f"{_cell(d['all_pairs_auc_mean'])} | {d['median_joint_error_mm']} | "
+                         f"{share(d['missing_joint_fraction'])} | "
+                         f"{share(d.get('left_right_swapped_fraction'))} |")
+    return [*lines, "", "A swapped pair reverses which leg is forward — the phase a walk's "
+            "self-similarity rests on — so swaps cost the AUC far more than the joint error "
+            "says. The bundled COCO-18 pose model has no foot joints: 6 of the 25 BODY_25 "
+            "joints are never found.", ""]
 
 
 def table_markdown(ev: Evaluation) -> str:

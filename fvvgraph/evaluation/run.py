@@ -256,7 +256,28 @@ def _joint_error_mm(clips: Sequence[Any], staged: Sequence[Any]) -> dict[str, An
         if ok.any()
         else None,
         "missing_joint_fraction": round(float(1 - ok.mean()), 6),
+        "left_right_swapped_fraction": _swapped_share(clips, staged),
     }
+
+
+def _swapped_share(clips: Sequence[Any], staged: Sequence[Any]) -> float | None:
+    """Of the left/right joint pairs both triangulated, the share seen the wrong way round:
+    each joint nearer its twin's true landmark than its own. A walk's self-similarity rests on
+    which leg is forward, so a swapped pair reverses the very phase the detector scores."""
+    swapped, total = 0, 0
+    for c, s in zip(clips, staged, strict=True):
+        mirror = np.asarray(c.layout.mirror)
+        left = np.flatnonzero(mirror > np.arange(len(mirror)))
+        right = mirror[left]
+        p, t = c.positions, s.landmarks
+        own = np.linalg.norm(p[:, left] - t[:, left], axis=-1) + np.linalg.norm(
+            p[:, right] - t[:, right], axis=-1)
+        twin = np.linalg.norm(p[:, left] - t[:, right], axis=-1) + np.linalg.norm(
+            p[:, right] - t[:, left], axis=-1)
+        seen = np.isfinite(own) & np.isfinite(twin)
+        swapped += int((twin[seen] < own[seen]).sum())
+        total += int(seen.sum())
+    return round(swapped / total, 6) if total else None
 
 
 def _round(value: float | None) -> float | None:
@@ -556,7 +577,7 @@ def _render_comparison(studio: _Studio, gt: dict[Pair, np.ndarray], noise: Any,
     picks = np.linspace(0, len(all_cams), cfg.render, endpoint=False).astype(int)
     cams = CameraSet([all_cams[i] for i in picks], source="render subset")
     staged = [studio.staged[k] for k in chosen]
-    rendered = render_and_detect(staged, cams, camera_names=cams.names,
+    rendered = render_and_detect(staged, cams, studio.avatar, camera_names=cams.names,
                                  progress=lambda n: tick("render", n))
     seeds = clip_seeds(cfg.seed, len(studio.staged))
     simulated = [simulate_detections(s.landmarks, cams, s.visible[picks], noise,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["GRID", "HUD", "MAX_BONES", "PROXY", "SPHERES", "STICKS"]
+__all__ = ["GRID", "HUD", "MAX_BONES", "MESH", "PROXY", "SPHERES", "STICKS"]
 
 #: Bones a proxy mesh may have (the uniform block holds one 64-byte matrix each: 8 KiB).
 MAX_BONES = 128
@@ -99,6 +99,24 @@ void main() {{
     v_colour = in_colour;
     gl_Position = u_vp * vec4(world, 1.0);
 }}
+""",
+    "fragment_shader": _FRAGMENT,
+}
+
+MESH = {
+    "vertex_shader": """
+#version 330
+uniform mat4 u_vp;
+in vec3 in_pos;
+in vec3 in_normal;
+in vec3 in_colour;
+out vec3 v_normal;
+out vec3 v_colour;
+void main() {
+    v_normal = in_normal;
+    v_colour = in_colour;
+    gl_Position = u_vp * vec4(in_pos, 1.0);
+}
 """,
     "fragment_shader": _FRAGMENT,
 }

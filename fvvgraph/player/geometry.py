@@ -27,6 +27,7 @@ __all__ = [
     "proxy_mesh",
     "sphere_mesh",
     "stick_mesh",
+    "vertex_normals",
 ]
 
 
@@ -52,6 +53,31 @@ class TriangleMesh:
 
 def _float32(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit normals of a posed mesh, each the area-weighted mean of its faces' (a vertex on no
+    face, or on faces of no area, gets +Y).
+
+    Parameters
+    ----------
+    vertices : (V, 3) float, metres
+    faces : (T, 3) int, counter-clockwise seen from outside
+
+    Returns
+    -------
+    (V, 3) float32
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    # the cross product's length is twice the face's area: summing it weights by area
+    face = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    out = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(out, f[:, k], face)
+    length = np.linalg.norm(out, axis=1, keepdims=True)
+    out = np.divide(out, length, out=np.tile([0.0, 1.0, 0.0], (len(v), 1)), where=length > 0)
+    return _float32(out)
 
 
 @lru_cache(maxsize=4)

@@ -2,8 +2,10 @@
 
 Skeleton mode draws instanced joint spheres and bone sticks (one draw call each); proxy mode
 draws every bone's capsule from one vertex buffer built once per layout, with only the bone
-matrices (a uniform block) changing per frame. A ground grid and the HUD (text from a glyph
-atlas texture) complete the frame. MSAA is off by default: llvmpipe pays for every sample.
+matrices (a uniform block) changing per frame; mesh mode draws a posed body mesh whose faces and
+colours stay on the GPU while only its vertices and normals are uploaded per frame. A ground grid
+(or a plain backdrop) and the HUD (text from a glyph atlas texture) complete the frame. MSAA is
+off by default: llvmpipe pays for every sample.
 """
 
 from __future__ import annotations
@@ -15,9 +17,15 @@ import numpy as np
 
 from fvvgraph.errors import InputError
 from fvvgraph.player import _shaders
-from fvvgraph.player.geometry import grid_lines, proxy_mesh, sphere_mesh, stick_mesh
+from fvvgraph.player.geometry import (
+    grid_lines,
+    proxy_mesh,
+    sphere_mesh,
+    stick_mesh,
+    vertex_normals,
+)
 from fvvgraph.player.hud import glyph_atlas, layout_text
-from fvvgraph.player.scene import Scene, bone_colours
+from fvvgraph.player.scene import BodyMesh, Scene, bone_colours
 from fvvgraph.proxy_body import bone_frames
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -115,6 +123,32 @@ class _LayoutBuffers:
             obj.release()
 
 
+class _MeshBuffers:
+    """GPU resources of one body mesh topology: faces and colours (static), vertices and
+    normals (written per frame)."""
+
+    def __init__(self, ctx: moderngl.Context, program: Any, body: BodyMesh) -> None:
+        self.faces = body.faces  # the identity the cache is keyed on, kept alive
+        self.colours = body.colours
+        self.n_vertices = int(body.vertices.shape[0])
+        self.ibo = ctx.buffer(np.ascontiguousarray(body.faces, dtype=np.uint32).tobytes())
+        self.cbo = ctx.buffer(np.ascontiguousarray(body.colours, dtype=np.float32).tobytes())
+        self.vbo = ctx.buffer(reserve=self.n_vertices * 6 * 4, dynamic=True)
+        self.vao = ctx.vertex_array(
+            program,
+            [(self.vbo, "3f 3f", "in_pos", "in_normal"), (self.cbo, "3f", "in_colour")],
+            index_buffer=self.ibo, index_element_size=4,
+        )
+
+    def matches(self, body: BodyMesh) -> bool:
+        return (body.faces is self.faces and body.colours is self.colours
+                and body.vertices.shape[0] == self.n_vertices)
+
+    def release(self) -> None:
+        for obj in (self.vao, self.vbo, self.cbo, self.ibo):
+            obj.release()
+
+
 class Renderer:
     """Draws scenes with a moderngl context into an offscreen framebuffer (or a window's).
 
@@ -148,8 +182,8 @@ class Renderer:
             name: ctx.program(vertex_shader=src["vertex_shader"],
                               fragment_shader=src["fragment_shader"])
             for name, src in (("spheres", _shaders.SPHERES), ("sticks", _shaders.STICKS),
-                              ("proxy", _shaders.PROXY), ("grid", _shaders.GRID),
-                              ("hud", _shaders.HUD))
+                              ("proxy", _shaders.PROXY), ("mesh", _shaders.MESH),
+                              ("grid", _shaders.GRID), ("hud", _shaders.HUD))
         }
         self._programs["proxy"]["Bones"].binding = 0
         sphere, stick = sphere_mesh(1), stick_mesh(8)
@@ -165,6 +199,7 @@ class Renderer:
         self._grid_vao = ctx.vertex_array(self._programs["grid"],
                                           [(self._grid_vbo, "3f", "in_pos")])
         self._layouts: dict[SkeletonLayout, _LayoutBuffers] = {}
+        self._mesh: _MeshBuffers | None = None
         self._hud_size = hud_size or max(10, height // 40)
         atlas = glyph_atlas(self._hud_size)
         self._atlas = atlas
@@ -213,6 +248,9 @@ class Renderer:
         for buffers in self._layouts.values():
             buffers.release()
         self._layouts.clear()
+        if self._mesh is not None:
+            self._mesh.release()
+            self._mesh = None
         for name in ("sphere_vbo", "sphere_ibo", "stick_vbo", "stick_ibo"):
             self._static[name].release()
         for obj in (self._grid_vao, self._grid_vbo, self._hud_vao, self._hud_corner,
@@ -257,14 +295,18 @@ class Renderer:
             size = tuple(fbo.size) if framebuffer is not None else self.size
         width, height = size
         ctx.viewport = (0, 0, width, height)
-        ctx.clear(*BACKGROUND, 1.0, depth=1.0)
+        ctx.clear(*(scene.backdrop or BACKGROUND), 1.0, depth=1.0)
         vp = scene.camera.view_projection((width, height)).T.astype(np.float32).tobytes()
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         ctx.disable(ctx.BLEND)
-        self._draw_grid(scene, vp)
+        if scene.backdrop is None:
+            self._draw_grid(scene, vp)
         buffers = self._buffers(scene.layout)
         if scene.mode == "proxy":
             self._draw_proxy(scene, buffers, vp)
+        elif scene.mode == "mesh":
+            assert scene.body is not None  # the scene checks it
+            self._draw_mesh(scene.body, vp)
         else:
             self._draw_skeleton(scene, buffers, vp)
         if scene.hud:
@@ -309,6 +351,16 @@ class Renderer:
         buffers.ubo.bind_to_uniform_block(0)
         self._programs["proxy"]["u_vp"].write(vp)
         buffers.proxy_vao.render()
+
+    def _draw_mesh(self, body: BodyMesh, vp: bytes) -> None:
+        if self._mesh is None or not self._mesh.matches(body):
+            if self._mesh is not None:
+                self._mesh.release()
+            self._mesh = _MeshBuffers(self.ctx, self._programs["mesh"], body)
+        normals = vertex_normals(body.vertices, body.faces)
+        self._mesh.vbo.write(np.hstack([body.vertices.astype(np.float32), normals]).tobytes())
+        self._programs["mesh"]["u_vp"].write(vp)
+        self._mesh.vao.render()
 
     def _draw_hud(self, lines: tuple[str, ...], size: tuple[int, int]) -> None:
         ctx, atlas = self.ctx, self._atlas

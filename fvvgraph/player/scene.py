@@ -22,6 +22,7 @@ from fvvgraph.skeleton import SkeletonLayout
 __all__ = [
     "MODES",
     "SIDE_COLOURS",
+    "BodyMesh",
     "Camera",
     "Scene",
     "ViewCamera",
@@ -32,8 +33,8 @@ __all__ = [
     "orbit_camera",
 ]
 
-#: Drawing modes: joints and bones, or a capsule per bone.
-MODES = ("skeleton", "proxy")
+#: Drawing modes: joints and bones, a capsule per bone, or a posed body mesh.
+MODES = ("skeleton", "proxy", "mesh")
 
 #: RGB in [0, 1] by side of the performer: left blue, right orange, centre light grey.
 SIDE_COLOURS: dict[str, tuple[float, float, float]] = {
@@ -41,6 +42,41 @@ SIDE_COLOURS: dict[str, tuple[float, float, float]] = {
     "R": (1.0, 0.45, 0.2),
     "C": (0.85, 0.85, 0.82),
 }
+
+
+@dataclass(frozen=True, eq=False)
+class BodyMesh:
+    """A posed body mesh for the ``'mesh'`` mode: its vertices change from frame to frame, its
+    faces and colours do not (the renderer keeps them on the GPU while the same ``faces`` array
+    comes back).
+
+    Parameters
+    ----------
+    vertices : (V, 3) float, metres
+        World positions this frame (Y up).
+    faces : (T, 3) int
+        Triangles, counter-clockwise seen from outside.
+    colours : (V, 3) float, RGB in [0, 1]
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    colours: np.ndarray
+
+    def __post_init__(self) -> None:
+        vertices = np.asarray(self.vertices, dtype=np.float64)
+        faces, colours = np.asarray(self.faces), np.asarray(self.colours)
+        if vertices.ndim != 2 or vertices.shape[1] != 3 or not np.isfinite(vertices).all():
+            raise InputError(f"scene: mesh 'vertices' must be (V, 3) and finite, got "
+                             f"{vertices.shape}")
+        n = vertices.shape[0]
+        if (faces.ndim != 2 or faces.shape[1] != 3 or not np.issubdtype(faces.dtype, np.integer)
+                or (faces.size and (faces.min() < 0 or faces.max() >= n))):
+            raise InputError(f"scene: mesh 'faces' must be (T, 3) integers indexing {n} "
+                             f"vertices, got {faces.shape} {faces.dtype}")
+        if colours.shape != (n, 3):
+            raise InputError(f"scene: mesh 'colours' must be ({n}, 3), got {colours.shape}")
+        object.__setattr__(self, "vertices", vertices)
 
 
 @dataclass(frozen=True)
@@ -199,8 +235,8 @@ class Scene:
     layout : SkeletonLayout
         What the joints are and which bones join them.
     camera : ViewCamera
-    mode : {'skeleton', 'proxy'}
-        Joint spheres and bone sticks, or one lit capsule per bone.
+    mode : {'skeleton', 'proxy', 'mesh'}
+        Joint spheres and bone sticks, one lit capsule per bone, or ``body``.
     hud : tuple of str
         Text lines drawn top-left; empty for none.
     grid_origin : (2,) float, metres
@@ -208,6 +244,11 @@ class Scene:
         renderer so the grid does not slide with it).
     joint_radius, bone_radius : float, metres
         Sizes in skeleton mode.
+    body : BodyMesh, optional
+        What the ``'mesh'`` mode draws (required there, refused elsewhere).
+    backdrop : (3,) float, optional
+        RGB in [0, 1]: a plain backdrop of this colour and no floor grid, as a studio's walls
+        (default: the player's dark background and grid).
     """
 
     joints: np.ndarray
@@ -219,6 +260,8 @@ class Scene:
     joint_radius: float = 0.035
     bone_radius: float = 0.015
     colours: np.ndarray = field(default_factory=lambda: np.empty((0, 3), dtype=np.float32))
+    body: BodyMesh | None = None
+    backdrop: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         joints = np.array(self.joints, dtype=np.float64)
@@ -229,6 +272,14 @@ class Scene:
             )
         if self.mode not in MODES:
             raise InputError(f"scene: 'mode' must be one of {list(MODES)}, got {self.mode!r}")
+        if (self.mode == "mesh") != (self.body is not None):
+            raise InputError("scene: a 'body' mesh is drawn by the 'mesh' mode, and only by it")
+        if self.backdrop is not None:
+            backdrop = tuple(float(v) for v in self.backdrop)
+            if len(backdrop) != 3 or not all(0.0 <= v <= 1.0 for v in backdrop):
+                raise InputError(f"scene: 'backdrop' must be 3 values in [0, 1], got "
+                                 f"{self.backdrop!r}")
+            object.__setattr__(self, "backdrop", backdrop)
         if not (self.joint_radius > 0 and self.bone_radius > 0):
             raise InputError("scene: 'joint_radius' and 'bone_radius' must be positive")
         joints.flags.writeable = False
@@ -250,7 +301,8 @@ class Scene:
 
 
 def make_scene(joints: np.ndarray, layout: SkeletonLayout, camera: ViewCamera | None = None, *,
-               mode: str = "skeleton", hud: Sequence[str] = ()) -> Scene:
+               mode: str = "skeleton", hud: Sequence[str] = (), body: BodyMesh | None = None,
+               backdrop: tuple[float, float, float] | None = None) -> Scene:
     """A scene of one pose; without ``camera``, one at 4 m in front of the pose's centre.
 
     Parameters
@@ -258,12 +310,16 @@ def make_scene(joints: np.ndarray, layout: SkeletonLayout, camera: ViewCamera | 
     joints : (J, 3) float, metres
     layout : SkeletonLayout
     camera : ViewCamera, optional
-    mode : {'skeleton', 'proxy'}
+    mode : {'skeleton', 'proxy', 'mesh'}
     hud : sequence of str
+    body : BodyMesh, optional
+        The ``'mesh'`` mode's posed mesh.
+    backdrop : (3,) float, optional
+        A plain backdrop colour instead of the dark background and grid.
     """
     pts = np.asarray(joints, dtype=np.float64)
     centre = np.nanmean(pts, axis=0) if np.isfinite(pts).any() else np.array([0.0, 1.0, 0.0])
     if camera is None:
         camera = orbit_camera((centre[0], max(centre[1], 0.5), centre[2]), 0.0)
     return Scene(joints=pts, layout=layout, camera=camera, mode=mode, hud=tuple(hud),
-                 grid_origin=(float(centre[0]), float(centre[2])))
+                 grid_origin=(float(centre[0]), float(centre[2])), body=body, backdrop=backdrop)

@@ -58,7 +58,8 @@ from fvvgraph.studio._body import (
 )
 from fvvgraph.studio._raycast import first_hit
 
-__all__ = ["BODY25_SOURCES", "PERFORMER_HEIGHT", "REQUIRED_JOINTS", "Avatar", "build_avatar"]
+__all__ = ["BODY25_SOURCES", "CLOTHING", "PERFORMER_HEIGHT", "REQUIRED_JOINTS", "Avatar",
+           "build_avatar", "clothing_colours"]
 
 #: The paper's performer height, metres.
 PERFORMER_HEIGHT = 1.72
@@ -195,6 +196,58 @@ class Avatar:
 
         verts = self.vertices if vertices is None else np.asarray(vertices, dtype=np.float64)
         return trimesh.Trimesh(vertices=verts, faces=self.faces, process=False)
+
+
+#: What the performer wears, RGB in [0, 1], by the body piece's name: a bare face, neck, forearms
+#: and hands, hair over the back and top of the head, a shirt, trousers and shoes. A pose model
+#: trained on photographs of people finds twice the joints on a body in clothes as on the
+#: player's left-blue/right-orange capsules, and the hair tells it a back from a front: on a
+#: bald head it saw 45 % of the left/right pairs the wrong way round, 21 % with hair (measured on
+#: 8 studio cameras of a walk).
+CLOTHING: dict[str, tuple[float, float, float]] = {
+    "skin": (0.85, 0.64, 0.52),
+    "hair": (0.12, 0.08, 0.05),
+    "shirt": (0.20, 0.35, 0.60),
+    "trousers": (0.18, 0.18, 0.22),
+    "shoes": (0.35, 0.25, 0.18),
+}
+
+
+def _garment(piece: str) -> str:
+    if piece in ("head", "neck") or "LowerArm" in piece or "Hand" in piece:
+        return "skin"
+    if piece in ("chest", "abdomen") or "Shoulder" in piece or "UpperArm" in piece:
+        return "shirt"
+    if piece == "pelvis" or "Thigh" in piece or "Shin" in piece:
+        return "trousers"
+    return "shoes"  # feet and toes
+
+
+#: The head's hairline: a head vertex is hair where its direction from the head's centre points
+#: back (below this cosine with the face's forward direction) or up (above this height cosine).
+_HAIR_BEHIND, _HAIR_ABOVE = -0.1, 0.55
+
+
+def clothing_colours(avatar: Avatar) -> np.ndarray:
+    """``(V, 3) float32``: each vertex coloured by what its body piece wears (:data:`CLOTHING`),
+    the head's back and top as hair (the hairline taken in the bind pose, from the nose
+    landmark's direction)."""
+    per_piece = np.array([CLOTHING[_garment(name)] for name in avatar.part_names],
+                         dtype=np.float32)
+    colours = per_piece[avatar.part]
+    if "head" in avatar.part_names and "Nose" in avatar.landmark_layout.joints:
+        head = np.flatnonzero(avatar.part == avatar.part_names.index("head"))
+        points = avatar.vertices[head]
+        centre = points.mean(axis=0)
+        forward = avatar.landmark_point[avatar.landmark_layout.joints.index("Nose")] - centre
+        forward[1] = 0.0
+        if np.linalg.norm(forward) > 0:
+            forward /= np.linalg.norm(forward)
+            out = points - centre
+            out /= np.linalg.norm(out, axis=1, keepdims=True)
+            hair = (out @ forward < _HAIR_BEHIND) | (out[:, 1] > _HAIR_ABOVE)
+            colours[head[hair]] = CLOTHING["hair"]
+    return colours
 
 
 def _check_layout(layout: SkeletonLayout) -> dict[str, int]:

@@ -43,7 +43,7 @@ def test_the_pose_model_runs_on_rendered_frames(mocap_takes) -> None:  # type: i
     cams = CameraSet(list(cylinder_rig(4).values()))
     avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=6)
     staged = stage_clips([clip], avatar, cams)
-    (kp,) = render_and_detect(staged, cams, camera_names=cams.names, scale=0.25)
+    (kp,) = render_and_detect(staged, cams, avatar, camera_names=cams.names, scale=0.25)
     assert kp.points.shape == (4, 3, 25, 2)
     found = kp.confidence > 0
     assert found.any()

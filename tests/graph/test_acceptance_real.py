@@ -121,12 +121,12 @@ def _cuts_between(a: np.ndarray, b: np.ndarray, limit_mm: float, *, same: bool,
 def test_no_graph_of_such_cuts_keeps_60_percent_within_3_s(mocap_takes: list[Path]) -> None:
     """The bound behind the 3 s response. Both takes, every frame a node, every frame pair the
     detector may match (within a take more than 10 frames apart, and across the takes) whose
-    cut jumps at most 40 mm per joint a transition — the cap on any transition — with no shortest node and no
-    thinning: the most responsive graph such cuts allow. Pruning only removes frames and
-    transitions, which never shortens a way to a label, so a graph of such cuts can keep with a
-    3 s response only frames that respond within 3 s here. Fewer than 60 % of the frames do:
-    the takes' walks differ in style from one another and reach a stop only through their own
-    ends."""
+    cut jumps at most 40 mm per joint a transition — the cap on any transition — with no
+    shortest node and no thinning: the most responsive graph such cuts allow. Pruning only
+    removes frames and transitions, which never shortens a way to a label, so a graph of such
+    cuts can keep with a 3 s response only frames that respond within 3 s here. Fewer than
+    60 % of the frames do: the takes' walks differ in style from one another and reach a stop
+    only through their own ends."""
     from scipy.sparse import csr_array
     from scipy.sparse.csgraph import dijkstra
 

@@ -117,3 +117,20 @@ def test_capsules_are_wound_outwards() -> None:
     centres = np.zeros((len(mesh.faces), 3))
     centres[:, 1] = np.clip(tri_y, 0.0, 0.7)
     assert _outward_fraction(world, mesh.faces, centres) == 1.0
+
+
+def test_vertex_normals_point_out_of_a_closed_mesh() -> None:
+    import trimesh
+
+    from fvvgraph.player.geometry import vertex_normals
+
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.3)
+    centre = np.array([0.5, 1.0, -0.2])
+    normals = vertex_normals(sphere.vertices + centre, sphere.faces)
+    radial = sphere.vertices / np.linalg.norm(sphere.vertices, axis=1, keepdims=True)
+    assert normals.dtype == np.float32
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-6)
+    assert np.min(np.sum(normals * radial, axis=1)) > 0.98
+    # a vertex on no face gets a unit normal all the same
+    lone = vertex_normals(np.vstack([sphere.vertices, [[9.0, 9.0, 9.0]]]), sphere.faces)
+    np.testing.assert_allclose(lone[-1], [0.0, 1.0, 0.0])

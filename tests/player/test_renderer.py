@@ -140,3 +140,78 @@ def test_ground_grid_is_drawn_under_the_figure_and_fades_away(renderer: Renderer
     assert near.mean() > 0.05  # grid lines around the figure's feet
     horizon = CAMERA.project(np.array([0.0, 0.0, -40.0]), SIZE)[1]
     assert not lines[: int(horizon) - 2].any()  # nothing above the far floor
+
+
+def _box(centre: tuple[float, float, float], half: float) -> tuple[np.ndarray, np.ndarray]:
+    """A cube's 8 corners and 12 triangles, counter-clockwise seen from outside (trimesh's)."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=(2 * half,) * 3)
+    return np.asarray(box.vertices) + np.asarray(centre), np.asarray(box.faces)
+
+
+def test_a_body_mesh_is_drawn_where_it_projects_in_its_colours(renderer: Renderer) -> None:
+    from fvvgraph.player.scene import BodyMesh
+
+    vertices, faces = _box((0.0, 1.0, 0.0), 0.25)
+    colours = np.tile(np.float32([0.9, 0.2, 0.1]), (len(vertices), 1))
+    backdrop = (0.6, 0.6, 0.6)
+    scene = Scene(pose(), BODY_25, CAMERA, mode="mesh", body=BodyMesh(vertices, faces, colours),
+                  backdrop=backdrop)
+    image = renderer.render(scene).astype(int)
+    grey = np.round(np.array(backdrop) * 255)
+    drawn = np.abs(image - grey).max(axis=2) > 12
+    uv = CAMERA.project(vertices, SIZE)
+    lo, hi = np.floor(uv.min(axis=0)).astype(int), np.ceil(uv.max(axis=0)).astype(int)
+    inside = np.zeros_like(drawn)
+    inside[lo[1]:hi[1] + 1, lo[0]:hi[0] + 1] = True
+    # the box fills its projection's centre, nothing lands outside its bounds, and the backdrop
+    # stands plain where the dark background and its grid would be
+    centre = np.round(CAMERA.project(np.array([0.0, 1.0, 0.0]), SIZE)).astype(int)
+    assert drawn[centre[1] - 3:centre[1] + 4, centre[0] - 3:centre[0] + 4].all()
+    assert not (drawn & ~inside).any()
+    assert drawn.sum() > 0.5 * inside.sum()
+    # lit red: red dominates everywhere it is drawn, and faces turned differently shade apart
+    box = image[drawn]
+    assert (box[:, 0] > box[:, 1] + 40).all()
+    assert len(np.unique(box[:, 0])) >= 2
+
+
+def test_a_body_mesh_follows_its_vertices_frame_to_frame(renderer: Renderer) -> None:
+    from fvvgraph.player.scene import BodyMesh
+
+    vertices, faces = _box((0.0, 1.0, 0.0), 0.2)
+    colours = np.full((len(vertices), 3), 0.8, dtype=np.float32)
+    frames = []
+    for dx in (-0.5, 0.5):  # the same faces and colours: only the vertices are uploaded again
+        body = BodyMesh(vertices + np.array([dx, 0.0, 0.0]), faces, colours)
+        frames.append(renderer.render(Scene(pose(), BODY_25, CAMERA, mode="mesh", body=body,
+                                            backdrop=(0.0, 0.0, 0.0))))
+    for image, dx in zip(frames, (-0.5, 0.5), strict=True):
+        at = np.round(CAMERA.project(np.array([dx, 1.0, 0.0]), SIZE)).astype(int)
+        assert image[at[1], at[0]].max() > 60
+    left = np.round(CAMERA.project(np.array([-0.5, 1.0, 0.0]), SIZE)).astype(int)
+    assert frames[1][left[1], left[0]].max() == 0
+
+
+@pytest.mark.parametrize(("change", "match"), [
+    ({"mode": "mesh"}, "'body' mesh"),
+    ({"body": "box"}, "'body' mesh"),
+    ({"backdrop": (0.5, 2.0, 0.5)}, "backdrop"),
+    ({"mode": "mesh", "body": "bad faces"}, "faces"),
+    ({"mode": "mesh", "body": "bad colours"}, "colours"),
+], ids=["mesh-without-body", "body-without-mesh", "backdrop-range", "faces", "colours"])
+def test_bad_body_meshes_are_refused(change: dict, match: str) -> None:
+    from fvvgraph.player.scene import BodyMesh
+
+    vertices, faces = _box((0.0, 1.0, 0.0), 0.2)
+    colours = np.zeros((len(vertices), 3))
+    kwargs = dict(change)
+    with pytest.raises(InputError, match=match):
+        if kwargs.get("body") == "box":
+            kwargs["body"] = BodyMesh(vertices, faces, colours)
+        elif kwargs.get("body") == "bad faces":
+            kwargs["body"] = BodyMesh(vertices, faces + len(vertices), colours)
+        elif kwargs.get("body") == "bad colours":
+            kwargs["body"] = BodyMesh(vertices, faces, colours[:3])
+        Scene(pose(), BODY_25, CAMERA, **kwargs)
