@@ -14,10 +14,17 @@ __all__ = ["step"]
 STRESS: dict[str, Any] = {"secondary": "skirt", "outlier": 0.2, "length_scale": 0.5,
                           "n_cameras": 24}
 
+#: Render and detect on a small subset: walk forward, start and stop (at the paper's lengths:
+#: shorter ones hold no start or stop), drawn from 4 of 24 cameras and detected by the bundled
+#: pose model (``fvvgraph evaluate --render`` draws from 8 of 50).
+RENDER: dict[str, Any] = {"kinds": ("walk_forward", "start_walking", "stop_walking"),
+                          "length_scale": 1.0, "n_cameras": 24, "render": 4}
+
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``, then the stress
-    run (:data:`STRESS`) into ``out/evaluate/stress``."""
+    run (:data:`STRESS`) into ``out/evaluate/stress`` and render and detect (:data:`RENDER`)
+    into ``out/evaluate/render``."""
     from fvvgraph.evaluation.report import PAPER_AUC, write_report
     from fvvgraph.evaluation.run import EvaluationConfig, evaluate
 
@@ -33,12 +40,26 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     with progress("virtual studio: skirt, 20 % outliers", None) as advance:
         stressed = evaluate(stress_config, progress=lambda stage, n: advance(n))
     write_report(stressed, folder / "stress")
+    render_config = EvaluationConfig(kinds=RENDER["kinds"], length_scale=RENDER["length_scale"],
+                                     n_cameras=RENDER["n_cameras"], render=RENDER["render"])
+    with progress("virtual studio: render and detect", None) as advance:
+        rendered = evaluate(render_config, progress=lambda stage, n: advance(n))
+    write_report(rendered, folder / "render")
     return {"report": str(folder), "files": [p.name for p in written],
             "mean_auc": _means(evaluation),
             "paper": {"self_similarity": PAPER_AUC["self_auc_mean"],
                       "all_pairs": PAPER_AUC["all_pairs_auc_mean"]},
             "stress": {**STRESS, "report": str(folder / "stress"),
-                       "mean_auc": _means(stressed)}}
+                       "mean_auc": _means(stressed)},
+            "render": {**RENDER, "report": str(folder / "render"),
+                       "modes": _render_means(rendered)}}
+
+
+def _render_means(evaluation: Any) -> dict[str, dict[str, Any]]:
+    """Per preset and mode (rendered, simulated): the mean AUCs of the render subset."""
+    return {preset: {mode: {key: d[key] for key in ("self_auc_mean", "all_pairs_auc_mean")}
+                     for mode, d in modes.items()}
+            for preset, modes in evaluation.render["presets"].items()}
 
 
 def _means(evaluation: Any) -> dict[str, dict[str, float | None]]:
