@@ -202,8 +202,8 @@ class Avatar:
 #: and hands, hair over the back and top of the head, a shirt, trousers and shoes. A pose model
 #: trained on photographs of people finds twice the joints on a body in clothes as on the
 #: player's left-blue/right-orange capsules, and the hair tells it a back from a front: on a
-#: bald head it saw 45 % of the left/right pairs the wrong way round, 21 % with hair (measured on
-#: 8 studio cameras of a walk).
+#: bald head it saw 45 % of the left/right pairs the wrong way round in 2D, 33 % with hair
+#: (measured on 8 studio cameras of a walk).
 CLOTHING: dict[str, tuple[float, float, float]] = {
     "skin": (0.85, 0.64, 0.52),
     "hair": (0.12, 0.08, 0.05),

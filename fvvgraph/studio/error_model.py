@@ -20,9 +20,10 @@ normal of the hips' line and the spine, from the reference) and the direction to
   absolute deviation per coordinate, so gross errors do not inflate it);
 * per view: the rate at which a left/right pair of joints is seen the wrong way round (each
   detection closer to its twin's reference than to its own), and the rate of each pair by view
-  (a pose model confuses eyes and ears far more often than hips and ankles, and a confused ankle
-  moves far more); how long a confusion lasts: the chance that a pair seen the wrong way round
-  is still so in the next frame;
+  (confusions differ by pair — on the trial's videos the bundled pose model confused shoulders
+  and elbows, never hips or ankles — and a confused limb moves far more than a confused eye);
+  how long a confusion lasts: the chance that a pair seen the wrong way round is still so in
+  the next frame;
 * the correlation of errors along a bone (parent and child joint, same camera and frame), over
   time (lag one frame, same camera and joint) and between cameras (same joint and frame, errors
   expressed in 3D as offsets of the ray at the reference point, pairs of cameras less than 90°
@@ -32,9 +33,9 @@ normal of the hips' line and the spine, from the reference) and the direction to
 spread of the joint and view, correlated along the kinematic tree (``e_child = rho_bone e_parent
 + sqrt(1 - rho_bone²) z``), over time (first-order autoregressive with ``rho_time``) and, between
 cameras, through a shared 3D offset of weight ``rho_camera``; left/right pairs are swapped at the
-measured rate of their pair and view (of the view where a pair was never seen), as a two-state
-chain over frames that holds a swap with the measured persistence (independent frames for a
-model that measured none).
+measured rate of their pair and view (of the view, where the pair was seen too seldom), as a
+two-state chain over frames that holds a swap with the measured persistence (independent frames
+for a model that measured none).
 
 Parameters are written to a versioned JSON file with their provenance
 (:func:`write_error_model`, :func:`read_error_model`); the one fitted on the trial ships as
@@ -284,7 +285,7 @@ class ErrorModel:
     provenance : dict
         What it was fitted on and how.
     swap_pairs : dict pair -> view -> float
-        The swap rate of each left/right pair (named ``"LHip|RHip"``, left joint first) by
+        The swap rate of each left/right pair (named by :func:`pair_name`, ``"LHip|RHip"``) by
         view; pairs it lacks take ``swap_rate``.
     swap_persistence : float, optional
         Probability that a swapped pair is still swapped in the next frame (None: frames drawn
@@ -364,7 +365,7 @@ class ErrorModel:
         if self.swap_persistence is None:
             return errors, draw < rate
         # A two-state chain per camera and pair whose share of swapped frames stays ``rate``:
-        # a swap holds with probability ``a``, begins with ``(1 - a) rate / (1 - rate)``.
+        # a swap holds with probability ``hold`` and begins with ``(1 - hold) rate / (1 - rate)``.
         hold = float(np.clip(self.swap_persistence, 0.0, 1.0))
         with np.errstate(divide="ignore", invalid="ignore"):
             begin = np.clip(np.where(rate < 1.0, (1.0 - hold) * rate / (1.0 - rate), 1.0),
@@ -396,7 +397,7 @@ def left_right_pairs(layout: SkeletonLayout) -> list[tuple[int, int]]:
 
 
 def pair_name(a: str, b: str) -> str:
-    """A left/right pair's name in a model file: ``"LHip|RHip"``, whichever order given."""
+    """A left/right pair's name in a model file, its joints sorted: ``"LHip|RHip"``."""
     return "|".join(sorted((a, b)))
 
 
