@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 import textwrap
 from collections import Counter
 from pathlib import Path
@@ -114,16 +115,19 @@ def run(args: argparse.Namespace) -> int:
     # read, once the work is known to be the engine's: always with a library, else as soon as
     # the clips read so far hold more frame pairs than the direct path takes.
     engine = not dense and args.scheduler is None
-    if not engine:
-        return _detect(args, preset, threshold, table, dense, engine)
-    from fvvgraph.detector.matching.engine import search
+    if engine and args.library is not None:
+        from fvvgraph.detector.matching.engine import search
 
-    if args.library is not None:
         search.warm_up_beside()
     try:
         return _detect(args, preset, threshold, table, dense, engine)
     finally:
-        search.wait_beside()
+        # Whoever began a warm-up beside (here, or _detect once the clips outgrew the direct
+        # path), the command waits for it before it exits; a small clip never imports the
+        # engine at all.
+        begun = sys.modules.get("fvvgraph.detector.matching.engine.search")
+        if begun is not None:
+            begun.wait_beside()
 
 
 def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, dense: bool,

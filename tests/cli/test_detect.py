@@ -143,3 +143,20 @@ def test_only_the_command_asked_for_is_set_up() -> None:
     assert _requested(["-v", "detect", "x.npz"]) == "detect"
     assert _requested(["--help"]) is None
     assert _requested(["nope"]) is None  # the full parser says which commands exist
+
+
+def test_a_small_clip_never_loads_the_engine(clip_files: list[Path], tmp_path: Path) -> None:
+    """Below the direct path's size the command reads, matches and writes without importing the
+    engine's search (or numba): a fresh process pays no more than ``--exact-dense`` would."""
+    import subprocess
+    import sys
+
+    script = ("import sys; from fvvgraph.cli import main; "
+              f"code = main(['detect', {str(clip_files[0])!r}, '--out', "
+              f"{str(tmp_path / 'm.json')!r}]); "
+              "print(code, 'fvvgraph.detector.matching.engine.search' in sys.modules, "
+              "'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[-3:] == ["0", "False", "False"]
+    assert read_matches(tmp_path / "m.json").n_matches > 0
