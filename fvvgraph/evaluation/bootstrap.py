@@ -5,7 +5,8 @@ the clips happen to hold. Each bootstrap replicate therefore picks one of the ev
 (its detections, triangulation and scores) and resamples every clip's frames with the
 moving-block bootstrap (Künsch 1989): blocks of :data:`BLOCK_FRAMES` consecutive frames drawn
 with replacement, so the resampled frames keep the temporal correlation the temporal filter and
-the ground truth both have. A pair's replicate AUC is computed on the resampled rows and
+the ground truth both have — shorter blocks for a short clip, which is always cut into at least
+:data:`MIN_BLOCKS` (:func:`block_for`). A pair's replicate AUC is computed on the resampled rows and
 columns (for a clip with itself, one resampling for both axes, cells ``p < q`` of distinct
 frames); a mean's replicate is the mean of its pairs' replicates under one seed. Intervals are
 the 2.5th and 97.5th percentiles (``None`` when fewer than half the replicates are defined).
@@ -20,14 +21,24 @@ import numpy as np
 from fvvgraph.evaluation.groundtruth import binary_classification
 from fvvgraph.evaluation.roc import auc
 
-__all__ = ["BLOCK_FRAMES", "REPLICATES", "auc_intervals", "block_resample"]
+__all__ = ["BLOCK_FRAMES", "MIN_BLOCKS", "REPLICATES", "auc_intervals", "block_for",
+           "block_resample"]
 
 #: Frames per resampled block (a third of a second at 30 fps: about a step).
 BLOCK_FRAMES = 10
+#: Blocks a clip is resampled from at least: a short clip drawn from two or three long blocks
+#: repeats most of its frames, and its replicates crowd above the estimate.
+MIN_BLOCKS = 5
 #: Bootstrap replicates.
 REPLICATES = 200
 
 Pair = tuple[int, int]
+
+
+def block_for(n: int) -> int:
+    """Frames per block for a clip of ``n`` frames: :data:`BLOCK_FRAMES`, but at least
+    :data:`MIN_BLOCKS` blocks to a clip (and never under 3 frames)."""
+    return max(3, min(BLOCK_FRAMES, n // MIN_BLOCKS))
 
 
 def block_resample(n: int, rng: np.random.Generator, block: int = BLOCK_FRAMES) -> np.ndarray:
@@ -77,7 +88,7 @@ def auc_intervals(
     values = np.full((replicates, len(pairs)), np.nan)
     for r in range(replicates):
         seed = int(rng.integers(len(scores_by_seed)))
-        frames = {c: block_resample(n, rng) for c, n in sorted(sizes.items())}
+        frames = {c: block_resample(n, rng, block_for(n)) for c, n in sorted(sizes.items())}
         for k, (a, b) in enumerate(pairs):
             values[r, k] = _replicate_auc(scores_by_seed[seed][(a, b)], ground_truth[(a, b)],
                                           frames[a], frames[b], a == b)

@@ -43,3 +43,30 @@ def test_the_interval_widens_with_the_seeds_spread() -> None:
     two, _ = auc_intervals([{(0, 1): good}, {(0, 1): bad}], {(0, 1): gt},
                            np.random.default_rng(3), 100)
     assert two[(0, 1)][0] < one[(0, 1)][0]
+
+
+def test_a_short_clip_s_interval_holds_its_own_estimate() -> None:
+    """A 24-frame clip whose two ends share a pose the scores miss (a hard positive, like a
+    quarter turn's return): drawn from two or three 10-frame blocks, the replicates mostly lose
+    one end and crowd above the estimate, so the interval left it out; with at least five blocks
+    to a clip every seed's interval holds it."""
+    from fvvgraph.evaluation.bootstrap import MIN_BLOCKS, block_for
+    from fvvgraph.evaluation.groundtruth import binary_classification
+    from fvvgraph.evaluation.roc import auc, pair_cells
+
+    assert block_for(24) == 24 // MIN_BLOCKS and block_for(500) == 10 and block_for(8) == 3
+    n = 24
+    i = np.arange(n)
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        gt = np.abs(i[:, None] - i[None, :]) / (n - 1.0)
+        scores = gt + rng.normal(0.0, 0.05, gt.shape)
+        scores = (scores + scores.T) / 2
+        ends = (i[:, None] < 5) & (i[None, :] > n - 6)
+        gt = np.where(ends | ends.T, 0.1, gt)
+        cells = pair_cells(n, n, True)
+        estimate = auc(scores[cells], binary_classification(gt[cells]))
+        per_pair, _ = auc_intervals([{(0, 0): scores}], {(0, 0): gt},
+                                    np.random.default_rng(100 + seed), 200)
+        low, high = per_pair[(0, 0)]
+        assert low <= estimate <= high
