@@ -9,9 +9,10 @@ __all__ = ["step"]
 
 
 #: The stress run beside the default one: a spring-lagged skirt on the ground-truth mesh and 20 %
-#: gross 2D outliers on top of the error model, on shorter clips and fewer cameras to stay brief
-#: (``fvvgraph evaluate --secondary skirt --outliers 0.2`` runs it at full size).
-STRESS: dict[str, Any] = {"secondary": "skirt", "outlier": 0.2, "length_scale": 0.5,
+#: gross 2D outliers on top of the error model, on fewer cameras to stay brief (``fvvgraph
+#: evaluate --secondary skirt --outliers 0.2`` runs it on 50). The clips keep the paper's lengths:
+#: at half of them the motion rules find no start and no stop.
+STRESS: dict[str, Any] = {"secondary": "skirt", "outlier": 0.2, "length_scale": 1.0,
                           "n_cameras": 24}
 
 #: Render and detect on a small subset: walk forward, start and stop (at the paper's lengths:
