@@ -17,13 +17,7 @@ import numpy as np
 
 from fvvgraph.errors import InputError
 from fvvgraph.player import _shaders
-from fvvgraph.player.geometry import (
-    grid_lines,
-    proxy_mesh,
-    sphere_mesh,
-    stick_mesh,
-    vertex_normals,
-)
+from fvvgraph.player.geometry import grid_lines, proxy_mesh, sphere_mesh, stick_mesh
 from fvvgraph.player.hud import glyph_atlas, layout_text
 from fvvgraph.player.scene import BodyMesh, Scene, bone_colours
 from fvvgraph.proxy_body import bone_frames
@@ -357,8 +351,7 @@ class Renderer:
             if self._mesh is not None:
                 self._mesh.release()
             self._mesh = _MeshBuffers(self.ctx, self._programs["mesh"], body)
-        normals = vertex_normals(body.vertices, body.faces)
-        self._mesh.vbo.write(np.hstack([body.vertices.astype(np.float32), normals]).tobytes())
+        self._mesh.vbo.write(np.hstack([body.vertices.astype(np.float32), body.normals]).tobytes())
         self._programs["mesh"]["u_vp"].write(vp)
         self._mesh.vao.render()
 

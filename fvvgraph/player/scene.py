@@ -11,12 +11,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
 from fvvgraph.cameras import look_at
 from fvvgraph.errors import InputError
+from fvvgraph.player.geometry import vertex_normals
 from fvvgraph.skeleton import SkeletonLayout
 
 __all__ = [
@@ -48,7 +49,7 @@ SIDE_COLOURS: dict[str, tuple[float, float, float]] = {
 class BodyMesh:
     """A posed body mesh for the ``'mesh'`` mode: its vertices change from frame to frame, its
     faces and colours do not (the renderer keeps them on the GPU while the same ``faces`` array
-    comes back).
+    comes back). Its :attr:`normals` are computed once however many views draw it.
 
     Parameters
     ----------
@@ -77,6 +78,11 @@ class BodyMesh:
         if colours.shape != (n, 3):
             raise InputError(f"scene: mesh 'colours' must be ({n}, 3), got {colours.shape}")
         object.__setattr__(self, "vertices", vertices)
+
+    @cached_property
+    def normals(self) -> np.ndarray:
+        """``(V, 3) float32`` unit vertex normals (:func:`~.geometry.vertex_normals`)."""
+        return vertex_normals(self.vertices, self.faces)
 
 
 @dataclass(frozen=True)

@@ -134,7 +134,8 @@ def _apparent_height(pixels: np.ndarray) -> np.ndarray:
 _WHOLE_BODY = 0.8
 
 
-def _steady_height(reference: np.ndarray, camera: Camera) -> np.ndarray:
+def _steady_height(reference: np.ndarray, camera: Camera,
+                   projected: np.ndarray | None = None) -> np.ndarray:
     """``(F,)`` apparent stature (pixels) of the performer in ``camera``, steady over frames.
 
     The extent of the reprojected joints (:func:`_apparent_height`) is a stature only when the
@@ -143,9 +144,8 @@ def _steady_height(reference: np.ndarray, camera: Camera) -> np.ndarray:
     depth — constant for a body of constant size — is taken as the median over the frames that
     hold most joints (:data:`_WHOLE_BODY`), and divided by each frame's depth (of the joints'
     centroid). Frames with no reference joint are NaN; without a whole-body frame, the extent
-    of each frame is used as it is."""
-    projected = camera.project(reference)
-    extent = _apparent_height(projected)
+    of each frame is used as it is. ``projected``: ``camera.project(reference)``, if made."""
+    extent = _apparent_height(camera.project(reference) if projected is None else projected)
     present = np.isfinite(reference).all(axis=-1)
     count = present.sum(axis=1)
     centroid = np.where(present[..., None], reference, 0.0).sum(axis=1) / np.maximum(
@@ -521,7 +521,8 @@ def simulate_points(model: ErrorModel, reference: np.ndarray, cameras: list[Came
     """
     projected = np.stack([cam.project(reference) for cam in cameras])
     view = np.stack([camera_views(reference, layout, cam) for cam in cameras])
-    height = np.stack([_steady_height(reference, cam) for cam in cameras])
+    height = np.stack([_steady_height(reference, cam, p) for cam, p in zip(cameras, projected,
+                                                                          strict=True)])
     errors, swap = model.sample(view, np.nan_to_num(height), layout, rng)
     points = projected + errors
     for k, (a, b) in enumerate(left_right_pairs(layout)):
