@@ -21,7 +21,8 @@ $(STAMP): pyproject.toml
 	@# Byte-compiled now, as an installed wheel is: a process that may not write bytecode
 	@# (PYTHONDONTWRITEBYTECODE) would otherwise compile every module it imports, every run.
 	$(BIN)/python -m compileall -q fvvgraph > /dev/null
-	@# Compile the match engine's kernels into numba's cache now, so the first detect is fast.
+	@# Compile the match engine's kernels ahead of time now (into fvvgraph's cache, on every
+	@# core), so that the first detect is fast and no detect needs numba's import.
 	$(BIN)/python -c "from fvvgraph.detector.matching.engine.search import warm_up; \
 	  print('match engine kernels ready in %.1f s (%d compiled)' % warm_up())"
 	touch $(STAMP)

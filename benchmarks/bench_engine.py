@@ -22,9 +22,11 @@ Prints, in one run:
 4. the incremental cost of adding one 10 s take to the hour library (on set: the library
    object holds the takes it stored), and of one more after opening the library afresh;
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
-   matches.json included) on the two takes — the first run on a machine (numba's cache
-   empty: every kernel compiled, on every core) and the next one (kernels loaded from the
-   cache), with the warm-up and the compilation each reports — on one short 455-frame clip
+   matches.json included) on the two takes — the first run on a machine (the kernel caches
+   empty: every kernel compiled ahead of time, on every core) and the next ones (the
+   compiled modules loaded, numba not imported), then the same two with numba's just-in-time
+   kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache), with the warm-up
+   and the compilation each reports — on one short 455-frame clip
    beside ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
    library with ``--library`` (one process per take, as on set; median of five takes). Each
    line ends with the machine's 1-minute load average: other work slows every figure alike.
@@ -179,7 +181,8 @@ def _warmup_line(log: str) -> str:
     """What the command logged about its kernels: ready in how long, and on a first run the
     compilation of those missing from the cache (how long, in how many processes)."""
     said = [line.split(": ", 1)[1] for line in log.splitlines()
-            if "kernels ready" in line or "missing from numba's cache" in line]
+            if "kernels ready" in line or "missing from numba's cache" in line
+            or "ahead-of-time kernels" in line]
     return "; ".join(said) if said else "no compiled kernels used"
 
 
@@ -190,12 +193,18 @@ def _load() -> str:
 def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
                    ref_rate: float) -> None:
     paths = [str(p) for p in mocap_takes()]
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba-cache")}
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba-cache"),
+           "FVVGRAPH_KERNEL_CACHE": str(tmp / "kernel-cache")}
+    env.pop("FVVGRAPH_KERNELS", None)
+    jit = {**env, "FVVGRAPH_KERNELS": "jit"}
     print("\n5. fvvgraph detect as a user runs it (fresh process each, wall clock, -v; the "
           "1-minute load average after each):")
-    for label in ("first run on this machine (numba's cache empty)",
-                  "next run (kernels from numba's cache)", "and again"):
-        seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], env)
+    for label, how in (("first run on this machine (kernel caches empty)", env),
+                       ("next run (kernels compiled ahead of time)", env), ("and again", env),
+                       ("numba's just-in-time kernels instead (FVVGRAPH_KERNELS=jit), first "
+                        "run (numba's cache empty)", jit),
+                       ("numba's just-in-time kernels, next run (from numba's cache)", jit)):
+        seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], how)
         print(f"   two takes, {label}: {seconds:.2f} s = {pairs / seconds / 1e6:.1f} M pairs/s "
               f"= {pairs / seconds / ref_rate:.1f}x the plain numpy path; {_warmup_line(log)}; "
               f"{_load()}")

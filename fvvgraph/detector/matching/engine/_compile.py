@@ -28,7 +28,10 @@ from typing import Any
 
 from numba import types
 
-__all__ = ["KERNEL_SIGNATURES", "PART_KERNELS", "compile_kernels", "compile_missing",
+from fvvgraph.detector.matching.engine.kernel import PART_KERNELS, shares
+
+__all__ = ["KERNEL_RESULTS", "KERNEL_SIGNATURES", "PART_KERNELS", "compile_kernels",
+           "compile_missing",
            "kernel", "missing_kernels"]
 
 log = logging.getLogger(__name__)
@@ -81,23 +84,14 @@ KERNEL_SIGNATURES: dict[str, tuple[str, tuple[Any, ...]]] = {
                                   rw(f8, 1))),
 }
 
-#: The kernels a run on clips of each kind calls (the parts of :func:`.search.warm_up`):
-#: frames with every joint take the single-precision screen; frames with missing joints
-#: also the double-precision masked path.
-PART_KERNELS: dict[str, tuple[str, ...]] = {
-    "complete": ("cells_complete", "bound32", "pivot_bound", "needed", "block32", "window32",
-                 "screen", "taps64", "means64"),
-    "masked": ("block_masked", "cells", "ring_filter", "scan"),
+#: What each kernel of :data:`KERNEL_SIGNATURES` returns (the ahead-of-time compiler, which
+#: infers nothing, is told).
+KERNEL_RESULTS: dict[str, Any] = {
+    "block_masked": types.none, "cells": types.none, "cells_complete": types.none,
+    "ring_filter": types.none, "scan": types.UniTuple(i8, 5), "bound32": types.none,
+    "pivot_bound": types.none, "needed": i8, "block32": i8, "window32": types.none,
+    "screen": types.UniTuple(i8, 3), "taps64": i8, "means64": types.none,
 }
-
-#: Seconds each kernel took to compile on the reference machine (quiet, one core): only to
-#: share the work out evenly.
-_COMPILE_SECONDS = {
-    "block_masked": 0.6, "cells": 0.5, "cells_complete": 0.4, "ring_filter": 0.4, "scan": 0.8,
-    "bound32": 0.5, "pivot_bound": 0.9, "needed": 0.6, "block32": 1.3, "window32": 0.5,
-    "screen": 1.1, "taps64": 0.6, "means64": 0.3,
-}
-
 
 def kernel(name: str) -> Any:
     """The numba dispatcher of kernel ``name``."""
@@ -135,18 +129,6 @@ def compile_kernels(names: Iterable[str]) -> None:
             d.compile(KERNEL_SIGNATURES[name][1])
 
 
-def _shares(names: Sequence[str], n: int) -> list[list[str]]:
-    """``names`` in ``n`` groups of about equal compile time (longest first, each to the
-    least loaded group); deterministic."""
-    groups: list[list[str]] = [[] for _ in range(n)]
-    loads = [0.0] * n
-    for name in sorted(names, key=lambda x: (-_COMPILE_SECONDS.get(x, 1.0), x)):
-        k = loads.index(min(loads))
-        groups[k].append(name)
-        loads[k] += _COMPILE_SECONDS.get(name, 1.0)
-    return [g for g in groups if g]
-
-
 def compile_missing(names: Iterable[str], processes: int | None = None) -> int:
     """Compile the kernels of ``names`` that the disk cache lacks, in up to ``processes``
     processes at once (default: the machine's cores); returns how many the children compiled.
@@ -159,17 +141,17 @@ def compile_missing(names: Iterable[str], processes: int | None = None) -> int:
     if not todo or not all(hasattr(kernel(name)._cache, "_impl") for name in todo):
         return 0
     n = max(1, min(processes or os.cpu_count() or 1, len(todo)))
-    shares = _shares(todo, n)
+    groups = shares(todo, n)
     started = time.perf_counter()
     children = [subprocess.Popen([sys.executable, "-m", __name__, *share],
                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE)
-                for share in shares[1:]]
+                for share in groups[1:]]
     in_children = 0
     try:
-        compile_kernels(shares[0])
+        compile_kernels(groups[0])
     finally:
-        for child, share in zip(children, shares[1:], strict=True):
+        for child, share in zip(children, groups[1:], strict=True):
             _, err = child.communicate()
             if child.returncode == 0:
                 in_children += len(share)
@@ -179,7 +161,7 @@ def compile_missing(names: Iterable[str], processes: int | None = None) -> int:
                 log.warning("compiling kernels %s in a child process failed (status %d): %s",
                             ", ".join(share), child.returncode, " ".join(last))
     log.info("compiling %d kernels missing from numba's cache: %.2f s in %d processes",
-             len(todo), time.perf_counter() - started, len(shares))
+             len(todo), time.perf_counter() - started, len(groups))
     return in_children
 
 

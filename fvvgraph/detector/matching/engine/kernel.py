@@ -22,12 +22,15 @@ direct path does, which is slower but gives the same match points.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+import importlib
+import importlib.util
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from fvvgraph.detector.matching.canonical import DEGENERATE_RATIO, score_tolerance
 
-__all__ = ["DEGENERATE_RATIO", "block_tolerance", "compiled_kernels", "numba_available"]
+__all__ = ["AHEAD_OF_TIME", "COMPILE_SECONDS", "DEGENERATE_RATIO", "PART_KERNELS", "KernelTable",
+           "block_tolerance", "compiled_kernels", "numba_available", "shares"]
 
 
 def block_tolerance(extent_a: float, extent_b: float, n_joints: int, incomplete: bool) -> float:
@@ -38,20 +41,68 @@ def block_tolerance(extent_a: float, extent_b: float, n_joints: int, incomplete:
 
 @functools.cache
 def numba_available() -> bool:
-    """Whether numba imports (the compiled kernel is used then)."""
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """Whether numba is installed (the compiled kernels are used then). Found, not imported:
+    a process whose kernels were compiled ahead of time never imports it."""
+    return importlib.util.find_spec("numba") is not None
 
 
-@functools.cache
-def compiled_kernels() -> dict[str, Callable[..., Any]]:
-    """The numba kernels (:mod:`._numba_kernels`), compiled once per machine and then loaded
-    from numba's disk cache."""
-    from fvvgraph.detector.matching.engine import _numba_kernels as k
+#: The kernels a run on clips of each kind calls (the parts of :func:`.search.warm_up`):
+#: frames with every joint take the single-precision screen; frames with missing joints
+#: also the double-precision masked path.
+PART_KERNELS: dict[str, tuple[str, ...]] = {
+    "complete": ("cells_complete", "bound32", "pivot_bound", "needed", "block32", "window32",
+                 "screen", "taps64", "means64"),
+    "masked": ("block_masked", "cells", "ring_filter", "scan"),
+}
 
-    return {name: getattr(k, name) for name in (
-        "block_complete", "block_masked", "cells", "cell_complete", "cells_complete",
-        "ring_filter", "scan")}
+#: Seconds each kernel took to compile on the reference machine (quiet, one core): only to
+#: share the work out evenly.
+COMPILE_SECONDS = {
+    "block_masked": 0.6, "cells": 0.5, "cells_complete": 0.4, "ring_filter": 0.4, "scan": 0.8,
+    "bound32": 0.5, "pivot_bound": 0.9, "needed": 0.6, "block32": 1.3, "window32": 0.5,
+    "screen": 1.1, "taps64": 0.6, "means64": 0.3,
+}
+
+
+def shares(names: Sequence[str], n: int) -> list[list[str]]:
+    """``names`` in ``n`` groups of about equal compile time (longest first, each to the
+    least loaded group); deterministic."""
+    groups: list[list[str]] = [[] for _ in range(n)]
+    loads = [0.0] * n
+    for name in sorted(names, key=lambda x: (-COMPILE_SECONDS.get(x, 1.0), x)):
+        k = loads.index(min(loads))
+        groups[k].append(name)
+        loads[k] += COMPILE_SECONDS.get(name, 1.0)
+    return [g for g in groups if g]
+
+
+#: Kernels made ready ahead of time in this process (:func:`.search.warm_up`, from
+#: :mod:`._aot`); any other is numba's just-in-time dispatcher.
+AHEAD_OF_TIME: dict[str, Callable[..., Any]] = {}
+
+
+class KernelTable:
+    """The compiled kernels ``names`` of engine module ``module``, by name: the ahead-of-time
+    one when this process loaded it, else numba's dispatcher (numba imported on first use)."""
+
+    def __init__(self, module: str, names: tuple[str, ...]) -> None:
+        self._module = f"fvvgraph.detector.matching.engine.{module}"
+        self._names = frozenset(names)
+
+    def __getitem__(self, name: str) -> Callable[..., Any]:
+        if name not in self._names:
+            raise KeyError(name)
+        fn = AHEAD_OF_TIME.get(name)
+        if fn is None:
+            fn = getattr(importlib.import_module(self._module), name)
+        return fn
+
+
+def compiled_kernels() -> KernelTable:
+    """The double-precision kernels (:mod:`._numba_kernels`)."""
+    return _KERNELS
+
+
+_KERNELS = KernelTable("_numba_kernels", (
+    "block_complete", "block_masked", "cells", "cell_complete", "cells_complete",
+    "ring_filter", "scan"))

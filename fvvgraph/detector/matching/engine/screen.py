@@ -39,10 +39,7 @@ error; :func:`screen_tolerance` takes four times that.
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
-from typing import Any
-
+from fvvgraph.detector.matching.engine.kernel import KernelTable
 from fvvgraph.detector.matching.engine.screen_layout import PRUNED, SCREEN_CHUNK
 
 __all__ = ["PRUNED", "SCREEN_CHUNK", "screen_kernels", "screen_tolerance"]
@@ -57,12 +54,11 @@ def screen_tolerance(extent_a: float, extent_b: float, n_joints: int) -> float:
     return _SAFETY * (25 + n_joints) * _U * (extent_a + extent_b) + 1e-30
 
 
-@functools.cache
-def screen_kernels() -> dict[str, Callable[..., Any]]:
-    """The numba kernels of the two steps (:mod:`._numba_screen`), compiled once per machine and
-    then loaded from numba's disk cache."""
-    from fvvgraph.detector.matching.engine import _numba_screen as k
+def screen_kernels() -> KernelTable:
+    """The kernels of the two steps (:mod:`._numba_screen`): ahead of time or just in time
+    (:class:`~.kernel.KernelTable`)."""
+    return _SCREEN_KERNELS
 
-    return {name: getattr(k, name) for name in (
-        "block32", "bound32", "pivot_bound", "needed", "window32", "screen", "taps64",
-        "means64")}
+
+_SCREEN_KERNELS = KernelTable("_numba_screen", (
+    "block32", "bound32", "pivot_bound", "needed", "window32", "screen", "taps64", "means64"))

@@ -44,7 +44,7 @@ from fvvgraph.clip import Clip
 from fvvgraph.detector.matching.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.matching.engine.decide import Accumulator, build_matchset, resolve_quantile
 from fvvgraph.detector.matching.engine.features import FrameFeatures, frame_features
-from fvvgraph.detector.matching.engine.kernel import numba_available
+from fvvgraph.detector.matching.engine.kernel import AHEAD_OF_TIME, PART_KERNELS, numba_available
 from fvvgraph.detector.matching.engine.threshold import quantile_interval
 from fvvgraph.detector.matching.engine.tiles import (
     PairJob,
@@ -449,12 +449,14 @@ WARM_PARTS = ("complete", "masked")
 def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
     """Make the compiled kernels of ``parts`` ready in this process: ``(seconds, compiled)``.
 
-    Loads the kernels a run on clips of each kind (:data:`WARM_PARTS`) calls, for the types it
-    calls them with (:data:`._compile.PART_KERNELS`, :data:`._compile.KERNEL_SIGNATURES`), from
-    numba's disk cache; those it does not hold are compiled first, on every core
-    (:func:`._compile.compile_missing`). A run of complete clips needs only the first part.
-    ``(0.0, 0)`` for parts done before in this process; another thread's warm-up in progress is
-    waited for.
+    Readies the kernels a run on clips of each kind (:data:`WARM_PARTS`) calls, for the types
+    it calls them with (:data:`._compile.PART_KERNELS`, :data:`._compile.KERNEL_SIGNATURES`).
+    First choice: their modules compiled ahead of time (:mod:`._aot`), which load without
+    numba; those not yet built on this machine are built first, on every core. Whatever that
+    cannot provide (no C compiler, ``FVVGRAPH_KERNELS=jit``) comes from numba's disk cache,
+    compiled first on every core where the cache lacks it (:func:`._compile.compile_missing`).
+    A run of complete clips needs only the first part. ``(0.0, 0)`` for parts done before in
+    this process; another thread's warm-up in progress is waited for.
     """
     global _warming
     with _WARM:
@@ -465,42 +467,68 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
         if unknown:
             raise InputError(f"warm_up: expected parts among {list(WARM_PARTS)}, "
                              f"got {sorted(unknown)}")
-        from fvvgraph.detector.matching.engine import _compile, _numba_kernels, _numba_screen
+        from fvvgraph.detector.matching.engine import _aot
 
-        def misses() -> int:
-            return sum(sum(d.stats.cache_misses.values())
-                       for m in (_numba_kernels, _numba_screen)
-                       for d in vars(m).values() if hasattr(d, "stats"))
-
-        start, before = time.perf_counter(), misses()
+        start = time.perf_counter()
         _warming = True
         try:
-            names = [name for part in todo for name in _compile.PART_KERNELS[part]]
-            # A first run on this machine: the kernels missing from numba's cache compiled on
-            # every core first; then all are loaded from it.
-            in_children = _compile.compile_missing(names)
-            _compile.compile_kernels(names)
+            names = [name for part in todo for name in PART_KERNELS[part]]
+            compiled = 0
+            if _aot.enabled():
+                kernels, compiled, failure = _aot.ready(names)
+                AHEAD_OF_TIME.update(kernels)
+                if failure is not None and not _aot_failed:
+                    _aot_failed.append(failure)
+                    log.warning("kernels compiled ahead of time could not be built (%s); "
+                                "using numba's just-in-time kernels", failure)
+            rest = [name for name in names if name not in AHEAD_OF_TIME]
+            if rest:
+                compiled += _warm_up_jit(rest)
             _warmed.update(todo)
         finally:
             _warming = False
-        return time.perf_counter() - start, misses() - before + in_children
+        return time.perf_counter() - start, compiled
+
+
+#: Why this process's ahead-of-time build failed (reported once).
+_aot_failed: list[str] = []
+
+
+def _warm_up_jit(names: list[str]) -> int:
+    """numba's just-in-time kernels ``names`` loaded from its disk cache, those it lacks
+    compiled first on every core: how many were compiled."""
+    from fvvgraph.detector.matching.engine import _compile, _numba_kernels, _numba_screen
+
+    def misses() -> int:
+        return sum(sum(d.stats.cache_misses.values())
+                   for m in (_numba_kernels, _numba_screen)
+                   for d in vars(m).values() if hasattr(d, "stats"))
+
+    before = misses()
+    in_children = _compile.compile_missing(names)
+    _compile.compile_kernels(names)
+    return misses() - before + in_children
 
 
 _beside: dict[str, Any] = {}
+_BESIDE = threading.Lock()
 
 
 def warm_up_beside(parts: Iterable[str] = ("complete",)) -> None:
     """Begin :func:`warm_up` of ``parts`` on a thread of its own and return at once.
 
-    In a fresh process numba's fixed cost (importing it and the implementations its cached
-    kernels link against, then loading them: about a second on this project's reference
-    machine) would otherwise come after the caller has read its inputs; begun first, it runs
+    In a fresh process the kernels' fixed cost (loading the modules compiled ahead of time, a
+    few hundredths of a second; with numba's just-in-time kernels, importing numba and loading
+    them, about 0.6 s on this project's reference machine; on a machine's first run, building
+    them) would otherwise come after the caller has read its inputs; begun first, it runs
     while they are read. The engine's own warm-up waits for it and logs what it took. Nothing
     is done if one was begun before in this process; without numba the thread just ends. A
     failure is not reported here: the engine's warm-up then repeats the work and raises.
     """
     parts = tuple(parts)
-    with _WARM:
+    # Not under _WARM, which the warm-up holds while it works: a second call (the caller's
+    # next input read) must return at once, the wait falling to the run that needs the kernels.
+    with _BESIDE:
         if "thread" in _beside or all(part in _warmed for part in parts):
             return
 
@@ -543,8 +571,9 @@ def _warm_up_for_run(parts: tuple[str, ...]) -> tuple[float, int]:
 
 
 def _how(compiled: int) -> str:
-    return (f"{compiled} compiled: first run on this machine or version" if compiled
-            else "loaded from numba's cache")
+    if compiled:
+        return f"{compiled} compiled: first run on this machine or version"
+    return "loaded: " + ("compiled ahead of time" if AHEAD_OF_TIME else "from numba's cache")
 
 
 def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:

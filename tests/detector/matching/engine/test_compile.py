@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,13 @@ import pytest
 pytest.importorskip("numba")
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.matching.engine import _compile, _numba_kernels, _numba_screen, search
+from fvvgraph.detector.matching.engine import (
+    _compile,
+    _numba_kernels,
+    _numba_screen,
+    kernel,
+    search,
+)
 from fvvgraph.detector.matching.engine.features import frame_features
 from fvvgraph.detector.matching.engine.tiles import PairJob, Settings, filtered_cells
 from fvvgraph.skeleton import SkeletonLayout
@@ -42,6 +49,18 @@ def _run_every_kernel() -> None:
                        np.array([0, 3]), np.array([20, 30]), settings)
 
 
+@pytest.fixture
+def just_in_time(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """The process on numba's just-in-time kernels, whatever was loaded ahead of time."""
+    monkeypatch.setenv("FVVGRAPH_KERNELS", "jit")
+    monkeypatch.setattr(search, "_warmed", set())
+    saved = dict(kernel.AHEAD_OF_TIME)
+    kernel.AHEAD_OF_TIME.clear()
+    yield
+    kernel.AHEAD_OF_TIME.update(saved)
+
+
+@pytest.mark.usefixtures("just_in_time")
 def test_the_table_lists_every_kernel_with_the_signature_the_engine_calls() -> None:
     search.warm_up()
     _run_every_kernel()  # a kernel called with other types than the table's gets a second one
@@ -59,15 +78,19 @@ def test_the_table_lists_every_kernel_with_the_signature_the_engine_calls() -> N
     # Unused in the table's kernels: block_complete (the screen does its work).
     assert set(dispatchers) - called - CALLEES <= {"block_complete"}
     assert _compile.missing_kernels(_compile.KERNEL_SIGNATURES) == []
+    # What the ahead-of-time compiler is told each kernel returns.
+    for name, (_, signature) in _compile.KERNEL_SIGNATURES.items():
+        assert dispatchers[name].overloads[signature].signature.return_type == \
+            _compile.KERNEL_RESULTS[name], name
 
 
 def test_shares_are_balanced_and_cover_each_kernel_once() -> None:
     names = list(_compile.KERNEL_SIGNATURES)
-    shares = _compile._shares(names, 2)
-    assert sorted(n for s in shares for n in s) == sorted(names)
-    loads = [sum(_compile._COMPILE_SECONDS[n] for n in s) for s in shares]
-    assert max(loads) - min(loads) <= max(_compile._COMPILE_SECONDS.values())
-    assert _compile._shares(names[:1], 2) == [names[:1]]
+    groups = kernel.shares(names, 2)
+    assert sorted(n for s in groups for n in s) == sorted(names)
+    loads = [sum(kernel.COMPILE_SECONDS[n] for n in s) for s in groups]
+    assert max(loads) - min(loads) <= max(kernel.COMPILE_SECONDS.values())
+    assert kernel.shares(names[:1], 2) == [names[:1]]
 
 
 def _run(code: str, cache: Path) -> subprocess.CompletedProcess[str]:

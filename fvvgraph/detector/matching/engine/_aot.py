@@ -1,0 +1,413 @@
+"""The engine's kernels compiled ahead of time: extension modules a process loads without numba.
+
+numba's disk cache spares a process the compiling, not numba itself: importing numba and the
+implementations its cached kernels link against, then loading them, cost a fresh process about
+0.6 s on this project's 2-core reference machine, more than the engine spends on two whole takes.
+So the kernels of :data:`._compile.KERNEL_SIGNATURES` are also compiled by numba's ahead-of-time
+compiler (``numba.pycc``) into small extension modules: importing one takes under a millisecond
+and needs neither numba nor llvmlite. They are built once per machine and version — at install
+(``make venv`` warms the engine up) or on a first run — in up to ``os.cpu_count()`` child
+processes at once, one module each; a child that lacks a C compiler (pycc links the module with
+the platform's), or any other failure, leaves the engine on numba's just-in-time kernels, as
+without this module.
+
+The modules are kept in :func:`kernel_folder`: ``$FVVGRAPH_KERNEL_CACHE`` or the ``kernels``
+folder of fvvgraph's cache, one subfolder per :func:`cache_key` — the kernels' source, the
+versions of numba, llvmlite, numpy and Python, and the CPU: its model and the instruction sets
+the operating system reports, and ``NUMBA_CPU_NAME``/``NUMBA_CPU_FEATURES``. Code is generated for
+that CPU with the features numba's just-in-time compiler would use, so a module is the kernel the
+just-in-time compiler makes here, in a file. A module is written under a temporary name and
+renamed, its manifest (which kernels it holds, and their argument types) last: a reader sees whole
+modules or none, and two processes building at once only repeat each other's work.
+
+A pycc function converts its arguments to the types it was compiled for without checking them,
+where numba's dispatcher would compile another version: :func:`load` therefore wraps each kernel
+in a check of its arguments' types against the manifest (a few microseconds a call) that raises
+``TypeError`` instead of reading memory wrongly.
+
+``FVVGRAPH_KERNELS=jit`` keeps a process on the just-in-time kernels (as does
+``NUMBA_DISABLE_JIT``, under which the kernels run as Python).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import logging
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fvvgraph.detector.matching.engine.kernel import shares
+
+__all__ = ["build", "cache_key", "enabled", "kernel_folder", "load", "ready"]
+
+log = logging.getLogger(__name__)
+
+_ENGINE = Path(__file__).resolve().parent
+#: The files whose text the kernels are made of: their modules, what they import at module level
+#: (constants) and how they are compiled.
+_SOURCES = (_ENGINE / "_numba_kernels.py", _ENGINE / "_numba_screen.py",
+            _ENGINE / "screen_layout.py", _ENGINE / "_compile.py", Path(__file__).resolve(),
+            _ENGINE.parent / "canonical.py")
+#: Version files of the packages a module's code depends on (found without importing them).
+_VERSION_FILES = (("numba", "_version.py"), ("llvmlite", "_version.py"),
+                  ("numpy", "version.py"))
+_PREFIX = "_fvvgraph_kernels_"
+#: The manifest's format (bumped when what it records changes).
+_FORMAT = 1
+
+
+def enabled() -> bool:
+    """Whether this process may use ahead-of-time kernels (not with ``FVVGRAPH_KERNELS=jit``
+    or ``NUMBA_DISABLE_JIT``, nor without numba, which builds them)."""
+    if os.environ.get("FVVGRAPH_KERNELS", "").strip().lower() == "jit":
+        return False
+    if os.environ.get("NUMBA_DISABLE_JIT", "0").strip() not in ("", "0"):
+        return False
+    return importlib.util.find_spec("numba") is not None
+
+
+def _cpu_identity() -> str:
+    """The CPU as code generation sees it: on Linux the first processor's model and the
+    instruction-set flags the kernel reports (a hypervisor's masking included); elsewhere
+    LLVM's own reading of the host (its import costs a few tens of milliseconds)."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        wanted = ("vendor_id", "cpu family", "model", "model name", "flags", "features",
+                  "cpu implementer", "cpu architecture", "cpu variant", "cpu part", "isa",
+                  "processor")
+        lines: list[str] = []
+        with cpuinfo.open(encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if not line.strip():
+                    if lines:
+                        break  # the first processor's block is enough
+                    continue
+                key, _, value = line.partition(":")
+                if key.strip().lower() in wanted and key.strip().lower() != "processor":
+                    lines.append(f"{key.strip().lower()}={' '.join(sorted(value.split()))}")
+        if lines:
+            return "\n".join(lines)
+    import llvmlite.binding as llvm
+
+    return f"{llvm.get_host_cpu_name()}\n{llvm.get_host_cpu_features().flatten()}"
+
+
+def _version_text(package: str, filename: str) -> str:
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        return f"{package}: absent"
+    path = Path(next(iter(spec.submodule_search_locations))) / filename
+    try:
+        return f"{package}: {path.read_text(encoding='utf-8')}"
+    except OSError:
+        return f"{package}: {path} unreadable"
+
+
+_KEY: list[str] = []
+
+
+def cache_key() -> str:
+    """What the modules depend on, hashed (see the module docstring); computed once a process."""
+    if not _KEY:
+        h = hashlib.sha256(f"format {_FORMAT}\n".encode())
+        for path in _SOURCES:
+            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+        for package, filename in _VERSION_FILES:
+            h.update(_version_text(package, filename).encode() + b"\0")
+        h.update(f"{sys.implementation.cache_tag} {sys.platform} {platform.machine()}\0"
+                 .encode())
+        for name in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT"):
+            h.update(f"{name}={os.environ.get(name, '')}\0".encode())
+        h.update(_cpu_identity().encode())
+        _KEY.append(h.hexdigest()[:20])
+    return _KEY[0]
+
+
+def kernel_folder() -> Path:
+    """Where this machine's modules are: ``$FVVGRAPH_KERNEL_CACHE`` or ``kernels`` in fvvgraph's
+    cache, then the :func:`cache_key`."""
+    from fvvgraph.samples import cache_dir
+
+    root = os.environ.get("FVVGRAPH_KERNEL_CACHE")
+    return (Path(root) if root else cache_dir() / "kernels") / cache_key()
+
+
+# --- loading ---------------------------------------------------------------------------------
+
+_LOADED: dict[str, Any] = {}  # module file -> module, once a process
+
+
+def _check_for(spec: Any, kernel: str, position: int) -> Callable[[Any], None]:
+    """A check that an argument matches ``spec`` (a manifest entry), raising ``TypeError``."""
+    def refuse(value: Any, expected: str) -> None:
+        got = (f"{value.dtype}[{value.ndim}-d, {'C' if value.flags.c_contiguous else 'strided'}"
+               f"{'' if value.flags.writeable else ', read-only'}]"
+               if isinstance(value, np.ndarray) else type(value).__name__)
+        raise TypeError(f"kernel {kernel}: argument {position} must be {expected}, got {got}")
+
+    kind = spec[0]
+    if kind == "array":
+        dtype, ndim, writable = np.dtype(spec[1]), int(spec[2]), bool(spec[3])
+        expected = f"a C-contiguous {'writable ' if writable else ''}{dtype}[{ndim}-d] array"
+
+        def check_array(value: Any) -> None:
+            if not (type(value) is np.ndarray and value.dtype == dtype and value.ndim == ndim
+                    and value.flags.c_contiguous and (value.flags.writeable or not writable)):
+                refuse(value, expected)
+        return check_array
+    if kind == "tuple":
+        items = [_check_for(s, kernel, position) for s in spec[1]]
+
+        def check_tuple(value: Any) -> None:
+            if not (isinstance(value, tuple) and len(value) == len(items)):
+                refuse(value, f"a tuple of {len(items)}")
+            for check, item in zip(items, value, strict=True):
+                check(item)
+        return check_tuple
+    accepted: tuple[type, ...] = {
+        "int": (int, np.integer), "bool": (bool, np.bool_), "float": (float, np.floating),
+    }[kind]
+    exclude: tuple[type, ...] = (bool, np.bool_) if kind == "int" else ()
+
+    def check_scalar(value: Any) -> None:
+        if not isinstance(value, accepted) or isinstance(value, exclude):
+            refuse(value, f"a{'n' if kind == 'int' else ''} {kind}")
+    return check_scalar
+
+
+def _guarded(name: str, fn: Callable[..., Any], specs: list[Any]) -> Callable[..., Any]:
+    checks = [_check_for(spec, name, k) for k, spec in enumerate(specs)]
+    n = len(checks)
+
+    def kernel(*args: Any) -> Any:
+        if len(args) != n:
+            raise TypeError(f"kernel {name}: expected {n} arguments, got {len(args)}")
+        for check, value in zip(checks, args):  # noqa: B905 (lengths checked above)
+            check(value)
+        return fn(*args)
+
+    kernel.__name__ = kernel.__qualname__ = name
+    kernel.__doc__ = f"The ahead-of-time kernel {name}, its arguments' types checked."
+    return kernel
+
+
+def _manifests(folder: Path) -> dict[str, tuple[Path, list[Any]]]:
+    """kernel -> (module file, argument specs), from the folder's whole modules."""
+    found: dict[str, tuple[Path, list[Any]]] = {}
+    if not folder.is_dir():
+        return found
+    for manifest in sorted(folder.glob(f"{_PREFIX}*.json")):
+        try:
+            text = json.loads(manifest.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue  # unreadable: built again if needed
+        module = folder / str(text.get("file", ""))
+        if text.get("format") != _FORMAT or not module.is_file():
+            continue
+        for name, specs in text.get("kernels", {}).items():
+            found.setdefault(name, (module, specs))
+    return found
+
+
+def _import(path: Path) -> Any:
+    module = _LOADED.get(str(path))
+    if module is None:
+        name = path.name.split(".", 1)[0]
+        spec = importlib.util.spec_from_file_location(name, path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"{path}: not an extension module")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        _LOADED[str(path)] = module
+    return module
+
+
+def load(names: Iterable[str], folder: Path | None = None) -> dict[str, Callable[..., Any]]:
+    """Those of kernels ``names`` whose modules are built, loaded and guarded (the others are
+    left out; a module that fails to load is reported and left out too)."""
+    folder = kernel_folder() if folder is None else folder
+    found = _manifests(folder)
+    out: dict[str, Callable[..., Any]] = {}
+    for name in names:
+        if name not in found:
+            continue
+        path, specs = found[name]
+        try:
+            module = _import(path)
+        except ImportError as exc:
+            log.warning("ahead-of-time kernels: could not load %s (%s)", path, exc)
+            continue
+        out[name] = _guarded(name, getattr(module, name), specs)
+    return out
+
+
+# --- building --------------------------------------------------------------------------------
+
+
+def _share_module(names: Sequence[str]) -> str:
+    return _PREFIX + hashlib.sha256(" ".join(sorted(names)).encode()).hexdigest()[:12]
+
+
+def build(names: Sequence[str], folder: Path | None = None,
+          processes: int | None = None) -> tuple[int, str | None]:
+    """Build modules for kernels ``names`` in up to ``processes`` child processes at once (default:
+    the machine's cores), one module per child: ``(kernels built, why some were not or None)``.
+    """
+    folder = kernel_folder() if folder is None else folder
+    names = sorted(set(names))
+    if not names:
+        return 0, None
+    n = max(1, min(processes or os.cpu_count() or 1, len(names)))
+    folder.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    children = [(share, subprocess.Popen(
+        [sys.executable, "-m", __name__, str(folder), *share], stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)) for share in shares(names, n)]
+    built, failures = 0, []
+    for share, child in children:
+        _, err = child.communicate()
+        if child.returncode == 0:
+            built += len(share)
+        else:
+            last = err.decode(errors="replace").strip().splitlines()[-1:]
+            failures.append(f"{', '.join(share)}: status {child.returncode}: "
+                            f"{' '.join(last) or 'no message'}")
+    log.info("building %d ahead-of-time kernels: %.2f s in %d processes", len(names),
+             time.perf_counter() - started, len(children))
+    return built, "; ".join(failures) or None
+
+
+def ready(names: Sequence[str]) -> tuple[dict[str, Callable[..., Any]], int, str | None]:
+    """Kernels ``names`` loaded, those not yet built built first:
+    ``(kernels, how many were built, why some could not be or None)``."""
+    folder = kernel_folder()
+    kernels = load(names, folder)
+    missing = [name for name in names if name not in kernels]
+    if not missing:
+        return kernels, 0, None
+    built, failure = build(missing, folder)
+    kernels.update(load(missing, folder))
+    return kernels, built, failure
+
+
+def _arg_spec(ty: Any) -> list[Any]:
+    """A numba type as a manifest entry: ``["array", dtype, ndim, writable]``,
+    ``["tuple", [...]]``, or ``["int"|"bool"|"float"]``."""
+    from numba import types
+    from numba.np.numpy_support import as_dtype
+
+    if isinstance(ty, types.Array):
+        if ty.layout != "C":
+            raise TypeError(f"{ty}: only C-contiguous arrays are checked")
+        return ["array", str(as_dtype(ty.dtype)), ty.ndim, bool(ty.mutable)]
+    if isinstance(ty, types.BaseTuple):
+        return ["tuple", [_arg_spec(t) for t in ty.types]]  # type: ignore[attr-defined]
+    if isinstance(ty, types.Boolean):
+        return ["bool"]
+    if isinstance(ty, types.Integer):
+        return ["int"]
+    if isinstance(ty, types.Float):
+        return ["float"]
+    raise TypeError(f"{ty}: no check for this argument type")
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _compile_module(folder: Path, names: Sequence[str]) -> None:
+    """Compile kernels ``names`` into one module in ``folder`` (the child's work)."""
+    import copy
+    from unittest import mock
+
+    import numba.pycc.compiler as pycc_compiler
+    from numba.core.codegen import AOTCPUCodegen, JITCPUCodegen
+    from numba.core.cpu import CPUTargetOptions
+    from numba.pycc import CC
+
+    from fvvgraph.detector.matching.engine._compile import KERNEL_RESULTS, KERNEL_SIGNATURES, kernel
+
+    module = _share_module(names)
+    cc = CC(module, source_module=__name__)
+    cc.target_cpu = "host"  # NUMBA_CPU_NAME when set, as the just-in-time compiler
+    cc.verbose = False
+    options: dict[Any, dict[str, Any]] = {}
+    specs: dict[str, list[Any]] = {}
+    for name in names:
+        dispatcher = kernel(name)
+        args = KERNEL_SIGNATURES[name][1]
+        cc.export(name, KERNEL_RESULTS[name](*args))(dispatcher.py_func)
+        # pycc compiles with default flags: the kernel's own (nogil, fastmath, boundscheck)
+        # are passed on below, so that the module's code is the just-in-time kernel's.
+        options[dispatcher.py_func] = {k: v for k, v in dispatcher.targetoptions.items()
+                                       if k in ("nogil", "fastmath", "boundscheck")}
+        specs[name] = [_arg_spec(t) for t in args]
+    real_compile = pycc_compiler.compile_extra
+
+    def compile_extra(typingctx: Any, targetctx: Any, func: Any, args: Any, return_type: Any,
+                      flags: Any, locals: Any, library: Any) -> Any:
+        own = copy.copy(flags)
+        CPUTargetOptions.parse_as_flags(own, options[func])
+        own.no_compile = True
+        return real_compile(typingctx, targetctx, func, args, return_type, own,
+                            locals=locals, library=library)
+
+    # The C parts pycc links in (numba's runtime and helpers, the module's init code) are a
+    # third of a first run's wait at the platform's -O3 -g; the kernels call into them only to
+    # allocate, so they are built plainly (appended: the last -O and -g given win).
+    os.environ["CFLAGS"] = f"{os.environ.get('CFLAGS', '')} -O1 -g0".strip()
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp, \
+            mock.patch.object(pycc_compiler, "compile_extra", compile_extra), \
+            mock.patch.object(AOTCPUCodegen, "_customize_tm_features",
+                              JITCPUCodegen._customize_tm_features):
+        cc.output_dir = tmp
+        cc.compile()
+        output = Path(tmp) / cc.output_file
+        final = folder / cc.output_file
+        os.replace(output, final)
+    manifest = {"format": _FORMAT, "file": final.name, "kernels": specs,
+                "numba": __import__("numba").__version__}
+    _write_atomic(folder / f"{module}.json",
+                  (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+
+
+def main(argv: Sequence[str]) -> int:
+    """``python -m fvvgraph.detector.matching.engine._aot FOLDER KERNEL...``: build one module
+    of those kernels in FOLDER."""
+    from fvvgraph.detector.matching.engine._compile import KERNEL_SIGNATURES
+
+    if len(argv) < 2:
+        sys.stderr.write("usage: python -m fvvgraph.detector.matching.engine._aot FOLDER "
+                         "KERNEL...\n")
+        return 2
+    folder, names = Path(argv[0]), list(argv[1:])
+    unknown = [name for name in names if name not in KERNEL_SIGNATURES]
+    if unknown:
+        sys.stderr.write(f"unknown kernels {unknown}; expected among "
+                         f"{sorted(KERNEL_SIGNATURES)}\n")
+        return 2
+    folder.mkdir(parents=True, exist_ok=True)
+    _compile_module(folder, names)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

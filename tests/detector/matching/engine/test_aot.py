@@ -1,0 +1,159 @@
+"""The kernels compiled ahead of time: built into the cache, loaded without numba, the
+just-in-time kernels' results, their arguments checked, and numba's kernels when they cannot be
+built."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+from fvvgraph.detector.matching.engine import _aot, _compile, search
+
+SMALL = ["means64"]  # the quickest kernel to build (about 3 s in one process)
+
+
+def _means64_args(static: np.ndarray) -> tuple[object, ...]:
+    ii = np.array([3, 7, 11], np.int64)
+    jj = np.array([4, 9, 2], np.int64)
+    return (static, 0, 0, static.shape[0], static.shape[1], 2, ii, jj, np.empty(3))
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("kernels") / "key"
+    assert _aot.build(SMALL, folder=folder) == (1, None)
+    return folder
+
+
+def test_a_built_module_gives_the_just_in_time_kernel_s_result(built: Path) -> None:
+    manifests = list(built.glob("*.json"))
+    assert len(manifests) == 1 and not list(built.glob(".build-*"))  # nothing half-written
+    assert json.loads(manifests[0].read_text())["kernels"]["means64"][0] == \
+        ["array", "float64", 2, True]
+    kernels = _aot.load(["means64", "screen"], built)  # screen is not built: left out
+    assert list(kernels) == ["means64"]
+    static = np.random.default_rng(1).random((20, 16))
+    ahead, jit = _means64_args(static), _means64_args(static)
+    kernels["means64"](*ahead)
+    _compile.kernel("means64")(*jit)
+    np.testing.assert_array_equal(ahead[-1], jit[-1])
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda a: (a[0].astype(np.float32), *a[1:]), "argument 0 must be a C-contiguous writable "
+                                                   "float64[2-d] array, got float32[2-d, C]"),
+    (lambda a: (np.asfortranarray(a[0]), *a[1:]), "got float64[2-d, strided]"),
+    (lambda a: (*a[:-1], a[-1][::2]), "argument 8 must be a C-contiguous writable float64"),
+    (lambda a: (a[0], 0.0, *a[2:]), "argument 1 must be an int, got float"),
+    (lambda a: (a[0], True, *a[2:]), "argument 1 must be an int, got bool"),
+    (lambda a: a[:-1], "expected 9 arguments, got 8"),
+])
+def test_arguments_of_other_types_are_refused_before_the_call(built: Path, change: object,
+                                                               message: str) -> None:
+    kernel = _aot.load(["means64"], built)["means64"]
+    static = np.random.default_rng(2).random((20, 16))
+    with pytest.raises(TypeError, match="kernel means64: ") as info:
+        kernel(*change(_means64_args(static)))  # type: ignore[operator]
+    assert message in str(info.value)
+
+
+def test_a_read_only_array_is_refused_where_the_kernel_writes(built: Path) -> None:
+    kernel = _aot.load(["means64"], built)["means64"]
+    args = list(_means64_args(np.zeros((20, 16))))
+    args[-1].flags.writeable = False  # type: ignore[union-attr]
+    with pytest.raises(TypeError, match="argument 8 must be a C-contiguous writable"):
+        kernel(*args)
+
+
+def _key(env: dict[str, str]) -> str:
+    code = "from fvvgraph.detector.matching.engine import _aot; print(_aot.cache_key())"
+    return subprocess.run([sys.executable, "-c", code], env={**os.environ, **env},
+                          capture_output=True, text=True, check=True).stdout.strip()
+
+
+def test_the_cache_key_follows_the_cpu_target() -> None:
+    assert _key({}) == _aot.cache_key()
+    assert _key({"NUMBA_CPU_NAME": "generic"}) != _aot.cache_key()
+
+
+def test_switched_off_by_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("FVVGRAPH_KERNELS", raising=False)
+    monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
+    assert _aot.enabled()
+    monkeypatch.setenv("FVVGRAPH_KERNELS", "jit")
+    assert not _aot.enabled()
+    monkeypatch.setenv("FVVGRAPH_KERNELS", "")
+    monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
+    assert not _aot.enabled()
+
+
+def _engine_in_a_fresh_process(env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    """A run of the engine in a new process: what it logged, whether it imported numba, and
+    its match points."""
+    code = textwrap.dedent("""
+        import logging, sys
+        logging.basicConfig(level=logging.INFO)
+        import numpy as np
+        from fvvgraph.clip import Clip
+        from fvvgraph.skeleton import SkeletonLayout
+        from fvvgraph.detector.matching.engine.search import run_engine
+        gen = np.random.default_rng(3)
+        t = np.arange(300)[:, None, None] / 9.0
+        frames = np.sin(t + gen.normal(size=(1, 5, 3))) * 0.3 + gen.normal(size=(300, 5, 3)) * 0.01
+        layout = SkeletonLayout("five", ("a", "b", "c", "d", "e"), (-1, 0, 1, 2, 3))
+        clip = Clip(frames, np.ones((300, 5)), 30.0, "clip", layout)
+        m = run_engine([clip], "default", threshold="60mm", kernel="numba").matchset
+        print("numba" in sys.modules, m.n_matches, list(m.matches["i"][:5]),
+              list(m.matches["j"][:5]))
+    """)
+    return subprocess.run([sys.executable, "-c", code], env={**os.environ, **env},
+                          capture_output=True, text=True, check=True)
+
+
+@pytest.mark.slow
+def test_a_first_run_builds_then_the_next_needs_no_numba(tmp_path: Path) -> None:
+    env = {"FVVGRAPH_KERNEL_CACHE": str(tmp_path)}
+    first = _engine_in_a_fresh_process(env)
+    assert "building 9 ahead-of-time kernels" in first.stderr
+    assert "9 compiled: first run on this machine or version" in first.stderr
+    second = _engine_in_a_fresh_process(env)
+    assert "building" not in second.stderr
+    assert "loaded: compiled ahead of time" in second.stderr
+    said = second.stdout.split(maxsplit=1)
+    assert said[0] == "False" and int(said[1].split()[0]) > 0  # numba never imported
+    jit = _engine_in_a_fresh_process({**env, "FVVGRAPH_KERNELS": "jit"})
+    assert jit.stdout.split(maxsplit=1) == ["True", said[1]]  # the same match points
+
+
+@pytest.mark.slow
+def test_without_a_c_compiler_the_engine_keeps_numba_s_kernels(tmp_path: Path) -> None:
+    env = {"FVVGRAPH_KERNEL_CACHE": str(tmp_path / "kernels"), "CC": "false",
+           "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    done = _engine_in_a_fresh_process(env)
+    assert "kernels compiled ahead of time could not be built" in done.stderr
+    assert "using numba's just-in-time kernels" in done.stderr
+    ahead = _engine_in_a_fresh_process({})  # this machine's built modules
+    assert done.stdout.split(maxsplit=1)[1] == ahead.stdout.split(maxsplit=1)[1]
+    assert not list((tmp_path / "kernels").rglob("*.so"))
+
+
+def test_a_run_uses_what_was_loaded_ahead_of_time() -> None:
+    if not _aot.enabled():
+        pytest.skip("switched off here (FVVGRAPH_KERNELS=jit or NUMBA_DISABLE_JIT)")
+    from fvvgraph.detector.matching.engine.screen import screen_kernels
+
+    search.warm_up(["complete"])
+    assert search._aot_failed == []
+    table = screen_kernels()
+    assert table["screen"].__doc__.startswith("The ahead-of-time kernel screen")
+    with pytest.raises(KeyError):
+        table["no_such_kernel"]
