@@ -147,6 +147,12 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
     from fvvgraph.io.mocap import read_clip_file
     from fvvgraph.labels import default_label
 
+    if engine and any(Path(path).suffix.lower() == ".bvh" for path in args.clips):
+        # The reader's compiled kernels, if built: a few milliseconds, then each take is read
+        # ten times faster (the same values).
+        from fvvgraph.detector.matching.engine import _aot
+
+        _aot.load_reader()
     clips = []
     for path in args.clips:
         clip = read_clip_file(path)

@@ -19,9 +19,11 @@ import io
 import logging
 import os
 import re
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from itertools import chain
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +32,7 @@ from fvvgraph.clip import Clip
 from fvvgraph.errors import input_error
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["BVH_UNITS", "read_bvh", "read_bvh_layout"]
+__all__ = ["BVH_UNITS", "read_bvh", "read_bvh_layout", "use_compiled_kernels"]
 
 log = logging.getLogger(__name__)
 
@@ -136,6 +138,20 @@ def _parse_hierarchy(path: Path, lines: list[str]) -> _Hierarchy:
     raise input_error(path, "no MOTION section")
 
 
+#: The compiled kernels of :mod:`fvvgraph.io._bvh_kernels`, once a caller has handed them over
+#: (:func:`use_compiled_kernels`); without them the reader is numpy's, with the same results.
+_COMPILED: dict[str, Callable[..., Any]] = {}
+
+
+def use_compiled_kernels(kernels: Mapping[str, Callable[..., Any]]) -> None:
+    """Read with compiled kernels from now on: ``motion_values`` and ``forward_kinematics`` of
+    :mod:`fvvgraph.io._bvh_kernels`, compiled ahead of time (the engine builds and loads them
+    with its own, see :mod:`fvvgraph.detector.matching.engine._aot`). They give the numpy
+    path's values bit for bit, ten times faster or more; other names are ignored."""
+    _COMPILED.update({name: fn for name, fn in kernels.items()
+                      if name in ("motion_values", "forward_kinematics")})
+
+
 def _read_lines(path: Path) -> list[str]:
     try:
         return Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
@@ -193,6 +209,12 @@ def _motion(path: Path, lines: list[str], hierarchy: _Hierarchy) -> tuple[np.nda
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise input_error(path, f"'Frame Time' must be a positive number, got {frame_time}")
     C = hierarchy.n_channels
+    compiled = _COMPILED.get("motion_values")
+    if compiled is not None:  # plain decimals only; anything else goes the general way
+        values = np.empty((n_frames, C))
+        data = np.frombuffer("\n".join(lines[at:]).encode("utf-8"), dtype=np.uint8)
+        if compiled(data, n_frames, C, values) == 0:
+            return values, frame_time, header["Frame Time"]
     try:  # fast path: numpy's C parser; any irregularity falls through to the line checks
         values = np.loadtxt(io.StringIO("\n".join(lines[at:])), dtype=np.float64, ndmin=2,
                             comments=None)
@@ -265,6 +287,23 @@ def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray
     """
     F = values.shape[0]
     n = len(hierarchy.joints)
+    compiled = _COMPILED.get("forward_kinematics")
+    if compiled is not None:
+        width = max([1, *(len(joint.channels) for joint in hierarchy.joints)])
+        rotation = np.zeros((n, width), dtype=bool)
+        axes = np.zeros((n, width), dtype=np.int64)
+        for j, joint in enumerate(hierarchy.joints):
+            for k, channel in enumerate(joint.channels):
+                rotation[j, k] = channel[1:] == "rotation"
+                axes[j, k] = _AXES[channel[0]]
+        out = np.empty((F, n, 3))
+        compiled(np.array([joint.parent for joint in hierarchy.joints], dtype=np.int64),
+                 np.array([joint.offset for joint in hierarchy.joints], dtype=np.float64),
+                 np.array([len(joint.channels) for joint in hierarchy.joints], dtype=np.int64),
+                 rotation, axes,
+                 np.array([joint.column for joint in hierarchy.joints], dtype=np.int64),
+                 np.ascontiguousarray(values, dtype=np.float64), out)
+        return out
     positions = np.empty((n, 3, F))
     rotations = np.empty((n, 3, 3, F))
     angle_cols = [joint.column + k for joint in hierarchy.joints

@@ -14,6 +14,7 @@ from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
 from fvvgraph.errors import InputError
+from fvvgraph.io import bvh
 from fvvgraph.io.bvh import read_bvh, read_bvh_layout
 
 TINY = """HIERARCHY
@@ -57,6 +58,25 @@ TINY_EXPECTED = np.array([
     # chest Z then X (declared order: Rz @ Rx) sends its end along +Z (Rx @ Rz would give -X)
     [[0, 0, 0], [0, 10, 0], [0, 10, 5], [5, 0, 0], [5, -20, 0]],
 ], dtype=float)
+
+
+@pytest.fixture(params=["numpy", "compiled"], autouse=True)
+def reader(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test once with the numpy reader and once with the compiled kernels (built ahead of
+    time by the engine, which hands them over), which must give the same bits and errors."""
+    kernels = {}
+    if request.param == "compiled":
+        pytest.importorskip("numba")
+        from fvvgraph.detector.matching.engine import _aot
+        from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
+
+        if not _aot.enabled():
+            pytest.skip("kernels compiled ahead of time switched off here")
+        kernels, _, failure = _aot.ready(PART_KERNELS["reader"])
+        assert failure is None and set(kernels) == set(PART_KERNELS["reader"])
+    monkeypatch.setattr(bvh, "_COMPILED", {})
+    bvh.use_compiled_kernels(kernels)
+    return str(request.param)
 
 
 @pytest.fixture
@@ -267,3 +287,61 @@ def test_frame_time_to_fps(tmp_path: Path, frame_time: str, fps: float) -> None:
     path = tmp_path / "t.bvh"
     path.write_text(TINY.replace("Frame Time: 0.04", f"Frame Time: {frame_time}"))
     assert read_bvh(path).fps == pytest.approx(fps, rel=1e-12)
+
+
+def _numpy_read(path: Path) -> np.ndarray:
+    saved = dict(bvh._COMPILED)
+    bvh._COMPILED.clear()
+    try:
+        return read_bvh(path, include_end_sites=True).positions
+    finally:
+        bvh._COMPILED.update(saved)
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    if reader != "compiled":
+        pytest.skip("compares the two readers")
+    calls: list[tuple[str, object]] = []
+    for name, fn in list(bvh._COMPILED.items()):
+        def counted(*args: object, _fn: object = fn, _name: str = name) -> object:
+            result = _fn(*args)  # type: ignore[operator]
+            calls.append((_name, result))
+            return result
+        monkeypatch.setitem(bvh._COMPILED, name, counted)
+    rng = np.random.default_rng(7)
+    for k in range(30):  # random skeletons and channel orders, numbers of 0 to 12 decimals
+        text, _, _ = _random_bvh(rng, int(rng.integers(1, 8)), int(rng.integers(1, 6)))
+        head, motion = text.split("Frame Time: 0.0333333\n")
+        rows = [" ".join(f"{float(v):.{int(rng.integers(0, 13))}f}" for v in line.split())
+                for line in motion.splitlines()]
+        path = tmp_path / f"random{k}.bvh"
+        path.write_text(head + "Frame Time: 0.0333333\n" + "\n".join(rows) + "\n")
+        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+    assert calls == [("motion_values", 0), ("forward_kinematics", None)] * 30
+    # Signs, bare points and negative zero take the fast path: same values.
+    path = tmp_path / "signs.bvh"
+    path.write_text(TINY.replace("1 2 3 90", "+1 .5 3. -0.000"))
+    calls.clear()
+    assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+    assert calls == [("motion_values", 0), ("forward_kinematics", None)]
+    # Numbers the fast path leaves to numpy's parser (an exponent, 16 digits): same values.
+    for edit in ("1e0 2 3 90", "1 2.000000000000001 3 90", "+1 2 3 -.5e1"):
+        path = tmp_path / "general.bvh"
+        path.write_text(TINY.replace("1 2 3 90", edit))
+        calls.clear()
+        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+        assert calls == [("motion_values", 1), ("forward_kinematics", None)]
+
+
+@pytest.mark.network
+def test_the_compiled_reader_reads_the_real_takes_bit_for_bit(reader: str,
+                                                              mocap_takes: list[Path]) -> None:
+    if reader != "compiled":
+        pytest.skip("compares the two readers")
+    for path in mocap_takes:
+        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))

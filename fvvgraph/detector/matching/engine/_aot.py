@@ -49,16 +49,19 @@ import numpy as np
 
 from fvvgraph.detector.matching.engine.kernel import shares
 
-__all__ = ["build", "cache_key", "enabled", "kernel_folder", "load", "ready"]
+__all__ = ["build", "cache_key", "enabled", "hand_to_reader", "kernel_folder", "load",
+           "load_reader", "ready"]
 
 log = logging.getLogger(__name__)
 
 _ENGINE = Path(__file__).resolve().parent
 #: The files whose text the kernels are made of: their modules, what they import at module level
 #: (constants) and how they are compiled.
+_PACKAGE = _ENGINE.parents[2]
 _SOURCES = (_ENGINE / "_numba_kernels.py", _ENGINE / "_numba_screen.py",
             _ENGINE / "screen_layout.py", _ENGINE / "_compile.py", Path(__file__).resolve(),
-            _ENGINE.parent / "canonical.py")
+            _ENGINE.parent / "canonical.py", _PACKAGE / "io" / "_bvh_kernels.py",
+            _PACKAGE / "canonical_math.py")
 #: Version files of the packages a module's code depends on (found without importing them).
 _VERSION_FILES = (("numba", "_version.py"), ("llvmlite", "_version.py"),
                   ("numpy", "version.py"))
@@ -301,6 +304,29 @@ def ready(names: Sequence[str]) -> tuple[dict[str, Callable[..., Any]], int, str
     return kernels, built, failure
 
 
+def hand_to_reader(kernels: dict[str, Callable[..., Any]]) -> None:
+    """Give the BVH reader its kernels among ``kernels``
+    (:func:`fvvgraph.io.bvh.use_compiled_kernels`)."""
+    from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
+    from fvvgraph.io.bvh import use_compiled_kernels
+
+    mine = {name: kernels[name] for name in PART_KERNELS["reader"] if name in kernels}
+    if mine:
+        use_compiled_kernels(mine)
+
+
+def load_reader() -> bool:
+    """Hand the BVH reader its kernels if this machine has them built (never builds: a first run
+    reads with numpy while the engine builds them); whether it did. A few milliseconds."""
+    if not enabled():
+        return False
+    from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
+
+    kernels = load(PART_KERNELS["reader"])
+    hand_to_reader(kernels)
+    return len(kernels) == len(PART_KERNELS["reader"])
+
+
 def _arg_spec(ty: Any) -> list[Any]:
     """A numba type as a manifest entry: ``["array", dtype, ndim, writable]``,
     ``["tuple", [...]]``, or ``["int"|"bool"|"float"]``."""
@@ -370,10 +396,11 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
         return real_compile(typingctx, targetctx, func, args, return_type, own,
                             locals=locals, library=library)
 
-    # The C parts pycc links in (numba's runtime and helpers, the module's init code) are a
-    # third of a first run's wait at the platform's -O3 -g; the kernels call into them only to
-    # allocate, so they are built plainly (appended: the last -O and -g given win).
-    os.environ["CFLAGS"] = f"{os.environ.get('CFLAGS', '')} -O1 -g0".strip()
+    # The C parts pycc links in (numba's runtime and helpers, the module's init code) are half
+    # of a first run's wait at the platform's -O3 -g; the kernels call into them only to
+    # allocate their scratch arrays, once a call, so they are built unoptimised (appended: the
+    # last -O and -g given win).
+    os.environ["CFLAGS"] = f"{os.environ.get('CFLAGS', '')} -O0 -g0".strip()
     with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp, \
             mock.patch.object(pycc_compiler, "compile_extra", compile_extra), \
             mock.patch.object(AOTCPUCodegen, "_customize_tm_features",

@@ -82,6 +82,11 @@ KERNEL_SIGNATURES: dict[str, tuple[str, tuple[Any, ...]]] = {
                                  rw(i8, 1), rw(i8, 1), rw(f8, 2), rw(b1, 2), rw(b1, 2))),
     "means64": ("_numba_screen", (rw(f8, 2), i8, i8, i8, i8, i8, rw(i8, 1), rw(i8, 1),
                                   rw(f8, 1))),
+    # The BVH reader's (only ever compiled ahead of time, see fvvgraph.io._bvh_kernels).
+    "motion_values": ("fvvgraph.io._bvh_kernels", (ro(u1, 1), i8, i8, rw(f8, 2))),
+    "forward_kinematics": ("fvvgraph.io._bvh_kernels", (ro(i8, 1), ro(f8, 2), ro(i8, 1),
+                                                        ro(b1, 2), ro(i8, 2), ro(i8, 1),
+                                                        ro(f8, 2), rw(f8, 3))),
 }
 
 #: What each kernel of :data:`KERNEL_SIGNATURES` returns (the ahead-of-time compiler, which
@@ -91,6 +96,7 @@ KERNEL_RESULTS: dict[str, Any] = {
     "ring_filter": types.none, "scan": types.UniTuple(i8, 5), "bound32": types.none,
     "pivot_bound": types.none, "needed": i8, "block32": i8, "window32": types.none,
     "screen": types.UniTuple(i8, 3), "taps64": i8, "means64": types.none,
+    "motion_values": i8, "forward_kinematics": types.none,
 }
 
 def kernel(name: str) -> Any:
@@ -98,7 +104,8 @@ def kernel(name: str) -> Any:
     import importlib
 
     module, _ = KERNEL_SIGNATURES[name]
-    return getattr(importlib.import_module(_MODULE + module), name)
+    path = module if module.startswith("fvvgraph.") else _MODULE + module
+    return getattr(importlib.import_module(path), name)
 
 
 def missing_kernels(names: Iterable[str]) -> list[str]:

@@ -53,6 +53,8 @@ PART_KERNELS: dict[str, tuple[str, ...]] = {
     "complete": ("cells_complete", "bound32", "pivot_bound", "needed", "block32", "window32",
                  "screen", "taps64", "means64"),
     "masked": ("block_masked", "cells", "ring_filter", "scan"),
+    # The BVH reader's, handed to fvvgraph.io.bvh: ahead of time only (never just in time).
+    "reader": ("motion_values", "forward_kinematics"),
 }
 
 #: Seconds each kernel took to compile on the reference machine (quiet, one core): only to
@@ -60,7 +62,8 @@ PART_KERNELS: dict[str, tuple[str, ...]] = {
 COMPILE_SECONDS = {
     "block_masked": 0.6, "cells": 0.5, "cells_complete": 0.4, "ring_filter": 0.4, "scan": 0.8,
     "bound32": 0.5, "pivot_bound": 0.9, "needed": 0.6, "block32": 1.3, "window32": 0.5,
-    "screen": 1.1, "taps64": 0.6, "means64": 0.3,
+    "screen": 1.1, "taps64": 0.6, "means64": 0.3, "motion_values": 0.8,
+    "forward_kinematics": 1.0,
 }
 
 

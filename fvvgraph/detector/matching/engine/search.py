@@ -442,8 +442,9 @@ _WARM = threading.RLock()
 _warmed: set[str] = set()
 _warming = False
 #: What :func:`warm_up` can ready: the kernels of frames with every joint (the screen, the
-#: bounds, probes), and those of frames with missing joints (the double path).
-WARM_PARTS = ("complete", "masked")
+#: bounds, probes), those of frames with missing joints (the double path), and the BVH reader's
+#: (handed to :mod:`fvvgraph.io.bvh`; compiled ahead of time or not at all).
+WARM_PARTS = ("complete", "masked", "reader")
 
 
 def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
@@ -477,11 +478,14 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
             if _aot.enabled():
                 kernels, compiled, failure = _aot.ready(names)
                 AHEAD_OF_TIME.update(kernels)
+                _aot.hand_to_reader(kernels)
                 if failure is not None and not _aot_failed:
                     _aot_failed.append(failure)
                     log.warning("kernels compiled ahead of time could not be built (%s); "
                                 "using numba's just-in-time kernels", failure)
-            rest = [name for name in names if name not in AHEAD_OF_TIME]
+            # The reader's kernels only ever save time compiled ahead of time.
+            rest = [name for name in names if name not in AHEAD_OF_TIME
+                    and name not in PART_KERNELS["reader"]]
             if rest:
                 compiled += _warm_up_jit(rest)
             _warmed.update(todo)
@@ -514,7 +518,7 @@ _beside: dict[str, Any] = {}
 _BESIDE = threading.Lock()
 
 
-def warm_up_beside(parts: Iterable[str] = ("complete",)) -> None:
+def warm_up_beside(parts: Iterable[str] = ("complete", "reader")) -> None:
     """Begin :func:`warm_up` of ``parts`` on a thread of its own and return at once.
 
     In a fresh process the kernels' fixed cost (loading the modules compiled ahead of time, a

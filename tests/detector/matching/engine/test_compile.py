@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numba import types
 
 pytest.importorskip("numba")
 
@@ -23,8 +24,31 @@ from fvvgraph.detector.matching.engine import (
     search,
 )
 from fvvgraph.detector.matching.engine.features import frame_features
+from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
 from fvvgraph.detector.matching.engine.tiles import PairJob, Settings, filtered_cells
 from fvvgraph.skeleton import SkeletonLayout
+
+TWO_JOINTS = """HIERARCHY
+ROOT a
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT b
+  {
+    OFFSET 0 10 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 5 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.04
+1 2 3 0 0 0  0 0 0
+1 2 3 90 0 0  0 10 0
+"""
 
 #: Kernels only other kernels call: compiled into their callers, never from Python.
 CALLEES = {"cell_masked", "cell_complete", "candidate_runs", "row_stats"}
@@ -60,28 +84,55 @@ def just_in_time(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     kernel.AHEAD_OF_TIME.update(saved)
 
 
+def _writable(signature: tuple[object, ...]) -> tuple[object, ...]:
+    return tuple(t.copy(readonly=False) if isinstance(t, types.Array) else t for t in signature)
+
+
 @pytest.mark.usefixtures("just_in_time")
-def test_the_table_lists_every_kernel_with_the_signature_the_engine_calls() -> None:
+def test_the_table_lists_every_kernel_with_the_signature_the_engine_calls(tmp_path: Path) -> None:
     search.warm_up()
     _run_every_kernel()  # a kernel called with other types than the table's gets a second one
     dispatchers = {name: d for m in (_numba_kernels, _numba_screen)
                    for name, d in vars(m).items()
                    if hasattr(d, "signatures") and d.py_func.__module__ == m.__name__}
+    # The BVH reader's, called the way read_bvh calls them.
+    from fvvgraph.io import _bvh_kernels, bvh
+
+    saved = dict(bvh._COMPILED)
+    bvh.use_compiled_kernels({"motion_values": _bvh_kernels.motion_values,
+                              "forward_kinematics": _bvh_kernels.forward_kinematics})
+    try:
+        path = tmp_path / "two.bvh"
+        path.write_text(TWO_JOINTS)
+        bvh.read_bvh(path)
+    finally:
+        bvh._COMPILED.clear()
+        bvh._COMPILED.update(saved)
+    dispatchers.update({name: getattr(_bvh_kernels, name) for name in PART_KERNELS["reader"]})
     called = {name for name, d in dispatchers.items() if d.signatures} - CALLEES
     assert called == set(_compile.KERNEL_SIGNATURES)
     for name, (module, signature) in _compile.KERNEL_SIGNATURES.items():
         d = dispatchers[name]
         assert d.py_func.__module__.endswith(module)
-        assert d.signatures == [signature], name
+        if name in PART_KERNELS["reader"]:
+            # read_bvh passes arrays it made, writable where the table (and the compiled
+            # module's check) accepts either: its read-only inputs.
+            assert [_writable(s) for s in d.signatures] == [_writable(signature)], name
+        else:
+            assert d.signatures == [signature], name
     assert sorted(n for part in _compile.PART_KERNELS.values() for n in part) == \
         sorted(_compile.KERNEL_SIGNATURES)
     # Unused in the table's kernels: block_complete (the screen does its work).
-    assert set(dispatchers) - called - CALLEES <= {"block_complete"}
-    assert _compile.missing_kernels(_compile.KERNEL_SIGNATURES) == []
+    assert set(dispatchers) - called - CALLEES <= {"block_complete", "_horner",
+                                                   "_cos_sin_degrees", "_product"}
+    # The warm-up readied every just-in-time kernel (the reader's are ahead of time only).
+    assert _compile.missing_kernels(set(_compile.KERNEL_SIGNATURES)
+                                    - set(PART_KERNELS["reader"])) == []
     # What the ahead-of-time compiler is told each kernel returns.
-    for name, (_, signature) in _compile.KERNEL_SIGNATURES.items():
-        assert dispatchers[name].overloads[signature].signature.return_type == \
-            _compile.KERNEL_RESULTS[name], name
+    for name, d in dispatchers.items():
+        if name in _compile.KERNEL_SIGNATURES:
+            assert d.overloads[d.signatures[0]].signature.return_type == \
+                _compile.KERNEL_RESULTS[name], name
 
 
 def test_shares_are_balanced_and_cover_each_kernel_once() -> None:

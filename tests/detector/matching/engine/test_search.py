@@ -265,7 +265,7 @@ def test_a_warm_up_begun_beside_is_waited_for_and_logged(
     search.warm_up_beside()  # once per process: the second call starts nothing
     thread = search._beside["thread"]
     search.wait_beside()
-    assert not thread.is_alive() and search._warmed == {"complete"}
+    assert not thread.is_alive() and search._warmed == {"complete", "reader"}
     with caplog.at_level(logging.INFO, logger=search.__name__):
         stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
     assert "begun beside reading the inputs" in caplog.text
