@@ -31,7 +31,8 @@ _MAX_DECIMALS = 22
 
 @_jit
 def motion_values(data, n_frames, n_channels, out):  # pragma: no cover
-    # The MOTION lines (bytes, '\n' between lines) into out (n_frames, n_channels). Returns 0,
+    # The MOTION lines (bytes; a line ends at '\n', '\r' or both, as Python's splitlines has
+    # it, and blank lines are skipped) into out (n_frames, n_channels). Returns 0,
     # or 1 when anything is not plain decimal numbers (an exponent, nan, more digits than an
     # exact double holds, another character) or the lines do not hold n_frames rows of
     # n_channels values: the caller's general parser then reads the file and names the error.
@@ -41,7 +42,7 @@ def motion_values(data, n_frames, n_channels, out):  # pragma: no cover
     col = 0
     while pos < n:
         c = data[pos]
-        if c == 10:
+        if c == 10 or c == 13:
             if col != 0:
                 if col != n_channels:
                     return 1
@@ -49,7 +50,7 @@ def motion_values(data, n_frames, n_channels, out):  # pragma: no cover
                 col = 0
             pos += 1
             continue
-        if c == 32 or c == 9 or c == 13:
+        if c == 32 or c == 9:
             pos += 1
             continue
         if row >= n_frames or col >= n_channels:

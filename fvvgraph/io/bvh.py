@@ -29,7 +29,7 @@ import numpy as np
 
 from fvvgraph.canonical_math import cos_sin_degrees
 from fvvgraph.clip import Clip
-from fvvgraph.errors import input_error
+from fvvgraph.errors import InputError, input_error
 from fvvgraph.skeleton import SkeletonLayout
 
 __all__ = ["BVH_UNITS", "read_bvh", "read_bvh_layout", "use_compiled_kernels"]
@@ -187,6 +187,14 @@ def read_bvh_layout(path: PathLike, *, include_end_sites: bool = False) -> Skele
 
 def _motion(path: Path, lines: list[str], hierarchy: _Hierarchy) -> tuple[np.ndarray, float, str]:
     """``(F, n_channels)`` channel values, the frame time (s) and its text."""
+    n_frames, frame_time, frame_text, at = _motion_header(path, lines, hierarchy)
+    return _values(path, lines, at, n_frames, hierarchy.n_channels), frame_time, frame_text
+
+
+def _motion_header(path: Path, lines: list[str],
+                   hierarchy: _Hierarchy) -> tuple[int, float, str, int]:
+    """``Frames`` and ``Frame Time`` after MOTION: the frame count, the frame time (s), its
+    text, and the index of the line after it."""
     at = hierarchy.motion_line + 1
     header: dict[str, str] = {}
     for key in ("Frames", "Frame Time"):
@@ -208,20 +216,60 @@ def _motion(path: Path, lines: list[str], hierarchy: _Hierarchy) -> tuple[np.nda
                           "at least one")
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise input_error(path, f"'Frame Time' must be a positive number, got {frame_time}")
-    C = hierarchy.n_channels
-    compiled = _COMPILED.get("motion_values")
-    if compiled is not None:  # plain decimals only; anything else goes the general way
-        values = np.empty((n_frames, C))
-        data = np.frombuffer("\n".join(lines[at:]).encode("utf-8"), dtype=np.uint8)
-        if compiled(data, n_frames, C, values) == 0:
-            return values, frame_time, header["Frame Time"]
+    return n_frames, frame_time, header["Frame Time"], at
+
+
+def _compiled_read(path: Path) -> tuple[_Hierarchy, np.ndarray, float, str] | None:
+    """The hierarchy, channel values, frame time and its text read with the compiled parser:
+    the file's bytes, the lines decoded only up to ``Frame Time``, the numbers parsed straight
+    from the bytes after it. ``None`` (the general reader then reads the file and names any
+    error) when the kernel is not there or anything is irregular: numbers it leaves to numpy's
+    parser, a header it cannot find, any error in the hierarchy or the MOTION header."""
+    kernel = _COMPILED.get("motion_values")
+    if kernel is None:
+        return None
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return None  # the general reader names it
+    motion = raw.find(b"MOTION")
+    mark = raw.find(b"Frame Time", motion) if motion >= 0 else -1
+    ends = [k for k in (raw.find(b"\n", mark), raw.find(b"\r", mark)) if k >= 0] \
+        if mark >= 0 else []
+    if not ends:
+        return None
+    cut = min(ends) + 1
+    if raw[cut - 1:cut + 1] == b"\r\n":
+        cut += 1
+    if cut >= len(raw):
+        return None
+    # Decoded and split as _read_lines does: the same lines, so the same hierarchy and header.
+    lines = raw[:cut].decode("utf-8", errors="replace").splitlines()
+    try:
+        hierarchy = _parse_hierarchy(path, lines)
+        n_frames, frame_time, frame_text, at = _motion_header(path, lines, hierarchy)
+    except InputError:
+        return None
+    if at != len(lines):
+        return None
+    values = np.empty((n_frames, hierarchy.n_channels))
+    if kernel(np.frombuffer(raw, dtype=np.uint8, offset=cut), n_frames, hierarchy.n_channels,
+              values) != 0:
+        return None
+    return hierarchy, values, frame_time, frame_text
+
+
+def _values(path: Path, lines: list[str], at: int, n_frames: int,
+            C: int) -> np.ndarray:
+    """The MOTION lines from ``at`` on as ``(n_frames, C)`` values, or the error naming the
+    line."""
     try:  # fast path: numpy's C parser; any irregularity falls through to the line checks
         values = np.loadtxt(io.StringIO("\n".join(lines[at:])), dtype=np.float64, ndmin=2,
                             comments=None)
     except ValueError:
         values = np.zeros((0, 0))
     if values.shape == (n_frames, C):
-        return values, frame_time, header["Frame Time"]
+        return values
     rows = [(n, line.split()) for n, line in enumerate(lines[at:], start=at) if line.strip()]
     for n, row in rows:
         if len(row) != C:
@@ -241,7 +289,7 @@ def _motion(path: Path, lines: list[str], hierarchy: _Hierarchy) -> tuple[np.nda
             except ValueError:
                 raise input_error(path, f"line {n + 1}: channel values must be numbers") from None
         raise
-    return values.reshape(n_frames, C), frame_time, header["Frame Time"]
+    return values.reshape(n_frames, C)
 
 
 def _fps(frame_time: float, text: str) -> float:
@@ -386,10 +434,14 @@ def read_bvh(
     if units not in ("auto", *BVH_UNITS):
         raise input_error(path, f"'units' must be one of {['auto', *BVH_UNITS]}, got {units!r}")
     p = Path(path)
-    lines = _read_lines(p)
-    hierarchy = _parse_hierarchy(p, lines)
+    read = _compiled_read(p)
+    if read is None:
+        lines = _read_lines(p)
+        hierarchy = _parse_hierarchy(p, lines)
+        values, frame_time, frame_text = _motion(p, lines, hierarchy)
+    else:
+        hierarchy, values, frame_time, frame_text = read
     layout, keep = _layout(hierarchy, p.stem, include_end_sites)
-    values, frame_time, frame_text = _motion(p, lines, hierarchy)
     positions = _forward_kinematics(hierarchy, values)
     if units == "auto":
         body = [j for j, joint in enumerate(hierarchy.joints) if not joint.end_site]

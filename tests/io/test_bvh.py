@@ -323,12 +323,16 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
         path.write_text(head + "Frame Time: 0.0333333\n" + "\n".join(rows) + "\n")
         assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
     assert calls == [("motion_values", 0), ("forward_kinematics", None)] * 30
-    # Signs, bare points and negative zero take the fast path: same values.
-    path = tmp_path / "signs.bvh"
-    path.write_text(TINY.replace("1 2 3 90", "+1 .5 3. -0.000"))
-    calls.clear()
-    assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
-    assert calls == [("motion_values", 0), ("forward_kinematics", None)]
+    # Signs, bare points, negative zero, Windows and old Mac line ends, blank lines take the
+    # fast path: same values.
+    for k, text in enumerate((TINY.replace("1 2 3 90", "+1 .5 3. -0.000"),
+                              TINY.replace("\n", "\r\n"), TINY.replace("\n", "\r"),
+                              TINY.replace("\n1 2 3 90", "\n\n  \t\n1 2 3 90") + "\n\n")):
+        path = tmp_path / f"plain{k}.bvh"
+        path.write_bytes(text.encode())
+        calls.clear()
+        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+        assert calls == [("motion_values", 0), ("forward_kinematics", None)], k
     # Numbers the fast path leaves to numpy's parser (an exponent, 16 digits): same values.
     for edit in ("1e0 2 3 90", "1 2.000000000000001 3 90", "+1 2 3 -.5e1"):
         path = tmp_path / "general.bvh"

@@ -5,11 +5,16 @@ implementations its cached kernels link against, then loading them, cost a fresh
 0.6 s on this project's 2-core reference machine, more than the engine spends on two whole takes.
 So the kernels of :data:`._compile.KERNEL_SIGNATURES` are also compiled by numba's ahead-of-time
 compiler (``numba.pycc``) into small extension modules: importing one takes under a millisecond
-and needs neither numba nor llvmlite. They are built once per machine and version — at install
-(``make venv`` warms the engine up) or on a first run — in up to ``os.cpu_count()`` child
-processes at once, one module each; a child that lacks a C compiler (pycc links the module with
-the platform's), or any other failure, leaves the engine on numba's just-in-time kernels, as
-without this module.
+and needs neither numba nor llvmlite. The BVH reader's two kernels
+(:mod:`fvvgraph.io._bvh_kernels`: the MOTION numbers and forward kinematics, bit for bit the
+numpy reader's) are built with them and handed down to :mod:`fvvgraph.io.bvh`
+(:func:`hand_to_reader`, :func:`load_reader`): the reader, below the engine, never builds or
+imports compiled code itself.
+
+They are built once per machine and version — at install (``make venv`` warms the engine up)
+or on a first run — in up to ``os.cpu_count()`` child processes at once, one module each; a
+child that lacks a C compiler (pycc links the module with the platform's), or any other
+failure, leaves the engine on numba's just-in-time kernels, as without this module.
 
 The modules are kept in :func:`kernel_folder`: ``$FVVGRAPH_KERNEL_CACHE`` or the ``kernels``
 folder of fvvgraph's cache, one subfolder per :func:`cache_key` — the kernels' source, the
@@ -37,9 +42,7 @@ import json
 import logging
 import os
 import platform
-import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -267,6 +270,8 @@ def build(names: Sequence[str], folder: Path | None = None,
     """Build modules for kernels ``names`` in up to ``processes`` child processes at once (default:
     the machine's cores), one module per child: ``(kernels built, why some were not or None)``.
     """
+    import subprocess
+
     folder = kernel_folder() if folder is None else folder
     names = sorted(set(names))
     if not names:
@@ -349,6 +354,8 @@ def _arg_spec(ty: Any) -> list[Any]:
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
+    import tempfile
+
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(fd, "wb") as f:
@@ -361,7 +368,7 @@ def _write_atomic(path: Path, data: bytes) -> None:
 
 def _compile_module(folder: Path, names: Sequence[str]) -> None:
     """Compile kernels ``names`` into one module in ``folder`` (the child's work)."""
-    import copy
+    import tempfile
     from unittest import mock
 
     import numba.pycc.compiler as pycc_compiler
@@ -371,6 +378,11 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
 
     from fvvgraph.detector.matching.engine._compile import KERNEL_RESULTS, KERNEL_SIGNATURES, kernel
 
+    # The C parts pycc links in (numba's runtime and helpers, the module's init code) are half
+    # of a first run's wait at the platform's -O3 -g; the kernels call into them only to
+    # allocate their scratch arrays, once a call, so they are built unoptimised (appended: the
+    # last -O and -g given win; read when the compiler is set up, in CC's constructor).
+    os.environ["CFLAGS"] = f"{os.environ.get('CFLAGS', '')} -O0 -g0".strip()
     module = _share_module(names)
     cc = CC(module, source_module=__name__)
     cc.target_cpu = "host"  # NUMBA_CPU_NAME when set, as the just-in-time compiler
@@ -383,24 +395,22 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
         cc.export(name, KERNEL_RESULTS[name](*args))(dispatcher.py_func)
         # pycc compiles with default flags: the kernel's own (nogil, fastmath, boundscheck)
         # are passed on below, so that the module's code is the just-in-time kernel's.
-        options[dispatcher.py_func] = {k: v for k, v in dispatcher.targetoptions.items()
-                                       if k in ("nogil", "fastmath", "boundscheck")}
+        # Every one set, also where the kernel leaves it at numba's default (a kernel without
+        # fast-math must not take another's).
+        own = dispatcher.targetoptions
+        options[dispatcher.py_func] = {key: own.get(key, False)
+                                       for key in ("nogil", "fastmath", "boundscheck")}
         specs[name] = [_arg_spec(t) for t in args]
     real_compile = pycc_compiler.compile_extra
 
     def compile_extra(typingctx: Any, targetctx: Any, func: Any, args: Any, return_type: Any,
                       flags: Any, locals: Any, library: Any) -> Any:
-        own = copy.copy(flags)
+        own = type(flags)(copy_from=flags)  # its own values (copy.copy would share them)
         CPUTargetOptions.parse_as_flags(own, options[func])
         own.no_compile = True
         return real_compile(typingctx, targetctx, func, args, return_type, own,
                             locals=locals, library=library)
 
-    # The C parts pycc links in (numba's runtime and helpers, the module's init code) are half
-    # of a first run's wait at the platform's -O3 -g; the kernels call into them only to
-    # allocate their scratch arrays, once a call, so they are built unoptimised (appended: the
-    # last -O and -g given win).
-    os.environ["CFLAGS"] = f"{os.environ.get('CFLAGS', '')} -O0 -g0".strip()
     with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp, \
             mock.patch.object(pycc_compiler, "compile_extra", compile_extra), \
             mock.patch.object(AOTCPUCodegen, "_customize_tm_features",

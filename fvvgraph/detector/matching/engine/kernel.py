@@ -57,13 +57,14 @@ PART_KERNELS: dict[str, tuple[str, ...]] = {
     "reader": ("motion_values", "forward_kinematics"),
 }
 
-#: Seconds each kernel took to compile on the reference machine (quiet, one core): only to
-#: share the work out evenly.
+#: Seconds each kernel's code took to generate ahead of time on the reference machine (quiet, one
+#: core; on top of about 2.2 s a module for numba's import and the C parts): only to share the
+#: work out evenly.
 COMPILE_SECONDS = {
-    "block_masked": 0.6, "cells": 0.5, "cells_complete": 0.4, "ring_filter": 0.4, "scan": 0.8,
-    "bound32": 0.5, "pivot_bound": 0.9, "needed": 0.6, "block32": 1.3, "window32": 0.5,
-    "screen": 1.1, "taps64": 0.6, "means64": 0.3, "motion_values": 0.8,
-    "forward_kinematics": 1.0,
+    "block_masked": 0.15, "cells": 0.15, "cells_complete": 0.4, "ring_filter": 0.3, "scan": 0.7,
+    "bound32": 0.4, "pivot_bound": 0.5, "needed": 0.3, "block32": 0.9, "window32": 0.45,
+    "screen": 0.85, "taps64": 0.15, "means64": 0.1, "motion_values": 0.45,
+    "forward_kinematics": 1.25,
 }
 
 

@@ -157,3 +157,36 @@ def test_a_run_uses_what_was_loaded_ahead_of_time() -> None:
     assert table["screen"].__doc__.startswith("The ahead-of-time kernel screen")
     with pytest.raises(KeyError):
         table["no_such_kernel"]
+
+
+@pytest.mark.slow
+def test_a_module_keeps_each_kernel_s_own_floating_point_flags(tmp_path: Path) -> None:
+    """bound32 is compiled with fast-math, forward kinematics must not be: in one module
+    (compiled first, bound32's flags once leaked into the next kernel) the latter still gives
+    the numpy reader's positions bit for bit."""
+    from fvvgraph.io import bvh
+
+    folder = tmp_path / "key"
+    assert _aot.build(["bound32", "forward_kinematics"], folder=folder, processes=1) == (2, None)
+    assert len(list(folder.glob("*.json"))) == 1  # one module holds both
+    text = ["HIERARCHY", "ROOT a", "{", "  OFFSET 0.3 0.9 -0.2",
+            "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+            "  JOINT b", "  {", "    OFFSET 0.1 10.7 0.3",
+            "    CHANNELS 3 Yrotation Zrotation Xrotation",
+            "    End Site", "    {", "      OFFSET 0.2 5.1 -0.4", "    }", "  }", "}", "MOTION"]
+    gen = np.random.default_rng(5)
+    values = gen.uniform(-180, 180, (200, 9))
+    text += ["Frames: 200", "Frame Time: 0.0333333",
+             *(" ".join(f"{v:.6f}" for v in row) for row in values)]
+    path = tmp_path / "turns.bvh"
+    path.write_text("\n".join(text) + "\n")
+    saved = dict(bvh._COMPILED)
+    try:
+        bvh._COMPILED.clear()
+        expected = bvh.read_bvh(path, units="m").positions
+        bvh.use_compiled_kernels(_aot.load(["forward_kinematics"], folder))
+        got = bvh.read_bvh(path, units="m").positions
+    finally:
+        bvh._COMPILED.clear()
+        bvh._COMPILED.update(saved)
+    assert got.tobytes() == expected.tobytes()
