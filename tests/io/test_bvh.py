@@ -302,10 +302,9 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
+@pytest.mark.parametrize("reader", ["compiled"], indirect=True)
 def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path: Path,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
-    if reader != "compiled":
-        pytest.skip("compares the two readers")
     calls: list[tuple[str, object]] = []
     for name, fn in list(bvh._COMPILED.items()):
         def counted(*args: object, _fn: object = fn, _name: str = name) -> object:
@@ -343,9 +342,8 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
 
 
 @pytest.mark.network
+@pytest.mark.parametrize("reader", ["compiled"], indirect=True)
 def test_the_compiled_reader_reads_the_real_takes_bit_for_bit(reader: str,
                                                               mocap_takes: list[Path]) -> None:
-    if reader != "compiled":
-        pytest.skip("compares the two readers")
     for path in mocap_takes:
         assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
