@@ -24,10 +24,10 @@ Prints, in one run:
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
    matches.json included) on the two takes — the first run on a machine (the kernel caches
    empty: every kernel compiled ahead of time, on every core) and the next ones (the
-   compiled modules loaded, numba not imported), then the same two with numba's just-in-time
-   kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache), with the warm-up
-   and the compilation each reports — on one short 455-frame clip
-   beside ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
+   compiled modules loaded, numba not imported; median of five), then the same two with
+   numba's just-in-time kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache),
+   with the warm-up and the compilation each reports — on one short 455-frame clip beside
+   ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
    library with ``--library`` (one process per take, as on set; median of five takes). Each
    line ends with the machine's 1-minute load average: other work slows every figure alike.
 
@@ -199,15 +199,24 @@ def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
     jit = {**env, "FVVGRAPH_KERNELS": "jit"}
     print("\n5. fvvgraph detect as a user runs it (fresh process each, wall clock, -v; the "
           "1-minute load average after each):")
-    for label, how in (("first run on this machine (kernel caches empty)", env),
-                       ("next run (kernels compiled ahead of time)", env), ("and again", env),
-                       ("numba's just-in-time kernels instead (FVVGRAPH_KERNELS=jit), first "
-                        "run (numba's cache empty)", jit),
-                       ("numba's just-in-time kernels, next run (from numba's cache)", jit)):
-        seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], how)
-        print(f"   two takes, {label}: {seconds:.2f} s = {pairs / seconds / 1e6:.1f} M pairs/s "
-              f"= {pairs / seconds / ref_rate:.1f}x the plain numpy path; {_warmup_line(log)}; "
-              f"{_load()}")
+    # The runs after a first one are repeated and their median reported (this machine's
+    # fresh processes vary by a tenth or more from one to the next).
+    for label, how, repeats in (
+            ("first run on this machine (kernel caches empty)", env, 1),
+            ("next runs (kernels compiled ahead of time)", env, SHORT_REPEATS),
+            ("numba's just-in-time kernels instead (FVVGRAPH_KERNELS=jit), first run "
+             "(numba's cache empty)", jit, 1),
+            ("numba's just-in-time kernels, next runs (from numba's cache)", jit,
+             SHORT_REPEATS)):
+        times = []
+        for _ in range(repeats):
+            seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], how)
+            times.append(seconds)
+        seconds = float(np.median(times))
+        runs = f" (median of {', '.join(f'{t:.2f}' for t in times)})" if repeats > 1 else ""
+        print(f"   two takes, {label}: {seconds:.2f} s{runs} = {pairs / seconds / 1e6:.1f} M "
+              f"pairs/s = {pairs / seconds / ref_rate:.1f}x the plain numpy path; "
+              f"{_warmup_line(log)}; {_load()}")
     short = save_clip(takes[0].slice(1000, 1455, name="short"), tmp / "short.npz")
     # Alternated, so that both see the same load; medians.
     runs: dict[str, list[float]] = {"": [], "--exact-dense": []}

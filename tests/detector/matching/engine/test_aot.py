@@ -190,3 +190,42 @@ def test_a_module_keeps_each_kernel_s_own_floating_point_flags(tmp_path: Path) -
         bvh._COMPILED.clear()
         bvh._COMPILED.update(saved)
     assert got.tobytes() == expected.tobytes()
+
+
+@pytest.mark.slow
+def test_detect_on_bvh_takes_needs_no_numba(tmp_path: Path) -> None:
+    """A user's command on BVH takes big enough for the engine: the reader's and the engine's
+    kernels compiled ahead of time, numba never imported, and the same matches file as with
+    numba's just-in-time kernels (which read with numpy)."""
+    gen = np.random.default_rng(11)
+    paths = []
+    for k, frames in enumerate((2400, 1800)):
+        t = np.arange(frames)[:, None] / (12.0 + 3 * k)
+        angles = 25 * np.sin(t + gen.uniform(0, 6, (1, 9))) + gen.normal(0, 0.3, (frames, 9))
+        rows = [" ".join(f"{v:.4f}" for v in (0.0, 90.0, 0.0, *row[:3], *row[3:6], *row[6:]))
+                for row in angles]
+        text = ["HIERARCHY", "ROOT hips", "{", "  OFFSET 0 90 0",
+                "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+                "  JOINT spine", "  {", "    OFFSET 0 20 0", "    CHANNELS 3 Zrotation Xrotation "
+                "Yrotation", "    JOINT head", "    {", "      OFFSET 0 30 0",
+                "      CHANNELS 3 Zrotation Xrotation Yrotation", "      End Site", "      {",
+                "        OFFSET 0 10 0", "      }", "    }", "  }", "  JOINT leg", "  {",
+                "    OFFSET 10 -5 0", "    End Site", "    {", "      OFFSET 0 -80 0", "    }",
+                "  }", "}", "MOTION", f"Frames: {frames}", "Frame Time: 0.0333333", *rows]
+        paths.append(tmp_path / f"take{k}.bvh")
+        paths[-1].write_text("\n".join(text) + "\n")
+    code = ("import sys; from fvvgraph.cli import main; from fvvgraph.io import bvh; "
+            "code = main(['detect', *sys.argv[1:3], '--out', sys.argv[3]]); "
+            "print(code, 'numba' in sys.modules, sorted(bvh._COMPILED))")
+
+    def detect(out: Path, **env: str) -> list[str]:
+        done = subprocess.run([sys.executable, "-c", code, *map(str, paths), str(out)],
+                              env={**os.environ, **env}, capture_output=True, text=True,
+                              check=True)
+        return done.stdout.splitlines()[-1].split(maxsplit=2)
+
+    search.warm_up(["complete", "reader"])  # built here if this machine has not yet
+    assert detect(tmp_path / "ahead.json") == \
+        ["0", "False", "['forward_kinematics', 'motion_values']"]
+    assert detect(tmp_path / "jit.json", FVVGRAPH_KERNELS="jit") == ["0", "True", "[]"]
+    assert (tmp_path / "ahead.json").read_bytes() == (tmp_path / "jit.json").read_bytes()
