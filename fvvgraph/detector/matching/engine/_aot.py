@@ -52,7 +52,7 @@ import numpy as np
 
 from fvvgraph.detector.matching.engine.kernel import shares
 
-__all__ = ["build", "cache_key", "enabled", "hand_to_reader", "kernel_folder", "load",
+__all__ = ["FAILED", "build", "cache_key", "enabled", "hand_to_reader", "kernel_folder", "load",
            "load_reader", "ready"]
 
 log = logging.getLogger(__name__)
@@ -296,6 +296,11 @@ def build(names: Sequence[str], folder: Path | None = None,
     return built, "; ".join(failures) or None
 
 
+#: Left in the key's folder when a build failed: later processes do not try again (without a C
+#: compiler each attempt would cost seconds) until it is deleted or the key changes.
+FAILED = "build-failed.txt"
+
+
 def ready(names: Sequence[str]) -> tuple[dict[str, Callable[..., Any]], int, str | None]:
     """Kernels ``names`` loaded, those not yet built built first:
     ``(kernels, how many were built, why some could not be or None)``."""
@@ -304,8 +309,15 @@ def ready(names: Sequence[str]) -> tuple[dict[str, Callable[..., Any]], int, str
     missing = [name for name in names if name not in kernels]
     if not missing:
         return kernels, 0, None
+    marker = folder / FAILED
+    if marker.is_file():
+        reason = marker.read_text(encoding="utf-8", errors="replace").strip()
+        return kernels, 0, f"{reason} (an earlier build on this machine; delete {marker} to " \
+                           "try again)"
     built, failure = build(missing, folder)
     kernels.update(load(missing, folder))
+    if failure is not None:
+        _write_atomic(marker, (failure + "\n").encode())
     return kernels, built, failure
 
 

@@ -451,7 +451,7 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
     """Make the compiled kernels of ``parts`` ready in this process: ``(seconds, compiled)``.
 
     Readies the kernels a run on clips of each kind (:data:`WARM_PARTS`) calls, for the types
-    it calls them with (:data:`._compile.PART_KERNELS`, :data:`._compile.KERNEL_SIGNATURES`).
+    it calls them with (:data:`.kernel.PART_KERNELS`, :data:`._compile.KERNEL_SIGNATURES`).
     First choice: their modules compiled ahead of time (:mod:`._aot`), which load without
     numba; those not yet built on this machine are built first, on every core. Whatever that
     cannot provide (no C compiler, ``FVVGRAPH_KERNELS=jit``) comes from numba's disk cache,

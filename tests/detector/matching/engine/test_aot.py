@@ -144,6 +144,10 @@ def test_without_a_c_compiler_the_engine_keeps_numba_s_kernels(tmp_path: Path) -
     ahead = _engine_in_a_fresh_process({})  # this machine's built modules
     assert done.stdout.split(maxsplit=1)[1] == ahead.stdout.split(maxsplit=1)[1]
     assert not list((tmp_path / "kernels").rglob("*.so"))
+    # The next process does not try again, and says how to.
+    again = _engine_in_a_fresh_process(env)
+    assert "building" not in again.stderr and "an earlier build on this machine" in again.stderr
+    assert len(list((tmp_path / "kernels").rglob(_aot.FAILED))) == 1
 
 
 def test_a_run_uses_what_was_loaded_ahead_of_time() -> None:
