@@ -36,6 +36,7 @@ in a check of its arguments' types against the manifest (a few microseconds a ca
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import json
@@ -50,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph.detector.matching.engine.kernel import shares
+from fvvgraph.detector.matching.engine.kernel import PART_KERNELS, shares
 
 __all__ = ["FAILED", "build", "cache_key", "enabled", "hand_to_reader", "kernel_folder", "load",
            "load_reader", "ready"]
@@ -120,24 +121,20 @@ def _version_text(package: str, filename: str) -> str:
         return f"{package}: {path} unreadable"
 
 
-_KEY: list[str] = []
-
-
+@functools.cache
 def cache_key() -> str:
     """What the modules depend on, hashed (see the module docstring); computed once a process."""
-    if not _KEY:
-        h = hashlib.sha256(f"format {_FORMAT}\n".encode())
-        for path in _SOURCES:
-            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-        for package, filename in _VERSION_FILES:
-            h.update(_version_text(package, filename).encode() + b"\0")
-        h.update(f"{sys.implementation.cache_tag} {sys.platform} {platform.machine()}\0"
-                 .encode())
-        for name in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT"):
-            h.update(f"{name}={os.environ.get(name, '')}\0".encode())
-        h.update(_cpu_identity().encode())
-        _KEY.append(h.hexdigest()[:20])
-    return _KEY[0]
+    h = hashlib.sha256(f"format {_FORMAT}\n".encode())
+    for path in _SOURCES:
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    for package, filename in _VERSION_FILES:
+        h.update(_version_text(package, filename).encode() + b"\0")
+    h.update(f"{sys.implementation.cache_tag} {sys.platform} {platform.machine()}\0"
+             .encode())
+    for name in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT"):
+        h.update(f"{name}={os.environ.get(name, '')}\0".encode())
+    h.update(_cpu_identity().encode())
+    return h.hexdigest()[:20]
 
 
 def kernel_folder() -> Path:
@@ -324,7 +321,6 @@ def ready(names: Sequence[str]) -> tuple[dict[str, Callable[..., Any]], int, str
 def hand_to_reader(kernels: dict[str, Callable[..., Any]]) -> None:
     """Give the BVH reader its kernels among ``kernels``
     (:func:`fvvgraph.io.bvh.use_compiled_kernels`)."""
-    from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
     from fvvgraph.io.bvh import use_compiled_kernels
 
     mine = {name: kernels[name] for name in PART_KERNELS["reader"] if name in kernels}
@@ -337,8 +333,6 @@ def load_reader() -> bool:
     reads with numpy while the engine builds them); whether it did. A few milliseconds."""
     if not enabled():
         return False
-    from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
-
     kernels = load(PART_KERNELS["reader"])
     hand_to_reader(kernels)
     return len(kernels) == len(PART_KERNELS["reader"])

@@ -1,19 +1,22 @@
-"""Compiling the numba kernels on a machine's first run, on every core.
+"""The kernels' signature table, and numba's just-in-time compilation of them on every core.
 
-A first run (numba's disk cache empty, or made by another numba, CPU or version of the kernels)
-compiles 13 kernels, one after the other in one process: about 8.7 s on this project's 2-core
-reference machine, most of a first ``fvvgraph detect``. numba compiles a kernel for the argument
-types of its first call; the engine calls each with one set of types, listed in
-:data:`KERNEL_SIGNATURES` (a test holds the list to what the engine really calls). Knowing them,
-:func:`compile_missing` compiles the kernels missing from the cache in up to ``os.cpu_count()``
-processes at once: this one and children (``python -m`` this module) that each compile their
-share into numba's on-disk cache, from which this process then loads it. Nothing but numba's own
-cache passes between the processes, and a kernel compiles to the same machine code whichever
-process compiles it (same numba, same CPU target, same environment: the children inherit it,
-``NUMBA_CPU_NAME`` and ``NUMBA_CACHE_DIR`` included). A child that fails costs only time: what it
-did not write to the cache is compiled here when first called.
+:data:`KERNEL_SIGNATURES` lists each kernel the engine (and the BVH reader) calls from Python
+with the one set of argument types it calls it with (a test holds the list to what they really
+call), :data:`KERNEL_RESULTS` what each returns: the ahead-of-time build (:mod:`._aot`) compiles
+from them. Where that build cannot serve (no C compiler, ``FVVGRAPH_KERNELS=jit``), numba
+compiles each engine kernel for the types of its first call into its disk cache. A first run of
+that kind (the cache empty, or made by another numba, CPU or version of the kernels) compiles 13
+kernels, one after the other in one process: about 8.7 s on this project's 2-core reference
+machine. Knowing the types, :func:`compile_missing` compiles the kernels missing from the cache
+in up to ``os.cpu_count()`` processes at once: this one and children (``python -m`` this module)
+that each compile their share into numba's on-disk cache, from which this process then loads it.
+Nothing but numba's own cache passes between the processes, and a kernel compiles to the same
+machine code whichever process compiles it (same numba, same CPU target, same environment: the
+children inherit it, ``NUMBA_CPU_NAME`` and ``NUMBA_CACHE_DIR`` included). A child that fails
+costs only time: what it did not write to the cache is compiled here when first called.
 
-Imported only once numba is known to be installed (by :func:`.search.warm_up`).
+Imports numba: imported only by the just-in-time warm-up (:func:`.search.warm_up`) and the
+ahead-of-time build's child processes.
 """
 
 from __future__ import annotations

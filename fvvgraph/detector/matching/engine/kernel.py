@@ -17,6 +17,11 @@ canonical scores (:mod:`fvvgraph.detector.matching.decision`). A cell whose yaw 
 
 numba is optional (extra ``scale``); without it the engine scores blocks with numpy, as the
 direct path does, which is slower but gives the same match points.
+
+This module also holds what the engine's kernels are, without importing numba: which kernels each
+kind of run needs (:data:`PART_KERNELS`), how their compilation is shared out (:func:`shares`),
+and, by name, the callable a run uses (:class:`KernelTable`): the one compiled ahead of time
+(:mod:`._aot`) when this process loaded it, else numba's dispatcher.
 """
 
 from __future__ import annotations

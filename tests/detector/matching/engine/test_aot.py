@@ -16,7 +16,7 @@ import pytest
 
 pytest.importorskip("numba")
 
-from fvvgraph.detector.matching.engine import _aot, _compile, search
+from fvvgraph.detector.matching.engine import _aot, _compile, kernel, search
 
 SMALL = ["means64"]  # the quickest kernel to build (about 3 s in one process)
 
@@ -75,14 +75,21 @@ def test_a_read_only_array_is_refused_where_the_kernel_writes(built: Path) -> No
 
 
 def _key(env: dict[str, str]) -> str:
+    """The cache key of a fresh process with numba's CPU target left to the host, changed by
+    ``env``."""
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
     code = "from fvvgraph.detector.matching.engine import _aot; print(_aot.cache_key())"
-    return subprocess.run([sys.executable, "-c", code], env={**os.environ, **env},
+    return subprocess.run([sys.executable, "-c", code], env={**base, **env},
                           capture_output=True, text=True, check=True).stdout.strip()
 
 
 def test_the_cache_key_follows_the_cpu_target() -> None:
-    assert _key({}) == _aot.cache_key()
-    assert _key({"NUMBA_CPU_NAME": "generic"}) != _aot.cache_key()
+    host = _key({})
+    assert _key({}) == host  # the same machine, the same key
+    assert _key({"NUMBA_CPU_NAME": "generic"}) != host
+    assert _key({"NUMBA_CPU_NAME": "generic", "NUMBA_CPU_FEATURES": "+sse4.2"}) not in (
+        host, _key({"NUMBA_CPU_NAME": "generic"}))
 
 
 def test_switched_off_by_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -158,7 +165,8 @@ def test_a_run_uses_what_was_loaded_ahead_of_time() -> None:
     search.warm_up(["complete"])
     assert search._aot_failed == []
     table = screen_kernels()
-    assert table["screen"].__doc__.startswith("The ahead-of-time kernel screen")
+    assert table["screen"] is kernel.AHEAD_OF_TIME["screen"]
+    assert not hasattr(table["screen"], "overloads")  # not numba's dispatcher
     with pytest.raises(KeyError):
         table["no_such_kernel"]
 
