@@ -24,7 +24,9 @@ Prints, in one run:
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
    matches.json included) on the two takes — the first run on a machine (the kernel caches
    empty: every kernel compiled ahead of time, on every core) and the next ones (the
-   compiled modules loaded, numba not imported; median of five), then the same two with
+   compiled modules loaded, numba not imported; median of five, each also set against the
+   reference run again right after it, best of two, since this machine's speed drifts over
+   the minutes between section 1 and here), then the same two with
    numba's just-in-time kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache),
    with the warm-up and the compilation each reports — on one short 455-frame clip beside
    ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
@@ -191,7 +193,7 @@ def _load() -> str:
 
 
 def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
-                   ref_rate: float) -> None:
+                   ref_rate: float, reference: Callable[[], float]) -> None:
     paths = [str(p) for p in mocap_takes()]
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba-cache"),
            "FVVGRAPH_KERNEL_CACHE": str(tmp / "kernel-cache")}
@@ -208,14 +210,19 @@ def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
              "(numba's cache empty)", jit, 1),
             ("numba's just-in-time kernels, next runs (from numba's cache)", jit,
              SHORT_REPEATS)):
-        times = []
+        times, beside = [], []
         for _ in range(repeats):
             seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], how)
             times.append(seconds)
+            if repeats > 1:  # the reference again, right after: the machine's speed drifts
+                beside.append(pairs / seconds / reference())
         seconds = float(np.median(times))
         runs = f" (median of {', '.join(f'{t:.2f}' for t in times)})" if repeats > 1 else ""
+        paired = (f" (against the reference run again after each: "
+                  f"{', '.join(f'{r:.1f}' for r in beside)}x, median {np.median(beside):.1f}x)"
+                  if beside else "")
         print(f"   two takes, {label}: {seconds:.2f} s{runs} = {pairs / seconds / 1e6:.1f} M "
-              f"pairs/s = {pairs / seconds / ref_rate:.1f}x the plain numpy path; "
+              f"pairs/s = {pairs / seconds / ref_rate:.1f}x the plain numpy path{paired}; "
               f"{_warmup_line(log)}; {_load()}")
     short = save_clip(takes[0].slice(1000, 1455, name="short"), tmp / "short.npz")
     # Alternated, so that both see the same load; medians.
@@ -265,6 +272,12 @@ def main() -> None:
               for _ in range(REPEATS)]
     t_ref = min(t_refs)
     ref_rate = n * n / t_ref
+
+    def reference() -> float:
+        """The reference's pairs/s now (best of two runs)."""
+        return n * n / min(_measured(lambda: temporal_filter(frame_distances(a, b), 2))[1]
+                           for _ in range(2))
+
     one = min(n, 60)
     t_one = min(_measured(lambda: [reference_pair(a[i], b[j]) for i in range(one)
                                    for j in range(one)])[1] for _ in range(REPEATS))
@@ -337,7 +350,7 @@ def main() -> None:
         _, seconds, peak, rise = _measured(lambda: again.add(second))
         print(f"   another 10 s take, library freshly opened (reads every stored take first): "
               f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f}); {_load()}")
-        _user_commands(tmp, takes, lib.folder, pairs, ref_rate)
+        _user_commands(tmp, takes, lib.folder, pairs, ref_rate, reference)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"\npeak resident memory of the process: {_rss():.0f} MiB; load average at end "

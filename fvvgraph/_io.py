@@ -10,7 +10,6 @@ import math
 import os
 import struct
 import tempfile
-import tomllib
 import zipfile
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
@@ -25,6 +24,7 @@ __all__ = [
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
+    "cache_dir",
     "check_format",
     "load_npz",
     "read_json",
@@ -156,8 +156,15 @@ def _read_text(p: Path) -> str:
         raise input_error(p, f"cannot read as UTF-8 text ({exc})") from exc
 
 
+def cache_dir() -> Path:
+    """fvvgraph's cache folder: ``$FVVGRAPH_CACHE`` or ``~/.cache/fvvgraph``."""
+    return Path(os.environ.get("FVVGRAPH_CACHE", Path.home() / ".cache" / "fvvgraph"))
+
+
 def read_toml(path: PathLike) -> dict[str, Any]:
     """Read a TOML file; a missing, unreadable or malformed file raises :class:`InputError`."""
+    import tomllib  # here: its import compiles regular expressions every command would pay
+
     p = Path(path)
     text = _read_text(p)
     try:

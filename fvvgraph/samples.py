@@ -31,7 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from fvvgraph._io import sha256_file
+from fvvgraph._io import cache_dir, sha256_file
 from fvvgraph.errors import FvvGraphError
 
 __all__ = [
@@ -109,11 +109,6 @@ SAMPLES: tuple[str, ...] = tuple(_PACKAGES)
 #: How to fetch the samples, for messages (``fvvgraph samples`` fetches them all; so does
 #: ``make samples`` in a checkout).
 FETCH_COMMAND = "fvvgraph samples"
-
-
-def cache_dir() -> Path:
-    """The cache folder: ``$FVVGRAPH_CACHE`` or ``~/.cache/fvvgraph``."""
-    return Path(os.environ.get("FVVGRAPH_CACHE", Path.home() / ".cache" / "fvvgraph"))
 
 
 def _download(pkg: _Package, downloads: Path) -> Path:

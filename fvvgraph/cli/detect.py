@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import re
 import sys
 import textwrap
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -154,15 +156,23 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
 
         _aot.load_reader()
     clips = []
-    for path in args.clips:
-        clip = read_clip_file(path)
-        explicit = table.explicit_labels(clip.name) if table is not None else ()
-        labels = explicit or clip.labels or (default_label(clip.name),)
-        clips.append(clip.with_(labels=tuple(labels)))
-        if engine and n_frame_pairs(clips) > DIRECT_PAIRS:
-            from fvvgraph.detector.matching.engine import search
+    with contextlib.ExitStack() as stack:
+        read: Iterator[Any] = map(read_clip_file, args.clips)
+        if len(args.clips) > 1 and args.workers > 1:
+            # On threads (the compiled reader releases the GIL), taken in order as they come.
+            from concurrent.futures import ThreadPoolExecutor
 
-            search.warm_up_beside()
+            pool = stack.enter_context(
+                ThreadPoolExecutor(max_workers=min(args.workers, len(args.clips))))
+            read = pool.map(read_clip_file, args.clips)
+        for clip in read:
+            explicit = table.explicit_labels(clip.name) if table is not None else ()
+            labels = explicit or clip.labels or (default_label(clip.name),)
+            clips.append(clip.with_(labels=tuple(labels)))
+            if engine and n_frame_pairs(clips) > DIRECT_PAIRS:
+                from fvvgraph.detector.matching.engine import search
+
+                search.warm_up_beside()
     counts = Counter(c.name for c in clips)
     dupes = {n: [str(p) for p, c in zip(args.clips, clips, strict=True) if c.name == n]
              for n, k in counts.items() if k > 1}

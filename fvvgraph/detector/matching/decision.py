@@ -44,6 +44,7 @@ __all__ = [
     "round_scores",
     "settle_best",
     "settle_matches",
+    "unique_integers",
 ]
 
 #: The 8-neighbourhood of a cell, in the order of the tie bits.
@@ -58,6 +59,15 @@ _SCALE = 10.0**SCORE_DECIMALS
 
 #: ``exact(flat_cells)``: canonical filtered scores of flat cells ``i * Fb + j`` of one pair.
 Exact = Callable[[np.ndarray], np.ndarray]
+
+
+def unique_integers(values: np.ndarray) -> np.ndarray:
+    """The sorted distinct values of a 1-D integer array: ``np.unique(values)`` without its
+    test for a masked array, which imports ``numpy.ma`` (20 to 30 ms of a fresh command)."""
+    out = np.sort(values)
+    if out.size:
+        out = out[np.concatenate(([True], out[1:] != out[:-1]))]
+    return out
 
 
 def minimum_tests(v: np.ndarray, neighbours: np.ndarray,
@@ -210,7 +220,7 @@ def settle_best(cells: np.ndarray, values: np.ndarray, tol: float,
         return None
     cells, values = cells[finite], values[finite]
     near = values <= values.min() + 2 * tol
-    cells = np.unique(cells[near])
+    cells = unique_integers(cells[near])
     canonical = exact(cells)
     ok = np.isfinite(canonical)
     if not ok.any():

@@ -51,10 +51,11 @@ from typing import Any
 
 import numpy as np
 
+from fvvgraph._io import cache_dir
 from fvvgraph.detector.matching.engine.kernel import PART_KERNELS, shares
 
-__all__ = ["FAILED", "build", "cache_key", "enabled", "hand_to_reader", "kernel_folder", "load",
-           "load_reader", "ready"]
+__all__ = ["FAILED", "build", "built", "cache_key", "enabled", "hand_to_reader", "kernel_folder",
+           "load", "load_reader", "ready"]
 
 log = logging.getLogger(__name__)
 
@@ -140,8 +141,6 @@ def cache_key() -> str:
 def kernel_folder() -> Path:
     """Where this machine's modules are: ``$FVVGRAPH_KERNEL_CACHE`` or ``kernels`` in fvvgraph's
     cache, then the :func:`cache_key`."""
-    from fvvgraph.samples import cache_dir
-
     root = os.environ.get("FVVGRAPH_KERNEL_CACHE")
     return (Path(root) if root else cache_dir() / "kernels") / cache_key()
 
@@ -296,6 +295,12 @@ def build(names: Sequence[str], folder: Path | None = None,
 #: Left in the key's folder when a build failed: later processes do not try again (without a C
 #: compiler each attempt would cost seconds) until it is deleted or the key changes.
 FAILED = "build-failed.txt"
+
+
+def built(names: Iterable[str]) -> bool:
+    """Whether kernels ``names`` are built on this machine and may be used here (loading them
+    then takes milliseconds); never builds."""
+    return enabled() and set(names) <= set(_manifests(kernel_folder()))
 
 
 def ready(names: Sequence[str]) -> tuple[dict[str, Callable[..., Any]], int, str | None]:

@@ -54,7 +54,7 @@ def rw(dtype: Any, ndim: int) -> types.Array:
 
 
 #: Each kernel the engine calls from Python: its module (under the engine) and the one
-#: signature it is called with. Kernels only other kernels call (``cell_masked``,
+#: signature it is called with. Kernels only other kernels call (``cell_masked``, ``tap_bound``,
 #: ``cell_complete``, ``candidate_runs``, ``row_stats``) are compiled into their callers.
 KERNEL_SIGNATURES: dict[str, tuple[str, tuple[Any, ...]]] = {
     "block_masked": ("_numba_kernels", (ro(f8, 3), ro(b1, 2), ro(f8, 2), i8, i8, ro(f8, 3),
@@ -68,11 +68,11 @@ KERNEL_SIGNATURES: dict[str, tuple[str, tuple[Any, ...]]] = {
     "scan": ("_numba_kernels", (rw(f8, 2), i8, i8, i8, i8, i8, b1, b1, i8, i8, b1, f8, f8, f8,
                                 rw(f8, 1), rw(i8, 1), rw(i8, 1), rw(f8, 1), rw(u1, 1), rw(i8, 1),
                                 rw(f8, 1))),
-    "bound32": ("_numba_screen", (ro(f4, 2), ro(f4, 2), i8, i8, ro(f4, 4), i8, i8, rw(b1, 2),
-                                  rw(f4, 2))),
-    "pivot_bound": ("_numba_screen", (ro(f4, 4), ro(b1, 1), ro(f4, 2), ro(f4, 4), ro(b1, 1),
+    "pivot_bound": ("_numba_screen", (ro(f4, 3), ro(b1, 1), ro(f4, 2), ro(f4, 3), ro(b1, 1),
                                       ro(f4, 2), i8, i8, i8, i8, i8, f8, rw(f4, 2), i8, i8)),
-    "needed": ("_numba_screen", (rw(f4, 2), f4, i8, i8, i8, i8, i8, rw(b1, 2), rw(b1, 2))),
+    "window_bound": ("_numba_screen", (rw(f4, 2), f4, ro(f4, 3), ro(f4, 1), ro(f4, 2),
+                                       ro(f4, 2), ro(f4, 3), ro(f4, 1), ro(f4, 2), ro(f4, 2),
+                                       i8, i8, i8, i8, i8, rw(b1, 2), rw(b1, 2))),
     "block32": ("_numba_screen", (ro(f8, 3), ro(f4, 3), ro(f8, 1), i8, i8,
                                   types.Tuple((ro(f8, 3), ro(f8, 3), ro(f4, 3), ro(f4, 3),
                                                ro(f4, 3), ro(f8, 2))),
@@ -96,8 +96,8 @@ KERNEL_SIGNATURES: dict[str, tuple[str, tuple[Any, ...]]] = {
 #: infers nothing, is told).
 KERNEL_RESULTS: dict[str, Any] = {
     "block_masked": types.none, "cells": types.none, "cells_complete": types.none,
-    "ring_filter": types.none, "scan": types.UniTuple(i8, 5), "bound32": types.none,
-    "pivot_bound": types.none, "needed": i8, "block32": i8, "window32": types.none,
+    "ring_filter": types.none, "scan": types.UniTuple(i8, 5),
+    "pivot_bound": types.none, "window_bound": i8, "block32": i8, "window32": types.none,
     "screen": types.UniTuple(i8, 3), "taps64": i8, "means64": types.none,
     "motion_values": i8, "forward_kinematics": types.none,
 }

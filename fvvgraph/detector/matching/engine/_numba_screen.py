@@ -22,63 +22,32 @@ _jit = numba.njit(nogil=True, cache=True, boundscheck=False)
 
 
 @_fast
-def bound32(ra32, ya32, r0, r1, cols, ch0, nc, need, out):  # pragma: no cover
-    # Yaw-invariant lower bounds of the static scores of rows [r0, r1) x columns
-    # [ch0 * _CHUNK, ch0 * _CHUNK + nc), for the chunks need[i - r0, chunk - ch0] marks
-    # (others stay unwritten), from the clip laid out by chunks (cols: bound_chunks):
-    # sum_j max(|dr|, |dy|, (|dr| + |dy|) / sqrt 2) <= sum_j hypot(dr, dy) <= score, with
-    # r a joint's distance from the frame's vertical centroid axis and y its height (see
-    # bounds.py). No square root: a third of the cost of a score.
-    n_joints = ra32.shape[0]
-    n_chunks = need.shape[1]
-    acc = np.empty(_CHUNK, np.float32)
-    half = np.float32(0.70710677)  # rounds below 1/sqrt 2: the bound stays a bound
-    for i in range(r0, r1):
-        for c in range(n_chunks):
-            if not need[i - r0, c]:
-                continue
-            rb = cols[0, ch0 + c]
-            yb = cols[1, ch0 + c]
-            acc[:] = 0.0
-            for k in range(n_joints):
-                rak = ra32[k, i]
-                yak = ya32[k, i]
-                for j in range(_CHUNK):
-                    dr = abs(rak - rb[k, j])
-                    dy = abs(yak - yb[k, j])
-                    acc[j] += max(max(dr, dy), (dr + dy) * half)
-            base = c * _CHUNK
-            row = out[i - r0]
-            for j in range(min(_CHUNK, nc - base)):
-                row[base + j] = acc[j]
-
-@_fast
 def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, gj0, gj1,
                 pivot, slope, ring, ro, co):  # pragma: no cover
     # The pivot bound (bounds.py) of matrix cells [gi0, gi1) x [gj0, gj1) into
-    # ring[gi - ro, gj - co]: D on the pivot pairs around them (float32 sums, made smaller
-    # by 2**-16 of themselves, which covers their rounding), then for each cell the best of
-    # its four pivot pairs less its frames' distances to them. -inf where no bound is taken.
-    taps, n_joints = grid_a.shape[1], grid_a.shape[2]
+    # ring[gi - ro, gj - co]: D on the pivot pairs around them (float32 sums of the pivots'
+    # window means, made smaller by 2**-16 of themselves, which covers their rounding), then
+    # for each cell the best of its four pivot pairs less its frames' distances to them.
+    # -inf where no bound is taken.
+    n_joints = grid_a.shape[1]
     a0 = gi0 // pivot
     na = (gi1 - 1) // pivot + 2 - a0
     b0 = gj0 // pivot
     nb = (gj1 - 1) // pivot + 2 - b0
     grid = np.empty((na, nb), np.float32)
     acc = np.empty(nb, np.float32)
-    scale = np.float32((1.0 - 2.0**-16) / taps)
+    scale = np.float32(1.0 - 2.0**-16)
     for a in range(na):
         acc[:] = 0.0
-        for s in range(taps):
-            for k in range(n_joints):
-                xr = grid_a[0, s, k, a0 + a]
-                xy = grid_a[1, s, k, a0 + a]
-                rr = grid_b[0, s, k, b0:b0 + nb]
-                yy = grid_b[1, s, k, b0:b0 + nb]
-                for b in range(nb):
-                    dr = abs(xr - rr[b])
-                    dy = abs(xy - yy[b])
-                    acc[b] += max(max(dr, dy), (dr + dy) * slope)
+        for k in range(n_joints):
+            xr = grid_a[0, k, a0 + a]
+            xy = grid_a[1, k, a0 + a]
+            rr = grid_b[0, k, b0:b0 + nb]
+            yy = grid_b[1, k, b0:b0 + nb]
+            for b in range(nb):
+                dr = abs(xr - rr[b])
+                dy = abs(xy - yy[b])
+                acc[b] += max(max(dr, dy), (dr + dy) * slope)
         ok = usable_a[a0 + a]
         for b in range(nb):
             grid[a, b] = acc[b] * scale if ok and usable_b[b0 + b] else -np.inf
@@ -101,54 +70,126 @@ def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, 
         for x in range(width):
             dest[x] = max(below[x] - lo, above[x] - hi)
 
-@_jit
-def needed(ring_lb, cutoff32, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
-    # Marks in need (rows of the static block from matrix frame r0, columns in chunks of
-    # _CHUNK from matrix frame c0) the chunks holding a window tap of a ring cell (matrix
-    # cell (gi, gj) at ring_lb[gi - ro, gj - co]) whose bound does not exceed cutoff32 (a
-    # float32, so that the test vectorises: the caller rounds the cutoff down), sets the
-    # others to PRUNED in ring_lb, and marks in blocks (ring rows x ring columns in blocks of
-    # _CHUNK) the blocks holding a kept cell; returns how many were kept. Ring cells outside
-    # the matrix hold inf and are never kept. (Without local minima the block holds no taps
-    # of the ring's border, which is then unused.)
+@_fast
+def tap_bound(ra32, ya32, rb32, yb32, i, j, window):  # pragma: no cover
+    # The per-cell bound of cell (i, j) averaged over the window taps inside the matrix, as
+    # the temporal filter averages the scores (a cell where a window leaves a clip).
+    n_joints, n_a = ra32.shape
+    n_b = rb32.shape[1]
+    half = np.float32(0.70710677)
+    total = np.float32(0.0)
+    count = 0
+    for s in range(-window, window + 1):
+        if i + s < 0 or j + s < 0 or i + s >= n_a or j + s >= n_b:
+            continue
+        count += 1
+        for k in range(n_joints):
+            dr = abs(ra32[k, i + s] - rb32[k, j + s])
+            dy = abs(ya32[k, i + s] - yb32[k, j + s])
+            total += max(max(dr, dy), (dr + dy) * half)
+    return total / np.float32(count) if count else np.float32(0.0)
+
+
+@_fast
+def window_bound(ring_lb, cutoff32, means_a, weight_a, ra32, ya32, means_b, weight_b, rb32,
+                 yb32, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
+    # Completes the ring's bounds (matrix cell (gi, gj) at ring_lb[gi - ro, gj - co], inf
+    # outside the matrix, the pivot bound inside) and keeps the cells that may matter: in
+    # each ring block (a row's _CHUNK columns) holding a cell whose bound does not exceed
+    # cutoff32 (a float32, so that the test vectorises: the caller rounds the cutoff down),
+    # the window bound sum_j h(mean r_a - mean r_b, mean y_a - mean y_b) of bounds.py raises
+    # every cell's bound (the frames' window means: means (2, J, F), weight 0 where a window
+    # leaves the clip; there the per-cell bound of ra32, ya32, rb32, yb32 (J, F), averaged
+    # over the taps inside, as the window averages the scores); then cells above the cutoff
+    # are set to PRUNED, blocks marks the ring blocks holding a kept cell, and need (rows
+    # of the static block from matrix frame r0, columns in chunks of _CHUNK from matrix
+    # frame c0) the chunks holding a window tap of a kept cell. Returns how many were kept.
     nr, n_chunks = need.shape
     n_rows, n_cols = ring_lb.shape
     n_blocks = blocks.shape[1]
+    n_joints = means_a.shape[1]
+    n_a = weight_a.shape[0]
+    n_b = weight_b.shape[0]
     pruned = np.float32(PRUNED)
     inf = np.float32(np.inf)
-    flags = np.empty(n_cols, np.bool_)
+    half = np.float32(0.70710677)  # rounds below 1/sqrt 2: the bound stays a bound
+    acc = np.empty(_CHUNK, np.float32)
+    mine = np.empty((2, n_joints), np.float32)
     kept = 0
     for a in range(n_rows):
-        row = ring_lb[a]
-        count = 0
-        for b in range(n_cols):  # branch-free: most rows keep little or nothing
-            v = row[b]
-            keep = v <= cutoff32
-            flags[b] = keep
-            row[b] = v if (keep or v == inf) else pruned
-            count += int(keep)
-        if count == 0:
-            blocks[a, :] = False
+        gi = ro + a
+        marks = blocks[a]
+        if gi < 0 or gi >= n_a:  # outside the matrix: inf, never kept
+            marks[:] = False
             continue
-        kept += count
+        row = ring_lb[a]
+        bounded = weight_a[gi] > 0
+        for k in range(n_joints):
+            mine[0, k] = means_a[0, k, gi]
+            mine[1, k] = means_a[1, k, gi]
         for blk in range(n_blocks):
-            first = n_cols
-            last = -1
-            for b in range(blk * _CHUNK, min(n_cols, (blk + 1) * _CHUNK)):
-                if flags[b]:
-                    first = min(first, b)
-                    last = b
-            blocks[a, blk] = last >= 0
-            if last < 0:
+            x0 = blk * _CHUNK
+            width = min(_CHUNK, n_cols - x0)
+            seg = row[x0:x0 + width]
+            g0 = co + x0
+            open_ = 0  # branch-free: most blocks are ruled out by the pivot bound alone
+            for t in range(width):
+                open_ += seg[t] <= cutoff32
+            # A whole block of columns whose windows lie inside the clip (the weights are 1
+            # on one run of frames: its two ends tell).
+            if (open_ and bounded and width == _CHUNK and g0 >= 0 and g0 + _CHUNK <= n_b
+                    and weight_b[g0] > 0 and weight_b[g0 + _CHUNK - 1] > 0):
+                acc[:] = 0.0
+                for k in range(n_joints):
+                    rak = mine[0, k]
+                    yak = mine[1, k]
+                    rb = means_b[0, k, g0:g0 + _CHUNK]
+                    yb = means_b[1, k, g0:g0 + _CHUNK]
+                    for t in range(_CHUNK):
+                        dr = abs(rak - rb[t])
+                        dy = abs(yak - yb[t])
+                        acc[t] += max(max(dr, dy), (dr + dy) * half)
+                for t in range(_CHUNK):
+                    seg[t] = max(seg[t], acc[t])
+            elif open_:  # a block at the ring's edge or a clip's
+                for t in range(width):
+                    gj = g0 + t
+                    if gj < 0 or gj >= n_b:
+                        continue
+                    if bounded and weight_b[gj] > 0:
+                        total = np.float32(0.0)
+                        for k in range(n_joints):
+                            dr = abs(mine[0, k] - means_b[0, k, gj])
+                            dy = abs(mine[1, k] - means_b[1, k, gj])
+                            total += max(max(dr, dy), (dr + dy) * half)
+                    else:
+                        total = tap_bound(ra32, ya32, rb32, yb32, gi, gj, window)
+                    seg[t] = max(seg[t], total)
+            count = 0
+            for t in range(width):  # branch-free
+                v = seg[t]
+                keep = v <= cutoff32
+                seg[t] = v if (keep or v == inf) else pruned
+                count += keep
+            marks[blk] = count > 0
+            if count == 0:
                 continue
+            kept += count
+            first = -1
+            last = -1
+            for t in range(width):
+                if seg[t] <= cutoff32:
+                    if first < 0:
+                        first = t
+                    last = t
             for s in range(-window, window + 1):
-                bi = a + ro + s - r0
+                bi = gi + s - r0
                 if bi < 0 or bi >= nr:
                     continue
-                shift = co + s - c0  # ring column b is block column b + shift
-                x0 = max(first + shift, 0)
-                x1 = min(last + shift, n_chunks * _CHUNK - 1)
-                for ch in range(x0 // _CHUNK, x1 // _CHUNK + 1):
+                shift = g0 + s - c0  # ring column x0 + t is block column t + shift
+                y0 = max(first + shift, 0)
+                y1 = min(last + shift, n_chunks * _CHUNK - 1)
+                for ch in range(y0 // _CHUNK, y1 // _CHUNK + 1):
                     need[bi, ch] = True
     return kept
 

@@ -21,33 +21,43 @@ over yaw (from matrix products): on 2500 x 2500 frames of the real takes the sum
 at all, while costing a third of the exact kernel (measured while designing the engine).
 
 The same bound per cell (``sum_j hypot(r_a - r_b, y_a - y_b)``, or its square-root-free
-form ``max(|dr|, |dy|, (|dr| + |dy|) / sqrt 2)``) is what the single-precision screen uses
-(:mod:`~fvvgraph.detector.matching.engine.screen`): on 1500 x 1500 frames of the two real
-takes, at the default preset's 2.1355 m threshold, it rules out 82% of the filtered cells (the
-summed distance is 1.42 times the bound, median), which leaves 25% of the static cells to score.
-Per cell it costs a quarter of a score; per block, as here, almost nothing, which is why whole
-tiles are tried first.
+form ``h(dr, dy) = max(|dr|, |dy|, c (|dr| + |dy|))``, ``c`` just below ``1/sqrt 2``, so that
+``h <= hypot``) is what the single-precision screen starts from
+(:mod:`~fvvgraph.detector.matching.engine.screen`), in two cheaper forms.
+
+**Window bound.** ``h`` is a norm (a maximum of seminorms), so ``d(u, v) = sum_j h(u_j - v_j)``
+is a metric on a frame's cylindrical coordinates ``u = (r_j, y_j)``, and it is convex: the
+temporal filter's mean of the per-cell bounds along the window is at least the bound of the
+window's *means*. With ``u-bar_i`` the mean of frame ``i``'s ``2t + 1`` window taps
+(:func:`window_means`)::
+
+    S_w(i, j) >= mean_s d(u_{i+s}, v_{j+s}) >= d(u-bar_i, v-bar_j) =: D(i, j)
+
+wherever both windows lie inside their clips (at the clips' ends the filter averages fewer
+taps; there the per-cell bound is averaged over the same taps instead). ``D`` costs one
+per-cell bound a filtered cell, where the mean of the per-cell bounds costs one a static cell
+and a window pass over them, and it is hardly weaker: on four blocks of 1500 x 1500 frames of
+the real takes (each take against itself and the other) the mean of the bounds was 1.003 to
+1.026 times ``D`` (medians), and at 40 mm per joint ``D`` let 1.2 to 2.1 times as many cells
+through (0.08 to 3.9% of them).
 
 **Pivot bounds.** Most cells of a long library lie far above an absolute threshold of a few
 centimetres per joint, yet the block bound rules out few blocks (every block of a walk holds
-every phase of the gait). The per-cell bound is a metric: with ``u_i = (r_i, y_i)`` a frame's
-cylindrical coordinates and ``h(dr, dy) = max(|dr|, |dy|, c (|dr| + |dy|))`` (``c`` just
-below ``1/sqrt 2``; a maximum of seminorms is a norm, and ``h <= hypot``),
-``d(u, v) = sum_j h(u_j - v_j)`` satisfies the triangle inequality, and so does its temporal
-mean over the window, ``D(i, j) = mean_s d(u_{i+s}, v_{j+s})`` (a sum of metrics on the
-stacked window), which lower-bounds every filtered score whose window lies inside the matrix.
-So for any *pivot* frames ``p`` of clip a and ``q`` of clip b::
+every phase of the gait). ``D`` is a metric on the window means, so for any *pivot* frames
+``p`` of clip a and ``q`` of clip b::
 
     S_w(i, j) >= D(i, j) >= D(p, q) - D_a(i, p) - D_b(j, q)
 
-where ``D_a(i, p)`` is the same mean distance between two windows of clip a itself. The
+where ``D_a(i, p)`` is the same distance between two window means of clip a itself. The
 engine takes pivots every :data:`PIVOT` frames, computes ``D`` on the grid of pivot pairs only
-(a 64th of the cells) and each frame's distances to the pivots just below and above it once per
-clip (:func:`pivot_features`), and bounds every cell by the best of its four surrounding pivot
-pairs at three operations a cell. On 2000 frames of the real takes at the default preset's
-40 mm per joint this rules out 73 to 94% of the cells (the per-cell bound 82 to 99.9%); whole
-tiles it rules out are never given the per-cell bound, and the others only where their windows
-need it.
+(a 16th of the cells, one per-cell bound each) and each frame's distances to the pivots just
+below and above it once per clip (:func:`pivot_features`), and bounds every cell by the best
+of its four surrounding pivot pairs at three operations a cell. The screen then computes ``D``
+itself only in the blocks of a row that the pivots left open. On four blocks of 1200 x 1200
+frames of the real takes at the default preset's 40 mm per joint the pivots rule out 89 to
+99.5% of the cells and ``D`` itself 95 to 99.9%; pivots every 8 frames ruled out 82 to 97%,
+and the same on the means of the per-cell bounds over the window (whose pivot grid costs
+``2t + 1`` times as much) 82 to 96% (measured while designing the screen).
 """
 
 from __future__ import annotations
@@ -59,14 +69,14 @@ import numpy as np
 from fvvgraph.detector.matching.engine.features import FrameFeatures
 from fvvgraph.errors import InputError
 
-__all__ = ["PIVOT", "PIVOT_SLOPE", "PivotFeatures", "block_lower_bound", "pivot_features",
-           "pivot_lower_bound"]
+__all__ = ["PIVOT", "PIVOT_SLOPE", "PivotFeatures", "WindowMeans", "block_lower_bound",
+           "pivot_features", "pivot_lower_bound", "window_lower_bound", "window_means"]
 
 # Rounding of the bound itself (a few operations per joint) stays far below this margin.
 _SAFETY = 1.0 - 1e-12
 #: Frames between pivots (see the module docstring): the pivot grid costs ``1 / PIVOT**2`` of
 #: a per-cell bound.
-PIVOT = 8
+PIVOT = 4
 #: ``c`` of the per-joint norm ``h``: the largest float32 below ``1/sqrt 2`` (so ``h <= hypot``
 #: in both precisions).
 PIVOT_SLOPE = float(np.nextafter(np.float32(np.sqrt(0.5)), np.float32(0)))
@@ -77,9 +87,10 @@ class PivotFeatures(NamedTuple):
 
     Attributes
     ----------
-    grid : (2, 2t + 1, J, P) float32, metres
-        ``r`` and ``y`` of every joint in each window tap of pivot frames ``0, PIVOT, ...``
-        (``P = (F - 1) // PIVOT + 2``, so that every frame has a pivot above it).
+    grid : (2, J, P) float32, metres
+        The window means (:class:`WindowMeans`) of ``r`` and ``y`` of every joint at pivot
+        frames ``0, PIVOT, ...`` (``P = (F - 1) // PIVOT + 2``, so that every frame has a pivot
+        above it; 0 at pivots past the clip's end).
     usable : (P,) bool
         Pivots whose window lies inside the clip.
     radii : (2, F) float32, metres
@@ -92,6 +103,64 @@ class PivotFeatures(NamedTuple):
     radii: np.ndarray
 
 
+class WindowMeans(NamedTuple):
+    """A clip's cylindrical coordinates averaged over the temporal window (the module
+    docstring's ``u-bar``).
+
+    Attributes
+    ----------
+    means : (2, J, F) float32, metres
+        ``r`` and ``y`` of every joint, each the mean of its frame's ``2t + 1`` window taps
+        (summed tap by tap in double precision, then rounded); 0 where the window leaves the
+        clip.
+    weight : (F,) float32
+        1 where the frame's window lies inside the clip, else 0 (no bound is taken there).
+    """
+
+    means: np.ndarray
+    weight: np.ndarray
+
+
+def window_means(f: FrameFeatures, window: int) -> WindowMeans:
+    """A clip's :class:`WindowMeans` for temporal window ``window``, cached on ``f``; linear in
+    the frames (``2 (2t + 1) J`` additions a frame)."""
+    key = ("window means", int(window))
+    if key not in f.derived:
+        f.derived[key] = _window_means(f, int(window))
+    return f.derived[key]
+
+
+def _window_means64(f: FrameFeatures, t: int) -> np.ndarray:
+    """``(2, J, F)`` the window means in double precision, 0 where a window leaves the clip."""
+    n = f.n_frames
+    inner = max(0, n - 2 * t)
+    total = np.zeros((2, f.n_joints, inner))
+    for s in range(2 * t + 1):  # tap by tap, elementwise: the same bits on every machine
+        total[0] += f.radius[:, s:s + inner]
+        total[1] += f.height[:, s:s + inner]
+    means = np.zeros((2, f.n_joints, n))
+    means[:, :, t:t + inner] = total / (2 * t + 1)
+    return means
+
+
+def _window_means(f: FrameFeatures, t: int) -> WindowMeans:
+    weight = np.zeros(f.n_frames, np.float32)
+    weight[t:f.n_frames - t] = 1.0
+    out = WindowMeans(_window_means64(f, t).astype(np.float32), weight)
+    for arr in out:
+        arr.flags.writeable = False
+    return out
+
+
+def window_lower_bound(fa: FrameFeatures, fb: FrameFeatures, window: int) -> np.ndarray:
+    """``(Fa, Fb)`` the window bound of every cell in numpy (0 where none is taken): the
+    reference of the compiled kernel ``window_bound`` (for tests, on small clips)."""
+    ma, mb = window_means(fa, window), window_means(fb, window)
+    a, b = ma.means.astype(np.float64), mb.means.astype(np.float64)
+    d = _norm(a[0][:, :, None] - b[0][:, None, :], a[1][:, :, None] - b[1][:, None, :])
+    return d.sum(axis=0) * ma.weight[:, None] * mb.weight[None, :]
+
+
 def _norm(dr: np.ndarray, dy: np.ndarray) -> np.ndarray:
     dr, dy = np.abs(dr), np.abs(dy)
     return np.maximum(np.maximum(dr, dy), (dr + dy) * PIVOT_SLOPE)
@@ -101,10 +170,9 @@ def pivot_features(f: FrameFeatures, window: int,
                    radii: np.ndarray | None = None) -> PivotFeatures:
     """A clip's pivots for temporal window ``window`` (see :class:`PivotFeatures`).
 
-    Cached on ``f`` per window; linear in the frames (``2 (2t + 1) J`` norms a frame, half a
-    second for an hour of frames). ``radii`` gives :attr:`PivotFeatures.radii` as stored
-    before (the on-set library keeps them with each take's features), instead of computing
-    them.
+    Cached on ``f`` per window; linear in the frames (``4 J`` norms a frame). ``radii`` gives
+    :attr:`PivotFeatures.radii` as stored before (the on-set library keeps them with each
+    take's features), instead of computing them.
     """
     key = ("pivots", int(window))
     if key not in f.derived:
@@ -114,61 +182,44 @@ def pivot_features(f: FrameFeatures, window: int,
 
 def _pivot_features(f: FrameFeatures, t: int, stored: np.ndarray | None) -> PivotFeatures:
     n = f.n_frames
-    r, y = f.radius, f.height
+    means = window_means(f, t)
     n_piv = (n - 1) // PIVOT + 2
     frames = np.arange(n_piv) * PIVOT
+    inside = frames < n
+    grid = np.zeros((2, f.n_joints, n_piv), np.float32)
+    grid[:, :, inside] = means.means[:, :, frames[inside]]
     usable = (frames >= t) & (frames < n - t)
-    taps = np.arange(-t, t + 1)
-    at = np.clip(frames[None, :] + taps[:, None], 0, n - 1)  # (taps, P)
-    grid = np.stack([r[:, at].transpose(1, 0, 2), y[:, at].transpose(1, 0, 2)])
     if stored is not None:
         radii32 = np.asarray(stored, dtype=np.float32)
         if radii32.shape != (2, n):
             raise InputError(f"pivot radii: expected shape (2, {n}), got {radii32.shape}")
     else:
-        radii = _pivot_radii(r, y, t)
+        radii = _pivot_radii(_window_means64(f, t), t)
         # Rounded up (the radii are subtracted): far more than the sums' rounding.
         radii = np.where(np.isfinite(radii), radii * (1 + 2.0**-20) + 1e-12, np.inf)
         radii32 = radii.astype(np.float32)
         radii32 = np.where(radii32 < radii, np.nextafter(radii32, np.float32(np.inf)),
                            radii32)
-    out = PivotFeatures(np.ascontiguousarray(grid, dtype=np.float32), usable,
-                        np.ascontiguousarray(radii32, dtype=np.float32))
+    out = PivotFeatures(grid, usable, np.ascontiguousarray(radii32, dtype=np.float32))
     for arr in out:
         arr.flags.writeable = False
     return out
 
 
-def _pivot_radii(r: np.ndarray, y: np.ndarray, t: int) -> np.ndarray:
-    """``(2, F)``: each frame's ``D`` to the pivot at or below it and to the next one (the
-    caller rounds up); inf where either window leaves the clip. Strided views of
-    the padded clip, one block of :data:`PIVOT` frames per pivot, a few thousand frames at a
-    time (so that the temporaries stay in cache)."""
-    n_joints, n = r.shape
-    blocks = -(-n // PIVOT)
-    span = blocks * PIVOT
-    # Frame f at padded column f + t; the padding never reaches a finite radius.
-    padded = np.zeros((2, n_joints, span + PIVOT + 2 * t))
-    padded[0, :, t:t + n], padded[1, :, t:t + n] = r, y
-    total = np.zeros((2, blocks, PIVOT))
-    step = 256  # blocks at a time
-    for b0 in range(0, blocks, step):
-        nb = min(step, blocks - b0)
-        for s in range(-t, t + 1):
-            lo = t + s + b0 * PIVOT  # frame m * PIVOT + q + s at t + s + m * PIVOT + q
-            frames = padded[:, :, lo:lo + nb * PIVOT].reshape(2, n_joints, nb, PIVOT)
-            for side in (0, 1):
-                start = lo + side * PIVOT
-                pivot = padded[:, :, start:start + nb * PIVOT:PIVOT][:, :, :, None]
-                total[side, b0:b0 + nb] += _norm(frames[0] - pivot[0],
-                                                 frames[1] - pivot[1]).sum(axis=0)
-    mean = total.reshape(2, span)[:, :n].astype(np.float64) / (2 * t + 1)
+def _pivot_radii(means: np.ndarray, t: int) -> np.ndarray:
+    """``(2, F)``: each frame's ``D`` to the pivot at or below it and to the next one, from the
+    double window means (the caller rounds up); inf where either window leaves the clip."""
+    n = means.shape[2]
     i = np.arange(n)
     radii = np.full((2, n), np.inf)
     for side in (0, 1):
         p = (i // PIVOT + side) * PIVOT
         ok = (i >= t) & (i < n - t) & (p >= t) & (p < n - t)
-        radii[side, ok] = mean[side, ok]
+        at, piv = i[ok], p[ok]
+        total = np.zeros(at.size)
+        for k in range(means.shape[1]):  # joint by joint: the same bits on every machine
+            total += _norm(means[0, k, at] - means[0, k, piv], means[1, k, at] - means[1, k, piv])
+        radii[side, ok] = total
     return radii
 
 
@@ -181,9 +232,9 @@ def pivot_lower_bound(fa: FrameFeatures, fb: FrameFeatures, window: int) -> np.n
     """
     pa, pb = pivot_features(fa, window), pivot_features(fb, window)
     ga, gb = pa.grid.astype(np.float64), pb.grid.astype(np.float64)
-    d = _norm(ga[0][:, :, :, None] - gb[0][:, :, None, :],
-              ga[1][:, :, :, None] - gb[1][:, :, None, :]).sum(axis=(0, 1))
-    d = d / (2 * window + 1) * (1 - 2.0**-16)
+    d = _norm(ga[0][:, :, None] - gb[0][:, None, :], ga[1][:, :, None] - gb[1][:, None, :]).sum(
+        axis=0)
+    d = d * (1 - 2.0**-16)
     d[~pa.usable] = -np.inf
     d[:, ~pb.usable] = -np.inf
     ia, ib = np.arange(fa.n_frames) // PIVOT, np.arange(fb.n_frames) // PIVOT
@@ -205,10 +256,19 @@ def block_lower_bound(fa: FrameFeatures, r0: int, r1: int, fb: FrameFeatures, c0
     """
     if r1 <= r0 or c1 <= c0:
         return 0.0
-    ra, ya = fa.radius[:, r0:r1], fa.height[:, r0:r1]
-    rb, yb = fb.radius[:, c0:c1], fb.height[:, c0:c1]
-    gap_r = np.maximum(0.0, np.maximum(rb.min(axis=1) - ra.max(axis=1),
-                                       ra.min(axis=1) - rb.max(axis=1)))
-    gap_y = np.maximum(0.0, np.maximum(yb.min(axis=1) - ya.max(axis=1),
-                                       ya.min(axis=1) - yb.max(axis=1)))
+    (ra_lo, ra_hi, ya_lo, ya_hi), (rb_lo, rb_hi, yb_lo, yb_hi) = (
+        _ranges(fa, r0, r1), _ranges(fb, c0, c1))
+    gap_r = np.maximum(0.0, np.maximum(rb_lo - ra_hi, ra_lo - rb_hi))
+    gap_y = np.maximum(0.0, np.maximum(yb_lo - ya_hi, ya_lo - yb_hi))
     return float(np.hypot(gap_r, gap_y).sum()) * _SAFETY
+
+
+def _ranges(f: FrameFeatures, start: int, stop: int) -> tuple[np.ndarray, ...]:
+    """``(J,)`` each joint's least and greatest ``r`` and ``y`` over frames ``[start, stop)``,
+    cached on ``f``: a pair's tiles share their row and column ranges."""
+    key = ("ranges", start, stop)
+    found = f.derived.get(key)
+    if found is None:
+        r, y = f.radius[:, start:stop], f.height[:, start:stop]
+        found = f.derived[key] = (r.min(axis=1), r.max(axis=1), y.min(axis=1), y.max(axis=1))
+    return found

@@ -26,6 +26,7 @@ from fvvgraph.detector.matching.decision import (
     quantile_ranks,
     round_scores,
     settle_matches,
+    unique_integers,
 )
 from fvvgraph.detector.matching.distance import per_joint_mm
 from fvvgraph.detector.matching.engine.exact import ExactScorer, LibraryScorer
@@ -114,7 +115,7 @@ def resolve_quantile(acc: Accumulator, q: float) -> float | None:
             [np.ndarray], np.ndarray]:
         def values_of(idx: np.ndarray) -> np.ndarray:
             out = np.empty(idx.size)
-            for pair in np.unique(pairs[idx]).tolist():
+            for pair in unique_integers(pairs[idx]).tolist():
                 sel = pairs[idx] == pair
                 out[sel] = score(pair, cells[idx][sel])
             return out
@@ -164,7 +165,7 @@ def _bests(acc: Accumulator, n_joints: int) -> list[BestMatch | None]:
     first = np.ones(pair.size, dtype=bool)
     first[1:] = (pair[1:] != pair[:-1]) | (cells[1:] != cells[:-1])
     pair, cells = pair[first], cells[first]
-    used = np.unique(pair)
+    used = unique_integers(pair)
     index = np.searchsorted(used, pair)
     scorer = LibraryScorer([(acc.jobs[k].fa, acc.jobs[k].fb) for k in used.tolist()],
                            rescale=acc.s.rescale)

@@ -3,7 +3,9 @@
 :func:`find_match_points_fast` is the engine's entry point for users (the command line, the
 demo): it imports the engine (:mod:`~fvvgraph.detector.matching.engine.search`) only when the engine
 runs, so that a short clip, which the direct path has done before the compiled kernels would
-even be ready, pays for neither.
+even be ready, pays for neither. Where the kernels are ready at once (readied in this process,
+or built ahead of time on this machine: loaded in milliseconds) the engine takes small work
+too: a 455-frame clip in 0.16 s of a fresh process against the direct path's 0.24 s.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ import logging
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
+
+import numpy as np
 
 from fvvgraph.clip import Clip
 from fvvgraph.detector.matching.matchpoints import Threshold, find_match_points, n_frame_pairs
@@ -28,10 +32,18 @@ log = logging.getLogger(__name__)
 DIRECT_PAIRS = 4_000_000
 
 
-def _kernels_ready() -> bool:
-    """Whether this process has readied compiled kernels (then the engine is the faster)."""
+def _kernels_ready(clips: Sequence[Clip]) -> bool:
+    """Whether the compiled kernels the clips need are ready at once (then the engine is the
+    faster): readied in this process, or built ahead of time on this machine."""
+    from fvvgraph.detector.matching.engine import _aot
+    from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
+
+    parts = ["complete"] if not any(np.isnan(c.positions).any() for c in clips) \
+        else ["complete", "masked"]
     search = sys.modules.get("fvvgraph.detector.matching.engine.search")
-    return bool(search is not None and search._warmed)
+    if search is not None and all(part in search._warmed for part in parts):
+        return True
+    return _aot.built(name for part in parts for name in PART_KERNELS[part])
 
 
 def find_match_points_fast(
@@ -57,8 +69,8 @@ def find_match_points_fast(
         Threads scoring tiles (default 2: this machine's cores).
     kernel : {'auto', 'numba', 'numpy'}
         ``'auto'``: the compiled kernel if numba is installed, else the engine's numpy path;
-        and below :data:`DIRECT_PAIRS` frame pairs, while this process has not readied the
-        compiled kernels, the direct path
+        and below :data:`DIRECT_PAIRS` frame pairs, unless the compiled kernels are ready at
+        once (readied in this process, or built ahead of time on this machine), the direct path
         (:func:`~fvvgraph.detector.matching.matchpoints.find_match_points`), which is done by then.
     scheduler : str or distributed.Client, optional
         A Dask scheduler address (``tcp://host:port``) or client: tiles run on its workers.
@@ -68,8 +80,8 @@ def find_match_points_fast(
     MatchSet
         Equal to the direct path's (see the module docstring for score tolerances).
     """
-    if scheduler is None and kernel == "auto" and not _kernels_ready() and \
-            n_frame_pairs(clips) <= DIRECT_PAIRS:
+    if scheduler is None and kernel == "auto" and n_frame_pairs(clips) <= DIRECT_PAIRS \
+            and not _kernels_ready(clips):
         # Small work: the direct path is done before the compiled kernels would be ready (the
         # same result by construction, see fvvgraph.detector.matching.decision).
         log.info("%d frame pairs: the direct path", n_frame_pairs(clips))

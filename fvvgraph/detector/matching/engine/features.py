@@ -48,12 +48,14 @@ class FrameFeatures:
         ``coords`` rounded to single precision, for the screen of complete tiles
         (:mod:`fvvgraph.detector.matching.engine.screen`).
     radius32, height32 : (J, F) float32
-        ``radius`` and :attr:`height` in single precision, for the screen's lower bounds.
+        ``radius`` and :attr:`height` in single precision, for the screen's lower bounds
+        where a temporal window leaves the clip.
     complete : (F,) bool
         Frames with every joint.
     derived : dict
         Arrays derived for one run's parameters, made on first use and kept with the clip
-        (:func:`fvvgraph.detector.matching.engine.bounds.pivot_features`, per temporal window).
+        (:mod:`fvvgraph.detector.matching.engine.bounds`: the window means and pivots, per
+        temporal window, and the ranges of frames the block bound has seen).
     """
 
     coords: np.ndarray
@@ -142,14 +144,6 @@ class FrameFeatures:
         padded[:, :self.n_frames] = values
         return np.ascontiguousarray(
             padded.reshape(values.shape[0], -1, SCREEN_CHUNK).transpose(1, 0, 2))
-
-    @functools.cached_property
-    def bound_chunks(self) -> np.ndarray:
-        """``(2, chunks, J, SCREEN_CHUNK) float32``: :attr:`radius32` and :attr:`height32` laid
-        out by column chunks (zero padded), for the screen's per-cell bound."""
-        out = np.stack([self._by_chunks(self.radius32), self._by_chunks(self.height32)])
-        out.flags.writeable = False
-        return out
 
     def all_complete(self, start: int, stop: int) -> bool:
         """Whether every frame of ``[start, stop)`` has every joint (O(1): tiles ask often)."""

@@ -55,7 +55,7 @@ def numba_available() -> bool:
 #: frames with every joint take the single-precision screen; frames with missing joints
 #: also the double-precision masked path.
 PART_KERNELS: dict[str, tuple[str, ...]] = {
-    "complete": ("cells_complete", "bound32", "pivot_bound", "needed", "block32", "window32",
+    "complete": ("cells_complete", "pivot_bound", "window_bound", "block32", "window32",
                  "screen", "taps64", "means64"),
     "masked": ("block_masked", "cells", "ring_filter", "scan"),
     # The BVH reader's, handed to fvvgraph.io.bvh: ahead of time only (never just in time).
@@ -67,7 +67,7 @@ PART_KERNELS: dict[str, tuple[str, ...]] = {
 #: work out evenly.
 COMPILE_SECONDS = {
     "block_masked": 0.15, "cells": 0.15, "cells_complete": 0.4, "ring_filter": 0.3, "scan": 0.7,
-    "bound32": 0.4, "pivot_bound": 0.5, "needed": 0.3, "block32": 0.9, "window32": 0.45,
+    "pivot_bound": 0.6, "window_bound": 1.25, "block32": 0.9, "window32": 0.45,
     "screen": 0.85, "taps64": 0.15, "means64": 0.1, "motion_values": 0.45,
     "forward_kinematics": 1.25,
 }

@@ -60,6 +60,12 @@ _MATCHES = ("fvvgraph.library-matches", 2)
 _MATCH_FIELDS = ("meta", "pair_a", "pair_count", "best_ij", "best_score", "best_mm")
 
 
+def _pivot_meta(window: int) -> list[Any]:
+    """How the stored pivot radii were defined: frames between pivots, the window, the
+    distance (between window means, see :mod:`~.bounds`)."""
+    return [PIVOT, int(window), "window means"]
+
+
 def _meta(kind: tuple[str, int], **fields: Any) -> np.ndarray:
     return np.array(json.dumps({"format": kind[0], "version": kind[1], **fields}))
 
@@ -173,9 +179,10 @@ class MatchLibrary:
         meta = _check_meta(path, data, _FEATURES)
         features = FrameFeatures(data["coords"], data["valid"], meta["alignment"],
                                  tuple(meta["joints"]))
-        # The engine's pivot radii for the library's window, if stored (an optional field:
-        # written since it was added, computed again for takes stored before).
-        if "pivot_radii" in data and meta.get("pivot") == [PIVOT, self.window]:
+        # The engine's pivot radii for the library's window, if stored with the pivots'
+        # spacing and kind (an optional field: computed again for takes stored without it,
+        # or with pivots of another kind).
+        if "pivot_radii" in data and meta.get("pivot") == _pivot_meta(self.window):
             pivot_features(features, self.window, data["pivot_radii"])
         return features
 
@@ -239,7 +246,7 @@ class MatchLibrary:
             save_clip(clip, self.folder / entry["clip"], compress=False)
             save_npz(self.folder / entry["features"], {
                 "meta": _meta(_FEATURES, alignment=feat.alignment, joints=list(feat.joints),
-                              pivot=[PIVOT, self.window]),
+                              pivot=_pivot_meta(self.window)),
                 "coords": feat.coords, "valid": feat.valid,
                 "pivot_radii": pivot_features(feat, self.window).radii}, compress=False)
             self._save_matches(self.folder / entry["matches"], result.matchset, k)

@@ -5,13 +5,14 @@ pair's best; few need a precise score. So a tile whose frames all have every joi
 three steps:
 
 0. **Bound** (float32, no square root): first the pivot bound of :mod:`~.bounds` (a few
-   operations a cell, from a grid of pivot pairs), then, on the static cells that the windows
-   of the cells it leaves need (in chunks of :data:`SCREEN_CHUNK` columns), the yaw-invariant
-   per-cell bound, averaged over the temporal window like the scores. A filtered cell whose
-   bound exceeds ``max(high, skip_above)`` by the margin cannot matter and is marked
-   ``PRUNED``; a tile with nothing left is done, and otherwise only the static cells that the
-   others' windows need are scored, and later steps (window, screen) visit only the blocks of
-   :data:`SCREEN_CHUNK` columns that hold a cell left.
+   operations a cell, from a grid of pivot pairs), then, in the blocks of
+   :data:`SCREEN_CHUNK` columns of a row that it leaves open, the window bound (the
+   yaw-invariant per-cell bound of the frames' window means). A filtered cell whose bound
+   exceeds ``max(high, skip_above)`` by the margin cannot matter and is marked ``PRUNED``; a
+   tile with nothing left is done, and otherwise only the static cells that the others'
+   windows need are scored, and later steps (window, screen) visit only the blocks that hold
+   a cell left. The bounds' rounding (float32 window means and sums of ``J`` terms) is within
+   the screen's error budget below, and the cutoff carries twice its margin.
 1. **Screen** (float32, :func:`screen_kernels`): the yaw moments ``A, B`` are summed in double
    precision from the double coordinates (their rounding sets the yaw, and single-precision sums
    would err by ``~50 u g / r`` radians, 30 times the rest of the error budget), then each joint
@@ -61,4 +62,4 @@ def screen_kernels() -> KernelTable:
 
 
 _SCREEN_KERNELS = KernelTable("_numba_screen", (
-    "block32", "bound32", "pivot_bound", "needed", "window32", "screen", "taps64", "means64"))
+    "block32", "pivot_bound", "window_bound", "window32", "screen", "taps64", "means64"))

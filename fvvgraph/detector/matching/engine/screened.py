@@ -11,7 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from fvvgraph.detector.matching.engine.bounds import PIVOT, PIVOT_SLOPE, pivot_features
+from fvvgraph.detector.matching.engine.bounds import (
+    PIVOT,
+    PIVOT_SLOPE,
+    pivot_features,
+    window_means,
+)
 from fvvgraph.detector.matching.engine.exact import ExactScorer
 from fvvgraph.detector.matching.engine.features import FrameFeatures
 from fvvgraph.detector.matching.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
@@ -29,8 +34,6 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     """
     kernels = screen_kernels()
     fa, fb = job.fa, job.fb
-    static = np.empty((r1 - r0, c1 - c0), np.float32)
-    degenerate = np.zeros(static.shape, dtype=bool)
     ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf, np.float32)
     ring_rows = (max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1))
     ring_cols = (max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1))
@@ -42,29 +45,27 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     cut32 = np.float32(cutoff)
     if cut32 > cutoff:
         cut32 = np.nextafter(cut32, np.float32(-np.inf))
-    need = np.full((static.shape[0], -(-static.shape[1] // SCREEN_CHUNK)), not prune)
+    need = np.full((r1 - r0, -(-(c1 - c0) // SCREEN_CHUNK)), not prune)
     # Ring blocks (rows x SCREEN_CHUNK columns) holding a cell the bounds did not rule out.
     blocks = np.full((ring.shape[0], -(-ring.shape[1] // SCREEN_CHUNK)), True)
     ring_origin = (tile.i0 - 1, tile.j0 - 1)
     if prune:
-        # Pivot bounds first (a few operations a cell), then the per-cell bound on the
-        # static cells that the windows of the cells they leave need; each marks what it
-        # rules out PRUNED in the ring, which later steps keep.
+        # The pivot bound first (a few operations a cell), then the window bound in the
+        # blocks it leaves open; cells ruled out are marked PRUNED in the ring, which later
+        # steps keep, and need marks the static cells the others' windows take.
         pa, pb = pivot_features(fa, s.window), pivot_features(fb, s.window)
         kernels["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable, pb.radii,
                                *ring_rows, *ring_cols, PIVOT, PIVOT_SLOPE, ring, *ring_origin)
-        coarse = np.zeros_like(need)
-        kept = kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, coarse, blocks)
-        if kept:
-            kernels["bound32"](fa.radius32, fa.height32, r0, r1, fb.bound_chunks,
-                               c0 // SCREEN_CHUNK, c1 - c0, coarse, static)
-            kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring,
-                                *ring_origin, blocks)
-            kept = kernels["needed"](ring, cut32, r0, c0, *ring_origin, s.window, need,
-                                     blocks)
+        ma, mb = window_means(fa, s.window), window_means(fb, s.window)
+        kept = kernels["window_bound"](ring, cut32, ma.means, ma.weight, fa.radius32,
+                                       fa.height32, mb.means, mb.weight, fb.radius32,
+                                       fb.height32, r0, c0, *ring_origin, s.window, need,
+                                       blocks)
         if not kept:  # every cell above the cutoff: the tile cannot matter (see PairJob)
             return TileResult(n_candidates=candidate_count(job, tile, s.self_exclusion),
                               skipped=True)
+    static = np.empty((r1 - r0, c1 - c0), np.float32)
+    degenerate = np.zeros(static.shape, dtype=bool)
     n_degenerate = kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
                                       fb.chunks, c0 // SCREEN_CHUNK, c1 - c0, need, static,
                                       degenerate)

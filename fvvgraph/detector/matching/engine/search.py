@@ -36,7 +36,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -74,8 +74,11 @@ KERNELS = ("auto", "numba", "numpy")
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
 _PROBES = 256
-# Pairs with at most this many pivot pairs get a guided probe before the pass (_guide): a 10 s
-# take against a stored take of up to 4 min (39 x 900 pivots: the probe costs about a third of
+# Frames between the pivots a guided probe compares (every other pivot: the probe's matrix
+# product a quarter of the whole grid's).
+_GUIDE_STEP = 2 * PIVOT
+# Pairs with at most this many pairs of those get a guided probe before the pass (_guide): a
+# 10 s take against a stored take of up to 4 min (39 x 900: the probe costs about a third of
 # the pair's pass, a rerun all of it), not two long takes, where few pairs lack a match and
 # probing all would cost more than rerunning those.
 _GUIDED_PIVOTS = 50_000
@@ -205,19 +208,20 @@ def _probe(job: PairJob, s: Settings, gen: np.random.Generator) -> PairJob:
 
 
 def _guided_cells(job: PairJob, s: Settings) -> tuple[np.ndarray, np.ndarray]:
-    """Up to :data:`_PROBES` candidate cells at the pivot pairs whose frames' cylindrical
-    coordinates (:mod:`~.bounds`, the window's centre) are closest in squared distance, from
+    """Up to :data:`_PROBES` candidate cells at the pivot pairs (every :data:`_GUIDE_STEP`
+    frames) whose frames' cylindrical coordinates (:mod:`~.bounds`, their window means) are
+    closest in squared distance, from
     one matrix product: a heuristic choice of cells, whose scores are then computed, so any
     choice (whatever the BLAS's rounding) gives the same result."""
     pa, pb = pivot_features(job.fa, s.window), pivot_features(job.fb, s.window)
-    centre = pa.grid.shape[1] // 2
-    ua = pa.grid[:, centre].reshape(-1, pa.grid.shape[3]).T.astype(np.float64)  # (P, 2J)
-    ub = pb.grid[:, centre].reshape(-1, pb.grid.shape[3]).T.astype(np.float64)
+    step = _GUIDE_STEP // PIVOT  # every step-th pivot
+    ua = pa.grid[:, :, ::step].reshape(-1, pa.grid[0, 0, ::step].size).T.astype(np.float64)
+    ub = pb.grid[:, :, ::step].reshape(-1, pb.grid[0, 0, ::step].size).T.astype(np.float64)
     d = (ua * ua).sum(axis=1)[:, None] + (ub * ub).sum(axis=1)[None, :] - 2.0 * (ua @ ub.T)
-    d[~pa.usable] = np.inf
-    d[:, ~pb.usable] = np.inf
+    d[~pa.usable[::step]] = np.inf
+    d[:, ~pb.usable[::step]] = np.inf
     ii, jj = np.divmod(np.arange(d.size), d.shape[1])
-    ii, jj = ii * PIVOT, jj * PIVOT
+    ii, jj = ii * _GUIDE_STEP, jj * _GUIDE_STEP
     ok = (ii < job.fa.n_frames) & (jj < job.fb.n_frames) & np.isfinite(d.ravel())
     ok &= job.candidate(ii, jj, s.self_exclusion)
     flat = np.flatnonzero(ok)
@@ -304,7 +308,7 @@ def run_engine(
     warmup = _warm_up_for_run(("complete",) if complete else WARM_PARTS) if kern == "numba" \
         else (0.0, 0)
     started = time.perf_counter()
-    gen = np.random.default_rng(rng)
+    gen = cast("np.random.Generator", _LazyGenerator(rng))  # forwards every attribute
     if features is None:
         feats = [frame_features(c, p.alignment) for c in clips]
     else:
@@ -416,7 +420,8 @@ def _guide(job: PairJob, s: Settings) -> PairJob:
         return job
     if job.fa.n_frames * job.fb.n_frames <= _WHOLE_CELLS:
         return replace(job, skip_above=np.inf)
-    pivots = ((job.fa.n_frames - 1) // PIVOT + 2) * ((job.fb.n_frames - 1) // PIVOT + 2)
+    pivots = (((job.fa.n_frames - 1) // _GUIDE_STEP + 2)
+              * ((job.fb.n_frames - 1) // _GUIDE_STEP + 2))
     if pivots > _GUIDED_PIVOTS or _candidate_area(job, s.self_exclusion) == 0:
         return job
     ii, jj = _guided_cells(job, s)
@@ -425,6 +430,20 @@ def _guide(job: PairJob, s: Settings) -> PairJob:
     if not finite.size or finite.min() <= s.high:
         return job
     return replace(job, skip_above=float(finite.min()) + job.tol)
+
+
+class _LazyGenerator:
+    """``np.random.default_rng(seed)``, made when first drawn from: most runs with an absolute
+    threshold draw nothing, and importing ``numpy.random`` costs a fresh command 10 ms."""
+
+    def __init__(self, seed: np.random.Generator | int | None) -> None:
+        self._seed = seed
+        self._gen: np.random.Generator | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        if self._gen is None:
+            self._gen = np.random.default_rng(self._seed)
+        return getattr(self._gen, name)
 
 
 class _TileFn:

@@ -127,11 +127,22 @@ def _engine_in_a_fresh_process(env: dict[str, str]) -> subprocess.CompletedProce
 
 
 @pytest.mark.slow
-def test_a_first_run_builds_then_the_next_needs_no_numba(tmp_path: Path) -> None:
+def test_a_first_run_builds_then_the_next_needs_no_numba(tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     env = {"FVVGRAPH_KERNEL_CACHE": str(tmp_path)}
+    monkeypatch.setenv("FVVGRAPH_KERNEL_CACHE", str(tmp_path))
+    monkeypatch.delenv("FVVGRAPH_KERNELS", raising=False)
+    complete, masked = kernel.PART_KERNELS["complete"], kernel.PART_KERNELS["masked"]
+    assert not _aot.built(complete)
     first = _engine_in_a_fresh_process(env)
-    assert "building 9 ahead-of-time kernels" in first.stderr
-    assert "9 compiled: first run on this machine or version" in first.stderr
+    n = len(complete)  # a clip of complete frames: the screen's part alone
+    assert f"building {n} ahead-of-time kernels" in first.stderr
+    assert f"{n} compiled: first run on this machine or version" in first.stderr
+    # What the dispatch asks before it lets small work take the engine.
+    assert _aot.built(complete) and not _aot.built(masked)
+    monkeypatch.setenv("FVVGRAPH_KERNELS", "jit")
+    assert not _aot.built(complete)  # built, but not to be used in this process
+    monkeypatch.delenv("FVVGRAPH_KERNELS")
     second = _engine_in_a_fresh_process(env)
     assert "building" not in second.stderr
     assert "loaded: compiled ahead of time" in second.stderr
@@ -173,13 +184,14 @@ def test_a_run_uses_what_was_loaded_ahead_of_time() -> None:
 
 @pytest.mark.slow
 def test_a_module_keeps_each_kernel_s_own_floating_point_flags(tmp_path: Path) -> None:
-    """bound32 is compiled with fast-math, forward kinematics must not be: in one module
-    (compiled first, bound32's flags once leaked into the next kernel) the latter still gives
+    """pivot_bound is compiled with fast-math, forward kinematics must not be: in one module
+    (compiled first, pivot_bound's flags once leaked into the next kernel) the latter still gives
     the numpy reader's positions bit for bit."""
     from fvvgraph.io import bvh
 
     folder = tmp_path / "key"
-    assert _aot.build(["bound32", "forward_kinematics"], folder=folder, processes=1) == (2, None)
+    built = _aot.build(["pivot_bound", "forward_kinematics"], folder=folder, processes=1)
+    assert built == (2, None)
     assert len(list(folder.glob("*.json"))) == 1  # one module holds both
     text = ["HIERARCHY", "ROOT a", "{", "  OFFSET 0.3 0.9 -0.2",
             "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",

@@ -119,8 +119,9 @@ def test_pivot_bound_on_the_real_takes(mocap_takes: list[object]) -> None:
 
 @pytest.mark.parametrize("window", [0, 2])
 def test_pivot_radii_are_the_window_distances_to_the_pivots(window: int) -> None:
-    """Each frame's distance to the pivots below and above it, as the module defines it,
-    rounded up; inf where a window leaves the clip."""
+    """Each frame's distance to the pivots below and above it, as the module defines it (the
+    norm of the difference of their window means), rounded up; inf where a window leaves the
+    clip."""
     from fvvgraph.detector.matching.engine.bounds import PIVOT, PIVOT_SLOPE, pivot_features
 
     x = np.random.default_rng(5).normal(size=(37, 5, 3))
@@ -129,8 +130,9 @@ def test_pivot_radii_are_the_window_distances_to_the_pivots(window: int) -> None
     r, y = f.radius, f.height
 
     def d(i: int, p: int) -> float:
-        dr = np.abs(r[:, i] - r[:, p])
-        dy = np.abs(y[:, i] - y[:, p])
+        taps = np.arange(-window, window + 1)
+        dr = np.abs(r[:, i + taps].mean(axis=1) - r[:, p + taps].mean(axis=1))
+        dy = np.abs(y[:, i + taps].mean(axis=1) - y[:, p + taps].mean(axis=1))
         return float(np.maximum(np.maximum(dr, dy), (dr + dy) * PIVOT_SLOPE).sum())
 
     n = f.n_frames
@@ -140,5 +142,97 @@ def test_pivot_radii_are_the_window_distances_to_the_pivots(window: int) -> None
             if min(i, p) < window or max(i, p) >= n - window:
                 assert radii[side, i] == np.inf
                 continue
-            want = np.mean([d(i + s, p + s) for s in range(-window, window + 1)])
+            want = d(i, p)
             assert want <= radii[side, i] <= want * (1 + 1e-5) + 1e-9
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), alignment=st.sampled_from(["centroid", "floor"]),
+       window=st.sampled_from([0, 1, 2, 4]),
+       frames=st.tuples(st.integers(1, 40), st.integers(1, 40)),
+       speed=st.sampled_from([0.0, 0.01, 0.3, 3.0]), yaw=st.floats(-3.2, 3.2))
+def test_window_bound_is_below_every_filtered_score(seed: int, alignment: str, window: int,
+                                                    frames: tuple[int, int], speed: float,
+                                                    yaw: float) -> None:
+    """The bound of the window means never exceeds a filtered score, and is 0 (none taken)
+    where a window leaves the matrix."""
+    from fvvgraph.detector.matching.engine.bounds import window_lower_bound
+
+    rng = np.random.default_rng(seed)
+    base = rng.normal(size=(1, 7, 3))
+    a = base + np.cumsum(rng.normal(size=(frames[0], 7, 3)) * speed, axis=0)
+    b = base * 1.2 + np.cumsum(rng.normal(size=(frames[1], 7, 3)) * speed, axis=0)
+    c, s = np.cos(yaw), np.sin(yaw)
+    b = b @ np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]]) + [4.0, 0.3, -2.0]
+    fa, fb = frame_features(a, alignment), frame_features(b, alignment)
+    bound = window_lower_bound(fa, fb, window)
+    scores = _filtered(a, b, alignment, window)
+    # float32 window means: within the screen's margin, far below this one.
+    assert (bound <= scores * (1 + 1e-5) + 1e-5).all()
+    assert (bound[~_full_windows(*scores.shape, window)] == 0).all()
+
+
+@pytest.mark.parametrize(("rows", "cols"), [((1000, 1400), (500, 850)), ((0, 300), (3700, 3945))])
+def test_window_bound_kernel_keeps_every_cell_that_may_matter(
+        mocap_takes: list[object], rows: tuple[int, int], cols: tuple[int, int]) -> None:
+    """The compiled kernel on a tile's ring of two real takes (the second block at both takes'
+    ends, where windows leave the clips): every cell whose filtered score is at most the
+    cutoff is kept with a bound at most its score, the others are PRUNED, the blocks marked
+    are those holding a kept cell, need holds every window tap of a kept cell, and the
+    count is theirs; it rules out most cells."""
+    from fvvgraph.detector.matching.engine.bounds import (
+        PIVOT,
+        PIVOT_SLOPE,
+        pivot_features,
+        window_lower_bound,
+        window_means,
+    )
+    from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK, screen_kernels
+    from fvvgraph.io.mocap import read_bvh
+
+    a, b = (read_bvh(path).positions for path in mocap_takes[:2])  # type: ignore[arg-type]
+    a, b = a[rows[0]:rows[1]], b[cols[0]:cols[1]]
+    fa, fb = frame_features(a), frame_features(b)
+    window = 2
+    scores = _filtered(a, b, "centroid", window).astype(np.float32)
+    # 40 mm per joint, or higher where few cells of the block lie below that.
+    cut = np.float32(max(0.040 * a.shape[1], np.quantile(scores, 0.02)))
+    kernels = screen_kernels()
+    # A tile of the whole block, its ring one cell beyond (inf outside the matrix).
+    n_a, n_b = fa.n_frames, fb.n_frames
+    ring = np.full((n_a + 2, n_b + 2), np.inf, np.float32)
+    pa, pb = pivot_features(fa, window), pivot_features(fb, window)
+    kernels["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable, pb.radii, 0, n_a,
+                           0, n_b, PIVOT, PIVOT_SLOPE, ring, -1, -1)
+    pivot = ring[1:-1, 1:-1].copy()
+    need = np.zeros((n_a, -(-n_b // SCREEN_CHUNK)), bool)
+    blocks = np.ones((ring.shape[0], -(-ring.shape[1] // SCREEN_CHUNK)), bool)
+    ma, mb = window_means(fa, window), window_means(fb, window)
+    kept = kernels["window_bound"](ring, cut, ma.means, ma.weight, fa.radius32, fa.height32,
+                                   mb.means, mb.weight, fb.radius32, fb.height32, 0, 0, -1,
+                                   -1, window, need, blocks)
+    inner = ring[1:-1, 1:-1]
+    assert (ring[0] == np.inf).all() and (ring[-1] == np.inf).all()
+    assert (ring[:, 0] == np.inf).all() and (ring[:, -1] == np.inf).all()
+    may_matter = scores <= cut
+    assert may_matter.any() and (inner[may_matter] <= scores[may_matter]).all()
+    is_kept = inner <= cut
+    assert (inner[~is_kept] == PRUNED).all() and kept == is_kept.sum()
+    # The kernel's bound of a kept cell is the best of the pivot's and the window's.
+    full = _full_windows(n_a, n_b, window)
+    reference = np.maximum(pivot, window_lower_bound(fa, fb, window))
+    both = is_kept & full
+    np.testing.assert_allclose(inner[both], reference[both], rtol=1e-5, atol=1e-5)
+    assert (inner[is_kept & ~full] >= pivot[is_kept & ~full]).all()
+    # Most cells ruled out: 18 and 21% kept here, of which 2% lie below the cutoff.
+    assert is_kept.mean() < 0.25
+    padded = np.zeros((ring.shape[0], blocks.shape[1] * SCREEN_CHUNK), bool)
+    padded[1:-1, 1:n_b + 1] = is_kept
+    assert (blocks == padded.reshape(ring.shape[0], -1, SCREEN_CHUNK).any(axis=2)).all()
+    taps = np.zeros((n_a, need.shape[1] * SCREEN_CHUNK), bool)
+    ii, jj = np.nonzero(is_kept)
+    for s in range(-window, window + 1):
+        ok = (ii + s >= 0) & (ii + s < n_a) & (jj + s >= 0) & (jj + s < n_b)
+        taps[ii[ok] + s, jj[ok] + s] = True
+    covered = taps.reshape(n_a, -1, SCREEN_CHUNK).any(axis=2)
+    assert (need >= covered).all()

@@ -51,7 +51,7 @@ Frame Time: 0.04
 """
 
 #: Kernels only other kernels call: compiled into their callers, never from Python.
-CALLEES = {"cell_masked", "cell_complete", "candidate_runs", "row_stats"}
+CALLEES = {"cell_masked", "cell_complete", "candidate_runs", "row_stats", "tap_bound"}
 
 
 def _run_every_kernel() -> None:
@@ -152,21 +152,21 @@ def _run(code: str, cache: Path) -> subprocess.CompletedProcess[str]:
 
 def test_a_child_compiles_into_the_cache_another_process_loads(tmp_path: Path) -> None:
     check = ("from fvvgraph.detector.matching.engine import _compile as c; "
-             "print(c.missing_kernels(['means64', 'needed']))")
-    assert _run(check, tmp_path).stdout.split() == ["['means64',", "'needed']"]
+             "print(c.missing_kernels(['means64', 'window_bound']))")
+    assert _run(check, tmp_path).stdout.split() == ["['means64',", "'window_bound']"]
     done = subprocess.run([sys.executable, "-m", _compile.__name__, "means64"],
                           env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
                           capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
-    assert _run(check, tmp_path).stdout.split() == ["['needed']"]
+    assert _run(check, tmp_path).stdout.split() == ["['window_bound']"]
 
 
 def test_compile_missing_shares_the_work_with_a_child(tmp_path: Path) -> None:
     code = ("import logging; logging.basicConfig(level=logging.INFO); "
             "from fvvgraph.detector.matching.engine import _compile as c; "
-            "print(c.compile_missing(['means64', 'needed'], processes=2)); "
-            "print(c.missing_kernels(['means64', 'needed'])); "
-            "print(c.compile_missing(['means64', 'needed'], processes=2))")
+            "print(c.compile_missing(['means64', 'window_bound'], processes=2)); "
+            "print(c.missing_kernels(['means64', 'window_bound'])); "
+            "print(c.compile_missing(['means64', 'window_bound'], processes=2))")
     done = _run(code, tmp_path)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split("\n")[:3] == ["1", "[]", "0"]

@@ -12,8 +12,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.matching.engine import search, tiles
+from fvvgraph.detector.matching.engine import _aot, dispatch, search, tiles
 from fvvgraph.detector.matching.engine.dispatch import find_match_points_fast
+from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
 from fvvgraph.detector.matching.engine.search import run_engine
 from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.detector.presets import get_preset
@@ -242,11 +243,28 @@ def test_identical_where_the_yaw_is_ill_conditioned(rng: np.random.Generator,
 
 def test_small_work_takes_the_direct_path_to_the_same_result(
         rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    """No compiled kernels ready at once (none readied in this process, none built on the
+    machine): small work takes the direct path."""
     clips = [walk(rng, 60, "a"), walk(rng, 50, "b", missing=0.05)]
     engine = find_match_points_fast(clips, "default", kernel="numba")
     monkeypatch.setattr(search, "_warmed", set())
+    monkeypatch.setattr(_aot, "built", lambda names: False)
     monkeypatch.setattr(search, "run_engine", None)  # the engine must not run
     assert_same_matchset(engine, find_match_points_fast(clips, "default"))
+
+
+def test_small_work_takes_the_engine_where_its_kernels_are_built(
+        rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Kernels built ahead of time on the machine (loaded in milliseconds): the engine takes
+    small work too, asking for the parts the clips need (frames with missing joints: both)."""
+    clips = [walk(rng, 60, "a"), walk(rng, 50, "b", missing=0.05)]
+    direct = find_match_points(clips, "default")
+    monkeypatch.setattr(search, "_warmed", set())
+    asked: list[list[str]] = []
+    monkeypatch.setattr(_aot, "built", lambda names: asked.append(sorted(names)) or True)
+    monkeypatch.setattr(dispatch, "find_match_points", None)  # the direct path must not run
+    assert_same_matchset(direct, find_match_points_fast(clips, "default"))
+    assert asked == [sorted(PART_KERNELS["complete"] + PART_KERNELS["masked"])]
 
 
 def test_warm_up_readies_the_kernels_once(rng: np.random.Generator) -> None:
@@ -303,9 +321,11 @@ def test_a_short_take_without_matches_finds_its_best_in_the_pass(
     assert_same_matchset(direct, fast.matchset)
 
 
-def test_small_work_imports_neither_the_engine_nor_numba() -> None:
-    """A short clip in a fresh process: the direct path, without paying for the engine's
-    imports (what ``fvvgraph detect`` on one short take pays)."""
+def test_small_work_imports_neither_the_engine_nor_numba(tmp_path: Path) -> None:
+    """A short clip in a fresh process on a machine whose kernels are not built: the direct
+    path, without paying for the engine's imports (what ``fvvgraph detect`` on one short take
+    pays there)."""
+    import os
     import subprocess
     import sys
 
@@ -318,5 +338,6 @@ def test_small_work_imports_neither_the_engine_nor_numba() -> None:
         "print(sorted(m for m in ('fvvgraph.detector.matching.engine.search', 'numba')"
         " if m in sys.modules))\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True, cwd=str(Path(__file__).parents[4]))
+                          check=True, cwd=str(Path(__file__).parents[4]),
+                          env={**os.environ, "FVVGRAPH_KERNEL_CACHE": str(tmp_path)})
     assert done.stdout.strip() == "[]"
