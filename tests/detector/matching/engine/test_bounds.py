@@ -54,6 +54,18 @@ def _full_windows(n_a: int, n_b: int, window: int) -> np.ndarray:
             & ((ib >= window) & (ib < n_b - window))[None, :])
 
 
+def _moving_clips(seed: int, frames: tuple[int, int], speed: float,
+                  yaw: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two clips of 7 joints moving at ``speed`` from one pose, the second larger, turned by
+    ``yaw`` and moved on the floor."""
+    rng = np.random.default_rng(seed)
+    base = rng.normal(size=(1, 7, 3))
+    a = base + np.cumsum(rng.normal(size=(frames[0], 7, 3)) * speed, axis=0)
+    b = base * 1.2 + np.cumsum(rng.normal(size=(frames[1], 7, 3)) * speed, axis=0)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return a, b @ np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]]) + [4.0, 0.3, -2.0]
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), alignment=st.sampled_from(["centroid", "floor"]),
        window=st.integers(0, 3), frames=st.tuples(st.integers(1, 40), st.integers(1, 40)),
@@ -66,12 +78,7 @@ def test_pivot_bound_is_below_every_filtered_score(seed: int, alignment: str, wi
     leaves the matrix."""
     from fvvgraph.detector.matching.engine.bounds import pivot_lower_bound
 
-    rng = np.random.default_rng(seed)
-    base = rng.normal(size=(1, 7, 3))
-    a = base + np.cumsum(rng.normal(size=(frames[0], 7, 3)) * speed, axis=0)
-    b = base * 1.2 + np.cumsum(rng.normal(size=(frames[1], 7, 3)) * speed, axis=0)
-    c, s = np.cos(yaw), np.sin(yaw)
-    b = b @ np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]]) + [4.0, 0.3, -2.0]
+    a, b = _moving_clips(seed, frames, speed, yaw)
     fa, fb = frame_features(a, alignment), frame_features(b, alignment)
     bound = pivot_lower_bound(fa, fb, window)
     scores = _filtered(a, b, alignment, window)
@@ -154,21 +161,17 @@ def test_pivot_radii_are_the_window_distances_to_the_pivots(window: int) -> None
 def test_window_bound_is_below_every_filtered_score(seed: int, alignment: str, window: int,
                                                     frames: tuple[int, int], speed: float,
                                                     yaw: float) -> None:
-    """The bound of the window means never exceeds a filtered score, and is 0 (none taken)
-    where a window leaves the matrix."""
+    """The bound of the window means never exceeds a filtered score by more than the screen's
+    margin (its float32 means round within it; the engine's cutoff carries twice that), and is
+    0 (none taken) where a window leaves the matrix."""
     from fvvgraph.detector.matching.engine.bounds import window_lower_bound
+    from fvvgraph.detector.matching.engine.screen import screen_tolerance
 
-    rng = np.random.default_rng(seed)
-    base = rng.normal(size=(1, 7, 3))
-    a = base + np.cumsum(rng.normal(size=(frames[0], 7, 3)) * speed, axis=0)
-    b = base * 1.2 + np.cumsum(rng.normal(size=(frames[1], 7, 3)) * speed, axis=0)
-    c, s = np.cos(yaw), np.sin(yaw)
-    b = b @ np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]]) + [4.0, 0.3, -2.0]
+    a, b = _moving_clips(seed, frames, speed, yaw)
     fa, fb = frame_features(a, alignment), frame_features(b, alignment)
     bound = window_lower_bound(fa, fb, window)
     scores = _filtered(a, b, alignment, window)
-    # float32 window means: within the screen's margin, far below this one.
-    assert (bound <= scores * (1 + 1e-5) + 1e-5).all()
+    assert (bound <= scores + screen_tolerance(fa.extent(), fb.extent(), fa.n_joints)).all()
     assert (bound[~_full_windows(*scores.shape, window)] == 0).all()
 
 
