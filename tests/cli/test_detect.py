@@ -146,8 +146,10 @@ def test_only_the_command_asked_for_is_set_up() -> None:
 
 
 def test_a_small_clip_never_loads_the_engine(clip_files: list[Path], tmp_path: Path) -> None:
-    """Below the direct path's size the command reads, matches and writes without importing the
-    engine's search (or numba): a fresh process pays no more than ``--exact-dense`` would."""
+    """Below the direct path's size, on a machine whose kernels are not built, the command
+    reads, matches and writes without importing the engine's search (or numba): a fresh
+    process pays no more than ``--exact-dense`` would."""
+    import os
     import subprocess
     import sys
 
@@ -157,6 +159,8 @@ def test_a_small_clip_never_loads_the_engine(clip_files: list[Path], tmp_path: P
               "print(code, 'fvvgraph.detector.matching.engine.search' in sys.modules, "
               "'numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         check=True).stdout.split()
+                         check=True, env={**os.environ,
+                                          "FVVGRAPH_KERNEL_CACHE": str(tmp_path / "none")},
+                         ).stdout.split()
     assert out[-3:] == ["0", "False", "False"]
     assert read_matches(tmp_path / "m.json").n_matches > 0

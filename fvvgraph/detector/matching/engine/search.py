@@ -322,6 +322,12 @@ def run_engine(
     for a, b in wanted:
         if not 0 <= a <= b < len(clips):
             raise InputError(f"pairs: expected 0 <= a <= b < {len(clips)}, got ({a}, {b})")
+    if kern == "numba":
+        # The screen's bounds take each clip's pivots: made here, once, where every tile would
+        # otherwise make them on first use, both threads at once.
+        for k in sorted({k for pair in wanted for k in pair}):
+            if feats[k].complete.all():
+                pivot_features(feats[k], t)
     # Tiles may rule out everything above the band (skip_above -inf); a pair whose best then
     # lies above the band is rescored for its best alone after the pass (see _settle_best).
     jobs = [replace(PairJob.make(a, b, feats[a], feats[b], kern, take_offset(clips[a], clips[b])),
