@@ -181,7 +181,12 @@ def bake_flat(stage: Any, out: Path) -> None:
     """Write ``stage`` flattened, with every value-clip value baked into time samples."""
     from pxr import Usd
 
-    flat = Usd.Stage.Open(stage.Flatten())
+    layer = stage.Flatten()
+    # Flatten names the root layer's whole path in the documentation: in a library being
+    # written that is its temporary folder, which would change the bytes from run to run.
+    layer.documentation = ("Generated from Composed Stage of root layer "
+                           f"{Path(stage.GetRootLayer().realPath).name}")
+    flat = Usd.Stage.Open(layer)
     start, end = int(stage.GetStartTimeCode()), int(stage.GetEndTimeCode())
     for prim in stage.Traverse():
         for attr in prim.GetAttributes():

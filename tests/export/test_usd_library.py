@@ -100,6 +100,21 @@ def test_graph_prims_and_clip_variants(library: UsdLibrary, graph: MotionGraph,
         assert anim.GetAttribute("fvvgraph:sourceClip").Get(0) == name
 
 
+def test_the_same_library_is_the_same_bytes_wherever_written(
+        library: UsdLibrary, graph: MotionGraph, graph_clips: dict[str, Clip], walk: Walk,
+        tmp_path: Path) -> None:
+    """Every layer, the flattened walks too (whose documentation once named the temporary
+    folder they were written in), is byte for byte the same in another folder."""
+    again = write_usd_library(tmp_path / "elsewhere" / "library", graph, graph_clips,
+                              walks={"demo": walk}, display=True)
+    first, second = library.root.parent, again.root.parent
+    files = sorted(p.relative_to(first) for p in first.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(second) for p in second.rglob("*") if p.is_file())
+    assert any(p.name.endswith("_flat.usda") for p in files)
+    for rel in files:
+        assert (first / rel).read_bytes() == (second / rel).read_bytes(), rel
+
+
 def test_walk_off_the_graph_writes_nothing(graph: MotionGraph, graph_clips: dict[str, Clip],
                                            tmp_path: Path) -> None:
     bad = Walk(("walk_a:0-60", "walk_a:0-999"))
