@@ -5,7 +5,8 @@ demo): it imports the engine (:mod:`~fvvgraph.detector.matching.engine.search`) 
 runs, so that a short clip, which the direct path has done before the compiled kernels would
 even be ready, pays for neither. Where the kernels are ready at once (readied in this process,
 or built ahead of time on this machine: loaded in milliseconds) the engine takes small work
-too: a 455-frame clip in 0.16 s of a fresh process against the direct path's 0.24 s.
+too: ``fvvgraph detect`` on a 455-frame clip took 0.21 and 0.27 s there against the direct
+path's 0.30 and 0.32 s (medians of two benchmark runs).
 """
 
 from __future__ import annotations
