@@ -268,15 +268,18 @@ def main() -> None:
 
     n = args.reference_frames
     a, b = takes[0].positions[:n], takes[1].positions[:n]
-    t_refs = [_measured(lambda: temporal_filter(frame_distances(a, b), 2))[1]
-              for _ in range(REPEATS)]
-    t_ref = min(t_refs)
-    ref_rate = n * n / t_ref
+
+    def reference_seconds() -> float:
+        """One run of the reference: the direct path on ``n x n`` frames."""
+        return _measured(lambda: temporal_filter(frame_distances(a, b), 2))[1]
 
     def reference() -> float:
         """The reference's pairs/s now (best of two runs)."""
-        return n * n / min(_measured(lambda: temporal_filter(frame_distances(a, b), 2))[1]
-                           for _ in range(2))
+        return n * n / min(reference_seconds() for _ in range(2))
+
+    t_refs = [reference_seconds() for _ in range(REPEATS)]
+    t_ref = min(t_refs)
+    ref_rate = n * n / t_ref
 
     one = min(n, 60)
     t_one = min(_measured(lambda: [reference_pair(a[i], b[j]) for i in range(one)

@@ -5,11 +5,12 @@ with the one set of argument types it calls it with (a test holds the list to wh
 call), :data:`KERNEL_RESULTS` what each returns: the ahead-of-time build (:mod:`._aot`) compiles
 from them. Where that build cannot serve (no C compiler, ``FVVGRAPH_KERNELS=jit``), numba
 compiles each engine kernel for the types of its first call into its disk cache. A first run of
-that kind (the cache empty, or made by another numba, CPU or version of the kernels) compiles 13
-kernels, one after the other in one process: about 8.7 s on this project's 2-core reference
-machine. Knowing the types, :func:`compile_missing` compiles the kernels missing from the cache
-in up to ``os.cpu_count()`` processes at once: this one and children (``python -m`` this module)
-that each compile their share into numba's on-disk cache, from which this process then loads it.
+that kind (the cache empty, or made by another numba, CPU or version of the kernels) compiles
+every kernel it needs, one after the other in one process (13 of them took about 8.7 s on this
+project's 2-core reference machine). Knowing the types, :func:`compile_missing` compiles the
+kernels missing from the cache in up to ``os.cpu_count()`` processes at once: this one and
+children (``python -m`` this module) that each compile their share into numba's on-disk cache,
+from which this process then loads it.
 Nothing but numba's own cache passes between the processes, and a kernel compiles to the same
 machine code whichever process compiles it (same numba, same CPU target, same environment: the
 children inherit it, ``NUMBA_CPU_NAME`` and ``NUMBA_CACHE_DIR`` included). A child that fails
@@ -34,8 +35,7 @@ from numba import types
 from fvvgraph.detector.matching.engine.kernel import PART_KERNELS, shares
 
 __all__ = ["KERNEL_RESULTS", "KERNEL_SIGNATURES", "PART_KERNELS", "compile_kernels",
-           "compile_missing",
-           "kernel", "missing_kernels"]
+           "compile_missing", "kernel", "missing_kernels"]
 
 log = logging.getLogger(__name__)
 
@@ -101,6 +101,7 @@ KERNEL_RESULTS: dict[str, Any] = {
     "screen": types.UniTuple(i8, 3), "taps64": i8, "means64": types.none,
     "motion_values": i8, "forward_kinematics": types.none,
 }
+
 
 def kernel(name: str) -> Any:
     """The numba dispatcher of kernel ``name``."""

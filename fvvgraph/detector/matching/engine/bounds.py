@@ -121,12 +121,14 @@ class WindowMeans(NamedTuple):
     weight: np.ndarray
 
 
-def window_means(f: FrameFeatures, window: int) -> WindowMeans:
+def window_means(f: FrameFeatures, window: int,
+                 means64: np.ndarray | None = None) -> WindowMeans:
     """A clip's :class:`WindowMeans` for temporal window ``window``, cached on ``f``; linear in
-    the frames (``2 (2t + 1) J`` additions a frame)."""
+    the frames (``2 (2t + 1) J`` additions a frame). ``means64``: the double-precision means,
+    if the caller has them (:func:`_window_means64`)."""
     key = ("window means", int(window))
     if key not in f.derived:
-        f.derived[key] = _window_means(f, int(window))
+        f.derived[key] = _window_means(f, int(window), means64)
     return f.derived[key]
 
 
@@ -143,10 +145,11 @@ def _window_means64(f: FrameFeatures, t: int) -> np.ndarray:
     return means
 
 
-def _window_means(f: FrameFeatures, t: int) -> WindowMeans:
+def _window_means(f: FrameFeatures, t: int, means64: np.ndarray | None) -> WindowMeans:
     weight = np.zeros(f.n_frames, np.float32)
     weight[t:f.n_frames - t] = 1.0
-    out = WindowMeans(_window_means64(f, t).astype(np.float32), weight)
+    means = _window_means64(f, t) if means64 is None else means64
+    out = WindowMeans(means.astype(np.float32), weight)
     for arr in out:
         arr.flags.writeable = False
     return out
@@ -182,24 +185,27 @@ def pivot_features(f: FrameFeatures, window: int,
 
 def _pivot_features(f: FrameFeatures, t: int, stored: np.ndarray | None) -> PivotFeatures:
     n = f.n_frames
-    means = window_means(f, t)
+    means64 = None
+    if stored is not None:
+        radii32 = np.asarray(stored, dtype=np.float32)
+        if radii32.shape != (2, n):
+            raise InputError(f"pivot radii: expected shape (2, {n}), got {radii32.shape}")
+    else:
+        # The double means, made once here for the radii and the float32 means alike.
+        means64 = _window_means64(f, t)
+        radii = _pivot_radii(means64, t)
+        # Rounded up (the radii are subtracted): far more than the sums' rounding.
+        radii = np.where(np.isfinite(radii), radii * (1 + 2.0**-20) + 1e-12, np.inf)
+        radii32 = radii.astype(np.float32)
+        radii32 = np.where(radii32 < radii, np.nextafter(radii32, np.float32(np.inf)),
+                           radii32)
+    means = window_means(f, t, means64)
     n_piv = (n - 1) // PIVOT + 2
     frames = np.arange(n_piv) * PIVOT
     inside = frames < n
     grid = np.zeros((2, f.n_joints, n_piv), np.float32)
     grid[:, :, inside] = means.means[:, :, frames[inside]]
     usable = (frames >= t) & (frames < n - t)
-    if stored is not None:
-        radii32 = np.asarray(stored, dtype=np.float32)
-        if radii32.shape != (2, n):
-            raise InputError(f"pivot radii: expected shape (2, {n}), got {radii32.shape}")
-    else:
-        radii = _pivot_radii(_window_means64(f, t), t)
-        # Rounded up (the radii are subtracted): far more than the sums' rounding.
-        radii = np.where(np.isfinite(radii), radii * (1 + 2.0**-20) + 1e-12, np.inf)
-        radii32 = radii.astype(np.float32)
-        radii32 = np.where(radii32 < radii, np.nextafter(radii32, np.float32(np.inf)),
-                           radii32)
     out = PivotFeatures(grid, usable, np.ascontiguousarray(radii32, dtype=np.float32))
     for arr in out:
         arr.flags.writeable = False

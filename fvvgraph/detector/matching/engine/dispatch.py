@@ -37,10 +37,9 @@ def _kernels_ready(clips: Sequence[Clip]) -> bool:
     """Whether the compiled kernels the clips need are ready at once (then the engine is the
     faster): readied in this process, or built ahead of time on this machine."""
     from fvvgraph.detector.matching.engine import _aot
-    from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
+    from fvvgraph.detector.matching.engine.kernel import PART_KERNELS, run_parts
 
-    parts = ["complete"] if not any(np.isnan(c.positions).any() for c in clips) \
-        else ["complete", "masked"]
+    parts = run_parts(not any(np.isnan(c.positions).any() for c in clips))
     search = sys.modules.get("fvvgraph.detector.matching.engine.search")
     if search is not None and all(part in search._warmed for part in parts):
         return True

@@ -35,7 +35,7 @@ from typing import Any
 from fvvgraph.detector.matching.canonical import DEGENERATE_RATIO, score_tolerance
 
 __all__ = ["AHEAD_OF_TIME", "COMPILE_SECONDS", "DEGENERATE_RATIO", "PART_KERNELS", "KernelTable",
-           "block_tolerance", "compiled_kernels", "numba_available", "shares"]
+           "block_tolerance", "compiled_kernels", "numba_available", "run_parts", "shares"]
 
 
 def block_tolerance(extent_a: float, extent_b: float, n_joints: int, incomplete: bool) -> float:
@@ -61,6 +61,12 @@ PART_KERNELS: dict[str, tuple[str, ...]] = {
     # The BVH reader's, handed to fvvgraph.io.bvh: ahead of time only (never just in time).
     "reader": ("motion_values", "forward_kinematics"),
 }
+
+def run_parts(complete: bool) -> tuple[str, ...]:
+    """The parts of :data:`PART_KERNELS` a run calls: clips whose frames all have every joint
+    never take the double-precision masked path."""
+    return ("complete",) if complete else ("complete", "masked")
+
 
 #: Seconds each kernel's code took to generate ahead of time on the reference machine (quiet, one
 #: core; on top of about 2.2 s a module for numba's import and the C parts): only to share the

@@ -44,7 +44,12 @@ from fvvgraph.clip import Clip
 from fvvgraph.detector.matching.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.matching.engine.decide import Accumulator, build_matchset, resolve_quantile
 from fvvgraph.detector.matching.engine.features import FrameFeatures, frame_features
-from fvvgraph.detector.matching.engine.kernel import AHEAD_OF_TIME, PART_KERNELS, numba_available
+from fvvgraph.detector.matching.engine.kernel import (
+    AHEAD_OF_TIME,
+    PART_KERNELS,
+    numba_available,
+    run_parts,
+)
 from fvvgraph.detector.matching.engine.threshold import quantile_interval
 from fvvgraph.detector.matching.engine.tiles import (
     PairJob,
@@ -210,9 +215,9 @@ def _probe(job: PairJob, s: Settings, gen: np.random.Generator) -> PairJob:
 def _guided_cells(job: PairJob, s: Settings) -> tuple[np.ndarray, np.ndarray]:
     """Up to :data:`_PROBES` candidate cells at the pivot pairs (every :data:`_GUIDE_STEP`
     frames) whose frames' cylindrical coordinates (:mod:`~.bounds`, their window means) are
-    closest in squared distance, from
-    one matrix product: a heuristic choice of cells, whose scores are then computed, so any
-    choice (whatever the BLAS's rounding) gives the same result."""
+    closest in squared distance, from one matrix product: a heuristic choice of cells, whose
+    scores are then computed, so any choice (whatever the BLAS's rounding) gives the same
+    result."""
     pa, pb = pivot_features(job.fa, s.window), pivot_features(job.fb, s.window)
     step = _GUIDE_STEP // PIVOT  # every step-th pivot
     ua = pa.grid[:, :, ::step].reshape(-1, pa.grid[0, 0, ::step].size).T.astype(np.float64)
@@ -305,8 +310,7 @@ def run_engine(
     # Only the kernels the run needs: clips of complete frames never take the double path.
     complete = (all(bool(f.complete.all()) for f in features) if features is not None
                 else not any(np.isnan(c.positions).any() for c in clips))
-    warmup = _warm_up_for_run(("complete",) if complete else WARM_PARTS) if kern == "numba" \
-        else (0.0, 0)
+    warmup = _warm_up_for_run(run_parts(complete)) if kern == "numba" else (0.0, 0)
     started = time.perf_counter()
     gen = cast("np.random.Generator", _LazyGenerator(rng))  # forwards every attribute
     if features is None:
