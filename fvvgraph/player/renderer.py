@@ -247,8 +247,10 @@ class Renderer:
             self._mesh = None
         for name in ("sphere_vbo", "sphere_ibo", "stick_vbo", "stick_ibo"):
             self._static[name].release()
-        for obj in (self._grid_vao, self._grid_vbo, self._hud_vao, self._hud_corner,
-                    self._hud_inst, self._atlas_tex, *self._programs.values()):
+        resources: tuple[Any, ...] = (self._grid_vao, self._grid_vbo, self._hud_vao,
+                                      self._hud_corner, self._hud_inst, self._atlas_tex,
+                                      *self._programs.values())
+        for obj in resources:
             obj.release()
         fbos = [self._fbo] if self._resolve is self._fbo else [self._fbo, self._resolve]
         for fbo in (f for f in fbos if f is not None):
@@ -286,7 +288,7 @@ class Renderer:
         fbo = framebuffer if framebuffer is not None else self._offscreen()
         fbo.use()
         if size is None:
-            size = tuple(fbo.size) if framebuffer is not None else self.size
+            size = (fbo.size[0], fbo.size[1]) if framebuffer is not None else self.size
         width, height = size
         ctx.viewport = (0, 0, width, height)
         ctx.clear(*(scene.backdrop or BACKGROUND), 1.0, depth=1.0)

@@ -398,6 +398,11 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
     cc = CC(module, source_module=__name__)
     cc.target_cpu = "host"  # NUMBA_CPU_NAME when set, as the just-in-time compiler
     cc.verbose = False
+    # Only the module's own C part (its init code, numba's helpers and runtime): the C support
+    # of numba's typed containers, which pycc links into every module, serves no kernel here,
+    # and compiling it cost each build process about half a second.
+    cc._mixin_sources = [source for source in cc._mixin_sources
+                         if source == "modulemixin.c"]
     options: dict[Any, dict[str, Any]] = {}
     specs: dict[str, list[Any]] = {}
     for name in names:
@@ -440,6 +445,10 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
 def main(argv: Sequence[str]) -> int:
     """``python -m fvvgraph.detector.matching.engine._aot FOLDER KERNEL...``: build one module
     of those kernels in FOLDER."""
+    # numba checks on its first compile whether scipy's BLAS is there, for np.dot and the
+    # like: importing scipy.linalg cost a build process 0.2 to 0.45 s, and no kernel calls
+    # BLAS (marked absent for this process only: numba then leaves those functions untyped).
+    sys.modules.setdefault("scipy.linalg", None)  # type: ignore[arg-type]
     from fvvgraph.detector.matching.engine._compile import KERNEL_SIGNATURES
 
     if len(argv) < 2:

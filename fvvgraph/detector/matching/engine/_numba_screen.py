@@ -22,21 +22,28 @@ _jit = numba.njit(nogil=True, cache=True, boundscheck=False)
 
 
 @_fast
-def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, gj0, gj1,
-                pivot, slope, ring, ro, co):  # pragma: no cover
-    # The pivot bound (bounds.py) of matrix cells [gi0, gi1) x [gj0, gj1) into
-    # ring[gi - ro, gj - co]: D on the pivot pairs around them (float32 sums of the pivots'
-    # window means, made smaller by 2**-16 of themselves, which covers their rounding), then
-    # for each cell the best of its four pivot pairs less its frames' distances to them.
-    # -inf where no bound is taken.
+def pivot_bound(grid_a, usable_a, grid_b, usable_b, radii_b, gi0, gj0, gj1, pivot, slope, co,
+                best, block_min):  # pragma: no cover
+    # The column half of the pivot bound (bounds.py) of matrix cells in rows from gi0 (as
+    # many pivot rows as best has) and columns [gj0, gj1): D on the pivot pairs around them
+    # (float32 sums of the pivots' window means, made smaller by 2**-16 of themselves, which
+    # covers their rounding; -inf where a pivot's window leaves its clip), then for each
+    # pivot row a (from gi0 // pivot) and ring column x = gj - co the better of the two
+    # column pivots around gj less gj's distances to them, into best[a, x] (inf at ring
+    # columns outside [gj0, gj1)), and into block_min[a, blk] the least of best[a] over ring
+    # block blk's columns. A cell's bound is then the better of its two row pivots' best less
+    # its row frame's distances to them (window_bound), and every cell of a block is at least
+    # the same of block_min.
     n_joints = grid_a.shape[1]
+    na, n_cols = best.shape
+    n_blocks = block_min.shape[1]
     a0 = gi0 // pivot
-    na = (gi1 - 1) // pivot + 2 - a0
     b0 = gj0 // pivot
     nb = (gj1 - 1) // pivot + 2 - b0
     grid = np.empty((na, nb), np.float32)
     acc = np.empty(nb, np.float32)
     scale = np.float32(1.0 - 2.0**-16)
+    inf = np.float32(np.inf)
     for a in range(na):
         acc[:] = 0.0
         for k in range(n_joints):
@@ -50,25 +57,28 @@ def pivot_bound(grid_a, usable_a, radii_a, grid_b, usable_b, radii_b, gi0, gi1, 
                 acc[b] += max(max(dr, dy), (dr + dy) * slope)
         ok = usable_a[a0 + a]
         for b in range(nb):
-            grid[a, b] = acc[b] * scale if ok and usable_b[b0 + b] else -np.inf
+            grid[a, b] = acc[b] * scale if ok and usable_b[b0 + b] else -inf
+    x0 = gj0 - co
     width = gj1 - gj0
-    # Per pivot row, the better of the two column pivots around each column.
-    best = np.empty((na, width), np.float32)
     lo_b = radii_b[0, gj0:gj1]
     hi_b = radii_b[1, gj0:gj1]
+    column_pivot = np.empty(width, np.int64)  # each column's pivot at or below it, in grid
+    for x in range(width):
+        column_pivot[x] = (gj0 + x) // pivot - b0
     for a in range(na):
+        row = best[a]
+        row[:x0] = inf
+        row[x0 + width:] = inf
+        g = grid[a]
+        dest = row[x0:x0 + width]
         for x in range(width):
-            b = (gj0 + x) // pivot - b0
-            best[a, x] = max(grid[a, b] - lo_b[x], grid[a, b + 1] - hi_b[x])
-    for gi in range(gi0, gi1):
-        a = gi // pivot - a0
-        lo = radii_a[0, gi]
-        hi = radii_a[1, gi]
-        below = best[a]
-        above = best[a + 1]
-        dest = ring[gi - ro, gj0 - co:gj1 - co]
-        for x in range(width):
-            dest[x] = max(below[x] - lo, above[x] - hi)
+            b = column_pivot[x]
+            dest[x] = max(g[b] - lo_b[x], g[b + 1] - hi_b[x])
+        for blk in range(n_blocks):
+            least = inf
+            for x in range(blk * _CHUNK, min(n_cols, (blk + 1) * _CHUNK)):
+                least = min(least, row[x])
+            block_min[a, blk] = least
 
 @_fast
 def tap_bound(ra32, ya32, rb32, yb32, i, j, window):  # pragma: no cover
@@ -91,54 +101,87 @@ def tap_bound(ra32, ya32, rb32, yb32, i, j, window):  # pragma: no cover
 
 
 @_fast
-def window_bound(ring_lb, cutoff32, means_a, weight_a, ra32, ya32, means_b, weight_b, rb32,
-                 yb32, r0, c0, ro, co, window, need, blocks):  # pragma: no cover
-    # Completes the ring's bounds (matrix cell (gi, gj) at ring_lb[gi - ro, gj - co], inf
-    # outside the matrix, the pivot bound inside) and keeps the cells that may matter: in
-    # each ring block (a row's _CHUNK columns) holding a cell whose bound does not exceed
-    # cutoff32 (a float32, so that the test vectorises: the caller rounds the cutoff down),
-    # the window bound sum_j h(mean r_a - mean r_b, mean y_a - mean y_b) of bounds.py raises
-    # every cell's bound (the frames' window means: means (2, J, F), weight 0 where a window
-    # leaves the clip; there the per-cell bound of ra32, ya32, rb32, yb32 (J, F), averaged
-    # over the taps inside, as the window averages the scores); then cells above the cutoff
-    # are set to PRUNED, blocks marks the ring blocks holding a kept cell, and need (rows
-    # of the static block from matrix frame r0, columns in chunks of _CHUNK from matrix
-    # frame c0) the chunks holding a window tap of a kept cell. Returns how many were kept.
+def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, means_a, weight_a, ra32,
+                 ya32, means_b, weight_b, rb32, yb32, r0, c0, ro, co, window, same, has_offset,
+                 offset, self_exclusion, need, blocks):  # pragma: no cover
+    # The bounds of the ring's cells that may matter (matrix cell (gi, gj) at
+    # ring[gi - ro, gj - co], which the caller fills with PRUNED inside the matrix and inf
+    # outside). Per ring row and block of _CHUNK columns: the pivot bound of the whole block
+    # (pivot_bound's block_min less the row frame's radii_a) first; in a block it leaves open,
+    # each cell's pivot bound (best); where one is at most cutoff32 (a float32, so that the
+    # tests vectorise: the caller rounds the cutoff down) the window bound
+    # sum_j h(mean r_a - mean r_b, mean y_a - mean y_b) of bounds.py raises every cell's
+    # bound (the frames' window means: means (2, J, F), weight 0 where a window leaves the
+    # clip; there the per-cell bound of ra32, ya32, rb32, yb32 (J, F), averaged over the taps
+    # inside, as the window averages the scores). A block holding a cell at most the cutoff
+    # gets its bounds, PRUNED above the cutoff; blocks marks those blocks, and need (rows of
+    # the static block from matrix frame r0, columns in chunks of _CHUNK from matrix frame
+    # c0) the chunks holding a window tap of a kept cell. Returns how many cells were kept.
+    # Cells that are neither candidates nor a candidate's neighbour (same, has_offset, offset,
+    # self_exclusion: the pair's trivial matches, as candidate_runs has them, less a cell's
+    # border) matter to no test: they are never kept (a clip against itself keeps nearly every
+    # cell near the diagonal, whose frames are a few frames apart, otherwise).
     nr, n_chunks = need.shape
-    n_rows, n_cols = ring_lb.shape
+    n_rows, n_cols = ring.shape
     n_blocks = blocks.shape[1]
     n_joints = means_a.shape[1]
     n_a = weight_a.shape[0]
     n_b = weight_b.shape[0]
+    a0 = gi0 // pivot
     pruned = np.float32(PRUNED)
     inf = np.float32(np.inf)
     half = np.float32(0.70710677)  # rounds below 1/sqrt 2: the bound stays a bound
+    lb = np.empty(_CHUNK, np.float32)
     acc = np.empty(_CHUNK, np.float32)
     mine = np.empty((2, n_joints), np.float32)
     kept = 0
     for a in range(n_rows):
         gi = ro + a
         marks = blocks[a]
+        marks[:] = False
         if gi < 0 or gi >= n_a:  # outside the matrix: inf, never kept
-            marks[:] = False
             continue
-        row = ring_lb[a]
+        p = gi // pivot - a0
+        lo = radii_a[0, gi]
+        hi = radii_a[1, gi]
+        below = best[p]
+        above = best[p + 1]
+        least_below = block_min[p]
+        least_above = block_min[p + 1]
+        row = ring[a]
         bounded = weight_a[gi] > 0
         for k in range(n_joints):
             mine[0, k] = means_a[0, k, gi]
             mine[1, k] = means_a[1, k, gi]
+        # The row's matrix columns [skip_lo, skip_hi] that matter to no test (a candidate's
+        # neighbour moves j - i by at most 2).
+        if same:
+            skip_lo, skip_hi = co - 1, gi + self_exclusion - 2
+        elif has_offset:
+            skip_lo = gi - offset - self_exclusion + 2
+            skip_hi = gi - offset + self_exclusion - 2
+        else:
+            skip_lo, skip_hi = 0, -1
         for blk in range(n_blocks):
             x0 = blk * _CHUNK
             width = min(_CHUNK, n_cols - x0)
-            seg = row[x0:x0 + width]
             g0 = co + x0
-            open_ = 0  # branch-free: most blocks are ruled out by the pivot bound alone
-            for t in range(width):
-                open_ += seg[t] <= cutoff32
-            # A whole block of columns whose windows lie inside the clip (the weights are 1
-            # on one run of frames: its two ends tell).
-            if (open_ and bounded and width == _CHUNK and g0 >= 0 and g0 + _CHUNK <= n_b
+            if skip_lo <= g0 and g0 + width - 1 <= skip_hi:
+                continue
+            # Not "> cutoff": NaN (inf - inf) where the block lies outside the matrix.
+            if not max(least_below[blk] - lo, least_above[blk] - hi) <= cutoff32:
+                continue
+            # A whole block of columns inside the matrix whose windows, and the row's, lie
+            # inside the clips (the weights are 1 on one run of frames: its two ends tell).
+            if (bounded and width == _CHUNK and g0 >= 0 and g0 + _CHUNK <= n_b
                     and weight_b[g0] > 0 and weight_b[g0 + _CHUNK - 1] > 0):
+                open_ = 0  # branch-free
+                for t in range(_CHUNK):
+                    v = max(below[x0 + t] - lo, above[x0 + t] - hi)
+                    lb[t] = v
+                    open_ += v <= cutoff32
+                if open_ == 0:
+                    continue
                 acc[:] = 0.0
                 for k in range(n_joints):
                     rak = mine[0, k]
@@ -150,38 +193,47 @@ def window_bound(ring_lb, cutoff32, means_a, weight_a, ra32, ya32, means_b, weig
                         dy = abs(yak - yb[t])
                         acc[t] += max(max(dr, dy), (dr + dy) * half)
                 for t in range(_CHUNK):
-                    seg[t] = max(seg[t], acc[t])
-            elif open_:  # a block at the ring's edge or a clip's
+                    lb[t] = max(lb[t], acc[t])
+            else:  # at the ring's edge (columns outside the matrix stay inf) or a clip's
                 for t in range(width):
                     gj = g0 + t
                     if gj < 0 or gj >= n_b:
+                        lb[t] = inf
                         continue
-                    if bounded and weight_b[gj] > 0:
-                        total = np.float32(0.0)
-                        for k in range(n_joints):
-                            dr = abs(mine[0, k] - means_b[0, k, gj])
-                            dy = abs(mine[1, k] - means_b[1, k, gj])
-                            total += max(max(dr, dy), (dr + dy) * half)
-                    else:
-                        total = tap_bound(ra32, ya32, rb32, yb32, gi, gj, window)
-                    seg[t] = max(seg[t], total)
+                    v = max(below[x0 + t] - lo, above[x0 + t] - hi)
+                    if v <= cutoff32:
+                        if bounded and weight_b[gj] > 0:
+                            total = np.float32(0.0)
+                            for k in range(n_joints):
+                                dr = abs(mine[0, k] - means_b[0, k, gj])
+                                dy = abs(mine[1, k] - means_b[1, k, gj])
+                                total += max(max(dr, dy), (dr + dy) * half)
+                        else:
+                            total = tap_bound(ra32, ya32, rb32, yb32, gi, gj, window)
+                        v = max(v, total)
+                    lb[t] = v
+            if g0 <= skip_hi and skip_lo <= g0 + width - 1:  # a block across those columns
+                for t in range(max(skip_lo - g0, 0), min(skip_hi - g0 + 1, width)):
+                    lb[t] = pruned
             count = 0
             for t in range(width):  # branch-free
-                v = seg[t]
-                keep = v <= cutoff32
-                seg[t] = v if (keep or v == inf) else pruned
-                count += keep
-            marks[blk] = count > 0
-            if count == 0:
+                count += lb[t] <= cutoff32
+            if count == 0:  # the block's cells keep PRUNED
                 continue
-            kept += count
+            seg = row[x0:x0 + width]
             first = -1
             last = -1
             for t in range(width):
-                if seg[t] <= cutoff32:
+                v = lb[t]
+                if v <= cutoff32:
+                    seg[t] = v
                     if first < 0:
                         first = t
                     last = t
+                elif v != inf:
+                    seg[t] = pruned
+            marks[blk] = True
+            kept += count
             for s in range(-window, window + 1):
                 bi = gi + s - r0
                 if bi < 0 or bi >= nr:

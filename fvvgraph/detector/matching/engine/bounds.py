@@ -52,8 +52,11 @@ where ``D_a(i, p)`` is the same distance between two window means of clip a itse
 engine takes pivots every :data:`PIVOT` frames, computes ``D`` on the grid of pivot pairs only
 (a 16th of the cells, one per-cell bound each) and each frame's distances to the pivots just
 below and above it once per clip (:func:`pivot_features`), and bounds every cell by the best
-of its four surrounding pivot pairs at three operations a cell. The screen then computes ``D``
-itself only in the blocks of a row that the pivots left open. On four blocks of 1200 x 1200
+of its four surrounding pivot pairs at three operations a cell. Over a block of a row's
+columns, the least of the best pivot pairs' values less the row frame's radii bounds every cell
+of the block, so the screen first tests whole blocks at one operation each (on the real takes
+at 40 mm per joint that test left 11.5% of them open, the cells' own 11.4%); it computes the
+cells' pivot bound, then ``D`` itself, only in the blocks left open. On four blocks of 1200 x 1200
 frames of the real takes at the default preset's 40 mm per joint the pivots rule out 89 to
 99.5% of the cells and ``D`` itself 95 to 99.9%; pivots every 8 frames ruled out 82 to 97%,
 and the same on the means of the per-cell bounds over the window (whose pivot grid costs

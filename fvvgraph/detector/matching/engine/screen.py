@@ -4,15 +4,18 @@ Almost every cell of a tile only needs to be known to be *above* the threshold b
 pair's best; few need a precise score. So a tile whose frames all have every joint is scored in
 three steps:
 
-0. **Bound** (float32, no square root): first the pivot bound of :mod:`~.bounds` (a few
-   operations a cell, from a grid of pivot pairs), then, in the blocks of
-   :data:`SCREEN_CHUNK` columns of a row that it leaves open, the window bound (the
+0. **Bound** (float32, no square root): first the pivot bound of :mod:`~.bounds` (from a
+   grid of pivot pairs: one operation for a block of :data:`SCREEN_CHUNK` columns of a row,
+   then a few a cell), then, in the blocks it leaves open, the window bound (the
    yaw-invariant per-cell bound of the frames' window means). A filtered cell whose bound
-   exceeds ``max(high, skip_above)`` by the margin cannot matter and is marked ``PRUNED``; a
-   tile with nothing left is done, and otherwise only the static cells that the others'
-   windows need are scored, and later steps (window, screen) visit only the blocks that hold
-   a cell left. The bounds' rounding (float32 window means and sums of ``J`` terms) is within
-   the screen's error budget below, and the cutoff carries twice its margin.
+   exceeds ``max(high, skip_above)`` by the margin cannot matter and is marked ``PRUNED``, as
+   is every cell that is neither a candidate nor a candidate's neighbour (a clip's trivial
+   matches with itself: frames a few apart, nearly all below any threshold, which the bounds
+   cannot rule out); a tile with nothing left is done, and otherwise only the static cells
+   that the others' windows need are scored, and later steps (window, screen) visit only the
+   blocks that hold a cell left. The bounds' rounding (float32 window means and sums of
+   ``J`` terms) is within the screen's error budget below, and the cutoff carries twice its
+   margin.
 1. **Screen** (float32, :func:`screen_kernels`): the yaw moments ``A, B`` are summed in double
    precision from the double coordinates (their rounding sets the yaw, and single-precision sums
    would err by ``~50 u g / r`` radians, 30 times the rest of the error budget), then each joint

@@ -20,7 +20,7 @@ from fvvgraph.detector.matching.engine.bounds import (
 from fvvgraph.detector.matching.engine.exact import ExactScorer
 from fvvgraph.detector.matching.engine.features import FrameFeatures
 from fvvgraph.detector.matching.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
-from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK, screen_kernels
+from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK, screen_kernels
 
 __all__ = ["candidate_count", "screened_tile"]
 
@@ -34,33 +34,41 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     """
     kernels = screen_kernels()
     fa, fb = job.fa, job.fb
-    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf, np.float32)
     ring_rows = (max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1))
     ring_cols = (max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1))
     # A cell above this can be neither in the band, nor a match, nor (see PairJob.skip_above)
     # the pair's best; the margin covers the bound's and the screen's rounding.
     cutoff = max(s.high, job.skip_above) + 2 * job.screen_tol
     prune = bool(np.isfinite(cutoff))
+    ring = _ring(tile, fa.n_frames, fb.n_frames, PRUNED if prune else np.inf)
     # The largest float32 at most the cutoff: a float32 bound passes the one test iff the other.
     cut32 = np.float32(cutoff)
     if cut32 > cutoff:
         cut32 = np.nextafter(cut32, np.float32(-np.inf))
     need = np.full((r1 - r0, -(-(c1 - c0) // SCREEN_CHUNK)), not prune)
     # Ring blocks (rows x SCREEN_CHUNK columns) holding a cell the bounds did not rule out.
-    blocks = np.full((ring.shape[0], -(-ring.shape[1] // SCREEN_CHUNK)), True)
+    n_blocks = -(-ring.shape[1] // SCREEN_CHUNK)
+    blocks = np.full((ring.shape[0], n_blocks), True)
     ring_origin = (tile.i0 - 1, tile.j0 - 1)
     if prune:
-        # The pivot bound first (a few operations a cell), then the window bound in the
-        # blocks it leaves open; cells ruled out are marked PRUNED in the ring, which later
-        # steps keep, and need marks the static cells the others' windows take.
+        # The pivot bound first, a block of a row at a time and then its cells (a few
+        # operations a cell), then the window bound in the blocks it leaves open; the cells
+        # of the blocks that keep one are bounded in the ring (PRUNED above the cutoff, as
+        # every cell of the others stays), which later steps keep, and need marks the static
+        # cells the kept cells' windows take.
         pa, pb = pivot_features(fa, s.window), pivot_features(fb, s.window)
-        kernels["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable, pb.radii,
-                               *ring_rows, *ring_cols, PIVOT, PIVOT_SLOPE, ring, *ring_origin)
+        pivot_rows = (ring_rows[1] - 1) // PIVOT + 2 - ring_rows[0] // PIVOT
+        best = np.empty((pivot_rows, ring.shape[1]), np.float32)
+        block_min = np.empty((pivot_rows, n_blocks), np.float32)
+        kernels["pivot_bound"](pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, ring_rows[0],
+                               *ring_cols, PIVOT, PIVOT_SLOPE, ring_origin[1], best, block_min)
         ma, mb = window_means(fa, s.window), window_means(fb, s.window)
-        kept = kernels["window_bound"](ring, cut32, ma.means, ma.weight, fa.radius32,
-                                       fa.height32, mb.means, mb.weight, fb.radius32,
-                                       fb.height32, r0, c0, *ring_origin, s.window, need,
-                                       blocks)
+        kept = kernels["window_bound"](ring, cut32, pa.radii, best, block_min, ring_rows[0],
+                                       PIVOT, ma.means, ma.weight, fa.radius32, fa.height32,
+                                       mb.means, mb.weight, fb.radius32, fb.height32, r0, c0,
+                                       *ring_origin, s.window, job.same,
+                                       job.take_offset is not None, job.take_offset or 0,
+                                       s.self_exclusion, need, blocks)
         if not kept:  # every cell above the cutoff: the tile cannot matter (see PairJob)
             return TileResult(n_candidates=candidate_count(job, tile, s.self_exclusion),
                               skipped=True)
@@ -123,6 +131,21 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
         res.best_cells, res.best_values = flat[near], v[near]
     res.exact_cells += refiner.n_exact
     return res
+
+
+def _ring(tile: Tile, n_a: int, n_b: int, inside: float) -> np.ndarray:
+    """The tile's ring of screened values (the tile and a one-cell border): ``inside`` at
+    matrix cells, inf at the border's cells outside the matrix."""
+    ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), inside, np.float32)
+    if tile.i0 == 0:
+        ring[0] = np.inf
+    if tile.i1 == n_a:
+        ring[-1] = np.inf
+    if tile.j0 == 0:
+        ring[:, 0] = np.inf
+    if tile.j1 == n_b:
+        ring[:, -1] = np.inf
+    return ring
 
 
 def candidate_count(job: PairJob, tile: Tile, self_exclusion: int) -> int:

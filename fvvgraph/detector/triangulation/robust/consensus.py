@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from itertools import combinations
+from typing import cast
 
 import numpy as np
 
@@ -134,7 +135,7 @@ def best_pair_candidates(
     ia, ib = pairs[:, 0], pairs[:, 1]
     da, db, oa, ob = d_k[ia], d_k[ib], o_k[ia], o_k[ib]  # (P, N, 3)
     w0 = oa - ob
-    cos, dw_a, dw_b = (sum(p[..., i] * q[..., i] for i in range(3))
+    cos, dw_a, dw_b = (cast("np.ndarray", sum(p[..., i] * q[..., i] for i in range(3)))
                        for p, q in ((da, db), (da, w0), (db, w0)))
     den = 1.0 - cos * cos
     ok = v_k[ia] & v_k[ib] & (den > np.sin(np.radians(min_parallax_deg)) ** 2)

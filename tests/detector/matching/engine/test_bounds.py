@@ -95,7 +95,7 @@ def test_pivot_bound_on_the_real_takes(mocap_takes: list[object]) -> None:
         pivot_features,
         pivot_lower_bound,
     )
-    from fvvgraph.detector.matching.engine.screen import screen_kernels
+    from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK, screen_kernels
     from fvvgraph.io.mocap import read_bvh
 
     a, b = (read_bvh(path).positions for path in mocap_takes[:2])  # type: ignore[arg-type]
@@ -107,15 +107,28 @@ def test_pivot_bound_on_the_real_takes(mocap_takes: list[object]) -> None:
     cut = 0.040 * a.shape[1]
     full = _full_windows(*scores.shape, 2)
     assert (bound[full] > cut).mean() > 0.5
-    # The kernel on an offset block of the matrix (pivots not aligned to the block's corner).
+    # The kernel on an offset block of the matrix (pivots not aligned to the block's corner),
+    # its ring columns one cell beyond.
     pa, pb = pivot_features(fa, 2), pivot_features(fb, 2)
     gi0, gi1, gj0, gj1 = 13, 390, 5, 347
-    ring = np.full((gi1 - gi0 + 4, gj1 - gj0 + 2), np.inf, np.float32)
-    screen_kernels()["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable,
-                                    pb.radii, gi0, gi1, gj0, gj1, PIVOT, PIVOT_SLOPE, ring,
-                                    gi0 - 2, gj0 - 1)
-    kernel = ring[2:-2, 1:-1].astype(np.float64)
-    assert (ring[:2] == np.inf).all() and (ring[:, 0] == np.inf).all()
+    n_cols = gj1 - gj0 + 2
+    n_blocks = -(-n_cols // SCREEN_CHUNK)
+    rows = (gi1 - 1) // PIVOT + 2 - gi0 // PIVOT
+    best = np.full((rows, n_cols), np.nan, np.float32)
+    block_min = np.full((rows, n_blocks), np.nan, np.float32)
+    screen_kernels()["pivot_bound"](pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, gi0,
+                                    gj0, gj1, PIVOT, PIVOT_SLOPE, gj0 - 1, best, block_min)
+    assert (best[:, 0] == np.inf).all() and (best[:, -1] == np.inf).all()
+    padded = np.full((rows, n_blocks * SCREEN_CHUNK), np.inf, np.float32)
+    padded[:, :n_cols] = best
+    assert (block_min == padded.reshape(rows, n_blocks, -1).min(axis=2)).all()
+    # A cell's bound: the better of its two row pivots' best less its frame's distances.
+    gi = np.arange(gi0, gi1)
+    a = gi // PIVOT - gi0 // PIVOT
+    ra = pa.radii.astype(np.float64)
+    cols = best[:, 1:-1].astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        kernel = np.maximum(cols[a] - ra[0, gi, None], cols[a + 1] - ra[1, gi, None])
     part = scores[gi0:gi1, gj0:gj1]
     assert (kernel <= part).all()
     reference = bound[gi0:gi1, gj0:gj1]
@@ -187,6 +200,7 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
         PIVOT,
         PIVOT_SLOPE,
         pivot_features,
+        pivot_lower_bound,
         window_lower_bound,
         window_means,
     )
@@ -201,19 +215,25 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
     # 40 mm per joint, or higher where few cells of the block lie below that.
     cut = np.float32(max(0.040 * a.shape[1], np.quantile(scores, 0.02)))
     kernels = screen_kernels()
-    # A tile of the whole block, its ring one cell beyond (inf outside the matrix).
+    # A tile of the whole block, its ring one cell beyond (PRUNED inside the matrix, inf
+    # outside, as the engine fills it).
     n_a, n_b = fa.n_frames, fb.n_frames
-    ring = np.full((n_a + 2, n_b + 2), np.inf, np.float32)
+    ring = np.full((n_a + 2, n_b + 2), PRUNED, np.float32)
+    ring[[0, -1]] = ring[:, [0, -1]] = np.inf
     pa, pb = pivot_features(fa, window), pivot_features(fb, window)
-    kernels["pivot_bound"](pa.grid, pa.usable, pa.radii, pb.grid, pb.usable, pb.radii, 0, n_a,
-                           0, n_b, PIVOT, PIVOT_SLOPE, ring, -1, -1)
-    pivot = ring[1:-1, 1:-1].copy()
+    n_blocks = -(-ring.shape[1] // SCREEN_CHUNK)
+    best = np.empty(((n_a - 1) // PIVOT + 2, ring.shape[1]), np.float32)
+    block_min = np.empty((best.shape[0], n_blocks), np.float32)
+    kernels["pivot_bound"](pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, 0, 0, n_b, PIVOT,
+                           PIVOT_SLOPE, -1, best, block_min)
+    pivot = pivot_lower_bound(fa, fb, window)
     need = np.zeros((n_a, -(-n_b // SCREEN_CHUNK)), bool)
-    blocks = np.ones((ring.shape[0], -(-ring.shape[1] // SCREEN_CHUNK)), bool)
+    blocks = np.ones((ring.shape[0], n_blocks), bool)
     ma, mb = window_means(fa, window), window_means(fb, window)
-    kept = kernels["window_bound"](ring, cut, ma.means, ma.weight, fa.radius32, fa.height32,
-                                   mb.means, mb.weight, fb.radius32, fb.height32, 0, 0, -1,
-                                   -1, window, need, blocks)
+    kept = kernels["window_bound"](ring, cut, pa.radii, best, block_min, 0, PIVOT, ma.means,
+                                   ma.weight, fa.radius32, fa.height32, mb.means, mb.weight,
+                                   fb.radius32, fb.height32, 0, 0, -1, -1, window, False,
+                                   False, 0, 0, need, blocks)
     inner = ring[1:-1, 1:-1]
     assert (ring[0] == np.inf).all() and (ring[-1] == np.inf).all()
     assert (ring[:, 0] == np.inf).all() and (ring[:, -1] == np.inf).all()
@@ -221,12 +241,13 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
     assert may_matter.any() and (inner[may_matter] <= scores[may_matter]).all()
     is_kept = inner <= cut
     assert (inner[~is_kept] == PRUNED).all() and kept == is_kept.sum()
-    # The kernel's bound of a kept cell is the best of the pivot's and the window's.
+    # The kernel's bound of a kept cell is the better of the pivot's and the window's.
     full = _full_windows(n_a, n_b, window)
     reference = np.maximum(pivot, window_lower_bound(fa, fb, window))
     both = is_kept & full
     np.testing.assert_allclose(inner[both], reference[both], rtol=1e-5, atol=1e-5)
-    assert (inner[is_kept & ~full] >= pivot[is_kept & ~full]).all()
+    edge = is_kept & ~full  # the pivots take no bound there: the kernel's is at least 0
+    assert (inner[edge] >= np.maximum(pivot[edge], 0) * (1 - 1e-5)).all()
     # Most cells ruled out: 18 and 21% kept here, of which 2% lie below the cutoff.
     assert is_kept.mean() < 0.25
     padded = np.zeros((ring.shape[0], blocks.shape[1] * SCREEN_CHUNK), bool)

@@ -111,6 +111,33 @@ def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_min
         _compare(ref, got, screened, s)
 
 
+@pytest.mark.parametrize("local_minima", [True, False])
+@pytest.mark.parametrize("kind", ["same", "offset"])
+def test_screened_tile_across_the_trivial_band(real_takes, kind: str,  # type: ignore[no-untyped-def]
+                                              local_minima: bool) -> None:
+    """A clip against itself, and two clips of one take, on tiles across their trivial band:
+    the cells near it (frames a few apart: nearly all below the threshold) are ruled out
+    unless a candidate or a candidate's neighbour, and the tile still reports what the
+    double kernel does, its local minima at the band's edge among them."""
+    take = real_takes[0]
+    if kind == "same":
+        fa = fb = frame_features(take)
+        screened = PairJob.make(0, 0, fa, fb, "numba")
+        tiles = (Tile(0, 2000, 2256, 2000, 2256), Tile(0, 2000, 2256, 2200, 2456))
+    else:  # frames [0, 3000) against [1000, 4000) of the same take
+        fa, fb = frame_features(take.positions[:3000]), frame_features(take.positions[1000:4000])
+        screened = PairJob.make(0, 1, fa, fb, "numba", take_offset=1000)
+        tiles = (Tile(0, 2000, 2256, 900, 1156), Tile(0, 1100, 1356, 0, 256))
+    double = replace(screened, screen_tol=np.inf)
+    screened = replace(screened, skip_above=-np.inf)
+    s = Settings(window=2, self_exclusion=10, local_minima=local_minima, rescale=True,
+                 floor=False, low=0.88, high=0.88)
+    for tile in tiles:
+        ref, got = process_tile(double, tile, s), process_tile(screened, tile, s)
+        assert ref.n_candidates > 0 and ref.match_cells.size > 0
+        _compare(ref, got, screened, s)
+
+
 def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(rng: np.random.Generator) -> None:
     """A pose held still and a clip against its turned copy: neighbours tie within the screen's
     margin everywhere along the diagonal, and the refinement must settle them as doubles do."""
