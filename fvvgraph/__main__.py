@@ -1,5 +1,3 @@
-import sys
+from fvvgraph.cli import run
 
-from fvvgraph.cli import main
-
-sys.exit(main())
+run()

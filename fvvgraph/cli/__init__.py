@@ -9,11 +9,15 @@ input or usage (one line naming the file, the field and what was expected), 1 in
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import logging
+import os
 import sys
+import threading
 import traceback
 from collections.abc import Sequence
+from typing import NoReturn
 
 from fvvgraph.errors import (
     EXIT_BAD_INPUT,
@@ -25,7 +29,7 @@ from fvvgraph.errors import (
     InputError,
 )
 
-__all__ = ["main"]
+__all__ = ["main", "run"]
 
 #: Subcommands in the order ``--help`` lists them (the data flow's order).
 COMMANDS = (
@@ -107,5 +111,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERNAL
 
 
+def run() -> NoReturn:
+    """The ``fvvgraph`` program (its console script and ``python -m fvvgraph``): :func:`main`
+    on the command line, then the process ends with its status.
+
+    Everything a command makes is written and closed when :func:`main` returns; what is left is
+    the interpreter's own teardown, which frees every module's objects one by one and cost a
+    two-take ``detect`` 40 to 90 ms here, a sixth of its whole run (numpy's alone, 25 ms). So
+    when no other thread that the interpreter would wait for is running, the exit handlers run
+    (logging's among them), the standard streams are flushed and the process exits at once;
+    otherwise, or if flushing fails (a closed pipe), it exits as usual.
+    """
+    code = main()
+    waited_for = [t for t in threading.enumerate()
+                  if t is not threading.main_thread() and t.is_alive() and not t.daemon]
+    if not waited_for:
+        atexit._run_exitfuncs()
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            sys.exit(code)
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()
