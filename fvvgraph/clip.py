@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -65,7 +65,7 @@ class Clip:
     take_start: int = 0
 
     def __post_init__(self) -> None:
-        where = f"clip '{self.name}'" + (f" ({self.source})" if self.source else "")
+        where = self._where()
         pos = np.array(self.positions, dtype=np.float64)
         if pos.ndim != 3 or pos.shape[2] != 3:
             raise input_error(where, f"must be (F, J, 3), got {pos.shape}", field="'positions'")
@@ -83,8 +83,6 @@ class Clip:
             raise input_error(
                 where, f"must be (F, J) = {pos.shape[:2]}, got {conf.shape}", field="'confidence'"
             )
-        if not np.isfinite(self.fps) or self.fps <= 0:
-            raise input_error(where, f"must be a positive number, got {self.fps!r}", field="'fps'")
         missing = np.isnan(pos).any(axis=2)
         pos[missing] = np.nan
         conf = np.where(missing | ~np.isfinite(conf), 0.0, np.clip(conf, 0.0, 1.0))
@@ -101,12 +99,21 @@ class Clip:
             extras[str(key)] = arr
         pos.flags.writeable = False
         conf.flags.writeable = False
+        self._check_fields(where)
         object.__setattr__(self, "positions", pos)
         object.__setattr__(self, "confidence", conf)
+        object.__setattr__(self, "extras", MappingProxyType(extras))
+
+    def _where(self) -> str:
+        return f"clip '{self.name}'" + (f" ({self.source})" if self.source else "")
+
+    def _check_fields(self, where: str) -> None:
+        """Check and normalise the fields other than the arrays and the layout."""
+        if not np.isfinite(self.fps) or self.fps <= 0:
+            raise input_error(where, f"must be a positive number, got {self.fps!r}", field="'fps'")
         object.__setattr__(self, "fps", float(self.fps))
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "labels", tuple(str(label) for label in self.labels))
-        object.__setattr__(self, "extras", MappingProxyType(extras))
         if int(self.take_start) < 0:
             raise input_error(where, f"must be >= 0, got {self.take_start}", field="'take_start'")
         object.__setattr__(self, "take", str(self.take))
@@ -157,12 +164,28 @@ class Clip:
         )
 
     def with_(self, **changes: Any) -> Clip:
-        """A copy with some fields replaced (validated again)."""
-        return replace(self, **changes)
+        """A copy with some fields replaced (validated again).
+
+        A copy that keeps the positions, confidences, extras and layout shares this clip's
+        arrays, which are read-only and were checked when it was made, instead of checking and
+        copying them again (15 ms for the two sample takes' labels, on a fresh detect's path).
+        """
+        if changes.keys() & _ARRAY_FIELDS or not changes.keys() <= _FIELDS:
+            return replace(self, **changes)  # replace names an unknown field
+        new = object.__new__(type(self))
+        for name in _FIELDS:
+            object.__setattr__(new, name, changes.get(name, getattr(self, name)))
+        new._check_fields(new._where())
+        return new
 
     def valid_mask(self) -> np.ndarray:
         """``(F, J) bool``: joints with a position."""
         return ~np.isnan(self.positions[..., 0])
+
+
+#: Clip's fields, and those :meth:`Clip.with_` checks again only when they change.
+_FIELDS = frozenset(f.name for f in fields(Clip))
+_ARRAY_FIELDS = frozenset({"positions", "confidence", "extras", "layout"})
 
 
 def save_clip(clip: Clip, path: str | os.PathLike[str], *, compress: bool = True) -> Path:

@@ -49,6 +49,31 @@ def test_bad_fields_name_the_clip_and_field(change: dict, message: str) -> None:
     assert "clip 'walk_01'" in str(info.value)
 
 
+@pytest.mark.parametrize("change", [{"fps": 0.0}, {"take_start": -1}, {"fps": float("nan")}])
+def test_a_copy_is_checked_again(rng, change: dict) -> None:
+    clip = _clip(rng)
+    with pytest.raises(InputError, match=f"clip 'walk_01': '{next(iter(change))}'"):
+        clip.with_(**change)
+
+
+def test_a_copy_with_new_labels_shares_the_checked_arrays(rng) -> None:
+    clip = _clip(rng, extras={"n_cameras": np.arange(12)})
+    copy = clip.with_(labels=["walk", 3], name=7, take_start=np.int64(2))
+    assert (copy.labels, copy.name, copy.take_start) == (("walk", "3"), "7", 2)
+    assert type(copy.take_start) is int and copy.positions is clip.positions
+    assert copy.extras is clip.extras and clip.labels == ()
+    # New arrays are checked (and copied read-only) as a new clip's are.
+    pos = np.array(clip.positions)
+    pos[0, 0, 1] = np.nan
+    moved = clip.with_(positions=pos)
+    assert np.isnan(moved.positions[0, 0]).all() and moved.confidence[0, 0] == 0
+    assert moved.positions is not pos and not moved.positions.flags.writeable
+    with pytest.raises(InputError, match="24 joints"):
+        clip.with_(positions=np.zeros((12, 24, 3)))
+    with pytest.raises(TypeError, match="bogus"):
+        clip.with_(bogus=1)
+
+
 def test_slices_remember_their_take_and_where_in_it(rng) -> None:
     take = _clip(rng, 40, name="take_a")
     part = take.slice(10, 30, name="walk_01", labels=("walk",))

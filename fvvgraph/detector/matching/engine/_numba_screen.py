@@ -101,7 +101,7 @@ def tap_bound(ra32, ya32, rb32, yb32, i, j, window):  # pragma: no cover
 
 
 @_fast
-def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, means_a, weight_a, ra32,
+def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, rows_a, weight_a, ra32,
                  ya32, means_b, weight_b, rb32, yb32, r0, c0, ro, co, window, same, has_offset,
                  offset, self_exclusion, need, blocks):  # pragma: no cover
     # The bounds of the ring's cells that may matter (matrix cell (gi, gj) at
@@ -111,9 +111,10 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, means_a, 
     # each cell's pivot bound (best); where one is at most cutoff32 (a float32, so that the
     # tests vectorise: the caller rounds the cutoff down) the window bound
     # sum_j h(mean r_a - mean r_b, mean y_a - mean y_b) of bounds.py raises every cell's
-    # bound (the frames' window means: means (2, J, F), weight 0 where a window leaves the
-    # clip; there the per-cell bound of ra32, ya32, rb32, yb32 (J, F), averaged over the taps
-    # inside, as the window averages the scores). A block holding a cell at most the cutoff
+    # bound (the frames' window means: rows_a (F, 2, J) for the rows, frame by frame, and
+    # means_b (2, J, F) for the columns; weight 0 where a window leaves the clip; there the
+    # per-cell bound of ra32, ya32, rb32, yb32 (J, F), averaged over the taps inside, as the
+    # window averages the scores). A block holding a cell at most the cutoff
     # gets its bounds, PRUNED above the cutoff; blocks marks those blocks, and need (rows of
     # the static block from matrix frame r0, columns in chunks of _CHUNK from matrix frame
     # c0) the chunks holding a window tap of a kept cell. Returns how many cells were kept.
@@ -124,7 +125,7 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, means_a, 
     nr, n_chunks = need.shape
     n_rows, n_cols = ring.shape
     n_blocks = blocks.shape[1]
-    n_joints = means_a.shape[1]
+    n_joints = rows_a.shape[2]
     n_a = weight_a.shape[0]
     n_b = weight_b.shape[0]
     a0 = gi0 // pivot
@@ -133,7 +134,6 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, means_a, 
     half = np.float32(0.70710677)  # rounds below 1/sqrt 2: the bound stays a bound
     lb = np.empty(_CHUNK, np.float32)
     acc = np.empty(_CHUNK, np.float32)
-    mine = np.empty((2, n_joints), np.float32)
     kept = 0
     for a in range(n_rows):
         gi = ro + a
@@ -150,9 +150,7 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, means_a, 
         least_above = block_min[p + 1]
         row = ring[a]
         bounded = weight_a[gi] > 0
-        for k in range(n_joints):
-            mine[0, k] = means_a[0, k, gi]
-            mine[1, k] = means_a[1, k, gi]
+        mine = rows_a[gi]
         # The row's matrix columns [skip_lo, skip_hi] that matter to no test (a candidate's
         # neighbour moves j - i by at most 2).
         if same:

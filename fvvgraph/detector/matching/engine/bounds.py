@@ -118,10 +118,13 @@ class WindowMeans(NamedTuple):
         clip.
     weight : (F,) float32
         1 where the frame's window lies inside the clip, else 0 (no bound is taken there).
+    by_frame : (F, 2, J) float32, metres
+        ``means`` frame by frame (a frame's values side by side, as a tile's rows read them).
     """
 
     means: np.ndarray
     weight: np.ndarray
+    by_frame: np.ndarray
 
 
 def window_means(f: FrameFeatures, window: int,
@@ -151,8 +154,8 @@ def _window_means64(f: FrameFeatures, t: int) -> np.ndarray:
 def _window_means(f: FrameFeatures, t: int, means64: np.ndarray | None) -> WindowMeans:
     weight = np.zeros(f.n_frames, np.float32)
     weight[t:f.n_frames - t] = 1.0
-    means = _window_means64(f, t) if means64 is None else means64
-    out = WindowMeans(means.astype(np.float32), weight)
+    means = (_window_means64(f, t) if means64 is None else means64).astype(np.float32)
+    out = WindowMeans(means, weight, np.ascontiguousarray(means.transpose(2, 0, 1)))
     for arr in out:
         arr.flags.writeable = False
     return out

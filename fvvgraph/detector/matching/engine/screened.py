@@ -64,7 +64,7 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
                                *ring_cols, PIVOT, PIVOT_SLOPE, ring_origin[1], best, block_min)
         ma, mb = window_means(fa, s.window), window_means(fb, s.window)
         kept = kernels["window_bound"](ring, cut32, pa.radii, best, block_min, ring_rows[0],
-                                       PIVOT, ma.means, ma.weight, fa.radius32, fa.height32,
+                                       PIVOT, ma.by_frame, ma.weight, fa.radius32, fa.height32,
                                        mb.means, mb.weight, fb.radius32, fb.height32, r0, c0,
                                        *ring_origin, s.window, job.same,
                                        job.take_offset is not None, job.take_offset or 0,

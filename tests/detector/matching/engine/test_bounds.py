@@ -230,7 +230,7 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
     need = np.zeros((n_a, -(-n_b // SCREEN_CHUNK)), bool)
     blocks = np.ones((ring.shape[0], n_blocks), bool)
     ma, mb = window_means(fa, window), window_means(fb, window)
-    kept = kernels["window_bound"](ring, cut, pa.radii, best, block_min, 0, PIVOT, ma.means,
+    kept = kernels["window_bound"](ring, cut, pa.radii, best, block_min, 0, PIVOT, ma.by_frame,
                                    ma.weight, fa.radius32, fa.height32, mb.means, mb.weight,
                                    fb.radius32, fb.height32, 0, 0, -1, -1, window, False,
                                    False, 0, 0, need, blocks)
