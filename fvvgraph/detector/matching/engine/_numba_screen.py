@@ -134,6 +134,7 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, rows_a, w
     half = np.float32(0.70710677)  # rounds below 1/sqrt 2: the bound stays a bound
     lb = np.empty(_CHUNK, np.float32)
     acc = np.empty(_CHUNK, np.float32)
+    candidates = np.empty(n_blocks, np.int64)
     kept = 0
     for a in range(n_rows):
         gi = ro + a
@@ -160,14 +161,18 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, rows_a, w
             skip_hi = gi - offset + self_exclusion - 2
         else:
             skip_lo, skip_hi = 0, -1
+        # The blocks the pivots leave open, listed branch-free first (most are not; "<="
+        # is false for NaN, inf - inf, where a block lies outside the matrix).
+        n_open = 0
         for blk in range(n_blocks):
+            candidates[n_open] = blk
+            n_open += max(least_below[blk] - lo, least_above[blk] - hi) <= cutoff32
+        for q in range(n_open):
+            blk = candidates[q]
             x0 = blk * _CHUNK
             width = min(_CHUNK, n_cols - x0)
             g0 = co + x0
             if skip_lo <= g0 and g0 + width - 1 <= skip_hi:
-                continue
-            # Not "> cutoff": NaN (inf - inf) where the block lies outside the matrix.
-            if not max(least_below[blk] - lo, least_above[blk] - hi) <= cutoff32:
                 continue
             # A whole block of columns inside the matrix whose windows, and the row's, lie
             # inside the clips (the weights are 1 on one run of frames: its two ends tell).
