@@ -189,16 +189,40 @@ def _check_for(spec: Any, kernel: str, position: int) -> Callable[[Any], None]:
 
 
 def _guarded(name: str, fn: Callable[..., Any], specs: list[Any]) -> Callable[..., Any]:
+    """``fn`` with its arguments checked against ``specs`` first.
+
+    The checks are written out as one function's code (a tile's kernels take up to 26
+    arguments, and a loop of per-argument checks held the interpreter for 12 ms of a
+    two-take run): each argument's common case (an array of the exact dtype, shape and
+    layout, or a plain int, bool or float) is one inline test; anything else is handed to the
+    argument's full check (:func:`_check_for`), which accepts it or says what was expected.
+    """
     checks = [_check_for(spec, name, k) for k, spec in enumerate(specs)]
     n = len(checks)
-
-    def kernel(*args: Any) -> Any:
-        if len(args) != n:
-            raise TypeError(f"kernel {name}: expected {n} arguments, got {len(args)}")
-        for check, value in zip(checks, args):  # noqa: B905 (lengths checked above)
-            check(value)
-        return fn(*args)
-
+    env: dict[str, Any] = {"fn": fn, "checks": checks, "ndarray": np.ndarray, "n": n,
+                           "name": name}
+    lines = ["def kernel(*args):",
+             "    if len(args) != n:",
+             "        raise TypeError(f'kernel {name}: expected {n} arguments, got {len(args)}')"]
+    if n:
+        lines.append(f"    {', '.join(f'a{k}' for k in range(n))}, = args")
+    for k, spec in enumerate(specs):
+        value = f"a{k}"
+        if spec[0] == "array":
+            env[f"dtype{k}"] = np.dtype(spec[1])
+            common = (f"type({value}) is ndarray and {value}.ndim == {int(spec[2])} and "
+                      f"{value}.dtype == dtype{k} and {value}.flags.c_contiguous"
+                      + (f" and {value}.flags.writeable" if spec[3] else ""))
+        elif spec[0] in ("int", "bool", "float"):
+            common = f"type({value}) is {spec[0]}"
+        else:  # a tuple: its full check
+            common = "False"
+        lines.append(f"    if not ({common}):")
+        lines.append(f"        checks[{k}]({value})")
+    lines.append("    return fn(*args)")
+    # Only fixed text and integers enter the code (a manifest's dtype and names stay values).
+    exec("\n".join(lines), env)
+    kernel: Callable[..., Any] = env["kernel"]
     kernel.__name__ = kernel.__qualname__ = name
     kernel.__doc__ = f"The ahead-of-time kernel {name}, its arguments' types checked."
     return kernel

@@ -56,6 +56,10 @@ def test_a_built_module_gives_the_just_in_time_kernel_s_result(built: Path) -> N
     (lambda a: (a[0], 0.0, *a[2:]), "argument 1 must be an int, got float"),
     (lambda a: (a[0], True, *a[2:]), "argument 1 must be an int, got bool"),
     (lambda a: a[:-1], "expected 9 arguments, got 8"),
+    (lambda a: (a[0][None], *a[1:]), "got float64[3-d, C]"),
+    (lambda a: (a[0], np.float64(1.0), *a[2:]), "argument 1 must be an int, got float64"),
+    (lambda a: (list(a[0]), *a[1:]), "argument 0 must be a C-contiguous writable float64[2-d] "
+                                     "array, got list"),
 ])
 def test_arguments_of_other_types_are_refused_before_the_call(built: Path, change: object,
                                                                message: str) -> None:
@@ -64,6 +68,16 @@ def test_arguments_of_other_types_are_refused_before_the_call(built: Path, chang
     with pytest.raises(TypeError, match="kernel means64: ") as info:
         kernel(*change(_means64_args(static)))  # type: ignore[operator]
     assert message in str(info.value)
+
+
+def test_numpy_scalars_are_accepted_as_plain_ones(built: Path) -> None:
+    kernel = _aot.load(["means64"], built)["means64"]
+    static = np.random.default_rng(3).random((20, 16))
+    plain, numpy_ints = _means64_args(static), list(_means64_args(static))
+    numpy_ints[1:6] = [np.int64(v) for v in numpy_ints[1:6]]
+    kernel(*plain)
+    kernel(*numpy_ints)
+    np.testing.assert_array_equal(plain[-1], numpy_ints[-1])
 
 
 def test_a_read_only_array_is_refused_where_the_kernel_writes(built: Path) -> None:
