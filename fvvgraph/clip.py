@@ -170,9 +170,10 @@ class Clip:
         arrays, which are read-only and were checked when it was made, instead of checking and
         copying them again (15 ms for the two sample takes' labels, on a fresh detect's path).
         """
-        if changes.keys() & _ARRAY_FIELDS or not changes.keys() <= _FIELDS:
+        if (type(self) is not Clip or changes.keys() & _ARRAY_FIELDS
+                or not changes.keys() <= _FIELDS):
             return replace(self, **changes)  # replace names an unknown field
-        new = object.__new__(type(self))
+        new = object.__new__(Clip)
         for name in _FIELDS:
             object.__setattr__(new, name, changes.get(name, getattr(self, name)))
         new._check_fields(new._where())

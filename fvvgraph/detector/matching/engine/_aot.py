@@ -458,6 +458,10 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
         cc.output_dir = tmp
         cc.compile()
         output = Path(tmp) / cc.output_file
+        # Loaded once here before it is published: a module that would not load (a symbol
+        # of the C parts left out above, say) fails the build, and the engine stays on the
+        # just-in-time kernels, instead of every process trying and building it again.
+        _import(output)
         final = folder / cc.output_file
         os.replace(output, final)
     manifest = {"format": _FORMAT, "file": final.name, "kernels": specs,
