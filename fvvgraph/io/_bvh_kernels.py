@@ -100,103 +100,81 @@ def _horner(coefficients, x):  # pragma: no cover
 
 
 @_jit
-def _cos_sin_degrees(values, cos, sin, m):  # pragma: no cover
-    # canonical_math.cos_sin_degrees of values[:m] into cos, sin: the same operations, one
-    # angle at a time; the quadrant's signs picked without a branch, so that the loop runs
-    # over several angles at once (each angle still gets exactly its own operations).
-    for f in range(m):
-        x = values[f]
-        k = np.rint(x / 90.0)
-        r = (x - 90.0 * k) * _DEG
-        r2 = r * r
-        c = _horner(_COS_C, r2)
-        s = r * _horner(_SIN_C, r2)
-        q = int(k) % 4
-        cos[f] = c if q == 0 else (-s if q == 1 else (-c if q == 2 else s))
-        sin[f] = s if q == 0 else (c if q == 1 else (-s if q == 2 else -c))
+def _cos_sin_degrees(x):  # pragma: no cover
+    # canonical_math.cos_sin_degrees of one angle: the same operations, one at a time.
+    k = np.rint(x / 90.0)
+    r = (x - 90.0 * k) * _DEG
+    r2 = r * r
+    c = _horner(_COS_C, r2)
+    s = r * _horner(_SIN_C, r2)
+    q = int(k) % 4
+    if q == 0:
+        return c, s
+    if q == 1:
+        return -s, c
+    if q == 2:
+        return -c, -s
+    return s, -c
 
 
 @_jit
-def _product(a, b, out, m):  # pragma: no cover
-    # out = a @ b for blocks of 3x3 matrices (9, frames): entry 3 i + j of the m first frames,
-    # each summed in canonical_math.matmul3's order.
+def _product(a, ra, b, rb, out, ro):  # pragma: no cover
+    # out[ro] = a[ra] @ b[rb] for 3x3 matrices stored as rows of 9, each entry summed in
+    # canonical_math.matmul3's order.
     for i in range(3):
         for j in range(3):
-            o = out[3 * i + j]
-            a0, a1, a2 = a[3 * i], a[3 * i + 1], a[3 * i + 2]
-            b0, b1, b2 = b[j], b[3 + j], b[6 + j]
-            for f in range(m):
-                o[f] = a0[f] * b0[f] + a1[f] * b1[f] + a2[f] * b2[f]
-
-
-#: Frames forward kinematics takes at once: each step runs over a block of frames.
-_BLOCK = 128
+            out[ro, 3 * i + j] = (a[ra, 3 * i] * b[rb, j] + a[ra, 3 * i + 1] * b[rb, 3 + j]
+                                  + a[ra, 3 * i + 2] * b[rb, 6 + j])
 
 
 @_jit
 def forward_kinematics(parents, offsets, n_channels, rotation, axis, columns, values,
                        out):  # pragma: no cover
-    # bvh._forward_kinematics: joint j's channels k < n_channels[j] are MOTION column
-    # columns[j] + k, a rotation (rotation[j, k]) or a position about/along axis[j, k]; out
-    # (F, joints, 3) gets every joint's position. Frames are taken _BLOCK at a time, each step
-    # over a block's frames; matrices are rows of 9 (row-major) by frames.
+    # bvh._forward_kinematics, frame by frame: joint j's channels k < n_channels[j] are MOTION
+    # column columns[j] + k, a rotation (rotation[j, k]) or a position about/along axis[j, k];
+    # out (F, joints, 3) gets every joint's position. Matrices are rows of 9 (row-major).
     n = parents.size
-    n_frames = values.shape[0]
-    channels = values.T.copy()  # a channel's frames side by side
-    rot = np.empty((n, 9, _BLOCK))
-    pos = np.empty((n, 3, _BLOCK))
-    work = np.empty((3, 9, _BLOCK))  # the joint's rotation so far, the next turn, their product
-    t = np.empty((3, _BLOCK))
-    cos = np.empty(_BLOCK)
-    sin = np.empty(_BLOCK)
-    for f0 in range(0, n_frames, _BLOCK):
-        m = min(_BLOCK, n_frames - f0)
+    rot = np.empty((n, 9))
+    work = np.empty((3, 9))  # the joint's rotation so far, the next turn, their product
+    t = np.empty(3)
+    for f in range(values.shape[0]):
         for j in range(n):
             for i in range(3):
-                t[i, :m] = offsets[j, i]
+                t[i] = offsets[j, i]
             turned = False
             for k in range(n_channels[j]):
-                v = channels[columns[j] + k, f0:f0 + m]
+                v = values[f, columns[j] + k]
                 a = axis[j, k]
                 if not rotation[j, k]:
-                    t[a, :m] = v
+                    t[a] = v
                     continue
-                _cos_sin_degrees(v, cos, sin, m)
-                turn = work[1] if turned else work[0]
+                c, s = _cos_sin_degrees(v)
+                into = 1 if turned else 0
                 for e in range(9):
-                    turn[e, :m] = 0.0
+                    work[into, e] = 0.0
                 b, d = (a + 1) % 3, (a + 2) % 3
-                turn[4 * a, :m] = 1.0
-                turn[4 * b, :m] = cos[:m]
-                turn[4 * d, :m] = cos[:m]
-                bd = turn[3 * b + d]
-                for f in range(m):
-                    bd[f] = -sin[f]
-                turn[3 * d + b, :m] = sin[:m]
+                work[into, 4 * a] = 1.0
+                work[into, 4 * b] = c
+                work[into, 4 * d] = c
+                work[into, 3 * b + d] = -s
+                work[into, 3 * d + b] = s
                 if turned:
-                    _product(work[0], work[1], work[2], m)
-                    work[0, :, :m] = work[2, :, :m]
+                    _product(work, 0, work, 1, work, 2)
+                    for e in range(9):
+                        work[0, e] = work[2, e]
                 turned = True
             p = parents[j]
             if p < 0:
-                pos[j, :, :m] = t[:, :m]
-                if turned:
-                    rot[j, :, :m] = work[0, :, :m]
-                else:
-                    for e in range(9):
-                        rot[j, e, :m] = 1.0 if e % 4 == 0 else 0.0
+                for i in range(3):
+                    out[f, j, i] = t[i]
+                for e in range(9):
+                    rot[j, e] = work[0, e] if turned else (1.0 if e % 4 == 0 else 0.0)
             else:
                 for i in range(3):
-                    here, there = pos[j, i], pos[p, i]
-                    r0, r1, r2 = rot[p, 3 * i], rot[p, 3 * i + 1], rot[p, 3 * i + 2]
-                    for f in range(m):
-                        here[f] = there[f] + (r0[f] * t[0, f] + r1[f] * t[1, f]
-                                              + r2[f] * t[2, f])
+                    out[f, j, i] = out[f, p, i] + (rot[p, 3 * i] * t[0] + rot[p, 3 * i + 1] * t[1]
+                                                   + rot[p, 3 * i + 2] * t[2])
                 if turned:
-                    _product(rot[p], work[0], rot[j], m)
+                    _product(rot, p, work, 0, rot, j)
                 else:
-                    rot[j, :, :m] = rot[p, :, :m]
-        for f in range(m):
-            for j in range(n):
-                for i in range(3):
-                    out[f0 + f, j, i] = pos[j, i, f]
+                    for e in range(9):
+                        rot[j, e] = rot[p, e]

@@ -314,7 +314,7 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
         monkeypatch.setitem(bvh._COMPILED, name, counted)
     rng = np.random.default_rng(7)
     for k in range(30):  # random skeletons and channel orders, numbers of 0 to 12 decimals
-        # A few frames, or several blocks of the kernel's (_bvh_kernels._BLOCK) and part of one.
+        # A few frames, or a few hundred.
         frames = int(rng.integers(1, 6)) if k % 3 else int(rng.integers(129, 400))
         text, _, _ = _random_bvh(rng, int(rng.integers(1, 8)), frames)
         head, motion = text.split("Frame Time: 0.0333333\n")
