@@ -114,8 +114,8 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, rows_a, w
     # bound (the frames' window means: rows_a (F, 2, J) for the rows, frame by frame, and
     # means_b (2, J, F) for the columns; weight 0 where a window leaves the clip; there the
     # per-cell bound of ra32, ya32, rb32, yb32 (J, F), averaged over the taps inside, as the
-    # window averages the scores). A block holding a cell at most the cutoff
-    # gets its bounds, PRUNED above the cutoff; blocks marks those blocks, and need (rows of
+    # window averages the scores). A block holding a cell at most the cutoff gets its
+    # bounds, PRUNED above the cutoff; blocks marks those blocks, and need (rows of
     # the static block from matrix frame r0, columns in chunks of _CHUNK from matrix frame
     # c0) the chunks holding a window tap of a kept cell. Returns how many cells were kept.
     # Cells that are neither candidates nor a candidate's neighbour (same, has_offset, offset,
@@ -217,7 +217,8 @@ def window_bound(ring, cutoff32, radii_a, best, block_min, gi0, pivot, rows_a, w
                     lb[t] = v
             if g0 <= skip_hi and skip_lo <= g0 + width - 1:  # a block across those columns
                 for t in range(max(skip_lo - g0, 0), min(skip_hi - g0 + 1, width)):
-                    lb[t] = pruned
+                    if lb[t] != inf:  # cells outside the matrix stay inf
+                        lb[t] = pruned
             count = 0
             for t in range(width):  # branch-free
                 count += lb[t] <= cutoff32

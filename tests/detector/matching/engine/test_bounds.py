@@ -260,3 +260,46 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
         taps[ii[ok] + s, jj[ok] + s] = True
     covered = taps.reshape(n_a, -1, SCREEN_CHUNK).any(axis=2)
     assert (need >= covered).all()
+
+
+def test_window_bound_kernel_keeps_no_trivial_match(mocap_takes: list[object]) -> None:
+    """A take against itself: the cells that are neither candidates (j - i > self_exclusion)
+    nor a candidate's neighbour stay PRUNED, the ring's cells outside the matrix inf, and every
+    other cell whose filtered score is at most the cutoff is kept."""
+    from fvvgraph.detector.matching.engine.bounds import (
+        PIVOT,
+        PIVOT_SLOPE,
+        pivot_features,
+        window_means,
+    )
+    from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK, screen_kernels
+    from fvvgraph.io.mocap import read_bvh
+
+    a = read_bvh(mocap_takes[0]).positions[:300]  # type: ignore[arg-type]
+    f = frame_features(a)
+    window, exclusion, n = 2, 10, f.n_frames
+    scores = _filtered(a, a, "centroid", window).astype(np.float32)
+    cut = np.float32(0.040 * a.shape[1])
+    ring = np.full((n + 2, n + 2), PRUNED, np.float32)
+    ring[[0, -1]] = ring[:, [0, -1]] = np.inf
+    p, m = pivot_features(f, window), window_means(f, window)
+    kernels = screen_kernels()
+    n_blocks = -(-ring.shape[1] // SCREEN_CHUNK)
+    best = np.empty(((n - 1) // PIVOT + 2, ring.shape[1]), np.float32)
+    block_min = np.empty((best.shape[0], n_blocks), np.float32)
+    kernels["pivot_bound"](p.grid, p.usable, p.grid, p.usable, p.radii, 0, 0, n, PIVOT,
+                           PIVOT_SLOPE, -1, best, block_min)
+    need = np.zeros((n, -(-n // SCREEN_CHUNK)), bool)
+    blocks = np.ones((ring.shape[0], n_blocks), bool)
+    kernels["window_bound"](ring, cut, p.radii, best, block_min, 0, PIVOT, m.by_frame, m.weight,
+                            f.radius32, f.height32, m.means, m.weight, f.radius32, f.height32, 0,
+                            0, -1, -1, window, True, False, 0, exclusion, need, blocks)
+    assert (ring[[0, -1]] == np.inf).all() and (ring[:, [0, -1]] == np.inf).all()
+    inner = ring[1:-1, 1:-1]
+    ii, jj = np.indices(inner.shape)
+    matters = jj - ii >= exclusion - 1  # candidates and their neighbours
+    assert (inner[~matters] == PRUNED).all()
+    # Frames a few apart, which the bounds could not have ruled out: most are below the cut.
+    assert (scores[np.abs(jj - ii) <= exclusion - 2] <= cut).mean() > 0.5
+    want = matters & (scores <= cut)
+    assert want.any() and (inner[want] <= scores[want]).all()
