@@ -23,10 +23,13 @@ Prints, in one run:
    object holds the takes it stored), and of one more after opening the library afresh;
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
    matches.json included) on the two takes — the first run on a machine (the kernel caches
-   empty: every kernel compiled ahead of time, on every core) and the next ones (the
-   compiled modules loaded, numba not imported; median of five, each also set against the
-   reference run again right after it, best of two, since this machine's speed drifts over
-   the minutes between section 1 and here), then the same two with
+   empty: the engine's kernels compiled ahead of time, on every core; the reader's then built
+   in the background), a second run straight after it (the reader's build may still be under
+   way: it then reads without them), how long that background build went on after the first
+   run had ended, and the next runs once it is done (the compiled modules loaded, numba not
+   imported; median of five, each also set against the reference run again right after it,
+   best of two, since this machine's speed drifts over the minutes between section 1 and
+   here), then the same two with
    numba's just-in-time kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache),
    with the warm-up and the compilation each reports — on one short 455-frame clip beside
    ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
@@ -188,6 +191,17 @@ def _warmup_line(log: str) -> str:
     return "; ".join(said) if said else "no compiled kernels used"
 
 
+def _background_left(cache: Path, since: float) -> float:
+    """Wait for the background builds of the kernel cache ``cache`` to end: seconds from
+    ``since`` (a ``time.monotonic()``) until they had."""
+    from fvvgraph.detector.matching.engine import _aot
+
+    for folder in sorted(p for p in cache.iterdir() if p.is_dir()):
+        if not _aot.wait_for_background(folder):
+            raise RuntimeError(f"{folder}: the background build did not end in 10 minutes")
+    return time.monotonic() - since
+
+
 def _load() -> str:
     return f"load {os.getloadavg()[0]:.1f}"
 
@@ -203,16 +217,24 @@ def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
           "1-minute load average after each):")
     # The runs after a first one are repeated and their median reported (this machine's
     # fresh processes vary by a tenth or more from one to the next).
+    since = time.monotonic()
     for label, how, repeats in (
             ("first run on this machine (kernel caches empty)", env, 1),
+            ("second run, straight after the first", env, 1),
             ("next runs (kernels compiled ahead of time)", env, SHORT_REPEATS),
             ("numba's just-in-time kernels instead (FVVGRAPH_KERNELS=jit), first run "
              "(numba's cache empty)", jit, 1),
             ("numba's just-in-time kernels, next runs (from numba's cache)", jit,
              SHORT_REPEATS)):
+        if label.startswith("next runs"):
+            print(f"   the reader's kernels, built in the background: done "
+                  f"{_background_left(tmp / 'kernel-cache', since):.2f} s after the first run "
+                  f"had ended")
         times, beside = [], []
         for _ in range(repeats):
             seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], how)
+            if label.startswith("first run on"):
+                since = time.monotonic()
             times.append(seconds)
             if repeats > 1:  # the reference again, right after: the machine's speed drifts
                 beside.append(pairs / seconds / reference())

@@ -14,7 +14,12 @@ imports compiled code itself.
 They are built once per machine and version — at install (``make venv`` warms the engine up)
 or on a first run — in up to ``os.cpu_count()`` child processes at once, one module each; a
 child that lacks a C compiler (pycc links the module with the platform's), or any other
-failure, leaves the engine on numba's just-in-time kernels, as without this module.
+failure, leaves the engine on numba's just-in-time kernels, as without this module, and says
+why in ``build-failed.txt``. A first run waits only for the kernels it calls: the BVH reader's,
+which it reads without, are built after them by a process of its own (:func:`build_in_background`,
+the way ``git gc --auto`` runs) on CPU time no other process wants, for the processes after it.
+One build at a time holds the key folder's lock (``.build.lock``): another that needs it waits,
+and a run that would begin one in the background while one is under way leaves it to that.
 
 The modules are kept in :func:`kernel_folder`: ``$FVVGRAPH_KERNEL_CACHE`` or the ``kernels``
 folder of fvvgraph's cache, one subfolder per :func:`cache_key` — the kernels' source, the
@@ -36,6 +41,7 @@ in a check of its arguments' types against the manifest (a few microseconds a ca
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.util
@@ -45,17 +51,23 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+try:
+    import fcntl
+except ImportError:  # not on Windows: no build in the background, builds not serialised
+    fcntl = None  # type: ignore[assignment]
+
 from fvvgraph._io import cache_dir
 from fvvgraph.detector.matching.engine.kernel import PART_KERNELS, shares
 
-__all__ = ["FAILED", "build", "built", "cache_key", "enabled", "hand_to_reader", "kernel_folder",
-           "load", "load_reader", "ready"]
+__all__ = ["FAILED", "build", "build_in_background", "building", "built", "cache_key", "enabled",
+           "hand_to_reader", "kernel_folder", "load", "load_reader", "ready",
+           "wait_for_background"]
 
 log = logging.getLogger(__name__)
 
@@ -71,6 +83,8 @@ _SOURCES = (_ENGINE / "_numba_kernels.py", _ENGINE / "_numba_screen.py",
 _VERSION_FILES = (("numba", "_version.py"), ("llvmlite", "_version.py"),
                   ("numpy", "version.py"))
 _PREFIX = "_fvvgraph_kernels_"
+#: This module, by name (``__name__`` is ``__main__`` in a build process).
+_SELF = "fvvgraph.detector.matching.engine._aot"
 #: The manifest's format (bumped when what it records changes).
 _FORMAT = 1
 
@@ -285,35 +299,162 @@ def _share_module(names: Sequence[str]) -> str:
     return _PREFIX + hashlib.sha256(" ".join(sorted(names)).encode()).hexdigest()[:12]
 
 
+_LOCK = ".build.lock"
+
+
+def _lock_file(folder: Path, name: str = _LOCK) -> int:
+    folder.mkdir(parents=True, exist_ok=True)
+    return os.open(folder / name, os.O_RDWR | os.O_CREAT, 0o644)
+
+
+@contextlib.contextmanager
+def _build_lock(folder: Path, name: str = _LOCK) -> Iterator[None]:
+    """Hold the folder's lock ``name`` (the build's, by default), waiting for whoever holds it
+    (no lock where the platform has no ``flock``: two builds then only repeat each other's
+    work)."""
+    if fcntl is None:
+        yield
+        return
+    fd = _lock_file(folder, name)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def building(folder: Path | None = None) -> bool:
+    """Whether a build holds the lock of ``folder`` (default: this machine's key) now."""
+    folder = kernel_folder() if folder is None else folder
+    if fcntl is None or not (folder / _LOCK).is_file():
+        return False
+    fd = _lock_file(folder)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False
+
+
+def wait_for_background(folder: Path | None = None, timeout: float = 600.0) -> bool:
+    """Wait up to ``timeout`` seconds for a build of ``folder`` under way (begun in the
+    background by a run, or by another process) to end; whether none is under way now."""
+    _reap()
+    deadline = time.monotonic() + timeout
+    while building(folder):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    _reap()
+    return True
+
+
 def build(names: Sequence[str], folder: Path | None = None,
           processes: int | None = None) -> tuple[int, str | None]:
     """Build modules for kernels ``names`` in up to ``processes`` child processes at once (default:
     the machine's cores), one module per child: ``(kernels built, why some were not or None)``.
-    """
+    A build of the same folder under way elsewhere is waited for first; kernels it built are
+    not built again (but counted)."""
+    folder = kernel_folder() if folder is None else folder
+    with _build_lock(folder):
+        return _build_locked(names, folder, processes)
+
+
+def _build_locked(names: Sequence[str], folder: Path,
+                  processes: int | None) -> tuple[int, str | None]:
     import subprocess
 
-    folder = kernel_folder() if folder is None else folder
     names = sorted(set(names))
-    if not names:
-        return 0, None
-    n = max(1, min(processes or os.cpu_count() or 1, len(names)))
+    done = set(_manifests(folder))
+    todo = [name for name in names if name not in done]
+    if not todo:
+        return len(names), None
     folder.mkdir(parents=True, exist_ok=True)
+    # The C parts every module links are compiled once (_c_parts), by the child they are
+    # shared out to as one more piece of work, first thing; the others link them at the end.
+    work = todo if (folder / _C_PARTS / _C_PARTS_LIST).is_file() else [*todo, C_PARTS]
+    groups = shares(work, max(1, min(processes or os.cpu_count() or 1, len(work))))
     started = time.perf_counter()
-    children = [(share, subprocess.Popen(
-        [sys.executable, "-m", __name__, str(folder), *share], stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)) for share in shares(names, n)]
-    built, failures = 0, []
+    children = []
+    for group in groups:
+        share = [name for name in group if name != C_PARTS]
+        flag = ["--c-parts"] if C_PARTS in group else []
+        children.append((share, subprocess.Popen(
+            [sys.executable, "-m", _SELF, *flag, str(folder), *share],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)))
+    built, failures = len(names) - len(todo), []
     for share, child in children:
         _, err = child.communicate()
         if child.returncode == 0:
             built += len(share)
         else:
             last = err.decode(errors="replace").strip().splitlines()[-1:]
-            failures.append(f"{', '.join(share)}: status {child.returncode}: "
+            failures.append(f"{', '.join(share) or 'the C parts'}: status {child.returncode}: "
                             f"{' '.join(last) or 'no message'}")
-    log.info("building %d ahead-of-time kernels: %.2f s in %d processes", len(names),
+    log.info("building %d ahead-of-time kernels: %.2f s in %d processes", len(todo),
              time.perf_counter() - started, len(children))
     return built, "; ".join(failures) or None
+
+
+#: Builds this process began in the background (pids), reaped once they end.
+_SPAWNED: list[int] = []
+
+
+def _reap() -> None:
+    for pid in list(_SPAWNED):
+        with contextlib.suppress(ChildProcessError):
+            if os.waitpid(pid, os.WNOHANG)[0] == 0:
+                continue  # still building
+        _SPAWNED.remove(pid)
+
+
+def build_in_background(names: Sequence[str], folder: Path | None = None) -> int | None:
+    """Begin a build of kernels ``names`` in a process of its own, at the lowest priority, that
+    outlives this one, and return at once: its pid, 0 if a build of the folder is under way
+    already, or None where this platform cannot (no ``flock`` or ``posix_spawn``: build them
+    with :func:`build` instead).
+
+    The folder's lock is taken here and handed to the new process, which holds it until it is
+    done, so no run in between can think no build under way. It writes ``build-failed.txt`` if
+    a module cannot be built, as :func:`ready` does.
+    """
+    folder = kernel_folder() if folder is None else folder
+    _reap()
+    if fcntl is None or not hasattr(os, "posix_spawn"):
+        return None  # where fcntl is, posix_spawn is too (both POSIX)
+    fd = _lock_file(folder)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return 0
+        argv = [sys.executable, "-m", _SELF, "--background", str(_LOCK_FD), str(folder),
+                *sorted(set(names))]
+        # Inheritable, should it already be descriptor 3 (then the copy below is none, and
+        # leaves the flag as it was).
+        os.set_inheritable(fd, True)
+        null = os.devnull
+        actions = [(os.POSIX_SPAWN_DUP2, fd, _LOCK_FD),  # first: fd may be 0 to 2
+                   (os.POSIX_SPAWN_OPEN, 0, null, os.O_RDONLY, 0),
+                   (os.POSIX_SPAWN_OPEN, 1, null, os.O_WRONLY, 0),
+                   (os.POSIX_SPAWN_OPEN, 2, null, os.O_WRONLY, 0)]
+        # Its own process group, so that a ^C at the terminal after this command leaves it be;
+        # not its own session, which Linux would schedule as a group of its own, beside the
+        # user's, at their priority whatever its own (autogroups).
+        pid = os.posix_spawn(sys.executable, argv, os.environ, file_actions=actions,
+                             setpgroup=0)
+    finally:
+        os.close(fd)  # the lock stays held by the new process's copy
+    _SPAWNED.append(pid)
+    log.info("building %d ahead-of-time kernels in the background (process %d): %s",
+             len(set(names)), pid, ", ".join(sorted(set(names))))
+    return pid
+
+
+#: The descriptor a background build holds the folder's lock on.
+_LOCK_FD = 3
 
 
 #: Left in the key's folder when a build failed: later processes do not try again (without a C
@@ -327,24 +468,61 @@ def built(names: Iterable[str]) -> bool:
     return enabled() and set(names) <= set(_manifests(kernel_folder()))
 
 
-def ready(names: Sequence[str]) -> tuple[dict[str, Callable[..., Any]], int, str | None]:
+def ready(names: Sequence[str], later: Sequence[str] = (),
+          ) -> tuple[dict[str, Callable[..., Any]], int, str | None]:
     """Kernels ``names`` loaded, those not yet built built first:
-    ``(kernels, how many were built, why some could not be or None)``."""
+    ``(kernels, how many were built, why some could not be or None)``.
+
+    Kernels ``later`` are loaded if built, else not waited for: once ``names`` are ready, a
+    build of them is begun in the background (:func:`build_in_background`) unless one is under
+    way (built with ``names`` where the platform cannot build in the background).
+    """
     folder = kernel_folder()
-    kernels = load(names, folder)
+    kernels = load([*names, *later], folder)
     missing = [name for name in names if name not in kernels]
-    if not missing:
+    behind = [name for name in later if name not in kernels and name not in names]
+    if not (missing or behind):
         return kernels, 0, None
     marker = folder / FAILED
     if marker.is_file():
+        if not missing:
+            return kernels, 0, None  # later kernels are not missed
         reason = marker.read_text(encoding="utf-8", errors="replace").strip()
         return kernels, 0, f"{reason} (an earlier build on this machine; delete {marker} to " \
                            "try again)"
-    built, failure = build(missing, folder)
+    if behind and fcntl is None:  # no build in the background here: built now
+        missing, behind = missing + behind, []
+    built, failure = build(missing, folder) if missing else (0, None)
     kernels.update(load(missing, folder))
     if failure is not None:
         _write_atomic(marker, (failure + "\n").encode())
+    elif behind and build_in_background(behind, folder) == 0:
+        log.info("ahead-of-time kernels %s are being built by another process",
+                 ", ".join(behind))
     return kernels, built, failure
+
+
+def _idle() -> None:
+    """Put this process (and the processes it starts, which inherit it) on the CPU time no
+    other process wants: ``SCHED_IDLE`` where there is one, else the lowest priority."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        with contextlib.suppress(OSError):
+            os.nice(19)
+
+
+def _build_behind(folder: Path, names: Sequence[str]) -> int:
+    """A background build's work (its process holds the folder's lock on :data:`_LOCK_FD`,
+    and runs :func:`_idle`)."""
+    try:
+        _, failure = _build_locked(names, folder, None)
+    finally:
+        os.close(_LOCK_FD)  # released as soon as the modules are, before the interpreter ends
+    if failure is not None:
+        _write_atomic(folder / FAILED, (failure + "\n").encode())
+        return 1
+    return 0
 
 
 def hand_to_reader(kernels: dict[str, Callable[..., Any]]) -> None:
@@ -401,24 +579,16 @@ def _write_atomic(path: Path, data: bytes) -> None:
         raise
 
 
-def _compile_module(folder: Path, names: Sequence[str]) -> None:
-    """Compile kernels ``names`` into one module in ``folder`` (the child's work)."""
-    import tempfile
-    from unittest import mock
-
-    import numba.pycc.compiler as pycc_compiler
-    from numba.core.codegen import AOTCPUCodegen, JITCPUCodegen
-    from numba.core.cpu import CPUTargetOptions
+def _pycc(module: str) -> Any:
+    """numba's ahead-of-time compiler for module ``module``, set up as this build wants."""
     from numba.pycc import CC
-
-    from fvvgraph.detector.matching.engine._compile import KERNEL_RESULTS, KERNEL_SIGNATURES, kernel
 
     # The C parts pycc links in (numba's runtime and helpers, the module's init code) are half
     # of a first run's wait at the platform's -O3 -g; the kernels call into them only to
     # allocate their scratch arrays, once a call, so they are built unoptimised (appended: the
     # last -O and -g given win; read when the compiler is set up, in CC's constructor).
-    os.environ["CFLAGS"] = f"{os.environ.get('CFLAGS', '')} -O0 -g0".strip()
-    module = _share_module(names)
+    if "-O0 -g0" not in os.environ.get("CFLAGS", ""):
+        os.environ["CFLAGS"] = f"{os.environ.get('CFLAGS', '')} -O0 -g0".strip()
     cc = CC(module, source_module=__name__)
     cc.target_cpu = "host"  # NUMBA_CPU_NAME when set, as the just-in-time compiler
     cc.verbose = False
@@ -427,6 +597,27 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
     # and compiling it cost each build process about half a second.
     cc._mixin_sources = [source for source in cc._mixin_sources
                          if source == "modulemixin.c"]
+    return cc
+
+
+def _compile_module(folder: Path, names: Sequence[str]) -> None:
+    """Compile kernels ``names`` into one module in ``folder`` (the child's work)."""
+    import tempfile
+    from unittest import mock
+
+    import numba.pycc.compiler as pycc_compiler
+    from numba.core.codegen import AOTCPUCodegen, JITCPUCodegen
+    from numba.core.cpu import CPUTargetOptions
+
+    from fvvgraph.detector.matching.engine._compile import KERNEL_RESULTS, KERNEL_SIGNATURES, kernel
+
+    module = _share_module(names)
+    cc = _pycc(module)
+    # The C parts are the same for every module but for the name of their init function,
+    # which the module's own code calls: compiled once under one name (_c_parts), and each
+    # module's code calls that one.
+    cc._init_function = f"pycc_init_{_C_PARTS_MODULE}"
+    cc._compile_mixins = lambda build_dir: _c_parts(cc, folder)
     options: dict[Any, dict[str, Any]] = {}
     specs: dict[str, list[Any]] = {}
     for name in names:
@@ -470,18 +661,63 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
                   (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
 
 
+#: The shared C parts as a piece of a build's work (:func:`.kernel.shares`).
+C_PARTS = "<C parts>"
+_C_PARTS = ".c-parts"  # their folder in the key's folder
+_C_PARTS_LIST = "objects.json"  # the object files' names, written last
+_C_PARTS_MODULE = "_fvvgraph_kernels"  # the name they are compiled for
+
+
+def _c_parts(cc: Any, folder: Path) -> list[str]:
+    """The object files of the C parts pycc links into every module (numba's module init,
+    helpers and runtime), compiled here unless another process of the build has (or is
+    compiling them: waited for). About 0.9 s of a compiler each time on the reference
+    machine, once a module before."""
+    import shutil
+    import tempfile
+
+    where = folder / _C_PARTS
+    listed = where / _C_PARTS_LIST
+    with _build_lock(folder, ".c-parts.lock"):
+        if not listed.is_file():
+            macros = [(key, _C_PARTS_MODULE if key == "PYCC_MODULE_NAME" else value)
+                      for key, value in cc._get_mixin_defines()]
+            with tempfile.TemporaryDirectory(dir=folder, prefix=".c-parts-") as tmp:
+                objects = cc._toolchain.compile_objects(
+                    cc._get_mixin_sources(), tmp,
+                    include_dirs=cc._toolchain.get_python_include_dirs(), macros=macros,
+                    extra_cflags=cc._get_extra_cflags())
+                where.mkdir(exist_ok=True)
+                names = []
+                for obj in objects:
+                    names.append(Path(obj).name)
+                    shutil.move(obj, where / names[-1])
+            _write_atomic(listed, (json.dumps(names) + "\n").encode())
+        names = json.loads(listed.read_text(encoding="utf-8"))
+    return [str(where / name) for name in names]
+
+
 def main(argv: Sequence[str]) -> int:
     """``python -m fvvgraph.detector.matching.engine._aot FOLDER KERNEL...``: build one module
-    of those kernels in FOLDER."""
+    of those kernels in FOLDER (with ``--c-parts``, the C parts too, first); with
+    ``--background 3`` first, build them as :func:`build` does, holding the folder's lock on
+    descriptor 3 (:func:`build_in_background`)."""
+    behind = bool(argv) and argv[0] == "--background"
+    if behind:
+        argv = argv[2:]  # the lock's descriptor: always _LOCK_FD
+        _idle()  # before numba's import, the first of its work
+    c_parts = bool(argv) and argv[0] == "--c-parts"
+    if c_parts:
+        argv = argv[1:]
     # numba checks on its first compile whether scipy's BLAS is there, for np.dot and the
     # like: importing scipy.linalg cost a build process 0.2 to 0.45 s, and no kernel calls
     # BLAS (marked absent for this process only: numba then leaves those functions untyped).
     sys.modules.setdefault("scipy.linalg", None)  # type: ignore[arg-type]
     from fvvgraph.detector.matching.engine._compile import KERNEL_SIGNATURES
 
-    if len(argv) < 2:
-        sys.stderr.write("usage: python -m fvvgraph.detector.matching.engine._aot FOLDER "
-                         "KERNEL...\n")
+    if len(argv) < (1 if c_parts else 2):
+        sys.stderr.write("usage: python -m fvvgraph.detector.matching.engine._aot "
+                         "[--background 3 | --c-parts] FOLDER KERNEL...\n")
         return 2
     folder, names = Path(argv[0]), list(argv[1:])
     unknown = [name for name in names if name not in KERNEL_SIGNATURES]
@@ -489,8 +725,13 @@ def main(argv: Sequence[str]) -> int:
         sys.stderr.write(f"unknown kernels {unknown}; expected among "
                          f"{sorted(KERNEL_SIGNATURES)}\n")
         return 2
+    if behind:
+        return _build_behind(folder, names)
     folder.mkdir(parents=True, exist_ok=True)
-    _compile_module(folder, names)
+    if c_parts:
+        _c_parts(_pycc(_C_PARTS_MODULE), folder)
+    if names:
+        _compile_module(folder, names)
     return 0
 
 

@@ -68,14 +68,16 @@ def run_parts(complete: bool) -> tuple[str, ...]:
     return ("complete",) if complete else ("complete", "masked")
 
 
-#: Seconds each kernel's code took to generate ahead of time on the reference machine (quiet, one
-#: core; on top of about 2.2 s a module for numba's import and the C parts): only to share the
-#: work out evenly.
+#: CPU seconds each kernel's code took to generate ahead of time on the reference machine (a
+#: build process with it alone, less the about 1.9 s such a process costs before any kernel:
+#: medians of three), and the C parts every module links: only to share the work out evenly.
 COMPILE_SECONDS = {
-    "block_masked": 0.15, "cells": 0.15, "cells_complete": 0.4, "ring_filter": 0.3, "scan": 0.7,
-    "pivot_bound": 0.6, "window_bound": 1.25, "block32": 0.9, "window32": 0.45,
-    "screen": 0.85, "taps64": 0.15, "means64": 0.1, "motion_values": 0.45,
-    "forward_kinematics": 1.25,
+    "block_masked": 0.25, "cells": 0.05, "cells_complete": 0.4, "ring_filter": 0.2, "scan": 1.05,
+    "pivot_bound": 1.5, "window_bound": 2.3, "block32": 1.1, "window32": 1.0,
+    "screen": 1.7, "taps64": 0.3, "means64": 0.1, "motion_values": 0.5,
+    "forward_kinematics": 0.85,
+    # numba's module init, helpers and runtime, compiled once a build (._aot.C_PARTS).
+    "<C parts>": 0.9,
 }
 
 

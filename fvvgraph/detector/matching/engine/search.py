@@ -476,7 +476,7 @@ _warming = False
 WARM_PARTS = ("complete", "masked", "reader")
 
 
-def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
+def warm_up(parts: Iterable[str] = WARM_PARTS, *, later: Iterable[str] = ()) -> tuple[float, int]:
     """Make the compiled kernels of ``parts`` ready in this process: ``(seconds, compiled)``.
 
     Readies the kernels a run on clips of each kind (:data:`WARM_PARTS`) calls, for the types
@@ -487,13 +487,18 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
     compiled first on every core where the cache lacks it (:func:`._compile.compile_missing`).
     A run of complete clips needs only the first part. ``(0.0, 0)`` for parts done before in
     this process; another thread's warm-up in progress is waited for.
+
+    Parts ``later`` are only wanted ahead of time (the reader's: a run reads without them):
+    loaded if built, else built in the background once ``parts`` are ready
+    (:func:`._aot.ready`), for the processes after this one.
     """
     global _warming
+    later = [part for part in later if part not in _warmed]
     with _WARM:
         todo = [part for part in parts if part not in _warmed]
-        if _warming or not todo:
+        if _warming or not (todo or later):
             return 0.0, 0
-        unknown = set(todo) - set(WARM_PARTS)
+        unknown = set(todo + later) - set(WARM_PARTS)
         if unknown:
             raise InputError(f"warm_up: expected parts among {list(WARM_PARTS)}, "
                              f"got {sorted(unknown)}")
@@ -503,15 +508,18 @@ def warm_up(parts: Iterable[str] = WARM_PARTS) -> tuple[float, int]:
         _warming = True
         try:
             names = [name for part in todo for name in PART_KERNELS[part]]
+            wanted = [name for part in later for name in PART_KERNELS[part]]
             compiled = 0
             if _aot.enabled():
-                kernels, compiled, failure = _aot.ready(names)
+                kernels, compiled, failure = _aot.ready(names, later=wanted)
                 AHEAD_OF_TIME.update(kernels)
                 _aot.hand_to_reader(kernels)
                 if failure is not None and not _aot_failed:
                     _aot_failed.append(failure)
                     log.warning("kernels compiled ahead of time could not be built (%s); "
                                 "using numba's just-in-time kernels", failure)
+                _warmed.update(part for part in later
+                               if all(name in kernels for name in PART_KERNELS[part]))
             # The reader's kernels only ever save time compiled ahead of time.
             rest = [name for name in names if name not in AHEAD_OF_TIME
                     and name not in PART_KERNELS["reader"]]
@@ -547,18 +555,21 @@ _beside: dict[str, Any] = {}
 _BESIDE = threading.Lock()
 
 
-def warm_up_beside(parts: Iterable[str] = ("complete", "reader")) -> None:
-    """Begin :func:`warm_up` of ``parts`` on a thread of its own and return at once.
+def warm_up_beside(parts: Iterable[str] = ("complete",),
+                   later: Iterable[str] = ("reader",)) -> None:
+    """Begin :func:`warm_up` of ``parts`` (and ``later``) on a thread of its own and return at
+    once.
 
     In a fresh process the kernels' fixed cost (loading the modules compiled ahead of time, a
     few hundredths of a second; with numba's just-in-time kernels, importing numba and loading
     them, about 0.6 s on this project's reference machine; on a machine's first run, building
     them) would otherwise come after the caller has read its inputs; begun first, it runs
-    while they are read. The engine's own warm-up waits for it and logs what it took. Nothing
+    while they are read (the reader's kernels, ``later``, are then of use to the next process
+    only). The engine's own warm-up waits for it and logs what it took. Nothing
     is done if one was begun before in this process; without numba the thread just ends. A
     failure is not reported here: the engine's warm-up then repeats the work and raises.
     """
-    parts = tuple(parts)
+    parts, later = tuple(parts), tuple(later)
     # Not under _WARM, which the warm-up holds while it works: a second call (the caller's
     # next input read) must return at once, the wait falling to the run that needs the kernels.
     with _BESIDE:
@@ -570,7 +581,7 @@ def warm_up_beside(parts: Iterable[str] = ("complete", "reader")) -> None:
             with contextlib.suppress(Exception):
                 if numba_available():
                     with _WARM:  # the result is kept before a waiting run can look for it
-                        seconds, compiled = warm_up(parts)
+                        seconds, compiled = warm_up(parts, later=later)
                         if seconds > 0:
                             _beside["result"] = (time.perf_counter() - start, compiled)
 

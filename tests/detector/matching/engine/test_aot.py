@@ -230,11 +230,9 @@ def test_a_module_keeps_each_kernel_s_own_floating_point_flags(tmp_path: Path) -
     assert got.tobytes() == expected.tobytes()
 
 
-@pytest.mark.slow
-def test_detect_on_bvh_takes_needs_no_numba(tmp_path: Path) -> None:
-    """A user's command on BVH takes big enough for the engine: the reader's and the engine's
-    kernels compiled ahead of time, numba never imported, and the same matches file as with
-    numba's just-in-time kernels (which read with numpy)."""
+def _bvh_takes(folder: Path) -> list[Path]:
+    """Two BVH takes (2,400 and 1,800 frames: enough frame pairs that even a first run takes
+    the engine)."""
     gen = np.random.default_rng(11)
     paths = []
     for k, frames in enumerate((2400, 1800)):
@@ -250,20 +248,101 @@ def test_detect_on_bvh_takes_needs_no_numba(tmp_path: Path) -> None:
                 "        OFFSET 0 10 0", "      }", "    }", "  }", "  JOINT leg", "  {",
                 "    OFFSET 10 -5 0", "    End Site", "    {", "      OFFSET 0 -80 0", "    }",
                 "  }", "}", "MOTION", f"Frames: {frames}", "Frame Time: 0.0333333", *rows]
-        paths.append(tmp_path / f"take{k}.bvh")
+        paths.append(folder / f"take{k}.bvh")
         paths[-1].write_text("\n".join(text) + "\n")
-    code = ("import sys; from fvvgraph.cli import main; from fvvgraph.io import bvh; "
-            "code = main(['detect', *sys.argv[1:3], '--out', sys.argv[3]]); "
-            "print(code, 'numba' in sys.modules, sorted(bvh._COMPILED))")
+    return paths
 
-    def detect(out: Path, **env: str) -> list[str]:
-        done = subprocess.run([sys.executable, "-c", code, *map(str, paths), str(out)],
-                              env={**os.environ, **env}, capture_output=True, text=True,
-                              check=True)
-        return done.stdout.splitlines()[-1].split(maxsplit=2)
 
+#: A detect in a fresh process: its status, whether it imported numba, and the reader's
+#: compiled kernels it had.
+_DETECT = ("import sys; from fvvgraph.cli import main; from fvvgraph.io import bvh; "
+           "code = main(['-v', 'detect', *sys.argv[1:3], '--out', sys.argv[3]]); "
+           "print(code, 'numba' in sys.modules, sorted(bvh._COMPILED))")
+
+
+def _detect(paths: list[Path], out: Path, **env: str) -> tuple[list[str], str]:
+    done = subprocess.run([sys.executable, "-c", _DETECT, *map(str, paths), str(out)],
+                          env={**os.environ, **env}, capture_output=True, text=True,
+                          check=True)
+    return done.stdout.splitlines()[-1].split(maxsplit=2), done.stderr
+
+
+@pytest.mark.slow
+def test_detect_on_bvh_takes_needs_no_numba(tmp_path: Path) -> None:
+    """A user's command on BVH takes big enough for the engine: the reader's and the engine's
+    kernels compiled ahead of time, numba never imported, and the same matches file as with
+    numba's just-in-time kernels (which read with numpy)."""
+    paths = _bvh_takes(tmp_path)
     search.warm_up(["complete", "reader"])  # built here if this machine has not yet
-    assert detect(tmp_path / "ahead.json") == \
+    assert _detect(paths, tmp_path / "ahead.json")[0] == \
         ["0", "False", "['forward_kinematics', 'motion_values']"]
-    assert detect(tmp_path / "jit.json", FVVGRAPH_KERNELS="jit") == ["0", "True", "[]"]
+    assert _detect(paths, tmp_path / "jit.json", FVVGRAPH_KERNELS="jit")[0] == \
+        ["0", "True", "[]"]
     assert (tmp_path / "ahead.json").read_bytes() == (tmp_path / "jit.json").read_bytes()
+
+
+@pytest.mark.slow
+def test_a_first_detect_waits_for_the_engine_s_kernels_only(tmp_path: Path) -> None:
+    """On a machine's first run the reader's kernels, which it reads without, are built in the
+    background after the engine's, and the command does not wait for them: the next process
+    has both, and writes the same file."""
+    paths = _bvh_takes(tmp_path)
+    env = {"FVVGRAPH_KERNEL_CACHE": str(tmp_path / "kernels")}
+    said, log = _detect(paths, tmp_path / "first.json", **env)
+    assert said == ["0", "False", "[]"]  # read with numpy; the engine's kernels ahead of time
+    n = len(kernel.PART_KERNELS["complete"])
+    assert f"building {n} ahead-of-time kernels:" in log
+    assert "building 2 ahead-of-time kernels in the background" in log
+    assert "forward_kinematics, motion_values" in log
+    (folder,) = (tmp_path / "kernels").iterdir()
+    assert _aot.wait_for_background(folder, timeout=300)
+    assert not (folder / _aot.FAILED).exists()
+    said, log = _detect(paths, tmp_path / "next.json", **env)
+    assert said == ["0", "False", "['forward_kinematics', 'motion_values']"]
+    assert "building" not in log
+    assert (tmp_path / "first.json").read_bytes() == (tmp_path / "next.json").read_bytes()
+    # The C parts every module links were compiled once, for all four.
+    assert len(list(folder.glob("*.json"))) == 4
+    assert sorted(p.name for p in (folder / ".c-parts").iterdir()) == \
+        ["modulemixin.o", "nrt.o", "objects.json"]
+    assert not list(folder.glob(".build-*")) and not list(folder.glob(".c-parts-*"))
+
+
+def test_a_build_under_way_is_left_to_itself(tmp_path: Path) -> None:
+    """While a build holds the folder's lock, none is begun beside it, and a run's wish for
+    kernels only wanted later neither waits nor fails."""
+    folder = tmp_path / "key"
+    assert not _aot.building(folder)
+    with _aot._build_lock(folder):
+        assert _aot.building(folder)
+        assert _aot.build_in_background(SMALL, folder) == 0  # under way: nothing begun
+    assert not _aot.building(folder)
+    assert _aot.wait_for_background(folder, timeout=1)
+    assert not list(folder.glob("*.json"))
+
+
+def test_kernels_only_wanted_later_are_not_missed_after_a_failed_build(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("FVVGRAPH_KERNEL_CACHE", str(tmp_path))
+    monkeypatch.delenv("FVVGRAPH_KERNELS", raising=False)
+    folder = _aot.kernel_folder()
+    folder.mkdir(parents=True)
+    (folder / _aot.FAILED).write_text("forward_kinematics: status 1: no compiler\n")
+    assert _aot.ready([], later=["forward_kinematics"]) == ({}, 0, None)
+    kernels, built, failure = _aot.ready(["means64"])
+    assert (kernels, built) == ({}, 0)
+    assert failure is not None and "no compiler" in failure and "an earlier build" in failure
+    assert not _aot.building(folder)
+
+
+@pytest.mark.slow
+def test_a_background_build_that_fails_says_why(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / "key"
+    monkeypatch.setenv("CC", "false")  # the new process's compiler: fails at once
+    pid = _aot.build_in_background(SMALL, folder)
+    assert pid is not None and pid > 0
+    assert _aot.building(folder)  # held from the start: handed over, not taken later
+    assert _aot.wait_for_background(folder, timeout=300)
+    assert "means64" in (folder / _aot.FAILED).read_text()
+    assert not list(folder.glob("*.so")) and not list(folder.glob(".build-*"))
