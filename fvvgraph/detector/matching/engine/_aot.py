@@ -492,13 +492,16 @@ def ready(names: Sequence[str], later: Sequence[str] = (),
                            "try again)"
     if behind and fcntl is None:  # no build in the background here: built now
         missing, behind = missing + behind, []
-    built, failure = build(missing, folder) if missing else (0, None)
-    kernels.update(load(missing, folder))
-    if failure is not None:
-        _write_atomic(marker, (failure + "\n").encode())
-    elif behind and build_in_background(behind, folder) == 0:
-        log.info("ahead-of-time kernels %s are being built by another process",
-                 ", ".join(behind))
+    try:
+        built, failure = build(missing, folder) if missing else (0, None)
+        kernels.update(load(missing, folder))
+        if failure is not None:
+            _write_atomic(marker, (failure + "\n").encode())
+        elif behind and build_in_background(behind, folder) == 0:
+            log.info("ahead-of-time kernels %s are being built by another process",
+                     ", ".join(behind))
+    except OSError as exc:  # a cache that cannot be written (read-only, full): numba's then
+        return kernels, 0, f"the kernel cache {folder} cannot be written ({exc})"
     return kernels, built, failure
 
 

@@ -346,3 +346,15 @@ def test_a_background_build_that_fails_says_why(tmp_path: Path,
     assert _aot.wait_for_background(folder, timeout=300)
     assert "means64" in (folder / _aot.FAILED).read_text()
     assert not list(folder.glob("*.so")) and not list(folder.glob(".build-*"))
+
+
+def test_a_cache_that_cannot_be_written_leaves_the_engine_on_numba_s_kernels(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder\n")
+    monkeypatch.setenv("FVVGRAPH_KERNEL_CACHE", str(blocked))  # its key folder cannot be made
+    monkeypatch.delenv("FVVGRAPH_KERNELS", raising=False)
+    kernels, built, failure = _aot.ready(SMALL, later=["motion_values"])
+    assert (kernels, built) == ({}, 0)
+    assert failure is not None and "cannot be written" in failure and str(blocked) in failure
+    assert blocked.read_text() == "not a folder\n"
