@@ -540,7 +540,8 @@ def hand_to_reader(kernels: dict[str, Callable[..., Any]]) -> None:
 
 def load_reader() -> bool:
     """Hand the BVH reader its kernels if this machine has them built (never builds: a first run
-    reads with numpy while the engine builds them); whether it did. A few milliseconds."""
+    reads with numpy while the engine's are built, and leaves the reader's to a build in the
+    background); whether it did. A few milliseconds."""
     if not enabled():
         return False
     kernels = load(PART_KERNELS["reader"])
