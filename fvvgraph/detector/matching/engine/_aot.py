@@ -63,7 +63,7 @@ except ImportError:  # not on Windows: no build in the background, builds not se
     fcntl = None  # type: ignore[assignment]
 
 from fvvgraph._io import cache_dir
-from fvvgraph.detector.matching.engine.kernel import PART_KERNELS, shares
+from fvvgraph.detector.matching.engine.kernel import C_PARTS, PART_KERNELS, shares
 
 __all__ = ["FAILED", "build", "build_in_background", "building", "built", "cache_key", "enabled",
            "hand_to_reader", "kernel_folder", "load", "load_reader", "ready",
@@ -665,8 +665,6 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
                   (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
 
 
-#: The shared C parts as a piece of a build's work (:func:`.kernel.shares`).
-C_PARTS = "<C parts>"
 _C_PARTS = ".c-parts"  # their folder in the key's folder
 _C_PARTS_LIST = "objects.json"  # the object files' names, written last
 _C_PARTS_MODULE = "_fvvgraph_kernels"  # the name they are compiled for

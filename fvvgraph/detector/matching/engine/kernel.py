@@ -34,8 +34,9 @@ from typing import Any
 
 from fvvgraph.detector.matching.canonical import DEGENERATE_RATIO, score_tolerance
 
-__all__ = ["AHEAD_OF_TIME", "COMPILE_SECONDS", "DEGENERATE_RATIO", "PART_KERNELS", "KernelTable",
-           "block_tolerance", "compiled_kernels", "numba_available", "run_parts", "shares"]
+__all__ = ["AHEAD_OF_TIME", "COMPILE_SECONDS", "C_PARTS", "DEGENERATE_RATIO", "PART_KERNELS",
+           "KernelTable", "block_tolerance", "compiled_kernels", "numba_available", "run_parts",
+           "shares"]
 
 
 def block_tolerance(extent_a: float, extent_b: float, n_joints: int, incomplete: bool) -> float:
@@ -68,6 +69,10 @@ def run_parts(complete: bool) -> tuple[str, ...]:
     return ("complete",) if complete else ("complete", "masked")
 
 
+#: The C parts every module compiled ahead of time links (numba's module init, helpers and
+#: runtime), as one more piece of a build's work: compiled once a build (:mod:`._aot`).
+C_PARTS = "<C parts>"
+
 #: CPU seconds each kernel's code took to generate ahead of time on the reference machine (a
 #: build process with it alone, less the about 1.9 s such a process costs before any kernel:
 #: medians of three), and the C parts every module links: only to share the work out evenly.
@@ -76,8 +81,7 @@ COMPILE_SECONDS = {
     "pivot_bound": 1.5, "window_bound": 2.3, "block32": 1.1, "window32": 1.0,
     "screen": 1.7, "taps64": 0.3, "means64": 0.1, "motion_values": 0.5,
     "forward_kinematics": 0.85,
-    # numba's module init, helpers and runtime, compiled once a build (._aot.C_PARTS).
-    "<C parts>": 0.9,
+    C_PARTS: 0.9,
 }
 
 
