@@ -300,6 +300,9 @@ def _share_module(names: Sequence[str]) -> str:
 
 
 _LOCK = ".build.lock"
+#: Whether a build can run in the background here (:func:`build_in_background`): it needs
+#: ``flock`` for its lock and ``posix_spawn`` to hand it over.
+_BEHIND = fcntl is not None and hasattr(os, "posix_spawn")
 
 
 def _lock_file(folder: Path, name: str = _LOCK) -> int:
@@ -422,8 +425,8 @@ def build_in_background(names: Sequence[str], folder: Path | None = None) -> int
     """
     folder = kernel_folder() if folder is None else folder
     _reap()
-    if fcntl is None or not hasattr(os, "posix_spawn"):
-        return None  # where fcntl is, posix_spawn is too (both POSIX)
+    if not _BEHIND:
+        return None
     fd = _lock_file(folder)
     try:
         try:
@@ -490,7 +493,7 @@ def ready(names: Sequence[str], later: Sequence[str] = (),
         reason = marker.read_text(encoding="utf-8", errors="replace").strip()
         return kernels, 0, f"{reason} (an earlier build on this machine; delete {marker} to " \
                            "try again)"
-    if behind and fcntl is None:  # no build in the background here: built now
+    if behind and not _BEHIND:  # no build in the background here: built now
         missing, behind = missing + behind, []
     try:
         built, failure = build(missing, folder) if missing else (0, None)

@@ -493,9 +493,9 @@ def warm_up(parts: Iterable[str] = WARM_PARTS, *, later: Iterable[str] = ()) -> 
     (:func:`._aot.ready`), for the processes after this one.
     """
     global _warming
-    later = [part for part in later if part not in _warmed]
     with _WARM:
         todo = [part for part in parts if part not in _warmed]
+        later = [part for part in later if part not in _warmed]
         if _warming or not (todo or later):
             return 0.0, 0
         unknown = set(todo + later) - set(WARM_PARTS)
