@@ -23,14 +23,13 @@ Prints, in one run:
    object holds the takes it stored), and of one more after opening the library afresh;
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
    matches.json included) on the two takes — the first run on a machine (the kernel caches
-   empty: the engine's kernels compiled ahead of time, on every core; the reader's then built
-   in the background), a second run straight after it (the reader's build may still be under
-   way: it then reads without them), how long that background build went on after the first
-   run had ended, and the next runs once it is done (the compiled modules loaded, numba not
-   imported; median of five, each also set against the reference run again right after it,
-   best of two, since this machine's speed drifts over the minutes between section 1 and
-   here), then the same two with
-   numba's just-in-time kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache),
+   empty: every kernel built ahead of time from C by the platform's compiler, on every core;
+   where a build is left to the background, numba's, it is timed), a second run straight after
+   it, how long a background build went on after the first run had ended, and the next runs
+   once it is done (the compiled modules loaded, numba not imported; median of five, each also
+   set against the reference run again right after it, best of two, since this machine's speed
+   drifts over the minutes between section 1 and here), then the same two with numba's
+   just-in-time kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache),
    with the warm-up and the compilation each reports — on one short 455-frame clip beside
    ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
    library with ``--library`` (one process per take, as on set; median of five takes). Each
@@ -218,6 +217,7 @@ def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
     # The runs after a first one are repeated and their median reported (this machine's
     # fresh processes vary by a tenth or more from one to the next).
     since = time.monotonic()
+    behind = False
     for label, how, repeats in (
             ("first run on this machine (kernel caches empty)", env, 1),
             ("second run, straight after the first", env, 1),
@@ -227,14 +227,18 @@ def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
             ("numba's just-in-time kernels, next runs (from numba's cache)", jit,
              SHORT_REPEATS)):
         if label.startswith("next runs"):
-            print(f"   the reader's kernels, built in the background: done "
-                  f"{_background_left(tmp / 'kernel-cache', since):.2f} s after the first run "
-                  f"had ended")
+            if behind:
+                print(f"   the reader's kernels, built in the background: done "
+                      f"{_background_left(tmp / 'kernel-cache', since):.2f} s after the first "
+                      f"run had ended")
+            else:
+                print("   no build left to the background (the first run built every kernel)")
         times, beside = [], []
         for _ in range(repeats):
             seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], how)
             if label.startswith("first run on"):
                 since = time.monotonic()
+                behind = "in the background" in log
             times.append(seconds)
             if repeats > 1:  # the reference again, right after: the machine's speed drifts
                 beside.append(pairs / seconds / reference())

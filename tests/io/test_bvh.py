@@ -60,11 +60,19 @@ TINY_EXPECTED = np.array([
 ], dtype=float)
 
 
-@pytest.fixture(params=["numpy", "compiled"], autouse=True)
+@pytest.fixture(params=["numpy", "compiled", "numba"], autouse=True)
 def reader(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """Every test once with the numpy reader and once with the compiled kernels (built ahead of
-    time by the engine, which hands them over), which must give the same bits and errors."""
+    """Every test once with the numpy reader, once with the compiled kernels (built ahead of
+    time by the engine, which hands them over: in C where there is a C compiler), and once with
+    numba's kernels of the same (where there is none), which must give the same bits and
+    errors."""
     kernels = {}
+    if request.param == "numba":
+        pytest.importorskip("numba")
+        from fvvgraph.io import _bvh_kernels
+
+        kernels = {"motion_values": _bvh_kernels.motion_values,
+                   "forward_kinematics": _bvh_kernels.forward_kinematics}
     if request.param == "compiled":
         pytest.importorskip("numba")
         from fvvgraph.detector.matching.engine import _aot

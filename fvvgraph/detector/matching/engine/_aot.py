@@ -3,37 +3,49 @@
 numba's disk cache spares a process the compiling, not numba itself: importing numba and the
 implementations its cached kernels link against, then loading them, cost a fresh process about
 0.6 s on this project's 2-core reference machine, more than the engine spends on two whole takes.
-So the kernels of :data:`._compile.KERNEL_SIGNATURES` are also compiled by numba's ahead-of-time
-compiler (``numba.pycc``) into small extension modules: importing one takes under a millisecond
-and needs neither numba nor llvmlite. The BVH reader's two kernels
-(:mod:`fvvgraph.io._bvh_kernels`: the MOTION numbers and forward kinematics, bit for bit the
-numpy reader's) are built with them and handed down to :mod:`fvvgraph.io.bvh`
-(:func:`hand_to_reader`, :func:`load_reader`): the reader, below the engine, never builds or
-imports compiled code itself.
+So the kernels of :data:`._compile.KERNEL_SIGNATURES` are also built into small extension
+modules: importing one takes under a millisecond and needs neither numba nor llvmlite.
+
+* Every kernel (:data:`.kernel.C_KERNELS`) is written in C as well (``_c/``: each the numba
+  kernel of its name, line for line), and the platform's C compiler (the one Python was built
+  with, or ``CC``) compiles them into one module: about 2 s of CPU, spread over the cores,
+  where numba's front end took about 9 s for the kernels of complete frames alone, and a first
+  run on a machine waits for them.
+* numba's ahead-of-time compiler (``numba.pycc``) builds them where the C module cannot be
+  built (a compiler that rejects it, say).
+* The BVH reader's two (:mod:`fvvgraph.io._bvh_kernels`: the MOTION numbers and forward
+  kinematics, bit for bit the numpy reader's) are handed down to :mod:`fvvgraph.io.bvh`
+  (:func:`hand_to_reader`, :func:`load_reader`): the reader, below the engine, never builds or
+  imports compiled code itself.
 
 They are built once per machine and version — at install (``make venv`` warms the engine up)
-or on a first run — in up to ``os.cpu_count()`` child processes at once, one module each; a
-child that lacks a C compiler (pycc links the module with the platform's), or any other
-failure, leaves the engine on numba's just-in-time kernels, as without this module, and says
-why in ``build-failed.txt``. A first run waits only for the kernels it calls: the BVH reader's,
-which it reads without, are built after them by a process of its own (:func:`build_in_background`,
-the way ``git gc --auto`` runs) on CPU time no other process wants, for the processes after it.
-One build at a time holds the key folder's lock (``.build.lock``): another that needs it waits,
-and a run that would begin one in the background while one is under way leaves it to that.
+or on a first run — the C module by as many compiler processes at once as there are cores,
+numba's modules in up to ``os.cpu_count()`` child processes, one module each; a build without a
+C compiler (pycc links its modules with the platform's too), or any other failure, leaves the
+engine on numba's just-in-time kernels, as without this module, and says why in
+``build-failed.txt``. A first run waits only for the kernels it calls: others it would only
+like (the BVH reader's, which it reads without), if not built with those, are built after them
+by a process of its own (:func:`build_in_background`, the way ``git gc --auto`` runs) on CPU
+time no other process wants, for the processes after it. One build at a time holds the key
+folder's lock (``.build.lock``): another that needs it waits, and a run that would begin one in
+the background while one is under way leaves it to that.
 
 The modules are kept in :func:`kernel_folder`: ``$FVVGRAPH_KERNEL_CACHE`` or the ``kernels``
 folder of fvvgraph's cache, one subfolder per :func:`cache_key` — the kernels' source, the
-versions of numba, llvmlite, numpy and Python, and the CPU: its model and the instruction sets
-the operating system reports, and ``NUMBA_CPU_NAME``/``NUMBA_CPU_FEATURES``. Code is generated for
-that CPU with the features numba's just-in-time compiler would use, so a module is the kernel the
-just-in-time compiler makes here, in a file. A module is written under a temporary name and
-renamed, its manifest (which kernels it holds, and their argument types) last: a reader sees whole
-modules or none, and two processes building at once only repeat each other's work.
+versions of numba, llvmlite, numpy and Python, the compiler named by ``CC``/``LDSHARED``, and the
+CPU: its model and the instruction sets the operating system reports, and
+``NUMBA_CPU_NAME``/``NUMBA_CPU_FEATURES``. Code is generated for that CPU with the features
+numba's just-in-time compiler would use (the C module: ``-march=native``, or the
+``NUMBA_CPU_NAME``), so a numba module is the kernel the just-in-time compiler makes here, in a
+file. A module is written under a temporary name and renamed, its manifest (which kernels it
+holds, and their argument types) last: a reader sees whole modules or none, and two processes
+building at once only repeat each other's work.
 
 A pycc function converts its arguments to the types it was compiled for without checking them,
 where numba's dispatcher would compile another version: :func:`load` therefore wraps each kernel
 in a check of its arguments' types against the manifest (a few microseconds a call) that raises
-``TypeError`` instead of reading memory wrongly.
+``TypeError`` instead of reading memory wrongly. The C module makes the same checks itself, in
+the same words.
 
 ``FVVGRAPH_KERNELS=jit`` keeps a process on the just-in-time kernels (as does
 ``NUMBA_DISABLE_JIT``, under which the kernels run as Python).
@@ -44,6 +56,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import importlib.machinery
 import importlib.util
 import json
 import logging
@@ -63,7 +76,7 @@ except ImportError:  # not on Windows: no build in the background, builds not se
     fcntl = None  # type: ignore[assignment]
 
 from fvvgraph._io import cache_dir
-from fvvgraph.detector.matching.engine.kernel import C_PARTS, PART_KERNELS, shares
+from fvvgraph.detector.matching.engine.kernel import C_KERNELS, C_PARTS, PART_KERNELS, shares
 
 __all__ = ["FAILED", "build", "build_in_background", "building", "built", "cache_key", "enabled",
            "hand_to_reader", "kernel_folder", "load", "load_reader", "ready",
@@ -75,10 +88,12 @@ _ENGINE = Path(__file__).resolve().parent
 #: The files whose text the kernels are made of: their modules, what they import at module level
 #: (constants) and how they are compiled.
 _PACKAGE = _ENGINE.parents[2]
+#: The C kernels' sources (:data:`.kernel.C_KERNELS`).
+_C_SOURCES = _ENGINE / "_c"
 _SOURCES = (_ENGINE / "_numba_kernels.py", _ENGINE / "_numba_screen.py",
             _ENGINE / "screen_layout.py", _ENGINE / "_compile.py", Path(__file__).resolve(),
             _ENGINE.parent / "canonical.py", _PACKAGE / "io" / "_bvh_kernels.py",
-            _PACKAGE / "canonical_math.py")
+            _PACKAGE / "canonical_math.py", *sorted(_C_SOURCES.glob("*.[ch]")))
 #: Version files of the packages a module's code depends on (found without importing them).
 _VERSION_FILES = (("numba", "_version.py"), ("llvmlite", "_version.py"),
                   ("numpy", "version.py"))
@@ -146,7 +161,7 @@ def cache_key() -> str:
         h.update(_version_text(package, filename).encode() + b"\0")
     h.update(f"{sys.implementation.cache_tag} {sys.platform} {platform.machine()}\0"
              .encode())
-    for name in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT"):
+    for name in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT", "CC", "LDSHARED"):
         h.update(f"{name}={os.environ.get(name, '')}\0".encode())
     h.update(_cpu_identity().encode())
     return h.hexdigest()[:20]
@@ -242,9 +257,10 @@ def _guarded(name: str, fn: Callable[..., Any], specs: list[Any]) -> Callable[..
     return kernel
 
 
-def _manifests(folder: Path) -> dict[str, tuple[Path, list[Any]]]:
-    """kernel -> (module file, argument specs), from the folder's whole modules."""
-    found: dict[str, tuple[Path, list[Any]]] = {}
+def _manifests(folder: Path) -> dict[str, tuple[Path, list[Any] | None]]:
+    """kernel -> (module file, argument specs or None where the module checks them), from the
+    folder's whole modules."""
+    found: dict[str, tuple[Path, list[Any] | None]] = {}
     if not folder.is_dir():
         return found
     for manifest in sorted(folder.glob(f"{_PREFIX}*.json")):
@@ -288,7 +304,9 @@ def load(names: Iterable[str], folder: Path | None = None) -> dict[str, Callable
         except ImportError as exc:
             log.warning("ahead-of-time kernels: could not load %s (%s)", path, exc)
             continue
-        out[name] = _guarded(name, getattr(module, name), specs)
+        fn = getattr(module, name)
+        # The C module checks its arguments itself, as the guard would (no specs recorded).
+        out[name] = fn if specs is None else _guarded(name, fn, specs)
     return out
 
 
@@ -367,27 +385,27 @@ def build(names: Sequence[str], folder: Path | None = None,
 
 def _build_locked(names: Sequence[str], folder: Path,
                   processes: int | None) -> tuple[int, str | None]:
-    import subprocess
-
     names = sorted(set(names))
     done = set(_manifests(folder))
     todo = [name for name in names if name not in done]
     if not todo:
         return len(names), None
     folder.mkdir(parents=True, exist_ok=True)
-    # The C parts every module links are compiled once (_c_parts), by the child they are
-    # shared out to as one more piece of work, first thing; the others link them at the end.
-    work = todo if (folder / _C_PARTS / _C_PARTS_LIST).is_file() else [*todo, C_PARTS]
-    groups = shares(work, max(1, min(processes or os.cpu_count() or 1, len(work))))
     started = time.perf_counter()
-    children = []
-    for group in groups:
-        share = [name for name in group if name != C_PARTS]
-        flag = ["--c-parts"] if C_PARTS in group else []
-        children.append((share, subprocess.Popen(
-            [sys.executable, "-m", _SELF, *flag, str(folder), *share],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)))
+    in_c = [name for name in todo if name in C_KERNELS]
+    children = _start_pycc(folder, [name for name in todo if name not in C_KERNELS], processes)
     built, failures = len(names) - len(todo), []
+    how = []
+    c_failure = None
+    if in_c:
+        c_failure = _build_c(folder, processes)
+        if c_failure is None:
+            built += len(in_c)
+            how.append("C")
+        else:  # numba's compiler then (it links with the same C compiler: it may well fail too)
+            log.warning("the C kernels could not be built (%s): numba's ahead-of-time compiler "
+                        "builds them instead", c_failure)
+            children += _start_pycc(folder, in_c, processes)
     for share, child in children:
         _, err = child.communicate()
         if child.returncode == 0:
@@ -396,9 +414,35 @@ def _build_locked(names: Sequence[str], folder: Path,
             last = err.decode(errors="replace").strip().splitlines()[-1:]
             failures.append(f"{', '.join(share) or 'the C parts'}: status {child.returncode}: "
                             f"{' '.join(last) or 'no message'}")
-    log.info("building %d ahead-of-time kernels: %.2f s in %d processes", len(todo),
-             time.perf_counter() - started, len(children))
+    if failures and c_failure is not None:  # numba's could not stand in: both reasons
+        failures.insert(0, f"the C kernels: {c_failure}")
+    if children:
+        how.append(f"numba in {len(children)} processes")
+    log.info("building %d ahead-of-time kernels: %.2f s (%s)", len(todo),
+             time.perf_counter() - started, ", ".join(how) or "none built")
     return built, "; ".join(failures) or None
+
+
+def _start_pycc(folder: Path, names: Sequence[str], processes: int | None,
+                ) -> list[tuple[list[str], Any]]:
+    """Begin building kernels ``names`` with numba's ahead-of-time compiler in up to
+    ``processes`` children (default: the machine's cores), one module each: (share, child)."""
+    import subprocess
+
+    if not names:
+        return []
+    # The C parts every module links are compiled once (_c_parts), by the child they are
+    # shared out to as one more piece of work, first thing; the others link them at the end.
+    work = list(names) if (folder / _C_PARTS / _C_PARTS_LIST).is_file() else [*names, C_PARTS]
+    groups = shares(work, max(1, min(processes or os.cpu_count() or 1, len(work))))
+    children = []
+    for group in groups:
+        share = [name for name in group if name != C_PARTS]
+        flag = ["--c-parts"] if C_PARTS in group else []
+        children.append((share, subprocess.Popen(
+            [sys.executable, "-m", _SELF, *flag, str(folder), *share],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)))
+    return children
 
 
 #: Builds this process began in the background (pids), reaped once they end.
@@ -476,9 +520,10 @@ def ready(names: Sequence[str], later: Sequence[str] = (),
     """Kernels ``names`` loaded, those not yet built built first:
     ``(kernels, how many were built, why some could not be or None)``.
 
-    Kernels ``later`` are loaded if built, else not waited for: once ``names`` are ready, a
-    build of them is begun in the background (:func:`build_in_background`) unless one is under
-    way (built with ``names`` where the platform cannot build in the background).
+    Kernels ``later`` are loaded if built (by now, or with ``names``: the C module holds the
+    reader's and the engine's), else not waited for: once ``names`` are ready, a build of them
+    is begun in the background (:func:`build_in_background`) unless one is under way (built
+    with ``names`` where the platform cannot build in the background).
     """
     folder = kernel_folder()
     kernels = load([*names, *later], folder)
@@ -497,7 +542,8 @@ def ready(names: Sequence[str], later: Sequence[str] = (),
         missing, behind = missing + behind, []
     try:
         built, failure = build(missing, folder) if missing else (0, None)
-        kernels.update(load(missing, folder))
+        kernels.update(load([*missing, *behind], folder))
+        behind = [name for name in behind if name not in kernels]
         if failure is not None:
             _write_atomic(marker, (failure + "\n").encode())
         elif behind and build_in_background(behind, folder) == 0:
@@ -666,6 +712,152 @@ def _compile_module(folder: Path, names: Sequence[str]) -> None:
                 "numba": __import__("numba").__version__}
     _write_atomic(folder / f"{module}.json",
                   (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+
+
+#: The C kernels' module (:data:`.kernel.C_KERNELS`, from ``_c/``), in the key's folder.
+_C_MODULE = _PREFIX + "c"
+#: Its sources, the longest to compile first: the Python face (``module.c``), which is not
+#: hot, quickly; the others for speed, those whose numba kernels take fast-math with
+#: contraction into fused multiply-adds, the rest (the reader's among them: the numpy reader's
+#: bits) without.
+_C_FILES = ("screen.c", "bound.c", "module.c", "masked.c", "refine.c", "reader.c")
+_C_CONTRACT = ("screen.c", "bound.c")
+
+
+def _c_toolchain() -> tuple[list[str], list[str]] | None:
+    """The C compiler and the extension linker Python was built with (``CC`` and ``LDSHARED``
+    from the environment first, as setuptools has them), or None where Python names none."""
+    import shlex
+    import shutil
+    import sysconfig
+
+    cc = sysconfig.get_config_var("CC")
+    ldshared = sysconfig.get_config_var("LDSHARED")
+    if not cc or not ldshared:
+        return None
+    wanted = os.environ.get("CC")
+    if not wanted and shutil.which(shlex.split(cc)[0]) is None and shutil.which("cc"):
+        wanted = "cc"  # a Python built elsewhere names its builder's compiler: this one's
+    if wanted:  # the linker follows the compiler, unless named too
+        if "LDSHARED" not in os.environ and ldshared.startswith(cc):
+            ldshared = wanted + ldshared[len(cc):]
+        cc = wanted
+    ldshared = os.environ.get("LDSHARED") or ldshared
+    return shlex.split(cc), shlex.split(ldshared)
+
+
+def _c_flags(contract: bool) -> list[str]:
+    """How the compute sources are compiled: optimised for this machine's CPU, as numba's
+    just-in-time compiler would (``NUMBA_CPU_NAME`` names another; ``generic``: the compiler's
+    baseline), with contraction into fused multiply-adds (if ``contract``: the engine's error
+    budget covers it, see ``_c/kernels.h``) the only licence on the arithmetic."""
+    import sysconfig
+
+    cpu = os.environ.get("NUMBA_CPU_NAME", "").strip() or "host"
+    x86 = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
+    target = [] if cpu == "generic" else [
+        f"{'-march' if x86 else '-mcpu'}={'native' if cpu == 'host' else cpu}"]
+    return ["-O3", *target, f"-ffp-contract={'fast' if contract else 'off'}",
+            "-fno-math-errno", "-fno-trapping-math",
+            *(sysconfig.get_config_var("CCSHARED") or "").split()]
+
+
+def _c_constants(folder: Path) -> None:
+    """``constants.h`` in ``folder``: the canonical series the reader's kernels evaluate, as
+    fvvgraph.canonical_math has them (repr: each the same double again)."""
+    from fvvgraph.canonical_math import _COS, _DEG, _SIN
+
+    if len(_COS) != len(_SIN):
+        raise ValueError("canonical_math: the sine and cosine series differ in length")
+    lines = [f"#define FVV_SERIES {len(_COS)}",
+             f"static const double FVV_DEG = {_DEG!r};",
+             f"static const double FVV_COS[] = {{{', '.join(map(repr, _COS))}}};",
+             f"static const double FVV_SIN[] = {{{', '.join(map(repr, _SIN))}}};"]
+    (folder / "constants.h").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _build_c(folder: Path, processes: int | None) -> str | None:
+    """Build the C kernels' module in ``folder``: None, or why it could not be built.
+
+    Each source is compiled by a compiler process of its own, up to ``processes`` (default: the
+    machine's cores) at once, then linked; the module is loaded once before it is published,
+    under a temporary name and renamed, its manifest last (as numba's modules are)."""
+    import sysconfig
+    import tempfile
+
+    from fvvgraph.detector.matching.canonical import DEGENERATE_RATIO
+    from fvvgraph.detector.matching.engine.screen_layout import PRUNED, SCREEN_CHUNK
+
+    toolchain = _c_toolchain()
+    if toolchain is None:
+        return "no C compiler named by this Python (sysconfig CC)"
+    cc, ldshared = toolchain
+    # repr: the shortest decimal that reads back as the same double.
+    defines = [f"-DFVV_CHUNK={SCREEN_CHUNK}", f"-DFVV_PRUNED={PRUNED!r}",
+               f"-DFVV_DEGENERATE_RATIO={DEGENERATE_RATIO!r}", f"-DFVV_MODULE={_C_MODULE}"]
+    includes = sorted({f"-I{sysconfig.get_paths()[key]}" for key in ("include", "platinclude")})
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+        _c_constants(Path(tmp))
+        jobs = []
+        for source in (_C_SOURCES / name for name in _C_FILES):
+            if source.name == "module.c":
+                flags = ["-O1", *(sysconfig.get_config_var("CCSHARED") or "").split(),
+                         *includes]
+            else:
+                flags = [*_c_flags(source.name in _C_CONTRACT), f"-I{tmp}"]
+            jobs.append((source.name, [*cc, "-c", *flags, *defines, str(source), "-o",
+                                       str(Path(tmp) / f"{source.stem}.o")]))
+        objects = [command[-1] for _, command in jobs]
+        output = Path(tmp) / f"{_C_MODULE}{suffix}"
+        failure = _run_all(jobs, processes)
+        if failure is None:
+            failure = _run_all([("linking", [*ldshared, *objects, "-o", str(output), "-lm"])],
+                               1)
+        if failure is not None:
+            return failure
+        try:
+            _import(output)  # a module that would not load fails the build, not every run
+        except ImportError as exc:
+            return f"{output.name} does not load: {exc}"
+        final = folder / output.name
+        os.replace(output, final)
+        _LOADED[str(final)] = _LOADED.pop(str(output))  # loaded: the same file, renamed
+    manifest = {"format": _FORMAT, "file": final.name, "compiler": [*cc, *_c_flags(True)],
+                "kernels": {name: None for name in C_KERNELS}}
+    _write_atomic(folder / f"{_C_MODULE}.json",
+                  (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+    return None
+
+
+def _run_all(commands: list[tuple[str, list[str]]], processes: int | None) -> str | None:
+    """Run ``commands`` (what each does, its command line), up to ``processes`` (default: the
+    cores) at once: None if each succeeded, else what the first that failed said."""
+    import subprocess
+
+    width = max(1, processes or os.cpu_count() or 1)
+    running: list[tuple[str, list[str], Any]] = []
+    failure = None
+    pending = list(commands)
+    while pending or running:
+        while pending and len(running) < width and failure is None:
+            what, command = pending.pop(0)
+            try:
+                running.append((what, command, subprocess.Popen(
+                    command, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT)))
+            except OSError as exc:  # no such compiler: the others are let finish
+                failure = f"{command[0]} ({what}): {exc.strerror or exc}"
+        if not running:
+            break
+        what, command, child = running.pop(0)
+        said, _ = child.communicate()
+        if child.returncode != 0 and failure is None:
+            lines = said.decode(errors="replace").strip().splitlines()
+            errors = [line for line in lines if "error" in line.lower()] or lines
+            failure = (f"{Path(command[0]).name} ({what}): status {child.returncode}: "
+                       f"{errors[0] if errors else 'no message'}")
+    return failure
 
 
 _C_PARTS = ".c-parts"  # their folder in the key's folder

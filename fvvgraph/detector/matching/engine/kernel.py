@@ -34,7 +34,8 @@ from typing import Any
 
 from fvvgraph.detector.matching.canonical import DEGENERATE_RATIO, score_tolerance
 
-__all__ = ["AHEAD_OF_TIME", "COMPILE_SECONDS", "C_PARTS", "DEGENERATE_RATIO", "PART_KERNELS",
+__all__ = ["AHEAD_OF_TIME", "COMPILE_SECONDS", "C_KERNELS", "C_PARTS", "DEGENERATE_RATIO",
+           "PART_KERNELS",
            "KernelTable", "block_tolerance", "compiled_kernels", "numba_available", "run_parts",
            "shares"]
 
@@ -62,6 +63,13 @@ PART_KERNELS: dict[str, tuple[str, ...]] = {
     # The BVH reader's, handed to fvvgraph.io.bvh: ahead of time only (never just in time).
     "reader": ("motion_values", "forward_kinematics"),
 }
+
+#: The kernels written in C as well (``_c/``), every one of them: :mod:`._aot` builds them all
+#: at once with the platform's C compiler, in about a second, where numba's ahead-of-time
+#: compiler took several for those of complete frames alone. numba's are the same kernels where
+#: the C module cannot be built, and the reference the C ones are tested against.
+C_KERNELS: tuple[str, ...] = tuple(name for part in PART_KERNELS.values() for name in part)
+
 
 def run_parts(complete: bool) -> tuple[str, ...]:
     """The parts of :data:`PART_KERNELS` a run calls: clips whose frames all have every joint

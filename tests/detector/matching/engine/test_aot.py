@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ pytest.importorskip("numba")
 
 from fvvgraph.detector.matching.engine import _aot, _compile, kernel, search
 
-SMALL = ["means64"]  # the quickest kernel to build (about 3 s in one process)
+SMALL = ["means64"]  # the quickest kernel to build (in C, with the rest of the C kernels)
 
 
 def _means64_args(static: np.ndarray) -> tuple[object, ...]:
@@ -29,9 +30,21 @@ def _means64_args(static: np.ndarray) -> tuple[object, ...]:
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A module of means64 built by numba's ahead-of-time compiler (a build child's work: a
+    build gives means64 to the C module)."""
     folder = tmp_path_factory.mktemp("kernels") / "key"
-    assert _aot.build(SMALL, folder=folder) == (1, None)
+    subprocess.run([sys.executable, "-m", _aot._SELF, str(folder), "means64"], check=True)
+    assert _aot.build(SMALL, folder=folder) == (1, None)  # there: nothing more to build
     return folder
+
+
+@pytest.fixture(params=["numba", "C"])
+def means64(request: pytest.FixtureRequest, built: Path,
+            c_kernels: dict[str, Any]) -> Any:
+    """means64 as each kind of module has it: numba's, behind its guard, and the C one."""
+    if request.param == "C":
+        return c_kernels["means64"]
+    return _aot.load(["means64"], built)["means64"]
 
 
 def test_a_built_module_gives_the_just_in_time_kernel_s_result(built: Path) -> None:
@@ -41,6 +54,27 @@ def test_a_built_module_gives_the_just_in_time_kernel_s_result(built: Path) -> N
         ["array", "float64", 2, True]
     kernels = _aot.load(["means64", "screen"], built)  # screen is not built: left out
     assert list(kernels) == ["means64"]
+    static = np.random.default_rng(1).random((20, 16))
+    ahead, jit = _means64_args(static), _means64_args(static)
+    kernels["means64"](*ahead)
+    _compile.kernel("means64")(*jit)
+    np.testing.assert_array_equal(ahead[-1], jit[-1])
+
+
+def test_the_c_module_holds_every_kernel(tmp_path: Path) -> None:
+    """One build of a C kernel builds them all, in one module whose manifest names them (they
+    check their arguments themselves: no specs), loaded without a guard around them."""
+    if _aot._c_toolchain() is None:
+        pytest.skip("this Python names no C compiler (sysconfig CC): no C kernels here")
+    folder = tmp_path / "key"
+    assert _aot.build(SMALL, folder=folder) == (1, None)
+    (manifest,) = folder.glob("*.json")
+    assert manifest.name == f"{_aot._C_MODULE}.json" and not list(folder.glob(".build-*"))
+    text = json.loads(manifest.read_text())
+    assert text["kernels"] == dict.fromkeys(sorted(kernel.C_KERNELS))
+    assert _aot.build(list(kernel.C_KERNELS), folder=folder) == (len(kernel.C_KERNELS), None)
+    kernels = _aot.load(kernel.C_KERNELS, folder)
+    assert all(type(fn).__name__ == "builtin_function_or_method" for fn in kernels.values())
     static = np.random.default_rng(1).random((20, 16))
     ahead, jit = _means64_args(static), _means64_args(static)
     kernels["means64"](*ahead)
@@ -60,32 +94,76 @@ def test_a_built_module_gives_the_just_in_time_kernel_s_result(built: Path) -> N
     (lambda a: (a[0], np.float64(1.0), *a[2:]), "argument 1 must be an int, got float64"),
     (lambda a: (list(a[0]), *a[1:]), "argument 0 must be a C-contiguous writable float64[2-d] "
                                      "array, got list"),
+    (lambda a: (memoryview(a[0]), *a[1:]), "array, got memoryview"),
 ])
-def test_arguments_of_other_types_are_refused_before_the_call(built: Path, change: object,
+def test_arguments_of_other_types_are_refused_before_the_call(means64: Any, change: object,
                                                                message: str) -> None:
-    kernel = _aot.load(["means64"], built)["means64"]
     static = np.random.default_rng(2).random((20, 16))
     with pytest.raises(TypeError, match="kernel means64: ") as info:
-        kernel(*change(_means64_args(static)))  # type: ignore[operator]
+        means64(*change(_means64_args(static)))  # type: ignore[operator]
     assert message in str(info.value)
 
 
-def test_numpy_scalars_are_accepted_as_plain_ones(built: Path) -> None:
-    kernel = _aot.load(["means64"], built)["means64"]
+def test_numpy_scalars_are_accepted_as_plain_ones(means64: Any) -> None:
     static = np.random.default_rng(3).random((20, 16))
     plain, numpy_ints = _means64_args(static), list(_means64_args(static))
     numpy_ints[1:6] = [np.int64(v) for v in numpy_ints[1:6]]
-    kernel(*plain)
-    kernel(*numpy_ints)
+    means64(*plain)
+    means64(*numpy_ints)
     np.testing.assert_array_equal(plain[-1], numpy_ints[-1])
 
 
-def test_a_read_only_array_is_refused_where_the_kernel_writes(built: Path) -> None:
-    kernel = _aot.load(["means64"], built)["means64"]
+def test_a_read_only_array_is_refused_where_the_kernel_writes(means64: Any) -> None:
     args = list(_means64_args(np.zeros((20, 16))))
     args[-1].flags.writeable = False  # type: ignore[union-attr]
     with pytest.raises(TypeError, match="argument 8 must be a C-contiguous writable"):
-        kernel(*args)
+        means64(*args)
+
+
+def _wrong(spec: list[Any]) -> tuple[object, str]:
+    """A value of another type than ``spec`` (a manifest entry) and what a check says of it."""
+    if spec[0] == "array":
+        return np.zeros((1,) * (int(spec[2]) + 1), spec[1]), f"[{int(spec[2]) + 1}-d, C]"
+    if spec[0] == "tuple":
+        return (), "a tuple of"
+    return ("text", "got str") if spec[0] != "int" else (1.5, "an int, got float")
+
+
+def _right(spec: list[Any]) -> object:
+    if spec[0] == "array":
+        return np.zeros((2,) * int(spec[2]), spec[1])
+    if spec[0] == "tuple":
+        return tuple(_right(item) for item in spec[1])
+    return {"int": 0, "bool": False, "float": 0.0}[spec[0]]
+
+
+def test_the_c_kernels_take_the_arguments_numba_s_do(c_kernels: dict[str, Any]) -> None:
+    """Each C kernel checks each argument against the type numba's kernel is compiled for
+    (the signature table), with the guard's words: the two cannot drift apart unnoticed."""
+    def refusals(fns: tuple[Any, ...], args: list[object]) -> list[str]:
+        said = []
+        for fn in fns:
+            with pytest.raises(TypeError) as info:
+                fn(*args)
+            said.append(str(info.value))
+        return said
+
+    for name in kernel.C_KERNELS:
+        specs = [_aot._arg_spec(t) for t in _compile.KERNEL_SIGNATURES[name][1]]
+        both = (_aot._guarded(name, lambda *args: None, specs), c_kernels[name])
+        for position, spec in enumerate(specs):
+            args = [_right(s) for s in specs]
+            args[position], said = _wrong(spec)
+            guard, c = refusals(both, args)
+            assert guard == c, (name, position)
+            assert f"kernel {name}: argument {position} must be" in c and said in c
+            if spec[0] == "array" and spec[3]:  # written: a read-only array is refused too
+                args[position] = _right(spec)
+                args[position].flags.writeable = False  # type: ignore[attr-defined]
+                guard, c = refusals(both, args)
+                assert guard == c and c.endswith(", read-only]"), (name, position)
+        guard, c = refusals(both, [_right(s) for s in specs[:-1]])
+        assert guard == c and f"expected {len(specs)} arguments" in c
 
 
 def _key(env: dict[str, str]) -> str:
@@ -152,8 +230,10 @@ def test_a_first_run_builds_then_the_next_needs_no_numba(tmp_path: Path,
     n = len(complete)  # a clip of complete frames: the screen's part alone
     assert f"building {n} ahead-of-time kernels" in first.stderr
     assert f"{n} compiled: first run on this machine or version" in first.stderr
-    # What the dispatch asks before it lets small work take the engine.
-    assert _aot.built(complete) and not _aot.built(masked)
+    # What the dispatch asks before it lets small work take the engine: the masked part too
+    # where the one C module holding every kernel was built, else not.
+    assert _aot.built(complete)
+    assert _aot.built(masked) == (_aot._c_toolchain() is not None)
     monkeypatch.setenv("FVVGRAPH_KERNELS", "jit")
     assert not _aot.built(complete)  # built, but not to be used in this process
     monkeypatch.delenv("FVVGRAPH_KERNELS")
@@ -198,15 +278,17 @@ def test_a_run_uses_what_was_loaded_ahead_of_time() -> None:
 
 @pytest.mark.slow
 def test_a_module_keeps_each_kernel_s_own_floating_point_flags(tmp_path: Path) -> None:
-    """pivot_bound is compiled with fast-math, forward kinematics must not be: in one module
-    (compiled first, pivot_bound's flags once leaked into the next kernel) the latter still gives
+    """ring_filter is compiled with fast-math, forward kinematics must not be: in one module
+    (compiled first, a kernel's flags once leaked into the next kernel) the latter still gives
     the numpy reader's positions bit for bit."""
     from fvvgraph.io import bvh
 
     folder = tmp_path / "key"
-    built = _aot.build(["pivot_bound", "forward_kinematics"], folder=folder, processes=1)
-    assert built == (2, None)
+    # A build child's work, in this order (a build would order them by their compile time).
+    subprocess.run([sys.executable, "-m", _aot._SELF, str(folder), "ring_filter",
+                    "forward_kinematics"], check=True)
     assert len(list(folder.glob("*.json"))) == 1  # one module holds both
+    assert _aot.build(["ring_filter", "forward_kinematics"], folder=folder) == (2, None)
     text = ["HIERARCHY", "ROOT a", "{", "  OFFSET 0.3 0.9 -0.2",
             "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
             "  JOINT b", "  {", "    OFFSET 0.1 10.7 0.3",
@@ -282,30 +364,43 @@ def test_detect_on_bvh_takes_needs_no_numba(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_a_first_detect_waits_for_the_engine_s_kernels_only(tmp_path: Path) -> None:
-    """On a machine's first run the reader's kernels, which it reads without, are built in the
-    background after the engine's, and the command does not wait for them: the next process
-    has both, and writes the same file."""
+def test_a_first_detect_builds_the_reader_s_kernels_with_the_engine_s(tmp_path: Path) -> None:
+    """On a machine's first run the engine's kernels and the reader's are built at once, in C
+    (the command reads its takes with numpy meanwhile), and no build is left for later: the
+    next process reads with them, and writes the same file."""
+    if _aot._c_toolchain() is None:
+        pytest.skip("this Python names no C compiler (sysconfig CC): no C kernels here")
     paths = _bvh_takes(tmp_path)
     env = {"FVVGRAPH_KERNEL_CACHE": str(tmp_path / "kernels")}
     said, log = _detect(paths, tmp_path / "first.json", **env)
-    assert said == ["0", "False", "[]"]  # read with numpy; the engine's kernels ahead of time
+    # Handed to the reader once built, beside the reading (numpy's until then: the same bits).
+    assert said == ["0", "False", "['forward_kinematics', 'motion_values']"]
     n = len(kernel.PART_KERNELS["complete"])
-    assert f"building {n} ahead-of-time kernels:" in log
-    assert "building 2 ahead-of-time kernels in the background" in log
-    assert "forward_kinematics, motion_values" in log
+    assert f"building {n} ahead-of-time kernels: " in log and " s (C)" in log
+    assert "in the background" not in log
     (folder,) = (tmp_path / "kernels").iterdir()
-    assert _aot.wait_for_background(folder, timeout=300)
-    assert not (folder / _aot.FAILED).exists()
+    assert not _aot.building(folder)
+    held = {m.name: sorted(json.loads(m.read_text())["kernels"]) for m in folder.glob("*.json")}
+    assert held == {f"{_aot._C_MODULE}.json": sorted(kernel.C_KERNELS)}
     said, log = _detect(paths, tmp_path / "next.json", **env)
     assert said == ["0", "False", "['forward_kinematics', 'motion_values']"]
     assert "building" not in log
     assert (tmp_path / "first.json").read_bytes() == (tmp_path / "next.json").read_bytes()
-    # The C parts every module links were compiled once, for all four.
-    assert len(list(folder.glob("*.json"))) == 4
-    assert sorted(p.name for p in (folder / ".c-parts").iterdir()) == \
-        ["modulemixin.o", "nrt.o", "objects.json"]
-    assert not list(folder.glob(".build-*")) and not list(folder.glob(".c-parts-*"))
+    assert not list(folder.glob(".build-*"))
+
+
+@pytest.mark.slow
+def test_a_background_build_holds_the_lock_until_its_modules_are_there(tmp_path: Path) -> None:
+    """What a run leaves to a process of its own (kernels only wanted later, which numba's
+    compiler builds where the C module cannot): done on idle CPU time, the folder's lock held
+    from the start to the end, and the module there for the next run."""
+    folder = tmp_path / "key"
+    pid = _aot.build_in_background(["cells"], folder)  # the quickest of numba's (masked) own
+    assert pid is not None and pid > 0
+    assert _aot.building(folder)
+    assert _aot.wait_for_background(folder, timeout=300)
+    assert sorted(_aot.load(["cells"], folder)) == ["cells"]
+    assert not (folder / _aot.FAILED).exists() and not list(folder.glob(".build-*"))
 
 
 def test_a_build_under_way_is_left_to_itself(tmp_path: Path) -> None:
@@ -358,3 +453,37 @@ def test_a_cache_that_cannot_be_written_leaves_the_engine_on_numba_s_kernels(
     assert (kernels, built) == ({}, 0)
     assert failure is not None and "cannot be written" in failure and str(blocked) in failure
     assert blocked.read_text() == "not a folder\n"
+
+
+def test_the_c_kernels_without_fast_math_give_numba_s_bits(c_kernels: dict[str, Any]) -> None:
+    """The kernels numba compiles without fast-math (the double scores of single cells, of
+    masked blocks, their window means) are compiled in C without contraction: the same
+    operations in the same order, so the same bits, NaN and degenerate marks included."""
+    gen = np.random.default_rng(4)
+    n_joints, fa, fb = 19, 60, 50
+    ca, cb = gen.normal(size=(3, n_joints, fa)), gen.normal(size=(3, n_joints, fb))
+    va, vb = gen.random((n_joints, fa)) > 0.2, gen.random((n_joints, fb)) > 0.2
+    va[:, 7] = False  # a frame with no joint: NaN against everything
+    ra, rb = np.hypot(ca[0], ca[2]), np.hypot(cb[0], cb[2])
+    for arr in (ca, cb, va, vb, ra, rb):
+        arr.flags.writeable = False
+    ii, jj = gen.integers(0, fa, 400), gen.integers(0, fb, 400)
+
+    def outputs(k: Any) -> list[np.ndarray]:
+        cells, cells_bad = np.empty(400), np.empty(400, bool)
+        k["cells"](ca, va, ra, ii, cb, vb, rb, jj, False, True, cells, cells_bad)
+        whole, whole_bad = np.empty(400), np.empty(400, bool)
+        k["cells_complete"](ca, ra, ii, cb, rb, jj, whole, whole_bad)
+        block, block_bad = np.empty((fa - 3, fb - 2)), np.empty((fa - 3, fb - 2), bool)
+        k["block_masked"](ca, va, ra, 3, fa, cb, vb, rb, 2, fb, True, False, block, block_bad)
+        shape = (fa, fb)
+        taps, done, taps_bad = np.zeros(shape), np.zeros(shape, bool), np.zeros(shape, bool)
+        k["taps64"](ca, ra, cb, rb, 0, 0, fa, fb, 2, ii, jj, taps, done, taps_bad)
+        means = np.empty(400)
+        k["means64"](taps, 0, 0, fa, fb, 2, ii, jj, means)
+        return [cells, cells_bad, whole, whole_bad, block, block_bad, taps, done, taps_bad, means]
+
+    numba = {name: _compile.kernel(name) for name in c_kernels}
+    for got, want in zip(outputs(c_kernels), outputs(numba), strict=True):
+        assert got.tobytes() == want.tobytes()
+    assert np.isnan(outputs(c_kernels)[0][ii == 7]).all()

@@ -86,7 +86,8 @@ def test_pivot_bound_is_below_every_filtered_score(seed: int, alignment: str, wi
     assert (bound[~_full_windows(*scores.shape, window)] == -np.inf).all()
 
 
-def test_pivot_bound_on_the_real_takes(mocap_takes: list[object]) -> None:
+def test_pivot_bound_on_the_real_takes(mocap_takes: list[object],
+                                       engine_kernels: dict[str, object]) -> None:
     """Below every filtered score of two real takes, in numpy and in the compiled kernel, and
     strong where it is meant to work: it rules out most cells at 40 mm per joint."""
     from fvvgraph.detector.matching.engine.bounds import (
@@ -190,7 +191,8 @@ def test_window_bound_is_below_every_filtered_score(seed: int, alignment: str, w
 
 @pytest.mark.parametrize(("rows", "cols"), [((1000, 1400), (500, 850)), ((0, 300), (3700, 3945))])
 def test_window_bound_kernel_keeps_every_cell_that_may_matter(
-        mocap_takes: list[object], rows: tuple[int, int], cols: tuple[int, int]) -> None:
+        mocap_takes: list[object], rows: tuple[int, int], cols: tuple[int, int],
+        engine_kernels: dict[str, object]) -> None:
     """The compiled kernel on a tile's ring of two real takes (the second block at both takes'
     ends, where windows leave the clips): every cell whose filtered score is at most the
     cutoff is kept with a bound at most its score, the others are PRUNED, the blocks marked
@@ -262,7 +264,9 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
     assert (need >= covered).all()
 
 
-def test_window_bound_kernel_keeps_no_trivial_match(mocap_takes: list[object]) -> None:
+def test_window_bound_kernel_keeps_no_trivial_match(mocap_takes: list[object],
+                                                    engine_kernels: dict[str, object],
+                                                    ) -> None:
     """A take against itself: the cells that are neither candidates (j - i > self_exclusion)
     nor a candidate's neighbour stay PRUNED, the ring's cells outside the matrix inf, and every
     other cell whose filtered score is at most the cutoff is kept."""

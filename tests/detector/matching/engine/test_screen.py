@@ -35,7 +35,7 @@ def real_takes(mocap_takes):  # type: ignore[no-untyped-def]
 def _screened_static(fa, fb):  # type: ignore[no-untyped-def]
     out = np.empty((fa.n_frames, fb.n_frames), np.float32)
     degenerate = np.zeros(out.shape, dtype=bool)
-    kernels = screen_kernels()
+    kernels = screen_kernels()  # the test's engine_kernels
     need = np.ones((fa.n_frames, fb.chunks[0].shape[0]), dtype=bool)
     kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, 0, fa.n_frames, fb.chunks, 0,
                        fb.n_frames, need, out, degenerate)
@@ -43,7 +43,8 @@ def _screened_static(fa, fb):  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.parametrize("alignment", ["centroid", "floor"])
-def test_screen_error_is_well_inside_its_bound(real_takes, alignment: str) -> None:  # type: ignore[no-untyped-def]
+def test_screen_error_is_well_inside_its_bound(real_takes, alignment: str,  # type: ignore[no-untyped-def]
+                                               engine_kernels) -> None:  # type: ignore[no-untyped-def]
     a, b = real_takes[0].positions[1000:1400], real_takes[1].positions[500:900]
     fa, fb = frame_features(a, alignment), frame_features(b, alignment)
     screened, degenerate = _screened_static(fa, fb)
@@ -92,7 +93,8 @@ def _compare(ref: TileResult, got: TileResult, job: PairJob, s: Settings) -> Non
 @pytest.mark.parametrize("quantile_band", [False, True])
 def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_minima: bool,  # type: ignore[no-untyped-def]
                                                            quantile_band: bool,
-                                                           prune: bool) -> None:
+                                                           prune: bool,
+                                                           engine_kernels) -> None:
     fa, fb = frame_features(real_takes[0]), frame_features(real_takes[1])
     screened = PairJob.make(0, 1, fa, fb, "numba")
     double = replace(screened, screen_tol=np.inf)
@@ -114,7 +116,7 @@ def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_min
 @pytest.mark.parametrize("local_minima", [True, False])
 @pytest.mark.parametrize("kind", ["same", "offset"])
 def test_screened_tile_across_the_trivial_band(real_takes, kind: str,  # type: ignore[no-untyped-def]
-                                              local_minima: bool) -> None:
+                                              local_minima: bool, engine_kernels) -> None:
     """A clip against itself, and two clips of one take, on tiles across their trivial band:
     the cells near it (frames a few apart: nearly all below the threshold) are ruled out
     unless a candidate or a candidate's neighbour, and the tile still reports what the
@@ -138,7 +140,8 @@ def test_screened_tile_across_the_trivial_band(real_takes, kind: str,  # type: i
         _compare(ref, got, screened, s)
 
 
-def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(rng: np.random.Generator) -> None:
+def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(  # type: ignore[no-untyped-def]
+        rng: np.random.Generator, engine_kernels) -> None:
     """A pose held still and a clip against its turned copy: neighbours tie within the screen's
     margin everywhere along the diagonal, and the refinement must settle them as doubles do."""
     moving = walk(rng, 120, "m")

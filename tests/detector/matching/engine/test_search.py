@@ -22,13 +22,14 @@ from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
 from ._clips import LAYOUT, assert_same_matchset, walk
+from ._implementations import serve
 
 FLOOR = replace(get_preset("default"), name="floor-test", alignment="floor", self_exclusion=3)
 SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window=1)
 
 
 @pytest.mark.parametrize("side", [tiles.TILE, 48], ids=["tile", "small-tiles"])
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+@pytest.mark.parametrize("kernel", ["C", "numba", "numpy"])
 @pytest.mark.parametrize("threshold", [None, "0.4", "40mm", "q0.3", "q0", "q1"],
                          ids=["preset", "metres", "mm", "q0.3", "q0", "q1"])
 @pytest.mark.parametrize("preset", ["paper", "default", FLOOR, SUM],
@@ -36,8 +37,14 @@ SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window
 @pytest.mark.parametrize("missing", [0.0, 0.15], ids=["complete", "missing"])
 def test_identical_to_direct(rng: np.random.Generator, kernel: str, threshold: str | None,
                              preset: object, missing: float, side: int,
-                             monkeypatch: pytest.MonkeyPatch) -> None:
+                             monkeypatch: pytest.MonkeyPatch,
+                             request: pytest.FixtureRequest) -> None:
+    """The engine's match points are the direct path's, on its compiled kernels (in C, or
+    numba's) and on numpy's."""
     monkeypatch.setattr(tiles, "TILE", side)  # small tiles: cells on many tile boundaries
+    if kernel != "numpy":
+        serve(kernel, request, monkeypatch)
+        kernel = "numba"  # the compiled kernels, whichever serve them
     clips = [walk(rng, 130, "a", missing=missing), walk(rng, 70, "b", missing=missing),
              walk(rng, 12, "c", missing=missing)]
     direct = find_match_points(clips, preset, threshold=threshold)  # type: ignore[arg-type]
