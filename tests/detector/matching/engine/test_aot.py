@@ -391,16 +391,36 @@ def test_a_first_detect_builds_the_reader_s_kernels_with_the_engine_s(tmp_path: 
 
 @pytest.mark.slow
 def test_a_background_build_holds_the_lock_until_its_modules_are_there(tmp_path: Path) -> None:
-    """What a run leaves to a process of its own (kernels only wanted later, which numba's
-    compiler builds where the C module cannot): done on idle CPU time, the folder's lock held
-    from the start to the end, and the module there for the next run."""
+    """What a run leaves to a process of its own (kernels only wanted later): done on idle CPU
+    time, the folder's lock held from the start to the end, and the module there for the next
+    run."""
     folder = tmp_path / "key"
-    pid = _aot.build_in_background(["cells"], folder)  # the quickest of numba's (masked) own
+    pid = _aot.build_in_background(["cells"], folder)
     assert pid is not None and pid > 0
     assert _aot.building(folder)
     assert _aot.wait_for_background(folder, timeout=300)
     assert sorted(_aot.load(["cells"], folder)) == ["cells"]
     assert not (folder / _aot.FAILED).exists() and not list(folder.glob(".build-*"))
+
+
+@pytest.mark.slow
+def test_where_the_c_module_cannot_be_built_numba_s_compiler_builds_the_kernels(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        caplog: pytest.LogCaptureFixture) -> None:
+    monkeypatch.setattr(_aot, "_build_c", lambda folder, processes: "a compiler that rejects it")
+    folder = tmp_path / "key"
+    assert _aot.build(SMALL, folder=folder) == (1, None)
+    assert "the C kernels could not be built (a compiler that rejects it)" in caplog.text
+    (manifest,) = folder.glob("*.json")
+    assert manifest.name != f"{_aot._C_MODULE}.json"  # numba's module, its arguments' specs
+    assert json.loads(manifest.read_text())["kernels"]["means64"][0] == \
+        ["array", "float64", 2, True]
+    means64 = _aot.load(SMALL, folder)["means64"]
+    static = np.random.default_rng(6).random((20, 16))
+    ahead, jit = _means64_args(static), _means64_args(static)
+    means64(*ahead)
+    _compile.kernel("means64")(*jit)
+    np.testing.assert_array_equal(ahead[-1], jit[-1])
 
 
 def test_a_build_under_way_is_left_to_itself(tmp_path: Path) -> None:
