@@ -5,9 +5,11 @@ is the correctly rounded value of its decimal text (as numpy's parser gives it),
 position comes from the same IEEE operations in the same order as the numpy path's canonical
 arithmetic (:mod:`fvvgraph.canonical_math`: its cosine and sine, and 3x3 products summed
 ``a_i0 b_0j + a_i1 b_1j + a_i2 b_2j``) — no fast-math, so nothing is fused or reordered. The
-engine compiles them ahead of time with its own kernels and hands them to the reader
-(:func:`fvvgraph.io.bvh.use_compiled_kernels`); they are never compiled just in time (numba's
-import alone costs more than they save).
+engine builds them ahead of time with its own kernels — from their C twins
+(``fvvgraph/detector/matching/engine/_c/reader.c``, changed with these) where there is a C
+compiler — and hands them to the reader (:func:`fvvgraph.io.bvh.use_compiled_kernels`); they
+are never compiled just in time (numba's import alone costs more than they save). The reader's
+tests run both, and numpy's, to the same bits.
 """
 
 from __future__ import annotations

@@ -3,6 +3,10 @@ serves them to every new process (a kernel built inside a function is compiled a
 
 Imported only through :func:`fvvgraph.detector.matching.engine.kernel.compiled_kernels`, which
 documents what they compute; numba is needed here and nowhere above.
+
+Each kernel the engine calls has a C twin of the same name in ``_c/`` (``masked.c``,
+``refine.c``), which a machine with a C compiler runs instead (:mod:`._aot`): a change here is
+made there too; the engine's tests run both and hold them to each other.
 """
 
 from __future__ import annotations

@@ -3,6 +3,10 @@ cache serves them to every new process.
 
 Imported only through :func:`fvvgraph.detector.matching.engine.screen.screen_kernels`; the module
 docstring of :mod:`fvvgraph.detector.matching.engine.screen` says what they compute and why.
+
+Each kernel has a C twin of the same name in ``_c/`` (``bound.c``, ``screen.c``, ``refine.c``),
+which a machine with a C compiler runs instead (:mod:`._aot`): a change here is made there too;
+the engine's tests run both and hold them to each other.
 """
 
 from __future__ import annotations
