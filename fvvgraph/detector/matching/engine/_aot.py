@@ -392,20 +392,20 @@ def _build_locked(names: Sequence[str], folder: Path,
         return len(names), None
     folder.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    in_c = [name for name in todo if name in C_KERNELS]
-    children = _start_pycc(folder, [name for name in todo if name not in C_KERNELS], processes)
-    built, failures = len(names) - len(todo), []
-    how = []
+    how, failures = [], []
     c_failure = None
-    if in_c:
+    if any(name in C_KERNELS for name in todo):
         c_failure = _build_c(folder, processes)
         if c_failure is None:
-            built += len(in_c)
             how.append("C")
         else:  # numba's compiler then (it links with the same C compiler: it may well fail too)
             log.warning("the C kernels could not be built (%s): numba's ahead-of-time compiler "
                         "builds them instead", c_failure)
-            children += _start_pycc(folder, in_c, processes)
+    # numba's compiler builds whatever the C module does not hold.
+    done = set(_manifests(folder))
+    left = [name for name in todo if name not in done]
+    built = len(names) - len(left)
+    children = _start_pycc(folder, left, processes)
     for share, child in children:
         _, err = child.communicate()
         if child.returncode == 0:
@@ -746,20 +746,16 @@ def _c_toolchain() -> tuple[list[str], list[str]] | None:
     return shlex.split(cc), shlex.split(ldshared)
 
 
-def _c_flags(contract: bool) -> list[str]:
+def _c_flags() -> list[str]:
     """How the compute sources are compiled: optimised for this machine's CPU, as numba's
     just-in-time compiler would (``NUMBA_CPU_NAME`` names another; ``generic``: the compiler's
-    baseline), with contraction into fused multiply-adds (if ``contract``: the engine's error
-    budget covers it, see ``_c/kernels.h``) the only licence on the arithmetic."""
-    import sysconfig
-
+    baseline), without fast-math (the build adds whether products and sums may be contracted
+    into fused multiply-adds: see ``_c/kernels.h``)."""
     cpu = os.environ.get("NUMBA_CPU_NAME", "").strip() or "host"
     x86 = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
     target = [] if cpu == "generic" else [
         f"{'-march' if x86 else '-mcpu'}={'native' if cpu == 'host' else cpu}"]
-    return ["-O3", *target, f"-ffp-contract={'fast' if contract else 'off'}",
-            "-fno-math-errno", "-fno-trapping-math",
-            *(sysconfig.get_config_var("CCSHARED") or "").split()]
+    return ["-O3", *target, "-fno-math-errno", "-fno-trapping-math"]
 
 
 def _c_constants(folder: Path) -> None:
@@ -796,17 +792,18 @@ def _build_c(folder: Path, processes: int | None) -> str | None:
     defines = [f"-DFVV_CHUNK={SCREEN_CHUNK}", f"-DFVV_PRUNED={PRUNED!r}",
                f"-DFVV_DEGENERATE_RATIO={DEGENERATE_RATIO!r}", f"-DFVV_MODULE={_C_MODULE}"]
     includes = sorted({f"-I{sysconfig.get_paths()[key]}" for key in ("include", "platinclude")})
+    shared = (sysconfig.get_config_var("CCSHARED") or "").split()  # position-independent code
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
     with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
         _c_constants(Path(tmp))
         jobs = []
         for source in (_C_SOURCES / name for name in _C_FILES):
             if source.name == "module.c":
-                flags = ["-O1", *(sysconfig.get_config_var("CCSHARED") or "").split(),
-                         *includes]
+                flags = ["-O1", *includes]
             else:
-                flags = [*_c_flags(source.name in _C_CONTRACT), f"-I{tmp}"]
-            jobs.append((source.name, [*cc, "-c", *flags, *defines, str(source), "-o",
+                contract = "fast" if source.name in _C_CONTRACT else "off"
+                flags = [*_c_flags(), f"-ffp-contract={contract}", f"-I{tmp}"]
+            jobs.append((source.name, [*cc, "-c", *flags, *shared, *defines, str(source), "-o",
                                        str(Path(tmp) / f"{source.stem}.o")]))
         objects = [command[-1] for _, command in jobs]
         output = Path(tmp) / f"{_C_MODULE}{suffix}"
@@ -817,14 +814,14 @@ def _build_c(folder: Path, processes: int | None) -> str | None:
         if failure is not None:
             return failure
         try:
-            _import(output)  # a module that would not load fails the build, not every run
+            module = _import(output)  # a module that would not load fails the build
         except ImportError as exc:
             return f"{output.name} does not load: {exc}"
         final = folder / output.name
         os.replace(output, final)
         _LOADED[str(final)] = _LOADED.pop(str(output))  # loaded: the same file, renamed
-    manifest = {"format": _FORMAT, "file": final.name, "compiler": [*cc, *_c_flags(True)],
-                "kernels": {name: None for name in C_KERNELS}}
+    manifest = {"format": _FORMAT, "file": final.name, "compiler": [*cc, *_c_flags()],
+                "kernels": {name: None for name in C_KERNELS if hasattr(module, name)}}
     _write_atomic(folder / f"{_C_MODULE}.json",
                   (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
     return None
