@@ -6,6 +6,7 @@ import contextlib
 import functools
 import hashlib
 import json
+import logging
 import math
 import os
 import struct
@@ -26,6 +27,7 @@ __all__ = [
     "atomic_write_text",
     "cache_dir",
     "check_format",
+    "exclusive_lock",
     "load_npz",
     "read_json",
     "read_versioned_json",
@@ -35,6 +37,7 @@ __all__ = [
 ]
 
 PathLike = str | os.PathLike[str]
+log = logging.getLogger(__name__)
 
 
 @functools.cache
@@ -72,6 +75,65 @@ def atomic_path(path: PathLike, *, suffix: str | None = None) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
+
+
+@contextlib.contextmanager
+def exclusive_lock(path: PathLike, *, holder: str) -> Iterator[None]:
+    """Hold an exclusive lock on the file ``path`` (created if missing) while the block runs.
+
+    A second process asking for the same lock waits until the first releases it, saying once
+    (at INFO) that it waits for ``holder``. The lock is the operating system's (``flock``, or
+    ``msvcrt.locking`` on Windows), so it is released when its holder exits or dies: a crashed
+    writer never leaves the folder locked. Advisory: it excludes only code that takes it too.
+    """
+    target = Path(path)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(target, "a+b")  # noqa: SIM115 (held open across the yield)
+    except OSError as err:
+        raise input_error(target, f"cannot be opened for locking ({err.strerror})") from err
+    with handle:
+        if os.name == "nt":
+            import msvcrt
+
+            def acquire(wait: bool) -> bool:
+                handle.seek(0)
+                try:
+                    msvcrt.locking(handle.fileno(), msvcrt.LK_NBLCK, 1)  # type: ignore[attr-defined]
+                except OSError:
+                    if not wait:
+                        return False
+                    while True:  # LK_LOCK itself gives up after ten tries
+                        try:
+                            msvcrt.locking(handle.fileno(), msvcrt.LK_LOCK, 1)  # type: ignore[attr-defined]
+                            return True
+                        except OSError:
+                            continue
+                return True
+
+            def release() -> None:
+                handle.seek(0)
+                msvcrt.locking(handle.fileno(), msvcrt.LK_UNLCK, 1)  # type: ignore[attr-defined]
+        else:
+            import fcntl
+
+            def acquire(wait: bool) -> bool:
+                try:
+                    fcntl.flock(handle.fileno(), fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+                except BlockingIOError:
+                    return False
+                return True
+
+            def release() -> None:
+                fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+        if not acquire(wait=False):
+            log.info("%s: waiting for %s to finish", target.parent, holder)
+            acquire(wait=True)
+        try:
+            yield
+        finally:
+            release()
 
 
 def atomic_write_bytes(path: PathLike, data: bytes) -> Path:

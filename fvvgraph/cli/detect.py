@@ -28,7 +28,9 @@ cell of every pair, so it implies --exact-dense. --library DIR adds the clips to
 library (created on first use; needs an absolute --threshold), comparing them with every take
 stored there, and writes the matches of the whole library: as matches.json v2, which names the
 library's per-take match files instead of printing every match point again after each take
-(--self-contained writes v1, the columns inline).
+(--self-contained writes v1, the columns inline). Several processes may add to one library at
+once (two operators, or a background job): each add holds the library's lock, the later waits,
+and every take lands; an add that fails or is killed leaves the library as it was.
 """
 
 
@@ -226,16 +228,13 @@ def _library(args: argparse.Namespace, clips: list[Any], preset: Any,
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.detector.matching.engine.library import MatchLibrary
 
-    if (args.library / "library.json").exists():
-        library = MatchLibrary.open(args.library)
-        if args.threshold is not None and library.threshold.spec != threshold.spec:
-            from fvvgraph.errors import InputError
+    library = MatchLibrary.open_or_create(args.library, preset, threshold=threshold.spec,
+                                          window=args.window)
+    if args.threshold is not None and library.threshold.spec != threshold.spec:
+        from fvvgraph.errors import InputError
 
-            raise InputError(f"--threshold {threshold.spec!r}: the library at {args.library} "
-                             f"uses {library.threshold.spec!r}")
-    else:
-        library = MatchLibrary.create(args.library, preset, threshold=threshold.spec,
-                                      window=args.window)
+        raise InputError(f"--threshold {threshold.spec!r}: the library at {args.library} "
+                         f"uses {library.threshold.spec!r}")
     stored = sum(library.frames)
     total = sum(c.n_frames * (stored + c.n_frames) for c in clips)
     with progress_callback("detect", total=total) as advance:

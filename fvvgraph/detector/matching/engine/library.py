@@ -10,12 +10,16 @@ and against itself — reusing the stored features, and streams the new match po
                                 added also the engine's pivot radii for the library's window)
       matches/0003.npz          match points of the pairs (a, 3), a <= 3 (fvvgraph.library-matches)
 
-Files are written atomically, ``library.json`` last: a failed add leaves the library as it was. A
+Files are written atomically, ``library.json`` last: an add that fails or dies at any point
+leaves the library as it was before it. Writers share a folder safely: creating the library and
+each add hold the folder's lock file (``.lock``) from reading ``library.json`` to committing it, so
+two operators (or an operator and a background job) adding at once both land, one after the other,
+the later one waiting. Readers take no lock: ``library.json`` names only files already complete. A
 :class:`MatchLibrary` holds the takes and features it stored or read (about 1.4 KB a frame with 22
-joints), so that the next add reads only takes it does not hold yet; like ``library.json``, which it
-reads once, that assumes one writer per folder. The threshold must be absolute (``"1.2"`` metres or
-``"45mm"``): a quantile over all pairs would change with every take, so that nothing filmed before
-could be kept. :meth:`MatchLibrary.matchset` equals
+joints), so that the next add reads only takes it does not hold yet, and re-reads ``library.json``
+under the lock to see takes another process added since. The threshold must be absolute
+(``"1.2"`` metres or ``"45mm"``): a quantile over all pairs would change with every take, so that
+nothing filmed before could be kept. :meth:`MatchLibrary.matchset` equals
 :func:`~fvvgraph.detector.matching.matchpoints.find_match_points` over all the takes in the order
 they were added.
 """
@@ -30,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import check_format, load_npz, read_json, save_npz, write_json
+from fvvgraph._io import check_format, exclusive_lock, load_npz, read_json, save_npz, write_json
 from fvvgraph.clip import Clip, load_clip, save_clip
 from fvvgraph.detector.matching.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.matching.engine.features import FrameFeatures, frame_features
@@ -58,6 +62,12 @@ _FEATURES = ("fvvgraph.features", 2)
 _MATCHES = ("fvvgraph.library-matches", 2)
 #: What a match file holds besides the match columns: its meta and the pairs' summaries.
 _MATCH_FIELDS = ("meta", "pair_a", "pair_count", "best_ij", "best_score", "best_mm")
+#: The lock file every writer of a library folder holds (see the module docstring).
+_LOCK = ".lock"
+
+
+def _writer(folder: Path, what: str) -> Any:
+    return exclusive_lock(folder / _LOCK, holder=f"another process {what} this library")
 
 
 def _pivot_meta(window: int) -> list[Any]:
@@ -98,6 +108,27 @@ class MatchLibrary:
                threshold: str | float, window: int | None = None) -> MatchLibrary:
         """A new, empty library (refused if ``folder`` already holds one)."""
         root = Path(folder)
+        with _writer(root, "creating"):
+            return cls._create(root, preset, threshold, window)
+
+    @classmethod
+    def open_or_create(cls, folder: str | os.PathLike[str], preset: str | Preset = "default",
+                       *, threshold: str | float, window: int | None = None) -> MatchLibrary:
+        """The library in ``folder``, created with these parameters if there is none yet.
+
+        Decided under the folder's lock, so two processes starting a library at once share one.
+        The parameters are not checked against an existing library's: compare
+        :attr:`threshold` and :attr:`window` where that matters.
+        """
+        root = Path(folder)
+        with _writer(root, "creating"):
+            if (root / "library.json").exists():
+                return cls.open(root)
+            return cls._create(root, preset, threshold, window)
+
+    @classmethod
+    def _create(cls, root: Path, preset: str | Preset, threshold: str | float,
+                window: int | None) -> MatchLibrary:
         if (root / "library.json").exists():
             raise input_error(root / "library.json", "a library exists here already")
         p = get_preset(preset)
@@ -122,6 +153,10 @@ class MatchLibrary:
     def open(cls, folder: str | os.PathLike[str]) -> MatchLibrary:
         """An existing library; another format or version is refused naming the file."""
         root = Path(folder)
+        return cls(root, cls._read_document(root))
+
+    @staticmethod
+    def _read_document(root: Path) -> dict[str, Any]:
         doc = read_json(root / "library.json")
         if isinstance(doc, dict) and doc.get("format") == LIBRARY_FORMAT \
                 and doc.get("version") == 1:
@@ -136,7 +171,7 @@ class MatchLibrary:
                               field="parameters")
         if not isinstance(doc.get("clips"), list):
             raise input_error(root / "library.json", "expected a list", field="clips")
-        return cls(root, doc)
+        return dict(doc)
 
     @property
     def names(self) -> list[str]:
@@ -207,6 +242,24 @@ class MatchLibrary:
         takes = [new] if isinstance(new, Clip) else list(new)
         if not takes:
             raise InputError("library add: no clips given")
+        with _writer(self.folder, "adding takes to"):
+            self._refresh()
+            return self._add(takes, workers=workers, kernel=kernel, progress=progress)
+
+    def _refresh(self) -> None:
+        """Read ``library.json`` again (under the lock): another process may have added takes
+        since this one read it. Adds only append, so the takes held stay a prefix."""
+        doc = self._read_document(self.folder)
+        keys = ("preset", "window", "threshold")
+        if any(doc["parameters"][k] != self._doc["parameters"][k] for k in keys) or \
+                [c["name"] for c in doc["clips"][:len(self._doc["clips"])]] != self.names:
+            raise InputError(
+                f"{self.folder / 'library.json'}: changed under this session (parameters or "
+                f"stored takes differ from those read before); open the library again")
+        self._doc = doc
+
+    def _add(self, takes: list[Clip], *, workers: int, kernel: str,
+             progress: Callable[[int], None] | None) -> MatchSet:
         layout = self._doc["layout"]
         names = set(self.names)
         for c in takes:
