@@ -43,6 +43,7 @@ COMMANDS = (
     "play",
     "quality",
     "plan",
+    "onset",
     "budget",
     "export",
     "evaluate",

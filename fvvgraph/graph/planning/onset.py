@@ -20,7 +20,7 @@ from fvvgraph._io import check_format, read_json, write_json
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.planning.solve import Plan
 
-__all__ = ["LIBRARY_FORMAT", "update_library"]
+__all__ = ["LIBRARY_FORMAT", "last_run", "update_library"]
 
 LIBRARY_FORMAT = "fvvgraph.plan_library"
 
@@ -37,6 +37,12 @@ def _history(folder: Path) -> list[dict[str, Any]]:
 
         raise InputError(f"{path}: 'runs' must be a list")
     return runs
+
+
+def last_run(folder: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The newest planning run recorded in the library ``folder`` (None: none yet)."""
+    runs = _history(Path(folder))
+    return runs[-1] if runs else None
 
 
 def _entry(graph: MotionGraph, labels: Sequence[str], plan: Plan | None,
