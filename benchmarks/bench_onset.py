@@ -3,7 +3,7 @@
     python benchmarks/bench_onset.py [--seconds 10] [--time-limit 20]
 
 A library holding the two real takes (segmented into labelled clips, default preset, 40 mm) is
-made first, in this process. The new take is ten seconds of the second take's walking, turned
+made first, in this process. The new take is ten seconds of the first take's walking, turned
 and moved on the floor as if filmed again, cut into its labelled clips. Then, as a user meets
 it, ``fvvgraph onset CLIPS --library DIR --labels ... --json --picture`` runs in a fresh
 process (imports, reading the library, matching the take against every stored one, building
@@ -71,7 +71,7 @@ def main() -> None:
             add_take(work / "base", segment_take(take), LABELS, time_limit=120.0)
         print(f"library of the two takes ({sum(t.n_frames for t in takes):,} frames) made in "
               f"{time.perf_counter() - started:.1f} s (this process)")
-        new = _new_take(takes[1], args.seconds)
+        new = _new_take(takes[0], args.seconds)
         clips = [save_clip(c, work / "new" / f"{c.name}.npz") for c in segment_take(new)]
         print(f"new take: {new.n_frames} frames ({args.seconds:g} s) as {len(clips)} clips")
         walls, peaks, floors = [], [], []
