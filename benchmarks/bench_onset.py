@@ -46,7 +46,7 @@ def _fresh(command: list[str]) -> tuple[float, float, int]:
 
 def _new_take(take: Clip, seconds: float) -> Clip:
     """``seconds`` of ``take`` from its busiest stretch, turned and moved, as a take of its own."""
-    n = int(round(seconds * take.fps))
+    n = round(seconds * take.fps)
     root = take.positions[:, 0, [0, 2]]
     speed = np.linalg.norm(np.diff(root, axis=0), axis=1)
     window = np.convolve(np.nan_to_num(speed), np.ones(n), mode="valid")
