@@ -10,22 +10,24 @@ STAMP  := $(VENV)/.installed
 BPY_VENV ?= .bpy-venv
 BPY    := $(BPY_VENV)/bin/python
 
-.PHONY: demo test test-fast test-dispatch samples bench lint venv bpy clean
+.PHONY: demo test test-fast test-dispatch test-numpy samples bench lint venv kernels bpy clean
 
 venv: $(STAMP)
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
+	@# An editable install: setup.py compiles the C kernels into fvvgraph/ (again after a change
+	@# to fvvgraph/_c: `make kernels`).
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@# Byte-compiled now, as an installed wheel is: a process that may not write bytecode
 	@# (PYTHONDONTWRITEBYTECODE) would otherwise compile every module it imports, every run.
 	$(BIN)/python -m compileall -q fvvgraph > /dev/null
-	@# Compile the match engine's kernels ahead of time now (into fvvgraph's cache, on every
-	@# core), so that the first detect is fast and no detect needs numba's import.
-	$(BIN)/python -c "from fvvgraph.detector.matching.engine.search import warm_up; \
-	  print('match engine kernels ready in %.1f s (%d compiled)' % warm_up())"
 	touch $(STAMP)
+
+# The C kernels again, in place, after a change to fvvgraph/_c (make venv builds them once).
+kernels: $(STAMP)
+	$(BIN)/python setup.py --quiet build_ext --inplace
 
 bpy: $(BPY_VENV)/.installed
 
@@ -53,10 +55,16 @@ test: $(STAMP) bpy
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not network and not slow and not window and not blender" -q
 
-# The same matches.json, graph.json and walk.json under narrowed CPU dispatch (numpy SIMD, numba
-# target, OpenBLAS kernel) and from both detector paths; also part of `make test`.
+# The same matches.json, graph.json and walk.json under narrowed CPU dispatch (numpy SIMD,
+# OpenBLAS kernel), on the C kernels and on numpy's, and from both detector paths; also part of
+# `make test`.
 test-dispatch: $(STAMP)
 	$(BIN)/python -m pytest tests/test_cpu_dispatch.py
+
+# The numeric tests once more on numpy's kernels (the fallback where the extension is absent).
+test-numpy: $(STAMP)
+	FVVGRAPH_KERNELS=numpy $(BIN)/python -m pytest -q -m "not slow and not window and not blender" \
+	  tests/detector/matching tests/io/test_bvh.py tests/cli/test_detect.py
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
@@ -66,4 +74,4 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) $(BPY_VENV) out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(BPY_VENV) out build .pytest_cache .mypy_cache .ruff_cache fvvgraph/_c_kernels*.so

@@ -1,6 +1,6 @@
 """Arithmetic that gives the same bits on every machine.
 
-numpy, OpenBLAS and numba choose their kernels from the CPU they run on (AVX-512, AVX2, SSE,
+numpy and OpenBLAS choose their kernels from the CPU they run on (AVX-512, AVX2, SSE,
 NEON), and so do glibc's ``sin``/``cos``/``atan2``: reductions sum in another order, BLAS fuses
 multiply-adds, vectorised transcendental functions differ in the last ulp. Any value a user sees,
 or any decision taken on a value, that must not depend on the machine is computed here instead,

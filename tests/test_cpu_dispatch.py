@@ -1,16 +1,18 @@
 """The same files on any x86-64 or ARM64 CPU: detect, build and walk under narrowed SIMD dispatch.
 
 numpy picks its SIMD kernels from the CPU at run time (``NPY_DISABLE_CPU_FEATURES`` narrows the
-choice), numba compiles for the host CPU (``NUMBA_CPU_NAME=generic`` does not) and OpenBLAS picks
-a kernel per CPU family (``OPENBLAS_CORETYPE`` overrides it); each can change a sum's last bit.
+choice) and OpenBLAS picks a kernel per CPU family (``OPENBLAS_CORETYPE`` overrides it); each can
+change a sum's last bit. The engine and the BVH reader run the C extension's kernels, or numpy's
+without it (``FVVGRAPH_KERNELS=numpy``), which must write the same files.
 One machine plays several CPUs here: the demo's clips (the two real takes segmented as the demo
 does, the first :data:`PER_LABEL` clips of each label and take) go through ``fvvgraph detect``
 (the engine and ``--exact-dense``, both presets), ``fvvgraph build`` and ``fvvgraph walk`` (a
 seeded random walk and a goal walk) in one subprocess per environment, and every file written
 must be byte-identical to the default environment's and the engine's to the direct path's.
 
-Each subprocess also reports what it ran with (numpy's dispatched SIMD targets, numba's CPU name,
-OpenBLAS's kernel), so a narrowing that did not take effect fails rather than passes unnoticed.
+Each subprocess also reports what it ran with (numpy's dispatched SIMD targets, OpenBLAS's kernel,
+the C kernels or numpy's), so a narrowing that did not take effect fails rather than passes
+unnoticed.
 """
 
 from __future__ import annotations
@@ -45,8 +47,8 @@ FILES = ("matches.json", "graph.json", "walk_random.json", "walk_goal.json")
 #: Files written once per environment (not per preset and path).
 TAKE_FILES = ("takes.json",)
 #: Variables this test sets; the default environment runs with none of them.
-_CONTROLLED = ("NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES", "NUMBA_CPU_NAME",
-               "NUMBA_CPU_FEATURES", "OPENBLAS_CORETYPE")
+_CONTROLLED = ("NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES", "OPENBLAS_CORETYPE",
+               "FVVGRAPH_KERNELS")
 
 _DRIVER = """
 import json, sys
@@ -91,13 +93,14 @@ for take in {takes!r}:
                                     for c in segment_take(clip)]}}
 (root / "takes.json").write_text(json.dumps(read, indent=1))
 
-import numba, numpy, threadpoolctl
+import numpy, threadpoolctl
+from fvvgraph._compiled import kernels_name
 
 blas = sorted({{(i["internal_api"], str(i.get("architecture")))
                 for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"}})
 (root / "runtime.json").write_text(json.dumps({{
     "numpy_simd": numpy.show_config(mode="dicts")["SIMD Extensions"].get("found", []),
-    "numba_cpu": numba.config.CPU_NAME, "blas": blas}}))
+    "kernels": kernels_name(), "blas": blas}}))
 """
 
 
@@ -130,8 +133,11 @@ def environments() -> dict[str, dict[str, str]]:
         envs["numpy-without-avx512"] = {"NPY_DISABLE_CPU_FEATURES": " ".join(avx512)}
     if dispatch:  # AVX2/FMA3 (X86_V3) and AVX-512 off on x86-64, ASIMD extensions on ARM64
         envs["numpy-baseline-only"] = {"NPY_DISABLE_CPU_FEATURES": " ".join(dispatch)}
-    envs["numba-generic"] = {"NUMBA_CPU_NAME": "generic"}
     envs["openblas-other-kernel"] = {"OPENBLAS_CORETYPE": _other_openblas_kernel()}
+    # An older CPU without the C extension: numpy's kernels, narrowed, another BLAS kernel.
+    envs["numpy-kernels-older-cpu"] = {**envs.get("numpy-baseline-only", {}),
+                                       **envs["openblas-other-kernel"],
+                                       "FVVGRAPH_KERNELS": "numpy"}
     return envs
 
 
@@ -200,12 +206,17 @@ def test_same_files_on_every_dispatch_and_both_paths(demo_clips: list[Path],
             runtime["numpy_simd"])
         if still:
             took_effect.append(f"{name}: numpy still dispatches {sorted(still)}")
-        if "NUMBA_CPU_NAME" in overrides and runtime["numba_cpu"] != overrides["NUMBA_CPU_NAME"]:
-            took_effect.append(f"{name}: numba's CPU is {runtime['numba_cpu']!r}")
+        if overrides.get("FVVGRAPH_KERNELS") == "numpy" and runtime["kernels"] != "numpy":
+            took_effect.append(f"{name}: the kernels are {runtime['kernels']}, not numpy's")
         kernel = overrides.get("OPENBLAS_CORETYPE")
         if kernel and {arch.lower() for api, arch in runtime["blas"]
                        if api == "openblas"} != {kernel.lower()}:
             took_effect.append(f"{name}: the BLAS kernels are {runtime['blas']}, not {kernel}")
+    from fvvgraph._compiled import kernels_name
+
+    default_kernels = json.loads((outs["default"] / "runtime.json").read_text())["kernels"]
+    if default_kernels != kernels_name():
+        took_effect.append(f"default: the kernels are {default_kernels}, not {kernels_name()}")
     assert not took_effect, "narrowing did not take effect: " + "; ".join(took_effect)
 
     reference = outs["default"]

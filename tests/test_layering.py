@@ -26,6 +26,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fvvgraph"
 #: alone is the root package's ``__init__``, not everything below it).
 LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     (("fvvgraph", "fvvgraph._lazy", "fvvgraph.errors", "fvvgraph.conventions", "fvvgraph._io",
+      "fvvgraph._compiled",
       "fvvgraph._dask", "fvvgraph.canonical_math", "fvvgraph.plots"),),
     (("fvvgraph.skeleton", "fvvgraph.clip", "fvvgraph.labels", "fvvgraph.cameras",
       "fvvgraph.proxy_body"),),

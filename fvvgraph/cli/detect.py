@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import re
-import sys
 import textwrap
 from collections import Counter
 from collections.abc import Iterator
@@ -113,32 +112,15 @@ def run(args: argparse.Namespace) -> int:
     if args.library is not None and (dense or args.scheduler is not None):
         raise InputError("--library: cannot be combined with --exact-dense, --heatmaps "
                          "or --scheduler")
-    # The engine's compiled kernels are readied on a thread of their own while the inputs are
-    # read, once the work is known to be the engine's: always with a library, else as soon as
-    # the clips read so far hold more frame pairs than the direct path takes.
-    engine = not dense and args.scheduler is None
-    if engine and args.library is not None:
-        from fvvgraph.detector.matching.engine import search
-
-        search.warm_up_beside()
-    try:
-        return _detect(args, preset, threshold, table, dense, engine)
-    finally:
-        # Whoever began a warm-up beside (here, or _detect once the clips outgrew the direct
-        # path), the command waits for it before it exits; a small clip never imports the
-        # engine at all.
-        begun = sys.modules.get("fvvgraph.detector.matching.engine.search")
-        if begun is not None:
-            begun.wait_beside()
+    return _detect(args, preset, threshold, table, dense)
 
 
-def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, dense: bool,
-            engine: bool) -> int:
+def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any,
+            dense: bool) -> int:
     import numpy as np
 
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.detector.matching.distance import per_joint_mm
-    from fvvgraph.detector.matching.engine.dispatch import DIRECT_PAIRS
     from fvvgraph.detector.matching.matchpoints import (
         filtered_matrices,
         match_points_from_matrices,
@@ -149,12 +131,6 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
     from fvvgraph.io.mocap import read_clip_file
     from fvvgraph.labels import default_label
 
-    if engine and any(Path(path).suffix.lower() == ".bvh" for path in args.clips):
-        # The reader's compiled kernels, if built: a few milliseconds, then each take is read
-        # ten times faster (the same values).
-        from fvvgraph.detector.matching.engine import _aot
-
-        _aot.load_reader()
     clips = []
     with contextlib.ExitStack() as stack:
         read: Iterator[Any] = map(read_clip_file, args.clips)
@@ -169,10 +145,6 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
             explicit = table.explicit_labels(clip.name) if table is not None else ()
             labels = explicit or clip.labels or (default_label(clip.name),)
             clips.append(clip.with_(labels=tuple(labels)))
-            if engine and n_frame_pairs(clips) > DIRECT_PAIRS:
-                from fvvgraph.detector.matching.engine import search
-
-                search.warm_up_beside()
     counts = Counter(c.name for c in clips)
     dupes = {n: [str(p) for p, c in zip(args.clips, clips, strict=True) if c.name == n]
              for n, k in counts.items() if k > 1}

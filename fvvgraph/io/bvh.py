@@ -19,7 +19,7 @@ import io
 import logging
 import os
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import chain
 from pathlib import Path
@@ -27,12 +27,13 @@ from typing import Any
 
 import numpy as np
 
+from fvvgraph import _compiled
 from fvvgraph.canonical_math import cos_sin_degrees
 from fvvgraph.clip import Clip
 from fvvgraph.errors import InputError, input_error
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["BVH_UNITS", "read_bvh", "read_bvh_layout", "use_compiled_kernels"]
+__all__ = ["BVH_UNITS", "read_bvh", "read_bvh_layout"]
 
 log = logging.getLogger(__name__)
 
@@ -138,18 +139,12 @@ def _parse_hierarchy(path: Path, lines: list[str]) -> _Hierarchy:
     raise input_error(path, "no MOTION section")
 
 
-#: The compiled kernels of :mod:`fvvgraph.io._bvh_kernels`, once a caller has handed them over
-#: (:func:`use_compiled_kernels`); without them the reader is numpy's, with the same results.
-_COMPILED: dict[str, Callable[..., Any]] = {}
-
-
-def use_compiled_kernels(kernels: Mapping[str, Callable[..., Any]]) -> None:
-    """Read with compiled kernels from now on: ``motion_values`` and ``forward_kinematics`` of
-    :mod:`fvvgraph.io._bvh_kernels`, compiled ahead of time (the engine builds and loads them
-    with its own, see :mod:`fvvgraph.detector.matching.engine._aot`). They give the numpy
-    path's values bit for bit, ten times faster or more; other names are ignored."""
-    _COMPILED.update({name: fn for name, fn in kernels.items()
-                      if name in ("motion_values", "forward_kinematics")})
+def _compiled_kernel(name: str) -> Callable[..., Any] | None:
+    """The C extension's kernel ``name`` (``motion_values``, ``forward_kinematics``: the numpy
+    path's values bit for bit, ten times faster or more), or None on numpy's kernels
+    (:mod:`fvvgraph._compiled`)."""
+    ext = _compiled.extension()
+    return None if ext is None else getattr(ext, name)
 
 
 def _read_lines(path: Path) -> list[str]:
@@ -225,7 +220,7 @@ def _compiled_read(path: Path) -> tuple[_Hierarchy, np.ndarray, float, str] | No
     from the bytes after it. ``None`` (the general reader then reads the file and names any
     error) when the kernel is not there or anything is irregular: numbers it leaves to numpy's
     parser, a header it cannot find, any error in the hierarchy or the MOTION header."""
-    kernel = _COMPILED.get("motion_values")
+    kernel = _compiled_kernel("motion_values")
     if kernel is None:
         return None
     try:
@@ -335,7 +330,7 @@ def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray
     """
     F = values.shape[0]
     n = len(hierarchy.joints)
-    compiled = _COMPILED.get("forward_kinematics")
+    compiled = _compiled_kernel("forward_kinematics")
     if compiled is not None:
         width = max([1, *(len(joint.channels) for joint in hierarchy.joints)])
         rotation = np.zeros((n, width), dtype=bool)

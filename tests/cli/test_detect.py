@@ -146,9 +146,9 @@ def test_only_the_command_asked_for_is_set_up() -> None:
 
 
 def test_a_small_clip_never_loads_the_engine(clip_files: list[Path], tmp_path: Path) -> None:
-    """Below the direct path's size, on a machine whose kernels are not built, the command
-    reads, matches and writes without importing the engine's search (or numba): a fresh
-    process pays no more than ``--exact-dense`` would."""
+    """Below the direct path's size, on numpy's kernels, the command reads, matches and writes
+    without importing the engine's search: a fresh process pays no more than ``--exact-dense``
+    would."""
     import os
     import subprocess
     import sys
@@ -156,11 +156,9 @@ def test_a_small_clip_never_loads_the_engine(clip_files: list[Path], tmp_path: P
     script = ("import sys; from fvvgraph.cli import main; "
               f"code = main(['detect', {str(clip_files[0])!r}, '--out', "
               f"{str(tmp_path / 'm.json')!r}]); "
-              "print(code, 'fvvgraph.detector.matching.engine.search' in sys.modules, "
-              "'numba' in sys.modules)")
+              "print(code, 'fvvgraph.detector.matching.engine.search' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         check=True, env={**os.environ,
-                                          "FVVGRAPH_KERNEL_CACHE": str(tmp_path / "none")},
+                         check=True, env={**os.environ, "FVVGRAPH_KERNELS": "numpy"},
                          ).stdout.split()
-    assert out[-3:] == ["0", "False", "False"]
+    assert out[-2:] == ["0", "False"]
     assert read_matches(tmp_path / "m.json").n_matches > 0

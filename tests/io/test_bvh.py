@@ -60,30 +60,14 @@ TINY_EXPECTED = np.array([
 ], dtype=float)
 
 
-@pytest.fixture(params=["numpy", "compiled", "numba"], autouse=True)
+@pytest.fixture(params=["numpy", "C"], autouse=True)
 def reader(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """Every test once with the numpy reader, once with the compiled kernels (built ahead of
-    time by the engine, which hands them over: in C where there is a C compiler), and once with
-    numba's kernels of the same (where there is none), which must give the same bits and
-    errors."""
-    kernels = {}
-    if request.param == "numba":
-        pytest.importorskip("numba")
-        from fvvgraph.io import _bvh_kernels
-
-        kernels = {"motion_values": _bvh_kernels.motion_values,
-                   "forward_kinematics": _bvh_kernels.forward_kinematics}
-    if request.param == "compiled":
-        pytest.importorskip("numba")
-        from fvvgraph.detector.matching.engine import _aot
-        from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
-
-        if not _aot.enabled():
-            pytest.skip("kernels compiled ahead of time switched off here")
-        kernels, _, failure = _aot.ready(PART_KERNELS["reader"])
-        assert failure is None and set(kernels) == set(PART_KERNELS["reader"])
-    monkeypatch.setattr(bvh, "_COMPILED", {})
-    bvh.use_compiled_kernels(kernels)
+    """Every test once with the numpy reader and once with the C kernels (where the extension
+    is in use), which must give the same bits and errors."""
+    if request.param == "numpy":
+        monkeypatch.setattr(bvh, "_compiled_kernel", lambda name: None)
+    elif bvh._compiled_kernel("motion_values") is None:
+        pytest.skip("the C extension is not in use here (numpy's kernels)")
     return str(request.param)
 
 
@@ -298,28 +282,31 @@ def test_frame_time_to_fps(tmp_path: Path, frame_time: str, fps: float) -> None:
 
 
 def _numpy_read(path: Path) -> np.ndarray:
-    saved = dict(bvh._COMPILED)
-    bvh._COMPILED.clear()
-    try:
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(bvh, "_compiled_kernel", lambda name: None)
         return read_bvh(path, include_end_sites=True).positions
-    finally:
-        bvh._COMPILED.update(saved)
 
 
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
-@pytest.mark.parametrize("reader", ["compiled"], indirect=True)
+@pytest.mark.parametrize("reader", ["C"], indirect=True)
 def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path: Path,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[tuple[str, object]] = []
-    for name, fn in list(bvh._COMPILED.items()):
-        def counted(*args: object, _fn: object = fn, _name: str = name) -> object:
-            result = _fn(*args)  # type: ignore[operator]
-            calls.append((_name, result))
+    kernel = bvh._compiled_kernel
+
+    def counting(name: str) -> object:
+        fn = kernel(name)
+
+        def counted(*args: object) -> object:
+            result = fn(*args)  # type: ignore[misc]
+            calls.append((name, result))
             return result
-        monkeypatch.setitem(bvh._COMPILED, name, counted)
+        return counted
+
+    monkeypatch.setattr(bvh, "_compiled_kernel", counting)
     rng = np.random.default_rng(7)
     for k in range(30):  # random skeletons and channel orders, numbers of 0 to 12 decimals
         # A few frames, or a few hundred.
@@ -352,7 +339,7 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
 
 
 @pytest.mark.network
-@pytest.mark.parametrize("reader", ["compiled"], indirect=True)
+@pytest.mark.parametrize("reader", ["C"], indirect=True)
 def test_the_compiled_reader_reads_the_real_takes_bit_for_bit(reader: str,
                                                               mocap_takes: list[Path]) -> None:
     for path in mocap_takes:

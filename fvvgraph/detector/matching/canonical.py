@@ -3,9 +3,10 @@
 Fast paths (numpy over BLAS, the compiled kernels, the single-precision screen) compute the static
 score ``S_s`` and the filtered score ``S_w`` of :mod:`fvvgraph.detector.matching.distance` and
 :mod:`fvvgraph.detector.matching.temporal` in whatever order their kernels sum, and the kernel a
-machine runs depends on its CPU: OpenBLAS, numpy and numba choose AVX-512, AVX2 or SSE code at run
-time, and the last bits of a sum follow. A decision taken on those bits (is a cell below the
-threshold, a local minimum, a pair's best?) could flip from one machine to the next.
+machine runs depends on its CPU: OpenBLAS and numpy choose AVX-512, AVX2 or SSE code at run time,
+a compiler may fuse the single-precision screen's products and sums, and the last bits of a sum
+follow. A decision taken on those bits (is a cell below the threshold, a local minimum, a pair's
+best?) could flip from one machine to the next.
 
 This module computes the same quantities *canonically*: IEEE-754 double precision, only the
 operations IEEE-754 rounds correctly (``+ - * /`` and the square root), every sum in one fixed

@@ -28,8 +28,8 @@ on the *canonical* scores of :mod:`fvvgraph.detector.matching.canonical`, comput
 order of IEEE-754 operations; matrices computed by BLAS decide only where they are clearly on one
 side, and the rest is settled by :mod:`fvvgraph.detector.matching.decision`. Scores are recorded
 rounded to 10 µm (summed over joints), transforms canonically. So the same clips give the same match
-points and the same file on any x86-64 or ARM64 machine, whichever SIMD kernels numpy, OpenBLAS or
-numba pick there, and the engine (:mod:`fvvgraph.detector.matching.engine`) gives them too.
+points and the same file on any x86-64 or ARM64 machine, whichever SIMD kernels numpy and OpenBLAS
+pick there, and the engine (:mod:`fvvgraph.detector.matching.engine`) gives them too.
 """
 
 from __future__ import annotations

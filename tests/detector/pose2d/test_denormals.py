@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import logging
 import platform
 import threading
 
 import numpy as np
 import pytest
 
+from fvvgraph import _compiled
 from fvvgraph.detector.pose2d.denormals import denormals_flushed, flush_supported
 
 X86 = platform.machine().lower() in ("x86_64", "amd64")
@@ -20,6 +22,7 @@ def _ieee() -> bool:
 
 
 @pytest.mark.skipif(not X86, reason="the SSE control register exists on x86-64 only")
+@pytest.mark.skipif(_compiled.extension() is None, reason="the C extension is not in use here")
 def test_flushed_inside_the_block_only_and_on_this_thread_only() -> None:
     assert flush_supported()
     assert _ieee()
@@ -43,6 +46,22 @@ def test_flushed_inside_the_block_only_and_on_this_thread_only() -> None:
     assert seen["beside"]  # a thread running meanwhile kept IEEE arithmetic
     with denormals_flushed(enabled=False):
         assert _ieee()
+
+
+def test_without_the_extension_nothing_is_flushed_and_the_log_says_why(
+        monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+    from fvvgraph.detector.pose2d import denormals
+
+    monkeypatch.setattr(_compiled, "extension", lambda: None)
+    denormals._register.cache_clear()
+    try:
+        with caplog.at_level(logging.INFO, logger=denormals.__name__):
+            assert not flush_supported()
+        assert "the C extension is not in use" in caplog.text
+        with denormals_flushed():
+            assert _ieee()
+    finally:
+        denormals._register.cache_clear()
 
 
 def test_running_a_model_leaves_the_caller_ieee() -> None:

@@ -2,7 +2,7 @@
 
 :func:`find_match_points_fast` returns what
 :func:`fvvgraph.detector.matching.matchpoints.find_match_points` returns, without computing or
-storing any pair's full matrix: a compiled kernel (numba, both cores) scores independent tiles,
+storing any pair's full matrix: the C kernels (both cores) score independent tiles,
 exact block lower bounds skip tiles that cannot matter, a quantile threshold comes from two exactly
 computed order statistics, and every decision closer than the kernel's rounding tolerance is settled
 with bit-identical scores. :class:`MatchLibrary` keeps per-frame features and match points on disk,

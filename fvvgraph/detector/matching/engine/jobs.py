@@ -36,7 +36,7 @@ class Settings:
     floor: bool
     low: float
     high: float
-    kernel: str = "numba"
+    kernel: str = "c"
 
 
 @dataclass(frozen=True, eq=False)

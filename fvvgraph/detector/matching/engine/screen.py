@@ -16,16 +16,16 @@ three steps:
    blocks that hold a cell left. The bounds' rounding (float32 window means and sums of
    ``J`` terms) is within the screen's error budget below, and the cutoff carries twice its
    margin.
-1. **Screen** (float32, :func:`screen_kernels`): the yaw moments ``A, B`` are summed in double
-   precision from the double coordinates (their rounding sets the yaw, and single-precision sums
-   would err by ``~50 u g / r`` radians, 30 times the rest of the error budget), then each joint
-   distance and their sum are computed in float32, whose SIMD lanes are twice as many and whose
-   square roots are twice as fast: 2.3 times the double kernel's pairs per second here. The
+1. **Screen** (float32, the C kernels ``block32``, ``window32``, ``screen``): the yaw moments
+   ``A, B`` are summed in double precision from the double coordinates (their rounding sets the
+   yaw, and single-precision sums would err by ``~50 u g / r`` radians, 30 times the rest of the
+   error budget), then each joint distance and their sum are computed in float32, whose SIMD
+   lanes are twice as many and whose square roots are twice as fast. The
    temporal window and the tile's tests run on those values with the margin ``screen_tol``
    (:func:`screen_tolerance`).
 2. **Refine** (float64): every match candidate and best candidate the screen could not rule out, and
    the neighbours a local-minimum test found within the margin, is rescored with the double formula
-   of :func:`fvvgraph.detector.matching.engine.kernel.compiled_kernels` (each static cell once), and
+   of :mod:`fvvgraph.detector.matching.engine.kernel` (``taps64``: each static cell once), and
    the tile's tests are made again on those values with the double tolerance ``job.tol``: the tile
    reports the matches and best cells the double kernel would have reported. The threshold band (a
    quantile's candidates, up to millions of cells) is reported with its screened values: the
@@ -43,10 +43,9 @@ error; :func:`screen_tolerance` takes four times that.
 
 from __future__ import annotations
 
-from fvvgraph.detector.matching.engine.kernel import KernelTable
 from fvvgraph.detector.matching.engine.screen_layout import PRUNED, SCREEN_CHUNK
 
-__all__ = ["PRUNED", "SCREEN_CHUNK", "screen_kernels", "screen_tolerance"]
+__all__ = ["PRUNED", "SCREEN_CHUNK", "screen_tolerance"]
 
 _U = 2.0**-24
 _SAFETY = 4.0
@@ -56,13 +55,3 @@ def screen_tolerance(extent_a: float, extent_b: float, n_joints: int) -> float:
     """Largest difference (metres) between a screened score (static or filtered) and the
     direct path's, for complete frames of extents ``extent_a``, ``extent_b``."""
     return _SAFETY * (25 + n_joints) * _U * (extent_a + extent_b) + 1e-30
-
-
-def screen_kernels() -> KernelTable:
-    """The kernels of the two steps (:mod:`._numba_screen`): ahead of time or just in time
-    (:class:`~.kernel.KernelTable`)."""
-    return _SCREEN_KERNELS
-
-
-_SCREEN_KERNELS = KernelTable("_numba_screen", (
-    "block32", "pivot_bound", "window_bound", "window32", "screen", "taps64", "means64"))

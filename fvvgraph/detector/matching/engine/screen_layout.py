@@ -1,4 +1,5 @@
-"""What the single-precision screen's kernels and their callers agree on (no numba here)."""
+"""What the single-precision screen's kernels and their callers agree on (fvvgraph/_c/constants.h
+holds the same values for the C kernels; a test keeps them equal)."""
 
 from __future__ import annotations
 

@@ -20,7 +20,8 @@ from fvvgraph.detector.matching.engine.bounds import (
 from fvvgraph.detector.matching.engine.exact import ExactScorer
 from fvvgraph.detector.matching.engine.features import FrameFeatures
 from fvvgraph.detector.matching.engine.jobs import NEIGHBOURS, PairJob, Settings, Tile, TileResult
-from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK, screen_kernels
+from fvvgraph.detector.matching.engine.kernel import compiled_kernels
+from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK
 
 __all__ = ["candidate_count", "screened_tile"]
 
@@ -32,7 +33,7 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
     The screen's tests use ``job.screen_tol``; every cell they leave open is rescored in double
     precision and tested again with ``job.tol``, so the result is the double kernel's.
     """
-    kernels = screen_kernels()
+    kernels = compiled_kernels()
     fa, fb = job.fa, job.fb
     ring_rows = (max(0, tile.i0 - 1), min(fa.n_frames, tile.i1 + 1))
     ring_cols = (max(0, tile.j0 - 1), min(fb.n_frames, tile.j1 + 1))
@@ -60,10 +61,10 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
         pivot_rows = (ring_rows[1] - 1) // PIVOT + 2 - ring_rows[0] // PIVOT
         best = np.empty((pivot_rows, ring.shape[1]), np.float32)
         block_min = np.empty((pivot_rows, n_blocks), np.float32)
-        kernels["pivot_bound"](pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, ring_rows[0],
+        kernels.pivot_bound(pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, ring_rows[0],
                                *ring_cols, PIVOT, PIVOT_SLOPE, ring_origin[1], best, block_min)
         ma, mb = window_means(fa, s.window), window_means(fb, s.window)
-        kept = kernels["window_bound"](ring, cut32, pa.radii, best, block_min, ring_rows[0],
+        kept = kernels.window_bound(ring, cut32, pa.radii, best, block_min, ring_rows[0],
                                        PIVOT, ma.by_frame, ma.weight, fa.radius32, fa.height32,
                                        mb.means, mb.weight, fb.radius32, fb.height32, r0, c0,
                                        *ring_origin, s.window, job.same,
@@ -74,19 +75,19 @@ def screened_tile(job: PairJob, tile: Tile, s: Settings, r0: int, r1: int, c0: i
                               skipped=True)
     static = np.empty((r1 - r0, c1 - c0), np.float32)
     degenerate = np.zeros(static.shape, dtype=bool)
-    n_degenerate = kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, r0, r1,
+    n_degenerate = kernels.block32(fa.coords, fa.coords32, fa.radius_norm, r0, r1,
                                       fb.chunks, c0 // SCREEN_CHUNK, c1 - c0, need, static,
                                       degenerate)
     exact = _LazyExact(fa, fb, s.rescale)
     if n_degenerate:
         bad = np.nonzero(degenerate)
         static[bad] = exact.scorer.static(bad[0] + r0, bad[1] + c0)
-    kernels["window32"](static, r0, c0, *ring_rows, *ring_cols, s.window, ring, *ring_origin,
+    kernels.window32(static, r0, c0, *ring_rows, *ring_cols, s.window, ring, *ring_origin,
                         blocks)
     size = 2 * tile.area
     rec_i, rec_j = np.empty(size, np.int64), np.empty(size, np.int64)
     kind, ties = np.empty(size, np.uint8), np.empty(size, np.uint8)
-    n_cand, n_below, n_rec = kernels["screen"](
+    n_cand, n_below, n_rec = kernels.screen(
         ring, tile.i0, tile.i1, tile.j0, tile.j1, job.same, job.take_offset is not None,
         job.take_offset or 0, s.self_exclusion, s.local_minima, s.low, s.high, job.screen_tol,
         blocks, rec_i, rec_j, kind, ties)
@@ -192,9 +193,9 @@ class _Refiner:
     def filtered(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
         """Filtered scores of matrix cells ``(ii, jj)`` (inf outside the matrix)."""
         fa, fb = self.job.fa, self.job.fb
-        kernels = screen_kernels()
+        kernels = compiled_kernels()
         ii, jj = np.ascontiguousarray(ii, np.int64), np.ascontiguousarray(jj, np.int64)
-        if kernels["taps64"](fa.coords, fa.radius, fb.coords, fb.radius, self.r0, self.c0,
+        if kernels.taps64(fa.coords, fa.radius, fb.coords, fb.radius, self.r0, self.c0,
                              fa.n_frames, fb.n_frames, self.window, ii, jj, self.static,
                              self.done, self.degenerate):
             ri, rj = np.nonzero(self.degenerate)
@@ -202,6 +203,6 @@ class _Refiner:
             self.degenerate[ri, rj] = False
             self.n_exact += int(ri.size)
         out = np.empty(ii.size)
-        kernels["means64"](self.static, self.r0, self.c0, fa.n_frames, fb.n_frames,
+        kernels.means64(self.static, self.r0, self.c0, fa.n_frames, fb.n_frames,
                            self.window, ii, jj, out)
         return out

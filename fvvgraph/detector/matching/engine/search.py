@@ -29,9 +29,7 @@ score, the threshold and the match points' transforms are the direct path's bit 
 
 from __future__ import annotations
 
-import contextlib
 import logging
-import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -44,12 +42,7 @@ from fvvgraph.clip import Clip
 from fvvgraph.detector.matching.engine.bounds import PIVOT, pivot_features
 from fvvgraph.detector.matching.engine.decide import Accumulator, build_matchset, resolve_quantile
 from fvvgraph.detector.matching.engine.features import FrameFeatures, frame_features
-from fvvgraph.detector.matching.engine.kernel import (
-    AHEAD_OF_TIME,
-    PART_KERNELS,
-    numba_available,
-    run_parts,
-)
+from fvvgraph.detector.matching.engine.kernel import KERNELS, choose_kernel
 from fvvgraph.detector.matching.engine.threshold import quantile_interval
 from fvvgraph.detector.matching.engine.tiles import (
     PairJob,
@@ -69,13 +62,10 @@ from fvvgraph.detector.presets import Preset, get_preset
 from fvvgraph.errors import InputError
 from fvvgraph.io.matchfile import MatchSet
 
-__all__ = ["KERNELS", "WARM_PARTS", "EngineResult", "EngineStats", "check_clips", "run_engine",
-           "wait_beside", "warm_up", "warm_up_beside"]
+__all__ = ["KERNELS", "EngineResult", "EngineStats", "check_clips", "run_engine"]
 
 log = logging.getLogger(__name__)
 
-#: Valid values of ``kernel``.
-KERNELS = ("auto", "numba", "numpy")
 # Below this many candidate cells the band simply holds all of them (no sample needed).
 _SMALL = 4_000_000
 _PROBES = 256
@@ -112,12 +102,6 @@ class EngineStats:
     passes: int
     threshold_interval: tuple[float, float]
     best_reruns: int = 0
-    #: Seconds this run spent making the compiled kernels ready (0 once a process has them):
-    #: loading them from numba's disk cache, or compiling the ``compiled`` ones not found there
-    #: (the first run on a machine, or after an upgrade); after :func:`warm_up_beside`, the part
-    #: of that work the run waited for.
-    warmup_seconds: float = 0.0
-    compiled: int = 0
 
 
 @dataclass(frozen=True)
@@ -155,16 +139,6 @@ def _window(p: Preset, window: int | None) -> int:
     if isinstance(t, bool) or int(t) != t or t < 0:
         raise InputError(f"window: expected an integer >= 0 (frames), got {window!r}")
     return int(t)
-
-
-def _kernel(kernel: str) -> str:
-    if kernel not in KERNELS:
-        raise InputError(f"kernel: expected one of {list(KERNELS)}, got {kernel!r}")
-    if kernel == "auto":
-        return "numba" if numba_available() else "numpy"
-    if kernel == "numba" and not numba_available():
-        raise InputError("kernel 'numba': numba is not installed (pip install 'fvvgraph[scale]')")
-    return kernel
 
 
 def _candidate_area(job: PairJob, self_exclusion: int) -> int:
@@ -304,13 +278,9 @@ def run_engine(
     p = get_preset(preset)
     t = _window(p, window)
     thr = Threshold.parse(p.threshold if threshold is None else threshold)
-    kern = _kernel(kernel)
+    kern = choose_kernel(kernel)
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
-    # Only the kernels the run needs: clips of complete frames never take the double path.
-    complete = (all(bool(f.complete.all()) for f in features) if features is not None
-                else not any(np.isnan(c.positions).any() for c in clips))
-    warmup = _warm_up_for_run(run_parts(complete)) if kern == "numba" else (0.0, 0)
     started = time.perf_counter()
     gen = cast("np.random.Generator", _LazyGenerator(rng))  # forwards every attribute
     if features is None:
@@ -326,7 +296,7 @@ def run_engine(
     for a, b in wanted:
         if not 0 <= a <= b < len(clips):
             raise InputError(f"pairs: expected 0 <= a <= b < {len(clips)}, got ({a}, {b})")
-    if kern == "numba":
+    if kern == "c":
         # The screen's bounds take each clip's pivots: made here, once, where every tile would
         # otherwise make them on first use, both threads at once.
         for k in sorted({k for pair in wanted for k in pair}):
@@ -378,12 +348,10 @@ def run_engine(
                      else quantile_interval(sample, thr.value, z=z))
     reruns = _settle_best(acc, jobs, s, run, gen)
     matchset = build_matchset(clips, p, t, thr, cut, acc, int(workers))
-    log.log(logging.DEBUG if _warming else logging.INFO,
-            "engine: %.2f s after warm-up, %d tiles (%d skipped by the bound), %d pass(es)",
-            time.perf_counter() - started, len(tiles), acc.skipped, passes)
+    log.info("engine (%s kernels): %.2f s, %d tiles (%d skipped by the bound), %d pass(es)",
+             kern, time.perf_counter() - started, len(tiles), acc.skipped, passes)
     stats = EngineStats(kern, int(workers), len(tiles), acc.skipped, acc.cells, acc.band_size,
-                        acc.exact_cells, passes, (float(low), float(high)), reruns,
-                        warmup[0], warmup[1])
+                        acc.exact_cells, passes, (float(low), float(high)), reruns)
     return EngineResult(matchset, stats)
 
 
@@ -464,160 +432,6 @@ class _TileFn:
 
     def __call__(self, tile: Tile) -> TileResult:
         return process_tile(self.jobs[tile.pair], tile, self.s)
-
-
-_WARM = threading.RLock()
-#: The kinds of frames whose kernels this process has readied (see :func:`warm_up`).
-_warmed: set[str] = set()
-_warming = False
-#: What :func:`warm_up` can ready: the kernels of frames with every joint (the screen, the
-#: bounds, probes), those of frames with missing joints (the double path), and the BVH reader's
-#: (handed to :mod:`fvvgraph.io.bvh`; compiled ahead of time or not at all).
-WARM_PARTS = ("complete", "masked", "reader")
-
-
-def warm_up(parts: Iterable[str] = WARM_PARTS, *, later: Iterable[str] = ()) -> tuple[float, int]:
-    """Make the compiled kernels of ``parts`` ready in this process: ``(seconds, compiled)``.
-
-    Readies the kernels a run on clips of each kind (:data:`WARM_PARTS`) calls, for the types
-    it calls them with (:data:`.kernel.PART_KERNELS`, :data:`._compile.KERNEL_SIGNATURES`).
-    First choice: their modules compiled ahead of time (:mod:`._aot`), which load without
-    numba; those not yet built on this machine are built first, on every core. Whatever that
-    cannot provide (no C compiler, ``FVVGRAPH_KERNELS=jit``) comes from numba's disk cache,
-    compiled first on every core where the cache lacks it (:func:`._compile.compile_missing`).
-    A run of complete clips needs only the first part. ``(0.0, 0)`` for parts done before in
-    this process; another thread's warm-up in progress is waited for.
-
-    Parts ``later`` are only wanted ahead of time (the reader's: a run reads without them):
-    loaded if built, else built in the background once ``parts`` are ready
-    (:func:`._aot.ready`), for the processes after this one.
-    """
-    global _warming
-    with _WARM:
-        todo = [part for part in parts if part not in _warmed]
-        later = [part for part in later if part not in _warmed]
-        if _warming or not (todo or later):
-            return 0.0, 0
-        unknown = set(todo + later) - set(WARM_PARTS)
-        if unknown:
-            raise InputError(f"warm_up: expected parts among {list(WARM_PARTS)}, "
-                             f"got {sorted(unknown)}")
-        from fvvgraph.detector.matching.engine import _aot
-
-        start = time.perf_counter()
-        _warming = True
-        try:
-            names = [name for part in todo for name in PART_KERNELS[part]]
-            wanted = [name for part in later for name in PART_KERNELS[part]]
-            compiled = 0
-            if _aot.enabled():
-                kernels, compiled, failure = _aot.ready(names, later=wanted)
-                AHEAD_OF_TIME.update(kernels)
-                _aot.hand_to_reader(kernels)
-                if failure is not None and not _aot_failed:
-                    _aot_failed.append(failure)
-                    log.warning("kernels compiled ahead of time could not be built (%s); "
-                                "using numba's just-in-time kernels", failure)
-                _warmed.update(part for part in later
-                               if all(name in kernels for name in PART_KERNELS[part]))
-            # The reader's kernels only ever save time compiled ahead of time.
-            rest = [name for name in names if name not in AHEAD_OF_TIME
-                    and name not in PART_KERNELS["reader"]]
-            if rest:
-                compiled += _warm_up_jit(rest)
-            _warmed.update(todo)
-        finally:
-            _warming = False
-        return time.perf_counter() - start, compiled
-
-
-#: Why this process's ahead-of-time build failed (reported once).
-_aot_failed: list[str] = []
-
-
-def _warm_up_jit(names: list[str]) -> int:
-    """numba's just-in-time kernels ``names`` loaded from its disk cache, those it lacks
-    compiled first on every core: how many were compiled."""
-    from fvvgraph.detector.matching.engine import _compile, _numba_kernels, _numba_screen
-
-    def misses() -> int:
-        return sum(sum(d.stats.cache_misses.values())
-                   for m in (_numba_kernels, _numba_screen)
-                   for d in vars(m).values() if hasattr(d, "stats"))
-
-    before = misses()
-    in_children = _compile.compile_missing(names)
-    _compile.compile_kernels(names)
-    return misses() - before + in_children
-
-
-_beside: dict[str, Any] = {}
-_BESIDE = threading.Lock()
-
-
-def warm_up_beside(parts: Iterable[str] = ("complete",),
-                   later: Iterable[str] = ("reader",)) -> None:
-    """Begin :func:`warm_up` of ``parts`` (and ``later``) on a thread of its own and return at
-    once.
-
-    In a fresh process the kernels' fixed cost (loading the modules compiled ahead of time, a
-    few hundredths of a second; with numba's just-in-time kernels, importing numba and loading
-    them, about 0.6 s on this project's reference machine; on a machine's first run, building
-    them) would otherwise come after the caller has read its inputs; begun first, it runs
-    while they are read (the reader's kernels, ``later``, are then of use to the next process
-    only). The engine's own warm-up waits for it and logs what it took. Nothing
-    is done if one was begun before in this process; without numba the thread just ends. A
-    failure is not reported here: the engine's warm-up then repeats the work and raises.
-    """
-    parts, later = tuple(parts), tuple(later)
-    # Not under _WARM, which the warm-up holds while it works: a second call (the caller's
-    # next input read) must return at once, the wait falling to the run that needs the kernels.
-    with _BESIDE:
-        if "thread" in _beside or all(part in _warmed for part in parts):
-            return
-
-        def work() -> None:
-            start = time.perf_counter()  # numba's import included: the run waits for it too
-            with contextlib.suppress(Exception):
-                if numba_available():
-                    with _WARM:  # the result is kept before a waiting run can look for it
-                        seconds, compiled = warm_up(parts, later=later)
-                        if seconds > 0:
-                            _beside["result"] = (time.perf_counter() - start, compiled)
-
-        thread = threading.Thread(target=work, name="fvvgraph-warm-up", daemon=True)
-        _beside["thread"] = thread
-        thread.start()
-
-
-def wait_beside() -> None:
-    """Wait for a warm-up :func:`warm_up_beside` began (a command does before it exits, so that
-    the interpreter never shuts down under a thread loading compiled code)."""
-    thread = _beside.get("thread")
-    if thread is not None:
-        thread.join()
-
-
-def _warm_up_for_run(parts: tuple[str, ...]) -> tuple[float, int]:
-    """:func:`warm_up` for a run, logged: ``(seconds the run waited, kernels compiled)``."""
-    start = time.perf_counter()
-    seconds, compiled = warm_up(parts)
-    waited = time.perf_counter() - start
-    beside = _beside.pop("result", None)
-    if seconds > 0:
-        log.info("compiled kernels ready in %.2f s (%s)", seconds, _how(compiled))
-        return seconds, compiled
-    if beside is not None and beside[0] > 0:
-        log.info("compiled kernels ready in %.2f s (%s), begun beside reading the inputs: "
-                 "%.2f s of it waited for", beside[0], _how(beside[1]), waited)
-        return waited, beside[1]
-    return 0.0, 0
-
-
-def _how(compiled: int) -> str:
-    if compiled:
-        return f"{compiled} compiled: first run on this machine or version"
-    return "loaded: " + ("compiled ahead of time" if AHEAD_OF_TIME else "from numba's cache")
 
 
 def _progress_shares(jobs: list[PairJob], tiles: list[Tile]) -> list[int]:

@@ -84,10 +84,10 @@ def _static_block(job: PairJob, r0: int, r1: int, c0: int, c1: int,
     out = np.empty((r1 - r0, c1 - c0))
     degenerate = np.zeros(out.shape, dtype=bool)
     if fa.complete[r0:r1].all() and fb.complete[c0:c1].all():
-        kernels["block_complete"](fa.coords, fa.radius, r0, r1, fb.coords, fb.radius, c0, c1,
+        kernels.block_complete(fa.coords, fa.radius, r0, r1, fb.coords, fb.radius, c0, c1,
                                   out, degenerate)
     else:
-        kernels["block_masked"](fa.coords, fa.valid, fa.radius, r0, r1, fb.coords, fb.valid,
+        kernels.block_masked(fa.coords, fa.valid, fa.radius, r0, r1, fb.coords, fb.valid,
                                 fb.radius, c0, c1, s.floor, s.rescale, out, degenerate)
     bad = np.nonzero(degenerate)
     if bad[0].size:
@@ -160,14 +160,14 @@ def _scan_compiled(job: PairJob, tile: Tile, s: Settings, static: np.ndarray, r0
     kernels = compiled_kernels()
     fa, fb = job.fa.n_frames, job.fb.n_frames
     ring = np.full((tile.i1 - tile.i0 + 2, tile.j1 - tile.j0 + 2), np.inf)
-    kernels["ring_filter"](static, r0, c0, max(0, tile.i0 - 1), min(fa, tile.i1 + 1),
+    kernels.ring_filter(static, r0, c0, max(0, tile.i0 - 1), min(fa, tile.i1 + 1),
                            max(0, tile.j0 - 1), min(fb, tile.j1 + 1), s.window, ring,
                            tile.i0 - 1, tile.j0 - 1)
     n = tile.area
     band_v, match_v, best_v = np.empty(n), np.empty(n), np.empty(n)
     band_c, match_c, best_c = (np.empty(n, np.int64) for _ in range(3))
     match_ties = np.empty(n, dtype=np.uint8)
-    n_cand, n_below, n_band, n_match, n_best = kernels["scan"](
+    n_cand, n_below, n_band, n_match, n_best = kernels.scan(
         ring, tile.i0, tile.i1, tile.j0, tile.j1, fb, job.same, job.take_offset is not None,
         job.take_offset or 0, s.self_exclusion,
         s.local_minima, s.low, s.high, job.tol, band_v, band_c, match_c, match_v, match_ties,
@@ -200,10 +200,10 @@ def filtered_cells(job: PairJob, ii: np.ndarray, jj: np.ndarray, s: Settings) ->
         out = np.empty(wii.size)
         degenerate = np.zeros(wii.size, dtype=bool)
         if fa.complete.all() and fb.complete.all():
-            compiled_kernels()["cells_complete"](fa.coords, fa.radius, wii, fb.coords,
+            compiled_kernels().cells_complete(fa.coords, fa.radius, wii, fb.coords,
                                                  fb.radius, wjj, out, degenerate)
         else:
-            compiled_kernels()["cells"](fa.coords, fa.valid, fa.radius, wii, fb.coords,
+            compiled_kernels().cells(fa.coords, fa.valid, fa.radius, wii, fb.coords,
                                         fb.valid, fb.radius, wjj, s.floor, s.rescale, out,
                                         degenerate)
         if degenerate.any():

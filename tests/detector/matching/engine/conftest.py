@@ -1,35 +1,19 @@
-"""The engine's kernels in each of their implementations: numba's, and the same kernels in C
-(``engine/_c``), which a machine with a C compiler runs."""
+"""The C kernels, for the tests that hold them to numpy's reference."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any
+from types import ModuleType
 
 import pytest
 
-from ._implementations import serve
 
+@pytest.fixture
+def c_kernels() -> ModuleType:
+    """The C extension (skipped where this process runs numpy's kernels: not installed, or
+    ``FVVGRAPH_KERNELS=numpy``)."""
+    from fvvgraph import _compiled
 
-@pytest.fixture(scope="session")
-def c_kernels(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Callable[..., Any]]:
-    """The C kernels, built once a session in a folder of their own."""
-    from fvvgraph.detector.matching.engine import _aot
-    from fvvgraph.detector.matching.engine.kernel import C_KERNELS
-
-    if _aot._c_toolchain() is None:
-        pytest.skip("this Python names no C compiler (sysconfig CC): no C kernels here")
-    folder: Path = tmp_path_factory.mktemp("c-kernels") / "key"
-    assert _aot.build(C_KERNELS, folder=folder) == (len(C_KERNELS), None)
-    kernels = _aot.load(C_KERNELS, folder)
-    assert sorted(kernels) == sorted(C_KERNELS)
-    return kernels
-
-
-@pytest.fixture(params=["numba", "C"])
-def engine_kernels(request: pytest.FixtureRequest,
-                   monkeypatch: pytest.MonkeyPatch) -> dict[str, Callable[..., Any]]:
-    """Each implementation of the engine's kernels in turn, by name; the engine runs on it
-    during the test."""
-    return serve(request.param, request, monkeypatch)
+    ext = _compiled.extension()
+    if ext is None:
+        pytest.skip("the C extension is not in use here (numpy's kernels)")
+    return ext

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -87,7 +89,7 @@ def test_pivot_bound_is_below_every_filtered_score(seed: int, alignment: str, wi
 
 
 def test_pivot_bound_on_the_real_takes(mocap_takes: list[object],
-                                       engine_kernels: dict[str, object]) -> None:
+                                       c_kernels: ModuleType) -> None:
     """Below every filtered score of two real takes, in numpy and in the compiled kernel, and
     strong where it is meant to work: it rules out most cells at 40 mm per joint."""
     from fvvgraph.detector.matching.engine.bounds import (
@@ -96,7 +98,7 @@ def test_pivot_bound_on_the_real_takes(mocap_takes: list[object],
         pivot_features,
         pivot_lower_bound,
     )
-    from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK, screen_kernels
+    from fvvgraph.detector.matching.engine.screen import SCREEN_CHUNK
     from fvvgraph.io.mocap import read_bvh
 
     a, b = (read_bvh(path).positions for path in mocap_takes[:2])  # type: ignore[arg-type]
@@ -117,7 +119,7 @@ def test_pivot_bound_on_the_real_takes(mocap_takes: list[object],
     rows = (gi1 - 1) // PIVOT + 2 - gi0 // PIVOT
     best = np.full((rows, n_cols), np.nan, np.float32)
     block_min = np.full((rows, n_blocks), np.nan, np.float32)
-    screen_kernels()["pivot_bound"](pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, gi0,
+    c_kernels.pivot_bound(pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, gi0,
                                     gj0, gj1, PIVOT, PIVOT_SLOPE, gj0 - 1, best, block_min)
     assert (best[:, 0] == np.inf).all() and (best[:, -1] == np.inf).all()
     padded = np.full((rows, n_blocks * SCREEN_CHUNK), np.inf, np.float32)
@@ -192,7 +194,7 @@ def test_window_bound_is_below_every_filtered_score(seed: int, alignment: str, w
 @pytest.mark.parametrize(("rows", "cols"), [((1000, 1400), (500, 850)), ((0, 300), (3700, 3945))])
 def test_window_bound_kernel_keeps_every_cell_that_may_matter(
         mocap_takes: list[object], rows: tuple[int, int], cols: tuple[int, int],
-        engine_kernels: dict[str, object]) -> None:
+        c_kernels: ModuleType) -> None:
     """The compiled kernel on a tile's ring of two real takes (the second block at both takes'
     ends, where windows leave the clips): every cell whose filtered score is at most the
     cutoff is kept with a bound at most its score, the others are PRUNED, the blocks marked
@@ -206,7 +208,7 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
         window_lower_bound,
         window_means,
     )
-    from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK, screen_kernels
+    from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK
     from fvvgraph.io.mocap import read_bvh
 
     a, b = (read_bvh(path).positions for path in mocap_takes[:2])  # type: ignore[arg-type]
@@ -216,7 +218,7 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
     scores = _filtered(a, b, "centroid", window).astype(np.float32)
     # 40 mm per joint, or higher where few cells of the block lie below that.
     cut = np.float32(max(0.040 * a.shape[1], np.quantile(scores, 0.02)))
-    kernels = screen_kernels()
+    kernels = c_kernels
     # A tile of the whole block, its ring one cell beyond (PRUNED inside the matrix, inf
     # outside, as the engine fills it).
     n_a, n_b = fa.n_frames, fb.n_frames
@@ -226,13 +228,13 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
     n_blocks = -(-ring.shape[1] // SCREEN_CHUNK)
     best = np.empty(((n_a - 1) // PIVOT + 2, ring.shape[1]), np.float32)
     block_min = np.empty((best.shape[0], n_blocks), np.float32)
-    kernels["pivot_bound"](pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, 0, 0, n_b, PIVOT,
+    kernels.pivot_bound(pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, 0, 0, n_b, PIVOT,
                            PIVOT_SLOPE, -1, best, block_min)
     pivot = pivot_lower_bound(fa, fb, window)
     need = np.zeros((n_a, -(-n_b // SCREEN_CHUNK)), bool)
     blocks = np.ones((ring.shape[0], n_blocks), bool)
     ma, mb = window_means(fa, window), window_means(fb, window)
-    kept = kernels["window_bound"](ring, cut, pa.radii, best, block_min, 0, PIVOT, ma.by_frame,
+    kept = kernels.window_bound(ring, cut, pa.radii, best, block_min, 0, PIVOT, ma.by_frame,
                                    ma.weight, fa.radius32, fa.height32, mb.means, mb.weight,
                                    fb.radius32, fb.height32, 0, 0, -1, -1, window, False,
                                    False, 0, 0, need, blocks)
@@ -265,7 +267,7 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
 
 
 def test_window_bound_kernel_keeps_no_trivial_match(mocap_takes: list[object],
-                                                    engine_kernels: dict[str, object],
+                                                    c_kernels: ModuleType,
                                                     ) -> None:
     """A take against itself: the cells that are neither candidates (j - i > self_exclusion)
     nor a candidate's neighbour stay PRUNED, the ring's cells outside the matrix inf, and every
@@ -276,7 +278,7 @@ def test_window_bound_kernel_keeps_no_trivial_match(mocap_takes: list[object],
         pivot_features,
         window_means,
     )
-    from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK, screen_kernels
+    from fvvgraph.detector.matching.engine.screen import PRUNED, SCREEN_CHUNK
     from fvvgraph.io.mocap import read_bvh
 
     a = read_bvh(mocap_takes[0]).positions[:300]  # type: ignore[arg-type]
@@ -287,15 +289,15 @@ def test_window_bound_kernel_keeps_no_trivial_match(mocap_takes: list[object],
     ring = np.full((n + 2, n + 2), PRUNED, np.float32)
     ring[[0, -1]] = ring[:, [0, -1]] = np.inf
     p, m = pivot_features(f, window), window_means(f, window)
-    kernels = screen_kernels()
+    kernels = c_kernels
     n_blocks = -(-ring.shape[1] // SCREEN_CHUNK)
     best = np.empty(((n - 1) // PIVOT + 2, ring.shape[1]), np.float32)
     block_min = np.empty((best.shape[0], n_blocks), np.float32)
-    kernels["pivot_bound"](p.grid, p.usable, p.grid, p.usable, p.radii, 0, 0, n, PIVOT,
+    kernels.pivot_bound(p.grid, p.usable, p.grid, p.usable, p.radii, 0, 0, n, PIVOT,
                            PIVOT_SLOPE, -1, best, block_min)
     need = np.zeros((n, -(-n // SCREEN_CHUNK)), bool)
     blocks = np.ones((ring.shape[0], n_blocks), bool)
-    kernels["window_bound"](ring, cut, p.radii, best, block_min, 0, PIVOT, m.by_frame, m.weight,
+    kernels.window_bound(ring, cut, p.radii, best, block_min, 0, PIVOT, m.by_frame, m.weight,
                             f.radius32, f.height32, m.means, m.weight, f.radius32, f.height32, 0,
                             0, -1, -1, window, True, False, 0, exclusion, need, blocks)
     assert (ring[[0, -1]] == np.inf).all() and (ring[:, [0, -1]] == np.inf).all()

@@ -10,7 +10,7 @@ import pytest
 
 from fvvgraph.detector.matching.distance import frame_distances
 from fvvgraph.detector.matching.engine.features import frame_features
-from fvvgraph.detector.matching.engine.screen import screen_kernels, screen_tolerance
+from fvvgraph.detector.matching.engine.screen import screen_tolerance
 from fvvgraph.detector.matching.engine.tiles import (
     PairJob,
     Settings,
@@ -22,8 +22,6 @@ from fvvgraph.detector.matching.temporal import temporal_filter
 
 from ._clips import walk
 
-pytest.importorskip("numba")
-
 
 @pytest.fixture(scope="module")
 def real_takes(mocap_takes):  # type: ignore[no-untyped-def]
@@ -32,22 +30,21 @@ def real_takes(mocap_takes):  # type: ignore[no-untyped-def]
     return [read_bvh(path) for path in mocap_takes]
 
 
-def _screened_static(fa, fb):  # type: ignore[no-untyped-def]
+def _screened_static(kernels, fa, fb):  # type: ignore[no-untyped-def]
     out = np.empty((fa.n_frames, fb.n_frames), np.float32)
     degenerate = np.zeros(out.shape, dtype=bool)
-    kernels = screen_kernels()  # the test's engine_kernels
     need = np.ones((fa.n_frames, fb.chunks[0].shape[0]), dtype=bool)
-    kernels["block32"](fa.coords, fa.coords32, fa.radius_norm, 0, fa.n_frames, fb.chunks, 0,
-                       fb.n_frames, need, out, degenerate)
+    kernels.block32(fa.coords, fa.coords32, fa.radius_norm, 0, fa.n_frames, fb.chunks, 0,
+                    fb.n_frames, need, out, degenerate)
     return out.astype(np.float64), degenerate
 
 
 @pytest.mark.parametrize("alignment", ["centroid", "floor"])
 def test_screen_error_is_well_inside_its_bound(real_takes, alignment: str,  # type: ignore[no-untyped-def]
-                                               engine_kernels) -> None:  # type: ignore[no-untyped-def]
+                                               c_kernels) -> None:  # type: ignore[no-untyped-def]
     a, b = real_takes[0].positions[1000:1400], real_takes[1].positions[500:900]
     fa, fb = frame_features(a, alignment), frame_features(b, alignment)
-    screened, degenerate = _screened_static(fa, fb)
+    screened, degenerate = _screened_static(c_kernels, fa, fb)
     direct = frame_distances(a, b, alignment=alignment)
     tol = screen_tolerance(fa.extent(), fb.extent(), fa.n_joints)
     error = np.abs(screened - direct)[~degenerate]
@@ -94,9 +91,9 @@ def _compare(ref: TileResult, got: TileResult, job: PairJob, s: Settings) -> Non
 def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_minima: bool,  # type: ignore[no-untyped-def]
                                                            quantile_band: bool,
                                                            prune: bool,
-                                                           engine_kernels) -> None:
+                                                           c_kernels) -> None:
     fa, fb = frame_features(real_takes[0]), frame_features(real_takes[1])
-    screened = PairJob.make(0, 1, fa, fb, "numba")
+    screened = PairJob.make(0, 1, fa, fb, "c")
     double = replace(screened, screen_tol=np.inf)
     if prune:  # the engine's first pass: cells above the band may be ruled out
         screened = replace(screened, skip_above=-np.inf)
@@ -116,7 +113,7 @@ def test_screened_tile_reports_what_the_double_kernel_does(real_takes, local_min
 @pytest.mark.parametrize("local_minima", [True, False])
 @pytest.mark.parametrize("kind", ["same", "offset"])
 def test_screened_tile_across_the_trivial_band(real_takes, kind: str,  # type: ignore[no-untyped-def]
-                                              local_minima: bool, engine_kernels) -> None:
+                                              local_minima: bool, c_kernels) -> None:
     """A clip against itself, and two clips of one take, on tiles across their trivial band:
     the cells near it (frames a few apart: nearly all below the threshold) are ruled out
     unless a candidate or a candidate's neighbour, and the tile still reports what the
@@ -124,11 +121,11 @@ def test_screened_tile_across_the_trivial_band(real_takes, kind: str,  # type: i
     take = real_takes[0]
     if kind == "same":
         fa = fb = frame_features(take)
-        screened = PairJob.make(0, 0, fa, fb, "numba")
+        screened = PairJob.make(0, 0, fa, fb, "c")
         tiles = (Tile(0, 2000, 2256, 2000, 2256), Tile(0, 2000, 2256, 2200, 2456))
     else:  # frames [0, 3000) against [1000, 4000) of the same take
         fa, fb = frame_features(take.positions[:3000]), frame_features(take.positions[1000:4000])
-        screened = PairJob.make(0, 1, fa, fb, "numba", take_offset=1000)
+        screened = PairJob.make(0, 1, fa, fb, "c", take_offset=1000)
         tiles = (Tile(0, 2000, 2256, 900, 1156), Tile(0, 1100, 1356, 0, 256))
     double = replace(screened, screen_tol=np.inf)
     screened = replace(screened, skip_above=-np.inf)
@@ -141,7 +138,7 @@ def test_screened_tile_across_the_trivial_band(real_takes, kind: str,  # type: i
 
 
 def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(  # type: ignore[no-untyped-def]
-        rng: np.random.Generator, engine_kernels) -> None:
+        rng: np.random.Generator, c_kernels) -> None:
     """A pose held still and a clip against its turned copy: neighbours tie within the screen's
     margin everywhere along the diagonal, and the refinement must settle them as doubles do."""
     moving = walk(rng, 120, "m")
@@ -151,7 +148,7 @@ def test_screen_settles_ties_of_a_still_pose_and_of_a_copy(  # type: ignore[no-u
     fa = frame_features(clip)
     turned = frame_features(clip.positions @ np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]]))
     for fb in (fa, turned):
-        screened = PairJob.make(0, 0 if fb is fa else 1, fa, fb, "numba")
+        screened = PairJob.make(0, 0 if fb is fa else 1, fa, fb, "c")
         double = replace(screened, screen_tol=np.inf)
         s = Settings(window=2, self_exclusion=3, local_minima=True, rescale=True, floor=False,
                      low=0.5, high=0.5)
@@ -168,7 +165,7 @@ def test_candidate_count_counts_what_candidate_marks(same: bool, offset: int | N
     rng = np.random.default_rng(0)
     fa = frame_features(rng.normal(size=(50, 4, 3)))
     fb = fa if same else frame_features(rng.normal(size=(60, 4, 3)))
-    job = PairJob.make(0, 0 if same else 1, fa, fb, "numba", offset)
+    job = PairJob.make(0, 0 if same else 1, fa, fb, "c", offset)
     for tile in (Tile(0, 0, 50, 0, fb.n_frames), Tile(0, 10, 33, 5, 41), Tile(0, 40, 50, 0, 12)):
         ii = np.arange(tile.i0, tile.i1)[:, None]
         jj = np.arange(tile.j0, tile.j1)[None, :]

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import logging
 from dataclasses import replace
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fvvgraph import _compiled
 from fvvgraph.clip import Clip
-from fvvgraph.detector.matching.engine import _aot, dispatch, search, tiles
+from fvvgraph.detector.matching.engine import dispatch, search, tiles
 from fvvgraph.detector.matching.engine.dispatch import find_match_points_fast
-from fvvgraph.detector.matching.engine.kernel import PART_KERNELS
 from fvvgraph.detector.matching.engine.search import run_engine
 from fvvgraph.detector.matching.matchpoints import find_match_points
 from fvvgraph.detector.presets import get_preset
@@ -22,14 +22,13 @@ from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
 from ._clips import LAYOUT, assert_same_matchset, walk
-from ._implementations import serve
 
 FLOOR = replace(get_preset("default"), name="floor-test", alignment="floor", self_exclusion=3)
 SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window=1)
 
 
 @pytest.mark.parametrize("side", [tiles.TILE, 48], ids=["tile", "small-tiles"])
-@pytest.mark.parametrize("kernel", ["C", "numba", "numpy"])
+@pytest.mark.parametrize("kernel", ["c", "numpy"])
 @pytest.mark.parametrize("threshold", [None, "0.4", "40mm", "q0.3", "q0", "q1"],
                          ids=["preset", "metres", "mm", "q0.3", "q0", "q1"])
 @pytest.mark.parametrize("preset", ["paper", "default", FLOOR, SUM],
@@ -39,12 +38,10 @@ def test_identical_to_direct(rng: np.random.Generator, kernel: str, threshold: s
                              preset: object, missing: float, side: int,
                              monkeypatch: pytest.MonkeyPatch,
                              request: pytest.FixtureRequest) -> None:
-    """The engine's match points are the direct path's, on its compiled kernels (in C, or
-    numba's) and on numpy's."""
+    """The engine's match points are the direct path's, on the C kernels and on numpy's."""
     monkeypatch.setattr(tiles, "TILE", side)  # small tiles: cells on many tile boundaries
-    if kernel != "numpy":
-        serve(kernel, request, monkeypatch)
-        kernel = "numba"  # the compiled kernels, whichever serve them
+    if kernel == "c":
+        request.getfixturevalue("c_kernels")  # skipped without them
     clips = [walk(rng, 130, "a", missing=missing), walk(rng, 70, "b", missing=missing),
              walk(rng, 12, "c", missing=missing)]
     direct = find_match_points(clips, preset, threshold=threshold)  # type: ignore[arg-type]
@@ -130,7 +127,7 @@ def test_threads_and_seeds_do_not_change_the_result(rng: np.random.Generator,
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"kernel": "cuda"}, "kernel: expected one of ['auto', 'numba', 'numpy'], got 'cuda'"),
+    [({"kernel": "cuda"}, "kernel: expected one of ['auto', 'c', 'numpy'], got 'cuda'"),
      ({"workers": 0}, "workers: expected an integer >= 1"),
      ({"window": -1}, "window: expected an integer >= 0"),
      ({"threshold": "lots"}, "threshold: expected")],
@@ -248,58 +245,35 @@ def test_identical_where_the_yaw_is_ill_conditioned(rng: np.random.Generator,
     assert_same_matchset(direct, fast.matchset)
 
 
-def test_small_work_takes_the_direct_path_to_the_same_result(
+def test_small_work_takes_the_direct_path_on_numpy_s_kernels(
         rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
-    """No compiled kernels ready at once (none readied in this process, none built on the
-    machine): small work takes the direct path."""
+    """Without the C extension small work takes the direct path, to the engine's result."""
     clips = [walk(rng, 60, "a"), walk(rng, 50, "b", missing=0.05)]
-    engine = find_match_points_fast(clips, "default", kernel="numba")
-    monkeypatch.setattr(search, "_warmed", set())
-    monkeypatch.setattr(_aot, "built", lambda names: False)
+    engine = find_match_points_fast(clips, "default", kernel="numpy")
+    monkeypatch.setattr(_compiled, "extension", lambda: None)
     monkeypatch.setattr(search, "run_engine", None)  # the engine must not run
     assert_same_matchset(engine, find_match_points_fast(clips, "default"))
 
 
-def test_small_work_takes_the_engine_where_its_kernels_are_built(
-        rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Kernels built ahead of time on the machine (loaded in milliseconds): the engine takes
-    small work too, asking for the parts the clips need (frames with missing joints: both)."""
+def test_small_work_takes_the_engine_on_the_c_kernels(
+        rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, c_kernels: ModuleType) -> None:
+    """With the C extension the engine takes small work too, to the direct path's result."""
     clips = [walk(rng, 60, "a"), walk(rng, 50, "b", missing=0.05)]
     direct = find_match_points(clips, "default")
-    monkeypatch.setattr(search, "_warmed", set())
-    asked: list[list[str]] = []
-    monkeypatch.setattr(_aot, "built", lambda names: asked.append(sorted(names)) or True)
     monkeypatch.setattr(dispatch, "find_match_points", None)  # the direct path must not run
     assert_same_matchset(direct, find_match_points_fast(clips, "default"))
-    assert asked == [sorted(PART_KERNELS["complete"] + PART_KERNELS["masked"])]
 
 
-def test_warm_up_readies_the_kernels_once(rng: np.random.Generator) -> None:
-    search.warm_up()  # whatever an earlier test left, the kernels are ready now
-    assert search.warm_up() == (0.0, 0)
-    stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
-    assert stats.warmup_seconds == 0.0 and stats.compiled == 0
-
-
-def test_a_warm_up_begun_beside_is_waited_for_and_logged(
-        rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch,
-        caplog: pytest.LogCaptureFixture) -> None:
-    monkeypatch.setattr(search, "_warmed", set())
-    monkeypatch.setattr(search, "_beside", {})
-    search.warm_up_beside()
-    search.warm_up_beside()  # once per process: the second call starts nothing
-    thread = search._beside["thread"]
-    search.wait_beside()
-    assert not thread.is_alive() and search._warmed == {"complete", "reader"}
-    with caplog.at_level(logging.INFO, logger=search.__name__):
-        stats = run_engine([walk(rng, 40, "a")], "default", kernel="numba").stats
-    assert "begun beside reading the inputs" in caplog.text
-    assert stats.compiled == 0 and 0.0 <= stats.warmup_seconds < 0.5  # it was done already
-    assert "result" not in search._beside  # logged once
+def test_the_c_kernel_is_refused_where_the_extension_is_not_in_use(
+        rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(_compiled, "extension", lambda: None)
+    with pytest.raises(InputError, match="kernel 'c': the C extension is not in use here"):
+        run_engine([walk(rng, 40, "a")], "default", kernel="c")
 
 
 def test_identical_on_the_real_takes_at_40mm(mocap_takes: list[object],
-                                             monkeypatch: pytest.MonkeyPatch) -> None:
+                                             monkeypatch: pytest.MonkeyPatch,
+                                             c_kernels: ModuleType) -> None:
     """The default preset's absolute threshold on real takes: the pivot and per-cell bounds
     rule out most cells and whole tiles (some tiles on the edge of the matrix, pivots not at
     tile corners), and the result is the direct path's."""
@@ -309,29 +283,28 @@ def test_identical_on_the_real_takes_at_40mm(mocap_takes: list[object],
     a, b = (read_bvh(path) for path in mocap_takes[:2])  # type: ignore[arg-type]
     clips = [a.slice(900, 1800, name="a"), b.slice(300, 1003, name="b")]
     direct = find_match_points(clips, "default")
-    fast = run_engine(clips, "default", kernel="numba")
+    fast = run_engine(clips, "default", kernel="c")
     assert direct.parameters["threshold"]["spec"] == "40mm" and direct.n_matches > 20
     assert fast.stats.tiles_skipped > 0
     assert_same_matchset(direct, fast.matchset)
 
 
 def test_a_short_take_without_matches_finds_its_best_in_the_pass(
-        rng: np.random.Generator) -> None:
+        rng: np.random.Generator, c_kernels: ModuleType) -> None:
     """A take with no cell below the threshold against the others (an on-set add): a guided
     probe bounds its best before the pass, so no pair runs again, and every best is the
     direct path's."""
     clips = [walk(rng, 260, "a"), walk(rng, 200, "b"), walk(rng, 60, "take")]
     direct = find_match_points(clips, "default", threshold="2mm")
-    fast = run_engine(clips, "default", threshold="2mm", kernel="numba")
+    fast = run_engine(clips, "default", threshold="2mm", kernel="c")
     assert any(p.count == 0 and p.best is not None for p in direct.pairs)
     assert fast.stats.best_reruns == 0
     assert_same_matchset(direct, fast.matchset)
 
 
-def test_small_work_imports_neither_the_engine_nor_numba(tmp_path: Path) -> None:
-    """A short clip in a fresh process on a machine whose kernels are not built: the direct
-    path, without paying for the engine's imports (what ``fvvgraph detect`` on one short take
-    pays there)."""
+def test_small_work_on_numpy_s_kernels_never_imports_the_engine() -> None:
+    """A short clip in a fresh process on numpy's kernels: the direct path, without paying for
+    the engine's imports."""
     import os
     import subprocess
     import sys
@@ -342,9 +315,8 @@ def test_small_work_imports_neither_the_engine_nor_numba(tmp_path: Path) -> None
         "from fvvgraph.detector.matching.engine import find_match_points_fast\n"
         "from tests.detector.matching.engine._clips import walk\n"
         "find_match_points_fast([walk(np.random.default_rng(0), 80, 'a')], 'default')\n"
-        "print(sorted(m for m in ('fvvgraph.detector.matching.engine.search', 'numba')"
-        " if m in sys.modules))\n")
+        "print('fvvgraph.detector.matching.engine.search' in sys.modules)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True, cwd=str(Path(__file__).parents[4]),
-                          env={**os.environ, "FVVGRAPH_KERNEL_CACHE": str(tmp_path)})
-    assert done.stdout.strip() == "[]"
+                          env={**os.environ, "FVVGRAPH_KERNELS": "numpy"})
+    assert done.stdout.strip() == "False"

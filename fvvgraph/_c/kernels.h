@@ -1,28 +1,21 @@
-/* The engine's kernels and the BVH reader's, in C: what they share.
+/* fvvgraph's compiled kernels (the extension fvvgraph._c_kernels): what they share.
  *
- * Each kernel computes what its numba twin of the same name computes (_numba_screen.py,
- * _numba_kernels.py, fvvgraph/io/_bvh_kernels.py), line for line, with numba's types: float32
- * where numba computes in float32 (float32 op float32), double where it promotes (float32 op
- * float64, int op float32), Python's floor division, and max(a, b), min(a, b) as numba lowers
- * them ("b if b > a else a", "b if b < a else a", so that NaN goes the same way).
+ * The match engine's (bound.c, screen.c: the single-precision screen of complete frames and
+ * its bounds; refine.c, masked.c: the double-precision scores and scans) and the BVH
+ * reader's (reader.c); module.c is their Python face: it checks every argument and releases the GIL while
+ * a kernel runs; it also holds the pose models' denormal flush (the SSE control register). docs/kernels.md
+ * says what each computes and which numpy code it is tested against.
  *
- * Nothing is reordered and square roots stay correctly rounded: no fast-math, only
- * -fno-math-errno and -fno-trapping-math, which change no value. bound.c and screen.c, whose
- * numba kernels take fast-math, are compiled with contraction into fused multiply-adds, as
- * numba's are on a CPU that has them: the engine's error budget covers it (kernel.py,
- * screen.py). The others (refine.c, masked.c, reader.c) are compiled without, as numba
- * compiles its own: the same bits as numba's, and the reader's the numpy reader's positions.
+ * Floating point: nothing is reordered and square roots stay correctly rounded (no
+ * fast-math; -fno-math-errno and -fno-trapping-math change no value). bound.c and screen.c
+ * may contract products and sums into fused multiply-adds (-ffp-contract=fast): the engine's
+ * error budget covers it (canonical.score_tolerance, screen.screen_tolerance). The others are
+ * compiled without (-ffp-contract=off): refine.c and masked.c give the same bits on every
+ * CPU, and reader.c the numpy reader's bits. setup.py sets the flags per source.
  *
- * Why C: numba's front end (Python) compiles the eight kernels of complete frames in about
- * 9 s of CPU, the C compiler all of these in about 2 s, spread over the cores, and a first run
- * on a machine waits for them (_aot.py builds them; module.c is their Python face, which
- * checks every argument).
- *
- * Arrays are C-ordered, passed with the extents the kernels read (their shapes in the numba
- * docstrings); like numba's kernels (boundscheck=False) these trust the caller's shapes.
- * FVV_CHUNK, FVV_PRUNED and FVV_DEGENERATE_RATIO come from screen_layout.py and canonical.py
- * (defined by the build). A kernel that allocates returns -1 if it could not, else 0 or its
- * count.
+ * Arrays are C-ordered, passed with the extents the kernels read; the kernels trust the
+ * shapes their callers pass (the engine's and the reader's Python code). A kernel that
+ * allocates returns -1 if it could not, else 0 or its count.
  */
 
 #ifndef FVV_KERNELS_H
@@ -31,15 +24,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#ifndef FVV_CHUNK
-#error "FVV_CHUNK (screen_layout.SCREEN_CHUNK) must be defined"
-#endif
-#ifndef FVV_PRUNED
-#error "FVV_PRUNED (screen_layout.PRUNED) must be defined"
-#endif
-#ifndef FVV_DEGENERATE_RATIO
-#error "FVV_DEGENERATE_RATIO (canonical.DEGENERATE_RATIO) must be defined"
-#endif
+#include "constants.h"
 
 typedef int64_t i64;
 
@@ -85,7 +70,11 @@ void fvv_screen(const float *ring, i64 ring_cols, i64 i0, i64 i1, i64 j0, i64 j1
                 double high, double tol, const uint8_t *blocks, i64 n_blocks, i64 *cand_i,
                 i64 *cand_j, uint8_t *cand_kind, uint8_t *ties, i64 counts[3]);
 
-/* refine.c: double-precision scores of single cells and their window means. */
+/* refine.c: double-precision scores of complete frames (a block, single cells) and their
+ * window means. */
+void fvv_block_complete(const double *ca, const double *ra, i64 fa, i64 r0, i64 r1,
+                        const double *cb, const double *rb, i64 fb, i64 c0, i64 c1,
+                        i64 n_joints, double *out, uint8_t *degen, i64 out_cols);
 void fvv_cells_complete(const double *ca, const double *ra, i64 fa, const i64 *ii,
                         const double *cb, const double *rb, i64 fb, const i64 *jj,
                         i64 n_joints, i64 n, double *out, uint8_t *degen);
@@ -96,7 +85,7 @@ i64 fvv_taps64(const double *ca, const double *ra, i64 fa, const double *cb, con
 void fvv_means64(const double *st, i64 cols, i64 r0, i64 c0, i64 n_a, i64 n_b, i64 window,
                  const i64 *ii, const i64 *jj, i64 n, double *out);
 
-/* masked.c: the double path of frames with missing joints (no contraction: numba's bits). */
+/* masked.c: the double path of frames with missing joints. */
 void fvv_block_masked(const double *ca, const uint8_t *va, const double *ra, i64 fa, i64 r0,
                       i64 r1, const double *cb, const uint8_t *vb, const double *rb, i64 fb,
                       i64 c0, i64 c1, i64 n_joints, int floor, int rescale, double *out,
@@ -113,7 +102,7 @@ void fvv_scan(const double *ring, i64 ring_cols, i64 i0, i64 i1, i64 j0, i64 j1,
               double *match_v, uint8_t *match_amb, i64 *best_c, double *best_v,
               i64 counts[5]);
 
-/* reader.c: the BVH reader's (no contraction: the numpy reader's bits). */
+/* reader.c: the BVH reader's (the numpy reader's bits). */
 i64 fvv_motion_values(const uint8_t *data, i64 n, i64 n_frames, i64 n_channels, double *out);
 int fvv_forward_kinematics(const i64 *parents, i64 n, const double *offsets,
                            const i64 *n_channels, const uint8_t *rotation, const i64 *axis,

@@ -1,9 +1,10 @@
-/* Double-precision scores of single cells of complete frames (_numba_kernels.cell_complete,
- * cells_complete; _numba_screen.taps64, means64): see kernels.h for how these follow the
- * numba kernels, and those for what they compute. */
+/* Double-precision scores of complete frames: a block, scattered cells, the taps of cells'
+ * windows and their means (see kernels.h, and docs/kernels.md for what they compute). */
 
 #include "kernels.h"
 
+/* block_complete's formula for one cell of frames with every joint (no masks, no translation:
+ * the features are centred): (score, degenerate). */
 /* ca (3, J, fa), ra (J, fa); cb (3, J, fb), rb (J, fb): (score, degenerate) of cell (i, j). */
 static inline double cell_complete(const double *ca, const double *ra, i64 fa, i64 i,
                                    const double *cb, const double *rb, i64 fb, i64 j,
@@ -34,6 +35,20 @@ static inline double cell_complete(const double *ca, const double *ra, i64 fa, i
     return total;
 }
 
+void fvv_block_complete(const double *ca, const double *ra, i64 fa, i64 r0, i64 r1,
+                        const double *cb, const double *rb, i64 fb, i64 c0, i64 c1,
+                        i64 n_joints, double *out, uint8_t *degen, i64 out_cols) {
+    for (i64 i = r0; i < r1; i++) {
+        for (i64 j = c0; j < c1; j++) {
+            int bad;
+            out[(i - r0) * out_cols + (j - c0)] =
+                cell_complete(ca, ra, fa, i, cb, rb, fb, j, n_joints, &bad);
+            degen[(i - r0) * out_cols + (j - c0)] = (uint8_t)bad;
+        }
+    }
+}
+
+/* cells() for frames with every joint, about twice as fast. */
 void fvv_cells_complete(const double *ca, const double *ra, i64 fa, const i64 *ii,
                         const double *cb, const double *rb, i64 fb, const i64 *jj,
                         i64 n_joints, i64 n, double *out, uint8_t *degen) {
@@ -44,6 +59,10 @@ void fvv_cells_complete(const double *ca, const double *ra, i64 fa, const i64 *i
     }
 }
 
+/* Double-precision static scores of every window tap of matrix cells (ii[k], jj[k]) inside the
+ * matrix, into static (a block starting at matrix frame (r0, c0)), each tap once (done marks
+ * those scored). degen marks ill-conditioned yaws, for the caller to rescore exactly; returns
+ * how many new taps are degenerate. The double kernel's formula, one cell at a time. */
 /* st, done, degen (.., cols) from matrix frame (r0, c0). */
 i64 fvv_taps64(const double *ca, const double *ra, i64 fa, const double *cb, const double *rb,
                i64 fb, i64 n_joints, i64 r0, i64 c0, i64 n_a, i64 n_b, i64 window,
@@ -69,6 +88,7 @@ i64 fvv_taps64(const double *ca, const double *ra, i64 fa, const double *cb, con
     return n_degen;
 }
 
+/* Filtered scores of matrix cells (ii[k], jj[k]) from taps64's block; inf outside. */
 /* st (.., cols) from matrix frame (r0, c0). */
 void fvv_means64(const double *st, i64 cols, i64 r0, i64 c0, i64 n_a, i64 n_b, i64 window,
                  const i64 *ii, const i64 *jj, i64 n, double *out) {

@@ -1,7 +1,7 @@
-/* The double path of frames with missing joints (_numba_kernels.cell_masked, block_masked,
- * cells, ring_filter, scan): see kernels.h for how these follow the numba kernels, and those
- * for what they compute. Compiled without contraction, as numba compiles all but ring_filter:
- * the same operations in the same order, so the same bits as numba's. */
+/* The double path of frames with missing joints (a cell's score, a block, scattered cells),
+ * the temporal window of a block and the scan of a tile's cells: see kernels.h, and
+ * docs/kernels.md for what they compute. Compiled without contraction: the same bits on
+ * every CPU. */
 
 #include "kernels.h"
 
@@ -89,6 +89,8 @@ void fvv_cells(const double *ca, const uint8_t *va, const double *ra, i64 fa, co
     }
 }
 
+/* Filtered scores of block cells [gi0, gi1) x [gj0, gj1) (matrix frames) into ring[gi - ro, gj
+ * - co]; the block starts at matrix frame (r0, c0). inf where NaN. */
 /* st (nr, nc) from matrix frame (r0, c0); ring (.., ring_cols) from (ro, co). */
 void fvv_ring_filter(const double *st, i64 nr, i64 nc, i64 r0, i64 c0, i64 gi0, i64 gi1,
                      i64 gj0, i64 gj1, i64 window, double *ring, i64 ring_cols, i64 ro,
@@ -120,6 +122,8 @@ static inline int excluded(i64 i, i64 j, int same, int has_offset, i64 offset,
     return has_offset && (gap < 0 ? -gap : gap) <= self_exclusion;
 }
 
+/* One pass over a tile's cells (ring holds them with a one-cell border). Returns the counts
+ * (candidates, below, band, matches, best) written to the output arrays. */
 /* ring (.., ring_cols): the tile plus a one-cell border; counts gets (candidates, below,
  * band, matches, best). */
 void fvv_scan(const double *ring, i64 ring_cols, i64 i0, i64 i1, i64 j0, i64 j1, i64 fb,

@@ -1,9 +1,8 @@
-/* The BVH reader's kernels (fvvgraph/io/_bvh_kernels.py: motion_values, forward_kinematics),
+/* The BVH reader's kernels (motion_values, forward_kinematics: fvvgraph.io.bvh calls them),
  * which must give the numpy reader's numbers bit for bit: every value from the same IEEE
  * operations in the same order as fvvgraph.canonical_math's, so this file is compiled without
  * contraction (-ffp-contract=off) and nothing is reordered. FVV_COS, FVV_SIN (the canonical
- * series' coefficients) and FVV_DEG come from canonical_math.py, written by the build into
- * constants.h. */
+ * series' coefficients) and FVV_DEG are canonical_math.py's (constants.h). */
 
 #include <stdlib.h>
 
@@ -17,9 +16,11 @@ static const double POW10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
 #define MAX_DIGITS 15
 #define MAX_DECIMALS 22
 
-/* data (n bytes): the MOTION lines; out (n_frames, n_channels). 0, or 1 where the lines are
- * not plain decimal numbers in n_frames rows of n_channels (the caller's general parser then
- * reads the file and names the error). */
+/* The MOTION lines (bytes; a line ends at '\n', '\r' or both, as Python's splitlines has it,
+ * and blank lines are skipped) into out (n_frames, n_channels). Returns 0, or 1 when anything
+ * is not plain decimal numbers (an exponent, nan, more digits than an exact double holds,
+ * another character) or the lines do not hold n_frames rows of n_channels values: the caller's
+ * general parser then reads the file and names the error. */
 i64 fvv_motion_values(const uint8_t *data, i64 n, i64 n_frames, i64 n_channels, double *out) {
     i64 pos = 0, row = 0, col = 0;
     while (pos < n) {
@@ -101,6 +102,9 @@ static void product(const double *a, const double *b, double *out) {
             out[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
 }
 
+/* Joint j's channels k < n_channels[j] are MOTION
+ * column columns[j] + k, a rotation (rotation[j, k]) or a position about/along axis[j, k]; out
+ * (F, joints, 3) gets every joint's position. Matrices are rows of 9 (row-major). */
 /* bvh._forward_kinematics, frame by frame: parents, n_channels, columns (n); offsets (n, 3);
  * rotation, axis (n, max_channels); values (frames, value_cols); out (frames, n, 3). -1 if it
  * could not allocate. */

@@ -1,10 +1,17 @@
-/* The screen of a tile (_numba_screen.block32, window32, candidate_runs, row_stats, screen):
- * see kernels.h for how these follow the numba kernels, and those for what they compute. */
+/* The single-precision screen of a tile (its static scores, their window, the candidates'
+ * runs and tests): see kernels.h, and engine/screened.py for what they compute. */
 
 #include <stdlib.h>
 
 #include "kernels.h"
 
+/* Static scores of rows [r0, r1) x columns [ch0 * CHUNK, ch0 * CHUNK + nc) of the clip laid
+ * out by chunks (cols: FrameFeatures.chunks) into out (float32), for the chunks need[i - r0,
+ * chunk - ch0] marks (others stay unwritten); returns how many cells are degenerate: degen
+ * marks cells whose yaw may be ill-conditioned: hypot(A, B) <= 1e-4 |r_a| |r_b| (na and the
+ * norms: the frames' radius norms), which holds wherever the double kernel's test hypot(A, B)
+ * <= 1e-4 sum r_a r_b does (Cauchy-Schwarz), and costs no sum per pair. A chunk's loops have a
+ * fixed length: they vectorise without remainder. */
 /* ca (3, J, fa), ca32 (3, J, fa), na (fa); the columns by chunk: x64, z64, x32, y32, z32
  * (chunks, J, CHUNK), norm (chunks, CHUNK); need (r1 - r0, n_chunks); out, degen
  * (r1 - r0, out_cols). */
@@ -72,6 +79,10 @@ i64 fvv_block32(const double *ca, const float *ca32, i64 n_joints, i64 fa, const
     return n_degen;
 }
 
+/* Filtered scores of matrix cells [gi0, gi1) x [gj0, gj1) into ring[gi - ro, gj - co] from a
+ * block without NaN that starts at matrix frame (r0, c0) and holds every window tap inside the
+ * matrix, for the ring blocks (rows x columns in blocks of CHUNK) that blocks marks; cells
+ * marked PRUNED keep their mark. Rows are summed tap by tap over contiguous column runs. */
 /* st (nr, nc) from matrix frame (r0, c0); ring (.., ring_cols) from (ro, co); blocks
  * (.., n_blocks). */
 int fvv_window32(const float *st, i64 nr, i64 nc, i64 r0, i64 c0, i64 gi0, i64 gi1, i64 gj0,
@@ -116,6 +127,9 @@ int fvv_window32(const float *st, i64 nr, i64 nc, i64 r0, i64 c0, i64 gi0, i64 g
     return 0;
 }
 
+/* The candidate columns of row i within [j0, j1) as up to two runs [lo, hi) in runs (a clip
+ * against itself: j - i > self_exclusion; two clips of one take: |i - (j + offset)| >
+ * self_exclusion); returns how many. */
 /* The candidate columns of row i within [j0, j1) as up to two runs [lo, hi); how many. */
 static inline int candidate_runs(i64 i, i64 j0, i64 j1, int same, int has_offset, i64 offset,
                                  i64 self_exclusion, i64 runs[2][2]) {
@@ -139,6 +153,13 @@ static inline int candidate_runs(i64 i, i64 j0, i64 j1, int same, int has_offset
     return 1;
 }
 
+/* The tile's tests at margin tol on screened values (ring: the tile plus a one-cell border;
+ * ring blocks of CHUNK columns that blocks does not mark hold only PRUNED cells). Records the
+ * cells to refine: kind bit 1 = band (may lie in [low, high]), 2 = may be a match, 4 = may be
+ * the tile's best; ties = the neighbours (bits 0-7 in NEIGHBOURS order) a local-minimum test
+ * could not decide. Returns (candidates, certainly below low, cells recorded). Each run of
+ * candidate cells is summed branch-free first; only runs holding a cell near the band are
+ * walked cell by cell. */
 /* ring (.., ring_cols): the tile plus a one-cell border; blocks (.., n_blocks); counts gets
  * (candidates, certainly below low, cells recorded). */
 void fvv_screen(const float *ring, i64 ring_cols, i64 i0, i64 i1, i64 j0, i64 j1, int same,

@@ -1,12 +1,10 @@
-/* The C kernels' Python face: one function per kernel, taking the arguments its numba twin
- * takes (_compile.KERNEL_SIGNATURES), in a CPython extension module named FVV_MODULE.
+/* The extension fvvgraph._c_kernels: one function per kernel, and the SSE control register.
  *
- * Every argument is checked as the guards of numba's ahead-of-time modules check it
- * (_aot._check_for), in the same words: an array must be a numpy array of the signature's
- * dtype and dimensions, C-contiguous, and writable where the signature says so; a scalar an
- * int, bool or float (Python's or numpy's; a bool is no int); else TypeError names the kernel
- * and the argument. The GIL is released while a kernel computes: the engine scores tiles on
- * every core at once.
+ * Every argument is checked against its kernel's spec (the string beside each KERNEL below):
+ * an array must be a numpy array of the spec's dtype and dimensions, C-contiguous, and
+ * writable where the spec says so; a scalar an int, bool or float (Python's or numpy's; a
+ * bool is no int); else TypeError names the kernel and the argument. The GIL is released
+ * while a kernel computes: the engine scores tiles on every core at once.
  */
 
 #define PY_SSIZE_T_CLEAN
@@ -14,8 +12,9 @@
 
 #include "kernels.h"
 
-#ifndef FVV_MODULE
-#error "FVV_MODULE (the module's name) must be defined"
+#if defined(__x86_64__) || defined(_M_X64)
+#include <xmmintrin.h>
+#define FVV_HAVE_MXCSR 1
 #endif
 
 /* numpy's types, for the checks (numpy is imported by then: the engine's callers use it). */
@@ -70,7 +69,7 @@ static int format_is(const Py_buffer *v, char kind) {
     }
 }
 
-/* What the value is, as the Python guards say it (_aot._check_for): an array's dtype,
+/* What the value is, for an error message: an array's dtype,
  * dimensions, layout and, if so, that it is read-only; else its type's name. */
 static PyObject *described(PyObject *value) {
     if (Py_IS_TYPE(value, ndarray_type)) {
@@ -230,6 +229,16 @@ static int parse(Call *c, PyObject *args, const char *spec) {
         release(&call);                                                                       \
         return result;                                                                        \
     }
+
+static PyObject *block_complete_call(Call *cp) {
+    Py_BEGIN_ALLOW_THREADS
+    fvv_block_complete(A(0, const double), A(1, const double), SHAPE(0, 2), I(2), I(3),
+                       A(4, const double), A(5, const double), SHAPE(4, 2), I(6), I(7),
+                       SHAPE(0, 1), A(8, double), A(9, uint8_t), SHAPE(8, 1));
+    Py_END_ALLOW_THREADS
+    Py_RETURN_NONE;
+}
+KERNEL(block_complete, "d3 d2 i i d3 d2 i i d2w ?2w")
 
 static PyObject *cells_complete_call(Call *cp) {
     Py_BEGIN_ALLOW_THREADS
@@ -397,39 +406,70 @@ static PyObject *forward_kinematics_call(Call *cp) {
 }
 KERNEL(forward_kinematics, "q1 d2 q1 ?2 q2 q1 d2 d3w")
 
+#ifdef FVV_HAVE_MXCSR
+/* The pose models' denormal flush (fvvgraph/detector/pose2d/denormals.py): MXCSR is per thread. */
+static PyObject *get_mxcsr(PyObject *self, PyObject *unused) {
+    return PyLong_FromUnsignedLong(_mm_getcsr());
+}
+
+static PyObject *set_mxcsr(PyObject *self, PyObject *value) {
+    unsigned long v = PyLong_AsUnsignedLong(value);
+    if (v == (unsigned long)-1 && PyErr_Occurred()) return NULL;
+    if (v > 0xFFFFu) {
+        PyErr_Format(PyExc_ValueError, "set_mxcsr: expected a 16-bit value, got %lu", v);
+        return NULL;
+    }
+    _mm_setcsr((unsigned int)v);
+    Py_RETURN_NONE;
+}
+#endif
+
 static PyMethodDef methods[] = {
-    {"cells_complete", cells_complete, METH_VARARGS, "_numba_kernels.cells_complete, in C."},
-    {"pivot_bound", pivot_bound, METH_VARARGS, "_numba_screen.pivot_bound, in C."},
-    {"window_bound", window_bound, METH_VARARGS, "_numba_screen.window_bound, in C."},
-    {"block32", block32, METH_VARARGS, "_numba_screen.block32, in C."},
-    {"window32", window32, METH_VARARGS, "_numba_screen.window32, in C."},
-    {"screen", screen, METH_VARARGS, "_numba_screen.screen, in C."},
-    {"taps64", taps64, METH_VARARGS, "_numba_screen.taps64, in C."},
-    {"means64", means64, METH_VARARGS, "_numba_screen.means64, in C."},
-    {"block_masked", block_masked, METH_VARARGS, "_numba_kernels.block_masked, in C."},
-    {"cells", cells, METH_VARARGS, "_numba_kernels.cells, in C."},
-    {"ring_filter", ring_filter, METH_VARARGS, "_numba_kernels.ring_filter, in C."},
-    {"scan", scan, METH_VARARGS, "_numba_kernels.scan, in C."},
+    {"block_complete", block_complete, METH_VARARGS,
+     "block_complete(ca, ra, r0, r1, cb, rb, c0, c1, out, degen): double scores of complete frames' block [r0, r1) x [c0, c1) (refine.c)."},
+    {"cells_complete", cells_complete, METH_VARARGS,
+     "cells_complete(ca, ra, ii, cb, rb, jj, out, degen): double scores of complete frames' cells (ii[m], jj[m]) (refine.c)."},
+    {"pivot_bound", pivot_bound, METH_VARARGS,
+     "pivot_bound(grid_a, usable_a, grid_b, usable_b, radii_b, gi0, gj0, gj1, pivot, slope, co, best, block_min): the column half of the pivot bound (bound.c)."},
+    {"window_bound", window_bound, METH_VARARGS,
+     "window_bound(ring, cutoff32, ...) -> kept: the bounds of a tile's ring cells that may matter (bound.c)."},
+    {"block32", block32, METH_VARARGS,
+     "block32(ca, ca32, na, r0, r1, chunks, ch0, nc, need, out, degen) -> degenerate: float32 static scores (screen.c)."},
+    {"window32", window32, METH_VARARGS,
+     "window32(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co, blocks): float32 filtered scores (screen.c)."},
+    {"screen", screen, METH_VARARGS,
+     "screen(ring, i0, i1, j0, j1, ...) -> (candidates, below, recorded): a tile's tests on screened values (screen.c)."},
+    {"taps64", taps64, METH_VARARGS,
+     "taps64(ca, ra, cb, rb, r0, c0, n_a, n_b, window, ii, jj, static, done, degen) -> degenerate: double scores of cells' window taps (refine.c)."},
+    {"means64", means64, METH_VARARGS,
+     "means64(static, r0, c0, n_a, n_b, window, ii, jj, out): filtered scores of cells from taps64's block (refine.c)."},
+    {"block_masked", block_masked, METH_VARARGS,
+     "block_masked(ca, va, ra, r0, r1, cb, vb, rb, c0, c1, floor, rescale, out, degen): double scores with missing joints (masked.c)."},
+    {"cells", cells, METH_VARARGS,
+     "cells(ca, va, ra, ii, cb, vb, rb, jj, floor, rescale, out, degen): double scores of cells with missing joints (masked.c)."},
+    {"ring_filter", ring_filter, METH_VARARGS,
+     "ring_filter(static, r0, c0, gi0, gi1, gj0, gj1, window, ring, ro, co): double filtered scores (masked.c)."},
+    {"scan", scan, METH_VARARGS,
+     "scan(ring, i0, i1, j0, j1, fb, ...) -> counts: a tile's tests on double scores (masked.c)."},
     {"motion_values", motion_values, METH_VARARGS,
-     "fvvgraph.io._bvh_kernels.motion_values, in C."},
+     "motion_values(data, n_frames, n_channels, out) -> 0 or 1: a BVH file's MOTION numbers (reader.c)."},
     {"forward_kinematics", forward_kinematics, METH_VARARGS,
-     "fvvgraph.io._bvh_kernels.forward_kinematics, in C."},
+     "forward_kinematics(parents, offsets, n_channels, rotation, axis, columns, values, out): BVH joint positions (reader.c)."},
+#ifdef FVV_HAVE_MXCSR
+    {"get_mxcsr", get_mxcsr, METH_NOARGS, "get_mxcsr() -> int: this thread's SSE control register."},
+    {"set_mxcsr", set_mxcsr, METH_O, "set_mxcsr(value): set this thread's SSE control register."},
+#endif
     {NULL, NULL, 0, NULL},
 };
 
-#define FVV_STR2(x) #x
-#define FVV_STR(x) FVV_STR2(x)
-#define FVV_CAT2(a, b) a##b
-#define FVV_CAT(a, b) FVV_CAT2(a, b)
-
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, FVV_STR(FVV_MODULE),
-    "fvvgraph's kernels, the engine's and the BVH reader's, in C "
-    "(fvvgraph.detector.matching.engine._aot)",
+    PyModuleDef_HEAD_INIT, "fvvgraph._c_kernels",
+    "fvvgraph's compiled kernels: the match engine's, the BVH reader's, and the SSE control "
+    "register (docs/kernels.md).",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC FVV_CAT(PyInit_, FVV_MODULE)(void) {
+PyMODINIT_FUNC PyInit__c_kernels(void) {
     PyObject *numpy = PyImport_ImportModule("numpy");
     if (numpy == NULL) return NULL;
     ndarray_type = (PyTypeObject *)PyObject_GetAttrString(numpy, "ndarray");

@@ -1,11 +1,20 @@
-/* The bounds of a tile's cells (_numba_screen.pivot_bound, tap_bound, window_bound): see
- * kernels.h for how these follow the numba kernels, and those for what they compute. */
+/* The lower bounds of a tile's cells (the pivot bound, a window's taps, the window bound):
+ * see kernels.h, and docs/kernels.md and engine/screened.py for what they compute. */
 
 #include <stdlib.h>
 #include <string.h>
 
 #include "kernels.h"
 
+/* The column half of the pivot bound (bounds.py) of matrix cells in rows from gi0 (as many
+ * pivot rows as best has) and columns [gj0, gj1): D on the pivot pairs around them (float32
+ * sums of the pivots' window means, made smaller by 2**-16 of themselves, which covers their
+ * rounding; -inf where a pivot's window leaves its clip), then for each pivot row a (from gi0
+ * // pivot) and ring column x = gj - co the better of the two column pivots around gj less gj's
+ * distances to them, into best[a, x] (inf at ring columns outside [gj0, gj1)), and into
+ * block_min[a, blk] the least of best[a] over ring block blk's columns. A cell's bound is then
+ * the better of its two row pivots' best less its row frame's distances to them (window_bound),
+ * and every cell of a block is at least the same of block_min. */
 /* grid_a (2, J, pivots_a), grid_b (2, J, pivots_b), radii_b (2, frames_b), best (na, n_cols),
  * block_min (na, n_blocks). */
 int fvv_pivot_bound(const float *grid_a, i64 n_joints, i64 pivots_a, const uint8_t *usable_a,
@@ -71,6 +80,8 @@ int fvv_pivot_bound(const float *grid_a, i64 n_joints, i64 pivots_a, const uint8
     return 0;
 }
 
+/* The per-cell bound of cell (i, j) averaged over the window taps inside the matrix, as the
+ * temporal filter averages the scores (a cell where a window leaves a clip). */
 /* ra32, ya32 (J, n_a), rb32, yb32 (J, n_b). */
 static inline float tap_bound(const float *ra32, const float *ya32, i64 n_a, const float *rb32,
                               const float *yb32, i64 n_b, i64 n_joints, i64 i, i64 j,
@@ -90,6 +101,23 @@ static inline float tap_bound(const float *ra32, const float *ya32, i64 n_a, con
     return count ? total / (float)count : 0.0f;
 }
 
+/* The bounds of the ring's cells that may matter (matrix cell (gi, gj) at ring[gi - ro, gj -
+ * co], which the caller fills with PRUNED inside the matrix and inf outside). Per ring row and
+ * block of CHUNK columns: the pivot bound of the whole block (pivot_bound's block_min less the
+ * row frame's radii_a) first; in a block it leaves open, each cell's pivot bound (best); where
+ * one is at most cutoff32 (a float32, so that the tests vectorise: the caller rounds the cutoff
+ * down) the window bound sum_j h(mean r_a - mean r_b, mean y_a - mean y_b) of bounds.py raises
+ * every cell's bound (the frames' window means: rows_a (F, 2, J) for the rows, frame by frame,
+ * and means_b (2, J, F) for the columns; weight 0 where a window leaves the clip; there the
+ * per-cell bound of ra32, ya32, rb32, yb32 (J, F), averaged over the taps inside, as the window
+ * averages the scores). A block holding a cell at most the cutoff gets its bounds, PRUNED above
+ * the cutoff; blocks marks those blocks, and need (rows of the static block from matrix frame
+ * r0, columns in chunks of CHUNK from matrix frame c0) the chunks holding a window tap of a
+ * kept cell. Returns how many cells were kept. Cells that are neither candidates nor a
+ * candidate's neighbour (same, has_offset, offset, self_exclusion: the pair's trivial matches,
+ * as candidate_runs has them, less a cell's border) matter to no test: they are never kept (a
+ * clip against itself keeps nearly every cell near the diagonal, whose frames are a few frames
+ * apart, otherwise). */
 /* ring (n_rows, n_cols), radii_a (2, n_a), best (.., best_cols), block_min (.., min_cols),
  * rows_a (n_a, 2, J), weight_a (n_a), ra32, ya32 (J, n_a), means_b (2, J, n_b), weight_b
  * (n_b), rb32, yb32 (J, n_b), need (nr, n_chunks), blocks (n_rows, n_blocks). */
