@@ -72,6 +72,23 @@ def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:
     return parser
 
 
+#: What to install for a Python package a command imports that is missing: the distribution
+#: that provides it (fvvgraph depends on all of them but Dask's, which its 'scale' extra names).
+_PROVIDERS = {"pxr": "usd-core", "imageio_ffmpeg": "imageio-ffmpeg",
+              "moderngl_window": "moderngl-window", "dask": "fvvgraph[scale]",
+              "distributed": "fvvgraph[scale]"}
+
+
+def _missing_package(exc: ModuleNotFoundError) -> str | None:
+    """The message for a third-party package the command needs that is not installed (None
+    for anything else: a module of fvvgraph's own that is missing is an internal error)."""
+    top = (exc.name or "").split(".")[0]
+    if not top or top == "fvvgraph":
+        return None
+    return (f"this command needs the Python package '{top}', which is not installed here: "
+            f"pip install '{_PROVIDERS.get(top, top)}'")
+
+
 def _requested(argv: Sequence[str]) -> str | None:
     """The command named by ``argv`` (its first word that is not an option), if it is one."""
     for word in argv:
@@ -102,7 +119,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"fvvgraph {args.command}: interrupted", file=sys.stderr)
         return 130
-    except Exception:  # an internal error: say so and keep the traceback for the bug report
+    except Exception as exc:  # an internal error: say so and keep the traceback for the report
+        missing = _missing_package(exc) if isinstance(exc, ModuleNotFoundError) else None
+        if missing is not None:
+            print(f"fvvgraph {args.command}: error: {missing}", file=sys.stderr)
+            return EXIT_BAD_INPUT
         traceback.print_exc()
         print(
             f"fvvgraph {args.command}: internal error (please report it with the traceback above)",

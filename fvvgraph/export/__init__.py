@@ -1,4 +1,4 @@
-"""Exports for DCCs, USD pipelines and game engines (USD needs usd-core: ``fvvgraph[usd]``).
+"""Exports for DCCs, USD pipelines and game engines (USD through usd-core).
 
 =========================  =====================================================================
 :mod:`.rig`                parent-before-child joint order, rest pose, rotations from bone

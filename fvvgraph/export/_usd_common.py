@@ -37,7 +37,8 @@ def pxr() -> Any:
         from pxr import Sdf, Usd, UsdGeom, UsdSkel  # noqa: F401 - load the submodules
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise FvvGraphError(
-            "USD export needs usd-core: pip install 'fvvgraph[usd]'") from exc
+            f"USD export needs usd-core, which is not installed here ({exc}): "
+            "pip install usd-core") from exc
     return module
 
 

@@ -51,8 +51,8 @@ def create_context(backend: str = "egl", *, require: int = GL_VERSION) -> modern
         import moderngl
     except ImportError as exc:
         raise GLUnavailableError(
-            f"the player needs moderngl ({exc}); install fvvgraph's 'player' extra: "
-            "pip install 'fvvgraph[player]'"
+            f"the player needs moderngl, which is not installed here ({exc}): "
+            "pip install moderngl"
         ) from exc
     try:
         # moderngl's stub types `backend` wrongly (as a settings dict); it takes the name.

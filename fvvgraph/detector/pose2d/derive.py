@@ -479,8 +479,8 @@ def derive_model(
     try:
         import onnx
     except ImportError as exc:
-        raise InputError("deriving models needs the onnx package: "
-                         "pip install 'fvvgraph[pose]'") from exc
+        raise InputError("deriving models needs the onnx package, which is not installed "
+                         "here: pip install onnx") from exc
     src = Path(source)
     if not src.is_file():
         raise input_error(src, "model file not found")
