@@ -22,18 +22,15 @@ Prints, in one run:
 4. the incremental cost of adding one 10 s take to the hour library (on set: the library
    object holds the takes it stored), and of one more after opening the library afresh;
 5. what a user meets: ``fvvgraph detect`` as a fresh process (wall clock, imports and writing
-   matches.json included) on the two takes — the first run on a machine (the kernel caches
-   empty: every kernel built ahead of time from C by the platform's compiler, on every core;
-   where a build is left to the background, numba's, it is timed), a second run straight after
-   it, how long a background build went on after the first run had ended, and the next runs
-   once it is done (the compiled modules loaded, numba not imported; median of five, each also
-   set against the reference run again right after it, best of two, since this machine's speed
-   drifts over the minutes between section 1 and here), then the same two with numba's
-   just-in-time kernels (``FVVGRAPH_KERNELS=jit``: first run, then from numba's cache),
-   with the warm-up and the compilation each reports — on one short 455-frame clip beside
-   ``--exact-dense`` (alternated, medians of five), and adding a 10 s take to the hour
-   library with ``--library`` (one process per take, as on set; median of five takes). Each
-   line ends with the machine's 1-minute load average: other work slows every figure alike.
+   matches.json included; ``--python`` runs it in another environment, a fresh install's) on
+   the two takes — the first run of the benchmark, the next runs (median of five, each also set
+   against the reference run again right after it, best of two, since this machine's speed
+   drifts over the minutes between section 1 and here), and once on numpy's kernels
+   (``FVVGRAPH_KERNELS=numpy``, whose matches.json must be the same bytes) — on one short
+   455-frame clip beside ``--exact-dense`` (alternated, medians of five), and adding a 10 s take
+   to the hour library with ``--library`` (one process per take, as on set; median of five
+   takes). Each line ends with the machine's 1-minute load average: other work slows every
+   figure alike.
 
 The two-takes figure is set against fairmotion's motion graph, 241 s for the same 11,129
 frames, as measured by the issue's author on this machine (fairmotion is not installed here).
@@ -42,7 +39,7 @@ Times are wall-clock with nothing traced (``tracemalloc`` slows Python-level all
 half or more, so it is not used). Memory is the process's resident set, sampled every 5 ms by
 a thread while a case runs: its peak, and that peak's rise above the resident set when the case
 began (after handing earlier cases' freed memory back with ``malloc_trim``; the process still
-holds numba, the takes and, for the library's additions, the library).
+holds the takes and, for the library's additions, the library).
 """
 
 from __future__ import annotations
@@ -65,6 +62,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from fvvgraph._compiled import kernels_name
 from fvvgraph.clip import Clip, save_clip
 from fvvgraph.detector.matching.distance import frame_distances, per_joint_mm
 from fvvgraph.detector.matching.engine.library import MatchLibrary
@@ -173,32 +171,19 @@ def _build(folder: Path, clips: list[Clip],
     return lib, seconds, peak, rise
 
 
-def _command(words: list[str], env: dict[str, str]) -> tuple[float, str]:
-    """Wall seconds of ``fvvgraph WORDS`` in a fresh process, and what it logged."""
+def _command(words: list[str], env: dict[str, str], python: str) -> tuple[float, str]:
+    """Wall seconds of ``fvvgraph WORDS`` in a fresh process of ``python``, and what it
+    logged."""
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "fvvgraph", "-v", *words], env=env,
+    done = subprocess.run([python, "-m", "fvvgraph", "-v", *words], env=env,
                           capture_output=True, text=True, check=True)
     return time.perf_counter() - start, done.stderr
 
 
-def _warmup_line(log: str) -> str:
-    """What the command logged about its kernels: ready in how long, and on a first run the
-    compilation of those missing from the cache (how long, in how many processes)."""
-    said = [line.split(": ", 1)[1] for line in log.splitlines()
-            if "kernels ready" in line or "missing from numba's cache" in line
-            or "ahead-of-time kernels" in line]
-    return "; ".join(said) if said else "no compiled kernels used"
-
-
-def _background_left(cache: Path, since: float) -> float:
-    """Wait for the background builds of the kernel cache ``cache`` to end: seconds from
-    ``since`` (a ``time.monotonic()``) until they had."""
-    from fvvgraph.detector.matching.engine import _aot
-
-    for folder in sorted(p for p in cache.iterdir() if p.is_dir()):
-        if not _aot.wait_for_background(folder):
-            raise RuntimeError(f"{folder}: the background build did not end in 10 minutes")
-    return time.monotonic() - since
+def _kernels_line(log: str) -> str:
+    """What the command logged about its kernels (the C extension or numpy's)."""
+    said = [line.split(": ", 1)[1] for line in log.splitlines() if "kernels: " in line]
+    return said[0] if said else "no kernels logged"
 
 
 def _load() -> str:
@@ -206,39 +191,20 @@ def _load() -> str:
 
 
 def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
-                   ref_rate: float, reference: Callable[[], float]) -> None:
+                   ref_rate: float, reference: Callable[[], float], python: str) -> None:
     paths = [str(p) for p in mocap_takes()]
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba-cache"),
-           "FVVGRAPH_KERNEL_CACHE": str(tmp / "kernel-cache")}
-    env.pop("FVVGRAPH_KERNELS", None)
-    jit = {**env, "FVVGRAPH_KERNELS": "jit"}
-    print("\n5. fvvgraph detect as a user runs it (fresh process each, wall clock, -v; the "
-          "1-minute load average after each):")
-    # The runs after a first one are repeated and their median reported (this machine's
-    # fresh processes vary by a tenth or more from one to the next).
-    since = time.monotonic()
-    behind = False
-    for label, how, repeats in (
-            ("first run on this machine (kernel caches empty)", env, 1),
-            ("second run, straight after the first", env, 1),
-            ("next runs (kernels compiled ahead of time)", env, SHORT_REPEATS),
-            ("numba's just-in-time kernels instead (FVVGRAPH_KERNELS=jit), first run "
-             "(numba's cache empty)", jit, 1),
-            ("numba's just-in-time kernels, next runs (from numba's cache)", jit,
-             SHORT_REPEATS)):
-        if label.startswith("next runs"):
-            if behind:
-                print(f"   the reader's kernels, built in the background: done "
-                      f"{_background_left(tmp / 'kernel-cache', since):.2f} s after the first "
-                      f"run had ended")
-            else:
-                print("   no build left to the background (the first run built every kernel)")
+    env = {k: v for k, v in os.environ.items() if k != "FVVGRAPH_KERNELS"}
+    numpy_only = {**env, "FVVGRAPH_KERNELS": "numpy"}
+    print(f"\n5. fvvgraph detect as a user runs it ({python}; fresh process each, wall clock, "
+          "-v; the 1-minute load average after each):")
+    two = ["detect", *paths]
+    for label, how, repeats in (("first run of this benchmark", env, 1),
+                                ("next runs", env, SHORT_REPEATS),
+                                ("numpy's kernels (FVVGRAPH_KERNELS=numpy)", numpy_only, 1)):
         times, beside = [], []
         for _ in range(repeats):
-            seconds, log = _command([*("detect", *paths), "--out", str(tmp / "m.json")], how)
-            if label.startswith("first run on"):
-                since = time.monotonic()
-                behind = "in the background" in log
+            out = tmp / ("numpy.json" if how is numpy_only else "m.json")
+            seconds, log = _command([*two, "--out", str(out)], how, python)
             times.append(seconds)
             if repeats > 1:  # the reference again, right after: the machine's speed drifts
                 beside.append(pairs / seconds / reference())
@@ -249,30 +215,36 @@ def _user_commands(tmp: Path, takes: list[Clip], library: Path, pairs: int,
                   if beside else "")
         print(f"   two takes, {label}: {seconds:.2f} s{runs} = {pairs / seconds / 1e6:.1f} M "
               f"pairs/s = {pairs / seconds / ref_rate:.1f}x the plain numpy path{paired}; "
-              f"{_warmup_line(log)}; {_load()}")
+              f"{_kernels_line(log)}; {_load()}")
+    same = (tmp / "numpy.json").read_bytes() == (tmp / "m.json").read_bytes()
+    print(f"   matches.json of numpy's kernels byte-identical to the C kernels': {same}")
     short = save_clip(takes[0].slice(1000, 1455, name="short"), tmp / "short.npz")
     # Alternated, so that both see the same load; medians.
     runs: dict[str, list[float]] = {"": [], "--exact-dense": []}
     for _ in range(SHORT_REPEATS):
         for extra in runs:
             runs[extra].append(_command(["detect", str(short), "--out", str(tmp / "s.json"),
-                                         *([extra] if extra else [])], env)[0])
+                                         *([extra] if extra else [])], env, python)[0])
     for extra, times in runs.items():
         print(f"   one 455-frame clip{' ' + extra if extra else ''}: median "
               f"{np.median(times):.2f} s ({', '.join(f'{r:.2f}' for r in times)}); {_load()}")
     ratio = np.median(runs[""]) / np.median(runs["--exact-dense"])
     print(f"   default / --exact-dense: {ratio:.2f} (medians; at most 1 is the target)")
+    _command(["detect", str(short), "--out", str(tmp / "s.json")], env, python)
+    _command(["detect", str(short), "--out", str(tmp / "s_numpy.json")], numpy_only, python)
+    same = (tmp / "s_numpy.json").read_bytes() == (tmp / "s.json").read_bytes()
+    print(f"   its matches.json on numpy's kernels byte-identical to the C kernels': {same}")
     adds = []
     for k in range(SHORT_REPEATS):
         take = save_clip(_turned(takes[1], 90 + k, 300).with_(name=f"onset_take_{k + 3}"),
                          tmp / f"onset_take_{k + 3}.npz")
         seconds, log = _command(["detect", str(take), "--library", str(library), "--out",
-                                 str(tmp / "lib.json")], env)
+                                 str(tmp / "lib.json")], env, python)
         adds.append(seconds)
     print(f"   adding a 10 s take to the hour library (one process per take, as on set; reads "
           f"the library, writes the matches file of all of it, v2: naming the library's "
           f"per-take match files): median {np.median(adds):.2f} s "
-          f"({', '.join(f'{r:.2f}' for r in adds)}); {_warmup_line(log)}; {_load()}")
+          f"({', '.join(f'{r:.2f}' for r in adds)}); {_load()}")
 
 
 def main() -> None:
@@ -281,6 +253,9 @@ def main() -> None:
     parser.add_argument("--reference-frames", type=int, default=1500)
     parser.add_argument("--direct", action="store_true",
                         help="also run the direct path on the two takes and compare")
+    parser.add_argument("--python", default=sys.executable,
+                        help="the interpreter section 5's commands run in (another venv's, "
+                             "to measure a fresh install; default: this one)")
     parser.add_argument("--threshold", default=None,
                         help="the libraries' absolute threshold (default: the default "
                              "preset's own if absolute, else the value its quantile takes on "
@@ -290,7 +265,7 @@ def main() -> None:
           "(other work on the machine slows every figure below alike)")
     takes = [read_bvh(path) for path in mocap_takes()]
     print(f"takes: {', '.join(f'{t.name} {t.n_frames} frames' for t in takes)}")
-    run_engine([takes[0].slice(0, 300, name="w")], "default")  # compile the kernels once
+    print(f"kernels: {kernels_name()}")
 
     n = args.reference_frames
     a, b = takes[0].positions[:n], takes[1].positions[:n]
@@ -379,7 +354,7 @@ def main() -> None:
         _, seconds, peak, rise = _measured(lambda: again.add(second))
         print(f"   another 10 s take, library freshly opened (reads every stored take first): "
               f"{seconds:.2f} s, peak RSS {peak:.0f} MiB (+{rise:.0f}); {_load()}")
-        _user_commands(tmp, takes, lib.folder, pairs, ref_rate, reference)
+        _user_commands(tmp, takes, lib.folder, pairs, ref_rate, reference, args.python)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"\npeak resident memory of the process: {_rss():.0f} MiB; load average at end "

@@ -120,7 +120,7 @@ def test_pivot_bound_on_the_real_takes(mocap_takes: list[object],
     best = np.full((rows, n_cols), np.nan, np.float32)
     block_min = np.full((rows, n_blocks), np.nan, np.float32)
     c_kernels.pivot_bound(pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, gi0,
-                                    gj0, gj1, PIVOT, PIVOT_SLOPE, gj0 - 1, best, block_min)
+                          gj0, gj1, PIVOT, PIVOT_SLOPE, gj0 - 1, best, block_min)
     assert (best[:, 0] == np.inf).all() and (best[:, -1] == np.inf).all()
     padded = np.full((rows, n_blocks * SCREEN_CHUNK), np.inf, np.float32)
     padded[:, :n_cols] = best
@@ -229,15 +229,15 @@ def test_window_bound_kernel_keeps_every_cell_that_may_matter(
     best = np.empty(((n_a - 1) // PIVOT + 2, ring.shape[1]), np.float32)
     block_min = np.empty((best.shape[0], n_blocks), np.float32)
     kernels.pivot_bound(pa.grid, pa.usable, pb.grid, pb.usable, pb.radii, 0, 0, n_b, PIVOT,
-                           PIVOT_SLOPE, -1, best, block_min)
+                        PIVOT_SLOPE, -1, best, block_min)
     pivot = pivot_lower_bound(fa, fb, window)
     need = np.zeros((n_a, -(-n_b // SCREEN_CHUNK)), bool)
     blocks = np.ones((ring.shape[0], n_blocks), bool)
     ma, mb = window_means(fa, window), window_means(fb, window)
     kept = kernels.window_bound(ring, cut, pa.radii, best, block_min, 0, PIVOT, ma.by_frame,
-                                   ma.weight, fa.radius32, fa.height32, mb.means, mb.weight,
-                                   fb.radius32, fb.height32, 0, 0, -1, -1, window, False,
-                                   False, 0, 0, need, blocks)
+                                ma.weight, fa.radius32, fa.height32, mb.means, mb.weight,
+                                fb.radius32, fb.height32, 0, 0, -1, -1, window, False,
+                                False, 0, 0, need, blocks)
     inner = ring[1:-1, 1:-1]
     assert (ring[0] == np.inf).all() and (ring[-1] == np.inf).all()
     assert (ring[:, 0] == np.inf).all() and (ring[:, -1] == np.inf).all()
@@ -294,12 +294,12 @@ def test_window_bound_kernel_keeps_no_trivial_match(mocap_takes: list[object],
     best = np.empty(((n - 1) // PIVOT + 2, ring.shape[1]), np.float32)
     block_min = np.empty((best.shape[0], n_blocks), np.float32)
     kernels.pivot_bound(p.grid, p.usable, p.grid, p.usable, p.radii, 0, 0, n, PIVOT,
-                           PIVOT_SLOPE, -1, best, block_min)
+                        PIVOT_SLOPE, -1, best, block_min)
     need = np.zeros((n, -(-n // SCREEN_CHUNK)), bool)
     blocks = np.ones((ring.shape[0], n_blocks), bool)
     kernels.window_bound(ring, cut, p.radii, best, block_min, 0, PIVOT, m.by_frame, m.weight,
-                            f.radius32, f.height32, m.means, m.weight, f.radius32, f.height32, 0,
-                            0, -1, -1, window, True, False, 0, exclusion, need, blocks)
+                         f.radius32, f.height32, m.means, m.weight, f.radius32, f.height32, 0,
+                         0, -1, -1, window, True, False, 0, exclusion, need, blocks)
     assert (ring[[0, -1]] == np.inf).all() and (ring[:, [0, -1]] == np.inf).all()
     inner = ring[1:-1, 1:-1]
     ii, jj = np.indices(inner.shape)
