@@ -14,7 +14,7 @@ BPY    := $(BPY_VENV)/bin/python
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	@# An editable install: setup.py compiles the C kernels into fvvgraph/ (again after a change
