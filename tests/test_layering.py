@@ -37,11 +37,11 @@ LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     # the engine's data (per-frame features, the screen's layout) below its kernels and passes
     (("fvvgraph.detector.matching.engine.features",
       "fvvgraph.detector.matching.engine.screen_layout"),),
-    (("fvvgraph.detector.matching.engine", "fvvgraph.detector.engine"),),
+    (("fvvgraph.detector.matching.engine",),),
     (("fvvgraph.graph",),),
     (("fvvgraph.player",), ("fvvgraph.export",)),
     (("fvvgraph.studio",),),
-    (("fvvgraph.evaluation", "fvvgraph.report"),),
+    (("fvvgraph.evaluation",),),
     (("fvvgraph.demo",),),
     (("fvvgraph.cli", "fvvgraph.__main__"),),
 )

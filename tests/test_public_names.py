@@ -1,5 +1,5 @@
-"""Every public name of the package tables as they stood before the house was reorganised still
-imports from where it did, and is the object its defining module exports (not a copy)."""
+"""Every public name of the package tables imports from its package, and is the object its
+defining module exports (not a copy)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-#: Package -> its public names, as listed in its ``__init__`` before the reorganisation.
+#: Package -> its public names, as its ``__init__`` lists them.
 PUBLIC = {
     "fvvgraph": (
         "BODY_25", "BODY_25B", "COCO_17", "Clip", "FvvGraphError", "GraphError", "HALPE_26",
@@ -30,11 +30,6 @@ PUBLIC = {
         "triangulate_capture", "triangulate_keypoints", "triangulate_points", "triangulate_robust",
         "world_transform", "write_calibration_toml", "write_matches", "write_openpose_camera",
         "write_takes", "write_trc", "yaw_align",
-    ),
-    "fvvgraph.detector.engine": (
-        "EngineResult", "EngineStats", "ExactScorer", "FrameFeatures", "KERNELS", "MatchLibrary",
-        "block_lower_bound", "dask_runner", "find_match_points_fast", "frame_features",
-        "run_engine",
     ),
     "fvvgraph.detector.pose2d": (
         "ADAPTERS", "BLAZEPOSE_TO_BODY_25", "BUNDLED_MODELS", "BlazePoseAdapter",
@@ -64,13 +59,9 @@ PUBLIC = {
         "write_graph", "write_walk",
     ),
     "fvvgraph.player": (
-        "Camera", "Clock", "Playback", "Player", "Renderer", "Scene", "blend_poses",
+        "Clock", "Playback", "Player", "Renderer", "Scene", "ViewCamera", "blend_poses",
         "create_context", "make_player", "make_scene", "orbit_camera", "proxy_mesh",
         "render_frames", "run_window", "write_preview",
-    ),
-    "fvvgraph.report": (
-        "PAPER_AUC", "PAPER_TABLE", "metrics_document", "table_html", "table_markdown",
-        "write_report",
     ),
     "fvvgraph.studio": (
         "Avatar", "DetectionNoise", "MOTION_KINDS", "Motion", "PAPER_NOISE_PX", "PERFORMER_HEIGHT",
@@ -83,22 +74,21 @@ PUBLIC = {
 
 
 @pytest.mark.parametrize("package", sorted(PUBLIC))
-def test_public_names_import_from_where_they_did(package: str) -> None:
+def test_public_names_import_from_their_package(package: str) -> None:
     module = importlib.import_module(package)
     missing = [name for name in PUBLIC[package] if not hasattr(module, name)]
     assert missing == [], f"{package} lost {missing}"
     assert set(PUBLIC[package]) <= set(dir(module))
 
 
-def test_moved_names_are_the_same_objects() -> None:
+def test_package_names_are_their_defining_modules_objects() -> None:
     from fvvgraph.cameras import Camera
     from fvvgraph.detector import Camera as DetectorCamera
-    from fvvgraph.detector import triangulate_robust
-    from fvvgraph.detector.engine import find_match_points_fast
+    from fvvgraph.detector import find_match_points_fast, triangulate_robust
     from fvvgraph.detector.matching.engine.dispatch import find_match_points_fast as moved
     from fvvgraph.detector.triangulation.robust.solve import triangulate_robust as robust
+    from fvvgraph.evaluation import PAPER_TABLE as REPORTED
     from fvvgraph.evaluation.published import PAPER_TABLE
-    from fvvgraph.report import PAPER_TABLE as REPORTED
 
     assert DetectorCamera is Camera and find_match_points_fast is moved
     assert triangulate_robust is robust and REPORTED is PAPER_TABLE

@@ -174,8 +174,9 @@ def _noise(value: str) -> tuple[float, dict[str, Any] | None]:
 def run(args: argparse.Namespace) -> int:
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.errors import InputError
+    from fvvgraph.evaluation.published import PAPER_AUC
+    from fvvgraph.evaluation.report import write_report
     from fvvgraph.evaluation.run import EvaluationConfig, evaluate, mean_auc
-    from fvvgraph.report import PAPER_AUC, write_report
 
     if args.cameras < 2:
         raise InputError(f"--cameras: expected an integer >= 2, got {args.cameras}")

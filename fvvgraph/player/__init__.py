@@ -18,7 +18,6 @@ from __future__ import annotations
 from fvvgraph._lazy import lazy_exports
 
 _LAZY = {
-    "Camera": "fvvgraph.player.scene",
     "ViewCamera": "fvvgraph.player.scene",
     "Scene": "fvvgraph.player.scene",
     "make_scene": "fvvgraph.player.scene",

@@ -24,7 +24,6 @@ __all__ = [
     "MODES",
     "SIDE_COLOURS",
     "BodyMesh",
-    "Camera",
     "Scene",
     "ViewCamera",
     "bone_colours",
@@ -182,11 +181,6 @@ class ViewCamera:
         uv[w <= 0] = np.nan
         return uv
 
-
-
-#: The view camera's former name, kept so that ``fvvgraph.player.Camera`` goes on working; it is
-#: not the calibrated :class:`fvvgraph.cameras.Camera` of a capture.
-Camera = ViewCamera
 
 def orbit_camera(target: Sequence[float], azimuth: float, *, distance: float = 4.0,
                  elevation: float = 0.25, fov_y: float = 45.0) -> ViewCamera:
