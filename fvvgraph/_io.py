@@ -29,6 +29,7 @@ __all__ = [
     "load_npz",
     "read_json",
     "read_versioned_json",
+    "relative_posix",
     "save_npz",
     "sha256_file",
     "write_json",
@@ -84,6 +85,20 @@ def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
 def atomic_write_text(path: PathLike, text: str) -> Path:
     """Write UTF-8 ``text`` to ``path`` atomically and return the path."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def relative_posix(path: PathLike, folder: PathLike) -> str:
+    """``path`` as a file in ``folder`` names it: relative, with forward slashes.
+
+    Both are resolved first (symlinks followed), so the relative path leads to the same file
+    from the folder's real place whichever way either was named. A path on another drive
+    (Windows) has no relative form and is kept absolute.
+    """
+    target = Path(path).resolve()
+    try:
+        return Path(os.path.relpath(target, Path(folder).resolve())).as_posix()
+    except ValueError:
+        return target.as_posix()
 
 
 def sha256_file(path: PathLike) -> str:

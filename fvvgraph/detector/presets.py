@@ -13,7 +13,10 @@ from typing import Any
 
 from fvvgraph.errors import InputError
 
-__all__ = ["MISSING_JOINTS", "PRESETS", "TRANSLATIONS", "Preset", "check_translation", "get_preset"]
+__all__ = [
+    "MISSING_JOINTS", "PRESETS", "TRANSLATIONS", "Preset", "check_translation", "get_preset",
+    "resolve_window",
+]
 
 #: Valid values of :attr:`Preset.missing_joints`.
 MISSING_JOINTS = ("rescale", "sum")
@@ -163,3 +166,14 @@ def get_preset(preset: str | Preset) -> Preset:
         raise InputError(
             f"preset: expected one of {sorted(PRESETS)}, got {preset!r}"
         ) from None
+
+
+def resolve_window(preset: Preset, window: int | None) -> int:
+    """The temporal window to filter with, frames: ``window`` if given, else the preset's.
+
+    A ``window`` that is not an integer >= 0 (a bool included) raises naming the option.
+    """
+    t = preset.window if window is None else window
+    if isinstance(t, bool) or int(t) != t or t < 0:
+        raise InputError(f"window: expected an integer >= 0 (frames), got {window!r}")
+    return int(t)

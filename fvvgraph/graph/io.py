@@ -17,7 +17,7 @@ from typing import Any
 
 import networkx as nx
 
-from fvvgraph._io import check_format, read_json, write_json
+from fvvgraph._io import check_format, read_json, relative_posix, write_json
 from fvvgraph.errors import InputError
 from fvvgraph.graph.model import CONTINUATION, ClipInfo, MotionGraph
 from fvvgraph.graph.prune import PruneReport
@@ -127,15 +127,6 @@ def _generator() -> str:
     return f"fvvgraph {__version__}"
 
 
-def _relative(path: str, folder: Path) -> str:
-    if not path:
-        return ""
-    try:
-        return Path(os.path.relpath(path, folder)).as_posix()
-    except ValueError:  # another drive on Windows
-        return Path(path).as_posix()
-
-
 def graph_document(graph: MotionGraph, folder: str | os.PathLike[str] = ".") -> dict[str, Any]:
     """The JSON document of ``graph`` with clip paths relative to ``folder``."""
     base = Path(folder).resolve()
@@ -147,7 +138,8 @@ def graph_document(graph: MotionGraph, folder: str | os.PathLike[str] = ".") -> 
     report = graph.prune_report
     return {
         "format": GRAPH_FORMAT, "version": 1, "generator": _generator(), "units": dict(_UNITS),
-        "clips": [{"name": c.name, "path": _relative(c.path, base), "frames": c.frames,
+        "clips": [{"name": c.name, "path": relative_posix(c.path, base) if c.path else "",
+                   "frames": c.frames,
                    "fps": c.fps, "labels": list(c.labels), "joints": c.joints, "layout": c.layout,
                    "take": c.take, "take_start": c.take_start} for c in graph.clips],
         "parameters": graph.parameters,
@@ -242,8 +234,7 @@ def write_walk(walk: Walk, path: str | os.PathLike[str], graph: MotionGraph, *,
         steps.append({"node": node, "clip": clip, "start": start, "stop": stop, "edge": entry})
     frames = sum(stop - start for _, start, stop in walk_segments(graph, walk))
     doc = {"format": WALK_FORMAT, "version": 1, "generator": _generator(),
-           "graph": _relative(str(Path(graph_path).resolve()), p.parent.resolve())
-           if graph_path is not None else None,
+           "graph": relative_posix(graph_path, p.parent) if graph_path is not None else None,
            "kind": walk.kind, "parameters": dict(walk.parameters), "frames": frames,
            "steps": steps}
     return write_json(p, doc)

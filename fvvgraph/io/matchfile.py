@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import read_versioned_json, write_json, write_json_columns
+from fvvgraph._io import read_versioned_json, relative_posix, write_json, write_json_columns
 from fvvgraph.errors import InputError, input_error
 
 __all__ = [
@@ -157,14 +157,6 @@ class MatchSet:
         raise InputError(f"match set: no pair ({lo}, {hi}) among {len(self.pairs)} pairs")
 
 
-def _relative(path: str | os.PathLike[str], folder: Path) -> str:
-    target = Path(path).absolute()
-    try:
-        return Path(os.path.relpath(target, folder.absolute())).as_posix()
-    except ValueError:  # another drive: keep it absolute
-        return target.as_posix()
-
-
 def write_matches(
     path: str | os.PathLike[str],
     matchset: MatchSet,
@@ -205,7 +197,7 @@ def write_matches(
     for info, clip_path in zip(matchset.clips, paths, strict=True):
         clips.append({
             "name": info.name,
-            "path": None if clip_path is None else _relative(clip_path, out.parent),
+            "path": None if clip_path is None else relative_posix(clip_path, out.parent),
             "frames": info.frames, "fps": info.fps, "joints": info.joints,
             "layout": info.layout, "labels": list(info.labels),
             "take": info.take, "take_start": info.take_start,
@@ -238,7 +230,7 @@ def write_matches(
             columns, entry = read_column_file(file)
             parts.append(columns)
             entries.append(entry)
-    files = [{"path": _relative(e.path, out.parent), "rows": e.rows, "sha256": e.sha256}
+    files = [{"path": relative_posix(e.path, out.parent), "rows": e.rows, "sha256": e.sha256}
              for e in entries]
     rows = sum(e.rows for e in entries)
     if rows != matchset.n_matches:
@@ -357,7 +349,7 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
         where = f"clips[{k}]"
         clip_path = r.get(c, "path", str, where, optional=True)
         if clip_path is not None and not Path(clip_path).is_absolute():
-            clip_path = Path(os.path.normpath(source.parent.absolute() / clip_path)).as_posix()
+            clip_path = (source.parent / clip_path).resolve().as_posix()
         labels = r.get(c, "labels", list, where)
         if not all(isinstance(label, str) for label in labels):
             raise input_error(source, "expected a list of strings", field=f"{where}.labels")
@@ -433,8 +425,7 @@ def _read_column_files(r: _Reader, mdoc: dict[str, Any], source: Path) -> dict[s
         rel = r.get(entry, "path", str, where)
         rows = r.get(entry, "rows", int, where)
         digest = r.get(entry, "sha256", str, where)
-        target = Path(rel) if Path(rel).is_absolute() else source.parent.absolute() / rel
-        parts.append(_read_column_file(Path(os.path.normpath(target)), rows, digest)[0])
+        parts.append(_read_column_file((source.parent / rel).resolve(), rows, digest)[0])
     return _sorted_columns(parts)
 
 

@@ -61,7 +61,7 @@ from fvvgraph.detector.matching.decision import (
 from fvvgraph.detector.matching.distance import frame_distances, per_joint_mm, prepare_frames
 from fvvgraph.detector.matching.temporal import temporal_filter
 from fvvgraph.detector.matching.thinning import thin_match_set
-from fvvgraph.detector.presets import Preset, get_preset
+from fvvgraph.detector.presets import Preset, get_preset, resolve_window
 from fvvgraph.errors import InputError
 from fvvgraph.io.matchfile import (
     MATCH_COLUMNS,
@@ -239,17 +239,10 @@ def filtered_matrices(
     """
     clips = _check_clips(clips)
     p = get_preset(preset)
-    t = _window(p, window)
+    t = resolve_window(p, window)
     for a, b in clip_pairs(len(clips)):
         static = frame_distances(clips[a], clips[b] if a != b else clips[a], p, progress=progress)
         yield a, b, temporal_filter(static, t)
-
-
-def _window(p: Preset, window: int | None) -> int:
-    t = p.window if window is None else window
-    if isinstance(t, bool) or int(t) != t or t < 0:
-        raise InputError(f"window: expected an integer >= 0 (frames), got {window!r}")
-    return int(t)
 
 
 def find_match_points(
@@ -282,7 +275,7 @@ def find_match_points(
     """
     clips = _check_clips(clips)
     p = get_preset(preset)
-    t = _window(p, window)
+    t = resolve_window(p, window)
     thr = Threshold.parse(p.threshold if threshold is None else threshold)
     matrices = list(filtered_matrices(clips, p, window=t, progress=progress))
     return match_points_from_matrices(clips, matrices, p, window=t, threshold=thr)
@@ -305,7 +298,7 @@ def match_points_from_matrices(
     """
     clips = _check_clips(clips)
     p = get_preset(preset)
-    t = _window(p, window)
+    t = resolve_window(p, window)
     thr = Threshold.parse(p.threshold if threshold is None else threshold)
     expected = clip_pairs(len(clips))
     if [(a, b) for a, b, _ in matrices] != expected:

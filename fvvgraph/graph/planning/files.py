@@ -13,7 +13,13 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from fvvgraph._io import atomic_write_text, check_format, read_json, write_json
+from fvvgraph._io import (
+    atomic_write_text,
+    check_format,
+    read_json,
+    relative_posix,
+    write_json,
+)
 from fvvgraph.errors import InputError
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.planning.solve import Plan
@@ -21,15 +27,6 @@ from fvvgraph.graph.planning.solve import Plan
 __all__ = ["PLAN_FORMAT", "draw_plan_timeline", "plan_document", "read_plan", "write_plan"]
 
 PLAN_FORMAT = "fvvgraph.plan"
-
-
-def _relative(path: str | os.PathLike[str] | None, folder: Path) -> str | None:
-    if path is None:
-        return None
-    try:
-        return Path(os.path.relpath(Path(path).resolve(), folder.resolve())).as_posix()
-    except ValueError:
-        return Path(path).as_posix()
 
 
 def plan_document(plan: Plan, folder: str | os.PathLike[str], *,
@@ -43,7 +40,8 @@ def plan_document(plan: Plan, folder: str | os.PathLike[str], *,
     b = plan.budget.to_dict()
     doc: dict[str, Any] = {
         "format": PLAN_FORMAT, "version": 1, "generator": _generator(),
-        "graph": _relative(graph_path, base), "planned_graph": "graph.json",
+        "graph": None if graph_path is None else relative_posix(graph_path, base),
+        "planned_graph": "graph.json",
         "constraints": {"labels": list(c.labels), "min_label_seconds": c.min_label_seconds,
                         "response_seconds": c.response_seconds,
                         "max_jump_mm": c.max_jump_mm,

@@ -66,6 +66,7 @@ from fvvgraph.detector.matching.matchpoints import (
     take_offset,
 )
 from fvvgraph.detector.presets import Preset, get_preset
+from fvvgraph.detector.presets import resolve_window as _window
 from fvvgraph.errors import InputError
 from fvvgraph.io.matchfile import MatchSet
 
@@ -148,13 +149,6 @@ def check_clips(clips: Sequence[Clip]) -> list[Clip]:
                 "clips compared must share one joint layout"
             )
     return clips
-
-
-def _window(p: Preset, window: int | None) -> int:
-    t = p.window if window is None else window
-    if isinstance(t, bool) or int(t) != t or t < 0:
-        raise InputError(f"window: expected an integer >= 0 (frames), got {window!r}")
-    return int(t)
 
 
 def _kernel(kernel: str) -> str:
