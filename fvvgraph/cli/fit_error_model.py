@@ -1,7 +1,7 @@
 """``python -m fvvgraph.cli.fit_error_model``: fit the studio's 2D error model on a real capture.
 
 A maintainer's tool, not a ``fvvgraph`` command: it remakes the model shipped as
-``fvvgraph/studio/error_model.json`` (:mod:`fvvgraph.studio.error_model`) from the Pose2Sim
+``fvvgraph/studio/error_model/bundled.json`` (:mod:`fvvgraph.studio.error_model`) from the Pose2Sim
 balancing trial's OpenPose keypoints, or from another capture folder::
 
     python -m fvvgraph.cli.fit_error_model [CAPTURE] [--out PATH]

@@ -13,7 +13,6 @@ from fvvgraph.skeleton import BODY_25, BODY_25B
 from fvvgraph.studio.error_model import (
     VIEWS,
     ErrorModel,
-    _joint_view_stats,
     bundled_error_model,
     fit_capture_error_model,
     fit_error_model,
@@ -23,6 +22,7 @@ from fvvgraph.studio.error_model import (
     view_of,
     write_error_model,
 )
+from fvvgraph.studio.error_model.measure import joint_view_stats
 
 
 def _trial(pose2sim_demo: Path):  # type: ignore[no-untyped-def]
@@ -66,7 +66,7 @@ def test_simulated_errors_reproduce_the_real_ones(pose2sim_demo: Path) -> None:
         x = mag[sel & np.isfinite(mag)]
         return np.percentile(x, [50, 90])
 
-    measured = {v for _, v in _joint_view_stats(real)}
+    measured = {v for _, v in joint_view_stats(real)}
     assert measured == {"front", "back"}  # the trial's cameras: two in front, two behind
     for k, view in enumerate(VIEWS):
         if view not in measured:
