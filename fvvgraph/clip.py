@@ -168,7 +168,7 @@ class Clip:
 
         A copy that keeps the positions, confidences, extras and layout shares this clip's
         arrays, which are read-only and were checked when it was made, instead of checking and
-        copying them again (15 ms for the two sample takes' labels, on a fresh detect's path).
+        copying them again: labelling a take makes such a copy per label, on every detect's path.
         """
         if (type(self) is not Clip or changes.keys() & _ARRAY_FIELDS
                 or not changes.keys() <= _FIELDS):

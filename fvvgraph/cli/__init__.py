@@ -85,7 +85,7 @@ def _requested(argv: Sequence[str]) -> str | None:
 def main(argv: Sequence[str] | None = None) -> int:
     words = list(sys.argv[1:] if argv is None else argv)
     # Only the command asked for is set up: registering every command imports what each one's
-    # help text names (networkx, the pose models' adapters, ...), about a second of a short run.
+    # help text names (networkx, the pose models' adapters, ...), more than a short run needs.
     named = _requested(words)
     parser = build_parser(COMMANDS if named is None else (named,))
     args = parser.parse_args(words)
@@ -116,8 +116,8 @@ def run() -> NoReturn:
     on the command line, then the process ends with its status.
 
     Everything a command makes is written and closed when :func:`main` returns; what is left is
-    the interpreter's own teardown, which frees every module's objects one by one and cost a
-    two-take ``detect`` 40 to 90 ms here, a sixth of its whole run (numpy's alone, 25 ms). So
+    the interpreter's own teardown, which frees every module's objects one by one: a visible
+    share of a short command's run, spent on memory the process returns anyway. So
     when no other thread that the interpreter would wait for is running, the exit handlers run
     (logging's among them), the standard streams are flushed and the process exits at once;
     otherwise, or if flushing fails (a closed pipe), it exits as usual.

@@ -189,8 +189,8 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
 def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
               edges: Sequence[tuple[str, str]] | None = None) -> np.ndarray:
     """The ``jump_mm`` column of :func:`measure_cuts` alone, the same bits, without playing
-    the transitions (their blends and foot locks, which the other columns need and which cost
-    17 ms a transition: minutes for the graph of an hour of segmented clips).
+    the transitions (their blends and foot locks, which the other columns need and which are
+    most of the cost of measuring a large graph's transitions).
 
     Parameters and the clips checked are :func:`measure_cuts`'s; returns ``(E,) float``,
     millimetres per joint, one per edge in ``edges`` order.

@@ -137,7 +137,7 @@ class DwellPolicy:
                 "quality_scale_mm": self.quality_scale_mm, "p_transition": self.p_transition}
 
 
-#: Uniform over the ways out, no dwell: the walks of a graph before the policy existed.
+#: Uniform over the ways out, no dwell: a plain random walk over the graph's edges.
 UNIFORM = DwellPolicy(0.0, float("inf"))
 
 

@@ -63,7 +63,8 @@ Exact = Callable[[np.ndarray], np.ndarray]
 
 def unique_integers(values: np.ndarray) -> np.ndarray:
     """The sorted distinct values of a 1-D integer array: ``np.unique(values)`` without its
-    test for a masked array, which imports ``numpy.ma`` (20 to 30 ms of a fresh command)."""
+    test for a masked array, which imports ``numpy.ma``: a module nothing else on a short
+    command's path needs."""
     out = np.sort(values)
     if out.size:
         out = out[np.concatenate(([True], out[1:] != out[:-1]))]

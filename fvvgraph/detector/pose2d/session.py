@@ -194,8 +194,8 @@ def open_session(
       at a size, a run allocates nothing.
 
     - denormal floats flushed to zero inside each call, on the calling thread and the pool
-      threads alike, and nowhere else (:mod:`~fvvgraph.detector.pose2d.denormals`): about a
-      quarter of the time of a call on real images is otherwise spent on them.
+      threads alike, and nowhere else (:mod:`~fvvgraph.detector.pose2d.denormals`): the
+      activations of real images hold many, and arithmetic on them is slow on x86.
 
     Parameters
     ----------

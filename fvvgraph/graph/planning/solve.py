@@ -313,7 +313,8 @@ def plan(graph: MotionGraph, labels: Sequence[str], *, min_label: float = 2.0,
         # finish (--method milp: all of it).
         share = 1.0 if method == "milp" else 0.75
         # The LP relaxation first: HiGHS, stopped by the time limit, may report a dual bound
-        # below it (an hour's 520 candidates: none at all after 200 s; the LP alone: 27 s).
+        # below the LP's, or none at all on a large problem, while the LP alone solves in a
+        # fraction of the time the MILP is given.
         relaxed = lp_bound(problem, time_limit=max(left() / 3, 1.0)) if method == "auto" \
             else 0.0
         result = solve_milp(problem, time_limit=max(left() * share, 1.0), progress=progress)
