@@ -1,13 +1,15 @@
 """``fvvgraph demo``: the whole pipeline on real sample data, fetched through pip and cached.
 
-Each step is a module of this package with a ``run_*_step(out, ...)`` function returning what it
-wrote and a JSON-ready summary; :func:`run_demo` runs them in the data flow's order and writes
-``summary.json`` and ``summary.md`` beside their outputs. Steps never print: the CLI reports.
+Each step is a module of this package with a ``step(out, context, progress)`` function returning
+a JSON-ready summary of what it wrote, and a ``section(summary)`` function returning its part of
+the report, a :class:`~fvvgraph.demo.summary.Section` (a sentence, tables, pictures, links).
+:func:`run_demo` runs the steps in the data flow's order (:func:`_steps`, one line a step) and
+writes ``summary.json`` and ``summary.md`` beside their outputs. Steps never print: the CLI
+reports.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from collections.abc import Callable, Iterator
@@ -16,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from fvvgraph._io import atomic_write_text, write_json
+from fvvgraph.demo.summary import PICTURES, Section, facts, summary_markdown
 
 __all__ = ["run_demo"]
 
@@ -36,17 +39,34 @@ def _no_progress(
     return nullcontext(_ignore)
 
 
-def _steps() -> Iterator[tuple[str, Callable[..., dict[str, Any]]]]:
+Step = Callable[..., dict[str, Any]]
+SectionOf = Callable[[dict[str, Any]], Section]
+
+
+def _steps() -> Iterator[tuple[str, Step, SectionOf] | tuple[str, Step]]:
+    """Each step's name, its function and its report section (a step without one is shown by
+    :func:`_plain_section`)."""
     from fvvgraph.demo import evaluate, export, graph, mocap, plan, pose2d, pose2sim, preview
 
-    yield "mocap", mocap.step
-    yield "pose2sim", pose2sim.step
-    yield "pose2d", pose2d.step
-    yield "graph", graph.step
-    yield "plan", plan.step
-    yield "preview", preview.step
-    yield "export", export.step
-    yield "evaluate", evaluate.step
+    yield "mocap", mocap.step, mocap.section
+    yield "pose2sim", pose2sim.step, pose2sim.section
+    yield "pose2d", pose2d.step, pose2d.section
+    yield "graph", graph.step, graph.section
+    yield "plan", plan.step, plan.section
+    yield "preview", preview.step, preview.section
+    yield "export", export.step, export.section
+    yield "evaluate", evaluate.step, evaluate.section
+
+
+def _plain_section(name: str, result: dict[str, Any]) -> Section:
+    """A step's summary as a report section: its files linked (pictures shown), the rest a
+    table."""
+    paths = {k: v for k, v in result.items() if isinstance(v, str) and Path(v).is_file()}
+    return Section(
+        name,
+        tables=[facts({k: v for k, v in result.items() if k not in paths})],
+        pictures=[(k, v) for k, v in paths.items() if Path(v).suffix.lower() in PICTURES],
+        files=[(k, v) for k, v in paths.items() if Path(v).suffix.lower() not in PICTURES])
 
 
 def run_demo(out: str | Path, *, progress: ProgressFactory | None = None,
@@ -68,21 +88,17 @@ def run_demo(out: str | Path, *, progress: ProgressFactory | None = None,
     make_progress = progress or _no_progress
     summary: dict[str, Any] = {}
     context: dict[str, Any] = {}
-    for name, step in _steps():
+    sections: list[tuple[str, Section, float | None]] = []
+    for name, step, *section_of in _steps():
         started = time.perf_counter()
         result = step(root, context, make_progress)
         result["seconds"] = round(time.perf_counter() - started, 1)
         summary[name] = result
+        section = section_of[0](result) if section_of else _plain_section(name, result)
+        sections.append((name, section, result["seconds"]))
         write_json(root / "summary.json", {"format": "fvvgraph.demo_summary", "version": 1,
                                            "steps": summary})
+        atomic_write_text(root / "summary.md", summary_markdown(sections, root))
         if on_step is not None:
             on_step(name, result)
-    atomic_write_text(root / "summary.md", _markdown(summary))
     return summary
-
-
-def _markdown(summary: dict[str, Any]) -> str:
-    lines = ["# fvvgraph demo summary", ""]
-    for name, result in summary.items():
-        lines += [f"## {name}", "", "```json", json.dumps(result, indent=1), "```", ""]
-    return "\n".join(lines)

@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["step"]
+from fvvgraph.demo.summary import Section, Table
+
+__all__ = ["section", "step"]
 
 
 #: The stress run beside the default one: a spring-lagged skirt on the ground-truth mesh and 20 %
@@ -69,3 +71,34 @@ def _means(evaluation: Any) -> dict[str, dict[str, float | None]]:
     return {preset: {"self_similarity": mean_auc(aucs, self_only=True),
                      "all_pairs": mean_auc(aucs, self_only=False)}
             for preset, aucs in evaluation.auc.items()}
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    folder = Path(result["report"])
+    paper = result["paper"]
+
+    def aucs(means: dict[str, dict[str, Any]]) -> list[tuple[Any, ...]]:
+        return [(preset, m["self_similarity"], m["all_pairs"]) for preset, m in means.items()]
+
+    stress, render = result["stress"], result["render"]
+    return Section(
+        "The paper's evaluation in the virtual studio",
+        "Staged motions seen by simulated cameras with the 2D errors of real detections; the "
+        "AUC of each detector against the mesh ground truth (the paper's Table 1), then a "
+        "stress run and a run on rendered images.",
+        tables=[
+            Table(("preset", "self-similarity AUC", "all pairs AUC"),
+                  [*aucs(result["mean_auc"]),
+                   ("the paper (its own figures)", paper["self_similarity"],
+                    paper["all_pairs"])]),
+            Table(("stress run preset", "self-similarity AUC", "all pairs AUC"),
+                  aucs(stress["mean_auc"])),
+            Table(("rendered run preset", "images", "self-similarity AUC", "all pairs AUC"),
+                  [(preset, mode, m["self_auc_mean"], m["all_pairs_auc_mean"])
+                   for preset, modes in render["modes"].items() for mode, m in modes.items()]),
+        ],
+        pictures=[(name, folder / name) for name in result["files"] if name.endswith(".png")],
+        files=[("Table 1", folder / "table1.md"), ("metrics", folder / "metrics.json"),
+               ("stress run", Path(stress["report"]) / "table1.md"),
+               ("rendered run", Path(render["report"]) / "table1.md")])

@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["step"]
+from fvvgraph.demo.summary import Section
+
+__all__ = ["section", "step"]
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
@@ -21,3 +23,12 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
             files = export_files(kind, graph_path, target, walks=[walk_path], progress=advance)
         written[kind] = [str(f) for f in files]
     return {"files": written}
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    return Section(
+        "Exports",
+        "The graph and the goal walk for a game engine or a DCC tool: a USD library, a glTF "
+        "binary and a Godot animation tree.",
+        files=[(kind, f) for kind, files in result["files"].items() for f in files])

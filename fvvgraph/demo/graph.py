@@ -6,8 +6,9 @@ from pathlib import Path
 from typing import Any
 
 from fvvgraph._io import atomic_write_text
+from fvvgraph.demo.summary import Section, Table, facts
 
-__all__ = ["WALK_LABELS", "step"]
+__all__ = ["WALK_LABELS", "section", "step"]
 
 #: The goal-directed walk the demo plans: every label of the segmented takes, in acting order.
 WALK_LABELS = ("stand", "start", "walk", "turn", "stop")
@@ -79,3 +80,44 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         "budget_graph": budget.to_dict().get("cost"),
         "budget_walk": walk_budget.to_dict().get("cost"),
     }
+
+
+#: The measures of a transition at the cut (:func:`fvvgraph.graph.measure_cuts`), as the report
+#: names them.
+_CUT_MEASURES = {"jump_mm": "jump, mm per joint", "velocity_jump": "velocity jump, m/s per joint",
+                 "added_acceleration": "added acceleration, m/s²",
+                 "sliding_cm": "foot sliding (blend, lock), cm"}
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    picture = Path(result["picture"])
+    cuts = result["at_the_cut"]
+    return Section(
+        "The motion graph",
+        f"Built from the match points and pruned to one strongly connected component: "
+        f"{result['nodes']} nodes, {result['edges']} edges, "
+        f"{100 * result['share_of_frames_kept']:.1f}% of the frames kept. The goal walk plays "
+        f"{' → '.join(result['walk_labels_in_order'])} ({result['walk_frames']} frames).",
+        tables=[
+            facts({"transitions in a random walk of 60 s":
+                       result["random_walk_60s_transitions"]}, ("", "value")),
+            Table(("reconstructing", "reconstruction", "pose estimation", "total",
+                   "times cheaper than everything captured"),
+                  [(what, *(f"{cost['currency']}{cost[k]:,.0f}"
+                            for k in ("reconstruction", "pose_estimation", "total")),
+                    round(cost["saving_factor"], 1))
+                   for what, cost in (("every graph frame", result["budget_graph"]),
+                                      ("the goal walk's frames", result["budget_walk"]))
+                   if cost is not None]),
+            Table(("label", "worst response, frames"),
+                  list(result["worst_response_frames"].items())),
+            Table(("at the cut", *next(iter(cuts.values()), {}).keys()),
+                  [(_CUT_MEASURES.get(name, name), *values.values())
+                   for name, values in cuts.items()]),
+        ],
+        pictures=[("the graph, a box per label", picture),
+                  ("the graph, a box per clip", picture.with_name("graph_clips.png"))],
+        files=[("graph", result["graph"]), ("goal walk", result["walk"]),
+               ("quality report", picture.with_name("quality.txt")),
+               ("budget", picture.with_name("budget.txt"))])

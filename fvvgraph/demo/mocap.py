@@ -10,8 +10,9 @@ from typing import Any
 
 from fvvgraph._io import atomic_write_text
 from fvvgraph.clip import Clip, save_clip
+from fvvgraph.demo.summary import Section, Table
 
-__all__ = ["MocapResult", "run_mocap_step", "select_clips", "step"]
+__all__ = ["MocapResult", "run_mocap_step", "section", "select_clips", "step"]
 
 log = logging.getLogger(__name__)
 
@@ -164,3 +165,20 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     context["mocap"] = result
     return {**result.summary, "matches": str(result.matches_path), "table": str(result.table_path),
             "heatmaps": [str(p) for p in result.heatmaps]}
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    return Section(
+        "Match points on real mocap",
+        f"The sample takes, segmented into {result['clips_segmented']} labelled clips "
+        f"({', '.join(result['labels'])}), compared pair by pair with the default preset: "
+        f"{result['match_points']:,} match points over {result['frames_used']:,} frames. Each "
+        "heatmap is a clip pair's filtered score matrix with its match points marked.",
+        tables=[Table(("take", "frames"), list(result["takes"].items())),
+                Table(("labels", "best match, mm per joint"),
+                      list(result["best_mm_per_joint"].items()))],
+        pictures=[(Path(p).stem.replace("__", " vs "), p) for p in result["heatmaps"]],
+        files=[("match points", result["matches"]),
+               ("best match per start/walk clip pair (cf. the paper's Table 2)",
+                result["table"])])

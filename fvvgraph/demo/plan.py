@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from fvvgraph._io import atomic_write_text
+from fvvgraph.demo.summary import Section, Table, facts
 
-__all__ = ["LABELS", "MAX_JUMP_MM", "step"]
+__all__ = ["LABELS", "MAX_JUMP_MM", "section", "step"]
 
 LABELS = ("stand", "start", "walk", "turn", "stop")
 #: Jump limit of the planned graph's transitions: the default preset's threshold.
@@ -101,3 +102,28 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         "exports": exports, "godot_bytes": tres.stat().st_size, "usd_bytes": usd_bytes,
         "saving": saving,
     }
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    solver = result["solver"]
+    return Section(
+        "The capture plan",
+        f"The smallest set of frames to reconstruct that still answers every label in time: "
+        f"{result['saving']}. On the default 30 mm graph: {result['on_the_30mm_graph']}.",
+        tables=[
+            facts({"frames to reconstruct": result["frames"],
+                   "captured frames": result["captured_frames"],
+                   "cost of the plan": result["cost"],
+                   "cost of every graph frame": result["cost_every_graph_frame"],
+                   "cost of everything captured": result["cost_everything"],
+                   "solver": f"{solver['method']}, {solver['status']}, gap {solver['gap']}, "
+                             f"{solver['seconds']} s"}, ("", "value")),
+            Table(("constraint", "measured on the planned graph"),
+                  list(result["checks"].items())),
+        ],
+        pictures=[("the plan's timeline", Path(result["timeline"])),
+                  ("the planned walk, rendered (video)", result["preview"])],
+        files=[("plan", result["plan"]), ("planned walk", result["walk"]),
+               *[(f"export ({kind})", f) for kind, files in result["exports"].items()
+                 for f in files]])

@@ -11,7 +11,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["DEMO_FRAMES", "step"]
+from fvvgraph.demo.summary import Section, facts
+
+__all__ = ["DEMO_FRAMES", "section", "step"]
 
 #: Frames per camera the demo estimates (a few seconds of CPU per camera at the defaults).
 DEMO_FRAMES = 24
@@ -51,3 +53,24 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         "camera_frames_per_s": (round(DEMO_FRAMES * len(made["estimated"]) / elapsed, 2)
                                 if made["estimated"] else 0.0),
     }
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    settings = result["settings"]
+    return Section(
+        "2D pose on the sample videos",
+        f"The bundled pose model on the trial's {result['cameras']} videos "
+        f"({result['frames']} frames), triangulated, and compared with the triangulation of "
+        "the trial's shipped OpenPose keypoints.",
+        tables=[facts({
+            "median distance to the shipped OpenPose's joints, cm":
+                result["median_cm_to_shipped_openpose"],
+            "joints compared": len(result["joints_compared"]),
+            "model": f"{settings['model']} ({settings['precision']}, input "
+                     f"{'x'.join(str(n) for n in settings['input_size'])})",
+            "providers": result["providers"],
+            "camera frames per second (0: kept from an earlier run)":
+                result["camera_frames_per_s"],
+        }, ("", "value"))],
+        files=[("the capture folder it wrote", result["capture"])])

@@ -9,7 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["POSE2SIM_FPS", "step"]
+from fvvgraph.demo.summary import Section, Table
+
+__all__ = ["POSE2SIM_FPS", "section", "step"]
 
 #: The trial's frame rate (OpenPose JSON does not state it; the TRC header does).
 POSE2SIM_FPS = 60.0
@@ -42,3 +44,19 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
             "flagged_cameras": quality["flagged_cameras"],
         }
     return summary
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    rows = [(method, r["median_cm"], r["mean_cm"], r["joints_compared"],
+             r["missing_joint_frames"], r["mean_reprojection_px"],
+             ", ".join(r["flagged_cameras"]) or "none")
+            for method, r in result.items() if isinstance(r, dict)]
+    return Section(
+        "Triangulation against markers",
+        "The Pose2Sim trial's shipped OpenPose keypoints triangulated by the paper's method and "
+        f"by the robust one, each compared with the trial's marker reference "
+        f"({result['reference']}).",
+        tables=[Table(("method", "median, cm", "mean, cm", "joints compared",
+                       "missing joint-frames", "mean reprojection, px", "flagged cameras"),
+                      rows)])

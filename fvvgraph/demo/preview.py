@@ -10,7 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["STILL_FRAME", "step"]
+from fvvgraph.demo.summary import Section
+
+__all__ = ["STILL_FRAME", "section", "step"]
 
 #: Frame of the goal walk the stills show (5 s in).
 STILL_FRAME = 150
@@ -37,3 +39,15 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     fps = graph.clip(walk_segments(graph, walk)[0][0]).fps
     return {"files": written, "frames": walk_frames, "walk_seconds": round(walk_frames / fps, 1),
             "size": "1280x720"}
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    files = result["files"]
+    return Section(
+        "Playing the goal walk",
+        f"The goal walk rendered offscreen at {result['size']}: {result['frames']} frames, "
+        f"{result['walk_seconds']} s.",
+        pictures=[("the proxy body, 5 s in", files["still.png"]),
+                  ("the skeleton, 5 s in", files["skeleton.png"]),
+                  ("the whole walk (video)", files["preview.mp4"])])
