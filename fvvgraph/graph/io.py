@@ -53,9 +53,9 @@ def validate_document(document: Any, kind: str, source: str | os.PathLike[str]) 
     """Raise :class:`InputError` naming the first field of ``document`` its schema refuses.
 
     A graph's nodes and edges (hundreds of thousands in an hour of footage, where the general
-    validator took 96% of reading the file) are checked by a structural test of each item that
-    accepts only what the schema accepts; an item it does not accept, and the rest of the
-    document, go to the schema itself, so errors are the schema's, word for word.
+    validator, item by item, would be most of reading the file) are checked by a structural test
+    of each item that accepts only what the schema accepts; an item it does not accept, and the
+    rest of the document, go to the schema itself, so errors are the schema's, word for word.
     """
     if kind == "graph" and isinstance(document, dict) and all(
             isinstance(document.get(key), list) for key in _ITEMS):

@@ -45,7 +45,8 @@ def read_error_model(path: str | os.PathLike[str]) -> ErrorModel:
                     raise InputError(f"{where}: '{key}.{j}' must have the views {list(VIEWS)}")
         swap = {v: float(doc["swap_rate"][v]) for v in VIEWS}
         rhos = {k: float(doc[k]) for k in ("rho_bone", "rho_time", "rho_camera")}
-        # optional: files fitted before per-pair rates and persistence were measured
+        # optional: without per-pair rates every pair takes its view's rate, and without a
+        # persistence frames are drawn independently
         swap_pairs = {str(p): {v: float(d[v]) for v in VIEWS}
                       for p, d in doc.get("swap_pairs", {}).items()}
         persistence = doc.get("swap_persistence")
