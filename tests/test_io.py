@@ -13,6 +13,7 @@ from fvvgraph._io import (
     atomic_path,
     load_npz,
     read_versioned_json,
+    relative_posix,
     save_npz,
     write_json,
     write_json_columns,
@@ -115,3 +116,19 @@ def _truncated(path: Path, folder: Path) -> Path:
     out = folder / "cut.npz"
     out.write_bytes(path.read_bytes()[:100])
     return out
+
+
+def test_a_relative_path_leads_to_the_file_from_the_folder_however_either_is_named(
+        tmp_path: Path) -> None:
+    real = tmp_path / "real" / "deep"
+    (real / "out").mkdir(parents=True)
+    clip = tmp_path / "takes" / "walk.npz"
+    clip.parent.mkdir()
+    clip.write_bytes(b"x")
+    (tmp_path / "link").symlink_to(real / "out")  # the folder, named through a link
+
+    rel = relative_posix(clip, tmp_path / "link")
+
+    assert (tmp_path / "link" / rel).resolve() == clip.resolve()
+    assert rel == "../../../takes/walk.npz" and "\\" not in rel
+    assert relative_posix(tmp_path / "link" / "graph.json", tmp_path / "link") == "graph.json"
