@@ -24,6 +24,19 @@ RENDER: dict[str, Any] = {"kinds": ("walk_forward", "start_walking", "stop_walki
                           "length_scale": 1.0, "n_cameras": 24, "render": 4}
 
 
+#: What each figure of the report shows (:mod:`fvvgraph.evaluation.figures`), by file name.
+_FIGURES = {
+    "fig4_heatmaps.png": "per clip, the ground truth, its classification and the detector's "
+                         "score (the paper's Figure 4)",
+    "fig5_window_sweep.png": "a self-similarity filtered with windows 0 to 4 (Figure 5)",
+    "fig6_roc.png": "self-similarity ROC curves of every clip, per preset (Figure 6)",
+    "auc_vs_noise.png": "mean AUCs against the 2D noise level",
+    "auc_vs_window.png": "mean AUCs against the temporal window",
+    "errors2d_real_vs_simulated.png": "the 2D error model against the real detections it was "
+                                      "fitted on",
+}
+
+
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``, then the stress
     run (:data:`STRESS`) into ``out/evaluate/stress`` and render and detect (:data:`RENDER`)
@@ -85,8 +98,10 @@ def section(result: dict[str, Any]) -> Section:
     return Section(
         "The paper's evaluation in the virtual studio",
         "Staged motions seen by simulated cameras with the 2D errors of real detections; the "
-        "AUC of each detector against the mesh ground truth (the paper's Table 1), then a "
-        "stress run and a run on rendered images.",
+        "AUC of each detector against the mesh ground truth (the paper's Table 1). The stress "
+        f"run adds a {stress['secondary']} and {100 * stress['outlier']:g} % gross 2D outliers "
+        f"on {stress['n_cameras']} cameras; the rendered run draws the performer from "
+        f"{render['render']} cameras and detects it with the bundled pose model.",
         tables=[
             Table(("preset", "self-similarity AUC", "all pairs AUC"),
                   [*aucs(result["mean_auc"]),
@@ -98,7 +113,8 @@ def section(result: dict[str, Any]) -> Section:
                   [(preset, mode, m["self_auc_mean"], m["all_pairs_auc_mean"])
                    for preset, modes in render["modes"].items() for mode, m in modes.items()]),
         ],
-        pictures=[(name, folder / name) for name in result["files"] if name.endswith(".png")],
+        pictures=[(_FIGURES.get(name, name), folder / name) for name in result["files"]
+                  if name.endswith(".png")],
         files=[("Table 1", folder / "table1.md"), ("metrics", folder / "metrics.json"),
                ("stress run", Path(stress["report"]) / "table1.md"),
                ("rendered run", Path(render["report"]) / "table1.md")])
