@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["step"]
+from fvvgraph.demo.summary import Section, Table
+
+__all__ = ["section", "step"]
 
 
 #: The stress run beside the default one: a spring-lagged skirt on the ground-truth mesh and 20 %
@@ -20,6 +22,19 @@ STRESS: dict[str, Any] = {"secondary": "skirt", "outlier": 0.2, "length_scale": 
 #: pose model (``fvvgraph evaluate --render`` draws from 8 of 50).
 RENDER: dict[str, Any] = {"kinds": ("walk_forward", "start_walking", "stop_walking"),
                           "length_scale": 1.0, "n_cameras": 24, "render": 4}
+
+
+#: What each figure of the report shows (:mod:`fvvgraph.evaluation.figures`), by file name.
+_FIGURES = {
+    "fig4_heatmaps.png": "per clip, the ground truth, its classification and the detector's "
+                         "score (the paper's Figure 4)",
+    "fig5_window_sweep.png": "a self-similarity filtered with windows 0 to 4 (Figure 5)",
+    "fig6_roc.png": "self-similarity ROC curves of every clip, per preset (Figure 6)",
+    "auc_vs_noise.png": "mean AUCs against the 2D noise level",
+    "auc_vs_window.png": "mean AUCs against the temporal window",
+    "errors2d_real_vs_simulated.png": "the 2D error model against the real detections it was "
+                                      "fitted on",
+}
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
@@ -69,3 +84,37 @@ def _means(evaluation: Any) -> dict[str, dict[str, float | None]]:
     return {preset: {"self_similarity": mean_auc(aucs, self_only=True),
                      "all_pairs": mean_auc(aucs, self_only=False)}
             for preset, aucs in evaluation.auc.items()}
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    folder = Path(result["report"])
+    paper = result["paper"]
+
+    def aucs(means: dict[str, dict[str, Any]]) -> list[tuple[Any, ...]]:
+        return [(preset, m["self_similarity"], m["all_pairs"]) for preset, m in means.items()]
+
+    stress, render = result["stress"], result["render"]
+    return Section(
+        "The paper's evaluation in the virtual studio",
+        "Staged motions seen by simulated cameras with the 2D errors of real detections; the "
+        "AUC of each detector against the mesh ground truth (the paper's Table 1). The stress "
+        f"run adds a {stress['secondary']} and {100 * stress['outlier']:g} % gross 2D outliers "
+        f"on {stress['n_cameras']} cameras; the rendered run draws the performer from "
+        f"{render['render']} cameras and detects it with the bundled pose model.",
+        tables=[
+            Table(("preset", "self-similarity AUC", "all pairs AUC"),
+                  [*aucs(result["mean_auc"]),
+                   ("the paper (its own figures)", paper["self_similarity"],
+                    paper["all_pairs"])]),
+            Table(("stress run preset", "self-similarity AUC", "all pairs AUC"),
+                  aucs(stress["mean_auc"])),
+            Table(("rendered run preset", "images", "self-similarity AUC", "all pairs AUC"),
+                  [(preset, mode, m["self_auc_mean"], m["all_pairs_auc_mean"])
+                   for preset, modes in render["modes"].items() for mode, m in modes.items()]),
+        ],
+        pictures=[(_FIGURES.get(name, name), folder / name) for name in result["files"]
+                  if name.endswith(".png")],
+        files=[("Table 1", folder / "table1.md"), ("metrics", folder / "metrics.json"),
+               ("stress run", Path(stress["report"]) / "table1.md"),
+               ("rendered run", Path(render["report"]) / "table1.md")])

@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from fvvgraph._io import atomic_write_text, write_json
+from fvvgraph.demo.summary import Section, Table
 
-__all__ = ["step"]
+__all__ = ["section", "step"]
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
@@ -43,3 +44,20 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
                         "instructions": list(verdict.instructions)})
     return {"library": str(library), "verdicts": results,
             "last": (folder / f"verdict_{len(takes)}_{takes[-1]}.txt").read_text()}
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    rows = [(v["take"], ", ".join(v["labels_new"]) or "–", v["transitions"], v["plan"],
+             "; ".join(v["instructions"]) or "nothing")
+            for v in result["verdicts"]]
+    return Section(
+        "On set: the verdict on each take",
+        "The sample takes added to an on-set library one after the other, as if filmed that "
+        "day: after each, what it brought and what is still missing (`fvvgraph onset`; "
+        "docs/onset.md).",
+        tables=[Table(("take", "labels newly covered", "transitions into the graph",
+                       "plan after it", "still missing"), rows)],
+        pictures=[(f"the verdict on take {v['take']}", v["picture"])
+                  for v in result["verdicts"]],
+        files=[(f"verdict on take {v['take']} (text)", v["text"]) for v in result["verdicts"]])
