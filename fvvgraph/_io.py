@@ -21,12 +21,16 @@ from fvvgraph.conventions import FORMAT_PREFIX
 from fvvgraph.errors import FormatVersionError, InputError, input_error
 
 __all__ = [
+    "MAX_JSON_DEPTH",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
     "cache_dir",
     "check_format",
+    "checked_int",
+    "checked_number",
     "load_npz",
+    "parse_json",
     "read_json",
     "read_versioned_json",
     "save_npz",
@@ -135,16 +139,97 @@ def write_json_columns(path: PathLike, document: Mapping[str, Any], key: str,
     return atomic_write_text(path, f"{head[:-2]},\n {json.dumps(key)}: {inner}\n}}\n")
 
 
-def read_json(path: PathLike) -> Any:
-    """Read a JSON file; a missing, unreadable or malformed file raises :class:`InputError`."""
-    p = Path(path)
-    text = _read_text(p)
+#: How deeply a JSON document read by fvvgraph may nest (its own files nest 6 deep at most).
+MAX_JSON_DEPTH = 64
+#: Integers a file may hold where a count, a frame or an index belongs: what int64 holds.
+_INT_RANGE = (-(2**63), 2**63 - 1)
+
+
+def _refuse_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not JSON (JSON has no NaN or infinity)")
+
+
+def _depth(text: str) -> int:
+    """How deeply ``text``'s JSON arrays and objects nest: brackets counted at numpy's speed,
+    then, only if that count is over the limit (a bracket inside a string counts there too),
+    again outside strings."""
+    raw = np.frombuffer(text.encode("utf-8", errors="replace"), dtype=np.uint8)
+    step = (np.isin(raw, (0x5B, 0x7B)).astype(np.int64)
+            - np.isin(raw, (0x5D, 0x7D)).astype(np.int64))
+    if not raw.size or int(np.cumsum(step).max()) <= MAX_JSON_DEPTH:
+        return 0
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def parse_json(text: str, source: PathLike, what: str = "JSON") -> Any:
+    """Parse JSON text from ``source``: malformed text, ``NaN``/``Infinity`` (not JSON) and
+    nesting deeper than :data:`MAX_JSON_DEPTH` raise :class:`InputError` naming the source."""
+    deepest = _depth(text)
+    if deepest > MAX_JSON_DEPTH:
+        raise input_error(source, f"not valid {what}: nested {deepest} deep, more than "
+                          f"{MAX_JSON_DEPTH}")
     try:
-        return json.loads(text)
+        return json.loads(text, parse_constant=_refuse_constant)
     except json.JSONDecodeError as exc:
         raise input_error(
-            p, f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+            source, f"not valid {what} (line {exc.lineno}, column {exc.colno}: {exc.msg})"
         ) from exc
+    except (ValueError, RecursionError) as exc:
+        raise input_error(source, f"not valid {what} ({exc})") from exc
+
+
+def read_json(path: PathLike) -> Any:
+    """Read a JSON file; a missing, unreadable or malformed file (see :func:`parse_json`)
+    raises :class:`InputError`."""
+    p = Path(path)
+    return parse_json(_read_text(p), p)
+
+
+def checked_int(value: Any, source: PathLike | None, field: str, *, low: int = 0,
+                high: int = _INT_RANGE[1]) -> int:
+    """``value`` if it is an integer (not a bool) in ``[low, high]``, else the
+    :class:`InputError` naming ``source``, ``field`` and the range (a count, frame or index
+    read from a file: it must fit where it goes)."""
+    if isinstance(value, np.integer):
+        value = int(value)
+    if type(value) is not int or not low <= value <= high:
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+        raise input_error(source, f"expected an integer in [{low}, {high}], got {shown}",
+                          field=field)
+    return value
+
+
+def checked_number(value: Any, source: PathLike | None, field: str, *,
+                   positive: bool = False) -> float:
+    """``value`` as a float if it is a finite number (``> 0`` with ``positive``), else the
+    :class:`InputError` naming ``source`` and ``field``."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise input_error(source, f"expected a number, got {value!r}", field=field)
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number) or (positive and number <= 0):
+        raise input_error(source, f"expected a {'positive' if positive else 'finite'} number, "
+                          f"got {value!r}"[:120], field=field)
+    return number
 
 
 def _read_text(p: Path) -> str:

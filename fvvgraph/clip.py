@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import load_npz, save_npz
+from fvvgraph._io import checked_int, checked_number, load_npz, parse_json, save_npz
+from fvvgraph.conventions import LENGTH_UNITS
 from fvvgraph.errors import FormatVersionError, InputError, input_error
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -51,6 +52,13 @@ class Clip:
         count the recording's own continuity as a match.
     take_start : int, frames
         Where the clip's first frame lies in its take.
+    file_units : str
+        The length unit of the motion capture file the positions were read from (a key of
+        :data:`~fvvgraph.conventions.LENGTH_UNITS`; they are metres now), so that the file is
+        read again in the same unit; ``""`` when not read from such a file.
+    units_note : str
+        One line saying how ``file_units`` was decided (given, stated by the file, or the
+        performer's height it gives: :func:`fvvgraph.io.units.choose_units`).
     """
 
     positions: np.ndarray
@@ -63,6 +71,8 @@ class Clip:
     source: str = ""
     take: str = ""
     take_start: int = 0
+    file_units: str = ""
+    units_note: str = ""
 
     def __post_init__(self) -> None:
         where = self._where()
@@ -118,6 +128,10 @@ class Clip:
             raise input_error(where, f"must be >= 0, got {self.take_start}", field="'take_start'")
         object.__setattr__(self, "take", str(self.take))
         object.__setattr__(self, "take_start", int(self.take_start))
+        if self.file_units not in ("", *LENGTH_UNITS):
+            raise input_error(where, f"must be one of {list(LENGTH_UNITS)} or '', got "
+                              f"{self.file_units!r}", field="'file_units'")
+        object.__setattr__(self, "units_note", str(self.units_note))
 
     @property
     def n_frames(self) -> int:
@@ -202,6 +216,8 @@ def save_clip(clip: Clip, path: str | os.PathLike[str], *, compress: bool = True
         "take_start": clip.take_start,
         "layout": clip.layout.to_dict(),
         "units": "metres, Y up",
+        "file_units": clip.file_units,
+        "units_note": clip.units_note,
     }
     arrays: dict[str, np.ndarray] = {
         "meta": np.array(json.dumps(meta)),
@@ -222,10 +238,9 @@ def load_clip(path: str | os.PathLike[str], *, mmap: bool = False) -> Clip:
     data = load_npz(path, mmap=mmap)
     if "meta" not in data:
         raise input_error(path, "missing; not an fvvgraph clip file", field="'meta'")
-    try:
-        meta = json.loads(str(data["meta"]))
-    except json.JSONDecodeError as exc:
-        raise input_error(path, "is not valid JSON", field="'meta'") from exc
+    meta = parse_json(str(data["meta"]), path, "JSON in 'meta'")
+    if not isinstance(meta, dict):
+        raise input_error(path, "expected a JSON object", field="'meta'")
     if meta.get("format") != CLIP_FORMAT:
         raise FormatVersionError(
             f"{path}: 'format': expected '{CLIP_FORMAT}', got {meta.get('format')!r}"
@@ -238,17 +253,35 @@ def load_clip(path: str | os.PathLike[str], *, mmap: bool = False) -> Clip:
     for key in ("positions", "confidence"):
         if key not in data:
             raise input_error(path, "missing", field=f"'{key}'")
+        if data[key].dtype.kind not in "fiu":
+            raise input_error(path, f"expected numbers, got {data[key].dtype}", field=f"'{key}'")
+    for key, kind in (("name", str), ("layout", dict)):
+        if not isinstance(meta.get(key), kind):
+            raise input_error(path, f"expected a {kind.__name__}, got {meta.get(key)!r}"[:160],
+                              field=f"'meta.{key}'")
+    texts = {key: meta.get(key, "") or "" for key in ("source", "take", "file_units",
+                                                        "units_note")}
+    labels = meta.get("labels", [])
+    for key, value in (*texts.items(), ("labels", labels)):
+        ok = (isinstance(value, list) and all(isinstance(v, str) for v in value)
+              if key == "labels" else isinstance(value, str))
+        if not ok:
+            expected = "a list of strings" if key == "labels" else "a string"
+            raise input_error(path, f"expected {expected}, got {value!r}"[:160],
+                              field=f"'meta.{key}'")
     layout = SkeletonLayout.from_dict(meta["layout"], source=f"{path}: 'layout'")
     extras = {k[len("extra__"):]: v for k, v in data.items() if k.startswith("extra__")}
     return Clip(
         positions=data["positions"],
         confidence=data["confidence"],
-        fps=float(meta["fps"]),
-        name=str(meta["name"]),
+        fps=checked_number(meta.get("fps"), path, "'meta.fps'", positive=True),
+        name=meta["name"],
         layout=layout,
-        labels=tuple(meta.get("labels", ())),
+        labels=tuple(labels),
         extras=extras,
-        source=str(meta.get("source") or path),
-        take=str(meta.get("take", "")),
-        take_start=int(meta.get("take_start", 0)),
+        source=texts["source"] or str(path),
+        take=texts["take"],
+        take_start=checked_int(meta.get("take_start", 0), path, "'meta.take_start'"),
+        file_units=texts["file_units"],
+        units_note=texts["units_note"],
     )

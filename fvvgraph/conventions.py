@@ -3,7 +3,10 @@
 Everything in the package follows these; exporters state them in the files they write.
 
 Space
-    Metres, right-handed, **Y up**. The floor is the XZ plane (``y = 0`` for mocap once grounded).
+    Metres, right-handed, **Y up**. A file's own length unit (:data:`LENGTH_UNITS`) is converted
+    once, at the reader: given (``--units``), stated by the file (a TRC header), or picked so
+    that the performer stands :data:`HUMAN_HEIGHT_M` tall (``'auto'``, see
+    :mod:`fvvgraph.io.units`). The floor is the XZ plane (``y = 0`` for mocap once grounded).
     A *yaw* is a rotation about +Y by an angle in radians, counter-clockwise seen from above
     (it takes +X towards -Z). A *floor offset* is a translation ``(x, z)`` in the floor plane.
 
@@ -39,8 +42,11 @@ import re
 __all__ = [
     "DEFAULT_FPS",
     "FORMAT_PREFIX",
+    "HUMAN_HEIGHT_M",
+    "LENGTH_UNITS",
     "METRES_PER_UNIT",
     "QUATERNION_ORDER",
+    "UNITS_CHOICES",
     "UP_AXIS",
     "UP_CHOICES",
     "UP_INDEX",
@@ -56,6 +62,15 @@ UP_CHOICES = ("auto", "x", "y", "z", "-x", "-y", "-z")
 UP_INDEX = 1
 #: Positions are metres.
 METRES_PER_UNIT = 1.0
+#: Metres per unit of each length unit a mocap file may be written in. ``cmu`` is the unit of
+#: the CMU motion capture database's BVH conversions: 1/0.45 inch (about 0.0564 m).
+LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "ft": 0.3048,
+                "cmu": 0.0254 / 0.45}
+#: What a reader's ``units`` (and the ``--units`` option) accepts: a unit, or ``'auto'``.
+UNITS_CHOICES = ("auto", *LENGTH_UNITS)
+#: The standing heights (metres) ``units='auto'`` takes for a performer: the one unit of
+#: :data:`LENGTH_UNITS` that puts the performer's height in this range is the file's.
+HUMAN_HEIGHT_M = (1.2, 2.2)
 #: Order of quaternion components inside the package.
 QUATERNION_ORDER = "xyzw"
 #: Frame rate assumed where a source does not state one (OpenPose JSON has none): the paper's.

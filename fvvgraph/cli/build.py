@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option, with_units
+
 __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
@@ -49,6 +51,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--picture-by", choices=("label", "clip", "frames"), default="label",
                         help="--picture: boxes per label or per clip, or every node and "
                              "transition on clip timelines (default: %(default)s)")
+    add_units_option(parser, recorded=True)
     parser.set_defaults(run=run)
 
 
@@ -66,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--max-jump: expected millimetres or 'none', got "
                          f"{args.max_jump!r}") from None
     with progress_callback("build", total=3) as advance:
-        graph = build_graph(args.matches, labels=args.labels,
+        graph = build_graph(with_units(args.matches, args.units), labels=args.labels,
                             prune=None if args.prune == "none" else args.prune,
                             required_labels=args.keep_labels, max_cost=args.max_cost,
                             blend_seconds=args.blend, min_node_seconds=args.min_node,

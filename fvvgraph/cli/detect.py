@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option
 from fvvgraph.detector.presets import PRESETS
 
 __all__ = ["register", "run"]
@@ -85,6 +86,7 @@ def register(subparsers: Any) -> None:
                              "instead of v2 naming the library's match files")
     parser.add_argument("--labels", type=Path, metavar="LABELS_TOML",
                         help="labels.toml giving each clip its labels")
+    add_units_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -155,16 +157,19 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
         from fvvgraph.detector.matching.engine import _aot
 
         _aot.load_reader()
+    def read_clip(path: Path) -> Any:
+        return read_clip_file(path, units=args.units)
+
     clips = []
     with contextlib.ExitStack() as stack:
-        read: Iterator[Any] = map(read_clip_file, args.clips)
+        read: Iterator[Any] = map(read_clip, args.clips)
         if len(args.clips) > 1 and args.workers > 1:
             # On threads (the compiled reader releases the GIL), taken in order as they come.
             from concurrent.futures import ThreadPoolExecutor
 
             pool = stack.enter_context(
                 ThreadPoolExecutor(max_workers=min(args.workers, len(args.clips))))
-            read = pool.map(read_clip_file, args.clips)
+            read = pool.map(read_clip, args.clips)
         for clip in read:
             explicit = table.explicit_labels(clip.name) if table is not None else ()
             labels = explicit or clip.labels or (default_label(clip.name),)

@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option
+
 __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
@@ -46,6 +48,7 @@ def register(subparsers: Any) -> None:
                              "all transitions (default: %(default)s)")
     parser.add_argument("--library", default="", metavar="NAME",
                         help="godot: AnimationLibrary holding the clips (default: the global one)")
+    add_units_option(parser, recorded=True)
     parser.set_defaults(run=run)
 
 
@@ -57,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         written = export_files(
             args.kind, args.graph, args.out, walks=args.walk, meshes=args.meshes,
             missing_meshes=args.missing_meshes, proxy=not args.no_proxy, display=args.display,
-            library=args.library, blends=args.blends, progress=advance)
+            library=args.library, blends=args.blends, units=args.units, progress=advance)
     print(f"wrote {args.out}" + ("" if len(written) <= 1 else
                                  f" ({', '.join(str(p.relative_to(args.out)) for p in written)})"))
     return 0

@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option
+
 __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
@@ -62,6 +64,7 @@ def register(subparsers: Any) -> None:
                              "take changed")
     parser.add_argument("--out", type=Path, required=True, metavar="PLAN_DIR",
                         help="folder for plan.json, graph.json, summary.txt, timeline.png")
+    add_units_option(parser, recorded=True)
     parser.set_defaults(run=run)
 
 
@@ -99,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
 
         raise InputError(f"--time-limit: expected seconds > 0, got {args.time_limit:g}")
     graph = read_graph(args.graph)
-    clips = None if args.no_clips else load_clips(graph)
+    clips = None if args.no_clips else load_clips(graph, units=args.units)
     # What reading took, and what writing will, come out of the search's time.
     search = (args.time_limit - min(_WRITING, 0.1 * args.time_limit)
               - (time.perf_counter() - started))

@@ -7,6 +7,7 @@ import re
 import sys
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option
 from fvvgraph.errors import GLUnavailableError, InputError
 
 __all__ = ["register"]
@@ -49,15 +50,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("--size", type=_size, default=(1280, 720), help="image size WxH (1280x720)")
     p.add_argument("--no-hud", action="store_true", help="leave the text overlay out")
     p.add_argument("--seconds", type=float, help="close the window after this many seconds")
+    add_units_option(p, recorded=True)
     p.set_defaults(run=run)
 
 
-def _load(path: str) -> tuple[Any, Any]:
+def _load(path: str, units: str | None = None) -> tuple[Any, Any]:
     from fvvgraph.graph.frames import load_clips
     from fvvgraph.graph.io import read_graph
 
     graph = read_graph(path)
-    return graph, load_clips(graph)
+    return graph, load_clips(graph, units=units)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -75,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         if not display_available():  # say so before spending time loading the graph
             raise GLUnavailableError(f"no display to open a window on (DISPLAY is not set); "
                                      f"{NO_DISPLAY_HINT.replace('GRAPH', args.graph)}")
-    graph, clips = _load(args.graph)
+    graph, clips = _load(args.graph, args.units)
     player = make_player(
         graph, clips, rng=args.seed, start=args.start, random=not args.no_random,
         transition=args.transition, goals=args.to, mode=args.mode, camera=args.camera,

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option
 from fvvgraph.errors import EXIT_REQUIREMENT
 
 __all__ = ["register", "run"]
@@ -43,6 +44,7 @@ def register(subparsers: Any) -> None:
                         help="do not read the clips (no figures at the cut)")
     parser.add_argument("--json", type=Path, metavar="PATH",
                         help="also write the figures as JSON (format fvvgraph.quality v1)")
+    add_units_option(parser, recorded=True)
     parser.set_defaults(run=run)
 
 
@@ -57,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from fvvgraph.graph.frames import load_clips
 
     graph = read_graph(args.graph)
-    clips = None if args.no_clips else load_clips(graph)
+    clips = None if args.no_clips else load_clips(graph, units=args.units)
     report = graph_quality(graph, clips=clips, jump_limit_mm=args.jump_limit)
     failures = check_requirements(report, requirements)
     print(report.format())

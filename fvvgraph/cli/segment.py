@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option
+
 __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
@@ -27,6 +29,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--labels", nargs="+", metavar="LABEL",
                         help="write only clips with these labels (default: all of stand, start, "
                              "walk, stop, turn)")
+    add_units_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -44,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
     names = [p.stem for p in args.takes]
     if len(set(names)) != len(names):
         raise InputError(f"takes: names must be unique (they name the clips), got {names}")
-    takes = [read_clip(p) for p in args.takes]  # read every take before writing anything
+    # every take is read before anything is written
+    takes = [read_clip(p, units=args.units) for p in args.takes]
     written = 0
     for take in takes:
         clips = [c for c in segment_take(take) if c.labels and c.labels[0] in wanted]

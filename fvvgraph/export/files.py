@@ -40,7 +40,7 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
                  walks: Sequence[str | os.PathLike[str]] = (),
                  meshes: str | os.PathLike[str] | None = None, missing_meshes: str = "error",
                  proxy: bool = True, display: bool = False, library: str = "",
-                 blends: str = "walks",
+                 blends: str = "walks", units: str | None = None,
                  progress: Callable[[int], None] | None = None) -> list[Path]:
     """Export ``graph_path`` (and walks) as ``kind``; returns the main files written.
 
@@ -63,6 +63,9 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
         ``blends`` are USD only).
     library : str
         Godot only: the ``AnimationLibrary`` name.
+    units : str, optional
+        The length unit of the clips' ``.bvh``/``.trc`` files (default: the unit the graph
+        records for each, see :func:`~fvvgraph.graph.frames.load_clips`).
     """
     from fvvgraph.graph.io import read_graph, read_walk
 
@@ -87,7 +90,7 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
 
     used = dict.fromkeys([d for _, d in graph.nx.nodes(data="clip")]
                          + [c for w in named.values() for c, _, _ in walk_segments(graph, w)])
-    clips = load_clips(graph, used)
+    clips = load_clips(graph, used, units=units)
     if kind == "gltf":
         from fvvgraph.export.gltf import write_glb
 

@@ -90,7 +90,8 @@ def matchset_table(matchset: Any, source: str = "matches") -> MatchTable:
     the detector copies from :class:`~fvvgraph.clip.Clip`); a clip with no take is its own.
     """
     infos = [ClipInfo(c.name, c.frames, c.fps, tuple(c.labels), c.path or "", int(c.joints),
-                      str(c.layout), c.take or "", int(c.take_start or 0))
+                      str(c.layout), c.take or "", int(c.take_start or 0),
+                      getattr(c, "units", ""), getattr(c, "units_note", ""))
              for c in matchset.clips]
     cols = matchset.matches
     arrays = {k: np.asarray(cols[k]) for k in

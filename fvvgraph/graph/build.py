@@ -555,4 +555,4 @@ def _read_clip(info: ClipInfo, source: str) -> Any:
         raise InputError(f"{source}: clip '{info.name}' has no path; the cut check measures "
                          "each transition on the clips (build with max_jump_mm=None, "
                          "--max-jump none, to skip it)")
-    return read_clip(info.path, info.name)
+    return read_clip(info.path, info.name, units=info.units or "auto")

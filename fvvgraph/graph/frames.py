@@ -128,10 +128,12 @@ def check_clips(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     return out
 
 
-def load_clips(graph: MotionGraph, names: Iterable[str] | None = None) -> dict[str, Clip]:
+def load_clips(graph: MotionGraph, names: Iterable[str] | None = None, *,
+               units: str | None = None) -> dict[str, Clip]:
     """Read the clips the graph uses (``.npz``; ``.bvh``/``.trc`` through the detector's reader).
 
-    ``names`` defaults to every clip with a node in the graph.
+    ``names`` defaults to every clip with a node in the graph. A ``.bvh`` or ``.trc`` file is
+    read in ``units`` if given, else in the unit the graph records for it (``'auto'`` if none).
     """
     if names is None:
         names = dict.fromkeys(d for _, d in graph.nx.nodes(data="clip"))
@@ -140,18 +142,20 @@ def load_clips(graph: MotionGraph, names: Iterable[str] | None = None) -> dict[s
         info = graph.clip(name)
         if not info.path:
             raise InputError(f"clip '{name}': the graph does not say where its file is")
-        out[name] = read_clip(info.path, name)
+        out[name] = read_clip(info.path, name, units=units or info.units or "auto")
     return out
 
 
-def read_clip(path: str | os.PathLike[str], name: str | None = None) -> Clip:
-    """Read one clip file (``.npz``, ``.bvh`` or ``.trc``: :mod:`fvvgraph.io`), renamed to
-    ``name`` if given."""
+def read_clip(path: str | os.PathLike[str], name: str | None = None, *,
+              units: str = "auto") -> Clip:
+    """Read one clip file (``.npz``, ``.bvh`` or ``.trc``: :mod:`fvvgraph.io`; a ``.bvh`` or
+    ``.trc`` in ``units``, see :func:`fvvgraph.io.read_bvh`), renamed to ``name`` if given."""
     from fvvgraph.clip import load_clip
     from fvvgraph.io.mocap import read_clip_file
 
     path = Path(path)
-    clip = load_clip(path) if path.suffix.lower() == ".npz" else read_clip_file(os.fspath(path))
+    clip = (load_clip(path) if path.suffix.lower() == ".npz"
+            else read_clip_file(os.fspath(path), units=units))
     if name is not None and clip.name != name:
         clip = clip.with_(name=name)
     return clip

@@ -149,7 +149,9 @@ def graph_document(graph: MotionGraph, folder: str | os.PathLike[str] = ".") -> 
         "format": GRAPH_FORMAT, "version": 1, "generator": _generator(), "units": dict(_UNITS),
         "clips": [{"name": c.name, "path": _relative(c.path, base), "frames": c.frames,
                    "fps": c.fps, "labels": list(c.labels), "joints": c.joints, "layout": c.layout,
-                   "take": c.take, "take_start": c.take_start} for c in graph.clips],
+                   "take": c.take, "take_start": c.take_start,
+                   **({"units": c.units, "units_note": c.units_note} if c.units else {})}
+                  for c in graph.clips],
         "parameters": graph.parameters,
         "prune_report": report.to_dict() if report is not None else None,
         "nodes": [{"id": n, "clip": d["clip"], "start": int(d["start"]), "stop": int(d["stop"]),
@@ -209,7 +211,8 @@ def read_graph(path: str | os.PathLike[str]) -> MotionGraph:
     _check_graph(doc, str(p))
     clips = [ClipInfo(c["name"], c["frames"], c["fps"], tuple(c["labels"]),
                       str((p.parent / c["path"]).resolve()) if c["path"] else "", c["joints"],
-                      c["layout"], c["take"], c["take_start"]) for c in doc["clips"]]
+                      c["layout"], c["take"], c["take_start"], c.get("units", ""),
+                      c.get("units_note", "")) for c in doc["clips"]]
     g = nx.DiGraph()
     g.add_nodes_from((n["id"], {"clip": n["clip"], "start": n["start"], "stop": n["stop"],
                                 "labels": tuple(n["labels"])}) for n in doc["nodes"])

@@ -77,6 +77,12 @@ class ClipInfo:
         The captured take the clip was cut from (``""``: the clip is a take of its own).
     take_start : int
         Frame of the take where the clip starts (budgets merge clips of one take).
+    units : str
+        The length unit the clip's file was read in (``.bvh``, ``.trc``; a key of
+        :data:`~fvvgraph.conventions.LENGTH_UNITS`), so that it is read again in that unit;
+        ``""`` if not recorded.
+    units_note : str
+        Why that unit (the reader's one line: given, stated by the file, or by height).
     """
 
     name: str
@@ -88,6 +94,8 @@ class ClipInfo:
     layout: str = ""
     take: str = ""
     take_start: int = 0
+    units: str = ""
+    units_note: str = ""
 
     def __post_init__(self) -> None:
         where = f"clip '{self.name}'"

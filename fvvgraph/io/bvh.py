@@ -11,6 +11,15 @@ Conventions followed (those of the exporters and readers in common use):
 * ``Frame Time`` gives the fps; it snaps to the nearest common rate (an integer, or
   24000/1001, 30000/1001, 60000/1001) whose frame time, printed to the file's decimals, is the
   file's text (``0.033333`` → 30 fps exactly, not 30.0003).
+* The file's unit is given, or picked so that the performer is human-sized
+  (:func:`fvvgraph.io.units.choose_units`).
+
+Lenient where Blender's importer is (checked against Blender 4.2's ``import_anim.bvh``): every
+non-blank line after ``Frame Time`` is a frame, whatever ``Frames`` says (a mismatch is read
+with one warning naming the file); blank lines, a missing final newline, CRLF or CR line ends
+and tabs are read as any whitespace. Strict where the file is wrong: a value that is not a
+finite number, or a frame line whose value count is not the hierarchy's channel count, is an
+:class:`~fvvgraph.errors.InputError` naming the file and the line.
 """
 
 from __future__ import annotations
@@ -29,15 +38,17 @@ import numpy as np
 
 from fvvgraph.canonical_math import cos_sin_degrees
 from fvvgraph.clip import Clip
+from fvvgraph.conventions import LENGTH_UNITS
 from fvvgraph.errors import InputError, input_error
+from fvvgraph.io.units import check_units, choose_units
 from fvvgraph.skeleton import SkeletonLayout
 
 __all__ = ["BVH_UNITS", "read_bvh", "read_bvh_layout", "use_compiled_kernels"]
 
 log = logging.getLogger(__name__)
 
-#: Metres per file unit for each ``units`` value of :func:`read_bvh`.
-BVH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
+#: Metres per file unit for each ``units`` value of :func:`read_bvh` (besides ``'auto'``).
+BVH_UNITS = LENGTH_UNITS
 _AXES = {"X": 0, "Y": 1, "Z": 2}
 _CHANNELS = {f"{a}{kind}" for a in "XYZ" for kind in ("position", "rotation")}
 _COMMON_RATES = [float(r) for r in range(1, 241)] + [24000 / 1001, 30000 / 1001, 60000 / 1001]
@@ -76,9 +87,13 @@ def _parse_hierarchy(path: Path, lines: list[str]) -> _Hierarchy:
 
     def numbers(at: int, count: int, what: str) -> np.ndarray:
         try:
-            return np.array([float(tokens[at + k][0]) for k in range(count)])
+            values = np.array([float(tokens[at + k][0]) for k in range(count)])
         except (ValueError, IndexError):
             raise fail(f"{what} needs {count} numbers", at) from None
+        if not np.isfinite(values).all():
+            raise fail(f"{what} needs {count} finite numbers, got "
+                       f"{[tokens[at + k][0] for k in range(count)]}", at)
+        return values
 
     if not tokens or tokens[0][0] != "HIERARCHY":
         raise input_error(path, "line 1: expected 'HIERARCHY' (not a BVH file?)")
@@ -200,7 +215,10 @@ def _motion_header(path: Path, lines: list[str],
     for key in ("Frames", "Frame Time"):
         while at < len(lines) and not lines[at].strip():
             at += 1
-        m = re.match(rf"\s*{key}\s*:\s*(\S+)\s*$", lines[at] if at < len(lines) else "")
+        # any whitespace, any case, as Blender's importer splits and compares them
+        pattern = key.replace(" ", r"\s+")
+        m = re.match(rf"\s*{pattern}\s*:\s*(\S+)\s*$", lines[at] if at < len(lines) else "",
+                     re.IGNORECASE)
         if m is None:
             raise input_error(path, f"line {at + 1}: expected '{key}: <number>' after MOTION")
         header[key] = m.group(1)
@@ -210,10 +228,9 @@ def _motion_header(path: Path, lines: list[str],
         frame_time = float(header["Frame Time"])
     except ValueError:
         raise input_error(path, f"line {at - 1}: 'Frames' must be an integer and 'Frame Time' "
-                          f"a number, got {header}") from None
-    if n_frames <= 0:
-        raise input_error(path, f"'Frames' is {n_frames}: the clip has no frames; a clip needs "
-                          "at least one")
+                          f"a number, got {header}"[:300]) from None
+    if n_frames < 0:
+        raise input_error(path, f"line {at - 1}: 'Frames' must be a count >= 0, got {n_frames}")
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise input_error(path, f"'Frame Time' must be a positive number, got {frame_time}")
     return n_frames, frame_time, header["Frame Time"], at
@@ -252,6 +269,10 @@ def _compiled_read(path: Path) -> tuple[_Hierarchy, np.ndarray, float, str] | No
         return None
     if at != len(lines):
         return None
+    # 'Frames' is only a claim (the lines decide, see the module docstring): a count the bytes
+    # left cannot hold, each value at least a digit and a separator, goes to the general reader.
+    if not 0 < n_frames * max(1, hierarchy.n_channels) <= (len(raw) - cut + 1) // 2:
+        return None
     values = np.empty((n_frames, hierarchy.n_channels))
     if kernel(np.frombuffer(raw, dtype=np.uint8, offset=cut), n_frames, hierarchy.n_channels,
               values) != 0:
@@ -263,12 +284,15 @@ def _values(path: Path, lines: list[str], at: int, n_frames: int,
             C: int) -> np.ndarray:
     """The MOTION lines from ``at`` on as ``(n_frames, C)`` values, or the error naming the
     line."""
+    if not any(line.strip() for line in lines[at:]):
+        raise input_error(path, f"'Frames' says {n_frames} but the MOTION section has no frame "
+                          "lines; a clip needs at least one frame")
     try:  # fast path: numpy's C parser; any irregularity falls through to the line checks
         values = np.loadtxt(io.StringIO("\n".join(lines[at:])), dtype=np.float64, ndmin=2,
                             comments=None)
     except ValueError:
         values = np.zeros((0, 0))
-    if values.shape == (n_frames, C):
+    if values.shape == (n_frames, C) and np.isfinite(values).all():
         return values
     rows = [(n, line.split()) for n, line in enumerate(lines[at:], start=at) if line.strip()]
     for n, row in rows:
@@ -277,23 +301,31 @@ def _values(path: Path, lines: list[str], at: int, n_frames: int,
                 path, f"line {n + 1} (MOTION frame {n - at + 1}): expected {C} channel values as "
                 f"the hierarchy declares, got {len(row)}"
             )
-    if len(rows) != n_frames:
-        raise input_error(path, f"'Frames' says {n_frames} but the MOTION section has "
-                          f"{len(rows)} frame lines")
     try:
         values = np.array(list(chain.from_iterable(r for _, r in rows)), dtype=np.float64)
+        finite = bool(np.isfinite(values).all())
     except ValueError:
+        finite = False
+    if not finite:
         for n, row in rows:
             try:
-                np.array(row, dtype=np.float64)
+                ok = bool(np.isfinite(np.array(row, dtype=np.float64)).all())
             except ValueError:
-                raise input_error(path, f"line {n + 1}: channel values must be numbers") from None
-        raise
-    return values.reshape(n_frames, C)
+                ok = False
+            if not ok:
+                raise input_error(path, f"line {n + 1}: channel values must be finite numbers, "
+                                  f"got {' '.join(row)[:80]!r}")
+    if len(rows) != n_frames:
+        # As Blender's importer does: every frame line is a frame, whatever 'Frames' says.
+        log.warning("%s: 'Frames' says %d but the MOTION section has %d frame lines; read "
+                    "all %d (as Blender does)", path, n_frames, len(rows), len(rows))
+    return values.reshape(len(rows), C)
 
 
 def _fps(frame_time: float, text: str) -> float:
     decimals = len(text.split(".")[1]) if "." in text and "e" not in text.lower() else None
+    if decimals is not None and decimals > 17:  # more than a double holds: the exact rate
+        decimals = None
     exact = 1.0 / frame_time
     if decimals is not None:
         printed = f"{frame_time:.{decimals}f}"
@@ -383,19 +415,15 @@ def _forward_kinematics(hierarchy: _Hierarchy, values: np.ndarray) -> np.ndarray
     return np.ascontiguousarray(positions.transpose(2, 0, 1))
 
 
-def _guess_units(path: Path, positions: np.ndarray) -> str:
-    """``'m'``, ``'cm'`` or ``'mm'`` from the first frame's skeleton extent (inches never).
-
-    The extent is the largest side of the bounding box of the first frame's joints: a person is
-    about 1-2 m, so an extent up to 10 units means metres, up to 1000 centimetres, else
-    millimetres.
-    """
-    first = positions[0]
-    extent = float(np.max(first.max(axis=0) - first.min(axis=0)))
-    units = "m" if extent <= 10 else "cm" if extent <= 1000 else "mm"
-    log.info("%s: units guessed as %s (skeleton extent %.4g file units; rule: <=10 m, "
-             "<=1000 cm, else mm)", path, units, extent)
-    return units
+def _rest_pose(hierarchy: _Hierarchy) -> np.ndarray:
+    """``(n_joints, 3)`` positions (file units) of the hierarchy's offsets alone: no rotation,
+    each position channel at its joint's offset."""
+    rest = np.zeros((1, hierarchy.n_channels))
+    for joint in hierarchy.joints:
+        for k, channel in enumerate(joint.channels):
+            if channel[1:] == "position":
+                rest[0, joint.column + k] = joint.offset[_AXES[channel[0]]]
+    return _forward_kinematics(hierarchy, rest)[0]
 
 
 def read_bvh(
@@ -411,9 +439,12 @@ def read_bvh(
     ----------
     path : path
         The ``.bvh`` file.
-    units : {'auto', 'm', 'cm', 'mm', 'inch'}
-        The file's length unit. ``'auto'`` guesses m, cm or mm from the skeleton's size in the
-        first frame (see :func:`_guess_units`; the decision is logged at INFO).
+    units : {'auto', 'm', 'cm', 'mm', 'inch', 'ft', 'cmu'}
+        The file's length unit (:data:`~fvvgraph.conventions.LENGTH_UNITS`; ``cmu`` is the CMU
+        database's 1/0.45 inch). ``'auto'`` takes the one unit that makes the performer 1.2 to
+        2.2 m tall, measured on the frames (End Sites included), else on the rest pose (see
+        :func:`fvvgraph.io.units.choose_units`; the decision is logged at INFO and kept in the
+        clip's ``file_units`` and ``units_note``).
     include_end_sites : bool
         Also output End Sites as joints (``<parent>_End``).
     name : str, optional
@@ -423,16 +454,17 @@ def read_bvh(
     -------
     Clip
         ``positions (F, J, 3)`` metres (the file's axes), confidence 1, fps from ``Frame Time``,
-        layout named after the file stem, no labels, ``source`` the path.
+        layout named after the file stem, no labels, ``source`` the path, ``file_units`` the
+        unit read.
 
     Raises
     ------
     InputError
         A malformed hierarchy, a MOTION line whose value count does not match the channels
-        the hierarchy declares (naming the line and both counts), 0 frames, unknown ``units``.
+        the hierarchy declares (naming the line and both counts), a value that is not a finite
+        number, 0 frames, unknown ``units``, or ``'auto'`` finding no human-sized unit.
     """
-    if units not in ("auto", *BVH_UNITS):
-        raise input_error(path, f"'units' must be one of {['auto', *BVH_UNITS]}, got {units!r}")
+    check_units(units, path)
     p = Path(path)
     read = _compiled_read(p)
     if read is None:
@@ -443,10 +475,9 @@ def read_bvh(
         hierarchy, values, frame_time, frame_text = read
     layout, keep = _layout(hierarchy, p.stem, include_end_sites)
     positions = _forward_kinematics(hierarchy, values)
-    if units == "auto":
-        body = [j for j, joint in enumerate(hierarchy.joints) if not joint.end_site]
-        units = _guess_units(p, positions[:, body])
-    positions = positions[:, keep] * BVH_UNITS[units]
+    rest = _rest_pose(hierarchy) if units == "auto" else None
+    choice = choose_units(p, units, positions, rest_pose=rest)
+    positions = positions[:, keep] * choice.metres_per_unit
     return Clip(
         positions=positions,
         confidence=np.ones(positions.shape[:2]),
@@ -454,4 +485,6 @@ def read_bvh(
         name=name if name is not None else p.stem,
         layout=layout,
         source=str(p),
+        file_units=choice.unit,
+        units_note=choice.note,
     )

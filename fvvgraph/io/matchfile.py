@@ -22,7 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from fvvgraph._io import read_versioned_json, write_json, write_json_columns
+from fvvgraph._io import (
+    checked_int,
+    checked_number,
+    read_versioned_json,
+    write_json,
+    write_json_columns,
+)
+from fvvgraph.conventions import LENGTH_UNITS
 from fvvgraph.errors import InputError, input_error
 
 __all__ = [
@@ -53,7 +60,9 @@ UNITS = {"score": "metres, summed over joints", "score_per_joint_mm": "millimetr
 
 @dataclass(frozen=True)
 class MatchedClip:
-    """What a match file says about one compared clip (``path`` is absolute once read)."""
+    """What a match file says about one compared clip (``path`` is absolute once read;
+    ``units`` the length unit its file was read in, :attr:`fvvgraph.clip.Clip.file_units`, and
+    ``units_note`` why)."""
 
     name: str
     frames: int
@@ -64,6 +73,8 @@ class MatchedClip:
     path: str | None = None
     take: str = ""
     take_start: int = 0
+    units: str = ""
+    units_note: str = ""
 
 
 @dataclass(frozen=True)
@@ -209,6 +220,7 @@ def write_matches(
             "frames": info.frames, "fps": info.fps, "joints": info.joints,
             "layout": info.layout, "labels": list(info.labels),
             "take": info.take, "take_start": info.take_start,
+            **({"units": info.units, "units_note": info.units_note} if info.units else {}),
         })
     pairs = []
     for p in matchset.pairs:
@@ -346,7 +358,8 @@ class _Reader:
 
 def read_matches(path: str | os.PathLike[str]) -> MatchSet:
     """Read a ``matches.json`` (version 1, or 2 and the column files it names); clip paths come
-    back absolute (resolved beside the file)."""
+    back absolute (resolved beside the file). Every count, frame and index is checked to be an
+    integer in range and every number finite; errors name the file and the field."""
     source = Path(path)
     doc = read_versioned_json(source, "matches", (MATCHES_VERSION, MATCHES_VERSION_FILES))
     r = _Reader(source)
@@ -361,12 +374,22 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
         labels = r.get(c, "labels", list, where)
         if not all(isinstance(label, str) for label in labels):
             raise input_error(source, "expected a list of strings", field=f"{where}.labels")
+        units = r.get(c, "units", str, where, optional=True) or ""
+        if units not in ("", *LENGTH_UNITS):
+            raise input_error(source, f"expected one of {list(LENGTH_UNITS)} or '', got "
+                              f"{units!r}", field=f"{where}.units")
         clips.append(MatchedClip(
-            name=r.get(c, "name", str, where), frames=r.get(c, "frames", int, where),
-            fps=float(r.get(c, "fps", num, where)), joints=r.get(c, "joints", int, where),
+            name=r.get(c, "name", str, where),
+            frames=checked_int(r.get(c, "frames", int, where), source, f"{where}.frames", low=1),
+            fps=checked_number(r.get(c, "fps", num, where), source, f"{where}.fps",
+                               positive=True),
+            joints=checked_int(r.get(c, "joints", int, where), source, f"{where}.joints"),
             layout=r.get(c, "layout", str, where), labels=tuple(labels), path=clip_path,
             take=r.get(c, "take", str, where, optional=True) or "",
-            take_start=r.get(c, "take_start", int, where, optional=True) or 0,
+            take_start=checked_int(r.get(c, "take_start", int, where, optional=True) or 0,
+                                   source, f"{where}.take_start"),
+            units=units,
+            units_note=r.get(c, "units_note", str, where, optional=True) or "",
         ))
     n = len(clips)
     pairs = []
@@ -374,18 +397,23 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
         where = f"pairs[{k}]"
         a, b = r.get(p, "a", int, where), r.get(p, "b", int, where)
         if not (0 <= a <= b < n):
-            raise input_error(source, f"expected clip indices 0 <= a <= b < {n}, got ({a}, {b})",
-                              field=where)
+            raise input_error(source, f"expected clip indices 0 <= a <= b < {n}, got ({a}, {b})"
+                              [:200], field=where)
         best_doc = r.get(p, "best", dict, where, optional=True)
         best = None
         if best_doc is not None:
             wb = f"{where}.best"
             best = BestMatch(
-                i=r.get(best_doc, "i", int, wb), j=r.get(best_doc, "j", int, wb),
-                score=float(r.get(best_doc, "score", num, wb)),
-                score_per_joint_mm=float(r.get(best_doc, "score_per_joint_mm", num, wb)),
+                i=checked_int(r.get(best_doc, "i", int, wb), source, f"{wb}.i",
+                              high=clips[a].frames - 1),
+                j=checked_int(r.get(best_doc, "j", int, wb), source, f"{wb}.j",
+                              high=clips[b].frames - 1),
+                score=checked_number(r.get(best_doc, "score", num, wb), source, f"{wb}.score"),
+                score_per_joint_mm=checked_number(r.get(best_doc, "score_per_joint_mm", num, wb),
+                                                  source, f"{wb}.score_per_joint_mm"),
             )
-        pairs.append(PairSummary(a, b, r.get(p, "count", int, where), best))
+        count = checked_int(r.get(p, "count", int, where), source, f"{where}.count")
+        pairs.append(PairSummary(a, b, count, best))
     mdoc = r.get(doc, "matches", dict, "matches")
     if doc["version"] == MATCHES_VERSION_FILES:
         columns = _read_column_files(r, mdoc, source)
@@ -398,16 +426,17 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
                 expected = "integers" if name in _INT_COLUMNS else "numbers"
                 raise input_error(source, f"expected a list of {expected}",
                                   field=f"matches.matches.{name}")
-            columns[name] = np.array(values,
-                                     dtype=np.int64 if name in _INT_COLUMNS else np.float64)
+            try:
+                columns[name] = np.array(values,
+                                         dtype=np.int64 if name in _INT_COLUMNS else np.float64)
+            except OverflowError:
+                raise input_error(source, "expected integers that fit in 64 bits",
+                                  field=f"matches.matches.{name}") from None
     lengths = {name: arr.size for name, arr in columns.items()}
     if len(set(lengths.values())) != 1:
         raise input_error(source, f"columns must have one length, got {lengths}",
                           field="matches.matches")
-    for name in ("a", "b"):
-        if columns[name].size and (columns[name].min() < 0 or columns[name].max() >= n):
-            raise input_error(source, f"expected clip indices in [0, {n})",
-                              field=f"matches.matches.{name}")
+    _check_columns(source, columns, clips)
     if doc["version"] == MATCHES_VERSION_FILES:
         # The files must hold what the pairs say they do (a file of another library or take
         # with the right sha256 cannot slip in unnoticed).
@@ -425,13 +454,32 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
     return MatchSet(tuple(clips), parameters, tuple(pairs), columns)
 
 
+def _check_columns(source: Path, columns: Mapping[str, np.ndarray],
+                   clips: Sequence[MatchedClip]) -> None:
+    """Clip indices within the clip table, frames within their clips, numbers finite."""
+    n = len(clips)
+    for name in ("a", "b"):
+        if columns[name].size and (columns[name].min() < 0 or columns[name].max() >= n):
+            raise input_error(source, f"expected clip indices in [0, {n})",
+                              field=f"matches.matches.{name}")
+    frames = np.array([c.frames for c in clips], dtype=np.int64)
+    for clip, frame in (("a", "i"), ("b", "j")):
+        values = columns[frame]
+        if values.size and (values.min() < 0 or (values >= frames[columns[clip]]).any()):
+            raise input_error(source, f"expected frames in [0, frames of clip '{clip}')",
+                              field=f"matches.matches.{frame}")
+    for name in MATCH_COLUMNS:
+        if name not in _INT_COLUMNS and not np.isfinite(columns[name]).all():
+            raise input_error(source, "expected finite numbers", field=f"matches.matches.{name}")
+
+
 def _read_column_files(r: _Reader, mdoc: dict[str, Any], source: Path) -> dict[str, np.ndarray]:
     """The columns of a version 2 file: its column files' rows in ``(a, b, i, j)`` order."""
     parts = []
     for k, entry in enumerate(r.get(mdoc, "files", list, "matches.matches")):
         where = f"matches.files[{k}]"
         rel = r.get(entry, "path", str, where)
-        rows = r.get(entry, "rows", int, where)
+        rows = checked_int(r.get(entry, "rows", int, where), source, f"{where}.rows")
         digest = r.get(entry, "sha256", str, where)
         target = Path(rel) if Path(rel).is_absolute() else source.parent.absolute() / rel
         parts.append(_read_column_file(Path(os.path.normpath(target)), rows, digest)[0])

@@ -13,6 +13,7 @@ from fvvgraph.clip import Clip, load_clip
 from fvvgraph.errors import input_error
 from fvvgraph.io.bvh import BVH_UNITS, read_bvh, read_bvh_layout
 from fvvgraph.io.trc import TRC_UNITS, conform_to_layout, read_trc, write_trc
+from fvvgraph.io.units import check_units
 from fvvgraph.skeleton import SkeletonLayout, get_layout
 
 __all__ = [
@@ -35,6 +36,7 @@ def read_clip_file(
     *,
     name: str | None = None,
     layout: str | SkeletonLayout | None = None,
+    units: str = "auto",
 ) -> Clip:
     """Read a clip from ``.npz`` (fvvgraph), ``.bvh`` or ``.trc``, by suffix (case-insensitive).
 
@@ -46,6 +48,9 @@ def read_clip_file(
     layout : str or SkeletonLayout, optional
         Joints to keep, by name, in this layout's order (every layout joint must be in the
         file); for TRC also how markers become joints (see :func:`read_trc`).
+    units : {'auto', 'm', 'cm', 'mm', 'inch', 'ft', 'cmu'}
+        The length unit of a ``.bvh`` or ``.trc`` file (see :func:`read_bvh`, :func:`read_trc`);
+        an ``.npz`` clip is metres and keeps the unit it records of its own source.
 
     Returns
     -------
@@ -53,6 +58,7 @@ def read_clip_file(
         Positions in metres. BVH and TRC clips have no labels (the caller applies a
         :class:`~fvvgraph.labels.LabelTable`); an ``.npz`` keeps the labels it was saved with.
     """
+    check_units(units, path)
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix not in CLIP_SUFFIXES:
@@ -61,9 +67,9 @@ def read_clip_file(
             f"{', '.join(CLIP_SUFFIXES)}"
         )
     if suffix == ".trc":
-        clip = read_trc(p, layout=layout)
+        clip = read_trc(p, layout=layout, units=units)
     else:
-        clip = load_clip(p) if suffix == ".npz" else read_bvh(p)
+        clip = load_clip(p) if suffix == ".npz" else read_bvh(p, units=units)
         if layout is not None:
             target = get_layout(layout) if isinstance(layout, str) else layout
             positions, confidence = conform_to_layout(

@@ -9,8 +9,10 @@ A TRC file is tab-separated text::
                   X1  Y1  Z1  X2  Y2  Z2 ...
     1       0.0   ...
 
-Positions are converted from the header's ``Units`` (mm, cm, m) to metres and keep the file's
-axes (OpenSim's are Y up). Empty or NaN fields are missing markers (NaN, confidence 0); every
+Positions are converted from the header's ``Units`` (m, cm, mm, inch, ft, cmu, or their names
+spelt out) to metres, unless the caller gives another unit (see
+:func:`fvvgraph.io.units.choose_units`), and keep the file's axes (OpenSim's are Y up).
+Empty or NaN fields are missing markers (NaN, confidence 0); every
 other marker has confidence 1 (TRC stores none).
 """
 
@@ -25,15 +27,21 @@ import numpy as np
 
 from fvvgraph._io import atomic_write_text
 from fvvgraph.clip import Clip
+from fvvgraph.conventions import LENGTH_UNITS
 from fvvgraph.errors import input_error
+from fvvgraph.io.units import check_units, choose_units
 from fvvgraph.skeleton import BUILTIN_LAYOUTS, SkeletonLayout, get_layout
 
 __all__ = ["TRC_UNITS", "conform_to_layout", "read_trc", "write_trc"]
 
 log = logging.getLogger(__name__)
 
-#: Metres per unit for the ``Units`` a TRC header may state.
-TRC_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: Metres per unit for the ``Units`` a TRC header may state (and :func:`write_trc` writes).
+TRC_UNITS = LENGTH_UNITS
+#: Other spellings of the units a TRC header may state.
+_UNIT_NAMES = {"meters": "m", "metres": "m", "meter": "m", "metre": "m", "centimeters": "cm",
+               "centimetres": "cm", "millimeters": "mm", "millimetres": "mm", "in": "inch",
+               "inches": "inch", "feet": "ft", "foot": "ft"}
 _HEADER_KEYS = ("DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units")
 
 PathLike = str | os.PathLike[str]
@@ -74,7 +82,8 @@ def _fields(line: str) -> list[str]:
     return [f.strip() for f in line.rstrip("\r\n").split("\t")]
 
 
-def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None) -> Clip:
+def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None,
+             units: str = "auto") -> Clip:
     """Read a TRC file as a clip.
 
     Parameters
@@ -86,6 +95,10 @@ def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None) -> C
         dropped; a joint without a marker is an error). Without it the layout is the markers
         in file order with no parents, unless the marker names are exactly a built-in layout's
         joints, which is then used.
+    units : {'auto', 'm', 'cm', 'mm', 'inch', 'ft', 'cmu'}
+        The values' unit: ``'auto'`` takes the header's ``Units`` (or, when the header states
+        none this reader knows, the unit that makes the performer human-sized); another value
+        overrides the header (with a warning when they differ).
 
     Returns
     -------
@@ -96,9 +109,10 @@ def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None) -> C
     Raises
     ------
     InputError
-        A malformed header, unknown units, or a data row with the wrong number of values,
-        naming the file, the line and the field.
+        A malformed header, unknown units, or a data row with the wrong number of values or a
+        value that is not a number, naming the file, the line and the field.
     """
+    check_units(units, path)
     p = Path(path)
     try:
         lines = p.read_text(encoding="utf-8", errors="replace").splitlines()
@@ -113,17 +127,25 @@ def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None) -> C
     for key in _HEADER_KEYS:
         if not header.get(key):
             raise input_error(p, f"lines 2-3: header field '{key}' is missing")
-    units = header["Units"].lower()
-    if units not in TRC_UNITS:
-        raise input_error(p, f"line 3: 'Units' must be one of {list(TRC_UNITS)}, got "
-                          f"{header['Units']!r}")
+    stated: str | None = header["Units"].lower()
+    stated = _UNIT_NAMES.get(stated or "", stated)
+    if stated not in LENGTH_UNITS:
+        if units == "auto":
+            log.warning("%s: line 3: 'Units' %r is none of %s; the unit is picked by the "
+                        "performer's height", p, header["Units"], list(LENGTH_UNITS))
+        stated = None
     try:
         fps = float(header["DataRate"])
-        n_markers = int(float(header["NumMarkers"]))
+        n_markers_value = float(header["NumMarkers"])
     except ValueError:
         raise input_error(p, "line 3: 'DataRate' and 'NumMarkers' must be numbers") from None
     if not (math.isfinite(fps) and fps > 0):
         raise input_error(p, f"line 3: 'DataRate' must be a positive number, got {fps}")
+    if not (math.isfinite(n_markers_value) and n_markers_value == int(n_markers_value)
+            and 0 < n_markers_value <= len(lines[3])):
+        raise input_error(p, "line 3: 'NumMarkers' must be a count of the marker names on "
+                          f"line 4, got {header['NumMarkers']!r}")
+    n_markers = int(n_markers_value)
     names = tuple(f for f in _fields(lines[3])[2:] if f)
     if len(names) != n_markers:
         raise input_error(p, f"line 4: 'NumMarkers' is {n_markers} but {len(names)} marker "
@@ -140,12 +162,18 @@ def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None) -> C
                               f"{n_markers} markers), got {len(fields)}")
         fields = (fields + [""] * width)[:width]
         try:
-            rows.append([float(f) if f else np.nan for f in fields[2:width]])
+            row = [float(f) if f else np.nan for f in fields[2:width]]
         except ValueError:
             raise input_error(p, f"line {n}: marker values must be numbers") from None
+        if any(math.isinf(v) for v in row):
+            raise input_error(p, f"line {n}: marker values must be finite numbers or empty "
+                              "(missing)")
+        rows.append(row)
     if not rows:
         raise input_error(p, "no data rows: the clip has no frames; a clip needs at least one")
-    positions = np.array(rows).reshape(len(rows), n_markers, 3) * TRC_UNITS[units]
+    raw = np.array(rows).reshape(len(rows), n_markers, 3)
+    choice = choose_units(p, units, raw, stated=stated)
+    positions = raw * choice.metres_per_unit
     confidence = np.where(np.isnan(positions).any(axis=2), 0.0, 1.0)
     resolved = get_layout(layout) if isinstance(layout, str) else layout
     if resolved is None:
@@ -157,7 +185,7 @@ def read_trc(path: PathLike, *, layout: str | SkeletonLayout | None = None) -> C
     else:
         positions, confidence = conform_to_layout(positions, confidence, names, resolved, str(p))
     return Clip(positions=positions, confidence=confidence, fps=fps, name=p.stem,
-                layout=resolved, source=str(p))
+                layout=resolved, source=str(p), file_units=choice.unit, units_note=choice.note)
 
 
 def write_trc(path: PathLike, clip: Clip, *, units: str = "m") -> Path:
@@ -169,7 +197,7 @@ def write_trc(path: PathLike, clip: Clip, *, units: str = "m") -> Path:
         Output ``.trc`` file.
     clip : Clip
         Joint names become marker names; missing joints are written as empty fields.
-    units : {'m', 'cm', 'mm'}
+    units : {'m', 'cm', 'mm', 'inch', 'ft', 'cmu'}
         Units of the written values (positions are metres in the clip).
 
     Notes

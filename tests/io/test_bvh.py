@@ -111,26 +111,51 @@ def test_end_sites_left_out_by_default(tiny: Path) -> None:
 
 
 @pytest.mark.parametrize(("units", "scale"), [("m", 1), ("cm", 0.01), ("mm", 0.001),
-                                              ("inch", 0.0254)], ids=["m", "cm", "mm", "inch"])
+                                              ("inch", 0.0254), ("ft", 0.3048),
+                                              ("cmu", 0.0254 / 0.45)],
+                         ids=["m", "cm", "mm", "inch", "ft", "cmu"])
 def test_explicit_units(tiny: Path, units: str, scale: float) -> None:
     clip = read_bvh(tiny, units=units, include_end_sites=True)
     assert_allclose(clip.positions, TINY_EXPECTED * scale, atol=1e-12)
+    assert clip.file_units == units and clip.units_note == f"given as {units}"
 
 
-@pytest.mark.parametrize(("factor", "expected"), [(1.0, "m"), (100.0, "cm"), (1000.0, "mm")],
-                         ids=["metres", "centimetres", "millimetres"])
-def test_auto_units_from_skeleton_size(tmp_path: Path, factor: float, expected: str,
-                                       caplog) -> None:
-    # a 1.7 m stick figure written in each unit
+@pytest.mark.parametrize(("factor", "expected"),
+                         [(1.0, "m"), (100.0, "cm"), (1000.0, "mm"), (1 / 0.0254, "inch"),
+                          (1 / 0.3048, "ft"), (0.45 / 0.0254, "cmu")],
+                         ids=["metres", "centimetres", "millimetres", "inches", "feet", "cmu"])
+def test_auto_units_from_the_performer_s_height(tmp_path: Path, factor: float, expected: str,
+                                                caplog) -> None:
+    # a 1.7 m stick figure (head end included) written in each unit
     text = (f"HIERARCHY\nROOT a\n{{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n"
-            f"JOINT b\n{{\nOFFSET 0 {1.7 * factor} 0\nCHANNELS 1 Xrotation\nEnd Site\n{{\n"
-            f"OFFSET 0 0.1 0\n}}\n}}\n}}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0 0 0\n")
+            f"JOINT b\n{{\nOFFSET 0 {1.6 * factor!r} 0\nCHANNELS 1 Xrotation\nEnd Site\n{{\n"
+            f"OFFSET 0 {0.1 * factor!r} 0\n}}\n}}\n}}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n"
+            "0 0 0 0\n")
     path = tmp_path / "stick.bvh"
     path.write_text(text)
-    with caplog.at_level(logging.INFO, logger="fvvgraph.io.bvh"):
+    with caplog.at_level(logging.INFO, logger="fvvgraph.io.units"):
         clip = read_bvh(path)
-    assert f"units guessed as {expected}" in caplog.text
-    assert_allclose(clip.positions[0, 1, 1], 1.7)
+    assert clip.file_units == expected
+    said = [r.getMessage() for r in caplog.records if r.name == "fvvgraph.io.units"]
+    assert len(said) == 1 and said[0].startswith(f"{path}: units auto: ")
+    assert f"is 1.70 m in {expected}, the only unit" in said[0]
+    assert clip.units_note in said[0]
+    assert_allclose(clip.positions[0, 1, 1], 1.6)
+
+
+def test_auto_units_refuses_a_performer_no_unit_makes_human(tmp_path: Path) -> None:
+    # 0.5 file units tall: 0.5 m, 5 mm, 12.7 mm, 15 cm, 2.8 cm ... none is 1.2-2.2 m
+    text = ("HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n"
+            "End Site\n{\nOFFSET 0 0.5 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.04\n0 0 0\n")
+    path = tmp_path / "doll.bvh"
+    path.write_text(text)
+    with pytest.raises(InputError) as info:
+        read_bvh(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: units: no unit makes the performer 1.2 to 2.2 m tall")
+    for shown in ("m 0.5 m", "cm 0.005 m", "mm 0.0005 m", "inch 0.0127 m", "ft 0.152 m",
+                  "cmu 0.0282 m", "--units"):
+        assert shown in message
 
 
 def _random_bvh(rng: np.random.Generator, n_joints: int, n_frames: int) -> tuple[str, list]:
@@ -237,10 +262,10 @@ def _motion_line(path: Path, lines: list[str], frame: int) -> int:
                                    .rsplit(" ", 1)[0]),
          "tiny.bvh: line 29 (MOTION frame 2): expected 15 channel values as the hierarchy "
          "declares, got 14"),
-        (lambda ls: ls.__setitem__(ls.index("Frames: 3"), "Frames: 4"),
-         "tiny.bvh: 'Frames' says 4 but the MOTION section has 3 frame lines"),
-        (lambda ls: ls.__setitem__(ls.index("Frames: 3"), "Frames: 0"),
-         "tiny.bvh: 'Frames' is 0: the clip has no frames"),
+        (lambda ls: ls.__setitem__(ls.index("Frames: 3"), "Frames: -3"),
+         "tiny.bvh: line 26: 'Frames' must be a count >= 0, got -3"),
+        (lambda ls: ls.__setitem__(ls.index("OFFSET 5 0 0".rjust(16)), "    OFFSET 5 nan 0"),
+         "tiny.bvh: line 17: OFFSET needs 3 finite numbers, got ['5', 'nan', '0']"),
         (lambda ls: ls.__setitem__(ls.index("Frame Time: 0.04"), "Frame Time: 0"),
          "tiny.bvh: 'Frame Time' must be a positive number, got 0.0"),
         (lambda ls: ls.__setitem__(ls.index("Frames: 3"), "Frame 3"),
@@ -252,10 +277,12 @@ def _motion_line(path: Path, lines: list[str], frame: int) -> int:
         (lambda ls: ls.__setitem__(0, "HIERARCHIE"),
          "tiny.bvh: line 1: expected 'HIERARCHY'"),
         (lambda ls: ls.__setitem__(_motion_line(Path(), ls, 0), "1 2 3 0 0 0 0 0 0 5 0 0 0 0 x"),
-         "tiny.bvh: line 28: channel values must be numbers"),
+         "tiny.bvh: line 28: channel values must be finite numbers, got"),
+        (lambda ls: ls.__setitem__(_motion_line(Path(), ls, 2), "0 0 0 0 0 0 90 inf 0 5 0 0 0 0 0"),
+         "tiny.bvh: line 30: channel values must be finite numbers, got"),
     ],
-    ids=["channel-count", "frames-more", "zero-frames", "frame-time", "frames-header",
-         "bad-channel", "unclosed", "not-bvh", "not-a-number"],
+    ids=["channel-count", "negative-frames", "nan-offset", "frame-time", "frames-header",
+         "bad-channel", "unclosed", "not-bvh", "not-a-number", "infinite"],
 )
 def test_bad_bvh_names_file_and_line(tmp_path: Path, edit, expected: str) -> None:
     lines = TINY.splitlines()
@@ -270,13 +297,14 @@ def test_bad_bvh_names_file_and_line(tmp_path: Path, edit, expected: str) -> Non
 def test_zero_frames_is_an_input_error_even_without_lines(tmp_path: Path) -> None:
     path = tmp_path / "empty.bvh"
     path.write_text(TINY.split("Frames:")[0] + "Frames: 0\nFrame Time: 0.04\n")
-    with pytest.raises(InputError, match=r"empty.bvh: 'Frames' is 0: the clip has no frames"):
+    with pytest.raises(InputError, match=r"empty.bvh: 'Frames' says 0 but the MOTION section "
+                       r"has no frame lines; a clip needs at least one frame"):
         read_bvh(path)
 
 
 def test_unknown_units_lists_valid_ones(tiny: Path) -> None:
-    with pytest.raises(InputError, match=r"'units' must be one of \['auto', 'm', 'cm', 'mm', "
-                       r"'inch'\], got 'feet'"):
+    with pytest.raises(InputError, match=r"tiny.bvh: 'units': expected one of \['auto', 'm', "
+                       r"'cm', 'mm', 'inch', 'ft', 'cmu'\], got 'feet'"):
         read_bvh(tiny, units="feet")
 
 
@@ -294,14 +322,14 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_frame_time_to_fps(tmp_path: Path, frame_time: str, fps: float) -> None:
     path = tmp_path / "t.bvh"
     path.write_text(TINY.replace("Frame Time: 0.04", f"Frame Time: {frame_time}"))
-    assert read_bvh(path).fps == pytest.approx(fps, rel=1e-12)
+    assert read_bvh(path, units="cm").fps == pytest.approx(fps, rel=1e-12)
 
 
 def _numpy_read(path: Path) -> np.ndarray:
     saved = dict(bvh._COMPILED)
     bvh._COMPILED.clear()
     try:
-        return read_bvh(path, include_end_sites=True).positions
+        return read_bvh(path, include_end_sites=True, units="m").positions
     finally:
         bvh._COMPILED.update(saved)
 
@@ -330,7 +358,7 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
                 for line in motion.splitlines()]
         path = tmp_path / f"random{k}.bvh"
         path.write_text(head + "Frame Time: 0.0333333\n" + "\n".join(rows) + "\n")
-        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
     assert calls == [("motion_values", 0), ("forward_kinematics", None)] * 30
     # Signs, bare points, negative zero, Windows and old Mac line ends, blank lines take the
     # fast path: same values.
@@ -340,14 +368,14 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
         path = tmp_path / f"plain{k}.bvh"
         path.write_bytes(text.encode())
         calls.clear()
-        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
         assert calls == [("motion_values", 0), ("forward_kinematics", None)], k
     # Numbers the fast path leaves to numpy's parser (an exponent, 16 digits): same values.
     for edit in ("1e0 2 3 90", "1 2.000000000000001 3 90", "+1 2 3 -.5e1"):
         path = tmp_path / "general.bvh"
         path.write_text(TINY.replace("1 2 3 90", edit))
         calls.clear()
-        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
         assert calls == [("motion_values", 1), ("forward_kinematics", None)]
 
 
@@ -356,4 +384,50 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
 def test_the_compiled_reader_reads_the_real_takes_bit_for_bit(reader: str,
                                                               mocap_takes: list[Path]) -> None:
     for path in mocap_takes:
-        assert _same_bits(read_bvh(path, include_end_sites=True).positions, _numpy_read(path))
+        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
+
+
+def _frames_said(text: str, frames: int) -> str:
+    return text.replace("Frames: 3", f"Frames: {frames}")
+
+
+# What Blender 4.2's importer (bpy.ops.import_anim.bvh) was seen to read from each of these
+# variants of one 3-frame file: every frame line, whatever 'Frames' says, blank lines skipped,
+# any line end, tabs as spaces (tests/io/test_bvh_blender.py checks it against Blender).
+LENIENT = {
+    "frames-fewer-said": (lambda t: _frames_said(t, 2), True),
+    "frames-more-said": (lambda t: _frames_said(t, 7), True),
+    "frames-zero-said": (lambda t: _frames_said(t, 0), True),
+    "crlf": (lambda t: t.replace("\n", "\r\n"), False),
+    "cr": (lambda t: t.replace("\n", "\r"), False),
+    "tabs": (lambda t: t.replace("  ", "\t").replace(" ", "\t"), False),
+    "trailing-blank-lines": (lambda t: t + "\n\n   \n\t\n", False),
+    "no-final-newline": (lambda t: t.rstrip("\n"), False),
+    "blank-lines-between-frames": (lambda t: t.replace("0 0 0\n1 2 3", "0 0 0\n\n1 2 3"), False),
+}
+
+
+@pytest.mark.parametrize("variant", list(LENIENT), ids=list(LENIENT))
+def test_read_as_blender_reads_it(tmp_path: Path, variant: str, caplog) -> None:
+    edit, warned = LENIENT[variant]
+    path = tmp_path / "take.bvh"
+    path.write_bytes(edit(TINY).encode())
+    with caplog.at_level(logging.WARNING, logger="fvvgraph.io.bvh"):
+        clip = read_bvh(path, units="cm", include_end_sites=True)
+    assert_allclose(clip.positions, TINY_EXPECTED * 0.01, atol=1e-12)
+    warnings = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+    if warned:
+        said = int(variant == "frames-fewer-said") * 2 + int(variant == "frames-more-said") * 7
+        assert warnings == [f"{path}: 'Frames' says {said} but the MOTION section has 3 frame "
+                            "lines; read all 3 (as Blender does)"]
+    else:
+        assert warnings == []
+
+
+def test_frames_far_beyond_the_file_are_read_as_the_lines_say(tmp_path: Path, caplog) -> None:
+    # a count no memory could hold (and more than C's integers): the lines decide
+    path = tmp_path / "take.bvh"
+    path.write_text(_frames_said(TINY, 10**30))
+    with caplog.at_level(logging.WARNING, logger="fvvgraph.io.bvh"):
+        clip = read_bvh(path, units="cm")
+    assert clip.n_frames == 3 and "read all 3" in caplog.text

@@ -447,7 +447,7 @@ def assemble_match_set(clips: Sequence[Clip], preset: Preset, window: int, thres
                                     preset.thinning)
     infos = tuple(
         MatchedClip(c.name, c.n_frames, c.fps, c.n_joints, c.layout.name, c.labels,
-                 c.source or None, c.take, c.take_start)
+                 c.source or None, c.take, c.take_start, c.file_units, c.units_note)
         for c in clips
     )
     return MatchSet(infos, parameters, tuple(pairs), matches)

@@ -104,7 +104,7 @@ def test_the_table_lists_every_kernel_with_the_signature_the_engine_calls(tmp_pa
     try:
         path = tmp_path / "two.bvh"
         path.write_text(TWO_JOINTS)
-        bvh.read_bvh(path)
+        bvh.read_bvh(path, units="m")
     finally:
         bvh._COMPILED.clear()
         bvh._COMPILED.update(saved)
