@@ -325,6 +325,10 @@ def test_frame_time_to_fps(tmp_path: Path, frame_time: str, fps: float) -> None:
     assert read_bvh(path, units="cm").fps == pytest.approx(fps, rel=1e-12)
 
 
+def _metres(path: Path) -> np.ndarray:
+    return read_bvh(path, include_end_sites=True, units="m").positions
+
+
 def _numpy_read(path: Path) -> np.ndarray:
     saved = dict(bvh._COMPILED)
     bvh._COMPILED.clear()
@@ -358,7 +362,7 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
                 for line in motion.splitlines()]
         path = tmp_path / f"random{k}.bvh"
         path.write_text(head + "Frame Time: 0.0333333\n" + "\n".join(rows) + "\n")
-        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
+        assert _same_bits(_metres(path), _numpy_read(path))
     assert calls == [("motion_values", 0), ("forward_kinematics", None)] * 30
     # Signs, bare points, negative zero, Windows and old Mac line ends, blank lines take the
     # fast path: same values.
@@ -368,14 +372,14 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
         path = tmp_path / f"plain{k}.bvh"
         path.write_bytes(text.encode())
         calls.clear()
-        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
+        assert _same_bits(_metres(path), _numpy_read(path))
         assert calls == [("motion_values", 0), ("forward_kinematics", None)], k
     # Numbers the fast path leaves to numpy's parser (an exponent, 16 digits): same values.
     for edit in ("1e0 2 3 90", "1 2.000000000000001 3 90", "+1 2 3 -.5e1"):
         path = tmp_path / "general.bvh"
         path.write_text(TINY.replace("1 2 3 90", edit))
         calls.clear()
-        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
+        assert _same_bits(_metres(path), _numpy_read(path))
         assert calls == [("motion_values", 1), ("forward_kinematics", None)]
 
 
@@ -384,7 +388,7 @@ def test_the_compiled_reader_gives_the_numpy_reader_s_bits(reader: str, tmp_path
 def test_the_compiled_reader_reads_the_real_takes_bit_for_bit(reader: str,
                                                               mocap_takes: list[Path]) -> None:
     for path in mocap_takes:
-        assert _same_bits(read_bvh(path, include_end_sites=True, units="m").positions, _numpy_read(path))
+        assert _same_bits(_metres(path), _numpy_read(path))
 
 
 def _frames_said(text: str, frames: int) -> str:

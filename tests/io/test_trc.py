@@ -106,8 +106,14 @@ def test_missing_markers_as_empty_fields(tmp_path: Path) -> None:
     ("edit", "expected"),
     [
         (lambda ls: ls.__setitem__(0, "Hello"), r"x.trc: line 1: expected a TRC header"),
-        (lambda ls: ls.__setitem__(2, ls[2].replace("\tm\t", "\tfeet\t")),
-         r"x.trc: line 3: 'Units' must be one of \['m', 'cm', 'mm'\], got 'feet'"),
+        (lambda ls: ls.__setitem__(2, ls[2].replace("\t17\t", "\t1e400\t")),
+         r"x.trc: line 3: 'NumMarkers' must be a count of the marker names on line 4, got "
+         r"'1e400'"),
+        (lambda ls: ls.__setitem__(2, ls[2].replace("\t17\t", "\t-17\t")),
+         r"x.trc: line 3: 'NumMarkers' must be a count"),
+        (lambda ls: ls.__setitem__(5, "\t".join([*ls[5].split("\t")[:3], "-inf",
+                                                 *ls[5].split("\t")[4:]])),
+         r"x.trc: line 6: marker values must be finite numbers or empty"),
         (lambda ls: ls.__setitem__(2, ls[2].replace("60\t60", "fast\t60", 1)),
          r"x.trc: line 3: 'DataRate' and 'NumMarkers' must be numbers"),
         (lambda ls: ls.__setitem__(3, ls[3].replace("\tLWrist\t\t", "")),
@@ -118,7 +124,8 @@ def test_missing_markers_as_empty_fields(tmp_path: Path) -> None:
          r"x.trc: line 6: marker values must be numbers"),
         (lambda ls: ls.__delitem__(slice(5, None)), r"x.trc: no data rows"),
     ],
-    ids=["not-trc", "units", "rate", "names", "long-row", "not-number", "no-rows"],
+    ids=["not-trc", "huge-count", "negative-count", "infinite", "rate", "names", "long-row",
+         "not-number", "no-rows"],
 )
 def test_bad_trc(tmp_path: Path, rng: np.random.Generator, edit, expected: str) -> None:
     path = write_trc(tmp_path / "x.trc", _clip(rng))
@@ -162,3 +169,45 @@ def test_read_clip_file_unknown_suffix(tmp_path: Path, name: str) -> None:
     with pytest.raises(InputError, match=r"unknown clip file type .*; expected one of "
                        r"\.npz, \.bvh, \.trc"):
         read_clip_file(path)
+
+
+def _standing(rng: np.random.Generator) -> Clip:
+    """A 1.75 m performer (COCO-17 markers from the ankles, y = 0, to the nose, y = 1.75)."""
+    pos = rng.uniform(-0.2, 0.2, size=(5, COCO_17.n_joints, 3))
+    pos[:, :, 1] = rng.uniform(0.2, 1.5, size=(5, COCO_17.n_joints))
+    pos[:, COCO_17.index("Nose"), 1] = 1.75
+    pos[:, COCO_17.index("LAnkle"), 1] = 0.0
+    return Clip(pos, np.ones(pos.shape[:2]), 60.0, "take", COCO_17)
+
+
+@pytest.mark.parametrize("units", ["m", "cm", "mm", "inch", "ft", "cmu"])
+def test_the_header_s_units_are_read_and_recorded(tmp_path: Path, rng: np.random.Generator,
+                                                  units: str) -> None:
+    clip = _standing(rng)
+    back = read_trc(write_trc(tmp_path / "take.trc", clip, units=units))
+    assert_allclose(back.positions, clip.positions, rtol=1e-12, atol=1e-15)
+    assert back.file_units == units
+    assert back.units_note == f"stated by the file ({units}; standing height 1.75 m)"
+
+
+def test_units_given_override_the_header_with_a_warning(tmp_path: Path, rng: np.random.Generator,
+                                                        caplog: pytest.LogCaptureFixture) -> None:
+    clip = _standing(rng)
+    path = write_trc(tmp_path / "take.trc", clip, units="mm")
+    back = read_trc(path, units="cm")
+    assert_allclose(back.positions, clip.positions * 10, rtol=1e-12)
+    assert back.file_units == "cm" and back.units_note == "given as cm (the file states mm)"
+    assert f"{path}: units cm as asked, though the file states mm" in caplog.text
+
+
+def test_a_header_unit_unknown_is_picked_by_height(tmp_path: Path, rng: np.random.Generator,
+                                                   caplog: pytest.LogCaptureFixture) -> None:
+    clip = _standing(rng)
+    path = write_trc(tmp_path / "take.trc", clip, units="inch")
+    lines = path.read_text().splitlines()
+    lines[2] = lines[2].replace("\tinch\t", "\tzoll\t")
+    path.write_text("\n".join(lines) + "\n")
+    back = read_trc(path)
+    assert back.file_units == "inch" and back.units_note.startswith("auto: standing height")
+    assert_allclose(back.positions, clip.positions, rtol=1e-12)
+    assert "'Units' 'zoll' is none of" in caplog.text
