@@ -256,6 +256,8 @@ def read_toml(path: PathLike) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise input_error(p, f"not valid TOML ({exc})") from exc
+    except RecursionError:  # tomllib parses nested arrays and tables by recursion
+        raise input_error(p, "not valid TOML: nested too deeply") from None
 
 
 def check_format(

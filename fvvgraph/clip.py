@@ -269,8 +269,21 @@ def load_clip(path: str | os.PathLike[str], *, mmap: bool = False) -> Clip:
             expected = "a list of strings" if key == "labels" else "a string"
             raise input_error(path, f"expected {expected}, got {value!r}"[:160],
                               field=f"'meta.{key}'")
-    layout = SkeletonLayout.from_dict(meta["layout"], source=f"{path}: 'layout'")
     extras = {k[len("extra__"):]: v for k, v in data.items() if k.startswith("extra__")}
+    try:
+        return _clip_of(path, data, meta, texts, labels, extras)
+    except InputError as exc:
+        if str(path) in str(exc):
+            raise
+        raise InputError(f"{path}: {exc}") from exc
+
+
+def _clip_of(path: str | os.PathLike[str], data: Mapping[str, np.ndarray],
+             meta: Mapping[str, Any], texts: Mapping[str, str], labels: list[str],
+             extras: dict[str, np.ndarray]) -> Clip:
+    if not np.isfinite(data["positions"][~np.isnan(data["positions"])]).all():
+        raise input_error(path, "expected finite numbers or NaN (missing)", field="'positions'")
+    layout = SkeletonLayout.from_dict(meta["layout"], source=f"{path}: 'layout'")
     return Clip(
         positions=data["positions"],
         confidence=data["confidence"],

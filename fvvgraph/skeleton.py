@@ -154,9 +154,9 @@ class SkeletonLayout:
                 parents=tuple(data["parents"]),
                 bones=tuple((int(b[0]), int(b[1])) for b in data.get("bones", ())),
             )
-        except (KeyError, TypeError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise InputError(
-                f"{source}: expected a layout with 'name', 'joints', 'parents'"
+                f"{source}: expected a layout with 'name', 'joints', 'parents' (integers)"
             ) from exc
 
     def subset(self, joints: Sequence[str], name: str | None = None) -> SkeletonLayout:

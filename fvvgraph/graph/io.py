@@ -17,8 +17,8 @@ from typing import Any
 
 import networkx as nx
 
-from fvvgraph._io import check_format, read_json, write_json
-from fvvgraph.errors import InputError
+from fvvgraph._io import check_format, checked_int, checked_number, read_json, write_json
+from fvvgraph.errors import GraphError, InputError
 from fvvgraph.graph.model import CONTINUATION, ClipInfo, MotionGraph
 from fvvgraph.graph.prune import PruneReport
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
@@ -169,7 +169,23 @@ def write_graph(graph: MotionGraph, path: str | os.PathLike[str]) -> Path:
     return write_json(p, graph_document(graph, p.parent))
 
 
+def _check_numbers(doc: dict[str, Any], source: str) -> None:
+    """What the schema cannot say: counts and frames fit in 64 bits, numbers are finite."""
+    for k, c in enumerate(doc["clips"]):
+        for key in ("frames", "joints", "take_start"):
+            checked_int(c[key], source, f"'clips[{k}].{key}'")
+        checked_number(c["fps"], source, f"'clips[{k}].fps'", positive=True)
+    for k, e in enumerate(doc["edges"]):
+        checked_int(e["blend"], source, f"'edges[{k}].blend'")
+        for key in ("cost", "cost_per_joint_mm", "yaw"):
+            if e[key] is not None:
+                checked_number(e[key], source, f"'edges[{k}].{key}'")
+        for x in e["offset"]:
+            checked_number(x, source, f"'edges[{k}].offset'")
+
+
 def _check_graph(doc: dict[str, Any], source: str) -> None:
+    _check_numbers(doc, source)
     clips = {c["name"]: c for c in doc["clips"]}
     if len(clips) != len(doc["clips"]):
         raise InputError(f"{source}: 'clips': names must be unique")
@@ -209,7 +225,7 @@ def read_graph(path: str | os.PathLike[str]) -> MotionGraph:
     check_format(doc, p, "graph")
     validate_document(doc, "graph", p)
     _check_graph(doc, str(p))
-    clips = [ClipInfo(c["name"], c["frames"], c["fps"], tuple(c["labels"]),
+    clips = [ClipInfo(c["name"], c["frames"], float(c["fps"]), tuple(c["labels"]),
                       str((p.parent / c["path"]).resolve()) if c["path"] else "", c["joints"],
                       c["layout"], c["take"], c["take_start"], c.get("units", ""),
                       c.get("units_note", "")) for c in doc["clips"]]
@@ -224,7 +240,7 @@ def read_graph(path: str | os.PathLike[str]) -> MotionGraph:
     report = doc["prune_report"]
     try:
         prune_report = PruneReport.from_dict(report) if report is not None else None
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{p}: 'prune_report': malformed ({exc!r})") from exc
     return MotionGraph(g, clips, doc["parameters"], prune_report)
 
@@ -259,7 +275,10 @@ def read_walk(path: str | os.PathLike[str], graph: MotionGraph | None = None) ->
     check_format(doc, p, "walk")
     validate_document(doc, "walk", p)
     nodes = tuple(s["node"] for s in doc["steps"])
-    walk = Walk(nodes, doc["kind"], doc["parameters"], doc["frames"])
-    if graph is not None:
-        check_walk(graph, walk)
+    try:
+        walk = Walk(nodes, doc["kind"], doc["parameters"], doc["frames"])
+        if graph is not None:
+            check_walk(graph, walk)
+    except GraphError as exc:  # the walk file's content: name the file
+        raise InputError(f"{p}: {exc}") from exc
     return walk

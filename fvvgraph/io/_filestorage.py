@@ -25,9 +25,12 @@ def read_filestorage(path: Path) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise input_error(path, f"cannot read as UTF-8 text ({exc})") from exc
-    if path.suffix.lower() == ".xml":
-        return _parse_xml(path, text)
-    return _parse_yaml(path, text)
+    try:
+        if path.suffix.lower() == ".xml":
+            return _parse_xml(path, text)
+        return _parse_yaml(path, text)
+    except RecursionError:  # both parsers follow nesting by recursion
+        raise input_error(path, "nested too deeply to be a calibration") from None
 
 
 def _parse_yaml(path: Path, text: str) -> dict[str, Any]:

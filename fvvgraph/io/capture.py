@@ -235,7 +235,7 @@ def _calibration_candidates(folder: Path) -> list[Path]:
 def _has_camera_tables(path: Path) -> bool:
     try:
         document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return False
     return any(isinstance(t, dict) and "matrix" in t for t in document.values())
 
