@@ -209,6 +209,8 @@ def checked_int(value: Any, source: PathLike | None, field: str, *, low: int = 0
     read from a file: it must fit where it goes)."""
     if isinstance(value, np.integer):
         value = int(value)
+    elif isinstance(value, float | np.floating) and float(value).is_integer():
+        value = int(value)  # 2.0 is an integer, as JSON Schema has it
     if type(value) is not int or not low <= value <= high:
         shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
         raise input_error(source, f"expected an integer in [{low}, {high}], got {shown}",

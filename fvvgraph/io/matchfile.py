@@ -456,18 +456,13 @@ def read_matches(path: str | os.PathLike[str]) -> MatchSet:
 
 def _check_columns(source: Path, columns: Mapping[str, np.ndarray],
                    clips: Sequence[MatchedClip]) -> None:
-    """Clip indices within the clip table, frames within their clips, numbers finite."""
+    """Clip indices within the clip table, numbers finite (a frame outside its clip is the
+    graph's to name: :meth:`fvvgraph.graph._matches.MatchTable.checked`)."""
     n = len(clips)
     for name in ("a", "b"):
         if columns[name].size and (columns[name].min() < 0 or columns[name].max() >= n):
             raise input_error(source, f"expected clip indices in [0, {n})",
                               field=f"matches.matches.{name}")
-    frames = np.array([c.frames for c in clips], dtype=np.int64)
-    for clip, frame in (("a", "i"), ("b", "j")):
-        values = columns[frame]
-        if values.size and (values.min() < 0 or (values >= frames[columns[clip]]).any()):
-            raise input_error(source, f"expected frames in [0, frames of clip '{clip}')",
-                              field=f"matches.matches.{frame}")
     for name in MATCH_COLUMNS:
         if name not in _INT_COLUMNS and not np.isfinite(columns[name]).all():
             raise input_error(source, "expected finite numbers", field=f"matches.matches.{name}")

@@ -100,7 +100,8 @@ def _good_clip(tmp_path: Path) -> Path:
     [
         (lambda d: _bvh(d / "short.bvh", ["0 90 0 0 0 0 0 0 0", "0 90 0 0 0 0 0 0"]),
          ["short.bvh", "line", "9"]),
-        (lambda d: _bvh(d / "empty.bvh", []), ["empty.bvh", "'Frames' is 0"]),
+        (lambda d: _bvh(d / "empty.bvh", []),
+         ["empty.bvh", "'Frames' says 0 but the MOTION section has no frame lines"]),
     ],
     ids=["bvh-channel-count", "empty-clip"],
 )

@@ -129,8 +129,11 @@ def test_a_bad_node_or_edge_is_named_as_the_schema_names_it(three_clips: MotionG
 
 def test_what_the_schema_allows_the_fast_check_allows(three_clips: MotionGraph,
                                                       tmp_path: Path) -> None:
-    """Values the structural check does not take itself (an integral float, NaN) are left to
-    the schema, which accepts them as before."""
+    """Values the structural check does not take itself (an integral float) are left to the
+    schema, which accepts them as before; NaN, which JSON does not have, is refused."""
     path = write_graph(prune_graph(three_clips), tmp_path / "graph.json")
-    _edit(path, lambda d: (d["edges"][-1].update(blend=2.0, cost=float("nan"))))
+    _edit(path, lambda d: (d["edges"][-1].update(blend=2.0)))
     read_graph(path)
+    _edit(path, lambda d: (d["edges"][-1].update(cost=float("nan"))))
+    with pytest.raises(InputError, match=r"graph.json: not valid JSON \(NaN is not JSON"):
+        read_graph(path)

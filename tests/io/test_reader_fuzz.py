@@ -222,8 +222,8 @@ def _readers(inputs: dict[str, Path]) -> dict[str, tuple[Path, Callable[[Path], 
 
 
 FORMATS = ["bvh", "trc", "clip.npz", "matches.json v1", "matches.json v2", "graph.json",
-           "walk.json", "plan.json", "labels.toml", "calibration.toml", "calibration.xml", "intri.yml", "extri.yml",
-           "openpose.json", "capture.toml", "capture keypoints"]
+           "walk.json", "plan.json", "labels.toml", "calibration.toml", "calibration.xml",
+           "intri.yml", "extri.yml", "openpose.json", "capture.toml", "capture keypoints"]
 
 
 def _mutants(kind: str, path: Path) -> Iterator[tuple[str, Any]]:

@@ -159,7 +159,7 @@ def test_the_blender_rig_reads_as_metres(mocap_takes: list[Path]) -> None:
 def test_a_take_no_unit_makes_human_is_refused_at_the_command_line(
         mocap_takes: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # the take shrunk to a doll 16 file units tall: 16 m, 16 cm, 1.6 cm, 41 cm, 4.9 m or 0.9 m
-    take = rescaled_bvh(mocap_takes[0], tmp_path / "doll.bvh", 0.1, 60)
+    take = rescaled_bvh(mocap_takes[0], tmp_path / "doll.bvh", 0.1, 600)
     for command in (["segment", take, "--out", tmp_path / "clips"],
                     ["detect", take, "--out", tmp_path / "matches.json"]):
         assert main([str(a) for a in command]) == 2
@@ -179,6 +179,14 @@ def test_a_take_no_unit_makes_human_is_refused_at_the_command_line(
                 assert math.isclose(float(metres), height * LENGTH_UNITS[u], rel_tol=0.01)
         assert "give the file's unit (--units" in err and "\n" not in err
     assert not (tmp_path / "clips").exists() and not (tmp_path / "matches.json").exists()
-    # given, it reads
+    # given once, to detect, it is recorded, and build's cut check and quality read the take
+    # again in it (auto would refuse the file, as above)
     assert main(["detect", str(take), "--units", "inch", "--out",
                  str(tmp_path / "matches.json")]) == 0
+    assert main(["build", str(tmp_path / "matches.json"), "--out",
+                 str(tmp_path / "graph.json")]) == 0
+    graph = json.loads((tmp_path / "graph.json").read_text())
+    assert [(c["path"], c["units"], c["units_note"]) for c in graph["clips"]] == [
+        ("doll.bvh", "inch", "given as inch")]
+    assert main(["quality", str(tmp_path / "graph.json")]) == 0
+    assert "at the cut (measured on the clips" in capsys.readouterr().out
