@@ -135,7 +135,6 @@ def choose_units(
     """
     check_units(units, source)
     lo, hi = HUMAN_HEIGHT_M
-    height = standing_height(positions)
     if units != "auto":
         note = f"given as {units}"
         if stated is not None and stated != units:
@@ -144,6 +143,7 @@ def choose_units(
                         stated)
         log.debug("%s: units %s", source, note)
         return UnitChoice(units, note)
+    height = standing_height(positions)
     if stated is not None:
         metres = height * LENGTH_UNITS[stated]
         note = f"stated by the file ({stated}; standing height {metres:.2f} m)"

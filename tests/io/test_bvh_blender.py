@@ -15,7 +15,7 @@ from fvvgraph.io.bvh import read_bvh
 
 from .test_bvh import LENIENT, TINY
 
-pytestmark = [pytest.mark.blender]
+pytestmark = [pytest.mark.blender, pytest.mark.slow]
 
 #: Blender's Python module (bpy 4.2) in a venv of its own (``make bpy``); FVVGRAPH_BPY_PYTHON
 #: names it.

@@ -26,7 +26,7 @@ from fvvgraph.errors import FvvGraphError
 
 from .test_units_real import rescaled_bvh
 
-pytestmark = [pytest.mark.network]
+pytestmark = [pytest.mark.network, pytest.mark.slow]
 
 DATA = Path(__file__).parent.parent / "data" / "pose2sim"
 

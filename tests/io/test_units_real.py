@@ -129,6 +129,7 @@ def _pipeline(take: Path, unit: str, capsys: pytest.CaptureFixture[str],
     return _RUNS[take]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("unit", [u for u in LENGTH_UNITS if u != "cm"])
 def test_a_take_in_any_unit_gives_the_centimetre_take_s_clips_graph_and_quality(
         centimetre_pipeline: dict[str, Path], unit: str,
@@ -156,6 +157,7 @@ def test_the_blender_rig_reads_as_metres(mocap_takes: list[Path]) -> None:
                     1.33, atol=0.05)
 
 
+@pytest.mark.slow
 def test_a_take_no_unit_makes_human_is_refused_at_the_command_line(
         mocap_takes: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # the take shrunk to a doll 16 file units tall: 16 m, 16 cm, 1.6 cm, 41 cm, 4.9 m or 0.9 m
