@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from fvvgraph.cli._units import add_units_option
 from fvvgraph.detector.presets import PRESETS
 
 __all__ = ["register", "run"]
@@ -86,6 +87,7 @@ def register(subparsers: Any) -> None:
                              "instead of v2 naming the library's match files")
     parser.add_argument("--labels", type=Path, metavar="LABELS_TOML",
                         help="labels.toml giving each clip its labels")
+    add_units_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -133,16 +135,19 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any,
     from fvvgraph.io.mocap import read_clip_file
     from fvvgraph.labels import default_label
 
+    def read_clip(path: Path) -> Any:
+        return read_clip_file(path, units=args.units)
+
     clips = []
     with contextlib.ExitStack() as stack:
-        read: Iterator[Any] = map(read_clip_file, args.clips)
+        read: Iterator[Any] = map(read_clip, args.clips)
         if len(args.clips) > 1 and args.workers > 1:
             # On threads (the compiled reader releases the GIL), taken in order as they come.
             from concurrent.futures import ThreadPoolExecutor
 
             pool = stack.enter_context(
                 ThreadPoolExecutor(max_workers=min(args.workers, len(args.clips))))
-            read = pool.map(read_clip_file, args.clips)
+            read = pool.map(read_clip, args.clips)
         for clip in read:
             explicit = table.explicit_labels(clip.name) if table is not None else ()
             labels = explicit or clip.labels or (default_label(clip.name),)

@@ -17,8 +17,15 @@ from typing import Any
 
 import networkx as nx
 
-from fvvgraph._io import check_format, read_json, relative_posix, write_json
-from fvvgraph.errors import InputError
+from fvvgraph._io import (
+    check_format,
+    checked_int,
+    checked_number,
+    read_json,
+    relative_posix,
+    write_json,
+)
+from fvvgraph.errors import GraphError, InputError
 from fvvgraph.graph.model import CONTINUATION, ClipInfo, MotionGraph
 from fvvgraph.graph.prune import PruneReport
 from fvvgraph.graph.walk import Walk, check_walk, walk_segments
@@ -141,7 +148,9 @@ def graph_document(graph: MotionGraph, folder: str | os.PathLike[str] = ".") -> 
         "clips": [{"name": c.name, "path": relative_posix(c.path, base) if c.path else "",
                    "frames": c.frames,
                    "fps": c.fps, "labels": list(c.labels), "joints": c.joints, "layout": c.layout,
-                   "take": c.take, "take_start": c.take_start} for c in graph.clips],
+                   "take": c.take, "take_start": c.take_start,
+                   **({"units": c.units, "units_note": c.units_note} if c.units else {})}
+                  for c in graph.clips],
         "parameters": graph.parameters,
         "prune_report": report.to_dict() if report is not None else None,
         "nodes": [{"id": n, "clip": d["clip"], "start": int(d["start"]), "stop": int(d["stop"]),
@@ -159,7 +168,23 @@ def write_graph(graph: MotionGraph, path: str | os.PathLike[str]) -> Path:
     return write_json(p, graph_document(graph, p.parent))
 
 
+def _check_numbers(doc: dict[str, Any], source: str) -> None:
+    """What the schema cannot say: counts and frames fit in 64 bits, numbers are finite."""
+    for k, c in enumerate(doc["clips"]):
+        for key in ("frames", "joints", "take_start"):
+            checked_int(c[key], source, f"'clips[{k}].{key}'")
+        checked_number(c["fps"], source, f"'clips[{k}].fps'", positive=True)
+    for k, e in enumerate(doc["edges"]):
+        checked_int(e["blend"], source, f"'edges[{k}].blend'")
+        for key in ("cost", "cost_per_joint_mm", "yaw"):
+            if e[key] is not None:
+                checked_number(e[key], source, f"'edges[{k}].{key}'")
+        for x in e["offset"]:
+            checked_number(x, source, f"'edges[{k}].offset'")
+
+
 def _check_graph(doc: dict[str, Any], source: str) -> None:
+    _check_numbers(doc, source)
     clips = {c["name"]: c for c in doc["clips"]}
     if len(clips) != len(doc["clips"]):
         raise InputError(f"{source}: 'clips': names must be unique")
@@ -199,9 +224,10 @@ def read_graph(path: str | os.PathLike[str]) -> MotionGraph:
     check_format(doc, p, "graph")
     validate_document(doc, "graph", p)
     _check_graph(doc, str(p))
-    clips = [ClipInfo(c["name"], c["frames"], c["fps"], tuple(c["labels"]),
+    clips = [ClipInfo(c["name"], c["frames"], float(c["fps"]), tuple(c["labels"]),
                       str((p.parent / c["path"]).resolve()) if c["path"] else "", c["joints"],
-                      c["layout"], c["take"], c["take_start"]) for c in doc["clips"]]
+                      c["layout"], c["take"], c["take_start"], c.get("units", ""),
+                      c.get("units_note", "")) for c in doc["clips"]]
     g = nx.DiGraph()
     g.add_nodes_from((n["id"], {"clip": n["clip"], "start": n["start"], "stop": n["stop"],
                                 "labels": tuple(n["labels"])}) for n in doc["nodes"])
@@ -213,7 +239,7 @@ def read_graph(path: str | os.PathLike[str]) -> MotionGraph:
     report = doc["prune_report"]
     try:
         prune_report = PruneReport.from_dict(report) if report is not None else None
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{p}: 'prune_report': malformed ({exc!r})") from exc
     return MotionGraph(g, clips, doc["parameters"], prune_report)
 
@@ -247,7 +273,10 @@ def read_walk(path: str | os.PathLike[str], graph: MotionGraph | None = None) ->
     check_format(doc, p, "walk")
     validate_document(doc, "walk", p)
     nodes = tuple(s["node"] for s in doc["steps"])
-    walk = Walk(nodes, doc["kind"], doc["parameters"], doc["frames"])
-    if graph is not None:
-        check_walk(graph, walk)
+    try:
+        walk = Walk(nodes, doc["kind"], doc["parameters"], doc["frames"])
+        if graph is not None:
+            check_walk(graph, walk)
+    except GraphError as exc:  # the walk file's content: name the file
+        raise InputError(f"{p}: {exc}") from exc
     return walk
