@@ -24,6 +24,7 @@ SAMPLE_FIXTURES = {
     "mocap_takes": "mocap",
     "pose2sim_demo": "pose2sim_demo",
     "pose2sim_videos": "pose2sim_videos",
+    "deepmimic_motions": "deepmimic",
 }
 
 _NEEDS = pytest.StashKey[frozenset[str]]()
@@ -51,6 +52,13 @@ def pose2sim_demo() -> Path:
 def pose2sim_videos() -> Path:
     """The balancing trial's four videos (``cam01.mp4`` … ``cam04.mp4``)."""
     return fvvgraph.samples.pose2sim_videos()
+
+
+@pytest.fixture(scope="session")
+def deepmimic_motions() -> Path:
+    """pybullet's DeepMimic clips (``humanoid3d_*.txt``, ``walker/*.txt``) and, two folders up,
+    ``humanoid/humanoid.urdf``."""
+    return fvvgraph.samples.deepmimic_motions()
 
 
 @pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects by marker

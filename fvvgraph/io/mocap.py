@@ -1,7 +1,8 @@
-"""Motion capture clip files: one entry point for ``.npz``, ``.bvh`` and ``.trc``.
+"""Motion capture clip files: one entry point for ``.npz``, ``.bvh``, ``.trc`` and DeepMimic.
 
-The readers live in :mod:`fvvgraph.io.bvh` and :mod:`fvvgraph.io.trc`; this module
-re-exports them and dispatches on the file suffix with :func:`read_clip_file`.
+The readers live in :mod:`fvvgraph.io.bvh`, :mod:`fvvgraph.io.trc` and
+:mod:`fvvgraph.io.deepmimic`; this module re-exports them and dispatches on the file suffix with
+:func:`read_clip_file`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 from fvvgraph.clip import Clip, load_clip
 from fvvgraph.errors import input_error
 from fvvgraph.io.bvh import BVH_UNITS, read_bvh, read_bvh_layout
+from fvvgraph.io.deepmimic import read_deepmimic
 from fvvgraph.io.trc import TRC_UNITS, conform_to_layout, read_trc, write_trc
 from fvvgraph.skeleton import SkeletonLayout, get_layout
 
@@ -22,12 +24,13 @@ __all__ = [
     "read_bvh",
     "read_bvh_layout",
     "read_clip_file",
+    "read_deepmimic",
     "read_trc",
     "write_trc",
 ]
 
 #: Suffixes :func:`read_clip_file` reads.
-CLIP_SUFFIXES = (".npz", ".bvh", ".trc")
+CLIP_SUFFIXES = (".npz", ".bvh", ".trc", ".txt")
 
 
 def read_clip_file(
@@ -36,7 +39,8 @@ def read_clip_file(
     name: str | None = None,
     layout: str | SkeletonLayout | None = None,
 ) -> Clip:
-    """Read a clip from ``.npz`` (fvvgraph), ``.bvh`` or ``.trc``, by suffix (case-insensitive).
+    """Read a clip from ``.npz`` (fvvgraph), ``.bvh``, ``.trc`` or ``.txt`` (a DeepMimic motion),
+    by suffix (case-insensitive).
 
     Parameters
     ----------
@@ -63,7 +67,8 @@ def read_clip_file(
     if suffix == ".trc":
         clip = read_trc(p, layout=layout)
     else:
-        clip = load_clip(p) if suffix == ".npz" else read_bvh(p)
+        readers = {".npz": load_clip, ".bvh": read_bvh, ".txt": read_deepmimic}
+        clip = readers[suffix](p)
         if layout is not None:
             target = get_layout(layout) if isinstance(layout, str) else layout
             positions, confidence = conform_to_layout(

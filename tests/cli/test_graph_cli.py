@@ -143,6 +143,6 @@ def test_segment_cuts_a_take_into_labelled_clips(tmp_path: Path,
     assert "take: 240 frames ->" in capsys.readouterr().out
     assert main(["segment", str(take), "--out", str(tmp_path / "w"), "--labels", "walk"]) == 0
     assert {p.stem.split("_")[1] for p in (tmp_path / "w").glob("*.npz")} == {"walk"}
-    assert main(["segment", str(take), "--out", str(tmp_path / "x"), "--labels", "run"]) == 2
-    assert "'run' is not a segment label" in capsys.readouterr().err
+    assert main(["segment", str(take), "--out", str(tmp_path / "x"), "--labels", "dance"]) == 2
+    assert "no clip can have label 'dance'" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

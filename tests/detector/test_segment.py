@@ -1,4 +1,4 @@
-"""Segmenting takes into stand / start / walk / stop / turn clips."""
+"""Segmenting takes into stand / start / walk / stop / turn clips (the locomotion rules)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.segment import SEGMENT_LABELS, segment_frames, segment_take
+from fvvgraph.detector.segment import WALKING_LABELS, segment_frames, segment_take
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -104,12 +104,24 @@ def test_a_joint_missing_everywhere_is_refused() -> None:
         segment_frames(clip.with_(positions=pos))
 
 
-def test_real_takes_hold_every_kind(mocap_takes) -> None:
+def test_real_takes_hold_every_walking_kind(mocap_takes) -> None:
+    from fvvgraph.detector.segment import body_signals
     from fvvgraph.io.mocap import read_bvh
 
     for path in mocap_takes:
         take = read_bvh(path)
         clips = segment_take(take)
         kinds = {c.labels[0] for c in clips}
-        assert kinds == set(SEGMENT_LABELS), (path.name, kinds)
+        assert kinds >= set(WALKING_LABELS), (path.name, kinds)
         assert sum(c.n_frames for c in clips) == take.n_frames
+        # test2.bvh holds one hop and one squat among its walks (both feet 15 cm off the
+        # floor with the hips 17 cm above standing; the hips down to half their height)
+        body = body_signals(take)
+        assert body is not None
+        for clip in clips:
+            frames = slice(clip.take_start, clip.take_start + clip.n_frames)
+            if clip.labels[0] == "jump":
+                assert body.clearance[frames].max() > 0.15
+            if clip.labels[0] == "crouch":
+                assert body.root_height[frames].min() < 0.6 * body.standing_root
+        assert kinds - set(WALKING_LABELS) <= {"jump", "crouch"}, (path.name, kinds)
