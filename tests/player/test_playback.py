@@ -208,3 +208,19 @@ def test_bad_options_are_refused() -> None:
         make_player(graph, clips, camera="crane")
     with pytest.raises(InputError, match="label 'dance'"):
         make_player(graph, clips, goals=["dance"])
+
+
+def test_number_keys_take_the_first_nine_labels_of_the_graph() -> None:
+    graph, clips = tiny_graph()
+    free = {"walk": ("walk", "jump", "wave hello", "getup", "crouch", "run"),
+            "cheer": ("cheer", "idle", "floor", "look/around", "stand")}
+    for node, data in graph.nx.nodes(data=True):
+        data["labels"] = free[data["labels"][0]]
+    player = make_player(graph, clips, random=False)
+    nine = sorted(free["walk"] + free["cheer"])[:9]
+    assert player.playback.label_keys == {str(k + 1): lab for k, lab in enumerate(nine)}
+    assert player.press("9") and player.playback.controller.requested == nine[8]
+    hud = player.playback.hud_lines(speed=1.0, playing=True, fps=None, mode="skeleton",
+                                    camera="follow")
+    keys = next(line for line in hud if line.startswith("keys:"))
+    assert f"9 {nine[8]}" in keys and "walk" not in keys
