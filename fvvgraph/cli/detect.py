@@ -52,13 +52,13 @@ def _epilog() -> str:
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "detect",
-        help="match points between clips (.npz, .bvh, .trc) -> matches.json",
+        help="match points between clips (.npz, .bvh, .trc, .txt) -> matches.json",
         description=_DESCRIPTION,
         epilog=_epilog(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("clips", nargs="+", metavar="CLIP", type=Path,
-                        help="clip files: fvvgraph .npz, .bvh or .trc")
+                        help="clip files: fvvgraph .npz, .bvh, .trc or DeepMimic .txt")
     parser.add_argument("--out", required=True, type=Path, metavar="MATCHES_JSON",
                         help="the matches.json to write")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",

@@ -20,11 +20,12 @@ test checks against the file). Each output joint is a joint origin, plus the two
 joints at the end of the forearms); a frame's position is the parent's position plus the
 parent's world rotation applied to the joint's offset.
 
-The frame rate is 1 / the first frame's duration (rounded to 3 decimals: the files store
-0.016666 or 0.0333333015 for 60 and 30 fps). A frame lasting a whole number of frames (within a
-tenth of a frame) is followed by missing frames: they are filled by linear interpolation of the positions,
-with confidence 0, and a warning names the file; any other duration is refused, since a clip has
-one frame rate. The last frame's duration is 0 in some files and is not used.
+The frame rate is 1 / the first frame's duration, snapped to a whole number of frames per second
+within 0.05 % (the files store 0.016666 or 0.033332 for 60 and 30 fps; 29.97 stays 29.97). A
+frame lasting a whole number of frames (within a tenth of a frame) is followed by missing
+frames: they are filled by linear interpolation of the positions, with confidence 0, and a
+warning names the file; any other duration is refused, since a clip has one frame rate. The
+last frame's duration is 0 in some files and is not used.
 """
 
 from __future__ import annotations
@@ -165,7 +166,9 @@ def _timing(path: Path, durations: np.ndarray) -> tuple[float, np.ndarray]:
         raise input_error(path, f"frame {k} lasts {used[k]} s, not a whole number of frame 0's "
                           f"{first} s; a clip needs one frame rate", field=f"'Frames'[{k}][0]")
     index = np.concatenate([[0], np.cumsum(whole.astype(np.int64))])[:durations.size]
-    return round(1.0 / first, 3), index
+    fps = 1.0 / first
+    whole_fps = float(round(fps))
+    return (whole_fps if abs(fps - whole_fps) <= 5e-4 * whole_fps else fps), index
 
 
 def read_deepmimic(path: str | os.PathLike[str], *, name: str | None = None) -> Clip:

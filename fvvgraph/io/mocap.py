@@ -67,8 +67,8 @@ def read_clip_file(
     if suffix == ".trc":
         clip = read_trc(p, layout=layout)
     else:
-        readers = {".npz": load_clip, ".bvh": read_bvh, ".txt": read_deepmimic}
-        clip = readers[suffix](p)
+        clip = load_clip(p) if suffix == ".npz" else read_bvh(p) if suffix == ".bvh" else \
+            read_deepmimic(p)
         if layout is not None:
             target = get_layout(layout) if isinstance(layout, str) else layout
             positions, confidence = conform_to_layout(

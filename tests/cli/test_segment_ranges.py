@@ -3,6 +3,7 @@ graph, the walk, the plan and every export."""
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -36,8 +37,8 @@ def session(mocap_takes, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return save_clip(take.slice(0, 1200, name="session"), folder / "session.npz")
 
 
-def test_ranges_label_a_long_take_through_to_the_exports(session: Path, tmp_path: Path,
-                                                         capsys: pytest.CaptureFixture[str]) -> None:
+def test_ranges_label_a_long_take_through_to_the_exports(
+        session: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     labels = tmp_path / "labels.toml"
     labels.write_text(LABELS)
     clips = tmp_path / "clips"
@@ -49,7 +50,7 @@ def test_ranges_label_a_long_take_through_to_the_exports(session: Path, tmp_path
     every = sorted(clips.glob("*.npz"))
     starts = sorted((load_clip(p).take_start, load_clip(p).n_frames) for p in every)
     assert sum(n for _, n in starts) == 1200  # the rules label the rest, with no gap
-    assert all(a + n == b for (a, n), (b, _) in zip(starts, starts[1:], strict=False))
+    assert all(a + n == b for (a, n), (b, _) in itertools.pairwise(starts))
 
     matches, graph = tmp_path / "matches.json", tmp_path / "graph.json"
     assert main(["detect", *map(str, every), "--out", str(matches)]) == 0
@@ -104,7 +105,8 @@ def test_ranges_only_cuts_the_ranges_alone(session: Path, tmp_path: Path,
         ('[[ranges]]\ntake = "other"\nstart = 1\nlabels = ["x"]\n',
          r"name take\(s\) \['other'\] not given"),
         ('[[ranges]]\ntake = "session"\nstart = 30\nstop = 50\nlabels = ["x"]\n',
-         r"\[\[ranges\]\] 1: \[30.0, 50.0\)s leaves take 'session' \(1200 frames, 40 s at 30 fps\)"),
+         r"\[\[ranges\]\] 1: \[30.0, 50.0\)s leaves take 'session' \(1200 frames, 40 s at "
+         r"30 fps\)"),
         ('[[ranges]]\ntake = "session"\nstart = 1\nstop = 3\nlabels = ["x"]\n'
          '[[ranges]]\ntake = "session"\nstart_frame = 60\nstop_frame = 120\nlabels = ["y"]\n',
          r"\[\[ranges\]\] 2: frames \[60, …\) overlap \[\[ranges\]\] 1 \[30, 90\)"),

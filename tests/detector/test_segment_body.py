@@ -62,7 +62,8 @@ def figure(script: Script, fps: float, leg: float) -> Clip:
         foot[:, 1] = np.maximum(foot[:, 1], ANKLE * leg)
         d = np.linalg.norm(foot - hip, axis=1)
         bend = np.sqrt(np.maximum((leg / 2) ** 2 - (d / 2) ** 2, 0.0))
-        pos[:, hip_j], pos[:, knee_j], pos[:, foot_j] = hip, (hip + foot) / 2 + bend[:, None] * facing, foot
+        knee = (hip + foot) / 2 + bend[:, None] * facing
+        pos[:, hip_j], pos[:, knee_j], pos[:, foot_j] = hip, knee, foot
     sway = script.gesture[:, None] * 0.15 * leg * np.sin(2 * np.pi * 0.6 * t)[:, None] * left
     chest = root + 0.5 * leg * trunk + sway
     pos[:, 7] = chest
@@ -248,3 +249,14 @@ def test_clips_of_a_real_jump_cover_it(deepmimic_motions) -> None:
     assert all(a.take_start + a.n_frames == b.take_start
                for a, b in itertools.pairwise(clips))
     assert "humanoid3d_jump_jump_01" in [c.name for c in clips]
+
+
+def test_segment_and_detect_read_deepmimic_files(deepmimic_motions, tmp_path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    from fvvgraph.cli import main
+
+    takes = [str(deepmimic_motions / f"humanoid3d_{n}.txt") for n in ("jump", "run", "walk")]
+    out = tmp_path / "clips"
+    assert main(["segment", *takes, "--out", str(out), "--labels", "jump", "run", "walk"]) == 0
+    assert "humanoid3d_run: 25 frames -> 1 clips (1 run)" in capsys.readouterr().out
+    assert main(["detect", *takes, "--out", str(tmp_path / "matches.json")]) == 0

@@ -214,7 +214,7 @@ def test_number_keys_take_the_first_nine_labels_of_the_graph() -> None:
     graph, clips = tiny_graph()
     free = {"walk": ("walk", "jump", "wave hello", "getup", "crouch", "run"),
             "cheer": ("cheer", "idle", "floor", "look/around", "stand")}
-    for node, data in graph.nx.nodes(data=True):
+    for _node, data in graph.nx.nodes(data=True):
         data["labels"] = free[data["labels"][0]]
     player = make_player(graph, clips, random=False)
     nine = sorted(free["walk"] + free["cheer"])[:9]

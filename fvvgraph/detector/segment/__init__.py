@@ -25,6 +25,7 @@ where they cover the take; with ``ranges_only`` only they make clips.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import re
 from collections.abc import Sequence
@@ -87,13 +88,14 @@ def frame_labels(clip: Clip, params: SegmentParameters | None = None) -> np.ndar
 def segment_frames(clip: Clip, params: SegmentParameters | None = None) -> list[Segment]:
     """Label every frame of ``clip`` and return the segments, contiguous and covering the clip."""
     p = params or SegmentParameters()
-    segments = merge_short(to_segments(frame_labels(clip, p)), max(1, round(p.min_clip_s * clip.fps)))
+    min_frames = max(1, round(p.min_clip_s * clip.fps))
+    segments = merge_short(to_segments(frame_labels(clip, p)), min_frames)
     return split_long(segments, max(1, round(p.max_clip_s * clip.fps)))
 
 
 def _range_frames(clip: Clip, ranges: Sequence[LabelRange]) -> list[tuple[int, int, LabelRange]]:
     spans = sorted((*r.frames(clip.fps, clip.n_frames), r) for r in ranges)
-    for (a0, b0, r0), (a1, _, r1) in zip(spans, spans[1:], strict=False):
+    for (a0, b0, r0), (a1, _, r1) in itertools.pairwise(spans):
         if a1 < b0:
             raise input_error(r1.where, f"frames [{a1}, …) overlap {r0.where.split(': ')[-1]} "
                               f"[{a0}, {b0}) of take '{clip.name}'; a frame has one range")
@@ -112,8 +114,9 @@ def _ruled_pieces(clip: Clip, spans: list[tuple[int, int, LabelRange]],
         if free.size == 0:
             continue
         breaks = np.flatnonzero(np.diff(free) > 1)
-        for lo, hi in zip(np.concatenate([[0], breaks + 1]), np.concatenate([breaks, [free.size - 1]]),
-                          strict=True):
+        firsts = np.concatenate([[0], breaks + 1])
+        lasts = np.concatenate([breaks, [free.size - 1]])
+        for lo, hi in zip(firsts, lasts, strict=True):
             pieces.append(Segment(int(free[lo]), int(free[hi]) + 1, seg.label))
     return pieces
 

@@ -63,7 +63,7 @@ def leg_length(clip: Clip, positions: np.ndarray | None = None) -> float | None:
         found = [find_joint(joints, n) for n in names]
         if any(j is None for j in found):
             continue
-        hip, knee, ankle = (pos[:, j] for j in found)  # type: ignore[index]
+        hip, knee, ankle = (pos[:, j] for j in found)
         lengths.append(norm3(knee - hip) + norm3(ankle - knee))
     if not lengths:
         return None
