@@ -62,8 +62,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--labels: no clip can have label {unknown[0]!r}; expected some of "
                          f"{sorted(known)}")
     takes = [read_clip(p) for p in args.takes]  # read every take before writing anything
-    cut = [segment_take(take, ranges=table.ranges_for(take.name), ranges_only=args.ranges_only)
-           for take in takes]  # and cut them all, so a bad range writes nothing
+    # and cut them all, so a bad range writes nothing; ranges name a take by its file's stem
+    cut = [segment_take(take, ranges=table.ranges_for(name), ranges_only=args.ranges_only)
+           for take, name in zip(takes, names, strict=True)]
     written = 0
     for take, all_clips in zip(takes, cut, strict=True):
         clips = [c for c in all_clips if not args.labels or c.labels[0] in args.labels]

@@ -125,3 +125,39 @@ def test_real_takes_hold_every_walking_kind(mocap_takes) -> None:
             if clip.labels[0] == "crouch":
                 assert body.root_height[frames].min() < 0.6 * body.standing_root
         assert kinds - set(WALKING_LABELS) <= {"jump", "crouch"}, (path.name, kinds)
+
+
+def test_ranges_override_the_rules_where_they_cover() -> None:
+    from fvvgraph.labels import LabelRange
+
+    clip, _ = _scripted_take()  # stand 0-2 s, start, walk 3-6 s, turn, walk, stop, stand
+    rules = segment_frames(clip)
+    walk = next(s for s in rules if s.label == "walk")
+    # a range ending 3 frames short of the walk's end: the 3 frames left join a longer piece
+    ranges = [LabelRange("t1", ("wave hello", "greeting"), walk.start, walk.stop - 3, "frames"),
+              LabelRange("t1", ("dance",), 0.5, 1.0)]
+    clips = segment_take(clip, take="t1", ranges=ranges)
+    by_name = {c.name: c for c in clips}
+    wave = by_name["t1_wave_hello_01"]
+    assert (wave.take_start, wave.n_frames) == (walk.start, walk.n_frames - 3)
+    assert wave.labels == ("wave hello", "greeting")
+    dance = by_name["t1_dance_01"]
+    assert (dance.take_start, dance.n_frames, dance.labels) == (15, 15, ("dance",))
+    starts = [(c.take_start, c.n_frames) for c in clips]
+    assert starts[0][0] == 0 and sum(n for _, n in starts) == clip.n_frames
+    assert all(a + n == b for (a, n), (b, _) in itertools.pairwise(starts))
+    ruled = [c for c in clips if c.name not in ("t1_wave_hello_01", "t1_dance_01")]
+    assert all(c.n_frames >= 0.4 * FPS for c in ruled)
+    only = segment_take(clip, take="t1", ranges=ranges, ranges_only=True)
+    assert [c.name for c in only] == ["t1_dance_01", "t1_wave_hello_01"]
+
+
+def test_overlapping_ranges_in_two_units_are_refused() -> None:
+    from fvvgraph.labels import LabelRange
+
+    clip, _ = _scripted_take()
+    ranges = [LabelRange("t1", ("a",), 1.0, 2.0, where="labels.toml: [[ranges]] 1"),
+              LabelRange("t1", ("b",), 50, 70, "frames", where="labels.toml: [[ranges]] 2")]
+    with pytest.raises(InputError, match=r"\[\[ranges\]\] 2: frames \[50, …\) overlap "
+                                         r"\[\[ranges\]\] 1 \[30, 60\)"):
+        segment_take(clip, ranges=ranges)

@@ -130,7 +130,7 @@ def test_no_graph_of_such_cuts_keeps_60_percent_within_3_s(mocap_takes: list[Pat
     from scipy.sparse import csr_array
     from scipy.sparse.csgraph import dijkstra
 
-    from fvvgraph.detector.segment import segment_take
+    from fvvgraph.detector.segment import WALKING_LABELS, segment_take
     from fvvgraph.io.mocap import read_clip_file
 
     takes = [read_clip_file(p) for p in mocap_takes[:2]]
@@ -150,14 +150,15 @@ def test_no_graph_of_such_cuts_keeps_60_percent_within_3_s(mocap_takes: list[Pat
             dst.append(j + 1 + first[kb])
     s, d = np.concatenate(src), np.concatenate(dst)
     frames = csr_array((np.ones(len(s)), (s, d)), shape=(n, n))
-    # frames from each frame to the nearest frame of each label, one frame per step or cut
+    # frames from each frame to the nearest frame of each walking label (the plan's; test2's
+    # one hop and one squat are labelled jump and crouch), one frame per step or cut
     worst = np.zeros(n)
-    for label in sorted(set(labels.tolist())):
+    assert set(labels.tolist()) >= set(WALKING_LABELS)
+    for label in WALKING_LABELS:
         seeds = np.flatnonzero(labels == label)
         worst = np.maximum(worst, dijkstra(frames.T, directed=True, indices=seeds,
                                            min_only=True))
     within = float(np.mean(worst <= 3.0 * takes[0].fps))
-    assert set(labels.tolist()) == {"stand", "start", "walk", "turn", "stop"}
     assert 0.3 < within < 0.6, within  # measured 0.516
 
 

@@ -51,6 +51,7 @@ __all__ = [
     "Segment",
     "SegmentParameters",
     "body_signals",
+    "frame_labels",
     "root_motion",
     "segment_frames",
     "segment_take",
@@ -104,7 +105,8 @@ def _range_frames(clip: Clip, ranges: Sequence[LabelRange]) -> list[tuple[int, i
 
 def _ruled_pieces(clip: Clip, spans: list[tuple[int, int, LabelRange]],
                   params: SegmentParameters) -> list[Segment]:
-    """The rules' segments with the ranges' frames cut out."""
+    """The rules' segments with the ranges' frames cut out; a piece left shorter than
+    ``min_clip_s`` joins the longer rule piece it touches (a range never grows)."""
     covered = np.zeros(clip.n_frames, dtype=bool)
     for a, b, _ in spans:
         covered[a:b] = True
@@ -118,7 +120,14 @@ def _ruled_pieces(clip: Clip, spans: list[tuple[int, int, LabelRange]],
         lasts = np.concatenate([breaks, [free.size - 1]])
         for lo, hi in zip(firsts, lasts, strict=True):
             pieces.append(Segment(int(free[lo]), int(free[hi]) + 1, seg.label))
-    return pieces
+    min_frames = max(1, round(params.min_clip_s * clip.fps))
+    runs: list[list[Segment]] = []  # pieces that touch, between ranges
+    for piece in pieces:
+        if runs and runs[-1][-1].stop == piece.start:
+            runs[-1].append(piece)
+        else:
+            runs.append([piece])
+    return [s for run in runs for s in merge_short(run, min_frames)]
 
 
 def segment_take(

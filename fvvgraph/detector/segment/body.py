@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fvvgraph.canonical_math import norm3
+from fvvgraph.canonical_math import norm3, ordered_sum
 from fvvgraph.clip import Clip
 from fvvgraph.conventions import UP_INDEX
 from fvvgraph.detector.segment.locomotion import filled_positions, find_joint
@@ -96,6 +96,8 @@ def body_signals(clip: Clip, params: SegmentParameters | None = None) -> BodySig
     clearance = smooth(height.min(axis=1) - floor) / L
     vertical = np.gradient(smooth(height[:, root])) * clip.fps / np.sqrt(GRAVITY * L)
     relative = smooth(pos - pos[:, root : root + 1])
-    body = norm3(np.gradient(relative, axis=0)).mean(axis=1) * clip.fps / L
+    # summed in joint order (fvvgraph.canonical_math): a value meeting a threshold must not
+    # move with the machine's vector width
+    body = ordered_sum(norm3(np.gradient(relative, axis=0)).T) / clip.n_joints * clip.fps / L
     return BodySignals(L, floor, standing, root_height, trunk_height, clearance, vertical,
                        smooth(body))
