@@ -30,7 +30,7 @@ import pytest
 
 pytestmark = pytest.mark.slow  # network: the conftest marks it (the mocap_takes fixture)
 
-#: Clips per label and take: 20 clips, 1760 frames (the demo uses all 142).
+#: Clips per label and take: 22 clips, 1806 frames (the demo uses all 144).
 PER_LABEL = 2
 #: ``fvvgraph build`` options per preset. The paper's threshold (the 5 % quantile, no local
 #: minima) keeps ~76 000 match points on these clips, a 150 000-edge graph whose schema check
