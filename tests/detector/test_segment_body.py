@@ -30,7 +30,7 @@ ANKLE = 0.08  # ankle height above the floor, leg lengths
 
 @dataclass
 class Script:
-    """Per-frame controls of a figure: root floor speed (leg lengths per s... see ``figure``)."""
+    """Per-frame controls of a figure (see ``figure``) and the labels it should get."""
 
     labels: list[tuple[str, float]]  # (expected label, seconds), in order
     speed: np.ndarray  # (F,) root floor speed, m/s
