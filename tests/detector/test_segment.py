@@ -1,4 +1,4 @@
-"""Segmenting takes into stand / start / walk / stop / turn clips."""
+"""Segmenting takes into stand / start / walk / stop / turn clips (the locomotion rules)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fvvgraph.clip import Clip
-from fvvgraph.detector.segment import SEGMENT_LABELS, segment_frames, segment_take
+from fvvgraph.detector.segment import WALKING_LABELS, segment_frames, segment_take
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import SkeletonLayout
 
@@ -104,12 +104,60 @@ def test_a_joint_missing_everywhere_is_refused() -> None:
         segment_frames(clip.with_(positions=pos))
 
 
-def test_real_takes_hold_every_kind(mocap_takes) -> None:
+def test_real_takes_hold_every_walking_kind(mocap_takes) -> None:
+    from fvvgraph.detector.segment import body_signals
     from fvvgraph.io.mocap import read_bvh
 
     for path in mocap_takes:
         take = read_bvh(path)
         clips = segment_take(take)
         kinds = {c.labels[0] for c in clips}
-        assert kinds == set(SEGMENT_LABELS), (path.name, kinds)
+        assert kinds >= set(WALKING_LABELS), (path.name, kinds)
         assert sum(c.n_frames for c in clips) == take.n_frames
+        # test2.bvh holds one hop and one squat among its walks (both feet 15 cm off the
+        # floor with the hips 17 cm above standing; the hips down to half their height)
+        body = body_signals(take)
+        assert body is not None
+        for clip in clips:
+            frames = slice(clip.take_start, clip.take_start + clip.n_frames)
+            if clip.labels[0] == "jump":
+                assert body.clearance[frames].max() > 0.15
+            if clip.labels[0] == "crouch":
+                assert body.root_height[frames].min() < 0.6 * body.standing_root
+        assert kinds - set(WALKING_LABELS) <= {"jump", "crouch"}, (path.name, kinds)
+
+
+def test_ranges_override_the_rules_where_they_cover() -> None:
+    from fvvgraph.labels import LabelRange
+
+    clip, _ = _scripted_take()  # stand 0-2 s, start, walk 3-6 s, turn, walk, stop, stand
+    rules = segment_frames(clip)
+    walk = next(s for s in rules if s.label == "walk")
+    # a range ending 3 frames short of the walk's end: the 3 frames left join a longer piece
+    ranges = [LabelRange("t1", ("wave hello", "greeting"), walk.start, walk.stop - 3, "frames"),
+              LabelRange("t1", ("dance",), 0.5, 1.0)]
+    clips = segment_take(clip, take="t1", ranges=ranges)
+    by_name = {c.name: c for c in clips}
+    wave = by_name["t1_wave_hello_01"]
+    assert (wave.take_start, wave.n_frames) == (walk.start, walk.n_frames - 3)
+    assert wave.labels == ("wave hello", "greeting")
+    dance = by_name["t1_dance_01"]
+    assert (dance.take_start, dance.n_frames, dance.labels) == (15, 15, ("dance",))
+    starts = [(c.take_start, c.n_frames) for c in clips]
+    assert starts[0][0] == 0 and sum(n for _, n in starts) == clip.n_frames
+    assert all(a + n == b for (a, n), (b, _) in itertools.pairwise(starts))
+    ruled = [c for c in clips if c.name not in ("t1_wave_hello_01", "t1_dance_01")]
+    assert all(c.n_frames >= 0.4 * FPS for c in ruled)
+    only = segment_take(clip, take="t1", ranges=ranges, ranges_only=True)
+    assert [c.name for c in only] == ["t1_dance_01", "t1_wave_hello_01"]
+
+
+def test_overlapping_ranges_in_two_units_are_refused() -> None:
+    from fvvgraph.labels import LabelRange
+
+    clip, _ = _scripted_take()
+    ranges = [LabelRange("t1", ("a",), 1.0, 2.0, where="labels.toml: [[ranges]] 1"),
+              LabelRange("t1", ("b",), 50, 70, "frames", where="labels.toml: [[ranges]] 2")]
+    with pytest.raises(InputError, match=r"\[\[ranges\]\] 2: frames \[50, …\) overlap "
+                                         r"\[\[ranges\]\] 1 \[30, 60\)"):
+        segment_take(clip, ranges=ranges)
