@@ -16,7 +16,7 @@ from fvvgraph._io import load_npz, save_npz
 from fvvgraph.errors import FormatVersionError, InputError, input_error
 from fvvgraph.skeleton import SkeletonLayout
 
-__all__ = ["CLIP_FORMAT", "CLIP_VERSION", "Clip", "load_clip", "save_clip"]
+__all__ = ["CLIP_FORMAT", "CLIP_VERSION", "Clip", "load_clip", "resample_clip", "save_clip"]
 
 CLIP_FORMAT = "fvvgraph.clip"
 CLIP_VERSION = 1
@@ -182,6 +182,38 @@ class Clip:
     def valid_mask(self) -> np.ndarray:
         """``(F, J) bool``: joints with a position."""
         return ~np.isnan(self.positions[..., 0])
+
+
+def resample_clip(clip: Clip, fps: float) -> Clip:
+    """``clip`` at ``fps`` frames per second: the same motion, linear in time between frames.
+
+    Frame ``k`` of the result is the clip at time ``k / fps`` (positions interpolated linearly
+    between the two frames around it, a joint missing in either missing; confidence the lower
+    of the two), for every ``k`` whose time lies within the clip (``0 … (F - 1) / clip.fps``).
+    ``take_start`` is carried to the new rate (rounded); extras are left out. Deterministic:
+    elementwise IEEE arithmetic only.
+
+    Parameters
+    ----------
+    clip : Clip
+    fps : float, frames per second
+    """
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not np.isfinite(fps) \
+            or fps <= 0:
+        raise InputError(f"resample_clip: fps must be a positive number, got {fps!r}")
+    ratio = float(clip.fps) / float(fps)  # source frames per new frame
+    last = clip.n_frames - 1
+    count = int(np.floor(round(last / ratio, 9))) + 1
+    src = np.arange(count, dtype=np.float64) * ratio
+    i0 = np.minimum(np.floor(src).astype(np.int64), last)
+    i1 = np.minimum(i0 + 1, last)
+    w = (src - i0)[:, None, None]
+    p0, p1 = clip.positions[i0], clip.positions[i1]
+    positions = np.where(w == 0.0, p0, p0 + (p1 - p0) * w)
+    confidence = np.where(w[..., 0] == 0.0, clip.confidence[i0],
+                          np.minimum(clip.confidence[i0], clip.confidence[i1]))
+    return replace(clip, positions=positions, confidence=confidence, fps=float(fps), extras={},
+                   take_start=round(clip.take_start / ratio))
 
 
 #: Clip's fields, and those :meth:`Clip.with_` checks again only when they change.

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 from fvvgraph.errors import InputError
@@ -19,10 +19,13 @@ from fvvgraph.errors import InputError
 __all__ = [
     "BODY_25",
     "BODY_25B",
+    "BODY_JOINTS",
     "BUILTIN_LAYOUTS",
     "COCO_17",
     "HALPE_26",
+    "BodyJoints",
     "SkeletonLayout",
+    "body_joints",
     "get_layout",
 ]
 
@@ -345,3 +348,124 @@ def get_layout(name: str) -> SkeletonLayout:
         if key.lower() == name.strip().lower():
             return layout
     raise InputError(f"unknown layout {name!r}; expected one of {sorted(BUILTIN_LAYOUTS)}")
+
+
+#: The canonical body-joint set: the distances that decide cuts (the default preset's scores
+#: and thresholds, the build's cut check, ``quality``) are taken on these joints only, so that
+#: "30 mm per joint" means the same pose difference on every skeleton. Twelve limb joints every
+#: body layout has with one anatomical meaning (a head, neck or spine point differs from one
+#: layout to the next: BVH's ``Head`` is the skull's base, OpenPose's ``Nose`` the face); the
+#: torso's lean is still seen through the shoulders against the hips. ``docs/joints.md`` lists
+#: the mapping from every layout.
+BODY_JOINTS = ("LShoulder", "RShoulder", "LElbow", "RElbow", "LWrist", "RWrist",
+               "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle")
+
+# Other names of each canonical joint (left side; the right side swaps Left/left/L/l),
+# compared case-insensitively after any namespace prefix ("mixamorig:LeftArm" -> "LeftArm").
+# BVH (LAFAN, the sample takes, CMU, Mixamo, MotionBuilder): the bone whose head is the joint;
+# Blender (Rigify, the Blender BVH exporter): the same with ".L"; Unreal's mannequin: "_l";
+# DeepMimic: "left_shoulder" ...
+_BODY_ALIASES = {
+    "LShoulder": ("LeftArm", "LeftUpperArm", "upper_arm.L", "upperarm.L", "upperarm_l",
+                  "left_shoulder", "l_shoulder"),
+    "LElbow": ("LeftForeArm", "LeftLowerArm", "forearm.L", "lowerarm_l", "left_elbow",
+               "l_elbow"),
+    "LWrist": ("LeftHand", "hand.L", "hand_l", "left_wrist", "l_wrist"),
+    "LHip": ("LeftUpLeg", "LeftUpperLeg", "LeftThigh", "thigh.L", "thigh_l", "left_hip",
+             "l_hip"),
+    "LKnee": ("LeftLeg", "LeftLowerLeg", "LeftShin", "shin.L", "calf_l", "left_knee", "l_knee"),
+    "LAnkle": ("LeftFoot", "foot.L", "foot_l", "left_ankle", "l_ankle"),
+}
+
+
+def _right(name: str) -> str:
+    for left, right in (("Left", "Right"), ("left_", "right_"), ("l_", "r_"), (".L", ".R"),
+                        ("_l", "_r")):
+        if left in name:
+            return name.replace(left, right)
+    return "R" + name[1:]
+
+
+def _aliases(canonical: str) -> tuple[str, ...]:
+    if canonical.startswith("L"):
+        return (canonical, *_BODY_ALIASES[canonical])
+    left = "L" + canonical[1:]
+    return (canonical, *(_right(a) for a in _BODY_ALIASES[left]))
+
+
+@dataclass(frozen=True)
+class BodyJoints:
+    """The joints of a layout that body distances are taken on (:func:`body_joints`).
+
+    Attributes
+    ----------
+    indices : tuple of int
+        Joint indices into the layout, in :data:`BODY_JOINTS` order (or the layout's order when
+        ``complete`` is False and no canonical joint was found).
+    names : tuple of str
+        The layout's names of those joints.
+    canonical : tuple of str
+        Their canonical names (:data:`BODY_JOINTS`; the layout's names when none was found).
+    complete : bool
+        Every canonical joint was found: distances mean the same as on any other layout.
+    note : str
+        One line saying which set is used and, when not complete, what is missing.
+    """
+
+    indices: tuple[int, ...]
+    names: tuple[str, ...]
+    canonical: tuple[str, ...]
+    complete: bool
+    note: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready record (graph and match files keep it beside the figures)."""
+        return {"joints": list(self.names), "complete": self.complete, "note": self.note}
+
+
+#: Fewer canonical joints found than this: the layout is not a body the canonical set can be
+#: read on, and distances are taken on all its joints (said in the note).
+MIN_BODY_JOINTS = 3
+
+
+def body_joints(layout: SkeletonLayout) -> BodyJoints:
+    """The canonical body joints of ``layout`` (:data:`BODY_JOINTS`), mapped by name.
+
+    A layout with every canonical joint gives them in canonical order (``complete``). A layout
+    lacking some gives the ones it has, and its note names the missing ones: distances on it
+    are comparable with other layouts' only over those joints. A layout with fewer than
+    :data:`MIN_BODY_JOINTS` of them (not a human body: test sticks, marker sets) is measured on
+    all its own joints, and the note says so.
+    """
+    return _body_joints(layout.name, layout.joints)
+
+
+@lru_cache(maxsize=64)
+def _body_joints(name: str, joints: tuple[str, ...]) -> BodyJoints:
+    def key(n: str) -> str:
+        return n.rsplit(":", 1)[-1].lower()
+
+    index: dict[str, int] = {}
+    for k, n in enumerate(joints):
+        index.setdefault(key(n), k)
+    found: list[tuple[str, int]] = []
+    missing = []
+    for canonical in BODY_JOINTS:
+        hit = next((index[key(a)] for a in _aliases(canonical) if key(a) in index), None)
+        if hit is None:
+            missing.append(canonical)
+        else:
+            found.append((canonical, hit))
+    if len(found) < MIN_BODY_JOINTS:
+        return BodyJoints(tuple(range(len(joints))), joints, joints, False,
+                          f"layout '{name}' has {len(found)} of the {len(BODY_JOINTS)} canonical "
+                          f"body joints: distances are taken on its own {len(joints)} joints")
+    idx = tuple(k for _, k in found)
+    names = tuple(joints[k] for k in idx)
+    canonical = tuple(c for c, _ in found)
+    if not missing:
+        return BodyJoints(idx, names, canonical, True,
+                          f"the {len(BODY_JOINTS)} canonical body joints")
+    return BodyJoints(idx, names, canonical, False,
+                      f"layout '{name}' lacks {', '.join(missing)}: distances are taken on "
+                      f"{len(found)} of the {len(BODY_JOINTS)} canonical body joints")

@@ -111,3 +111,25 @@ def test_a_clip_file_of_another_version_is_refused(rng, tmp_path) -> None:
     with pytest.raises(InputError, match=r"not a readable \.npz"):
         (tmp_path / "junk.npz").write_bytes(b"not a zip")
         load_clip(tmp_path / "junk.npz")
+
+
+def test_resampling_keeps_the_motion_in_time(rng) -> None:
+    from fvvgraph.clip import resample_clip
+
+    t = np.arange(31) / 30.0
+    pos = np.zeros((31, 25, 3))
+    pos[..., 0] = (1.0 + 0.5 * t)[:, None]   # linear in time: interpolation is exact
+    pos[5, 3] = np.nan
+    clip = Clip(pos, np.full((31, 25), 0.8), 30.0, "walk", BODY_25, take="take", take_start=7)
+    up = resample_clip(clip, 120)
+    assert up.n_frames == 121 and up.fps == 120.0 and up.take_start == 28
+    np.testing.assert_allclose(up.positions[::4], clip.positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(up.positions[1:, 0, 0], 1.0 + 0.5 * np.arange(1, 121) / 120,
+                               rtol=1e-12)
+    # A missing joint is missing on both sides of its frame; the frame itself stays missing.
+    assert np.isnan(up.positions[17:24, 3]).all() and not np.isnan(up.positions[16, 3]).any()
+    down = resample_clip(up, 30)
+    np.testing.assert_allclose(down.positions, clip.positions, rtol=0, atol=1e-12)
+    assert resample_clip(clip, 24).n_frames == 25  # 1 s of motion at 24 fps
+    with pytest.raises(InputError, match="fps must be a positive number"):
+        resample_clip(clip, 0)

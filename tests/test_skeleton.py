@@ -90,3 +90,62 @@ def test_bvh_style_names_have_sides_and_twins() -> None:
     layout = SkeletonLayout("lafan", joints, (-1, 0, 0, 0, 0, 0))
     assert [layout.side(j) for j in range(6)] == ["C", "L", "R", "L", "R", "C"]
     assert layout.mirror == (0, 2, 1, 4, 3, 5)
+
+
+# Joint names of other skeletons, as their files write them.
+CMU_31 = ("Hips", "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RHipJoint",
+          "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase", "LowerBack", "Spine", "Spine1",
+          "Neck", "Neck1", "Head", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand",
+          "LeftFingerBase", "LeftHandIndex1", "LThumb", "RightShoulder", "RightArm",
+          "RightForeArm", "RightHand", "RightFingerBase", "RightHandIndex1", "RThumb")
+DEEPMIMIC_13 = ("root", "chest", "neck", "right_hip", "right_knee", "right_ankle",
+                "right_shoulder", "right_elbow", "right_wrist", "left_hip", "left_knee",
+                "left_ankle", "left_shoulder", "left_elbow", "left_wrist")
+MIXAMO = ("mixamorig:Hips", "mixamorig:LeftUpLeg", "mixamorig:LeftLeg", "mixamorig:LeftFoot",
+          "mixamorig:RightUpLeg", "mixamorig:RightLeg", "mixamorig:RightFoot",
+          "mixamorig:LeftArm", "mixamorig:LeftForeArm", "mixamorig:LeftHand",
+          "mixamorig:RightArm", "mixamorig:RightForeArm", "mixamorig:RightHand")
+BLENDER_19 = ("pelvis", "spine", "spine.001", "neck", "face", "shoulder.L", "upper_arm.L",
+              "forearm.L", "shoulder.R", "upper_arm.R", "forearm.R", "pelvis.L", "pelvis.R",
+              "thigh.L", "shin.L", "foot.L", "thigh.R", "shin.R", "foot.R")
+
+
+def _flat(name: str, joints: tuple[str, ...]) -> SkeletonLayout:
+    return SkeletonLayout(name, joints, (-1,) * len(joints))
+
+
+@pytest.mark.parametrize("layout", [BODY_25, BODY_25B, COCO_17, HALPE_26, _flat("cmu", CMU_31),
+                                    _flat("deepmimic", DEEPMIMIC_13), _flat("mixamo", MIXAMO)],
+                         ids=lambda layout: layout.name)
+def test_every_body_layout_maps_onto_the_twelve_canonical_joints(layout) -> None:
+    from fvvgraph.skeleton import BODY_JOINTS, body_joints
+
+    body = body_joints(layout)
+    assert body.complete and body.canonical == BODY_JOINTS
+    # Each canonical joint lands on the layout's joint of that side and limb.
+    for canonical, name in zip(body.canonical, body.names, strict=True):
+        assert _flat("one", (name.rsplit(":", 1)[-1],)).side(0) == canonical[0]
+    limb = {"Shoulder": "arm", "Elbow": "forearm", "Wrist": "hand|wrist", "Hip": "upleg|hip",
+            "Knee": "leg|knee", "Ankle": "foot|ankle"}
+    for canonical, name in zip(body.canonical, body.names, strict=True):
+        words = [*limb[canonical[1:]].split("|"), canonical[1:].lower()]
+        assert any(w in name.lower() for w in words), (canonical, name)
+
+
+def test_a_rig_without_hands_is_measured_on_the_ten_joints_it_has_and_says_so() -> None:
+    from fvvgraph.skeleton import body_joints
+
+    body = body_joints(_flat("blender", BLENDER_19))
+    assert not body.complete and len(body.indices) == 10
+    assert "LWrist" not in body.canonical and "lacks LWrist, RWrist" in body.note
+    assert body.names[body.canonical.index("LShoulder")] == "upper_arm.L"
+    assert body.names[body.canonical.index("RKnee")] == "shin.R"
+
+
+def test_a_layout_that_is_no_body_keeps_its_own_joints_and_says_so() -> None:
+    from fvvgraph.skeleton import body_joints
+
+    stick = _flat("stick", ("Hips", "LHip", "RHip", "Head"))
+    body = body_joints(stick)
+    assert body.indices == (0, 1, 2, 3) and not body.complete
+    assert "2 of the 12 canonical body joints" in body.note and "own 4 joints" in body.note

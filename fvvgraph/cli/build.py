@@ -40,9 +40,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--min-node", type=float, default=0.3, metavar="SECONDS",
                         help="shortest node (default: %(default)s s; 0 cuts at every match)")
     parser.add_argument("--max-jump", default="30", metavar="MM",
-                        help="the cut check: drop transitions jumping more than MM per joint at "
-                             "the cut, measured on the clips the matches name (default: "
-                             "%(default)s; 'none' skips it)")
+                        help="the cut check: drop transitions jumping more than MM per joint "
+                             "(the joints the detector scored) at the cut, measured on the clips "
+                             "the matches name (default: %(default)s; 'none' skips it)")
     parser.add_argument("--picture", type=Path, metavar="PNG",
                         help="also draw the graph: a box per label, transitions bundled with "
                              "their count and best/median jump")

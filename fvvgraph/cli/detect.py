@@ -38,13 +38,18 @@ def _epilog() -> str:
     lines = ["presets:"]
     for preset in PRESETS.values():
         settings = (
-            f"(window {preset.window}, threshold {preset.threshold}, alignment "
+            f"(window {preset.window_seconds:.3g} s = {preset.window} frames at 30 fps, "
+            f"threshold {preset.threshold}, joints {preset.joints}, alignment "
             f"{preset.alignment}, local minima {'on' if preset.local_minima else 'off'}, "
-            f"self exclusion {preset.self_exclusion} frames)"
+            f"self exclusion {preset.self_exclusion_seconds:.3g} s, thinning "
+            f"{preset.thinning_seconds:.3g} s)"
         )
         lines.append(textwrap.fill(f"{preset.name}: {preset.description} {settings}", 88,
                                    initial_indent="  ", subsequent_indent="    "))
-    lines += ["", "threshold syntax:",
+    lines += ["", textwrap.fill(
+        "durations are seconds, converted to frames at the clips' frame rate (clips of "
+        "different rates are refused); joints 'body' scores the 12 canonical body joints "
+        "mapped from any skeleton (docs/time_and_joints.md)", 88), "", "threshold syntax:",
               textwrap.fill(THRESHOLD_SYNTAX, 88, initial_indent="  ", subsequent_indent="  ")]
     return "\n".join(lines)
 
@@ -63,8 +68,9 @@ def register(subparsers: Any) -> None:
                         help="the matches.json to write")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="detector parameters (default: %(default)s; see below)")
-    parser.add_argument("--window", type=int, metavar="T",
-                        help="temporal window half-width in frames (overrides the preset)")
+    parser.add_argument("--window", metavar="T",
+                        help="temporal window half-width, seconds ('0.1s') or frames ('3'), "
+                             "overriding the preset's (frames: at the clips' rate)")
     parser.add_argument("--threshold", metavar="SPEC",
                         help="match threshold (overrides the preset; syntax below)")
     parser.add_argument("--heatmaps", type=Path, metavar="DIR",
@@ -101,8 +107,10 @@ def run(args: argparse.Namespace) -> int:
     preset = get_preset(args.preset)
     threshold = Threshold.parse(args.threshold if args.threshold is not None
                                 else preset.threshold)
-    if args.window is not None and args.window < 0:
-        raise InputError(f"--window: expected an integer >= 0 (frames), got {args.window}")
+    if args.window is not None:
+        from fvvgraph.detector.presets import Duration
+
+        args.window = Duration.parse(args.window, "--window")
     table = read_labels(args.labels) if args.labels is not None else None
     dense = args.exact_dense or args.heatmaps is not None
     if args.workers < 1:
@@ -180,6 +188,12 @@ def _detect(args: argparse.Namespace, preset: Any, threshold: Any, table: Any, d
         listed = "; ".join(f"'{n}' from {', '.join(paths)}" for n, paths in dupes.items())
         raise InputError(f"clip names must be unique, repeated: {listed}")
 
+    from fvvgraph.detector.matching.prepare import detection_clips
+
+    # One frame rate (else refused), the preset's durations in frames at it, its joints.
+    clips, preset = detection_clips(clips, preset)
+    if args.window is not None:
+        args.window = args.window.frames(preset.fps)
     column_files = None
     if args.library is not None:
         matchset, clip_paths, column_files = _library(args, clips, preset, threshold)
@@ -225,7 +239,13 @@ def _library(args: argparse.Namespace, clips: list[Any], preset: Any,
              threshold: Any) -> tuple[Any, list[Any], list[Any]]:
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.detector.matching.engine.library import MatchLibrary
+    from fvvgraph.detector.presets import PAPER_FPS
 
+    if preset.fps != PAPER_FPS:
+        from fvvgraph.errors import InputError
+
+        raise InputError(f"--library: an on-set library counts its durations at {PAPER_FPS:g} "
+                         f"fps; these clips are at {preset.fps:g} fps (detect without --library)")
     if (args.library / "library.json").exists():
         library = MatchLibrary.open(args.library)
         if args.threshold is not None and library.threshold.spec != threshold.spec:

@@ -37,8 +37,10 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--require", action="append", default=[], metavar="REQ",
                         help="a requirement (repeatable; syntax below)")
     parser.add_argument("--jump-limit", type=float, default=30.0, metavar="MM",
-                        help="jump at the cut (mm per joint) a shippable transition stays under "
-                             "(default: %(default)s)")
+                        help="jump at the cut (mm per joint, the joints of the build's cut check) "
+                             "a "
+                             "shippable transition stays under (default: %(default)s, the "
+                             "build's cut check)")
     parser.add_argument("--no-clips", action="store_true",
                         help="do not read the clips (no figures at the cut)")
     parser.add_argument("--json", type=Path, metavar="PATH",

@@ -77,6 +77,7 @@ def run_mocap_step(
         matches_table,
         write_matches,
     )
+    from fvvgraph.detector.matching.prepare import detection_clips
     from fvvgraph.detector.segment import segment_take
     from fvvgraph.io.mocap import read_bvh
     from fvvgraph.plots import plot_score_heatmap
@@ -89,7 +90,8 @@ def run_mocap_step(
     clip_paths = {c.name: save_clip(c, clip_dir / f"{c.name}.npz") for c in clips}
     log.info("%d takes -> %d clips; %d used", len(takes), len(segmented), len(clips))
 
-    matchset = find_match_points_fast(clips, preset, progress=progress)
+    scored, resolved = detection_clips(clips, preset)
+    matchset = find_match_points_fast(scored, resolved, progress=progress)
     matches_path = write_matches(out / "matches.json", matchset, clip_paths)
 
     names = [c.name for c in clips]
@@ -114,8 +116,8 @@ def run_mocap_step(
             chosen_pairs[pair] = (la, lb)
     if chosen_pairs:
         subset = sorted({k for pair in chosen_pairs for k in pair})
-        sub_clips = [clips[k] for k in subset]
-        for a, b, matrix in filtered_matrices(sub_clips, preset):
+        sub_clips = [scored[k] for k in subset]
+        for a, b, matrix in filtered_matrices(sub_clips, resolved):
             pair = (subset[a], subset[b])
             if pair not in chosen_pairs:
                 continue

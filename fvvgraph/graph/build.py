@@ -57,11 +57,13 @@ DEFAULT_BLEND_SECONDS = 0.3
 DEFAULT_MIN_NODE_SECONDS = 0.3
 #: The cut check: no transition whose jump at the cut (:mod:`fvvgraph.graph.cuts`, the target's
 #: first pose against the pose the source would have played next, with the edge's one floor
-#: transform) exceeds this, millimetres per joint. The paper's score aligns every frame pair on
-#: its own, so it cannot see two clips whose roots move apart (a forward step matching a
-#: backward one); on the two real takes, match points scoring under 25 mm per joint still jump
-#: up to 58 mm at the cut. Kept at or below 30 mm: the cuts' median is 22 mm, below the natural
-#: frame-to-frame motion of walking (about 17-24 mm per joint per frame).
+#: transform) exceeds this, millimetres per joint over the joints the detector scored (the
+#: preset's ``joints``: the layout's, or the canonical body joints of the ``body`` preset, the
+#: same cut on every skeleton). The paper's score aligns every frame pair on its own, so it
+#: cannot see two clips whose roots move apart (a forward step matching a backward one); on the
+#: two real takes, match points scoring under 25 mm per joint still jump up to 58 mm at the
+#: cut. Kept at or below 30 mm: the cuts' median is 22 mm, below the natural frame-to-frame
+#: motion of walking (about 17-24 mm per joint per frame).
 DEFAULT_MAX_JUMP_MM = 30.0
 
 
@@ -414,14 +416,19 @@ def left_out(graph: MotionGraph, a: np.ndarray, i: np.ndarray, b: np.ndarray, j:
     for _, d in graph.nx.nodes(data=True):
         kept_ranges.setdefault(graph.clip_index(d["clip"]), []).append(
             (int(d["start"]), int(d["stop"])))
+    # Nodes as keys clip * span + frame, sorted: a frame is kept when the last node starting
+    # at or before it has not stopped yet (nodes of a clip do not overlap).
+    span = max((c.frames for c in clips), default=0) + 1
+    ranges = sorted((c * span + st, c * span + sp) for c, rs in kept_ranges.items()
+                    for st, sp in rs)
+    starts = np.array([r[0] for r in ranges], dtype=np.int64)
+    stops = np.array([r[1] for r in ranges], dtype=np.int64)
 
     def kept(clip: np.ndarray, frame: np.ndarray) -> np.ndarray:
-        out = np.zeros(clip.shape[0], dtype=bool)
-        for c, ranges in kept_ranges.items():
-            sel = clip == c
-            for st, sp in ranges:
-                out |= sel & (frame >= st) & (frame < sp)
-        return out
+        key = np.asarray(clip, dtype=np.int64) * span + np.asarray(frame, dtype=np.int64)
+        at = np.searchsorted(starts, key, side="right") - 1
+        return np.asarray((at >= 0) & (key < stops[np.maximum(at, 0)])) if starts.size \
+            else np.zeros(key.shape[0], dtype=bool)
 
     in_a, in_b = kept(a, i), kept(b, j)
     groups: dict[tuple[str, str], set[int]] = {}
@@ -455,20 +462,22 @@ def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
     moved ones measured again (:func:`~fvvgraph.graph.cutpoints.merge_cuts_measured`). Also
     returns every match point as measured, ``(a, i, b, j, jump_mm)``, for :func:`left_out`."""
     from fvvgraph.graph.cutpoints import merge_cuts_measured
-    from fvvgraph.graph.cuts import match_jumps
+    from fvvgraph.graph.cuts import cut_positions, library_jumps
 
     assert settings.max_jump_mm is not None
-    positions = _clip_positions(table.clips, table, clips)
+    clip_list = _clips_of(table.clips, table, clips)
+    # Measured (and moved match points fitted again) on the joints the detector scored.
+    measured_on, joints = cut_positions(clip_list, str(table.parameters.get("joints", "layout")))
     # Checked before the clips are indexed with them.
     checked = table.checked()
     m = len(checked)
     if settings.max_cost is not None:
         checked = checked.select(checked.score <= settings.max_cost)
     a, b = checked.a, checked.b
-    jumps = match_jumps(positions, a, checked.i, b, checked.j, checked.yaw, checked.offset_x,
-                        checked.offset_z)
-    alignment = str(table.parameters.get("alignment", "centroid"))
-    remeasure = _Remeasure(positions, a, b, floor=alignment == "floor")
+    remeasure = _Remeasure(measured_on, a, b,
+                           floor=str(table.parameters.get("alignment", "centroid")) == "floor")
+    jumps = library_jumps(remeasure.frames, remeasure.start, remeasure.count, a, checked.i, b,
+                          checked.j, checked.yaw, checked.offset_x, checked.offset_z)
     frames = np.array([c.frames for c in table.clips], dtype=np.int64)
     fps = np.array([c.fps for c in table.clips])
     min_frames = np.round(settings.min_node_seconds * fps).astype(np.int64)
@@ -486,6 +495,7 @@ def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
         merged, dataclasses.replace(settings, max_cost=None, min_node_seconds=0.0),
         jump_mm=jumps[keep], progress=progress)
     graph.parameters["build"].update(
+        cut_joints=joints,
         max_cost=settings.max_cost, min_node_seconds=float(settings.min_node_seconds),
         matches=int(m), matches_passing=int(np.sum(jumps <= settings.max_jump_mm)),
         matches_used=int(keep.sum()), matches_moved=len(moved))
@@ -495,27 +505,34 @@ def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
 class _Remeasure:
     """A moved match point's floor transform fitted again and its jump at the cut,
     ``(k, i', j') -> (jump_mm, yaw, offset_x, offset_z)``, canonically (the refitted transform
-    is written to graph.json), remembered; :meth:`prefetch` measures many at once (each value
-    elementwise, so the bits one call gives: an hour of segmented clips asks for a hundred
-    thousand moves, one numpy pass each otherwise)."""
+    is written to graph.json), remembered by the frames it joins (many match points of one dip
+    move onto the same kept cut); :meth:`prefetch` measures many at once (each value
+    elementwise, so the bits one call gives).
 
-    def __init__(self, positions: Sequence[np.ndarray], a: np.ndarray, b: np.ndarray, *,
+    ``measured`` are the clips' positions on the joints jumps are measured (and transforms
+    fitted) on, each ``(F_c, J, 3)``, metres.
+    """
+
+    def __init__(self, measured: Sequence[np.ndarray], a: np.ndarray, b: np.ndarray, *,
                  floor: bool) -> None:
-        self.frames = np.concatenate([np.asarray(p, dtype=np.float64) for p in positions])
-        self.count = np.array([len(p) for p in positions], dtype=np.int64)
+        self.frames = np.concatenate([np.asarray(p, dtype=np.float64) for p in measured])
+        self.count = np.array([len(p) for p in measured], dtype=np.int64)
         self.start = np.concatenate([[0], np.cumsum(self.count)[:-1]]).astype(np.int64)
         self.a, self.b, self.floor = a, b, floor
-        self.known: dict[tuple[int, int, int], tuple[float, float, float, float]] = {}
+        self.known: dict[tuple[int, int, int, int], tuple[float, float, float, float]] = {}
+
+    def _key(self, k: int, i2: int, j2: int) -> tuple[int, int, int, int]:
+        return int(self.a[k]), int(i2), int(self.b[k]), int(j2)
 
     def prefetch(self, asked: list[tuple[int, int, int]]) -> None:
         from fvvgraph.detector.matching.canonical import canonical_transforms
         from fvvgraph.graph.cuts import library_jumps
 
-        todo = [key for key in dict.fromkeys(asked) if key not in self.known]
+        todo = [key for key in dict.fromkeys(self._key(*x) for x in asked)
+                if key not in self.known]
         if not todo:
             return
-        k, i2, j2 = (np.array(col, dtype=np.int64) for col in zip(*todo, strict=True))
-        ca, cb = self.a[k], self.b[k]
+        ca, i2, cb, j2 = (np.array(col, dtype=np.int64) for col in zip(*todo, strict=True))
         yaw, offset = canonical_transforms(self.frames, self.frames, self.start[ca] + i2,
                                            self.start[cb] + j2, floor=self.floor)
         jumps = library_jumps(self.frames, self.start, self.count, ca, i2, cb, j2, yaw,
@@ -526,17 +543,17 @@ class _Remeasure:
             self.known[key] = (jump, y, ox, oz)
 
     def __call__(self, k: int, i2: int, j2: int) -> tuple[float, float, float, float]:
-        key = (int(k), int(i2), int(j2))
+        key = self._key(k, i2, j2)
         if key not in self.known:
-            self.prefetch([key])
+            self.prefetch([(k, i2, j2)])
         return self.known[key]
 
 
-def _clip_positions(infos: Sequence[ClipInfo], table: Any, clips: Any) -> list[np.ndarray]:
-    """Each clip's positions, from ``clips`` or the clips' files."""
+def _clips_of(infos: Sequence[ClipInfo], table: Any, clips: Any) -> list[Any]:
+    """Each clip of the table, from ``clips`` or the clips' files, its frames checked."""
     given = {} if clips is None else (dict(clips) if isinstance(clips, Mapping)
                                       else {c.name: c for c in clips})
-    positions = []
+    out = []
     for info in infos:
         clip = given.get(info.name)
         if clip is None:
@@ -544,8 +561,8 @@ def _clip_positions(infos: Sequence[ClipInfo], table: Any, clips: Any) -> list[n
         if clip.n_frames != info.frames:
             raise InputError(f"clip '{info.name}': has {clip.n_frames} frames but "
                              f"{table.source} says {info.frames}")
-        positions.append(clip.positions)
-    return positions
+        out.append(clip)
+    return out
 
 
 def _read_clip(info: ClipInfo, source: str) -> Any:

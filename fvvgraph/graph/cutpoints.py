@@ -158,21 +158,20 @@ def merge_cuts_measured(
             return False
         return _clear(cuts[ak], ca, spacing[ak]) and _clear(cuts[bk], cb, spacing[bk])
 
-    def near(clip: int, c: int, kept: list[int] | None = None) -> list[int]:
+    def near(clip: int, c: int) -> list[int]:
         """Shifts putting ``c`` on a kept cut closer than the spacing, or just clear of it."""
         sp = spacing[clip]
-        kept = cuts[clip] if kept is None else kept
+        kept = cuts[clip]
         lo = bisect.bisect_left(kept, c - sp + 1)
         hi = bisect.bisect_right(kept, c + sp - 1)
         out = {x - c + off for x in kept[lo:hi] for off in (0, -sp, sp)}
         return sorted(d for d in out if 0 < abs(d) < 2 * sp)
 
-    def ways(ak: int, bk: int, ca: int, cb: int,
-             kept: dict[int, list[int]] | None = None) -> list[tuple[int, int]]:
+    def ways(ak: int, bk: int, ca: int, cb: int) -> list[tuple[int, int]]:
         """Moves of a match point's cuts onto (or just clear of) kept cuts that fit, fewest
-        frames first; ``kept`` (per clip, sorted) instead of the cuts kept so far."""
-        da = near(ak, ca, None if kept is None else kept.get(ak))
-        db = near(bk, cb, None if kept is None else kept.get(bk))
+        frames first."""
+        da = near(ak, ca)
+        db = near(bk, cb)
         out = {(d, 0) for d in da} | {(0, d) for d in db} | {(d, d) for d in da + db}
         out |= {(x, y) for x in da for y in db}
         return [w for w in sorted(out, key=lambda w: (abs(w[0]) + abs(w[1]), w))
@@ -185,21 +184,14 @@ def merge_cuts_measured(
     for w0 in range(0, len(visit), _WINDOW):
         run = visit[w0:w0 + _WINDOW]
         if prefetch is not None:
-            # The cuts this run may keep as they are join the cuts kept so far; a move that
-            # does not fit now never will (cuts are only added), so the moves asked for later
-            # are among these but for those landing on cuts moved within the run.
-            maybe: dict[int, set[int]] = {}
-            for k in run:
-                ak, bk, ca, cb = ends(k)
-                maybe.setdefault(ak, set(cuts[ak])).add(ca)
-                maybe.setdefault(bk, set(cuts[bk])).add(cb)
-            kept = {clip: sorted(c) for clip, c in maybe.items()}
+            # The moves onto the cuts kept so far: at most a few per end, since kept cuts are
+            # min_frames apart (moves onto cuts the run itself keeps are measured when asked;
+            # taking the run's candidate cuts too, unspaced, asks for the square of a cluster).
             asked = []
             for k in run:
                 ak, bk, ca, cb = ends(k)
                 if not fits(ak, bk, ca, cb) and max(spacing[ak], spacing[bk]) > 1:
-                    asked += [(k, ca + x - 1, cb + y - 1)
-                              for x, y in ways(ak, bk, ca, cb, kept)]
+                    asked += [(k, ca + x - 1, cb + y - 1) for x, y in ways(ak, bk, ca, cb)]
             prefetch(asked)
         for k in run:
             ak, bk, ca, cb = ends(k)

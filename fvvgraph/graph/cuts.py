@@ -24,6 +24,12 @@ frames):
     the blend and the foot lock's carry-on to the first target frame played unchanged, is
     summed; the worst foot joint counts.
 
+Distances (``jump_mm``, ``velocity_jump``, ``added_acceleration``) are taken on the joints the
+graph's cut check used (``parameters["build"]["cut_joints"]``, the detector's: every joint of the
+layout, or the canonical body joints of :func:`fvvgraph.skeleton.body_joints` — twelve limb joints
+mapped from any layout, so that a limit in mm per joint is the same cut on every skeleton); foot
+sliding on the foot joints.
+
 What is measured is :func:`fvvgraph.graph.blend.transition_sequence` — root-aligned blend and foot
 lock, the frames the player shows and the exports bake. Past a clip's last frame the source's
 last velocity is carried on for the jump, and the last frame held in the blend.
@@ -51,10 +57,28 @@ from fvvgraph.graph.blend import (
 from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.transition import Contacts, edge_transition
+from fvvgraph.skeleton import body_joints
 
-__all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
-           "cut_columns", "cut_jumps", "cut_summary", "foot_contacts", "library_jumps",
-           "match_jump", "match_jumps", "measure_cuts", "reachable_only_through"]
+# Match points measured at once by library_jumps: (n, J, 3) temporaries of a few MB.
+_CHUNK = 16384
+
+__all__ = [
+    "CONTACT_HEIGHT",
+    "CONTACT_SPEED",
+    "FOOT_JOINTS",
+    "CutTable",
+    "OnlyThrough",
+    "cut_columns",
+    "cut_jumps",
+    "cut_positions",
+    "cut_summary",
+    "foot_contacts",
+    "library_jumps",
+    "match_jump",
+    "match_jumps",
+    "measure_cuts",
+    "reachable_only_through",
+]
 
 @dataclass(frozen=True, eq=False)
 class CutTable:
@@ -69,6 +93,8 @@ class CutTable:
     velocity_jump : (T,) float, metres per second per joint
     added_acceleration : (T,) float, metres per second squared
     sliding_cm : (T,) float, centimetres (NaN when the layout has no foot joints)
+    joints : dict or None
+        The joints the distances were taken on (:func:`cut_joints`; None: no clip).
     """
 
     source: tuple[str, ...]
@@ -78,6 +104,7 @@ class CutTable:
     velocity_jump: np.ndarray
     added_acceleration: np.ndarray
     sliding_cm: np.ndarray
+    joints: dict[str, Any] | None = None
 
     def __len__(self) -> int:
         return len(self.source)
@@ -107,18 +134,18 @@ def _acc_peak(seq: np.ndarray, fps: float) -> float:
 
 
 def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform,
-                 seq: TransitionSequence) -> tuple[float, float, float, float]:
+                 seq: TransitionSequence, body: list[int]) -> tuple[float, float, float, float]:
     fps = src.fps
-    played_src = _frames(src.positions, np.arange(i - 1, i + 2))           # A[i-1] … A[i+1]
+    played_src = _frames(src.positions[:, body], np.arange(i - 1, i + 2))  # A[i-1] … A[i+1]
     if i == 0:
         played_src[0] = played_src[1]
     tgt_frames = np.minimum(np.arange(j1 - 1, j1 + 1), dst.n_frames - 1)
-    tgt = transform.apply(dst.positions[tgt_frames])                     # B[j], B[j+1]
+    tgt = transform.apply(dst.positions[tgt_frames][:, body])            # B[j], B[j+1]
     jump = float(_mean_distance(played_src[2], tgt[1])) * 1000.0
     vel = float(_mean_distance(played_src[2] - played_src[1], tgt[1] - tgt[0])) * fps
     # Played: A[i-1], then A[i], the frames the transition changes, the first one played on.
-    shown = np.concatenate([played_src[:1], seq.poses])
-    natural = _frames(src.positions, np.arange(i - 1, i + seq.frames + 2))
+    shown = np.concatenate([played_src[:1], seq.poses[:, body]])
+    natural = _frames(src.positions[:, body], np.arange(i - 1, i + seq.frames + 2))
     if i == 0:
         natural[0] = natural[1]
     added = _acc_peak(shown, fps) - _acc_peak(natural, fps)
@@ -171,6 +198,9 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     contacts = Contacts(table)
     out: list[tuple[float, float, float, float]] = []
     blends = []
+    layout = _layout_of(table.values())
+    joints = None if layout is None else cut_joints(layout, _graph_joints(graph))
+    body = [] if layout is None else [layout.index(n) for n in joints["joints"]]
     for u, v in edges:
         edge = graph.edge(u, v)
         if not edge.is_transition:
@@ -178,12 +208,59 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
         du, dv = g.nodes[u], g.nodes[v]
         seq = edge_transition(graph, u, v, table, contacts=contacts)
         out.append(_measure_one(table[du["clip"]], int(du["stop"]) - 1, table[dv["clip"]],
-                                int(dv["start"]), RootTransform(edge.yaw, *edge.offset), seq))
+                                int(dv["start"]), RootTransform(edge.yaw, *edge.offset), seq,
+                                body))
         blends.append(edge.blend)
     arr = np.array(out, dtype=np.float64).reshape(-1, 4)
     return CutTable(tuple(u for u, _ in edges), tuple(v for _, v in edges),
                     np.array(blends, dtype=np.int64), arr[:, 0], arr[:, 1], arr[:, 2],
-                    arr[:, 3])
+                    arr[:, 3], joints)
+
+
+def _layout_of(clips: Any) -> Any:
+    """The one joint layout of ``clips`` (None for no clip)."""
+    found = {c.layout.joints: c.layout for c in clips}
+    if len(found) > 1:
+        names = sorted(layout.name for layout in found.values())
+        raise InputError(f"clips: the distances of one graph are taken on one joint set; the "
+                         f"clips have different layouts {names}")
+    return next(iter(found.values())) if found else None
+
+
+#: Valid joint sets of :func:`cut_positions` (a preset's ``joints``).
+JOINT_SETS = ("layout", "body")
+
+
+def cut_joints(layout: Any, joints: str) -> dict[str, Any]:
+    """The record of the joints cuts are measured on: ``{"set", "joints", "complete", "note"}``
+    (``graph.json``'s ``parameters["build"]["cut_joints"]``)."""
+    if joints not in JOINT_SETS:
+        raise InputError(f"joints: expected one of {list(JOINT_SETS)}, got {joints!r}")
+    if joints == "body":
+        return {"set": "body", **body_joints(layout).to_dict()}
+    return {"set": "layout", "joints": list(layout.joints), "complete": False,
+            "note": f"the {layout.n_joints} joints of layout '{layout.name}'"}
+
+
+def cut_positions(clips: Sequence[Clip], joints: str) -> tuple[list[np.ndarray], dict[str, Any]]:
+    """Each clip's positions on the joints cuts are measured on, ``(F_c, J_cut, 3)`` float64
+    metres, and their record (:func:`cut_joints`; the clips share a layout).
+
+    ``joints``: ``'layout'`` (every joint) or ``'body'`` (the canonical body joints).
+    """
+    layout = _layout_of(clips)
+    if layout is None:
+        raise InputError("clips: no clip given")
+    record = cut_joints(layout, joints)
+    idx = [layout.index(n) for n in record["joints"]]
+    return [np.asarray(c.positions, dtype=np.float64)[:, idx] for c in clips], record
+
+
+def _graph_joints(graph: MotionGraph) -> str:
+    """The joint set the graph's cut check used (``'layout'`` for graphs built before it was
+    recorded)."""
+    record = (graph.parameters.get("build") or {}).get("cut_joints") or {}
+    return str(record.get("set", "layout"))
 
 
 def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
@@ -192,7 +269,8 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     the transitions (their blends and foot locks, which the other columns need and which cost
     17 ms a transition: minutes for the graph of an hour of segmented clips).
 
-    Parameters and the clips checked are :func:`measure_cuts`'s; returns ``(E,) float``,
+    Parameters and the clips checked are :func:`measure_cuts`'s (the same joints); returns
+    ``(E,) float``,
     millimetres per joint, one per edge in ``edges`` order.
     """
     edges, table = _checked(graph, clips, edges)
@@ -201,7 +279,7 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     if not edges:
         return np.empty(0)
     index = {name: k for k, name in enumerate(names)}
-    positions = [np.asarray(table[name].positions, dtype=np.float64) for name in names]
+    positions, _ = cut_positions([table[name] for name in names], _graph_joints(graph))
     count = np.array([len(p) for p in positions], dtype=np.int64)
     start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
     a, i, b, j = (np.empty(len(edges), np.int64) for _ in range(4))
@@ -255,22 +333,12 @@ def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayL
     -------
     (M,) float, millimetres per joint (NaN where every joint is missing).
     """
-    ca_, ia, cb_, jb = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
-    yw, ox, oz = (np.asarray(x, dtype=np.float64) for x in (yaw, offset_x, offset_z))
-    out = np.full(ca_.shape[0], np.nan)
-    for ca in np.unique(ca_).tolist():
-        for cb in np.unique(cb_[ca_ == ca]).tolist():
-            k = np.flatnonzero((ca_ == ca) & (cb_ == cb))
-            pa = _frames(positions[ca], ia[k] + 1)
-            pb = _frames(positions[cb], jb[k] + 1)
-            c, s = cos_sin(yw[k])
-            c, s = c[:, None], s[:, None]
-            moved = np.empty_like(pb)
-            moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + ox[k, None]
-            moved[..., 1] = pb[..., 1]
-            moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[k, None]
-            out[k] = _mean_distance(pa, moved) * 1000.0
-    return out
+    frames = np.concatenate([np.asarray(p, dtype=np.float64) for p in positions])
+    count = np.array([len(p) for p in positions], dtype=np.int64)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+    return library_jumps(frames, start, count, np.asarray(a), np.asarray(i), np.asarray(b),
+                         np.asarray(j), np.asarray(yaw), np.asarray(offset_x),
+                         np.asarray(offset_z))
 
 
 def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: np.ndarray,
@@ -293,6 +361,7 @@ def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: n
     (M,) float, millimetres per joint (NaN where every joint is missing).
     """
     a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+    yaw, ox, oz = (np.asarray(x, dtype=np.float64) for x in (yaw, offset_x, offset_z))
 
     def played(clip: np.ndarray, f: np.ndarray) -> np.ndarray:
         # _frames of one point: the last velocity carried on only past the clip's end.
@@ -306,14 +375,20 @@ def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: n
             out[on] += beyond[on][:, None, None] * (frames[end] - frames[end - 1])
         return out
 
-    pa, pb = played(a, i + 1), played(b, j + 1)
-    c, s = cos_sin(np.asarray(yaw, dtype=np.float64))
-    c, s = c[:, None], s[:, None]
-    moved = np.empty_like(pb)
-    moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + np.asarray(offset_x, np.float64)[:, None]
-    moved[..., 1] = pb[..., 1]
-    moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + np.asarray(offset_z, np.float64)[:, None]
-    return np.asarray(_mean_distance(pa, moved) * 1000.0)
+    out = np.empty(a.shape[0])
+    # In chunks: memory stays bounded however many match points (every value elementwise, so
+    # the chunking changes no bit).
+    for k in range(0, a.shape[0], _CHUNK):
+        sl = slice(k, k + _CHUNK)
+        pa, pb = played(a[sl], i[sl] + 1), played(b[sl], j[sl] + 1)
+        c, s = cos_sin(yaw[sl])
+        c, s = c[:, None], s[:, None]
+        moved = np.empty_like(pb)
+        moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + ox[sl, None]
+        moved[..., 1] = pb[..., 1]
+        moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[sl, None]
+        out[sl] = _mean_distance(pa, moved) * 1000.0
+    return out
 
 
 def _mean_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:

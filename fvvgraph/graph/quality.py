@@ -9,9 +9,9 @@
 * transition cost distribution (metres summed over joints, and mm per joint);
 * branching (mean out-degree, share of nodes offering a choice) and the longest stretch a player
   must sit through without any choice; the shortest node;
-* with the clips, every transition measured at the cut, independently of the detector's score
-  (:mod:`fvvgraph.graph.cuts`: jump in mm per joint, velocity jump, the blend's added
-  acceleration, foot sliding during the blend), their quantiles, and which takes and labels the
+* with the clips, every transition measured at the cut, independently of the detector's score,
+  on the joints of the build's cut check (:mod:`fvvgraph.graph.cuts`: jump in mm per joint,
+  velocity jump, the blend's added acceleration, foot sliding during the blend), their quantiles, and which takes and labels the
   graph holds only through transitions jumping more than a limit (with the best such one).
 
 Requirements (``--require`` at the command line, :func:`assert_graph_quality` in pytest) read
@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from fvvgraph.errors import InputError
+from fvvgraph.graph.build import DEFAULT_MAX_JUMP_MM
 from fvvgraph.graph.model import MotionGraph, graph_arrays
 
 __all__ = [
@@ -79,6 +80,7 @@ class QualityReport:
     only_through: tuple[Any, ...] = ()
     left_out: tuple[Mapping[str, Any], ...] = ()
     cut_table: Any = None  # the CutTable of every transition (Python API; "per_transition" in JSON)
+    cut_joints: str | None = None  # the joints the cut figures are measured on (one line)
 
     def label(self, name: str) -> LabelQuality:
         for q in self.labels:
@@ -125,7 +127,8 @@ class QualityReport:
                 + (f"; median {mm:.1f} mm per joint" if mm is not None else ""))
         lines.append(f"shortest node: {self.node_frames_min} frames")
         if self.cuts is not None:
-            lines.append("at the cut (measured on the clips; min / median / p95 / max):")
+            on = f", on {self.cut_joints}" if self.cut_joints else ""
+            lines.append(f"at the cut (measured on the clips{on}; min / median / p95 / max):")
             for key, name, unit in (("jump_mm", "jump", "mm per joint"),
                                     ("velocity_jump", "velocity jump", "m/s per joint"),
                                     ("added_acceleration", "added acceleration", "m/s^2"),
@@ -214,8 +217,9 @@ def _longest_stretch(arrays: Any, outdeg: np.ndarray) -> tuple[float, int | None
     return float(stretch[best]), best
 
 
-#: Jump at the cut, mm per joint, above which a transition counts as one a designer would not ship.
-DEFAULT_JUMP_LIMIT_MM = 30.0
+#: Jump at the cut, mm per joint (the joints of the build's cut check), above which a transition
+#: counts as one a designer would not ship: the build's cut check.
+DEFAULT_JUMP_LIMIT_MM = DEFAULT_MAX_JUMP_MM
 
 
 def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None, *,
@@ -295,7 +299,8 @@ def graph_quality(graph: MotionGraph, labels: Sequence[str] | None = None, *,
         longest_stretch_node=arrays.nodes[stretch_node] if stretch_node is not None else None,
         fps=fps, node_frames_min=int(length.min()) if n else 0, cuts=cuts,
         jump_limit_mm=float(jump_limit_mm) if clips is not None else None, only_through=only,
-        left_out=left, cut_table=table)
+        left_out=left, cut_table=table,
+        cut_joints=None if table is None or table.joints is None else table.joints["note"])
 
 
 #: metric -> (description, whether it takes a [label])

@@ -24,8 +24,9 @@ from fvvgraph.skeleton import SkeletonLayout
 from ._clips import LAYOUT, assert_same_matchset, walk
 from ._implementations import serve
 
-FLOOR = replace(get_preset("default"), name="floor-test", alignment="floor", self_exclusion=3)
-SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window=1)
+FLOOR = replace(get_preset("default"), name="floor-test", alignment="floor",
+                self_exclusion_seconds=3 / 30)
+SUM = replace(get_preset("paper"), name="sum-test", missing_joints="sum", window_seconds=1 / 30)
 
 
 @pytest.mark.parametrize("side", [tiles.TILE, 48], ids=["tile", "small-tiles"])
