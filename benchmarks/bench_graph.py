@@ -12,7 +12,11 @@ of time and memory with size (a log-log fit).
 With the sample data cached, it also times the step after detection on the two real takes
 (``--real``, the default when they are there): ``build_graph`` with the default cut check (the
 clips read and every match point measured), node merging and label pruning, then the quality
-measured at the cut — the seconds a user waits between ``fvvgraph detect`` and a graph.
+measured at the cut — the seconds a user waits between ``fvvgraph detect`` and a graph — and
+``fvvgraph build`` in a fresh process on a 120 fps take of 3,037 frames (the first 760 frames of
+the sample take ``test.bvh``, resampled to 120 fps: ``--rate-fps``, ``--rate-frames``), segmented
+and matched first (not timed), its wall time and peak resident memory (the child's, from the
+kernel) beside the machine's load.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import tracemalloc
 import numpy as np
 
 from fvvgraph.graph.build import build_graph_arrays
-from fvvgraph.graph.model import MatchedClip
+from fvvgraph.graph.model import ClipInfo
 from fvvgraph.graph.prune import prune_graph
 
 LABELS = ("stand", "start", "walk", "stop", "turn")
@@ -32,7 +36,7 @@ LABELS = ("stand", "start", "walk", "stop", "turn")
 
 def synthetic(n_clips: int, frames: int, per_clip: int, seed: int = 0) -> tuple:
     rng = np.random.default_rng(seed)
-    clips = [MatchedClip(f"take{k // 10:03d}_{LABELS[k % 5]}_{k % 10:02d}", frames, 30.0,
+    clips = [ClipInfo(f"take{k // 10:03d}_{LABELS[k % 5]}_{k % 10:02d}", frames, 30.0,
                       (LABELS[k % 5],), joints=25) for k in range(n_clips)]
     m = n_clips * per_clip
     a = rng.integers(0, n_clips, m)
@@ -63,6 +67,7 @@ def real_takes() -> None:
     from fvvgraph.clip import save_clip
     from fvvgraph.detector.matching.engine import find_match_points_fast
     from fvvgraph.detector.matching.matchpoints import write_matches
+    from fvvgraph.detector.matching.prepare import detection_clips
     from fvvgraph.detector.segment import segment_take
     from fvvgraph.graph import build_graph, graph_quality, load_clips
     from fvvgraph.io.mocap import read_bvh
@@ -72,7 +77,8 @@ def real_takes() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         paths = {c.name: save_clip(c, Path(tmp) / f"{c.name}.npz") for c in clips}
         matches = write_matches(Path(tmp) / "matches.json",
-                                find_match_points_fast(clips, "default"), paths)
+                                find_match_points_fast(*detection_clips(clips, "default")),
+                                paths)
         t0 = time.perf_counter()
         graph = build_graph(matches, prune="labels")
         t1 = time.perf_counter()
@@ -85,6 +91,46 @@ def real_takes() -> None:
           f"{cuts.get('jump_mm', {}).get('median')} mm")
 
 
+def rate_take(fps: float, frames_30: int) -> None:
+    """Time ``fvvgraph build`` (default cut check) in a fresh process on a resampled take."""
+    import os
+    import resource
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from fvvgraph.clip import resample_clip, save_clip
+    from fvvgraph.detector.matching.engine import find_match_points_fast
+    from fvvgraph.detector.matching.matchpoints import write_matches
+    from fvvgraph.detector.matching.prepare import detection_clips
+    from fvvgraph.detector.segment import segment_take
+    from fvvgraph.io.mocap import read_bvh
+    from fvvgraph.samples import mocap_takes
+
+    take = resample_clip(read_bvh(mocap_takes()[0]).slice(0, frames_30, name="take"), fps)
+    clips = segment_take(take)
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {c.name: save_clip(c, Path(tmp) / f"{c.name}.npz") for c in clips}
+        matchset = find_match_points_fast(*detection_clips(clips, "default"))
+        matches = write_matches(Path(tmp) / "matches.json", matchset, paths)
+        t0 = time.perf_counter()
+        child = subprocess.Popen([sys.executable, "-m", "fvvgraph", "build", str(matches),
+                                  "--out", str(Path(tmp) / "graph.json")],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        out, err = child.communicate()
+        wall = time.perf_counter() - t0
+        # communicate() reaped the child: its peak memory is in the children's usage.
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        peak, cpu = usage.ru_maxrss / 1024, usage.ru_utime + usage.ru_stime
+        if child.returncode:
+            raise RuntimeError(f"fvvgraph build failed: {err}")
+    load = os.getloadavg()
+    print(f"build at {fps:g} fps ({take.n_frames} frames, {len(clips)} clips, "
+          f"{matchset.n_matches} match points): fvvgraph build {wall:.2f} s in a fresh "
+          f"process ({cpu:.2f} s of CPU), peak RSS {peak:.0f} MB; {out.splitlines()[0]} "
+          f"(load average {load[0]:.1f} on {os.cpu_count()} cores)")
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 300, 1000])
@@ -92,7 +138,19 @@ def main() -> None:
     parser.add_argument("--per-clip", type=int, default=100)
     parser.add_argument("--real", action=argparse.BooleanOptionalAction, default=None,
                         help="also time the two real takes (default: when cached)")
+    parser.add_argument("--rate-fps", type=float, default=120.0,
+                        help="frame rate of the resampled take (default: %(default)s)")
+    parser.add_argument("--rate-frames", type=int, default=760,
+                        help="frames of test.bvh (30 fps) it is resampled from (default: "
+                             "%(default)s, 3,037 frames at 120 fps)")
     opts = parser.parse_args()
+    if opts.real is not False:
+        try:
+            rate_take(opts.rate_fps, opts.rate_frames)
+        except Exception as exc:  # the sample data is optional here: say why it was skipped
+            if opts.real:
+                raise
+            print(f"resampled take skipped: {exc}")
     if opts.real is not False:
         try:
             real_takes()

@@ -450,12 +450,12 @@ def _body_joints(name: str, joints: tuple[str, ...]) -> BodyJoints:
         index.setdefault(key(n), k)
     found: list[tuple[str, int]] = []
     missing = []
-    for canonical in BODY_JOINTS:
-        hit = next((index[key(a)] for a in _aliases(canonical) if key(a) in index), None)
+    for wanted in BODY_JOINTS:
+        hit = next((index[key(a)] for a in _aliases(wanted) if key(a) in index), None)
         if hit is None:
-            missing.append(canonical)
+            missing.append(wanted)
         else:
-            found.append((canonical, hit))
+            found.append((wanted, hit))
     if len(found) < MIN_BODY_JOINTS:
         return BodyJoints(tuple(range(len(joints))), joints, joints, False,
                           f"layout '{name}' has {len(found)} of the {len(BODY_JOINTS)} canonical "

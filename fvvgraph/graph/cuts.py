@@ -200,7 +200,7 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     blends = []
     layout = _layout_of(table.values())
     joints = None if layout is None else cut_joints(layout, _graph_joints(graph))
-    body = [] if layout is None else [layout.index(n) for n in joints["joints"]]
+    body = [] if layout is None or joints is None else [layout.index(n) for n in joints["joints"]]
     for u, v in edges:
         edge = graph.edge(u, v)
         if not edge.is_transition:
@@ -270,8 +270,7 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     17 ms a transition: minutes for the graph of an hour of segmented clips).
 
     Parameters and the clips checked are :func:`measure_cuts`'s (the same joints); returns
-    ``(E,) float``,
-    millimetres per joint, one per edge in ``edges`` order.
+    ``(E,) float``, millimetres per joint, one per edge in ``edges`` order.
     """
     edges, table = _checked(graph, clips, edges)
     g = graph.nx

@@ -11,8 +11,9 @@
   must sit through without any choice; the shortest node;
 * with the clips, every transition measured at the cut, independently of the detector's score,
   on the joints of the build's cut check (:mod:`fvvgraph.graph.cuts`: jump in mm per joint,
-  velocity jump, the blend's added acceleration, foot sliding during the blend), their quantiles, and which takes and labels the
-  graph holds only through transitions jumping more than a limit (with the best such one).
+  velocity jump, the blend's added acceleration, foot sliding during the blend), their
+  quantiles, and which takes and labels the graph holds only through transitions jumping more
+  than a limit (with the best such one).
 
 Requirements (``--require`` at the command line, :func:`assert_graph_quality` in pytest) read
 ``METRIC[LABEL] OP VALUE`` — see :func:`parse_requirement`.
