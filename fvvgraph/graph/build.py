@@ -474,10 +474,11 @@ def _build_checked(table: MatchTable, clips: Any, settings: BuildSettings,
     if settings.max_cost is not None:
         checked = checked.select(checked.score <= settings.max_cost)
     a, b = checked.a, checked.b
-    remeasure = _Remeasure(measured_on, a, b,
+    remeasure = _Remeasure(measured_on, [c.fps for c in table.clips], a, b,
                            floor=str(table.parameters.get("alignment", "centroid")) == "floor")
     jumps = library_jumps(remeasure.frames, remeasure.start, remeasure.count, a, checked.i, b,
-                          checked.j, checked.yaw, checked.offset_x, checked.offset_z)
+                          checked.j, checked.yaw, checked.offset_x, checked.offset_z,
+                          lead=remeasure.lead)
     frames = np.array([c.frames for c in table.clips], dtype=np.int64)
     fps = np.array([c.fps for c in table.clips])
     min_frames = np.round(settings.min_node_seconds * fps).astype(np.int64)
@@ -510,12 +511,15 @@ class _Remeasure:
     elementwise, so the bits one call gives).
 
     ``measured`` are the clips' positions on the joints jumps are measured (and transforms
-    fitted) on, each ``(F_c, J, 3)``, metres.
+    fitted) on, each ``(F_c, J, 3)``, metres; ``fps`` their frame rates (the jump's lead).
     """
 
-    def __init__(self, measured: Sequence[np.ndarray], a: np.ndarray, b: np.ndarray, *,
-                 floor: bool) -> None:
+    def __init__(self, measured: Sequence[np.ndarray], fps: Sequence[float], a: np.ndarray,
+                 b: np.ndarray, *, floor: bool) -> None:
+        from fvvgraph.graph.cuts import lead_frames
+
         self.frames = np.concatenate([np.asarray(p, dtype=np.float64) for p in measured])
+        self.lead = np.array([lead_frames(f) for f in fps], dtype=np.int64)
         self.count = np.array([len(p) for p in measured], dtype=np.int64)
         self.start = np.concatenate([[0], np.cumsum(self.count)[:-1]]).astype(np.int64)
         self.a, self.b, self.floor = a, b, floor
@@ -536,7 +540,7 @@ class _Remeasure:
         yaw, offset = canonical_transforms(self.frames, self.frames, self.start[ca] + i2,
                                            self.start[cb] + j2, floor=self.floor)
         jumps = library_jumps(self.frames, self.start, self.count, ca, i2, cb, j2, yaw,
-                              offset[:, 0], offset[:, 2])
+                              offset[:, 0], offset[:, 2], lead=self.lead)
         for key, jump, y, ox, oz in zip(todo, jumps.tolist(), yaw.tolist(),
                                         offset[:, 0].tolist(), offset[:, 2].tolist(),
                                         strict=True):

@@ -5,12 +5,15 @@ For a transition ``u → v`` (source clip ``A``, last frame played ``i = u.stop 
 frames):
 
 ``jump_mm``
-    Mean joint distance, millimetres, between the pose the source would have played next,
-    ``A[i + 1]``, and the target's first pose moved by the edge's transform, ``T(B[j + 1])``:
-    the pop a hard cut shows, and what a blend has to hide.
+    Mean joint distance, millimetres, between the pose the source would have played
+    :data:`CUT_LEAD_SECONDS` after its last frame, ``A[i + k]``, and the target's pose at that
+    time moved by the edge's transform, ``T(B[j + k])`` (``k`` that lead in frames: 1 at 30 fps,
+    4 at 120 fps, so that one limit is the same cut at every frame rate): the pop a hard cut
+    shows, and what a blend has to hide.
 ``velocity_jump``
-    Mean joint distance between the two velocities at the cut, ``A[i + 1] - A[i]`` and
-    ``R_T (B[j + 1] - B[j])``, in metres per second: what makes a blend look like a push.
+    Mean joint distance between the two velocities at the cut over that lead,
+    ``(A[i + k] - A[i]) / (k / fps)`` and ``R_T (B[j + k] - B[j]) / (k / fps)``, in metres per
+    second: what makes a blend look like a push.
 ``added_acceleration``
     Peak over the blend of the mean joint acceleration of what is played (``A[i - 1]``, ``A[i]``,
     the ``n`` blended frames, then the target) minus the same peak of the source clip played on,
@@ -62,9 +65,21 @@ from fvvgraph.skeleton import body_joints
 # Match points measured at once by library_jumps: (n, J, 3) temporaries of a few MB.
 _CHUNK = 16384
 
+#: How long after the cut its jump is measured, seconds: one frame of the paper's 30 fps, the
+#: rate the 30 mm limit was judged at; at another rate the same time (:func:`lead_frames`).
+CUT_LEAD_SECONDS = 1.0 / 30.0
+
+
+def lead_frames(fps: float) -> int:
+    """:data:`CUT_LEAD_SECONDS` in whole frames at ``fps`` (at least one)."""
+    from fvvgraph.detector.presets import frames_at
+
+    return max(1, frames_at(CUT_LEAD_SECONDS, fps))
+
 __all__ = [
     "CONTACT_HEIGHT",
     "CONTACT_SPEED",
+    "CUT_LEAD_SECONDS",
     "FOOT_JOINTS",
     "CutTable",
     "OnlyThrough",
@@ -73,6 +88,7 @@ __all__ = [
     "cut_positions",
     "cut_summary",
     "foot_contacts",
+    "lead_frames",
     "library_jumps",
     "match_jump",
     "match_jumps",
@@ -136,13 +152,15 @@ def _acc_peak(seq: np.ndarray, fps: float) -> float:
 def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform,
                  seq: TransitionSequence, body: list[int]) -> tuple[float, float, float, float]:
     fps = src.fps
+    lead = lead_frames(fps)
     played_src = _frames(src.positions[:, body], np.arange(i - 1, i + 2))  # A[i-1] … A[i+1]
     if i == 0:
         played_src[0] = played_src[1]
-    tgt_frames = np.minimum(np.arange(j1 - 1, j1 + 1), dst.n_frames - 1)
-    tgt = transform.apply(dst.positions[tgt_frames][:, body])            # B[j], B[j+1]
-    jump = float(_mean_distance(played_src[2], tgt[1])) * 1000.0
-    vel = float(_mean_distance(played_src[2] - played_src[1], tgt[1] - tgt[0])) * fps
+    ahead = _frames(src.positions[:, body], np.array([i, i + lead]))    # A[i], A[i+k]
+    tgt = transform.apply(_frames(dst.positions[:, body],
+                                  np.array([j1 - 1, j1 - 1 + lead])))   # B[j], B[j+k]
+    jump = float(_mean_distance(ahead[1], tgt[1])) * 1000.0
+    vel = float(_mean_distance(ahead[1] - ahead[0], tgt[1] - tgt[0])) * fps / lead
     # Played: A[i-1], then A[i], the frames the transition changes, the first one played on.
     shown = np.concatenate([played_src[:1], seq.poses[:, body]])
     natural = _frames(src.positions[:, body], np.arange(i - 1, i + seq.frames + 2))
@@ -283,6 +301,7 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
     a, i, b, j = (np.empty(len(edges), np.int64) for _ in range(4))
     yaw, ox, oz = (np.empty(len(edges)) for _ in range(3))
+    lead = np.array([lead_frames(table[name].fps) for name in names], dtype=np.int64)
     for k, (u, v) in enumerate(edges):
         d = g.edges[u, v]
         if d["kind"] != TRANSITION:
@@ -292,7 +311,8 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
         a[k], i[k] = index[du["clip"]], int(du["stop"]) - 1
         b[k], j[k] = index[dv["clip"]], int(dv["start"]) - 1
         yaw[k], ox[k], oz[k] = float(d["yaw"]), float(d["offset"][0]), float(d["offset"][1])
-    return library_jumps(np.concatenate(positions), start, count, a, i, b, j, yaw, ox, oz)
+    return library_jumps(np.concatenate(positions), start, count, a, i, b, j, yaw, ox, oz,
+                         lead=lead)
 
 
 def cut_columns(table: CutTable) -> dict[str, Any]:
@@ -308,17 +328,18 @@ def cut_columns(table: CutTable) -> dict[str, Any]:
 
 
 def match_jump(pa: np.ndarray, pb: np.ndarray, i: int, j: int, yaw: float, offset_x: float,
-               offset_z: float) -> float:
+               offset_z: float, *, lead: int = 1) -> float:
     """:func:`match_jumps` of one match point between clip positions ``pa`` and ``pb``."""
-    return float(match_jumps([pa, pb], [0], [i], [1], [j], [yaw], [offset_x], [offset_z])[0])
+    return float(match_jumps([pa, pb], [0], [i], [1], [j], [yaw], [offset_x], [offset_z],
+                             lead=[lead, lead])[0])
 
 
 def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayLike,
                 b: npt.ArrayLike, j: npt.ArrayLike, yaw: npt.ArrayLike, offset_x: npt.ArrayLike,
-                offset_z: npt.ArrayLike) -> np.ndarray:
+                offset_z: npt.ArrayLike, *, lead: npt.ArrayLike | None = None) -> np.ndarray:
     """The jump at the cut (mm per joint, as ``jump_mm`` above) of match points, both directions
-    being the same distance: ``A[i + 1]`` against ``T(B[j + 1])`` (past a clip's end, its last
-    velocity carried on).
+    being the same distance: ``A[i + k]`` against ``T(B[j + k])`` (past a clip's end, its last
+    velocity carried on; ``k = lead[clip]``, :func:`lead_frames`, default 1).
 
     Parameters
     ----------
@@ -337,12 +358,13 @@ def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayL
     start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
     return library_jumps(frames, start, count, np.asarray(a), np.asarray(i), np.asarray(b),
                          np.asarray(j), np.asarray(yaw), np.asarray(offset_x),
-                         np.asarray(offset_z))
+                         np.asarray(offset_z), lead=lead)
 
 
 def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: np.ndarray,
                   i: np.ndarray, b: np.ndarray, j: np.ndarray, yaw: np.ndarray,
-                  offset_x: np.ndarray, offset_z: np.ndarray) -> np.ndarray:
+                  offset_x: np.ndarray, offset_z: np.ndarray, *,
+                  lead: npt.ArrayLike | None = None) -> np.ndarray:
     """:func:`match_jump` of many match points at once, each the bits of its own call.
 
     Parameters
@@ -354,6 +376,8 @@ def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: n
     a, i, b, j : (M,) int
         Clip indices and frames of each match point.
     yaw, offset_x, offset_z : (M,) float, radians and metres
+    lead : (C,) int, frames, optional
+        Each clip's :func:`lead_frames` (default 1: the next frame).
 
     Returns
     -------
@@ -361,6 +385,8 @@ def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: n
     """
     a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
     yaw, ox, oz = (np.asarray(x, dtype=np.float64) for x in (yaw, offset_x, offset_z))
+    ahead = (np.ones(np.shape(count), dtype=np.int64) if lead is None
+             else np.asarray(lead, dtype=np.int64))
 
     def played(clip: np.ndarray, f: np.ndarray) -> np.ndarray:
         # _frames of one point: the last velocity carried on only past the clip's end.
@@ -379,7 +405,7 @@ def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: n
     # the chunking changes no bit).
     for k in range(0, a.shape[0], _CHUNK):
         sl = slice(k, k + _CHUNK)
-        pa, pb = played(a[sl], i[sl] + 1), played(b[sl], j[sl] + 1)
+        pa, pb = played(a[sl], i[sl] + ahead[a[sl]]), played(b[sl], j[sl] + ahead[b[sl]])
         c, s = cos_sin(yaw[sl])
         c, s = c[:, None], s[:, None]
         moved = np.empty_like(pb)
