@@ -5,12 +5,15 @@ For a transition ``u → v`` (source clip ``A``, last frame played ``i = u.stop 
 frames):
 
 ``jump_mm``
-    Mean joint distance, millimetres, between the pose the source would have played next,
-    ``A[i + 1]``, and the target's first pose moved by the edge's transform, ``T(B[j + 1])``:
-    the pop a hard cut shows, and what a blend has to hide.
+    Mean joint distance, millimetres, between the pose the source would have played
+    :data:`CUT_LEAD_SECONDS` after its last frame, ``A[i + k]``, and the target's pose at that
+    time moved by the edge's transform, ``T(B[j + k])`` (``k`` that lead in frames: 1 at 30 fps,
+    4 at 120 fps, so that one limit is the same cut at every frame rate): the pop a hard cut
+    shows, and what a blend has to hide.
 ``velocity_jump``
-    Mean joint distance between the two velocities at the cut, ``A[i + 1] - A[i]`` and
-    ``R_T (B[j + 1] - B[j])``, in metres per second: what makes a blend look like a push.
+    Mean joint distance between the two velocities at the cut over that lead,
+    ``(A[i + k] - A[i]) / (k / fps)`` and ``R_T (B[j + k] - B[j]) / (k / fps)``, in metres per
+    second: what makes a blend look like a push.
 ``added_acceleration``
     Peak over the blend of the mean joint acceleration of what is played (``A[i - 1]``, ``A[i]``,
     the ``n`` blended frames, then the target) minus the same peak of the source clip played on,
@@ -23,6 +26,12 @@ frames):
     of the shown joint between consecutive planted frames, from the last source frame through
     the blend and the foot lock's carry-on to the first target frame played unchanged, is
     summed; the worst foot joint counts.
+
+Distances (``jump_mm``, ``velocity_jump``, ``added_acceleration``) are taken on the joints the
+graph's cut check used (``parameters["build"]["cut_joints"]``, the detector's: every joint of the
+layout, or the canonical body joints of :func:`fvvgraph.skeleton.body_joints` — twelve limb joints
+mapped from any layout, so that a limit in mm per joint is the same cut on every skeleton); foot
+sliding on the foot joints.
 
 What is measured is :func:`fvvgraph.graph.blend.transition_sequence` — root-aligned blend and foot
 lock, the frames the player shows and the exports bake. Past a clip's last frame the source's
@@ -51,10 +60,41 @@ from fvvgraph.graph.blend import (
 from fvvgraph.graph.model import TRANSITION, MotionGraph
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.graph.transition import Contacts, edge_transition
+from fvvgraph.skeleton import body_joints
 
-__all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "FOOT_JOINTS", "CutTable", "OnlyThrough",
-           "cut_columns", "cut_jumps", "cut_summary", "foot_contacts", "library_jumps",
-           "match_jump", "match_jumps", "measure_cuts", "reachable_only_through"]
+# Match points measured at once by library_jumps: (n, J, 3) temporaries of a few MB.
+_CHUNK = 16384
+
+#: How long after the cut its jump is measured, seconds: one frame of the paper's 30 fps, the
+#: rate the 30 mm limit was judged at; at another rate the same time (:func:`lead_frames`).
+CUT_LEAD_SECONDS = 1.0 / 30.0
+
+
+def lead_frames(fps: float) -> int:
+    """:data:`CUT_LEAD_SECONDS` in whole frames at ``fps`` (at least one)."""
+    from fvvgraph.detector.presets import frames_at
+
+    return max(1, frames_at(CUT_LEAD_SECONDS, fps))
+
+__all__ = [
+    "CONTACT_HEIGHT",
+    "CONTACT_SPEED",
+    "CUT_LEAD_SECONDS",
+    "FOOT_JOINTS",
+    "CutTable",
+    "OnlyThrough",
+    "cut_columns",
+    "cut_jumps",
+    "cut_positions",
+    "cut_summary",
+    "foot_contacts",
+    "lead_frames",
+    "library_jumps",
+    "match_jump",
+    "match_jumps",
+    "measure_cuts",
+    "reachable_only_through",
+]
 
 @dataclass(frozen=True, eq=False)
 class CutTable:
@@ -69,6 +109,8 @@ class CutTable:
     velocity_jump : (T,) float, metres per second per joint
     added_acceleration : (T,) float, metres per second squared
     sliding_cm : (T,) float, centimetres (NaN when the layout has no foot joints)
+    joints : dict or None
+        The joints the distances were taken on (:func:`cut_joints`; None: no clip).
     """
 
     source: tuple[str, ...]
@@ -78,6 +120,7 @@ class CutTable:
     velocity_jump: np.ndarray
     added_acceleration: np.ndarray
     sliding_cm: np.ndarray
+    joints: dict[str, Any] | None = None
 
     def __len__(self) -> int:
         return len(self.source)
@@ -107,18 +150,20 @@ def _acc_peak(seq: np.ndarray, fps: float) -> float:
 
 
 def _measure_one(src: Clip, i: int, dst: Clip, j1: int, transform: RootTransform,
-                 seq: TransitionSequence) -> tuple[float, float, float, float]:
+                 seq: TransitionSequence, body: list[int]) -> tuple[float, float, float, float]:
     fps = src.fps
-    played_src = _frames(src.positions, np.arange(i - 1, i + 2))           # A[i-1] … A[i+1]
+    lead = lead_frames(fps)
+    played_src = _frames(src.positions[:, body], np.arange(i - 1, i + 2))  # A[i-1] … A[i+1]
     if i == 0:
         played_src[0] = played_src[1]
-    tgt_frames = np.minimum(np.arange(j1 - 1, j1 + 1), dst.n_frames - 1)
-    tgt = transform.apply(dst.positions[tgt_frames])                     # B[j], B[j+1]
-    jump = float(_mean_distance(played_src[2], tgt[1])) * 1000.0
-    vel = float(_mean_distance(played_src[2] - played_src[1], tgt[1] - tgt[0])) * fps
+    ahead = _frames(src.positions[:, body], np.array([i, i + lead]))    # A[i], A[i+k]
+    tgt = transform.apply(_frames(dst.positions[:, body],
+                                  np.array([j1 - 1, j1 - 1 + lead])))   # B[j], B[j+k]
+    jump = float(_mean_distance(ahead[1], tgt[1])) * 1000.0
+    vel = float(_mean_distance(ahead[1] - ahead[0], tgt[1] - tgt[0])) * fps / lead
     # Played: A[i-1], then A[i], the frames the transition changes, the first one played on.
-    shown = np.concatenate([played_src[:1], seq.poses])
-    natural = _frames(src.positions, np.arange(i - 1, i + seq.frames + 2))
+    shown = np.concatenate([played_src[:1], seq.poses[:, body]])
+    natural = _frames(src.positions[:, body], np.arange(i - 1, i + seq.frames + 2))
     if i == 0:
         natural[0] = natural[1]
     added = _acc_peak(shown, fps) - _acc_peak(natural, fps)
@@ -171,6 +216,9 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     contacts = Contacts(table)
     out: list[tuple[float, float, float, float]] = []
     blends = []
+    layout = _layout_of(table.values())
+    joints = None if layout is None else cut_joints(layout, _graph_joints(graph))
+    body = [] if layout is None or joints is None else [layout.index(n) for n in joints["joints"]]
     for u, v in edges:
         edge = graph.edge(u, v)
         if not edge.is_transition:
@@ -178,12 +226,59 @@ def measure_cuts(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
         du, dv = g.nodes[u], g.nodes[v]
         seq = edge_transition(graph, u, v, table, contacts=contacts)
         out.append(_measure_one(table[du["clip"]], int(du["stop"]) - 1, table[dv["clip"]],
-                                int(dv["start"]), RootTransform(edge.yaw, *edge.offset), seq))
+                                int(dv["start"]), RootTransform(edge.yaw, *edge.offset), seq,
+                                body))
         blends.append(edge.blend)
     arr = np.array(out, dtype=np.float64).reshape(-1, 4)
     return CutTable(tuple(u for u, _ in edges), tuple(v for _, v in edges),
                     np.array(blends, dtype=np.int64), arr[:, 0], arr[:, 1], arr[:, 2],
-                    arr[:, 3])
+                    arr[:, 3], joints)
+
+
+def _layout_of(clips: Any) -> Any:
+    """The one joint layout of ``clips`` (None for no clip)."""
+    found = {c.layout.joints: c.layout for c in clips}
+    if len(found) > 1:
+        names = sorted(layout.name for layout in found.values())
+        raise InputError(f"clips: the distances of one graph are taken on one joint set; the "
+                         f"clips have different layouts {names}")
+    return next(iter(found.values())) if found else None
+
+
+#: Valid joint sets of :func:`cut_positions` (a preset's ``joints``).
+JOINT_SETS = ("layout", "body")
+
+
+def cut_joints(layout: Any, joints: str) -> dict[str, Any]:
+    """The record of the joints cuts are measured on: ``{"set", "joints", "complete", "note"}``
+    (``graph.json``'s ``parameters["build"]["cut_joints"]``)."""
+    if joints not in JOINT_SETS:
+        raise InputError(f"joints: expected one of {list(JOINT_SETS)}, got {joints!r}")
+    if joints == "body":
+        return {"set": "body", **body_joints(layout).to_dict()}
+    return {"set": "layout", "joints": list(layout.joints), "complete": False,
+            "note": f"the {layout.n_joints} joints of layout '{layout.name}'"}
+
+
+def cut_positions(clips: Sequence[Clip], joints: str) -> tuple[list[np.ndarray], dict[str, Any]]:
+    """Each clip's positions on the joints cuts are measured on, ``(F_c, J_cut, 3)`` float64
+    metres, and their record (:func:`cut_joints`; the clips share a layout).
+
+    ``joints``: ``'layout'`` (every joint) or ``'body'`` (the canonical body joints).
+    """
+    layout = _layout_of(clips)
+    if layout is None:
+        raise InputError("clips: no clip given")
+    record = cut_joints(layout, joints)
+    idx = [layout.index(n) for n in record["joints"]]
+    return [np.asarray(c.positions, dtype=np.float64)[:, idx] for c in clips], record
+
+
+def _graph_joints(graph: MotionGraph) -> str:
+    """The joint set the graph's cut check used (``'layout'`` for graphs built before it was
+    recorded)."""
+    record = (graph.parameters.get("build") or {}).get("cut_joints") or {}
+    return str(record.get("set", "layout"))
 
 
 def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
@@ -192,8 +287,8 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     the transitions (their blends and foot locks, which the other columns need and which are
     most of the cost of measuring a large graph's transitions).
 
-    Parameters and the clips checked are :func:`measure_cuts`'s; returns ``(E,) float``,
-    millimetres per joint, one per edge in ``edges`` order.
+    Parameters and the clips checked are :func:`measure_cuts`'s (the same joints); returns
+    ``(E,) float``, millimetres per joint, one per edge in ``edges`` order.
     """
     edges, table = _checked(graph, clips, edges)
     g = graph.nx
@@ -201,11 +296,12 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
     if not edges:
         return np.empty(0)
     index = {name: k for k, name in enumerate(names)}
-    positions = [np.asarray(table[name].positions, dtype=np.float64) for name in names]
+    positions, _ = cut_positions([table[name] for name in names], _graph_joints(graph))
     count = np.array([len(p) for p in positions], dtype=np.int64)
     start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
     a, i, b, j = (np.empty(len(edges), np.int64) for _ in range(4))
     yaw, ox, oz = (np.empty(len(edges)) for _ in range(3))
+    lead = np.array([lead_frames(table[name].fps) for name in names], dtype=np.int64)
     for k, (u, v) in enumerate(edges):
         d = g.edges[u, v]
         if d["kind"] != TRANSITION:
@@ -215,7 +311,8 @@ def cut_jumps(graph: MotionGraph, clips: Mapping[str, Clip] | Sequence[Clip],
         a[k], i[k] = index[du["clip"]], int(du["stop"]) - 1
         b[k], j[k] = index[dv["clip"]], int(dv["start"]) - 1
         yaw[k], ox[k], oz[k] = float(d["yaw"]), float(d["offset"][0]), float(d["offset"][1])
-    return library_jumps(np.concatenate(positions), start, count, a, i, b, j, yaw, ox, oz)
+    return library_jumps(np.concatenate(positions), start, count, a, i, b, j, yaw, ox, oz,
+                         lead=lead)
 
 
 def cut_columns(table: CutTable) -> dict[str, Any]:
@@ -231,17 +328,18 @@ def cut_columns(table: CutTable) -> dict[str, Any]:
 
 
 def match_jump(pa: np.ndarray, pb: np.ndarray, i: int, j: int, yaw: float, offset_x: float,
-               offset_z: float) -> float:
+               offset_z: float, *, lead: int = 1) -> float:
     """:func:`match_jumps` of one match point between clip positions ``pa`` and ``pb``."""
-    return float(match_jumps([pa, pb], [0], [i], [1], [j], [yaw], [offset_x], [offset_z])[0])
+    return float(match_jumps([pa, pb], [0], [i], [1], [j], [yaw], [offset_x], [offset_z],
+                             lead=[lead, lead])[0])
 
 
 def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayLike,
                 b: npt.ArrayLike, j: npt.ArrayLike, yaw: npt.ArrayLike, offset_x: npt.ArrayLike,
-                offset_z: npt.ArrayLike) -> np.ndarray:
+                offset_z: npt.ArrayLike, *, lead: npt.ArrayLike | None = None) -> np.ndarray:
     """The jump at the cut (mm per joint, as ``jump_mm`` above) of match points, both directions
-    being the same distance: ``A[i + 1]`` against ``T(B[j + 1])`` (past a clip's end, its last
-    velocity carried on).
+    being the same distance: ``A[i + k]`` against ``T(B[j + k])`` (past a clip's end, its last
+    velocity carried on; ``k = lead[clip]``, :func:`lead_frames`, default 1).
 
     Parameters
     ----------
@@ -255,27 +353,18 @@ def match_jumps(positions: Sequence[np.ndarray], a: npt.ArrayLike, i: npt.ArrayL
     -------
     (M,) float, millimetres per joint (NaN where every joint is missing).
     """
-    ca_, ia, cb_, jb = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
-    yw, ox, oz = (np.asarray(x, dtype=np.float64) for x in (yaw, offset_x, offset_z))
-    out = np.full(ca_.shape[0], np.nan)
-    for ca in np.unique(ca_).tolist():
-        for cb in np.unique(cb_[ca_ == ca]).tolist():
-            k = np.flatnonzero((ca_ == ca) & (cb_ == cb))
-            pa = _frames(positions[ca], ia[k] + 1)
-            pb = _frames(positions[cb], jb[k] + 1)
-            c, s = cos_sin(yw[k])
-            c, s = c[:, None], s[:, None]
-            moved = np.empty_like(pb)
-            moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + ox[k, None]
-            moved[..., 1] = pb[..., 1]
-            moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[k, None]
-            out[k] = _mean_distance(pa, moved) * 1000.0
-    return out
+    frames = np.concatenate([np.asarray(p, dtype=np.float64) for p in positions])
+    count = np.array([len(p) for p in positions], dtype=np.int64)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+    return library_jumps(frames, start, count, np.asarray(a), np.asarray(i), np.asarray(b),
+                         np.asarray(j), np.asarray(yaw), np.asarray(offset_x),
+                         np.asarray(offset_z), lead=lead)
 
 
 def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: np.ndarray,
                   i: np.ndarray, b: np.ndarray, j: np.ndarray, yaw: np.ndarray,
-                  offset_x: np.ndarray, offset_z: np.ndarray) -> np.ndarray:
+                  offset_x: np.ndarray, offset_z: np.ndarray, *,
+                  lead: npt.ArrayLike | None = None) -> np.ndarray:
     """:func:`match_jump` of many match points at once, each the bits of its own call.
 
     Parameters
@@ -287,12 +376,17 @@ def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: n
     a, i, b, j : (M,) int
         Clip indices and frames of each match point.
     yaw, offset_x, offset_z : (M,) float, radians and metres
+    lead : (C,) int, frames, optional
+        Each clip's :func:`lead_frames` (default 1: the next frame).
 
     Returns
     -------
     (M,) float, millimetres per joint (NaN where every joint is missing).
     """
     a, i, b, j = (np.asarray(x, dtype=np.int64) for x in (a, i, b, j))
+    yaw, ox, oz = (np.asarray(x, dtype=np.float64) for x in (yaw, offset_x, offset_z))
+    ahead = (np.ones(np.shape(count), dtype=np.int64) if lead is None
+             else np.asarray(lead, dtype=np.int64))
 
     def played(clip: np.ndarray, f: np.ndarray) -> np.ndarray:
         # _frames of one point: the last velocity carried on only past the clip's end.
@@ -306,14 +400,20 @@ def library_jumps(frames: np.ndarray, start: np.ndarray, count: np.ndarray, a: n
             out[on] += beyond[on][:, None, None] * (frames[end] - frames[end - 1])
         return out
 
-    pa, pb = played(a, i + 1), played(b, j + 1)
-    c, s = cos_sin(np.asarray(yaw, dtype=np.float64))
-    c, s = c[:, None], s[:, None]
-    moved = np.empty_like(pb)
-    moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + np.asarray(offset_x, np.float64)[:, None]
-    moved[..., 1] = pb[..., 1]
-    moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + np.asarray(offset_z, np.float64)[:, None]
-    return np.asarray(_mean_distance(pa, moved) * 1000.0)
+    out = np.empty(a.shape[0])
+    # In chunks: memory stays bounded however many match points (every value elementwise, so
+    # the chunking changes no bit).
+    for k in range(0, a.shape[0], _CHUNK):
+        sl = slice(k, k + _CHUNK)
+        pa, pb = played(a[sl], i[sl] + ahead[a[sl]]), played(b[sl], j[sl] + ahead[b[sl]])
+        c, s = cos_sin(yaw[sl])
+        c, s = c[:, None], s[:, None]
+        moved = np.empty_like(pb)
+        moved[..., 0] = c * pb[..., 0] + s * pb[..., 2] + ox[sl, None]
+        moved[..., 1] = pb[..., 1]
+        moved[..., 2] = -s * pb[..., 0] + c * pb[..., 2] + oz[sl, None]
+        out[sl] = _mean_distance(pa, moved) * 1000.0
+    return out
 
 
 def _mean_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
