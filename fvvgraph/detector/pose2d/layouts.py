@@ -11,12 +11,16 @@ Nose … LEar   same name (Neck is COCO-18's own)       same name
 Neck          Neck                                    mean of LShoulder, RShoulder
 MidHip        mean of LHip, RHip                      mean of LHip, RHip
 LBigToe       missing                                 LFootIndex (tip of the foot)
-LSmallToe     missing                                 missing
+LSmallToe     missing                                 derived from the 3D landmarks (1)
 LHeel         missing                                 LHeel
 (R side)      as the L side                           as the L side
 ============  ======================================  ======================================
 
 A derived joint exists only when both of its sources do; its confidence is the smaller of theirs.
+
+(1) Not a lookup: BlazePose has no little toe. The BlazePose adapter places it from the heel, foot
+index, ankle and knee with the model's depth (:func:`~fvvgraph.detector.pose2d.blazepose.small_toes`,
+anatomical proportions), so this mapping alone leaves it missing.
 """
 
 from __future__ import annotations

@@ -57,6 +57,7 @@ _MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 BUNDLED_MODELS: dict[str, str] = {
     "tfpose_mobilenet_thin": "tfpose_mobilenet_thin.onnx",
     "pose_landmark_lite": "pose_landmark_lite.onnx",
+    "pose_landmark_full": "pose_landmark_full.onnx",
 }
 #: The model used when none is given.
 DEFAULT_MODEL = "tfpose_mobilenet_thin"
