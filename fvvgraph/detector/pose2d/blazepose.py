@@ -118,7 +118,6 @@ def refine_from_heatmaps(points: np.ndarray, heatmaps: np.ndarray, stride: float
     follows (on the trial's crops the two agree to a tenth of a cell on average).
     """
     pts = np.asarray(points, dtype=np.float64).copy()
-    L = pts.shape[0]
     _, h, w = heatmaps.shape
     half = kernel // 2
     cells = np.floor(pts / stride)

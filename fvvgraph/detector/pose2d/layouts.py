@@ -18,8 +18,9 @@ LHeel         missing                                 LHeel
 
 A derived joint exists only when both of its sources do; its confidence is the smaller of theirs.
 
-(1) Not a lookup: BlazePose has no little toe. The BlazePose adapter places it from the heel, foot
-index, ankle and knee with the model's depth (:func:`~fvvgraph.detector.pose2d.blazepose.small_toes`,
+(1) Not a lookup: BlazePose has no little toe. The BlazePose adapter places it from the heel,
+foot index, ankle and knee with the model's depth
+(:func:`~fvvgraph.detector.pose2d.blazepose.small_toes`,
 anatomical proportions), so this mapping alone leaves it missing.
 """
 

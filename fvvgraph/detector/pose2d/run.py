@@ -35,6 +35,7 @@ from fvvgraph.skeleton import BODY_25
 
 __all__ = [
     "BOOTSTRAPS",
+    "BOOTSTRAP_MODEL",
     "BUNDLED_MODELS",
     "DEFAULT_INPUT_SIZE",
     "DEFAULT_LANES",
@@ -59,8 +60,12 @@ BUNDLED_MODELS: dict[str, str] = {
     "pose_landmark_lite": "pose_landmark_lite.onnx",
     "pose_landmark_full": "pose_landmark_full.onnx",
 }
-#: The model used when none is given.
-DEFAULT_MODEL = "tfpose_mobilenet_thin"
+#: The model used when none is given: BlazePose GHUM full, the one of the table of
+#: ``benchmarks/bench_pose2d.py`` that sees the feet (heels, toes) within the speed asked for
+#: (see docs/pose2d.md for the table and why).
+DEFAULT_MODEL = "pose_landmark_full"
+#: The bottom-up model a top-down one bootstraps from (it finds the performer in a whole image).
+BOOTSTRAP_MODEL = "tfpose_mobilenet_thin"
 #: How a top-down model finds the performer when it has no track: with the bundled bottom-up
 #: model ('paf'), or from the whole image padded square ('whole-image'); 'auto' is 'paf'.
 BOOTSTRAPS: tuple[str, ...] = ("auto", "paf", "whole-image")
@@ -80,7 +85,7 @@ DEFAULT_THREADS = 1
 
 
 def bundled_model(name: str = DEFAULT_MODEL) -> Path:
-    """Path of a bundled model by name (``'tfpose_mobilenet_thin'``, ``'pose_landmark_lite'``)."""
+    """Path of a bundled model by name (a key of :data:`BUNDLED_MODELS`)."""
     key = name.removesuffix(".onnx")
     if key not in BUNDLED_MODELS:
         raise InputError(
@@ -278,7 +283,7 @@ class PoseEstimator:
         elif self.bootstrap in ("auto", "paf"):
             self.bootstrap = "paf"
             self.finder, whole_paf, _ = _open_model(
-                bundled_model("tfpose_mobilenet_thin"), "paf", st.precision, st, None)
+                bundled_model(BOOTSTRAP_MODEL), "paf", st.precision, st, None)
             self.finder = whole_paf or self.finder
 
     def describe(self) -> dict[str, Any]:

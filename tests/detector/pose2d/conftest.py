@@ -12,7 +12,7 @@ from fvvgraph.detector.pose2d import CameraKeypoints, PoseEstimator, estimate_ke
 
 #: Frames per camera the real-data tests run on (the models are slow on this CPU).
 FRAMES = 3
-MODELS = ("tfpose_mobilenet_thin", "pose_landmark_lite")
+MODELS = ("tfpose_mobilenet_thin", "pose_landmark_full")
 
 
 @pytest.fixture(scope="session")

@@ -14,6 +14,7 @@ from fvvgraph.cli import main
 from fvvgraph.detector.pose2d import estimate_capture, open_source, write_capture
 from fvvgraph.detector.pose2d.run import CameraKeypoints
 from fvvgraph.errors import InputError
+from fvvgraph.skeleton import BODY_25
 
 pytest.importorskip("onnxruntime")
 
@@ -53,7 +54,8 @@ def test_estimate_capture_reads_back(tmp_path: Path, videos: list[Path]) -> None
     assert pts.shape == (2, 25, 2) and numbers.tolist() == [0, 1]
     assert (conf.max(axis=1) > 0).all()
     doc = read_versioned_json(out / "pose2d.json", "pose2d")
-    assert doc["adapter"] == "paf" and doc["model"]["file"] == "tfpose_mobilenet_thin.onnx"
+    assert doc["adapter"] == "blazepose" and doc["model"]["file"] == "pose_landmark_full.onnx"
+    assert (conf[:, [BODY_25.index(j) for j in ("LHeel", "RBigToe", "LSmallToe")]] > 0).any()
 
 
 def test_corrupt_video_leaves_nothing_behind(tmp_path: Path, videos: list[Path]) -> None:

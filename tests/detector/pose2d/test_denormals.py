@@ -49,7 +49,7 @@ def test_running_a_model_leaves_the_caller_ieee() -> None:
     pytest.importorskip("onnxruntime")
     from fvvgraph.detector.pose2d import bundled_model, open_session
 
-    session = open_session(bundled_model(), threads=2)
+    session = open_session(bundled_model("tfpose_mobilenet_thin"), threads=2)
     assert session.flush_denormals == flush_supported()
     assert _ieee()
     shape = session.inputs[0].shape

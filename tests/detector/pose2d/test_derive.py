@@ -32,10 +32,11 @@ def _image(h: int, w: int, n: int, seed: int) -> np.ndarray:
 
 
 def test_symbolic_axes_reproduce_the_exported_model_bit_for_bit(cache: Path) -> None:
-    derived = derive_model(bundled_model(), "float32", cache=cache)
+    derived = derive_model(bundled_model("tfpose_mobilenet_thin"), "float32", cache=cache)
     assert derived.size_free and derived.native_size == (432, 368)
     assert derived.manifest["verification"]["max_abs_difference"] == 0.0
-    fixed, dynamic = open_session(bundled_model(), threads=1), open_session(derived.path, threads=1)
+    fixed = open_session(bundled_model("tfpose_mobilenet_thin"), threads=1)
+    dynamic = open_session(derived.path, threads=1)
     assert dynamic.batch_dynamic and dynamic.inputs[0].shape == (None, None, None, 3)
     assert dynamic.outputs[0].shape[-1] == 57
     x = _image(368, 432, 3, seed=1)
@@ -51,7 +52,7 @@ def test_symbolic_axes_reproduce_the_exported_model_bit_for_bit(cache: Path) -> 
 
 
 def test_equalisation_moves_only_exponents() -> None:
-    model = onnx.load(str(bundled_model()))
+    model = onnx.load(str(bundled_model("tfpose_mobilenet_thin")))
     before = {i.name: onnx.numpy_helper.to_array(i) for i in model.graph.initializer}
     assert equalise_depthwise(model) > 50  # the backbone's and every stage's separable convs
     changed = 0
@@ -65,45 +66,45 @@ def test_equalisation_moves_only_exponents() -> None:
 
 
 def test_cache_is_reused_checked_and_deterministic(cache: Path, tmp_path: Path) -> None:
-    first = derive_model(bundled_model(), "float32", cache=cache)
+    first = derive_model(bundled_model("tfpose_mobilenet_thin"), "float32", cache=cache)
     stamp = first.path.stat().st_mtime_ns
-    again = derive_model(bundled_model(), "float32", cache=cache)
+    again = derive_model(bundled_model("tfpose_mobilenet_thin"), "float32", cache=cache)
     assert again.path == first.path and again.path.stat().st_mtime_ns == stamp
     # Same source and tools, another cache: the same bytes.
-    other = derive_model(bundled_model(), "float32", cache=tmp_path)
+    other = derive_model(bundled_model("tfpose_mobilenet_thin"), "float32", cache=tmp_path)
     assert sha256_file(other.path) == sha256_file(first.path)
     # A damaged file no longer matches its manifest and is made again.
     other.path.write_bytes(other.path.read_bytes()[:1000])
-    repaired = derive_model(bundled_model(), "float32", cache=tmp_path)
+    repaired = derive_model(bundled_model("tfpose_mobilenet_thin"), "float32", cache=tmp_path)
     assert sha256_file(repaired.path) == sha256_file(first.path)
     names = [p.name for p in tmp_path.iterdir()]
     assert all(not n.startswith(".") for n in names)  # nothing temporary left
 
 
 def test_int8_variant_is_made_from_the_shipped_table(cache: Path) -> None:
-    table = calibration_table(bundled_model())
+    table = calibration_table(bundled_model("tfpose_mobilenet_thin"))
     doc = json.loads(table.read_text())
     assert doc["format"] == "fvvgraph.int8-calibration" and doc["frames"] == [80, 100]
-    assert doc["model_sha256"] == sha256_file(bundled_model())
-    derived = derive_model(bundled_model(), "int8", cache=cache)
+    assert doc["model_sha256"] == sha256_file(bundled_model("tfpose_mobilenet_thin"))
+    derived = derive_model(bundled_model("tfpose_mobilenet_thin"), "int8", cache=cache)
     assert derived.manifest["made_from"]["calibration_sha256"] == sha256_file(table)
     ops = {n.op_type for n in onnx.load(str(derived.path)).graph.node}
     assert {"QuantizeLinear", "DequantizeLinear"} <= ops
-    again = derive_model(bundled_model(), "int8", cache=cache / "again")
+    again = derive_model(bundled_model("tfpose_mobilenet_thin"), "int8", cache=cache / "again")
     assert sha256_file(again.path) == sha256_file(derived.path)
 
 
 def test_bad_requests_are_named(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"unknown precision 'int4'; expected one of"):
-        derive_model(bundled_model(), "int4", cache=tmp_path)
+        derive_model(bundled_model("tfpose_mobilenet_thin"), "int4", cache=tmp_path)
     with pytest.raises(InputError, match=r"nothere\.onnx: model file not found"):
         derive_model(tmp_path / "nothere.onnx", cache=tmp_path)
     copy = tmp_path / "copy.onnx"
-    copy.write_bytes(bundled_model().read_bytes())
+    copy.write_bytes(bundled_model("tfpose_mobilenet_thin").read_bytes())
     with pytest.raises(InputError, match=r"copy\.int8-calibration\.json: int8 calibration table "
                                          r"not found"):
         derive_model(copy, "int8", cache=tmp_path)
-    model = onnx.load(str(bundled_model()))
+    model = onnx.load(str(bundled_model("tfpose_mobilenet_thin")))
     model.graph.input[0].type.tensor_type.shape.dim[0].dim_value = 4
     with pytest.raises(InputError, match="batch of 1"):
         dynamic_axes_model(model)

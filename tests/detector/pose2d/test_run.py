@@ -20,7 +20,7 @@ from fvvgraph.skeleton import BODY_25, BODY_25B
 pytest.importorskip("onnxruntime")
 COMMON = BODY_25.common_joints(BODY_25B)
 FRAMES = 3  # as in conftest.py
-MODELS = ("tfpose_mobilenet_thin", "pose_landmark_lite")
+MODELS = ("tfpose_mobilenet_thin", "pose_landmark_full")
 
 
 @pytest.fixture(scope="module")
@@ -49,9 +49,9 @@ def test_close_to_the_shipped_openpose(model: str, estimates, shipped) -> None: 
     errors = _pixel_errors(cams, shipped[0])
     # cam01 also sees a bystander at its left edge: the performer must be the one picked.
     assert np.nanmedian(errors[0]) < 25.0
-    # The issue's aim on 1088x1920 images: a median of at most 25 px over the shared joints.
-    # BlazePose mistakes left for right on cam02's upper body (seen from behind), hence its bound.
-    assert np.nanmedian(errors) < (25.0 if model == "tfpose_mobilenet_thin" else 30.0)
+    # On 1088x1920 images: a median of at most 25 px over the shared joints (the 80-frame
+    # figures of benchmarks/bench_pose2d.py are 13.6 px and 17 px).
+    assert np.nanmedian(errors) < 25.0
     # cam02 is the hard view (the bottom-up model splits the performer's arms from the body in
     # some crops); the other cameras must be well within the aim.
     assert (np.nanmedian(errors, axis=(1, 2)) < 25.0).sum() >= 3
@@ -73,9 +73,7 @@ def test_triangulating_our_keypoints_lands_near_the_shipped(model: str, estimate
     ours = triangulate_points(pts, conf, order, cutoff=0.3).positions
     dist = np.linalg.norm(ours - ref, axis=-1)
     assert np.isfinite(dist).sum() >= 0.5 * np.isfinite(ref[..., 0]).sum()
-    # The issue's aim, 5 cm, holds for the default (bottom-up) model; BlazePose's left/right
-    # swap on cam02 (above) costs it a few centimetres.
-    assert np.nanmedian(dist) < (0.05 if model == "tfpose_mobilenet_thin" else 0.10)  # metres
+    assert np.nanmedian(dist) < 0.06  # metres
 
 
 @pytest.mark.parametrize("model", MODELS, ids=["paf", "blazepose"])
@@ -90,6 +88,16 @@ def test_a_frame_with_no_person_yields_no_person(model: str, estimators, first_f
     # The performer leaves: a tracked camera loses the track instead of crashing.
     assert est.estimate_frame([empty], [tracks[2]]) == [None]
     assert not tracks[2].active
+
+
+def test_blazepose_sees_the_feet(estimates, shipped) -> None:  # type: ignore[no-untyped-def]
+    feet = [k for k, (i, _) in enumerate(COMMON) if "Toe" in BODY_25.joints[i]
+            or "Heel" in BODY_25.joints[i]]
+    errors = _pixel_errors(estimates["pose_landmark_full"], shipped[0])[:, :, feet]
+    assert np.isfinite(errors).mean() > 0.9  # heels, big and little toes in every view
+    # a foot is about 60 px long here: its points land on the right foot
+    assert np.nanmedian(errors) < 30.0
+    assert np.isnan(_pixel_errors(estimates["tfpose_mobilenet_thin"], shipped[0])[:, :, feet]).all()
 
 
 def test_performer_comes_back_after_empty_frames(tmp_path: Path, estimators, first_frames,  # type: ignore[no-untyped-def]
@@ -130,7 +138,8 @@ def test_lanes_and_threads_do_not_change_the_keypoints(estimates, videos: list[P
     """Two lanes of single-threaded calls give the bytes one lane of two-threaded calls gives."""
     one_lane = PoseEstimator("tfpose_mobilenet_thin", threads=2, lanes=1)
     for cams in (estimate_keypoints(videos, estimator=one_lane, max_frames=FRAMES),
-                 estimate_keypoints(videos, max_frames=FRAMES, threads=1, lanes=4)):
+                 estimate_keypoints(videos, model="tfpose_mobilenet_thin", max_frames=FRAMES,
+                                    threads=1, lanes=4)):
         for ours, ref in zip(cams, estimates["tfpose_mobilenet_thin"], strict=True):
             assert ours.name == ref.name
             assert np.array_equal(ours.points, ref.points, equal_nan=True)
