@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from fvvgraph.cameras import Camera, CameraRig
+from fvvgraph.detector.triangulation.continuity import exchange_pairs, repair_swaps
 from fvvgraph.detector.triangulation.result import Triangulation
 from fvvgraph.detector.triangulation.robust.blocks import (
     REASONS,
@@ -64,6 +65,8 @@ __all__ = ["REASONS", "RobustSettings", "RobustTriangulation", "triangulate_robu
 log = logging.getLogger(__name__)
 
 
+#: Least accurate point (standard deviation, metres) the left/right continuity judges by.
+RELIABLE_M = 0.05
 #: Observations per processing block: keeps the (seed pairs x seeds x points) work arrays small.
 _BLOCK_POINTS = 1024
 
@@ -182,6 +185,11 @@ class RobustSettings:
         ``gate_px``, a quarter of it.
     refine : bool
         Finish with Levenberg–Marquardt on the reprojection error with the full camera model.
+    keep_sides : bool
+        With a layout, finish by choosing each left/right pair's sides over the whole take
+        (:func:`~fvvgraph.detector.triangulation.continuity.repair_swaps`: legs do not jump to
+        the other side between frames, hips and shoulders lie on their own side of the body):
+        undoes the frames where most cameras, not just a few, confused the sides.
     """
 
     cutoff: float = 0.2
@@ -194,6 +202,7 @@ class RobustSettings:
     iterations: int = 3
     loss_scale_px: float | None = None
     refine: bool = False
+    keep_sides: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.cutoff <= 1.0:
@@ -300,12 +309,39 @@ def triangulate_robust(
     log.debug("robust triangulation: %d of %d joints, %d swapped observations, gate %.1f px "
               "(median over cameras)", int(np.isfinite(out["positions"][..., 0]).sum()), F * J,
               int(out["swapped"].sum()), float(np.median(gates.gate)))
+    fields = {"positions": out["positions"], "reprojection_px": out["reproj"], "used": used,
+              "uncertainty_m": out["unc"], "swapped": out["swapped"], "reasons": out["reasons"],
+              "residual_px": out["residual"]}
+    if layout is not None and opts.keep_sides:
+        fields = _keep_sides(fields, observed, layout)
     return RobustTriangulation(
-        positions=out["positions"], n_cameras=used.sum(axis=0), reprojection_px=out["reproj"],
-        used=used, uncertainty_m=out["unc"], swapped=out["swapped"], reasons=out["reasons"],
-        residual_px=out["residual"], observed=observed, gate_px=gates.gate,
-        noise_px=gates.noise,
+        n_cameras=fields["used"].sum(axis=0), observed=observed, gate_px=gates.gate,
+        noise_px=gates.noise, **fields,
     )
+
+
+def _keep_sides(fields: dict[str, np.ndarray], observed: np.ndarray,
+                layout: SkeletonLayout) -> dict[str, np.ndarray]:
+    """The result with the pairs :func:`repair_swaps` finds crossed exchanged, every per-joint
+    array with them; a camera that saw both joints of an exchanged pair now counts as having
+    seen it the other way round (``swapped`` toggled)."""
+    # Judged on points seen by three cameras or more and known to a few centimetres (two rays
+    # always meet somewhere; a wide uncertainty is a point as near its twin's place as its own).
+    reliable = (fields["used"].sum(axis=0) >= 3) & (fields["uncertainty_m"] < RELIABLE_M)
+    positions, repair = repair_swaps(fields["positions"], layout, reliable)
+    if not repair.swapped.any():
+        return fields
+    done = {"positions": positions}
+    for name in ("reprojection_px", "uncertainty_m", "reasons"):
+        done[name] = exchange_pairs(fields[name], repair)
+    for name in ("used", "residual_px", "swapped"):
+        done[name] = exchange_pairs(fields[name], repair, frame_axis=1)
+    mirror = np.asarray(layout.mirror)
+    both = observed & observed[:, :, mirror]
+    done["swapped"] = done["swapped"] ^ (both & repair.swapped[None])
+    log.debug("robust triangulation: %.2f %% of the pair-frames exchanged to keep the sides",
+              100 * repair.fraction)
+    return done
 
 
 @dataclass(frozen=True)
