@@ -41,18 +41,22 @@ def register(subparsers: Any) -> None:
                    help="capture folder to write")
     p.add_argument("--model", default=None, metavar="MODEL",
                    help=f"ONNX model file, or a bundled one: {', '.join(sorted(BUNDLED_MODELS))} "
-                        f"(default {DEFAULT_MODEL})")
+                        f"(default {DEFAULT_MODEL}: BlazePose GHUM full, BODY_25 with heels and "
+                        "toes; tfpose_mobilenet_thin has no feet; docs/pose2d.md compares them)")
     p.add_argument("--adapter", default="auto", choices=["auto", *ADAPTERS],
                    help="how to read the model (default: detected from its inputs and outputs)")
     p.add_argument("--bootstrap", default="auto", choices=list(BOOTSTRAPS),
-                   help="how a top-down model finds the performer with no track: the bundled "
-                        "bottom-up model (paf, the default) or the whole image")
+                   help="how a top-down model (BlazePose) finds the performer on the first "
+                        "frame and after losing the track: the bundled bottom-up model "
+                        "(paf, the default) or the whole image")
     p.add_argument("--precision", default=DEFAULT_PRECISION, choices=list(PRECISIONS),
                    help="int8: the model statically quantised at first use from its shipped "
-                        "calibration table (cached; faster, less accurate: see "
+                        "calibration table (tfpose_mobilenet_thin has one; cached; faster, less "
+                        "accurate: see "
                         f"benchmarks/bench_pose2d.py); default {DEFAULT_PRECISION}")
     p.add_argument("--input-size", default=None, metavar="WxH",
-                   help="size of the crop around a tracked performer fed to a size-free model, "
+                   help="size of the crop around a tracked performer fed to a size-free model "
+                        "(tfpose_mobilenet_thin; BlazePose runs at its own 256x256), "
                         f"multiples of 8 (default {DEFAULT_INPUT_SIZE[0]}x{DEFAULT_INPUT_SIZE[1]}; "
                         "'native': the model's own size)")
     p.add_argument("--max-batch", type=int, default=DEFAULT_MAX_BATCH, metavar="N",

@@ -173,12 +173,12 @@ class _HeatmapOutput:
 def _heatmap_output(session: ModelSession, input_side: int) -> _HeatmapOutput | None:
     """The output holding one heatmap per landmark (``(39, h, w)`` or ``(h, w, 39)``), if any."""
     for out in session.outputs:
-        shape = out.shape
-        if len(shape) != 4 or not all(shape[1:]):
+        if len(out.shape) != 4 or not all(out.shape[1:]):
             continue
-        if shape[1] == _LANDMARKS and shape[2] == shape[3] and shape[2] < input_side:
+        _, d1, d2, d3 = (int(d or 0) for d in out.shape)
+        if d1 == _LANDMARKS and d2 == d3 and d2 < input_side:
             return _HeatmapOutput(out.name, False)
-        if shape[3] == _LANDMARKS and shape[1] == shape[2] and shape[1] < input_side:
+        if d3 == _LANDMARKS and d1 == d2 and d1 < input_side:
             return _HeatmapOutput(out.name, True)
     return None
 

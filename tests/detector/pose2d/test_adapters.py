@@ -127,3 +127,36 @@ def test_blazepose_crop_follows_the_body() -> None:
     assert crop.center == (500.0, 900.0) and crop.angle == pytest.approx(0.0)
     assert crop.width == pytest.approx(2 * 1.15 * 400 * 1.25)
     assert adapter.crop_for(pts, np.zeros(25)) is None
+
+
+def test_heatmap_refinement_moves_only_sure_landmarks() -> None:
+    from fvvgraph.detector.pose2d.blazepose import refine_from_heatmaps
+
+    heat = np.full((3, 64, 64), -10.0)  # logits: probability ~0 everywhere
+    heat[0, 20, 31] = 10.0  # a sure peak at column 31, row 20, near landmark 0
+    heat[1, 40, 10] = -0.5  # landmark 1: a weak bump (probability 0.38)
+    pts = np.array([[30 * 4.0, 21 * 4.0], [11 * 4.0, 40 * 4.0], [300.0, 10.0]])
+    out = refine_from_heatmaps(pts, heat, 4.0)
+    np.testing.assert_allclose(out[0], [31 * 4.0, 20 * 4.0], atol=0.01)
+    np.testing.assert_array_equal(out[1:], pts[1:])  # weak heatmap; outside the heatmap
+
+
+def test_little_toes_lie_outward_of_the_foot_index() -> None:
+    from fvvgraph.detector.pose2d.blazepose import SMALL_TOE_BACK, SMALL_TOE_SIDE, small_toes
+    from fvvgraph.detector.pose2d.layouts import BLAZEPOSE_33_JOINTS
+
+    lm = np.zeros((33, 3))
+    at = {n: i for i, n in enumerate(BLAZEPOSE_33_JOINTS)}
+    for side, x in (("L", 20.0), ("R", -20.0)):  # the performer's left at +x (facing -z)
+        lm[at[f"{side}Hip"]] = (x / 2, 0, 0)
+        lm[at[f"{side}Knee"]] = (x, 50, 0)
+        lm[at[f"{side}Ankle"]] = (x, 100, 0)
+        lm[at[f"{side}Heel"]] = (x, 105, 5)
+        lm[at[f"{side}FootIndex"]] = (x, 108, -15)
+    toes = small_toes(lm)
+    length = float(np.hypot(3, 20))
+    back = SMALL_TOE_BACK * np.array([0.0, 3.0])
+    np.testing.assert_allclose(toes[0], [20 + SMALL_TOE_SIDE * length, 108] - back)
+    np.testing.assert_allclose(toes[1], [-20 - SMALL_TOE_SIDE * length, 108] - back)
+    lm[at["LHeel"]] = lm[at["LFootIndex"]]  # a degenerate foot gives no toe
+    assert np.isnan(small_toes(lm)[0]).all() and np.isfinite(small_toes(lm)[1]).all()
