@@ -21,7 +21,8 @@ methods:
   paper   the paper's: unweighted least-squares ray intersection of the 2D joints with
           confidence >= 0.5, no undistortion, no outlier rejection
   robust  undistorted rays, camera-pair consensus with a pixel gate, left/right swap test,
-          confidence- and distance-weighted IRLS; reports uncertainty and why joints are missing
+          confidence- and distance-weighted IRLS, left/right kept straight over the take
+          (docs/pose2d.md); reports uncertainty and why joints are missing
 The default is the method of the 'default' detector preset.
 
 Cameras are matched by name: a keypoint folder whose camera is not calibrated is an error; a

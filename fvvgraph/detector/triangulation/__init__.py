@@ -3,6 +3,7 @@
 * :mod:`~.result` — what every method returns (:class:`Triangulation`);
 * :mod:`~.paper` — the paper's least-squares ray intersection;
 * :mod:`~.robust` — consensus of ray pairs, swap repair, reweighted refinement;
+* :mod:`~.continuity` — left/right kept straight over a take (the robust method's last step);
 * :mod:`~.normal_equations` — the 3x3 solve both methods end in;
 * :mod:`~.triangulate` — one entry point choosing the method;
 * :mod:`~.smoothing`, :mod:`~.world`, :mod:`~.summary`, :mod:`~.compare` — gap filling and

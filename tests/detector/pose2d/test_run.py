@@ -100,14 +100,17 @@ def test_blazepose_sees_the_feet(estimates, shipped) -> None:  # type: ignore[no
     assert np.isnan(_pixel_errors(estimates["tfpose_mobilenet_thin"], shipped[0])[:, :, feet]).all()
 
 
-def test_performer_comes_back_after_empty_frames(tmp_path: Path, estimators, first_frames,  # type: ignore[no-untyped-def]
-                                                 write_png) -> None:
+@pytest.mark.parametrize("model", MODELS, ids=["paf", "blazepose"])
+def test_performer_comes_back_after_empty_frames(model: str, tmp_path: Path, estimators,  # type: ignore[no-untyped-def]
+                                                 first_frames, write_png) -> None:
+    """A lost track (an empty frame) is found again from the whole image (BlazePose: by the
+    bootstrap model, then cropped around)."""
     folder = tmp_path / "cam01"
     folder.mkdir()
     frames = [first_frames[0], np.zeros_like(first_frames[0]), first_frames[0]]
     for n, image in enumerate(frames):
         write_png(folder / f"frame_{n:04d}.png", image)
-    (cam,) = estimate_keypoints([folder], estimator=estimators["tfpose_mobilenet_thin"])
+    (cam,) = estimate_keypoints([folder], estimator=estimators[model])
     present = cam.confidence.max(axis=1) > 0
     assert present.tolist() == [True, False, True]
     assert np.isnan(cam.points[1]).all()
