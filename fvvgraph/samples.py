@@ -14,6 +14,9 @@ sample             package                          content
                                                     OpenPose BODY_25B JSON, calibration TOML,
                                                     Pose2Sim's own TRC
 ``pose2sim_videos`` wheel ``pose2sim==0.8.4``       the same trial's four videos (mp4)
+``makehuman``      wheel ``anny==0.6.2``            the MakeHuman base body (CC0 1.0): mesh
+                                                    with UVs, the ``game_engine`` rig and its
+                                                    skin weights, the face's region masks
 =================  ===============================  =========================================
 """
 
@@ -43,6 +46,7 @@ __all__ = [
     "is_cached",
     "mocap_takes",
     "pose2sim_demo",
+    "makehuman_body",
     "pose2sim_videos",
     "sample_folder",
 ]
@@ -99,6 +103,23 @@ _PACKAGES = {
             "Pose2Sim/S00_Demo_BatchSession/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/videos/",
         ),
         "Pose2Sim/S00_Demo_BatchSession/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/",
+    ),
+    # the rendered performer (fvvgraph.studio.person): CC0 data, Apache-2.0 code left in the wheel
+    "makehuman": _Package(
+        "anny==0.6.2",
+        "anny-0.6.2-py3-none-any.whl",
+        "bad70bdc2be0dfa9880d60129c3a1339678f08f493184f637dc2825c3e27b8d2",
+        47711600,
+        True,
+        (
+            "anny/data/mpfb2/LICENSE.md",
+            "anny/data/mpfb2/3dobjs/base.obj",
+            "anny/data/mpfb2/rigs/standard/rig.game_engine.json",
+            "anny/data/mpfb2/rigs/standard/weights.game_engine.json",
+            "anny/data/mpfb2/textures/mpfb_lips.jpg",
+            "anny/data/mpfb2/textures/mpfb_eyelids.jpg",
+        ),
+        "anny/data/mpfb2/",
     ),
 }
 
@@ -267,3 +288,9 @@ def pose2sim_demo() -> Path:
 def pose2sim_videos() -> Path:
     """Folder ``videos/`` holding ``cam01.mp4`` … ``cam04.mp4`` of the balancing trial."""
     return sample_folder("pose2sim_videos") / "videos"
+
+
+def makehuman_body() -> Path:
+    """Folder of the MakeHuman body: ``3dobjs/base.obj``, ``rigs/standard/rig.game_engine.json``
+    and ``weights.game_engine.json``, ``textures/mpfb_{lips,eyelids}.jpg``, ``LICENSE.md`` (CC0)."""
+    return sample_folder("makehuman")

@@ -24,6 +24,7 @@ SAMPLE_FIXTURES = {
     "mocap_takes": "mocap",
     "pose2sim_demo": "pose2sim_demo",
     "pose2sim_videos": "pose2sim_videos",
+    "makehuman_body": "makehuman",
 }
 
 _NEEDS = pytest.StashKey[frozenset[str]]()
@@ -51,6 +52,12 @@ def pose2sim_demo() -> Path:
 def pose2sim_videos() -> Path:
     """The balancing trial's four videos (``cam01.mp4`` … ``cam04.mp4``)."""
     return fvvgraph.samples.pose2sim_videos()
+
+
+@pytest.fixture(scope="session")
+def makehuman_body() -> Path:
+    """The MakeHuman base body, its game_engine rig and weights (CC0), fetched and cached."""
+    return fvvgraph.samples.makehuman_body()
 
 
 @pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects by marker

@@ -32,12 +32,9 @@ measures it again from the fetched trial.
 """
 
 
-#: Cameras ``--render`` draws from when it is given no number: the default subset.
-RENDER_CAMERAS = 8
-
-
 def register(subparsers: Any) -> None:
     from fvvgraph.detector.presets import PRESETS
+    from fvvgraph.evaluation.config import RENDER_CAMERAS, SWEEP_CAMERAS
     from fvvgraph.studio.detections import DetectionNoise
     from fvvgraph.studio.noise import PAPER_NOISE_PX
     from fvvgraph.studio.secondary import SECONDARY_KINDS
@@ -137,10 +134,29 @@ def register(subparsers: Any) -> None:
         const=RENDER_CAMERAS,
         default=0,
         metavar="N",
-        help="also render the performer (the skinned avatar, clothed) from N of the cameras "
-        f"(default {RENDER_CAMERAS}, evenly spread) and run the bundled pose model on the "
-        "images (the paper's pipeline) for walk forward, start and stop, and compare its AUCs "
-        "with simulated detections of the same subset (minutes; default off)",
+        help="also render the performer (the MakeHuman body, dressed, driven by the clips' "
+        f"skeletons) from N of the cameras (default {RENDER_CAMERAS}, evenly spread), run the "
+        "pose model on the images (the paper's pipeline) for walk forward, start and stop, "
+        "compare its AUCs with simulated detections of the same cameras, and draw a front, a "
+        "side and a back frame with its keypoints (minutes; default off)",
+    )
+    parser.add_argument(
+        "--render-model",
+        default=None,
+        metavar="MODEL",
+        help="pose model run on the rendered images: a bundled model's name or an ONNX file "
+        "(default the package's default model, as `fvvgraph pose2d`)",
+    )
+    parser.add_argument(
+        "--cameras-sweep",
+        type=int,
+        nargs="*",
+        default=None,
+        metavar="N",
+        help="how many cameras a studio needs: render and detect once from the largest count, "
+        "then joint error, swaps and AUCs of rendered and simulated detections for each count "
+        f"(default {' '.join(map(str, SWEEP_CAMERAS))}) spread evenly and on one side, and the "
+        "2D cost per captured frame: OUT/camera_sweep.{md,json,png} (tens of minutes)",
     )
     parser.add_argument(
         "--keep-capture",
@@ -174,7 +190,9 @@ def _noise(value: str) -> tuple[float, dict[str, Any] | None]:
 def run(args: argparse.Namespace) -> int:
     from fvvgraph.cli._progress import progress_callback
     from fvvgraph.errors import InputError
-    from fvvgraph.evaluation.run import EvaluationConfig, evaluate, mean_auc
+    from fvvgraph.evaluation.config import SWEEP_CAMERAS, EvaluationConfig
+    from fvvgraph.evaluation.measures import mean_auc
+    from fvvgraph.evaluation.run import evaluate
     from fvvgraph.report import PAPER_AUC, write_report
 
     if args.cameras < 2:
@@ -199,6 +217,9 @@ def run(args: argparse.Namespace) -> int:
         detection={"error_model": None if args.errors == "independent" else args.errors,
                    **({"outlier": args.outliers} if args.outliers is not None else {})},
         render=args.render,
+        render_model=args.render_model,
+        camera_sweep=tuple(args.cameras_sweep or SWEEP_CAMERAS)
+        if args.cameras_sweep is not None else (),
         secondary=args.secondary,
     )
     if measured is not None:
@@ -227,6 +248,20 @@ def run(args: argparse.Namespace) -> int:
         f"{len(ev.clips)} clips ({', '.join(ev.clips)}), {cams} cameras, noise {noise:g} px, "
         f"seed {config.seed}; {elapsed:.0f} s"
     )
+    if ev.render:
+        for preset, modes in ev.render["presets"].items():
+            r, s = modes["rendered"], modes["simulated"]
+            print(f"{preset:8s} rendered on {len(ev.render['cameras'])} cameras: self AUC "
+                  f"{_fmt(r['self_auc_mean'])} (simulated {_fmt(s['self_auc_mean'])}), all "
+                  f"pairs {_fmt(r['all_pairs_auc_mean'])} (simulated "
+                  f"{_fmt(s['all_pairs_auc_mean'])}), median joint error "
+                  f"{r['median_joint_error_mm']} mm, missing "
+                  f"{100 * r['missing_joint_fraction']:.1f} %, swapped "
+                  f"{100 * (r['left_right_swapped_fraction'] or 0):.1f} %")
+    for key, st in (ev.camera_sweep or {}).get("stable", {}).items():
+        spread, preset = key.split("|")
+        print(f"{preset:8s} {spread}: rendered self AUC within 0.01 of {st['largest']} cameras' "
+              f"from {st['self_auc_within_0.01_from']} cameras")
     print(f"wrote {len(written)} files to {out}")
     return 0
 

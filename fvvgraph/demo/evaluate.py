@@ -26,8 +26,9 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``, then the stress
     run (:data:`STRESS`) into ``out/evaluate/stress`` and render and detect (:data:`RENDER`)
     into ``out/evaluate/render``."""
+    from fvvgraph.evaluation.config import EvaluationConfig
     from fvvgraph.evaluation.report import PAPER_AUC, write_report
-    from fvvgraph.evaluation.run import EvaluationConfig, evaluate
+    from fvvgraph.evaluation.run import evaluate
 
     config = EvaluationConfig()
     with progress("virtual studio", None) as advance:
@@ -64,7 +65,7 @@ def _render_means(evaluation: Any) -> dict[str, dict[str, Any]]:
 
 
 def _means(evaluation: Any) -> dict[str, dict[str, float | None]]:
-    from fvvgraph.evaluation.run import mean_auc
+    from fvvgraph.evaluation.measures import mean_auc
 
     return {preset: {"self_similarity": mean_auc(aucs, self_only=True),
                      "all_pairs": mean_auc(aucs, self_only=False)}

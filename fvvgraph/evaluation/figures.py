@@ -8,7 +8,9 @@
 * ``auc_vs_noise.png``: mean AUCs against the 2D noise level;
 * ``errors2d_real_vs_simulated.png``: with the bundled 2D error model, the error sizes of the
   real Pose2Sim detections and of the model's simulation of the same capture, per view, and
-  their correlations over time and along bones.
+  their correlations over time and along bones;
+* ``rendered_keypoints.png`` (with ``render``): rendered frames from a front, a side and a back
+  camera with the keypoints the pose model found on them.
 
 Heatmaps are in frames (row = frame of the first clip), dark = similar, with colour bars.
 """
@@ -24,7 +26,7 @@ from fvvgraph.evaluation.published import PAPER_AUC
 from fvvgraph.evaluation.run import Evaluation
 from fvvgraph.plots import new_figure, save_figure
 
-__all__ = ["write_figures"]
+__all__ = ["snapshot_figure", "write_figures"]
 
 
 def _figure(width: float, height: float) -> Any:
@@ -232,6 +234,46 @@ def _errors2d(check: dict[str, Any], folder: Path) -> Path:
     return save_figure(fig, folder / "errors2d_real_vs_simulated.png")
 
 
+def snapshot_figure(snapshots: list[Any], path: Path, title: str = "") -> Path:
+    """The rendered frames (front, side, back) with the keypoints the pose model found drawn
+    on them: BODY_25's bones, the performer's left in blue, right in orange, the middle in
+    white; each panel cropped around the performer."""
+    from fvvgraph.skeleton import BODY_25
+
+    fig = _figure(3.2 * max(len(snapshots), 1), 5.0)
+    axes = fig.subplots(1, max(len(snapshots), 1), squeeze=False)[0]
+    side = ["left" if n.startswith("L") else "right" if n.startswith("R") else "mid"
+            for n in BODY_25.joints]
+    colour = {"left": "#1f77ff", "right": "#ff7f0e", "mid": "white"}
+    for ax, snap in zip(axes, snapshots, strict=False):
+        image, pts = snap.image, snap.points
+        ok = np.isfinite(pts).all(axis=1) & (snap.confidence > 0)
+        # the crop: the performer's silhouette against the backdrop, with a margin
+        fg = np.abs(image.astype(np.int16) - image[0, 0].astype(np.int16)).sum(axis=2) > 24
+        rows, cols = np.nonzero(fg)
+        if rows.size:
+            top, bottom = rows.min(), rows.max()
+            centre = 0.5 * (cols.min() + cols.max())
+            half = 0.5 * max(bottom - top, cols.max() - cols.min()) * 1.15 + 8
+            mid = 0.5 * (top + bottom)
+            ax.set_xlim(centre - half * 0.62, centre + half * 0.62)
+            ax.set_ylim(mid + half, mid - half)
+        ax.imshow(image, interpolation="bilinear")
+        for j, parent in enumerate(BODY_25.parents):
+            if parent >= 0 and ok[j] and ok[parent]:
+                ax.plot(pts[[j, parent], 0], pts[[j, parent], 1], "-", lw=1.6,
+                        color=colour[side[j]])
+        ax.scatter(pts[ok, 0], pts[ok, 1], s=9, c=[colour[side[j]] for j in np.flatnonzero(ok)],
+                   edgecolors="black", linewidths=0.4, zorder=3)
+        ax.set_title(f"{snap.view}: {snap.camera}, {snap.clip} frame {snap.frame}\n"
+                     f"{int(ok.sum())} of {len(ok)} joints found", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return save_figure(fig, path)
+
+
 def write_figures(ev: Evaluation, folder: Path) -> list[Path]:
     """Write every figure of the report into ``folder`` and return their paths."""
     written = [
@@ -243,4 +285,9 @@ def write_figures(ev: Evaluation, folder: Path) -> list[Path]:
     ]
     if "error_model" in ev.studio:
         written.append(_errors2d(ev.studio["error_model"], folder))
+    if ev.snapshots:
+        written.append(snapshot_figure(
+            ev.snapshots, folder / "rendered_keypoints.png",
+            f"rendered performer, keypoints found by the pose model "
+            f"({ev.render.get('pose_model', 'default')})"))
     return written

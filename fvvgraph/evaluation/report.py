@@ -16,8 +16,9 @@ from typing import Any
 
 from fvvgraph._io import atomic_write_text, write_json
 from fvvgraph.evaluation.figures import write_figures
+from fvvgraph.evaluation.measures import mean_auc
 from fvvgraph.evaluation.published import PAPER_AUC, PAPER_TABLE
-from fvvgraph.evaluation.run import Evaluation, mean_auc
+from fvvgraph.evaluation.run import Evaluation
 
 __all__ = [
     "PAPER_AUC",
@@ -74,6 +75,7 @@ def metrics_document(ev: Evaluation) -> dict[str, Any]:
         "paper": PAPER_AUC,
         "clips": [{"name": n, "frames": f} for n, f in zip(ev.clips, ev.frames, strict=True)],
         "render_and_detect": ev.render or None,
+        "camera_sweep": {"stable": ev.camera_sweep["stable"]} if ev.camera_sweep else None,
         "motions": ev.motions,
         "studio": ev.studio,
         "presets": presets,
@@ -218,8 +220,9 @@ def _render_markdown(render: dict[str, Any]) -> list[str]:
         "## render and detect against simulated detections (one subset)",
         "",
         f"{len(render['cameras'])} cameras, clips {', '.join(render['clips'])} "
-        f"({render['frames']} frames); the bundled pose model found "
-        f"{100 * render['detected_fraction']:.1f} % of the joints in the rendered images.",
+        f"({render['frames']} frames); the pose model ({render.get('pose_model', 'default')}) "
+        f"found {100 * render['detected_fraction']:.1f} % of the 2D joints in the rendered "
+        "images (`rendered_keypoints.png`: a front, a side and a back camera).",
         "",
         "| preset | mode | self AUC | all-pairs AUC | median joint error (mm) | joints missing "
         "| left/right pairs swapped |",
@@ -235,10 +238,11 @@ def _render_markdown(render: dict[str, Any]) -> list[str]:
                          f"{_cell(d['all_pairs_auc_mean'])} | {d['median_joint_error_mm']} | "
                          f"{share(d['missing_joint_fraction'])} | "
                          f"{share(d.get('left_right_swapped_fraction'))} |")
-    return [*lines, "", "A swapped pair reverses which leg is forward — the phase a walk's "
-            "self-similarity rests on — so swaps cost the AUC far more than the joint error "
-            "says. The bundled COCO-18 pose model has no foot joints: 6 of the 25 BODY_25 "
-            "joints are never found.", ""]
+    return [*lines, "", "Joints missing and swapped after triangulation, of BODY_25's 25 (feet "
+            "included); errors of the rendered mode against the drawn body's landmarks, of the "
+            "simulated against the avatar's. A swapped pair reverses which leg is forward — "
+            "the phase a walk's self-similarity rests on — so swaps cost the AUC far more "
+            "than the joint error says.", ""]
 
 
 def table_markdown(ev: Evaluation) -> str:
@@ -311,7 +315,8 @@ def table_html(ev: Evaluation) -> str:
 
 
 def write_report(ev: Evaluation, out: str | os.PathLike[str]) -> list[Path]:
-    """Write ``metrics.json``, ``table1.md``, ``table1.html`` and the figures into ``out``."""
+    """Write ``metrics.json``, ``table1.md``, ``table1.html`` and the figures into ``out``, and
+    with a camera sweep ``camera_sweep.{json,md,png}``."""
 
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
@@ -321,4 +326,8 @@ def write_report(ev: Evaluation, out: str | os.PathLike[str]) -> list[Path]:
         atomic_write_text(folder / "table1.html", table_html(ev)),
     ]
     written += write_figures(ev, folder)
+    if ev.camera_sweep:
+        from fvvgraph.evaluation.sweep_report import write_sweep
+
+        written += write_sweep(ev.camera_sweep, ev.seconds_per_image, folder)
     return written

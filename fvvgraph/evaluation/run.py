@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import logging
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -31,143 +31,20 @@ from typing import Any
 import numpy as np
 
 from fvvgraph.errors import InputError
-from fvvgraph.studio.noise import PAPER_NOISE_PX
+from fvvgraph.evaluation.config import EvaluationConfig
+from fvvgraph.evaluation.measures import (
+    Pair,
+    joint_error_mm,
+    mean_auc,
+    pair_aucs,
+    pair_scores,
+    round6,
+    triangulate,
+)
 
-__all__ = ["Evaluation", "EvaluationConfig", "evaluate", "mean_auc", "pair_aucs"]
+__all__ = ["Evaluation", "evaluate"]
 
 log = logging.getLogger(__name__)
-
-Pair = tuple[int, int]
-
-
-@dataclass(frozen=True)
-class EvaluationConfig:
-    """Every parameter of an evaluation.
-
-    Parameters
-    ----------
-    presets : tuple of str
-        Detector presets evaluated (:func:`fvvgraph.detector.presets.get_preset`).
-    seed : int
-        Seeds the simulated detections (one stream per clip).
-    n_cameras : int
-        Cameras of the cylinder rig (ignored with ``rig``).
-    rig : str or None
-        A calibration file to use as the rig instead of the cylinder.
-    noise_px : float, pixels
-        2D noise at the rig's reference apparent height (default: measured on the Pose2Sim trial,
-        :data:`fvvgraph.studio.noise.PAPER_NOISE_PX`).
-    kinds : tuple of str
-        Motion kinds (:data:`fvvgraph.studio.motions.MOTION_KINDS`).
-    length_scale : float
-        Clip lengths are the paper's times this (tests use less than 1).
-    windows : tuple of int
-        Temporal windows of the sweep (Figure 5).
-    noise_levels : tuple of float or None
-        2D noise levels of the AUC-vs-noise sweep (default 0, ½, 1, 2 and 4 times ``noise_px``).
-    sweep_clip : str
-        Clip whose self-similarity the window sweep draws.
-    avatar_resolution : int
-        Capsule resolution of the avatar.
-    takes : tuple of str or None
-        BVH files of the mocap (default: the fetched sample takes).
-    normalisation : {'pair', 'global'}
-        Ground-truth normalisation (:func:`fvvgraph.evaluation.groundtruth.normalise`).
-    detection : dict
-        Other :class:`fvvgraph.studio.detections.DetectionNoise` fields (rates); by default
-        ``error_model="bundled"``: 2D errors with the structure measured on real detections
-        (:mod:`fvvgraph.studio.error_model`), not independent noise.
-    bootstrap_seeds : int
-        Detection seeds beside ``seed`` whose scores the AUC intervals draw on
-        (:mod:`fvvgraph.evaluation.bootstrap`).
-    bootstrap : int
-        Bootstrap replicates of the intervals (0: no intervals).
-    render : int
-        Render and detect (:mod:`fvvgraph.evaluation.render`) from this many of the rig's
-        cameras, evenly spread (0: not at all), for the clips ``render_kinds``, and compare the
-        AUCs with simulated detections of the same subset.
-    render_kinds : tuple of str
-        Clips of the render subset.
-    secondary : {'skirt'} or None
-        Secondary motion added to the ground-truth mesh (:mod:`fvvgraph.studio.secondary`): a
-        spring-lagged skirt that moves the mesh but not the skeleton the detections come from.
-    """
-
-    presets: tuple[str, ...] = ("paper", "default")
-    seed: int = 0
-    n_cameras: int = 50
-    rig: str | None = None
-    noise_px: float = PAPER_NOISE_PX
-    kinds: tuple[str, ...] = (
-        "walk_forward",
-        "start_walking",
-        "stop_walking",
-        "jump",
-        "turn_180",
-        "walk_arc",
-    )
-    length_scale: float = 1.0
-    windows: tuple[int, ...] = (0, 1, 2, 3, 4)
-    noise_levels: tuple[float, ...] | None = None
-    sweep_clip: str = "walk_forward"
-    avatar_resolution: int = 14
-    takes: tuple[str, ...] | None = None
-    normalisation: str = "global"
-    detection: dict[str, Any] = field(default_factory=lambda: {"error_model": "bundled"})
-    bootstrap_seeds: int = 2
-    bootstrap: int = 200
-    render: int = 0
-    render_kinds: tuple[str, ...] = ("walk_forward", "start_walking", "stop_walking")
-    secondary: str | None = None
-
-    def __post_init__(self) -> None:
-        from fvvgraph.detector.presets import get_preset
-        from fvvgraph.studio.secondary import SECONDARY_KINDS
-
-        if self.secondary is not None and self.secondary not in SECONDARY_KINDS:
-            raise InputError(f"evaluate: 'secondary' must be one of {list(SECONDARY_KINDS)} or "
-                             f"None, got {self.secondary!r}")
-
-        for name in self.presets:
-            get_preset(name)
-        if not self.presets:
-            raise InputError("evaluate: 'presets' must name at least one preset")
-        if not (self.noise_px >= 0):
-            raise InputError(f"evaluate: 'noise' must be >= 0 pixels, got {self.noise_px!r}")
-        if not (0 < self.length_scale <= 4):
-            raise InputError(
-                f"evaluate: 'length_scale' must be in (0, 4], got {self.length_scale!r}"
-            )
-        from fvvgraph.evaluation.groundtruth import NORMALISATIONS
-
-        if self.normalisation not in NORMALISATIONS:
-            raise InputError(
-                f"evaluate: 'normalisation' must be one of {list(NORMALISATIONS)}, "
-                f"got {self.normalisation!r}"
-            )
-        if self.render == 1 or self.render < 0:
-            raise InputError(f"evaluate: 'render' must be 0 or at least 2 cameras, "
-                             f"got {self.render!r}")
-        for name in ("bootstrap_seeds", "bootstrap"):
-            value = getattr(self, name)
-            if int(value) != value or value < 0:
-                raise InputError(f"evaluate: {name!r} must be an integer >= 0, got {value!r}")
-        if any(int(w) != w or w < 0 for w in self.windows):
-            raise InputError(f"evaluate: 'windows' must be integers >= 0, got {self.windows!r}")
-
-    def noise_sweep(self) -> tuple[float, ...]:
-        """The noise levels of the sweep, pixels."""
-        if self.noise_levels is not None:
-            return tuple(float(x) for x in self.noise_levels)
-        base = self.noise_px if self.noise_px > 0 else 4.0
-        return tuple(round(f * base, 3) for f in (0.0, 0.5, 1.0, 2.0, 4.0))
-
-    def to_dict(self) -> dict[str, Any]:
-        from dataclasses import asdict
-
-        out = asdict(self)
-        out["noise_levels"] = list(self.noise_sweep())
-        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,92 +73,14 @@ class Evaluation:
         default_factory=dict)
     #: the render-and-detect comparison (empty unless ``config.render``)
     render: dict[str, Any] = field(default_factory=dict)
-
-
-def pair_aucs(
-    ground_truth: dict[Pair, np.ndarray], scores: dict[Pair, np.ndarray]
-) -> dict[Pair, float | None]:
-    """AUC of each pair's scores against its binary ground truth (None where undefined)."""
-    from fvvgraph.evaluation.groundtruth import binary_classification
-    from fvvgraph.evaluation.roc import auc, pair_cells
-
-    out: dict[Pair, float | None] = {}
-    for (a, b), gt in ground_truth.items():
-        cells = pair_cells(gt.shape[0], gt.shape[1], a == b)
-        out[(a, b)] = auc(scores[(a, b)][cells], binary_classification(gt)[cells])
-    return out
-
-
-def mean_auc(aucs: dict[Pair, float | None], *, self_only: bool) -> float | None:
-    """Mean of the defined AUCs over the self pairs (``self_only``) or over all pairs."""
-    values = [v for (a, b), v in aucs.items() if v is not None and (a == b or not self_only)]
-    return float(np.mean(values)) if values else None
-
-
-def _scores(clips: Sequence[Any], pairs: Sequence[Pair], preset: Any) -> dict[Pair, np.ndarray]:
-    from fvvgraph.detector.matching.distance import frame_distances
-
-    return {
-        (a, b): frame_distances(clips[a], clips[a] if a == b else clips[b], preset)
-        for a, b in pairs
-    }
-
-
-def _triangulate(keypoints: Sequence[Any], cameras: Any, preset: Any) -> list[Any]:
-    from fvvgraph.detector.triangulation.triangulate import triangulate_keypoints
-
-    out = []
-    for kp in keypoints:
-        options: dict[str, Any] = {"cutoff": preset.confidence_cutoff}
-        if preset.triangulation == "robust":
-            options["layout"] = kp.layout  # its left/right twins: the swap test
-        clip, _ = triangulate_keypoints(
-            kp, cameras, method=preset.triangulation, name=kp.take, **options
-        )
-        out.append(clip)
-    return out
-
-
-def _joint_error_mm(clips: Sequence[Any], staged: Sequence[Any]) -> dict[str, Any]:
-    errors = np.concatenate(
-        [
-            np.linalg.norm(c.positions - s.landmarks, axis=-1).ravel()
-            for c, s in zip(clips, staged, strict=True)
-        ]
-    )
-    ok = np.isfinite(errors)
-    return {
-        "mean_joint_error_mm": round(float(errors[ok].mean()) * 1000, 3) if ok.any() else None,
-        "median_joint_error_mm": round(float(np.median(errors[ok])) * 1000, 3)
-        if ok.any()
-        else None,
-        "missing_joint_fraction": round(float(1 - ok.mean()), 6),
-        "left_right_swapped_fraction": _swapped_share(clips, staged),
-    }
-
-
-def _swapped_share(clips: Sequence[Any], staged: Sequence[Any]) -> float | None:
-    """Of the left/right joint pairs both triangulated, the share seen the wrong way round:
-    each joint nearer its twin's true landmark than its own. A walk's self-similarity rests on
-    which leg is forward, so a swapped pair reverses the very phase the detector scores."""
-    swapped, total = 0, 0
-    for c, s in zip(clips, staged, strict=True):
-        mirror = np.asarray(c.layout.mirror)
-        left = np.flatnonzero(mirror > np.arange(len(mirror)))
-        right = mirror[left]
-        p, t = c.positions, s.landmarks
-        own = np.linalg.norm(p[:, left] - t[:, left], axis=-1) + np.linalg.norm(
-            p[:, right] - t[:, right], axis=-1)
-        twin = np.linalg.norm(p[:, left] - t[:, right], axis=-1) + np.linalg.norm(
-            p[:, right] - t[:, left], axis=-1)
-        seen = np.isfinite(own) & np.isfinite(twin)
-        swapped += int((twin[seen] < own[seen]).sum())
-        total += int(seen.sum())
-    return round(swapped / total, 6) if total else None
-
-
-def _round(value: float | None) -> float | None:
-    return None if value is None else round(float(value), 6)
+    #: rendered frames from a front, a side and a back camera with their keypoints
+    #: (:class:`fvvgraph.evaluation.render.Snapshot`; empty unless ``config.render``)
+    snapshots: list[Any] = field(default_factory=list)
+    #: the camera sweep (:func:`fvvgraph.evaluation.sweep.camera_sweep`; empty unless asked)
+    camera_sweep: dict[str, Any] = field(default_factory=dict)
+    #: the pose model's wall time per rendered camera image, seconds (measured on this machine:
+    #: not part of ``metrics.json``, which the seed alone decides)
+    seconds_per_image: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -388,9 +187,9 @@ def _window_row(static: dict[Pair, np.ndarray], gt: dict[Pair, np.ndarray], wind
     per_pair = pair_aucs(gt, filtered)
     return {
         "window": int(window),
-        "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
-        "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
-        "sweep_clip_auc": _round(per_pair[sweep]),
+        "self_auc_mean": round6(mean_auc(per_pair, self_only=True)),
+        "all_pairs_auc_mean": round6(mean_auc(per_pair, self_only=False)),
+        "sweep_clip_auc": round6(per_pair[sweep]),
         **_false_matches(filtered[sweep], gt[sweep]),
     }
 
@@ -404,14 +203,14 @@ def _evaluate_preset(name: str, keypoints: list[Any], cameras: Any, studio: _Stu
     from fvvgraph.studio.scene import detect
 
     preset = get_preset(name)
-    tri = _triangulate(keypoints, cameras, preset)
-    static = _scores(tri, studio.pairs, preset)
+    tri = triangulate(keypoints, cameras, preset)
+    static = pair_scores(tri, studio.pairs, preset)
     scores = {p: temporal_filter(m, preset.window) for p, m in static.items()}
     by_seed = [scores]
     for k in range(1, cfg.bootstrap_seeds + 1):
         kps = detect(studio.staged, studio.cameras, noise, cfg.seed + k)
         by_seed.append({p: temporal_filter(m, preset.window) for p, m in
-                        _scores(_triangulate(kps, studio.cameras, preset), studio.pairs,
+                        pair_scores(triangulate(kps, studio.cameras, preset), studio.pairs,
                                 preset).items()})
     per_pair, means = (auc_intervals(by_seed, gt, np.random.default_rng(cfg.seed),
                                      cfg.bootstrap) if cfg.bootstrap else ({}, {}))
@@ -419,7 +218,7 @@ def _evaluate_preset(name: str, keypoints: list[Any], cameras: Any, studio: _Stu
         static=static, scores=scores, auc=pair_aucs(gt, scores),
         auc_other=pair_aucs(gt_other, scores),
         windows=[_window_row(static, gt, t, sweep) for t in cfg.windows],
-        triangulation=_joint_error_mm(tri, studio.staged),
+        triangulation=joint_error_mm(tri, [s.landmarks for s in studio.staged]),
         auc_interval=per_pair, mean_interval=means,
     )
 
@@ -437,15 +236,15 @@ def _noise_sweep(studio: _Studio, noise: Any, gt: dict[Pair, np.ndarray], cfg: E
         kps = detect(studio.staged, studio.cameras, replace(noise, sigma_px=level), cfg.seed)
         for name in cfg.presets:
             preset = get_preset(name)
-            tri = _triangulate(kps, studio.cameras, preset)
+            tri = triangulate(kps, studio.cameras, preset)
             sw = {p: temporal_filter(m, preset.window)
-                  for p, m in _scores(tri, studio.pairs, preset).items()}
+                  for p, m in pair_scores(tri, studio.pairs, preset).items()}
             per_pair = pair_aucs(gt, sw)
             rows[name].append({
                 "noise_px": float(level),
-                "self_auc_mean": _round(mean_auc(per_pair, self_only=True)),
-                "all_pairs_auc_mean": _round(mean_auc(per_pair, self_only=False)),
-                **_joint_error_mm(tri, studio.staged),
+                "self_auc_mean": round6(mean_auc(per_pair, self_only=True)),
+                "all_pairs_auc_mean": round6(mean_auc(per_pair, self_only=False)),
+                **joint_error_mm(tri, [s.landmarks for s in studio.staged]),
             })
         tick("noise", 1)
     return rows
@@ -528,6 +327,14 @@ def evaluate(
     noise = DetectionNoise(sigma_px=cfg.noise_px, **cfg.detection)
     detections = detect(studio.staged, studio.cameras, noise, cfg.seed)
     read_back, rig_read = _read_back(studio, detections, capture_dir, tick)
+    rendered = _rendered(studio, cfg, tick)
+    render = _render_comparison(studio, gt, noise, cfg, rendered) if cfg.render else {}
+    sweep = {}
+    if cfg.camera_sweep:
+        from fvvgraph.evaluation.sweep import camera_sweep
+
+        sweep = camera_sweep(studio, gt, cfg.presets, cfg.camera_sweep, rendered, noise,
+                             cfg.seed)
     names = studio.names
     sweep_index = names.index(cfg.sweep_clip) if cfg.sweep_clip in names else 0
     results = {}
@@ -553,63 +360,52 @@ def evaluate(
         studio=_studio_summary(studio, noise, cfg, gt_scale),
         auc_interval={name: r.auc_interval for name, r in results.items()},
         mean_interval={name: r.mean_interval for name, r in results.items()},
-        render=_render_comparison(studio, gt, noise, cfg, tick) if cfg.render else {},
+        render=render,
+        camera_sweep=sweep,
+        snapshots=rendered.detections.snapshots if rendered is not None else [],
+        seconds_per_image=rendered.seconds_per_image if rendered is not None else None,
     )
 
 
-def _render_comparison(studio: _Studio, gt: dict[Pair, np.ndarray], noise: Any,
-                       cfg: EvaluationConfig, tick: Callable[[str, int], None]
-                       ) -> dict[str, Any]:
-    """AUCs of rendered-and-detected keypoints against simulated ones, on one subset of cameras
-    and clips (the same ground truth, the same triangulation and scores)."""
-    from fvvgraph.cameras import CameraSet
-    from fvvgraph.detector.matching.temporal import temporal_filter
-    from fvvgraph.detector.presets import get_preset
-    from fvvgraph.evaluation.render import render_and_detect
-    from fvvgraph.studio.detections import simulate_detections
-    from fvvgraph.studio.scene import clip_seeds
+def _rendered(studio: _Studio, cfg: EvaluationConfig, tick: Callable[[str, int], None]
+              ) -> Any:
+    """Render and detect once from every camera the render comparison and the camera sweep
+    use (:func:`fvvgraph.evaluation.compare.render_subset`); None when neither is asked for."""
+    from fvvgraph.evaluation.compare import even_picks, render_subset
 
-    names = studio.names
-    chosen = [k for k, n in enumerate(names) if n in cfg.render_kinds]
-    if not chosen:
-        raise InputError(f"evaluate: none of the render clips {list(cfg.render_kinds)} was staged")
+    n_rig = len(studio.cameras)
+    wanted: set[int] = set()
+    if cfg.render:
+        wanted |= set(even_picks(n_rig, cfg.render).tolist())
+    if cfg.camera_sweep:
+        wanted |= set(even_picks(n_rig, max(cfg.camera_sweep)).tolist())
+    if not wanted:
+        return None
+    return render_subset(studio, cfg.render_kinds, np.array(sorted(wanted)),
+                         model=cfg.render_model, scale=cfg.render_scale,
+                         progress=lambda n: tick("render", n))
+
+
+def _render_comparison(studio: _Studio, gt: dict[Pair, np.ndarray], noise: Any,
+                       cfg: EvaluationConfig, rendered: Any) -> dict[str, Any]:
+    """AUCs of rendered-and-detected keypoints against simulated ones, on one subset of cameras
+    and clips (:mod:`fvvgraph.evaluation.compare`)."""
+    from fvvgraph.evaluation.compare import compare_modes, even_picks, simulate_subset
+
+    picks = even_picks(len(studio.cameras), cfg.render)
+    chosen = rendered.chosen
+    simulated = simulate_subset(studio, chosen, picks, noise, cfg.seed)
+    modes = {"rendered": (rendered.detections.keypoints, rendered.truth),
+             "simulated": (simulated, [studio.staged[k].landmarks for k in chosen])}
     all_cams = list(studio.cameras.values())
-    picks = np.linspace(0, len(all_cams), cfg.render, endpoint=False).astype(int)
-    cams = CameraSet([all_cams[i] for i in picks], source="render subset")
-    staged = [studio.staged[k] for k in chosen]
-    rendered = render_and_detect(staged, cams, studio.avatar, camera_names=cams.names,
-                                 progress=lambda n: tick("render", n))
-    seeds = clip_seeds(cfg.seed, len(studio.staged))
-    simulated = [simulate_detections(s.landmarks, cams, s.visible[picks], noise,
-                                     rng=np.random.default_rng(seeds[k]), take=s.name,
-                                     fps=s.clip.fps) for k, s in zip(chosen, staged, strict=True)]
-    index = {k: i for i, k in enumerate(chosen)}
-    pairs = [(a, b) for a in chosen for b in chosen if a <= b]
-    sub_gt = {p: gt[p] for p in pairs}
-    out: dict[str, Any] = {"cameras": cams.names, "clips": [names[k] for k in chosen],
-                           "frames": int(sum(s.clip.n_frames for s in staged)),
-                           "detected_fraction": round(float(np.mean(
-                               [(kp.confidence > 0).mean() for kp in rendered])), 6),
-                           "presets": {}}
-    for name in cfg.presets:
-        preset = get_preset(name)
-        per_mode = {}
-        for mode, keypoints in (("rendered", rendered), ("simulated", simulated)):
-            tri = _triangulate(keypoints, cams, preset)
-            full = [None] * len(studio.staged)
-            for k in chosen:
-                full[k] = tri[index[k]]
-            scores = {(a, b): temporal_filter(m, preset.window)
-                      for (a, b), m in _scores(full, pairs, preset).items()}
-            aucs = pair_aucs(sub_gt, scores)
-            per_mode[mode] = {
-                "self_auc_mean": _round(mean_auc(aucs, self_only=True)),
-                "all_pairs_auc_mean": _round(mean_auc(aucs, self_only=False)),
-                "pairs": {f"{names[a]}|{names[b]}": _round(v) for (a, b), v in aucs.items()},
-                **_joint_error_mm(tri, staged),
-            }
-        out["presets"][name] = per_mode
-    return out
+    found = [kp.confidence[np.isin(kp.camera_names, [all_cams[i].name for i in picks])]
+             for kp in rendered.detections.keypoints]
+    return {"cameras": [all_cams[i].name for i in picks],
+            "clips": [studio.names[k] for k in chosen],
+            "frames": int(sum(studio.staged[k].clip.n_frames for k in chosen)),
+            "pose_model": cfg.render_model or "default",
+            "detected_fraction": round(float(np.mean([(c > 0).mean() for c in found])), 6),
+            "presets": compare_modes(studio, gt, cfg.presets, chosen, picks, modes)}
 
 
 def _false_matches(scores: np.ndarray, gt: np.ndarray) -> dict[str, Any]:

@@ -11,10 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from fvvgraph.errors import InputError
+from fvvgraph.skeleton import SkeletonLayout
 from fvvgraph.studio._body import _body_axes, _unit
 from fvvgraph.studio.avatar import REQUIRED_JOINTS, Avatar
 
-__all__ = ["joint_transforms", "landmark_positions", "scale_positions", "skin"]
+__all__ = ["joint_transforms", "landmark_positions", "rotations_from_positions",
+           "scale_positions", "skin"]
 
 
 def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -51,11 +53,35 @@ def joint_transforms(avatar: Avatar, positions: np.ndarray) -> np.ndarray:
     joint ``j`` is at ``Q_j (x - bind_j) + p_j``.
     """
     pos = _check_positions(avatar, positions)
-    layout = avatar.layout
+    return rotations_from_positions(avatar.layout, avatar.main_child, avatar.bind_positions, pos)
+
+
+def rotations_from_positions(layout: SkeletonLayout, main_child: np.ndarray,
+                             bind_positions: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """Joint rotations carrying a bind pose onto poses, from joint positions alone.
+
+    The root's rotation takes the bind pose's body axes (hips' left-right, spine) onto the pose's;
+    every other joint's is the swing carrying its bind bone direction (towards ``main_child``),
+    as rotated by its parent, onto its current direction; a leaf rides on its parent.
+
+    Parameters
+    ----------
+    layout : SkeletonLayout
+        Has :data:`~fvvgraph.studio.avatar.REQUIRED_JOINTS`.
+    main_child : (J,) int
+        Child whose direction sets each joint's rotation; -1 for leaves.
+    bind_positions : (J, 3) float, metres
+    positions : (F, J, 3) float, metres, no NaN
+
+    Returns
+    -------
+    (F, J, 3, 3) float64, as :func:`joint_transforms`.
+    """
+    pos = positions
     idx = {name: layout.index(name) for name in REQUIRED_JOINTS}
     F, J = pos.shape[:2]
     Q = np.zeros((F, J, 3, 3))
-    bl, bu, bf = _body_axes(avatar.bind_positions, idx)
+    bl, bu, bf = _body_axes(bind_positions, idx)
     cl, cu, cf = _body_axes(pos, idx)
     bind_basis = np.stack([bl, bu, bf], axis=-1)  # columns
     cur_basis = np.stack([cl, cu, cf], axis=-1)
@@ -65,11 +91,11 @@ def joint_transforms(avatar: Avatar, positions: np.ndarray) -> np.ndarray:
             Q[:, j] = cur_basis @ bind_basis.T
             continue
         Qp = Q[:, parent]
-        child = int(avatar.main_child[j])
+        child = int(main_child[j])
         if child < 0:
             Q[:, j] = Qp
             continue
-        d_bind = _unit(avatar.bind_positions[child] - avatar.bind_positions[j])
+        d_bind = _unit(bind_positions[child] - bind_positions[j])
         d_cur = _unit(pos[:, child] - pos[:, j])
         carried = np.einsum("fab,b->fa", Qp, d_bind)
         Q[:, j] = _swing(carried, d_cur) @ Qp

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from fvvgraph.errors import InputError
-from fvvgraph.evaluation.run import EvaluationConfig, mean_auc, pair_aucs
+from fvvgraph.evaluation.config import EvaluationConfig
+from fvvgraph.evaluation.measures import mean_auc, pair_aucs
 
 
 def test_mean_auc_self_and_all_pairs_skip_blanks():

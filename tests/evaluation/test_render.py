@@ -32,9 +32,10 @@ def test_a_rolled_camera_is_refused() -> None:
 
 
 @pytest.mark.slow
-def test_the_pose_model_runs_on_rendered_frames(mocap_takes) -> None:  # type: ignore[no-untyped-def]
+def test_the_pose_model_runs_on_rendered_frames(mocap_takes, makehuman_body) -> None:  # type: ignore[no-untyped-def]
     from fvvgraph.studio.avatar import build_avatar
     from fvvgraph.studio.motions import cut_motions, find_motions, load_takes
+    from fvvgraph.studio.person import build_person
     from fvvgraph.studio.scene import stage_clips
 
     takes = load_takes([str(p) for p in mocap_takes[:1]])
@@ -43,8 +44,14 @@ def test_the_pose_model_runs_on_rendered_frames(mocap_takes) -> None:  # type: i
     cams = CameraSet(list(cylinder_rig(4).values()))
     avatar = build_avatar(takes[0].layout, takes[0].positions[0], resolution=6)
     staged = stage_clips([clip], avatar, cams)
-    (kp,) = render_and_detect(staged, cams, avatar, camera_names=cams.names, scale=0.25)
+    person = build_person(avatar, makehuman_body)
+    found_all = render_and_detect(staged, cams, person, camera_names=cams.names, scale=0.25,
+                                  snapshot=(0, 1))
+    (kp,) = found_all.keypoints
     assert kp.points.shape == (4, 3, 25, 2)
+    # the snapshot: frame 1 from the front, side and back cameras, in that order
+    assert [s.view for s in found_all.snapshots] == ["front", "side", "back"]
+    assert all(s.frame == 1 and s.image.shape == (512, 512, 3) for s in found_all.snapshots)
     found = kp.confidence > 0
     assert found.any()
     # what the model finds lies near where the joints are, in the calibrated pixels
