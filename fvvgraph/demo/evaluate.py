@@ -15,17 +15,20 @@ __all__ = ["step"]
 STRESS: dict[str, Any] = {"secondary": "skirt", "outlier": 0.2, "length_scale": 1.0,
                           "n_cameras": 24}
 
-#: Render and detect on a small subset: walk forward, start and stop (at the paper's lengths:
-#: shorter ones hold no start or stop), drawn from 4 of 24 cameras and detected by the bundled
-#: pose model (``fvvgraph evaluate --render`` draws from 8 of 50).
+#: Render and detect as ``fvvgraph evaluate --render`` does: the dressed MakeHuman performer in
+#: walk forward, start and stop (at the paper's lengths: shorter ones hold no start or stop),
+#: drawn from 8 cameras spread evenly around the rig and detected by the default pose model; the
+#: rig is the stress run's 24 cameras (``--render`` draws its 8 from 50) so the simulated part
+#: stays brief.
 RENDER: dict[str, Any] = {"kinds": ("walk_forward", "start_walking", "stop_walking"),
-                          "length_scale": 1.0, "n_cameras": 24, "render": 4}
+                          "length_scale": 1.0, "n_cameras": 24, "render": 8}
 
 
 def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     """Run ``fvvgraph evaluate`` at its default size into ``out/evaluate``, then the stress
     run (:data:`STRESS`) into ``out/evaluate/stress`` and render and detect (:data:`RENDER`)
-    into ``out/evaluate/render``."""
+    into ``out/evaluate/render`` (with ``rendered_keypoints.png``: a front, a side and a back
+    frame with the keypoints found)."""
     from fvvgraph.evaluation.config import EvaluationConfig
     from fvvgraph.evaluation.report import PAPER_AUC, write_report
     from fvvgraph.evaluation.run import evaluate
@@ -54,12 +57,16 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
             "stress": {**STRESS, "report": str(folder / "stress"),
                        "mean_auc": _means(stressed)},
             "render": {**RENDER, "report": str(folder / "render"),
+                       "frames": str(folder / "render" / "rendered_keypoints.png"),
                        "modes": _render_means(rendered)}}
 
 
 def _render_means(evaluation: Any) -> dict[str, dict[str, Any]]:
-    """Per preset and mode (rendered, simulated): the mean AUCs of the render subset."""
-    return {preset: {mode: {key: d[key] for key in ("self_auc_mean", "all_pairs_auc_mean")}
+    """Per preset and mode (rendered, simulated): the mean AUCs of the render subset, its
+    median joint error and the shares of joints missing and of left/right pairs swapped."""
+    keys = ("self_auc_mean", "all_pairs_auc_mean", "median_joint_error_mm",
+            "missing_joint_fraction", "left_right_swapped_fraction")
+    return {preset: {mode: {key: d[key] for key in keys}
                      for mode, d in modes.items()}
             for preset, modes in evaluation.render["presets"].items()}
 

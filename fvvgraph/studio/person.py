@@ -13,13 +13,14 @@ hips).
 
 **Posing.** The body is scaled uniformly to the skeleton's size; each frame's joint rotations come
 from positions alone as the avatar's do
-(:func:`fvvgraph.studio.skinning.rotations_from_positions`), each bone is stretched along itself
-to the skeleton's bone length, and the mesh is linear-blend skinned, so every joint of the
-skeleton lies on its bone's head in the mesh.
+(:func:`fvvgraph.studio.skinning.rotations_from_positions`), each bone but the pelvis and the feet
+is stretched along itself to the skeleton's bone length, and the mesh is linear-blend skinned, so
+every joint of the skeleton lies on its bone's head in the mesh.
 
 **Dress** (:data:`OUTFIT`): hair over the scalp and the back of the head, dark brows, red lips,
-white eyeballs with dark irises; a blue shirt whose *left* sleeve is long and red and whose
-front carries a white patch on the performer's *right* chest; dark trousers; brown shoes. Left
+white eyeballs with dark irises; a blue short-sleeved shirt whose *left* sleeve is red and whose
+front carries a white patch on the performer's *right* chest; dark trousers; brown shoes (bare
+forearms show where the elbows bend). Left
 and right differ, and so do front (face, patch) and back (hair, plain shirt).
 """
 
@@ -144,6 +145,9 @@ def build_person(avatar: Avatar, folder: str | Path | None = None) -> Person:
             p = layout.parents[j]
             rest[j] = rest[p] + (avatar.bind_positions[j] - avatar.bind_positions[p]) \
                 if p >= 0 else body.bone_heads["pelvis"]
+    weights = np.zeros((len(body.vertices), layout.n_joints))
+    for b, bone in enumerate(body.bone_names):
+        weights[:, layout.index(_driver(bone, body.bone_parents))] += body.weights[:, b]
     # the size: the summed lengths of the bones both skeletons have
     bones = [(j, int(avatar.main_child[j])) for j in idx.values() if avatar.main_child[j] >= 0]
     length = sum(float(np.linalg.norm(avatar.bind_positions[c] - avatar.bind_positions[j]))
@@ -154,12 +158,12 @@ def build_person(avatar: Avatar, folder: str | Path | None = None) -> Person:
     origin = np.array([rest[idx["Hips"], 0], floor, rest[idx["Hips"], 2]])
     vertices = (body.vertices - origin) * scale
     rest = (rest - origin) * scale
-    weights = np.zeros((len(vertices), layout.n_joints))
-    for b, bone in enumerate(body.bone_names):
-        weights[:, layout.index(_driver(bone, body.bone_parents))] += body.weights[:, b]
     leaves = avatar.main_child < 0
     stretches = ~leaves
-    stretches[idx["Hips"]] = False
+    # the hips' bone is the pelvis; the feet keep the shoe's length (the mocap's toe joint is
+    # not the body's ball of the foot: stretching to it lengthens the feet by a quarter)
+    for name in ("Hips", "LeftFoot", "RightFoot"):
+        stretches[idx[name]] = False
     colours = _dress(body, vertices, weights, layout, folder)
     landmarks = _landmark_vertices(vertices, weights, layout, body.group)
     for arr in (rest, vertices, weights, stretches, colours, landmarks):
@@ -274,8 +278,6 @@ def _dress(body: object, vertices: np.ndarray, weights: np.ndarray, layout: Skel
         elif base in ("Hips", "Spine", "Spine1", "Spine2", "Shoulder", "Arm"):
             colour[v] = OUTFIT["left_sleeve"] if _side(name) == "left" and base == "Arm" \
                 else OUTFIT["shirt"]
-        elif base == "ForeArm" and _side(name) == "left":
-            colour[v] = OUTFIT["left_sleeve"]
         else:
             colour[v] = OUTFIT["skin"]
     skin = group == 0
@@ -316,10 +318,14 @@ def _landmark_vertices(vertices: np.ndarray, weights: np.ndarray, layout: Skelet
         centre = vertices[ball].mean(axis=0)
         out[BODY_25.index(f"{side}Eye")] = ball[np.argmin(np.linalg.norm(
             vertices[ball] - (centre + np.array([0.0, 0.0, 0.012])), axis=1))]
-        # the ear: the head's outermost vertex level with the eyes
-        band = head[np.abs(y[head] - centre[1]) < 0.03]
+        # the ear: the vertex nearest the centre of the ear's shell (what sticks out of the
+        # skull level with the eyes and behind them)
         sign = 1.0 if side == "L" else -1.0
-        out[BODY_25.index(f"{side}Ear")] = band[np.argmax(sign * x[band])]
+        band = head[(np.abs(y[head] - centre[1]) < 0.04) & (z[head] < centre[2] - 0.04)]
+        outer = band[sign * x[band] > np.quantile(sign * x[band], 0.9)]
+        middle = vertices[outer].mean(axis=0)
+        out[BODY_25.index(f"{side}Ear")] = outer[np.argmin(np.linalg.norm(
+            vertices[outer] - middle, axis=1))]
         foot = np.flatnonzero(np.isin(names, [f"{'Left' if side == 'L' else 'Right'}Foot",
                                               f"{'Left' if side == 'L' else 'Right'}Toe"]))
         low = foot[y[foot] < 0.06]
