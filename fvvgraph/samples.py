@@ -44,9 +44,9 @@ __all__ = [
     "describe",
     "fetch_samples",
     "is_cached",
+    "makehuman_body",
     "mocap_takes",
     "pose2sim_demo",
-    "makehuman_body",
     "pose2sim_videos",
     "sample_folder",
 ]

@@ -195,20 +195,18 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, person: Any, *,
                                                          backdrop=STUDIO_BACKDROP))
                               for view, _ in views]
                     for c, det in enumerate(est.estimate_frame(images, tracks)):
-                        found = det is not None
-                        if found:
+                        pts = np.full((BODY_25.n_joints, 2), np.nan)
+                        conf = np.zeros(BODY_25.n_joints)
+                        if det is not None:
+                            pts, conf = det.points, det.confidence
                             A = views[c][1]
-                            uv = det.points @ A[:, :2].T + A[:, 2]
-                            points[c, f] = np.where(np.isfinite(det.points), uv, np.nan)
-                            confidence[c, f] = det.confidence
+                            uv = pts @ A[:, :2].T + A[:, 2]
+                            points[c, f] = np.where(np.isfinite(pts), uv, np.nan)
+                            confidence[c, f] = conf
                         if snapshot is not None and f == snapshot[1] and c in wanted:
-                            kept.append(Snapshot(
-                                clip=s.name, frame=f, camera=cams[c].name, view=wanted[c],
-                                image=images[c],
-                                points=det.points if found else np.full((BODY_25.n_joints, 2),
-                                                                        np.nan),
-                                confidence=det.confidence if found else
-                                np.zeros(BODY_25.n_joints)))
+                            kept.append(Snapshot(clip=s.name, frame=f, camera=cams[c].name,
+                                                 view=wanted[c], image=images[c], points=pts,
+                                                 confidence=conf))
                     if progress is not None:
                         progress(1)
                 out.append(MultiViewKeypoints(
