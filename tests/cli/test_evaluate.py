@@ -68,9 +68,38 @@ def test_a_skirt_moves_the_ground_truth_not_the_detections(report, tmp_path):
     assert "spring-lagged skirt" in text and "gross outliers at 20 %" in text
 
 
+@pytest.mark.slow
+def test_render_and_camera_sweep_write_their_frames_and_tables(tmp_path, mocap_takes,
+                                                               makehuman_body):
+    """A tiny run of both: 4 rendered cameras, a sweep over 2 and 4 of them; the frames with
+    keypoints, the sweep's table and figure, and the same sweep for the same seed."""
+    args = ["--length-scale", "0.35", "--cameras", "4", "--noise-levels", "0", "--render", "4",
+            "--render-model", "pose_landmark_lite", "--cameras-sweep", "2", "4"]
+    assert main(["evaluate", "--out", str(tmp_path / "a"), *args]) == 0
+    names = {p.name for p in (tmp_path / "a").iterdir()}
+    assert {"rendered_keypoints.png", "camera_sweep.md", "camera_sweep.json",
+            "camera_sweep.png"} <= names
+    sweep = json.loads((tmp_path / "a" / "camera_sweep.json").read_text())
+    assert sweep["counts"] == [2, 4] and len(sweep["rendered_cameras"]) == 4
+    rows = {(r["spread"], r["cameras"], r["preset"], r["mode"]) for r in sweep["rows"]}
+    # 'one side' holds half the ring: 2 of 4 cameras, not 4
+    assert ("one side", 2, "default", "rendered") in rows
+    assert ("one side", 4, "default", "rendered") not in rows
+    assert ("even", 4, "paper", "simulated") in rows
+    metrics = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    render = metrics["render_and_detect"]
+    assert render["pose_model"] == "pose_landmark_lite" and len(render["cameras"]) == 4
+    assert "front, a side and a back" in (tmp_path / "a" / "table1.md").read_text()
+    assert main(["evaluate", "--out", str(tmp_path / "b"), *args]) == 0
+    assert (tmp_path / "b" / "camera_sweep.json").read_bytes() == \
+        (tmp_path / "a" / "camera_sweep.json").read_bytes()
+
+
 @pytest.mark.parametrize(
     "args", [["--noise", "loud"], ["--cameras", "1"], ["--outliers", "1.5"],
-             ["--secondary", "cape"]], ids=["noise-word", "one-camera", "outliers", "secondary"]
+             ["--secondary", "cape"], ["--cameras-sweep", "1"],
+             ["--cameras", "8", "--cameras-sweep", "4", "16"]],
+    ids=["noise-word", "one-camera", "outliers", "secondary", "sweep-one", "sweep-too-many"]
 )
 def test_bad_input_exits_2(tmp_path, capsys, args):
     assert main(["evaluate", "--out", str(tmp_path), *args]) == 2
