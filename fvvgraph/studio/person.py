@@ -28,12 +28,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fvvgraph.errors import InputError
 from fvvgraph.skeleton import BODY_25, SkeletonLayout
 from fvvgraph.studio.avatar import BODY25_SOURCES, REQUIRED_JOINTS, Avatar
+
+if TYPE_CHECKING:
+    from fvvgraph.studio._makehuman import MakeHumanBody
 
 __all__ = ["OUTFIT", "RETARGET", "Person", "build_person", "person_landmarks", "pose_person"]
 
@@ -252,12 +256,12 @@ def _side(name: str) -> str:
     return "left" if name.startswith("Left") else "right" if name.startswith("Right") else ""
 
 
-def _dress(body: object, vertices: np.ndarray, weights: np.ndarray, layout: SkeletonLayout,
-           folder: str | Path) -> np.ndarray:
+def _dress(body: MakeHumanBody, vertices: np.ndarray, weights: np.ndarray,
+           layout: SkeletonLayout, folder: str | Path) -> np.ndarray:
     """``(V, 3) float32`` colours of :data:`OUTFIT` by the driving joint and the rest shape."""
     from fvvgraph.studio._makehuman import read_mask
 
-    uv, group = body.uv, body.group  # type: ignore[attr-defined]
+    uv, group = body.uv, body.group
     names = [layout.joints[j] for j in np.argmax(weights, axis=1)]
     x, y, z = vertices.T
     eye_l, eye_r = (vertices[group == g].mean(axis=0) for g in (1, 2))
