@@ -88,7 +88,10 @@ def _figure(sweep: dict[str, Any], path: Path) -> Path:
         ax.set_xlabel("cameras")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=6)
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:  # a tiny run may have no defined AUC
+            ax.legend(fontsize=6)
+            break
     fig.suptitle("camera count and spread: rendered (solid) and simulated (dashed) detections",
                  fontsize=9)
     return save_figure(fig, path)
