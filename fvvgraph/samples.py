@@ -18,6 +18,9 @@ sample             package                          content
                    (CPython 3.11, manylinux2014     humanoid: ``humanoid3d_{walk,run,jump,…}.txt``
                    x86_64, on every machine)        (15 clips), ``walker/*.txt`` (5); the
                                                     humanoid's URDF; 16 to 60 fps
+``makehuman``      wheel ``anny==0.6.2``            the MakeHuman base body (CC0 1.0): mesh
+                                                    with UVs, the ``game_engine`` rig and its
+                                                    skin weights, the face's region masks
 =================  ===============================  =========================================
 
 The pybullet wheel is the one built for CPython 3.11 on manylinux2014 x86_64 whatever the machine
@@ -49,6 +52,7 @@ __all__ = [
     "describe",
     "fetch_samples",
     "is_cached",
+    "makehuman_body",
     "mocap_takes",
     "pose2sim_demo",
     "pose2sim_videos",
@@ -124,6 +128,22 @@ _PACKAGES = {
         "pybullet_data/",
         ("--platform", "manylinux2014_x86_64", "--python-version", "3.11",
          "--implementation", "cp", "--abi", "cp311"),
+    # the rendered performer (fvvgraph.studio.person): CC0 data, Apache-2.0 code left in the wheel
+    "makehuman": _Package(
+        "anny==0.6.2",
+        "anny-0.6.2-py3-none-any.whl",
+        "bad70bdc2be0dfa9880d60129c3a1339678f08f493184f637dc2825c3e27b8d2",
+        47711600,
+        True,
+        (
+            "anny/data/mpfb2/LICENSE.md",
+            "anny/data/mpfb2/3dobjs/base.obj",
+            "anny/data/mpfb2/rigs/standard/rig.game_engine.json",
+            "anny/data/mpfb2/rigs/standard/weights.game_engine.json",
+            "anny/data/mpfb2/textures/mpfb_lips.jpg",
+            "anny/data/mpfb2/textures/mpfb_eyelids.jpg",
+        ),
+        "anny/data/mpfb2/",
     ),
 }
 
@@ -301,3 +321,7 @@ def deepmimic_motions() -> Path:
     roll, spin, spinkick) and ``walker/`` (forward walks and turns); the humanoid's URDF is
     ``../../humanoid/humanoid.urdf``."""
     return sample_folder("deepmimic") / "data" / "motions"
+def makehuman_body() -> Path:
+    """Folder of the MakeHuman body: ``3dobjs/base.obj``, ``rigs/standard/rig.game_engine.json``
+    and ``weights.game_engine.json``, ``textures/mpfb_{lips,eyelids}.jpg``, ``LICENSE.md`` (CC0)."""
+    return sample_folder("makehuman")

@@ -25,6 +25,7 @@ SAMPLE_FIXTURES = {
     "pose2sim_demo": "pose2sim_demo",
     "pose2sim_videos": "pose2sim_videos",
     "deepmimic_motions": "deepmimic",
+    "makehuman_body": "makehuman",
 }
 
 _NEEDS = pytest.StashKey[frozenset[str]]()
@@ -59,6 +60,9 @@ def deepmimic_motions() -> Path:
     """pybullet's DeepMimic clips (``humanoid3d_*.txt``, ``walker/*.txt``) and, two folders up,
     ``humanoid/humanoid.urdf``."""
     return fvvgraph.samples.deepmimic_motions()
+def makehuman_body() -> Path:
+    """The MakeHuman base body, its game_engine rig and weights (CC0), fetched and cached."""
+    return fvvgraph.samples.makehuman_body()
 
 
 @pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects by marker
