@@ -11,7 +11,7 @@ from fvvgraph.errors import GLUnavailableError, InputError
 
 __all__ = ["register"]
 
-_MODES = ("skeleton", "proxy")
+_MODES = ("skeleton", "proxy", "mesh")
 _TRANSITIONS = ("cut", "blend")
 _CAMERAS = ("follow", "orbit")
 
@@ -26,9 +26,12 @@ def _size(text: str) -> tuple[int, int]:
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "play", help="play the motion graph interactively, or render a preview offscreen",
-        description="Walk a motion graph over skeletons or proxy meshes. In the window, keys "
-                    "1-9 request labels (the HUD lists them), R toggles the random walk, Space "
-                    "pauses, . steps, +/- change speed, C cut/blend, P proxy, O orbit, Esc quits.")
+        description="Walk a motion graph over skeletons, proxy meshes or (--meshes) the "
+                    "reconstructed mesh sequences, streamed from disk; at a blend the meshes "
+                    "cross-dissolve. In the window, keys 1-9 request labels (the HUD lists "
+                    "them), R toggles the random walk, Space pauses, . steps, +/- change speed, "
+                    "C cut/blend, P proxy (mesh, skeleton, proxy with --meshes), O orbit, Esc "
+                    "quits.")
     p.add_argument("graph", help="graph.json written by `fvvgraph build`")
     p.add_argument("--offscreen", action="store_true",
                    help="render headless (EGL) to --out instead of opening a window")
@@ -41,7 +44,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("--no-random", action="store_true",
                    help="while nothing is requested, continue clips instead of walking at random")
     p.add_argument("--start", metavar="NODE", help="node to start at (default: the first)")
-    p.add_argument("--mode", choices=_MODES, default="skeleton", help="what to draw (skeleton)")
+    p.add_argument("--mode", choices=_MODES,
+                   help="what to draw (skeleton; mesh with --meshes, which it needs)")
+    p.add_argument("--meshes", metavar="DIR",
+                   help="reconstructed meshes, DIR/<take>/<frame>.ply|obj (docs/meshes.md); "
+                        "every planned frame is checked first")
+    p.add_argument("--missing-meshes", choices=("error", "skip"), default="error",
+                   help="with --meshes: a planned frame without a mesh is an error, or not "
+                        "checked (the player stops if it shows one) (error)")
+    p.add_argument("--mesh-budget", type=float, default=256.0, metavar="MB",
+                   help="with --meshes: megabytes of decoded meshes kept in memory (256)")
     p.add_argument("--transition", choices=_TRANSITIONS, default="cut",
                    help="at a transition: cut (as FVV meshes are sequenced) or blend (cut)")
     p.add_argument("--camera", choices=_CAMERAS, default="follow", help="camera (follow)")
@@ -75,11 +87,34 @@ def run(args: argparse.Namespace) -> int:
         if not display_available():  # say so before spending time loading the graph
             raise GLUnavailableError(f"no display to open a window on (DISPLAY is not set); "
                                      f"{NO_DISPLAY_HINT.replace('GRAPH', args.graph)}")
+    mode = args.mode or ("mesh" if args.meshes else "skeleton")
+    if mode == "mesh" and not args.meshes:
+        raise InputError("--mode mesh draws the reconstructed meshes: give --meshes DIR")
+    if not args.mesh_budget > 0:
+        raise InputError(f"--mesh-budget must be a positive number of MB, got {args.mesh_budget}")
     graph, clips = _load(args.graph)
-    player = make_player(
-        graph, clips, rng=args.seed, start=args.start, random=not args.no_random,
-        transition=args.transition, goals=args.to, mode=args.mode, camera=args.camera,
-        speed=args.speed, hud=not args.no_hud, source=args.graph)
+    options = dict(rng=args.seed, start=args.start, random=not args.no_random,
+                   transition=args.transition, goals=args.to, mode=mode, camera=args.camera,
+                   speed=args.speed, hud=not args.no_hud, source=args.graph)
+    if args.meshes:
+        from fvvgraph.cli._progress import progress_callback
+        from fvvgraph.graph.meshes import bind_meshes
+        from fvvgraph.player.meshes import make_mesh_player
+
+        with progress_callback("checking meshes") as advance:
+            bound = bind_meshes(graph, args.meshes, clips, missing=args.missing_meshes,
+                                progress=advance)
+        player: Any = make_mesh_player(graph, clips, bound,
+                                       budget=int(args.mesh_budget * 2**20), **options)
+    else:
+        player = make_player(graph, clips, **options)
+    try:
+        return _play(args, player, offscreen)
+    finally:
+        player.close()
+
+
+def _play(args: argparse.Namespace, player: Any, offscreen: bool) -> int:
     if offscreen:
         from fvvgraph.cli._progress import progress_callback
         from fvvgraph.player.offscreen import write_preview
@@ -89,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
                                  progress=advance)
         width, height = args.size
         print(f"wrote {path} ({args.frames} frames at {player.fps:g} fps, {width}x{height}, "
-              f"{args.mode}, {args.transition})")
+              f"{player.mode}, {args.transition})")
         return 0
     from fvvgraph.player.window import run_window
 

@@ -22,7 +22,6 @@ import numpy as np
 from fvvgraph._io import atomic_path
 from fvvgraph.errors import InputError
 from fvvgraph.player.context import create_context
-from fvvgraph.player.renderer import Renderer
 
 if TYPE_CHECKING:
     import moderngl
@@ -65,7 +64,7 @@ def render_frames(player: Player, frames: int, *, size: tuple[int, int] = (1280,
     own = ctx is None
     context = create_context() if ctx is None else ctx
     try:
-        with Renderer(context, size, samples=samples) as renderer:
+        with player.renderer(context, size, samples=samples) as renderer:
             step = 1.0 / player.fps
             for k in range(int(frames)):
                 scene = player.scene() if k == 0 else player.update(step)

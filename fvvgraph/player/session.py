@@ -20,8 +20,11 @@ from fvvgraph.player.playback import Playback, check_playable, root_point
 from fvvgraph.player.scene import MODES, Scene, ViewCamera, orbit_camera
 
 if TYPE_CHECKING:
+    import moderngl
+
     from fvvgraph.clip import Clip
     from fvvgraph.graph.model import MotionGraph
+    from fvvgraph.player.renderer import Renderer
 
 __all__ = ["CAMERAS", "KEYS", "Player", "make_player"]
 
@@ -162,6 +165,17 @@ class Player:
             return False
         action()
         return True
+
+    def renderer(self, ctx: moderngl.Context, size: tuple[int, int], *,
+                 samples: int = 0) -> Renderer:
+        """A renderer for this player's scenes (the window and the offscreen writer use it)."""
+        from fvvgraph.player.renderer import Renderer
+
+        return Renderer(ctx, size, samples=samples)
+
+    def close(self) -> None:
+        """Release what the player holds beyond the drawing (nothing here; readers in
+        subclasses)."""
 
     def _toggle_mode(self) -> None:
         self.mode = "proxy" if self.mode == "skeleton" else "skeleton"

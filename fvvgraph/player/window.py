@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Any
 
 from fvvgraph.errors import FvvGraphError, GLUnavailableError, InputError
 from fvvgraph.player.context import DRIVER_HINT, display_available
-from fvvgraph.player.renderer import Renderer
 
 if TYPE_CHECKING:
     from fvvgraph.player.session import Player
@@ -137,7 +136,7 @@ def run_window(player: Player, *, size: tuple[int, int] = (1280, 720),
     wnd.key_event_func = on_key
     if on_open is not None:
         on_open(wnd)
-    renderer = Renderer(wnd.ctx, (width, height))
+    renderer = player.renderer(wnd.ctx, (width, height))
     start = last = time.perf_counter()
     frames, fps, reason = 0, None, "closed"
     try:
