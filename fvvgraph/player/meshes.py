@@ -30,7 +30,7 @@ import numpy as np
 from fvvgraph.errors import InputError
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.io.meshseq import MeshData, read_mesh
-from fvvgraph.player.scene import BodyMesh, Scene
+from fvvgraph.player.scene import Scene
 from fvvgraph.player.session import Player
 
 if TYPE_CHECKING:
@@ -133,35 +133,39 @@ class MeshStream:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class MeshScene(Scene):
-    """A :class:`Scene` in ``'mesh'`` mode, possibly mid-dissolve.
+    """A :class:`Scene` whose character is a reconstructed mesh, possibly mid-dissolve.
+
+    :class:`~fvvgraph.player.mesh_renderer.MeshRenderer` draws ``mesh`` where the skeleton
+    would be (a plain :class:`~fvvgraph.player.renderer.Renderer` draws the skeleton).
 
     Parameters
     ----------
-    outgoing : BodyMesh, optional
+    mesh : MeshData
+        The frame's mesh, in its take's world, as read.
+    model : (4, 4) float
+        The walk's root transform of the frame (column vectors).
+    outgoing : MeshData, optional
         The source clip's mesh during a transition's dissolve.
+    outgoing_model : (4, 4) float, optional
     outgoing_weight : float in [0, 1]
-        Its share of each pixel (the controller's blend weight).
+        The outgoing mesh's share of each pixel (the controller's blend weight).
     """
 
-    outgoing: BodyMesh | None = None
+    mesh: MeshData | None = None
+    model: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(4))
+    outgoing: MeshData | None = None
+    outgoing_model: np.ndarray | None = None
     outgoing_weight: float = 0.0
 
-    def drawn(self, body: BodyMesh) -> Scene:
-        """The plain scene with ``body`` drawn."""
-        return Scene(joints=self.joints, layout=self.layout, camera=self.camera, mode="mesh",
-                     hud=self.hud, grid_origin=self.grid_origin, body=body,
-                     backdrop=self.backdrop)
-
-
-def _body(mesh: MeshData, transform: RootTransform) -> BodyMesh:
-    vertices = transform.apply(mesh.vertices)
-    normals = transform.apply(mesh.shading_normals) - np.array([transform.x, 0.0, transform.z])
-    colours = (np.full((len(vertices), 3), 0.8, dtype=np.float32) if mesh.colours is None
-               else mesh.colours.astype(np.float32) / 255.0)
-    body = BodyMesh(vertices, mesh.faces, colours)
-    # the file's normals, turned with the body: BodyMesh would otherwise compute them per frame
-    vars(body)["normals"] = normals.astype(np.float32)
-    return body
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.mesh is None:
+            raise InputError("mesh scene: 'mesh' is required")
+        if (self.outgoing is None) != (self.outgoing_model is None):
+            raise InputError("mesh scene: 'outgoing' and 'outgoing_model' come together")
+        if not 0.0 <= self.outgoing_weight <= 1.0:
+            raise InputError(f"mesh scene: 'outgoing_weight' must be in [0, 1], got "
+                             f"{self.outgoing_weight!r}")
 
 
 class MeshPlayer(Player):
@@ -245,14 +249,13 @@ class MeshPlayer(Player):
             return super().scene(fps=fps)
         self._track_outgoing()
         state = self.playback.current.state
-        incoming = _body(self.stream.get(self._path(state.clip, state.frame)), state.transform)
-        outgoing, weight, note = None, 0.0, ""
-        dissolve = self.playback.transition == "blend" and self._outgoing is not None
-        if dissolve:
-            assert self._outgoing is not None
+        incoming = self.stream.get(self._path(state.clip, state.frame))
+        outgoing, outgoing_model, weight, note = None, None, 0.0, ""
+        if self.playback.transition == "blend" and self._outgoing is not None:
             clip, frame, world = self._outgoing
             weight = float(state.blend_weight)
-            outgoing = _body(self.stream.get(self._path(clip, frame)), world)
+            outgoing = self.stream.get(self._path(clip, frame))
+            outgoing_model = world.matrix()
             take, tf = self.meshes.take_frame(clip, min(frame,
                                                         self.meshes.graph.clip(clip).frames - 1))
             note = f"  dissolving from take {take} frame {tf} ({100 * weight:.0f}%)"
@@ -262,13 +265,14 @@ class MeshPlayer(Player):
             hud = self.playback.hud_lines(speed=self.clock.speed, playing=self.clock.playing,
                                           fps=fps, mode=self.mode, camera=self.camera_mode)
             take, tf = self.meshes.take_frame(state.clip, state.frame)
-            line = (f"mesh: take {take} frame {tf}, {len(incoming.faces) / 1000:.1f}k "
+            line = (f"mesh: take {take} frame {tf}, {incoming.n_triangles / 1000:.1f}k "
                     f"triangles{note}")
             hud = (hud[0], line, *hud[1:], *((self.notice,) if self.notice else ()))
         return MeshScene(joints=self.playback.current.positions, layout=self.playback.layout,
-                         camera=self.camera(), mode="mesh", hud=hud,
+                         camera=self.camera(), hud=hud,
                          grid_origin=(float(self._target[0]), float(self._target[2])),
-                         body=incoming, outgoing=outgoing, outgoing_weight=weight)
+                         mesh=incoming, model=state.transform.matrix(), outgoing=outgoing,
+                         outgoing_model=outgoing_model, outgoing_weight=weight)
 
     def close(self) -> None:
         """Stop the mesh reader."""
