@@ -13,7 +13,8 @@ usd    a folder: library.usda (graph prims, a 'clip' variant set), rig.usda, one
        per clip, baked blend layers, and per --walk a value-clip walk layer + a flattened copy;
        --meshes adds FVV mesh sequences (MESHES/<take>/*.obj|ply, named by take frame)
 gltf   a .glb: skeleton, skinned capsule proxy, one animation per clip (+ one per walk),
-       the graph in the root node's extras
+       the graph in the root node's extras; with --meshes instead the reconstructed meshes,
+       a node per graph node whose frames a STEP scale animation shows in turn (no --walk)
 godot  a Godot 4 AnimationNodeStateMachine .tres (one state per graph node)
 The graph JSON stays the authoritative file. Fields: docs/export.md.
 """
@@ -34,9 +35,10 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--out", required=True, type=Path, metavar="PATH",
                         help="usd: a folder; gltf: a .glb; godot: a .tres")
     parser.add_argument("--meshes", type=Path, metavar="DIR",
-                        help="usd: FVV meshes, DIR/<take>/<frame>.obj|ply")
+                        help="usd, gltf: reconstructed meshes, DIR/<take>/<frame>.ply|obj "
+                             "(docs/meshes.md)")
     parser.add_argument("--missing-meshes", choices=MISSING_MODES, default="error",
-                        help="usd: frames without a mesh are an error or skipped "
+                        help="usd, gltf: frames without a mesh are an error or skipped "
                              "(default: %(default)s)")
     parser.add_argument("--no-proxy", action="store_true", help="leave out the capsule mesh")
     parser.add_argument("--display", action="store_true",

@@ -59,8 +59,9 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
         walk.json files (named after their stems); a walk through nodes or edges the graph lacks
         raises :class:`~fvvgraph.errors.GraphError` before anything is written.
     meshes, missing_meshes, proxy, display, blends
-        As for :func:`~fvvgraph.export.usd_library.write_usd_library` (``meshes`` and
-        ``blends`` are USD only).
+        As for :func:`~fvvgraph.export.usd_library.write_usd_library` (``blends`` is USD
+        only); with ``meshes``, ``'gltf'`` writes the meshes' flipbook GLB instead
+        (:func:`~fvvgraph.export.gltf_meshes.write_mesh_glb`, no walks).
     library : str
         Godot only: the ``AnimationLibrary`` name.
     """
@@ -68,8 +69,8 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
 
     if kind not in EXPORT_KINDS:
         raise InputError(f"export: kind must be one of {list(EXPORT_KINDS)}, got {kind!r}")
-    if meshes is not None and kind != "usd":
-        raise InputError(f"export {kind}: --meshes is only used by 'usd'")
+    if meshes is not None and kind == "godot":
+        raise InputError("export godot: --meshes is used by 'usd' and 'gltf'")
     graph = read_graph(graph_path)
     named: dict[str, Walk] = {}
     for path in walks:
@@ -88,6 +89,16 @@ def export_files(kind: str, graph_path: str | os.PathLike[str], out: str | os.Pa
     used = dict.fromkeys([d for _, d in graph.nx.nodes(data="clip")]
                          + [c for w in named.values() for c, _, _ in walk_segments(graph, w)])
     clips = load_clips(graph, used)
+    if kind == "gltf" and meshes is not None:
+        from fvvgraph.export.gltf_meshes import write_mesh_glb
+        from fvvgraph.graph.meshes import bind_meshes
+
+        if named:
+            raise InputError("export gltf --meshes: the GLB holds one flipbook animation per "
+                             "segment, which an engine plays in a walk's order; leave out "
+                             "--walk")
+        bound = bind_meshes(graph, meshes, clips, missing=missing_meshes, what="the GLB")
+        return [write_mesh_glb(out, graph, bound, progress=progress)]
     if kind == "gltf":
         from fvvgraph.export.gltf import write_glb
 

@@ -45,7 +45,7 @@ __all__ = ["GLTF_FORMAT", "GLTF_VERSION", "write_glb"]
 GLTF_FORMAT = "fvvgraph.gltf"
 GLTF_VERSION = 1
 
-_FLOAT, _USHORT, _UINT = 5126, 5123, 5125
+_FLOAT, _UBYTE, _USHORT, _UINT = 5126, 5121, 5123, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 
 
@@ -58,8 +58,8 @@ class _Buffer:
         self.accessors: list[dict[str, Any]] = []
 
     def add(self, array: np.ndarray, kind: str, component: int, *, target: int | None = None,
-            minmax: bool = False) -> int:
-        dtype = {_FLOAT: "<f4", _USHORT: "<u2", _UINT: "<u4"}[component]
+            minmax: bool = False, normalized: bool = False) -> int:
+        dtype = {_FLOAT: "<f4", _UBYTE: "u1", _USHORT: "<u2", _UINT: "<u4"}[component]
         arr = np.ascontiguousarray(array, dtype=dtype)
         while len(self.data) % 4:
             self.data.append(0)
@@ -72,6 +72,8 @@ class _Buffer:
         count = arr.shape[0]
         accessor: dict[str, Any] = {"bufferView": len(self.views) - 1, "componentType": component,
                                     "count": int(count), "type": kind}
+        if normalized:
+            accessor["normalized"] = True
         if minmax:
             flat = arr.reshape(count, -1)
             accessor["min"] = [float(v) for v in flat.min(axis=0)]

@@ -54,7 +54,7 @@ from fvvgraph.export._graph_doc import engine_names
 from fvvgraph.export._usd_common import pxr, stage_metadata, staged_output
 from fvvgraph.export.proxy import proxy_mesh
 from fvvgraph.export.rig import Rig, make_rig
-from fvvgraph.export.usd_meshes import author_mesh_samples, check_mesh_frames, mesh_frames
+from fvvgraph.export.usd_meshes import author_mesh_samples
 from fvvgraph.export.usd_skel import ANIM, ROOT, author_character, author_display
 from fvvgraph.export.usd_walks import (
     author_clip_samples,
@@ -355,16 +355,17 @@ def write_usd_library(
     indexes = {}
     missing: dict[str, tuple[int, ...]] = {}
     if meshes is not None:
+        from fvvgraph.graph.meshes import bind_meshes
+
+        take_frames: dict[str, set[int]] = {}
         for name in used:
             info = graph.clip(name)
-            index = mesh_frames(meshes, info.take_name)
-            take_frames = [info.take_start + f for f in sorted(need.get(name, ()))]
-            absent = check_mesh_frames(index, take_frames, missing=missing_meshes,
-                                       what=f"clip '{name}'")
-            if absent:
-                missing[info.take_name] = tuple(sorted(set(missing.get(info.take_name, ()))
-                                                       | set(absent)))
-            indexes[name] = index
+            take_frames.setdefault(info.take_name, set()).update(
+                info.take_start + f for f in need.get(name, ()))
+        bound = bind_meshes(graph, meshes, table, needed=take_frames, missing=missing_meshes,
+                            what="the USD library")
+        missing = dict(bound.missing)
+        indexes = {name: bound.indexes[graph.clip(name).take_name] for name in used}
     rig = make_rig([table[n] for n in used])
     fps = table[used[0]].fps
     safe = engine_names(used)

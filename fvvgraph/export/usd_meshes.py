@@ -36,16 +36,18 @@ def author_mesh_samples(stage: Any, prim_path: str, index: MeshFrames,
                         clip_frames: Iterable[int], take_start: int = 0) -> int:
     """Define a ``Mesh`` at ``prim_path`` sampled at each clip frame that has a mesh file.
 
-    Clip frame ``f`` (time code ``f``) shows take frame ``take_start + f``. Returns the number of
-    frames authored.
+    Clip frame ``f`` (time code ``f``) shows take frame ``take_start + f``; a file's vertex
+    colours become ``primvars:displayColor`` (vertex interpolation) at the same time. Returns the
+    number of frames authored.
     """
-    from pxr import UsdGeom, Vt
+    from pxr import Sdf, UsdGeom, Vt
 
-    mesh = UsdGeom.Mesh.Define(stage, prim_path)
-    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-    points, counts, indices = (mesh.CreatePointsAttr(), mesh.CreateFaceVertexCountsAttr(),
-                               mesh.CreateFaceVertexIndicesAttr())
-    extent = mesh.CreateExtentAttr()
+    prim = UsdGeom.Mesh.Define(stage, prim_path)
+    prim.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    points, counts, indices = (prim.CreatePointsAttr(), prim.CreateFaceVertexCountsAttr(),
+                               prim.CreateFaceVertexIndicesAttr())
+    extent = prim.CreateExtentAttr()
+    colour = None
     n = 0
     for f in sorted(set(int(x) for x in clip_frames)):
         path = index.files.get(take_start + f)
@@ -54,6 +56,11 @@ def author_mesh_samples(stage: Any, prim_path: str, index: MeshFrames,
         mesh = read_mesh(path)
         v, tri = mesh.vertices, mesh.faces.astype(np.int64)
         time = float(f)
+        if mesh.colours is not None:
+            if colour is None:
+                colour = UsdGeom.PrimvarsAPI(prim).CreatePrimvar(
+                    "displayColor", Sdf.ValueTypeNames.Color3fArray, UsdGeom.Tokens.vertex)
+            colour.Set(Vt.Vec3fArray.FromNumpy(mesh.colours.astype(np.float32) / 255.0), time)
         points.Set(Vt.Vec3fArray.FromNumpy(v.astype(np.float32)), time)
         counts.Set(Vt.IntArray.FromNumpy(np.full(len(tri), 3, dtype=np.int32)), time)
         indices.Set(Vt.IntArray.FromNumpy(tri.reshape(-1).astype(np.int32)), time)

@@ -137,8 +137,8 @@ def bind_meshes(graph: MotionGraph, root: str | os.PathLike[str],
                 clips: Mapping[str, Clip] | Sequence[Clip], *,
                 walks: Iterable[Walk] | None = None,
                 needed: Mapping[str, Iterable[int]] | None = None, missing: str = "error",
-                align: bool = True, progress: Callable[[int], None] | None = None
-                ) -> BoundMeshes:
+                align: bool = True, what: str = "the graph",
+                progress: Callable[[int], None] | None = None) -> BoundMeshes:
     """Index and check the meshes of ``graph``'s takes under ``root``.
 
     Parameters
@@ -156,6 +156,8 @@ def bind_meshes(graph: MotionGraph, root: str | os.PathLike[str],
     missing : {'error', 'skip'}
     align : bool
         Check every needed mesh against its skeleton (reads each mesh once).
+    what : str
+        Who needs the frames, for the messages.
     progress : callable, optional
         Called with 1 per mesh checked.
 
@@ -186,7 +188,7 @@ def bind_meshes(graph: MotionGraph, root: str | os.PathLike[str],
     absent: dict[str, tuple[int, ...]] = {}
     for take, frames in want.items():
         index = mesh_frames(folder, take)
-        gone = check_mesh_frames(index, frames, missing=missing, what="the graph")
+        gone = check_mesh_frames(index, frames, missing=missing, what=what)
         if gone:
             absent[take] = tuple(gone)
         indexes[take] = index

@@ -162,6 +162,7 @@ class MeshRenderer(Renderer):
         if size is None:
             size = (target.size[0], target.size[1]) if framebuffer is not None else self.size
         size = (int(size[0]), int(size[1]))
+        assert scene.mesh is not None  # a MeshScene checks it
         if scene.outgoing is None:
             self._draw_layer(scene, scene.mesh, scene.model, self._slots[0], target, size)
             return

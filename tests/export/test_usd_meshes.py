@@ -21,9 +21,10 @@ from fvvgraph.graph.walk import Walk
 
 
 def _mesh_of(take: Clip, frame: int) -> trimesh.Trimesh:
-    """A blob at the take's root joint whose topology depends on the frame."""
+    """A body-sized blob on the frame's skeleton whose topology depends on the frame."""
     mesh = trimesh.creation.icosphere(subdivisions=1 + frame % 2, radius=0.3 + 0.001 * (frame % 7))
-    mesh.apply_translation(take.positions[frame, 0])
+    mesh.apply_scale([1.0, 3.0, 1.0])  # as tall as the performer: it stands where they stand
+    mesh.apply_translation(take.positions[frame].mean(axis=0))
     return mesh
 
 
@@ -75,8 +76,8 @@ def test_missing_mesh_frames_are_named(meshes: Path, graph: MotionGraph,
             (partial / path.name).symlink_to(path)
     out = tmp_path / "lib"
     if mode == "error":
-        with pytest.raises(InputError, match=r"take frames 1010-1014 \(5 frames needed by clip "
-                                             r"'walk_a'"):
+        with pytest.raises(InputError, match=r"take 'test': no mesh for take frames 1010-1014, "
+                                             r"2100 \(6 frames needed by the USD library"):
             write_usd_library(out, graph, graph_clips, walks={"demo": walk},
                               meshes=partial.parent)
         assert not out.exists()
