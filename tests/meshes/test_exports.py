@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvvgraph.clip import Clip
 from fvvgraph.cli import main
+from fvvgraph.clip import Clip
 from fvvgraph.graph.meshes import bind_meshes
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.graph.walk import Walk
