@@ -37,13 +37,24 @@ def _no_progress(
 
 
 def _steps() -> Iterator[tuple[str, Callable[..., dict[str, Any]]]]:
-    from fvvgraph.demo import evaluate, export, graph, mocap, plan, pose2d, pose2sim, preview
+    from fvvgraph.demo import (
+        evaluate,
+        export,
+        graph,
+        meshes,
+        mocap,
+        plan,
+        pose2d,
+        pose2sim,
+        preview,
+    )
 
     yield "mocap", mocap.step
     yield "pose2sim", pose2sim.step
     yield "pose2d", pose2d.step
     yield "graph", graph.step
     yield "plan", plan.step
+    yield "meshes", meshes.step
     yield "preview", preview.step
     yield "export", export.step
     yield "evaluate", evaluate.step

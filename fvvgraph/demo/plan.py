@@ -62,6 +62,8 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
                            graph_path=written["graph"])
     frames = sum(b - a for _, a, b in walk_segments(planned, walk))
     used = {d for _, d in planned.nx.nodes(data="clip")}
+    context["plan"] = {"graph": planned, "graph_path": written["graph"], "walk": walk,
+                       "walk_path": walk_path, "clips": {n: clips[n] for n in sorted(used)}}
     player = make_player(planned, {n: clips[n] for n in sorted(used)}, rng=0, walk=walk,
                          mode="proxy", transition="blend")
     with progress("render planned walk", frames) as advance:

@@ -311,6 +311,39 @@ def _lagged_skirt(avatar: Avatar, positions: np.ndarray, fps: float, wanted: lis
     return np.concatenate(out)
 
 
+def _write_frame(path: Path, points: np.ndarray, pitch: float, colours: np.ndarray,
+                 scale: float) -> tuple[Path, int]:
+    from fvvgraph.io.meshseq import vertex_normals, write_mesh
+
+    vertices, faces, vertex_colours = remesh(points, pitch, colours)
+    vertices = vertices / scale  # back to the take's own size, on its skeleton
+    write_mesh(path, vertices, faces, colours=vertex_colours,
+               normals=vertex_normals(vertices, faces))
+    return path, len(faces)
+
+
+def _run(function: Callable[..., Any], jobs: Iterable[tuple[Any, ...]], workers: int
+         ) -> Iterable[Any]:
+    """``function(*job)`` for each job, in order; in ``workers`` processes when above 1 (each
+    frame is independent, so the files are the same either way)."""
+    if workers <= 1:
+        for job in jobs:
+            yield function(*job)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawned, not forked: the caller may hold threads (a player's reader, a GL driver's)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pending: list[Any] = []
+        for job in jobs:
+            pending.append(pool.submit(function, *job))
+            if len(pending) >= 2 * workers:
+                yield pending.pop(0).result()
+        for future in pending:
+            yield future.result()
+
+
 def _colour_bytes(colours: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(np.asarray(colours) * 255.0), 0, 255).astype(np.uint8)
 
@@ -318,8 +351,8 @@ def _colour_bytes(colours: np.ndarray) -> np.ndarray:
 def reconstruct_takes(takes: Mapping[str, Clip], frames: Mapping[str, Iterable[int]],
                       out: str | os.PathLike[str], *, avatar: Avatar | None = None,
                       skirt: Iterable[str] | bool = False, pitch: float = DEFAULT_PITCH,
-                      seed: int = 0, progress: Callable[[int], None] | None = None
-                      ) -> Reconstruction:
+                      seed: int = 0, workers: int = 1,
+                      progress: Callable[[int], None] | None = None) -> Reconstruction:
     """Write the reconstructed meshes of ``frames`` of each take: ``out/<take>/frame_NNNNNN.ply``.
 
     Parameters
@@ -337,12 +370,15 @@ def reconstruct_takes(takes: Mapping[str, Clip], frames: Mapping[str, Iterable[i
     pitch : float, metres
         Re-meshing voxel size at the avatar's height.
     seed : int
-        Seeds the surface samples (one stream per take and frame).
+        Seeds the surface samples (one set per take).
+    workers : int
+        Processes re-meshing frames at once (the files are the same for any number). They are
+        spawned, so above 1 the calling program's main module must be safe to import (its work
+        under ``if __name__ == "__main__":``); ``python -m fvvgraph`` is not.
     progress : callable, optional
         Called with 1 per mesh written.
     """
     from fvvgraph.export._usd_common import staged_output
-    from fvvgraph.io.meshseq import vertex_normals, write_mesh
     from fvvgraph.studio.avatar import build_avatar
     from fvvgraph.studio.secondary import Skirt, skirt_rest_vertices
     from fvvgraph.studio.skinning import scale_positions
@@ -386,13 +422,11 @@ def reconstruct_takes(takes: Mapping[str, Clip], frames: Mapping[str, Iterable[i
         point_colours = _colour_bytes(sampler @ colours)
         paths = []
         with staged_output(root / name, folder=True) as work:
-            for k, f in enumerate(wanted):
-                mv, mf, mc = remesh(sampler @ verts[k], pitch, point_colours)
-                mv = mv / avatar.scale  # back to the take's own size, on its skeleton
-                path = work / f"frame_{f:06d}.ply"
-                write_mesh(path, mv, mf, colours=mc, normals=vertex_normals(mv, mf))
+            jobs = ((work / f"frame_{f:06d}.ply", sampler @ verts[k], pitch, point_colours,
+                     avatar.scale) for k, f in enumerate(wanted))
+            for path, count in _run(_write_frame, jobs, workers):
                 written += path.stat().st_size
-                triangles.append(len(mf))
+                triangles.append(count)
                 paths.append(root / name / path.name)
                 tick(1)
         files[name] = tuple(paths)

@@ -12,6 +12,7 @@ from fvvgraph.clip import Clip
 from fvvgraph.graph.meshes import bind_meshes
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.io.meshseq import read_mesh
+from fvvgraph.player.context import display_available
 from fvvgraph.player.meshes import MeshScene, MeshStream, make_mesh_player
 from fvvgraph.studio.reconstruct import SKIRT_COLOUR
 
@@ -114,3 +115,15 @@ def test_play_refuses_a_missing_mesh(graph_files: Path, meshes: Path, tmp_path: 
     assert "take 'test': no mesh for take frames 1050" in capsys.readouterr().err
     assert not out.exists()
     assert main(["play", str(graph_files), "--mode", "mesh", "--out", str(out)]) == 2
+
+
+@pytest.mark.window
+@pytest.mark.skipif(not display_available(), reason="needs a display; `make test` runs this under xvfb-run")
+def test_the_window_plays_the_meshes(graph, clips, bound) -> None:  # type: ignore[no-untyped-def]
+    from fvvgraph.player.window import run_window
+
+    player = make_mesh_player(graph, clips, bound, rng=0, transition="blend")
+    result = run_window(player, size=(320, 240), vsync=False, max_seconds=3.0)
+    player.close()
+    assert result.frames > 0 and result.reason == "timeout"
+    assert player.playback.current.state.step > 0

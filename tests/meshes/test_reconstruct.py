@@ -91,9 +91,12 @@ def test_the_remeshed_surface_stays_within_tolerance_of_the_avatar(
 
 def test_the_same_takes_give_the_same_bytes(take: Clip, avatar, delivered: Path,  # type: ignore[no-untyped-def]
                                             tmp_path: Path) -> None:
-    reconstruct_takes({"test": take}, {"test": FRAMES[:1]}, tmp_path, avatar=avatar, skirt=True)
-    name = f"test/frame_{FRAMES[0]:06d}.ply"
-    assert (tmp_path / name).read_bytes() == (delivered / name).read_bytes()
+    """Whatever else is asked for, and in two processes."""
+    reconstruct_takes({"test": take}, {"test": FRAMES[::2]}, tmp_path, avatar=avatar, skirt=True,
+                      workers=2)
+    for f in FRAMES[::2]:
+        name = f"test/frame_{f:06d}.ply"
+        assert (tmp_path / name).read_bytes() == (delivered / name).read_bytes()
 
 
 def test_the_skirt_moves_the_surface_where_the_skeleton_does_not(

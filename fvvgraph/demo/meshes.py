@@ -1,0 +1,108 @@
+"""Demo step: the loop on the plan — the studio reconstructs the planned frames, the player plays
+the planned goal walk over those meshes, every planned cut is measured on the surfaces, and the
+USD library and a GLB carry the meshes.
+
+The performer wears the studio's spring-lagged skirt. To show what the surfaces see that the
+skeleton cannot, the frames at the cuts are also reconstructed without it and measured the same
+way: the cuts flagged with the skirt and not without are the skirt's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from fvvgraph._io import atomic_write_text, write_json
+
+__all__ = ["STILL_FRAME", "step"]
+
+#: Frame of the planned walk the still shows (3 s in).
+STILL_FRAME = 90
+
+
+def _bytes(path: Path) -> int:
+    return (sum(p.stat().st_size for p in path.rglob("*") if p.is_file()) if path.is_dir()
+            else path.stat().st_size)
+
+
+def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
+    from fvvgraph.demo.plan import MAX_JUMP_MM
+    from fvvgraph.export.files import export_files
+    from fvvgraph.graph import walk_segments
+    from fvvgraph.graph.meshes import bind_meshes, needed_take_frames
+    from fvvgraph.graph.surface_quality import measure_surface_cuts
+    from fvvgraph.io.bvh import read_bvh
+    from fvvgraph.player.meshes import make_mesh_player
+    from fvvgraph.player.offscreen import write_preview
+    from fvvgraph.samples import mocap_takes
+    from fvvgraph.studio.reconstruct import reconstruct_takes
+
+    plan = context["plan"]
+    graph, clips, walk = plan["graph"], plan["clips"], plan["walk"]
+    folder = out / "meshes"
+    root = folder / "MESHES"
+    takes = {t.name: t for t in (read_bvh(p) for p in mocap_takes())}
+    needed = needed_take_frames(graph)
+    with progress("studio reconstruction", sum(len(v) for v in needed.values())) as advance:
+        made = reconstruct_takes(takes, needed, root, skirt=True, progress=advance)
+    with progress("checking meshes", made.frames) as advance:
+        bound = bind_meshes(graph, root, clips, progress=advance)
+
+    walk_frames = sum(b - a for _, a, b in walk_segments(graph, walk))
+    previews = {}
+    for name, frames in (("preview_meshes.mp4", walk_frames), ("still_meshes.png", STILL_FRAME)):
+        player = make_mesh_player(graph, clips, bound, rng=0, walk=walk, transition="blend")
+        try:
+            with progress(f"render {name}", frames) as advance:
+                previews[name] = str(write_preview(player, folder / name, frames=frames,
+                                                   progress=advance))
+        finally:
+            player.close()
+
+    with progress("surfaces at the cuts", None) as advance:
+        dressed = measure_surface_cuts(graph, clips, bound, jump_limit_mm=MAX_JUMP_MM,
+                                       progress=advance)
+        at_cuts: dict[str, set[int]] = {}
+        for take, f in dressed.source_frame + dressed.target_frame:
+            at_cuts.setdefault(take, set()).add(f)
+        bare_need = {t: sorted(v) for t, v in at_cuts.items()}
+        bare_root = folder / "MESHES_without_skirt"
+        reconstruct_takes(takes, bare_need, bare_root)
+        bare = measure_surface_cuts(graph, clips, bind_meshes(graph, bare_root, clips,
+                                                              needed=bare_need),
+                                    jump_limit_mm=MAX_JUMP_MM)
+    report = (dressed.format() + "\n\nthe same cuts without the skirt:\n" + bare.format()
+              + "\n")
+    atomic_write_text(folder / "quality_meshes.txt", report)
+    write_json(folder / "quality_meshes.json", {"format": "fvvgraph.demo_surface", "version": 1,
+                                                "with_skirt": dressed.to_dict(),
+                                                "without_skirt": bare.to_dict()})
+    skirt_only = [f"{u} -> {v}" for k, (u, v) in enumerate(zip(dressed.source, dressed.target,
+                                                               strict=True))
+                  if dressed.flagged[k] and dressed.skeleton_passes[k] and not bare.flagged[k]]
+
+    exports = {}
+    for kind, target in (("usd", folder / "usd"), ("gltf", folder / "planned_meshes.glb")):
+        walks = [plan["walk_path"]] if kind == "usd" else []
+        with progress(f"export {kind} with meshes", None) as advance:
+            exports[kind] = [str(p) for p in export_files(kind, plan["graph_path"], target,
+                                                          walks=walks, meshes=root,
+                                                          progress=advance)]
+    return {
+        "meshes": str(root), "frames": made.frames, "takes": sorted(made.files),
+        "triangles": {"min": int(made.triangles.min()), "max": int(made.triangles.max()),
+                      "mean": round(float(made.triangles.mean()))},
+        "mesh_bytes": made.bytes, "skirt": list(made.secondary),
+        "previews": previews, "walk_frames": walk_frames,
+        "quality_report": str(folder / "quality_meshes.txt"),
+        "surface_at_cuts": {
+            "transitions": len(dressed), "jump_limit_mm": dressed.jump_limit_mm,
+            "surface_limit_mm": dressed.surface_limit_mm,
+            "flagged": int(dressed.flagged.sum()),
+            "flagged_without_skirt": int(bare.flagged.sum()),
+            "skeleton_passes_skirt_fails": skirt_only,
+            "p95_mm": {k: None if (x := dressed.statistic("surface_p95_mm", k)) is None
+                       else round(x, 1) for k in ("min", "median", "max")}},
+        "exports": exports,
+        "usd_bytes": _bytes(folder / "usd"), "glb_bytes": _bytes(folder / "planned_meshes.glb"),
+    }
