@@ -118,7 +118,8 @@ def test_play_refuses_a_missing_mesh(graph_files: Path, meshes: Path, tmp_path: 
 
 
 @pytest.mark.window
-@pytest.mark.skipif(not display_available(), reason="needs a display; `make test` runs this under xvfb-run")
+@pytest.mark.skipif(not display_available(),
+                    reason="needs a display; `make test` runs this under xvfb-run")
 def test_the_window_plays_the_meshes(graph, clips, bound) -> None:  # type: ignore[no-untyped-def]
     from fvvgraph.player.window import run_window
 
