@@ -9,6 +9,7 @@ way: the cuts flagged with the skirt and not without are the skirt's.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ from fvvgraph._io import atomic_write_text, write_json
 
 __all__ = ["STILL_FRAME", "step"]
 
-#: Frame of the planned walk the still shows (3 s in).
+#: Frame of the planned walk the still shows (3 s in; taken from the video's frames).
 STILL_FRAME = 90
 
 
@@ -33,7 +34,7 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     from fvvgraph.graph.surface_quality import measure_surface_cuts
     from fvvgraph.io.bvh import read_bvh
     from fvvgraph.player.meshes import make_mesh_player
-    from fvvgraph.player.offscreen import write_preview
+    from fvvgraph.player.offscreen import render_frames, write_mp4, write_png
     from fvvgraph.samples import mocap_takes
     from fvvgraph.studio.reconstruct import reconstruct_takes
 
@@ -49,15 +50,24 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         bound = bind_meshes(graph, root, clips, progress=advance)
 
     walk_frames = sum(b - a for _, a, b in walk_segments(graph, walk))
-    previews = {}
-    for name, frames in (("preview_meshes.mp4", walk_frames), ("still_meshes.png", STILL_FRAME)):
-        player = make_mesh_player(graph, clips, bound, rng=0, walk=walk, transition="blend")
-        try:
-            with progress(f"render {name}", frames) as advance:
-                previews[name] = str(write_preview(player, folder / name, frames=frames,
-                                                   progress=advance))
-        finally:
-            player.close()
+    player = make_mesh_player(graph, clips, bound, rng=0, walk=walk, transition="blend")
+    still: list[Any] = []
+
+    def keep_still(images: Iterator[Any]) -> Iterator[Any]:
+        for k, image in enumerate(images):
+            if k == min(STILL_FRAME, walk_frames - 1):
+                still.append(image)
+            yield image
+
+    try:
+        with progress("render preview_meshes.mp4", walk_frames) as advance:
+            video = write_mp4(folder / "preview_meshes.mp4",
+                              keep_still(render_frames(player, walk_frames, progress=advance)),
+                              player.fps)
+    finally:
+        player.close()
+    previews = {"preview_meshes.mp4": str(video),
+                "still_meshes.png": str(write_png(folder / "still_meshes.png", still[0]))}
 
     with progress("surfaces at the cuts", None) as advance:
         dressed = measure_surface_cuts(graph, clips, bound, jump_limit_mm=MAX_JUMP_MM,

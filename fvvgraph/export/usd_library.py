@@ -11,9 +11,10 @@
     clips/manifest*.usda      value-clip manifests (which attributes the clips provide)
     transitions/edge_<n>.usda baked cross-fade frames of the transitions the walks take
                               (``blends="all"``: of every transition with blend > 0)
-    meshes/<clip>.usda        FVV mesh samples of each clip (with ``meshes=``; usd_meshes)
+    meshes/<clip>.usdc        FVV mesh samples of each clip (with ``meshes=``; usd_meshes)
     walks/<walk>.usda         value clips sequencing the layers above (usd_walks); no copied data
-    walks/<walk>_flat.usda    the same walk flattened, every value baked (for tools without clips)
+    walks/<walk>_flat.usda    the same walk flattened, every value baked (for tools without clips;
+                              ``.usdc`` with the meshes)
 
 ``library.usda`` prims (all attributes custom, namespace ``fvvgraph:``):
 
@@ -223,7 +224,8 @@ def _graph_prims(stage: Any, graph: MotionGraph, clip_paths: Mapping[str, str],
 
 def _library_layer(path: Path, graph: MotionGraph, clip_files: Mapping[str, str],
                    edge_files: Mapping[tuple[str, str], str], walk_files: Mapping[str, str],
-                   walks: Mapping[str, Walk], fps: float, n_frames: int) -> None:
+                   walks: Mapping[str, Walk], fps: float, n_frames: int, *,
+                   fvv: bool = False) -> None:
     from pxr import Sdf, Usd, UsdGeom
 
     stage = Usd.Stage.CreateNew(str(path))
@@ -238,7 +240,7 @@ def _library_layer(path: Path, graph: MotionGraph, clip_files: Mapping[str, str]
         p.CreateAttribute("fvvgraph:layer", Sdf.ValueTypeNames.Asset, custom=True).Set(
             Sdf.AssetPath(walk_files[name]))
         p.CreateAttribute("fvvgraph:flatLayer", Sdf.ValueTypeNames.Asset, custom=True).Set(
-            Sdf.AssetPath(walk_files[name].replace(".usda", "_flat.usda")))
+            Sdf.AssetPath(_flat_rel(walk_files[name], binary=fvv)))
         p.CreateAttribute("fvvgraph:nodes", Sdf.ValueTypeNames.StringArray, custom=True).Set(
             list(walk.nodes))
         p.CreateAttribute("fvvgraph:frames", Sdf.ValueTypeNames.Int, custom=True).Set(
@@ -259,6 +261,11 @@ def _library_layer(path: Path, graph: MotionGraph, clip_files: Mapping[str, str]
 
 def _variant_name(clip: str) -> str:
     return engine_names([clip])[clip]
+
+
+def _flat_rel(walk_rel: str, *, binary: bool) -> str:
+    """The flattened copy of a walk layer: ``.usdc`` when it bakes the meshes."""
+    return walk_rel.replace(".usda", "_flat.usdc" if binary else "_flat.usda")
 
 
 def _walk_layers(work: Path, name: str, graph: MotionGraph, walk: Walk, table: Mapping[str, Clip],
@@ -295,7 +302,7 @@ def _walk_layers(work: Path, name: str, graph: MotionGraph, walk: Walk, table: M
     stage_metadata(stage, fps=frames.fps, n_frames=len(frames), default_prim=ROOT[1:],
                    kind="walk", extra={"walk": name, "nodes": list(walk.nodes)})
     _save(stage)
-    flat = work / "walks" / f"{safe}_flat.usda"
+    flat = work / _flat_rel(f"walks/{safe}.usda", binary=bool(mesh_rel))
     bake_flat(stage, flat)
     from pxr import Usd
 
@@ -377,7 +384,8 @@ def write_usd_library(
              if d["kind"] == TRANSITION and int(d["blend"]) > 0
              and (blends == "all" or (u, v) in taken)]
     edge_rel = {e: f"transitions/edge_{k}.usda" for k, e in enumerate(edges)}
-    mesh_rel = {n: f"meshes/{safe[n]}.usda" for n in used} if meshes is not None else {}
+    # a studio's meshes are megabytes a frame: binary crate, as text they would be ten times that
+    mesh_rel = {n: f"meshes/{safe[n]}.usdc" for n in used} if meshes is not None else {}
     target = Path(out)
     with staged_output(target, folder=True) as work:
         for sub in ("clips", "transitions", "walks", "meshes"):
@@ -422,7 +430,7 @@ def write_usd_library(
             tick(1)
         longest = max(table[n].n_frames for n in used)
         _library_layer(work / "library.usda", graph, clip_rel, edge_rel, walk_rel, walks, fps,
-                       longest)
+                       longest, fvv=bool(mesh_rel))
         for sub in ("clips", "transitions", "walks", "meshes"):
             if not any((work / sub).iterdir()):
                 (work / sub).rmdir()
@@ -431,5 +439,5 @@ def write_usd_library(
         clips={n: target / p for n, p in clip_rel.items()},
         transitions={e: target / p for e, p in edge_rel.items()},
         walks={n: target / p for n, p in walk_rel.items()},
-        flat={n: target / p.replace(".usda", "_flat.usda") for n, p in walk_rel.items()},
+        flat={n: target / _flat_rel(p, binary=bool(mesh_rel)) for n, p in walk_rel.items()},
         meshes={n: target / p for n, p in mesh_rel.items()}, missing_meshes=missing)

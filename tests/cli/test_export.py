@@ -83,8 +83,12 @@ def test_bad_walk_and_unwritable_output_exit_2(files: tuple[Path, Path], tmp_pat
     for kind, name in (("usd", "lib"), ("gltf", "x.glb"), ("godot", "x.tres")):
         assert main(["export", kind, str(graph_path), "--out", str(blocker / name)]) == 2
         assert "blocker" in capsys.readouterr().err
+    assert main(["export", "godot", str(graph_path), "--meshes", str(tmp_path),
+                 "--out", str(tmp_path / "x.tres")]) == 2
+    assert "--meshes is used by 'usd' and 'gltf'" in capsys.readouterr().err
     assert main(["export", "gltf", str(graph_path), "--meshes", str(tmp_path),
-                 "--out", str(tmp_path / "x.glb")]) == 2
-    assert "--meshes is only used by 'usd'" in capsys.readouterr().err
+                 "--out", str(tmp_path / "x.glb")]) == 2  # a folder without the take's meshes
+    assert "no mesh for take frames 0-39" in capsys.readouterr().err
+    assert not (tmp_path / "x.glb").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "bad.json", "blocker", "clips", "graph.json", "walk.json"]
