@@ -15,8 +15,10 @@ from typing import Any
 
 from fvvgraph._io import atomic_write_text, write_json
 
-__all__ = ["STILL_FRAME", "step"]
+__all__ = ["STILL_FRAME", "WORKERS", "step"]
 
+#: Processes re-meshing frames (the files are the same for any number).
+WORKERS = 2
 #: Frame of the planned walk the still shows (3 s in; taken from the video's frames).
 STILL_FRAME = 90
 
@@ -45,7 +47,8 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
     takes = {t.name: t for t in (read_bvh(p) for p in mocap_takes())}
     needed = needed_take_frames(graph)
     with progress("studio reconstruction", sum(len(v) for v in needed.values())) as advance:
-        made = reconstruct_takes(takes, needed, root, skirt=True, progress=advance)
+        made = reconstruct_takes(takes, needed, root, skirt=True, workers=WORKERS,
+                                 progress=advance)
     with progress("checking meshes", made.frames) as advance:
         bound = bind_meshes(graph, root, clips, progress=advance)
 
@@ -77,7 +80,7 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
             at_cuts.setdefault(take, set()).add(f)
         bare_need = {t: sorted(v) for t, v in at_cuts.items()}
         bare_root = folder / "MESHES_without_skirt"
-        reconstruct_takes(takes, bare_need, bare_root)
+        reconstruct_takes(takes, bare_need, bare_root, workers=WORKERS)
         bare = measure_surface_cuts(graph, clips, bind_meshes(graph, bare_root, clips,
                                                               needed=bare_need),
                                     jump_limit_mm=MAX_JUMP_MM)

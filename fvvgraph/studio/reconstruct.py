@@ -374,7 +374,7 @@ def reconstruct_takes(takes: Mapping[str, Clip], frames: Mapping[str, Iterable[i
     workers : int
         Processes re-meshing frames at once (the files are the same for any number). They are
         spawned, so above 1 the calling program's main module must be safe to import (its work
-        under ``if __name__ == "__main__":``); ``python -m fvvgraph`` is not.
+        under ``if __name__ == "__main__":``, as ``fvvgraph``'s own are).
     progress : callable, optional
         Called with 1 per mesh written.
     """
