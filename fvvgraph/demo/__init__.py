@@ -50,6 +50,7 @@ def _steps() -> Iterator[tuple[str, Step, SectionOf] | tuple[str, Step]]:
         evaluate,
         export,
         graph,
+        meshes,
         mocap,
         onset,
         plan,
@@ -64,6 +65,7 @@ def _steps() -> Iterator[tuple[str, Step, SectionOf] | tuple[str, Step]]:
     yield "graph", graph.step, graph.section
     yield "plan", plan.step, plan.section
     yield "onset", onset.step, onset.section
+    yield "meshes", meshes.step
     yield "preview", preview.step, preview.section
     yield "export", export.step, export.section
     yield "evaluate", evaluate.step, evaluate.section
