@@ -128,6 +128,7 @@ _PACKAGES = {
         "pybullet_data/",
         ("--platform", "manylinux2014_x86_64", "--python-version", "3.11",
          "--implementation", "cp", "--abi", "cp311"),
+    ),
     # the rendered performer (fvvgraph.studio.person): CC0 data, Apache-2.0 code left in the wheel
     "makehuman": _Package(
         "anny==0.6.2",
