@@ -35,6 +35,8 @@ log = logging.getLogger(__name__)
 #: a take of crouches or falls still shows the performer's height, below the top, so a few bad
 #: frames (a joint flung away) do not.
 _STANDING_PERCENTILE = 90.0
+#: Frames :func:`standing_height` looks at, at most (spread evenly over the take).
+_SAMPLED_FRAMES = 1024
 
 
 @dataclass(frozen=True)
@@ -79,19 +81,24 @@ def standing_height(positions: np.ndarray) -> float:
     Returns
     -------
     float
-        Over frames, the 90th percentile of the largest side of the bounding box of the
-        frame's joints (standing, that side runs from the feet to the head, whichever axis is
-        up); NaN when no frame has two joints.
+        Over frames (at most 1024, spread evenly over the take), the 90th percentile of the
+        largest side of the bounding box of the frame's joints (standing, that side runs from
+        the feet to the head, whichever axis is up); NaN when no frame has two joints.
     """
     pos = np.asarray(positions, dtype=np.float64)
+    # every k-th frame, at most _SAMPLED_FRAMES of them: a percentile over a take does not
+    # need each of its frames, and a long take is read faster
+    pos = pos[:: -(-pos.shape[0] // _SAMPLED_FRAMES) or 1]
     finite = np.asarray(np.isfinite(pos).all(axis=2))
-    usable = finite.sum(axis=1) >= 2
-    if not usable.any():
-        return float("nan")
-    pos = pos[usable]
-    finite = finite[usable]
-    high = np.where(finite[..., None], pos, -np.inf).max(axis=1)
-    low = np.where(finite[..., None], pos, np.inf).min(axis=1)
+    if finite.all():
+        high, low = pos.max(axis=1), pos.min(axis=1)
+    else:
+        usable = finite.sum(axis=1) >= 2
+        if not usable.any():
+            return float("nan")
+        pos, finite = pos[usable], finite[usable]
+        high = np.where(finite[..., None], pos, -np.inf).max(axis=1)
+        low = np.where(finite[..., None], pos, np.inf).min(axis=1)
     return float(np.percentile((high - low).max(axis=1), _STANDING_PERCENTILE))
 
 
