@@ -1,4 +1,4 @@
-"""Drawing a :class:`~fvvgraph.player.meshes.MeshScene`: one streamed mesh, or a dissolve.
+"""Drawing a :class:`MeshScene`: one streamed mesh, or a dissolve.
 
 A reconstructed frame goes to the GPU as it came from the file — positions, normals and
 ``uchar`` colours in the take's world, and its triangles — into buffers that are reused from
@@ -14,10 +14,13 @@ are the same in both and come out unchanged; only the character dissolves.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from fvvgraph.errors import InputError
+from fvvgraph.io.meshseq import MeshData
 from fvvgraph.player import _shaders
 from fvvgraph.player.renderer import BACKGROUND, Renderer
 from fvvgraph.player.scene import Scene
@@ -25,10 +28,7 @@ from fvvgraph.player.scene import Scene
 if TYPE_CHECKING:
     import moderngl
 
-    from fvvgraph.io.meshseq import MeshData
-    from fvvgraph.player.meshes import MeshScene
-
-__all__ = ["MeshRenderer"]
+__all__ = ["MeshRenderer", "MeshScene"]
 
 _STREAMED = {
     "vertex_shader": """
@@ -71,6 +71,43 @@ void main() {
 }
 """,
 }
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class MeshScene(Scene):
+    """A :class:`Scene` whose character is a reconstructed mesh, possibly mid-dissolve.
+
+    A :class:`MeshRenderer` draws ``mesh`` where the skeleton
+    would be (a plain :class:`~fvvgraph.player.renderer.Renderer` draws the skeleton).
+
+    Parameters
+    ----------
+    mesh : MeshData
+        The frame's mesh, in its take's world, as read.
+    model : (4, 4) float
+        The walk's root transform of the frame (column vectors).
+    outgoing : MeshData, optional
+        The source clip's mesh during a transition's dissolve.
+    outgoing_model : (4, 4) float, optional
+    outgoing_weight : float in [0, 1]
+        The outgoing mesh's share of each pixel (the controller's blend weight).
+    """
+
+    mesh: MeshData | None = None
+    model: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(4))
+    outgoing: MeshData | None = None
+    outgoing_model: np.ndarray | None = None
+    outgoing_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.mesh is None:
+            raise InputError("mesh scene: 'mesh' is required")
+        if (self.outgoing is None) != (self.outgoing_model is None):
+            raise InputError("mesh scene: 'outgoing' and 'outgoing_model' come together")
+        if not 0.0 <= self.outgoing_weight <= 1.0:
+            raise InputError(f"mesh scene: 'outgoing_weight' must be in [0, 1], got "
+                             f"{self.outgoing_weight!r}")
 
 
 class _Streamed:
@@ -153,8 +190,6 @@ class MeshRenderer(Renderer):
 
     def draw(self, scene: Scene, framebuffer: moderngl.Framebuffer | None = None,
              size: tuple[int, int] | None = None) -> None:
-        from fvvgraph.player.meshes import MeshScene
-
         if not isinstance(scene, MeshScene):
             super().draw(scene, framebuffer, size)
             return

@@ -17,7 +17,6 @@ and a frame the reader has not reached yet is read on the spot.
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -25,11 +24,10 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from fvvgraph.errors import InputError
 from fvvgraph.graph.roots import RootTransform
 from fvvgraph.io.meshseq import MeshData, read_mesh
+from fvvgraph.player.mesh_renderer import MeshScene
 from fvvgraph.player.scene import Scene
 from fvvgraph.player.session import Player
 
@@ -41,8 +39,7 @@ if TYPE_CHECKING:
     from fvvgraph.graph.model import MotionGraph
     from fvvgraph.player.renderer import Renderer
 
-__all__ = ["DEFAULT_BUDGET", "LOOKAHEAD", "MeshPlayer", "MeshScene", "MeshStream",
-           "make_mesh_player"]
+__all__ = ["DEFAULT_BUDGET", "LOOKAHEAD", "MeshPlayer", "MeshStream", "make_mesh_player"]
 
 #: Bytes of decoded meshes a stream keeps (about 190 frames of 50k triangles).
 DEFAULT_BUDGET = 256 * 2**20
@@ -129,43 +126,6 @@ class MeshStream:
         with self._lock:
             self._cache.clear()
             self._bytes = 0
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class MeshScene(Scene):
-    """A :class:`Scene` whose character is a reconstructed mesh, possibly mid-dissolve.
-
-    :class:`~fvvgraph.player.mesh_renderer.MeshRenderer` draws ``mesh`` where the skeleton
-    would be (a plain :class:`~fvvgraph.player.renderer.Renderer` draws the skeleton).
-
-    Parameters
-    ----------
-    mesh : MeshData
-        The frame's mesh, in its take's world, as read.
-    model : (4, 4) float
-        The walk's root transform of the frame (column vectors).
-    outgoing : MeshData, optional
-        The source clip's mesh during a transition's dissolve.
-    outgoing_model : (4, 4) float, optional
-    outgoing_weight : float in [0, 1]
-        The outgoing mesh's share of each pixel (the controller's blend weight).
-    """
-
-    mesh: MeshData | None = None
-    model: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(4))
-    outgoing: MeshData | None = None
-    outgoing_model: np.ndarray | None = None
-    outgoing_weight: float = 0.0
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.mesh is None:
-            raise InputError("mesh scene: 'mesh' is required")
-        if (self.outgoing is None) != (self.outgoing_model is None):
-            raise InputError("mesh scene: 'outgoing' and 'outgoing_model' come together")
-        if not 0.0 <= self.outgoing_weight <= 1.0:
-            raise InputError(f"mesh scene: 'outgoing_weight' must be in [0, 1], got "
-                             f"{self.outgoing_weight!r}")
 
 
 class MeshPlayer(Player):

@@ -13,7 +13,8 @@ from fvvgraph.graph.meshes import bind_meshes
 from fvvgraph.graph.model import MotionGraph
 from fvvgraph.io.meshseq import read_mesh
 from fvvgraph.player.context import display_available
-from fvvgraph.player.meshes import MeshScene, MeshStream, make_mesh_player
+from fvvgraph.player.mesh_renderer import MeshScene
+from fvvgraph.player.meshes import MeshStream, make_mesh_player
 from fvvgraph.studio.reconstruct import SKIRT_COLOUR
 
 pytestmark = pytest.mark.network
