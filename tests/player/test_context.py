@@ -48,9 +48,9 @@ def test_an_old_driver_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     assert Old.released
 
 
-def test_without_moderngl_the_message_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_without_moderngl_the_message_names_the_package(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "moderngl", None)
-    with pytest.raises(GLUnavailableError, match=r"fvvgraph\[player\]"):
+    with pytest.raises(GLUnavailableError, match=r"pip install moderngl"):
         context.create_context()
 
 
