@@ -136,16 +136,16 @@ def test_threads_and_seeds_do_not_change_the_result(rng: np.random.Generator,
 def test_bad_options_are_refused(rng: np.random.Generator, kwargs: dict[str, object],
                                  message: str) -> None:
     with pytest.raises(InputError, match=message.replace("[", r"\[").replace("]", r"\]")):
-        find_match_points_fast([walk(rng, 20, "a")], "default", **kwargs)  # type: ignore[arg-type]
+        run_engine([walk(rng, 20, "a")], "default", **kwargs)  # type: ignore[arg-type]
 
 
 def test_clips_with_different_layouts_are_refused(rng: np.random.Generator) -> None:
     other = SkeletonLayout("other6", tuple(f"k{k}" for k in range(6)), (-1, 0, 1, 2, 0, 4))
     clips = [walk(rng, 20, "a"), walk(rng, 20, "b", layout=other)]
     with pytest.raises(InputError, match=r"clip 'b': layout 'other6' .* differs from clip 'a'"):
-        find_match_points_fast(clips)
+        run_engine(clips)
     with pytest.raises(InputError, match="names must be unique"):
-        find_match_points_fast([clips[0], clips[0]])
+        run_engine([clips[0], clips[0]])
 
 
 @pytest.mark.slow
@@ -223,11 +223,16 @@ def test_identical_on_a_real_take_and_its_turned_copy(mocap_takes: list[object],
     assert_same_matchset(direct, fast)
 
 
+@pytest.mark.parametrize("kernel", ["c", "numpy"])
 @pytest.mark.parametrize("preset", ["paper", "default"])
-def test_identical_where_the_yaw_is_ill_conditioned(rng: np.random.Generator,
-                                                    preset: str) -> None:
+def test_identical_where_the_yaw_is_ill_conditioned(rng: np.random.Generator, preset: str,
+                                                    kernel: str,
+                                                    request: pytest.FixtureRequest) -> None:
     """A '+'-shaped pose against its mirror image: the yaw moments A and B cancel (every yaw
-    fits as well), so the yaw is whatever rounding makes it; those cells are scored exactly."""
+    fits as well), so the yaw is whatever rounding makes it; the C kernels find those cells and
+    score them exactly, numpy's score every cell exactly."""
+    if kernel == "c":
+        request.getfixturevalue("c_kernels")  # skipped without them
     plus = np.array([[0.3, 1.0, 0.0], [-0.3, 1.0, 0.0], [0.0, 1.0, 0.3], [0.0, 1.0, -0.3],
                      [0.0, 0.5, 0.0], [0.0, 1.5, 0.0]])
     frames = 40
@@ -240,8 +245,9 @@ def test_identical_where_the_yaw_is_ill_conditioned(rng: np.random.Generator,
     # q1 with the paper preset: every cell is a match, so every score is compared.
     threshold = "q1" if preset == "paper" else "q0.3"
     direct = find_match_points(clips, preset, threshold=threshold)
-    fast = run_engine(clips, preset, threshold=threshold)
-    assert fast.stats.exact_cells > 0  # the degenerate cells were found and rescored
+    fast = run_engine(clips, preset, threshold=threshold, kernel=kernel)
+    if kernel == "c":
+        assert fast.stats.exact_cells > 0  # the degenerate cells were found and rescored
     assert_same_matchset(direct, fast.matchset)
 
 
