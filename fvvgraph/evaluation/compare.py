@@ -11,7 +11,6 @@ points: eyes, ears, nose, toes, heels).
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -52,7 +51,8 @@ class RenderedSubset:
     truth : list of (F, 25, 3) float64
         The drawn body's landmarks per rendered clip, metres.
     seconds_per_image : float
-        Wall time of the pose model per camera image (measured, not part of any result).
+        Wall time of the pose model per camera image, rendering excluded (measured, not part
+        of any result).
     """
 
     chosen: list[int]
@@ -82,15 +82,14 @@ def render_subset(studio: Any, kinds: Sequence[str], picks: np.ndarray, *,
     person = build_person(studio.avatar)
     staged = [studio.staged[k] for k in chosen]
     estimator = PoseEstimator(model) if model else PoseEstimator()
-    started = time.perf_counter()
     found = render_and_detect(staged, studio.cameras, person, camera_names=names_picked,
                               scale=scale, estimator=estimator,
                               snapshot=(0, staged[0].clip.n_frames // 2), progress=progress)
-    elapsed = time.perf_counter() - started
     truth = [person_landmarks(person, s.clip.positions, pose_person(person, s.clip.positions))
              for s in staged]
     images = len(picks) * sum(s.clip.n_frames for s in staged)
-    return RenderedSubset(chosen, np.asarray(picks), found, truth, elapsed / max(images, 1))
+    return RenderedSubset(chosen, np.asarray(picks), found, truth,
+                          found.model_seconds / max(images, 1))
 
 
 def simulate_subset(studio: Any, chosen: Sequence[int], picks: np.ndarray, noise: Any,

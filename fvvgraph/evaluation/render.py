@@ -16,6 +16,7 @@ drawn.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -95,6 +96,8 @@ class RenderedDetections:
 
     keypoints: list[MultiViewKeypoints]
     snapshots: list[Snapshot]
+    #: wall time spent in the pose model (not in rendering), seconds: measured, never a result
+    model_seconds: float = 0.0
 
 
 def snapshot_views(positions: np.ndarray, layout: Any, cameras: Sequence[Camera]
@@ -175,6 +178,7 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, person: Any, *,
     views = [view_camera_of(c, size) for c in cams]
     est = estimator or PoseEstimator()
     out, kept = [], []
+    model_seconds = 0.0
     context = create_context()
     try:
         with Renderer(context, size) as renderer:
@@ -194,7 +198,10 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, person: Any, *,
                                                          mode="mesh", body=body,
                                                          backdrop=STUDIO_BACKDROP))
                               for view, _ in views]
-                    for c, det in enumerate(est.estimate_frame(images, tracks)):
+                    started = time.perf_counter()
+                    detections = est.estimate_frame(images, tracks)
+                    model_seconds += time.perf_counter() - started
+                    for c, det in enumerate(detections):
                         pts = np.full((BODY_25.n_joints, 2), np.nan)
                         conf = np.zeros(BODY_25.n_joints)
                         if det is not None:
@@ -215,4 +222,4 @@ def render_and_detect(staged: Sequence[Any], cameras: CameraSet, person: Any, *,
     finally:
         context.release()
     order = {"front": 0, "side": 1, "back": 2}
-    return RenderedDetections(out, sorted(kept, key=lambda sn: order[sn.view]))
+    return RenderedDetections(out, sorted(kept, key=lambda sn: order[sn.view]), model_seconds)

@@ -55,7 +55,8 @@ def sweep_markdown(sweep: dict[str, Any], seconds_per_image: float | None) -> st
     lines += ["", f"OpenPose GPU-s: the cameras over the paper's {per_gpu:g} images a second per "
               "GPU. "
               + (f"2D s here: the cameras times the pose model's {seconds_per_image:.3f} s per "
-                 "rendered image measured in this run (one process on this machine)."
+                 "camera image measured in this run (rendering excluded; one process on this "
+                 "machine, which others may share)."
                  if seconds_per_image is not None else ""), ""]
     return "\n".join(lines)
 
