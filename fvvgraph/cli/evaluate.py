@@ -24,7 +24,9 @@ does, similar below 0.3).
 
 Writes OUT/metrics.json (every parameter, the seed, mean self-similarity and all-pairs AUC per
 preset), OUT/table1.md and .html, and figures: fig4_heatmaps.png, fig5_window_sweep.png,
-fig6_roc.png, auc_vs_noise.png, auc_vs_window.png. The same seed gives the same metrics.json.
+fig6_roc.png, auc_vs_noise.png, auc_vs_window.png; with --render rendered_keypoints.png (a
+front, a side and a back camera's frame with the keypoints found), with --cameras-sweep
+camera_sweep.md, .json and .png. The same seed gives the same metrics.json.
 
 --noise is the 2D noise sigma (px) at the rig's reference apparent height; the default was
 measured on the Pose2Sim balancing trial (real OpenPose; see fvvgraph.studio.noise), 'pose2sim'
