@@ -35,10 +35,12 @@ def register(subparsers: Any) -> None:
                              "default: all)")
     parser.add_argument("--max-cost", type=float, metavar="METRES",
                         help="drop match points scoring above this (metres summed over joints)")
-    parser.add_argument("--blend", type=float, default=0.3, metavar="SECONDS",
-                        help="cross-fade after each cut (default: %(default)s s)")
-    parser.add_argument("--min-node", type=float, default=0.3, metavar="SECONDS",
-                        help="shortest node (default: %(default)s s; 0 cuts at every match)")
+    parser.add_argument("--blend", type=_seconds, default=0.3, metavar="SECONDS",
+                        help="cross-fade after each cut, seconds ('0.3' or '0.3s'; default: "
+                             "%(default)s s, frames at each clip's rate)")
+    parser.add_argument("--min-node", type=_seconds, default=0.3, metavar="SECONDS",
+                        help="shortest node, seconds (default: %(default)s s; 0 cuts at every "
+                             "match)")
     parser.add_argument("--max-jump", default="30", metavar="MM",
                         help="the cut check: drop transitions jumping more than MM per joint "
                              "(the joints the detector scored) at the cut, measured on the clips "
@@ -50,6 +52,17 @@ def register(subparsers: Any) -> None:
                         help="--picture: boxes per label or per clip, or every node and "
                              "transition on clip timelines (default: %(default)s)")
     parser.set_defaults(run=run)
+
+
+def _seconds(text: str) -> float:
+    """``0.3`` or ``0.3s``: seconds (argparse reports a malformed one with the option's name)."""
+    try:
+        value = float(text[:-1] if text.endswith("s") else text)
+    except ValueError:
+        value = float("nan")
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0 ('0.3' or '0.3s'), got {text!r}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:

@@ -107,7 +107,7 @@ def test_bad_clip_exits_2_and_writes_nothing(tmp_path: Path, clip_files: list[Pa
     ("extra", "message"),
     [
         (["--threshold", "many"], "threshold: expected"),
-        (["--window", "-1"], "--window: expected an integer >= 0"),
+        (["--window", "-1"], "--window: expected seconds ('0.3s') or frames"),
     ],
     ids=["threshold", "window"],
 )

@@ -250,7 +250,7 @@ def test_progress_total(rng: np.random.Generator) -> None:
     [
         ({"window": -2}, "window: expected an integer >= 0"),
         ({"threshold": "lots"}, "threshold: expected"),
-        ({"preset": "fast"}, r"preset: expected one of \['default', 'paper'\]"),
+        ({"preset": "fast"}, r"preset: expected one of \['body', 'default', 'paper'\]"),
     ],
     ids=["window", "threshold", "preset"],
 )
@@ -348,7 +348,7 @@ def test_matches_table(rng: np.random.Generator) -> None:
 
 
 def test_presets_are_complete() -> None:
-    assert set(PRESETS) == {"paper", "default"}
+    assert set(PRESETS) == {"paper", "default", "body"}
     paper = get_preset("paper")
     assert (paper.confidence_cutoff, paper.triangulation, paper.alignment, paper.window) == (
         0.5, "paper", "centroid", 2)
@@ -356,8 +356,10 @@ def test_presets_are_complete() -> None:
     assert get_preset(paper) is paper
     with pytest.raises(InputError, match="'missing_joints' must be one of"):
         Preset("x", "x", missing_joints="drop")
-    with pytest.raises(InputError, match="'window' must be an integer >= 0"):
-        Preset("x", "x", window=-1)
+    with pytest.raises(InputError, match="'window_seconds' must be a number of seconds >= 0"):
+        Preset("x", "x", window_seconds=-1)
+    with pytest.raises(InputError, match="'joints' must be one of"):
+        Preset("x", "x", joints="hands")
 
 
 def test_clips_cut_from_one_take_do_not_match_their_own_continuity(rng) -> None:
