@@ -43,8 +43,8 @@ def _at(take: Clip, segmented: list[Clip], fps: float) -> list[Clip]:
         return segmented
     whole = resample_clip(take, fps)
     ratio = fps / take.fps
-    return [whole.slice(int(round(c.take_start * ratio)),
-                        min(int(round((c.take_start + c.n_frames) * ratio)), whole.n_frames),
+    return [whole.slice(round(c.take_start * ratio),
+                        min(round((c.take_start + c.n_frames) * ratio), whole.n_frames),
                         name=c.name, labels=c.labels) for c in segmented]
 
 
@@ -93,7 +93,7 @@ def test_match_points_are_the_same_dips_in_seconds_and_millimetres(by_rate, fps)
 
 @pytest.mark.parametrize("fps", [60.0, 120.0], ids=lambda f: f"{f:g}fps")
 def test_graph_in_seconds_and_millimetres_matches_the_30_fps_one(by_rate, fps) -> None:
-    clips30, _, g30, q30 = by_rate[30.0]
+    q30 = by_rate[30.0][3]
     clips, _, graph, q = by_rate[fps]
     assert q.captured_frames / fps == pytest.approx(q30.captured_frames / 30.0, abs=0.1)
     # Nodes are cut where match points pass the cut check; on a finer grid a dip's cut can land
