@@ -13,10 +13,6 @@ PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 #: Longest the README may be, lines: a front page, with the design notes in ``docs/``.
 README_LINES = 120
 
-#: Pages linked before they are committed: the kernels' build note comes with the kernels' change.
-ELSEWHERE = frozenset({"docs/kernels.md"})
-
-
 def _links(page: Path) -> list[str]:
     """Relative link targets of a Markdown page (anchors and web addresses left out)."""
     targets = re.findall(r"\]\(([^)\s]+)\)", page.read_text(encoding="utf-8"))
@@ -32,9 +28,7 @@ def test_the_readme_is_a_front_page() -> None:
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_every_link_leads_to_a_file(page: Path) -> None:
-    missing = [target for target in _links(page)
-               if not (page.parent / target).exists()
-               and (page.parent / target).resolve().relative_to(ROOT).as_posix() not in ELSEWHERE]
+    missing = [target for target in _links(page) if not (page.parent / target).exists()]
 
     assert missing == [], f"{page.relative_to(ROOT)} links to missing {missing}"
 
