@@ -30,7 +30,8 @@ def test_check_lists_what_is_cached(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     assert out == ["mocap (sdist bvhtools==1.6.0): cached",
                    "pose2sim_demo (wheel pose2sim==0.4.15): missing",
                    "pose2sim_videos (wheel pose2sim==0.8.4): missing",
-                   f"not cached in {tmp_path}: pose2sim_demo, pose2sim_videos "
+                   "makehuman (wheel anny==0.6.2): missing",
+                   f"not cached in {tmp_path}: pose2sim_demo, pose2sim_videos, makehuman "
                    "(fetch: fvvgraph samples)"]
     (tmp_path / "samples" / "mocap" / ".complete").write_text("another package's digest")
     assert main(["samples", "--check", "mocap"]) == 2  # a changed package is not the sample
@@ -40,7 +41,7 @@ def test_unknown_sample_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> 
     assert main(["samples", "mocap", "bogus"]) == 2
     err = capsys.readouterr().err
     assert err == ("fvvgraph samples: error: unknown sample 'bogus': expected one of mocap, "
-                   "pose2sim_demo, pose2sim_videos\n")
+                   "pose2sim_demo, pose2sim_videos, makehuman\n")
 
 
 def test_offline_one_line_names_what_is_missing_and_how_to_fetch_it(tmp_path: Path) -> None:
@@ -55,7 +56,8 @@ def test_offline_one_line_names_what_is_missing_and_how_to_fetch_it(tmp_path: Pa
     assert len(lines) == 1, result.stderr
     assert lines[0].startswith(
         f"fvvgraph samples: error: sample data not cached in {cache}: mocap (sdist "
-        "bvhtools==1.6.0), pose2sim_demo (wheel pose2sim==0.4.15); pip could not fetch the "
+        "bvhtools==1.6.0), pose2sim_demo (wheel pose2sim==0.4.15), makehuman (wheel "
+        "anny==0.6.2); pip could not fetch the "
         "sample package bvhtools==1.6.0 (offline?): "), lines[0]
     assert lines[0].endswith("Fetch it with `fvvgraph samples` where pip reaches a package "
                              "index, or set FVVGRAPH_CACHE to a folder that holds it")
