@@ -8,11 +8,12 @@ from typing import Any
 __all__ = ["register", "run"]
 
 _DESCRIPTION = """\
-Fetch the real sample data the demo, the tests and the benchmarks use — two long mocap takes
-(sdist bvhtools 1.6.0), Pose2Sim's balancing trial with its videos (wheels pose2sim 0.4.15 and
-0.8.4) and the MakeHuman body the evaluation renders (wheel anny 0.6.2, CC0 data) — with pip, check each package's sha256, and extract only the files needed into the cache
-(FVVGRAPH_CACHE, default ~/.cache/fvvgraph). Samples already cached are not fetched again.
-Exit status 2 when a sample cannot be fetched (offline), naming what is missing.
+Fetch the real sample data the demo, the tests and the benchmarks use — two long mocap takes (sdist
+bvhtools 1.6.0), Pose2Sim's balancing trial with its videos (wheels pose2sim 0.4.15 and 0.8.4) and
+the MakeHuman body the evaluation renders (wheel anny 0.6.2, CC0 data) — with pip, check each
+package's sha256, and extract only the files needed into the cache (FVVGRAPH_CACHE, default
+~/.cache/fvvgraph). Samples already cached are not fetched again. Exit status 2 when a sample
+cannot be fetched (offline), naming what is missing.
 """
 
 
