@@ -65,7 +65,7 @@ def _steps() -> Iterator[tuple[str, Step, SectionOf] | tuple[str, Step]]:
     yield "graph", graph.step, graph.section
     yield "plan", plan.step, plan.section
     yield "onset", onset.step, onset.section
-    yield "meshes", meshes.step
+    yield "meshes", meshes.step, meshes.section
     yield "preview", preview.step, preview.section
     yield "export", export.step, export.section
     yield "evaluate", evaluate.step, evaluate.section

@@ -14,8 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from fvvgraph._io import atomic_write_text, write_json
+from fvvgraph.demo.summary import Section, Table
 
-__all__ = ["STILL_FRAME", "WORKERS", "step"]
+__all__ = ["STILL_FRAME", "WORKERS", "section", "step"]
 
 #: Processes re-meshing frames (the files are the same for any number).
 WORKERS = 2
@@ -119,3 +120,35 @@ def step(out: Path, context: dict[str, Any], progress: Any) -> dict[str, Any]:
         "exports": exports,
         "usd_bytes": _bytes(folder / "usd"), "glb_bytes": _bytes(folder / "planned_meshes.glb"),
     }
+
+
+def section(result: dict[str, Any]) -> Section:
+    """The report's section of :func:`step`."""
+    cuts = result["surface_at_cuts"]
+    tri = result["triangles"]
+    p95 = cuts["p95_mm"]
+    return Section(
+        "The reconstructed character",
+        f"The virtual studio reconstructs the plan's {result['frames']:,} frames as a studio "
+        f"delivers them (the avatar in a skirt, re-meshed every frame: {tri['min']:,} to "
+        f"{tri['max']:,} triangles, a new topology each frame, vertex colours), and the planned "
+        f"walk plays over them. Every cut is measured on the surfaces beside the skeleton's "
+        f"jump: {cuts['flagged']} of {cuts['transitions']} cuts are flagged where the skirt "
+        f"moves and the skeleton passes ({cuts['flagged_without_skirt']} without the skirt).",
+        tables=[Table(("at the planned cuts", "value"), [
+            ("skeleton jump limit, mm per joint", cuts["jump_limit_mm"]),
+            ("surface limit (95th percentile), mm", cuts["surface_limit_mm"]),
+            ("surface distance p95, min / median / max, mm",
+             f"{p95['min']} / {p95['median']} / {p95['max']}"),
+            ("flagged: the skeleton passes, the skirt does not",
+             ", ".join(cuts["skeleton_passes_skirt_fails"]) or "none"),
+            ("meshes on disk, MB", round(result["mesh_bytes"] / 2**20)),
+            ("USD with the meshes, MB", round(result["usd_bytes"] / 2**20)),
+            ("GLB with the meshes, MB", round(result["glb_bytes"] / 2**20)),
+        ])],
+        pictures=[("the planned walk over the meshes"
+                   + (" (video)" if name.endswith(".mp4") else ", a frame"), path)
+                  for name, path in result["previews"].items()],
+        files=[("surface quality report", result["quality_report"]),
+               *[(f"export ({kind})", f) for kind, files in result["exports"].items()
+                 for f in ([files] if isinstance(files, str) else files)]])
