@@ -60,6 +60,9 @@ def deepmimic_motions() -> Path:
     """pybullet's DeepMimic clips (``humanoid3d_*.txt``, ``walker/*.txt``) and, two folders up,
     ``humanoid/humanoid.urdf``."""
     return fvvgraph.samples.deepmimic_motions()
+
+
+@pytest.fixture(scope="session")
 def makehuman_body() -> Path:
     """The MakeHuman base body, its game_engine rig and weights (CC0), fetched and cached."""
     return fvvgraph.samples.makehuman_body()

@@ -259,4 +259,5 @@ def test_segment_and_detect_read_deepmimic_files(deepmimic_motions, tmp_path,
     out = tmp_path / "clips"
     assert main(["segment", *takes, "--out", str(out), "--labels", "jump", "run", "walk"]) == 0
     assert "humanoid3d_run: 25 frames -> 1 clips (1 run)" in capsys.readouterr().out
-    assert main(["detect", *takes, "--out", str(tmp_path / "matches.json")]) == 0
+    # jump is filmed at 60 fps, run and walk at 30: clips matched together share one rate
+    assert main(["detect", *takes[1:], "--out", str(tmp_path / "matches.json")]) == 0
