@@ -57,7 +57,6 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from fvvgraph._io import write_json
-    from fvvgraph.cli._progress import progress_callback
     from fvvgraph.cli._rates import rates_from
     from fvvgraph.detector.segment import segment_take
     from fvvgraph.graph.planning import parse_seconds
@@ -73,10 +72,9 @@ def run(args: argparse.Namespace) -> int:
             clips.append(clip)
         else:
             clips += segment_take(clip)
-    with progress_callback("onset") as _:
-        verdict, graph, plan = add_take(
-            args.library, clips, args.labels, threshold=args.threshold, min_label=min_label,
-            response=response, time_limit=args.time_limit, rates=rates_from(args))
+    verdict, graph, plan = add_take(
+        args.library, clips, args.labels, threshold=args.threshold, min_label=min_label,
+        response=response, time_limit=args.time_limit, rates=rates_from(args))
     print(verdict.format())
     if args.json is not None:
         write_json(args.json, {"format": "fvvgraph.verdict", "version": 1,

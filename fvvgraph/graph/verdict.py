@@ -214,6 +214,10 @@ def missing_instructions(graph: MotionGraph, labels: Sequence[str], *, min_label
     n = len(arrays.nodes)
     length = arrays.length.astype(np.float64)
     node_labels = [set(graph.nx.nodes[v]["labels"]) for v in arrays.nodes]
+    # Frames from a node's first frame to the first frame of a labelled node, along the graph
+    # (the response a player gives when asked at the node's start); a label pair is missing
+    # when no node of the one reaches the other in time, which no plan can mend.
+    rev = arrays.adjacency(length[arrays.src], transpose=True) if n else None
     for label in labels:
         if label not in have:
             continue
@@ -222,10 +226,6 @@ def missing_instructions(graph: MotionGraph, labels: Sequence[str], *, min_label
         if seconds < min_label:
             out.append(f"only {seconds:.1f} s of '{label}' (the plan needs {min_label:g} s): "
                        f"shoot more {label}")
-        # Frames from a node's first frame to the first frame of a labelled node, along the
-        # graph (the response a player gives when asked at the node's start); a label pair is
-        # missing when no node of the one reaches the other in time, which no plan can mend.
-        rev = arrays.adjacency(length[arrays.src], transpose=True)
         reach = dijkstra(rev, directed=True, indices=np.flatnonzero(has), min_only=True) \
             if n else np.zeros(0)
         for other in labels:
@@ -332,9 +332,10 @@ def add_take(folder: str | os.PathLike[str], clips: Sequence[Clip], labels: Sequ
     library = MatchLibrary.open_or_create(root, preset, threshold=threshold)
     library.add(list(clips))
     matchset = library.matchset()
-    limit = max_jump_mm if max_jump_mm is not None else \
-        float(library.threshold.spec.removesuffix("mm")) if library.threshold.spec.endswith(
-            "mm") else None
+    # The cut check's limit: the library's threshold where it is per joint (a threshold in
+    # metres summed over joints has no per-joint reading, so the graph is built without it).
+    kept = library.threshold
+    limit = max_jump_mm if max_jump_mm is not None else kept.value if kept.kind == "mm" else None
     loaded = {c.name: c for c in library.clips()}
     graph = build_graph(matchset, prune="labels", max_jump_mm=limit, clips=loaded)
     found = None
@@ -368,11 +369,8 @@ def draw_verdict(verdict: Verdict, graph: MotionGraph, plan: Any,
     from fvvgraph.plots import new_figure, save_figure
 
     takes: dict[str, int] = {}
-    starts: dict[str, int] = {}
     for c in graph.clips:
-        t = c.take_name
-        takes[t] = max(takes.get(t, 0), c.take_start + c.frames)
-        starts.setdefault(t, 0)
+        takes[c.take_name] = max(takes.get(c.take_name, 0), c.take_start + c.frames)
     planned: dict[str, list[tuple[int, int]]] = {}
     if plan is not None:
         for t in plan.budget.takes:
